@@ -1,0 +1,32 @@
+"""smc-gym: the cart with an inverted pendulum under bounded disturbances, as
+Gymnasium environments, with the thesis's sliding-mode controllers as policies.
+
+``import smc_gym`` registers the environments::
+
+    SmcCartPole-stabilise-v0   x_d = 0, 20 s          (thesis III.3.1)
+    SmcCartPole-track-v0       ramp x_d = t, 30 s     (thesis III.6.1)
+    SmcCartPole-square-v0      square wave +-2 m, 60 s (thesis III.7.1)
+
+It stays light: torch, stable-baselines3 and matplotlib load only in the
+modules that use them.
+"""
+
+from gymnasium.envs.registration import register as _register
+
+from .disturbances import BoundedNoise, Disturbance, NoDisturbance, Sine
+from .dynamics import CartPoleParams
+from .env import CartPoleEnv
+from .references import Constant, Ramp, Square
+from .tasks import TASKS, Task, env_id
+
+__version__ = "0.1.0"
+
+ENV_IDS: tuple[str, ...] = tuple(env_id(name) for name in TASKS)
+
+for _name in TASKS:
+    _register(id=env_id(_name), entry_point="smc_gym.env:CartPoleEnv", kwargs={"task": _name})
+
+__all__ = [
+    "ENV_IDS", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance",
+    "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id",
+]

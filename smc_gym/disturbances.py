@@ -1,0 +1,194 @@
+"""Bounded disturbances ``d(t)`` added to both accelerations of the plant.
+
+A disturbance is a *specification* (a frozen dataclass). At each reset the
+environment asks it for a *realisation* with :meth:`Disturbance.realise`,
+handing it the episode's own random stream; the realisation is a plain
+function ``d(t) -> float`` of the episode time, evaluable at any ``t`` (the
+RK4 stage times included). Deterministic disturbances return the same
+function every time and draw nothing.
+
+Every disturbance declares ``bound``: ``|d(t)| <= bound`` for all ``t``, which is
+the ``D`` of the thesis's ``|d_i(t)| <= D_i``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+Realisation = Callable[[float], float]
+
+DISTURBANCE_NAMES: tuple[str, ...] = ("none", "sine", "noise")
+
+
+def _check_number(owner: str, name: str, value: object, *, positive: bool = False,
+                  nonnegative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ValueError(f"{owner}.{name} must be > 0, got {value!r}")
+    if nonnegative and value < 0:
+        raise ValueError(f"{owner}.{name} must be >= 0, got {value!r}")
+    return value
+
+
+class Disturbance:
+    """Base class: a bounded disturbance specification."""
+
+    bound: float
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        """The function ``d(t)`` for one episode, drawn from ``rng``."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class NoDisturbance(Disturbance):
+    """``d(t) = 0``."""
+
+    bound: float = field(default=0.0, init=False)
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        return _zero
+
+
+def _zero(t: float) -> float:
+    return 0.0
+
+
+@dataclass(frozen=True)
+class Sine(Disturbance):
+    """``d(t) = amplitude sin(frequency t + phase)``; the thesis's ``0.4 sin t``.
+
+    Args:
+        amplitude: in m/s^2 (it is added to accelerations), ``>= 0``.
+        frequency: angular frequency in rad/s, ``>= 0``.
+        phase: in rad.
+    """
+
+    amplitude: float = 0.4
+    frequency: float = 1.0
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude", _check_number("Sine", "amplitude", self.amplitude, nonnegative=True))
+        object.__setattr__(self, "frequency", _check_number("Sine", "frequency", self.frequency, nonnegative=True))
+        object.__setattr__(self, "phase", _check_number("Sine", "phase", self.phase))
+
+    @property
+    def bound(self) -> float:  # type: ignore[override]
+        return self.amplitude
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        a, w, p = self.amplitude, self.frequency, self.phase
+        sin = math.sin
+
+        def d(t: float) -> float:
+            return a * sin(w * t + p)
+
+        return d
+
+
+@dataclass(frozen=True)
+class BoundedNoise(Disturbance):
+    """Smooth band-limited noise with ``|d(t)| <= bound`` by construction.
+
+    A realisation is a sum of ``n_components`` sinusoids,
+    ``d(t) = sum_k a_k sin(w_k t + p_k)``, with frequencies
+    ``w_k ~ U(0, bandwidth)`` rad/s, phases ``p_k ~ U(0, 2 pi)`` and amplitudes
+    drawn at random and normalised so that ``sum_k a_k = bound``. Hence
+    ``|d(t)| <= bound`` for every ``t`` (the result is additionally clipped to
+    ``[-bound, bound]`` so that floating-point rounding cannot cross it). It is
+    infinitely differentiable in ``t``, so RK4 keeps its order.
+
+    Args:
+        bound: the guaranteed bound ``D`` in m/s^2, ``>= 0``.
+        bandwidth: the highest angular frequency in rad/s, ``> 0``.
+        n_components: number of sinusoids, ``>= 1``.
+    """
+
+    bound: float = 0.4
+    bandwidth: float = 5.0
+    n_components: int = 8
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bound", _check_number("BoundedNoise", "bound", self.bound, nonnegative=True))
+        object.__setattr__(self, "bandwidth",
+                           _check_number("BoundedNoise", "bandwidth", self.bandwidth, positive=True))
+        n = self.n_components
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"BoundedNoise.n_components must be an integer >= 1, got {n!r}")
+        object.__setattr__(self, "n_components", int(n))
+
+    def sample_components(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Amplitudes, angular frequencies and phases of one realisation."""
+        n = self.n_components
+        weights = rng.uniform(0.5, 1.0, n)
+        amplitudes = self.bound * weights / weights.sum()
+        frequencies = rng.uniform(0.0, self.bandwidth, n)
+        phases = rng.uniform(0.0, 2.0 * math.pi, n)
+        return amplitudes, frequencies, phases
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        amplitudes, frequencies, phases = self.sample_components(rng)
+        terms = tuple(zip(amplitudes.tolist(), frequencies.tolist(), phases.tolist()))
+        bound = self.bound
+        sin = math.sin
+
+        def d(t: float) -> float:
+            total = 0.0
+            for a, w, p in terms:
+                total += a * sin(w * t + p)
+            return min(bound, max(-bound, total))
+
+        return d
+
+
+@dataclass(frozen=True)
+class FunctionDisturbance(Disturbance):
+    """A user's deterministic function ``d(t)`` with a declared ``bound``.
+
+    The bound is the user's promise; the env does not check it at every step.
+    """
+
+    function: Callable[[float], float]
+    bound: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not callable(self.function):
+            raise ValueError(f"FunctionDisturbance.function must be callable, got {self.function!r}")
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        return self.function
+
+
+def make_disturbance(disturbance: str | Disturbance | Callable[[float], float] | None) -> Disturbance:
+    """Turn the env's ``disturbance=`` argument into a :class:`Disturbance`.
+
+    Accepts a name (``"none"``, ``"sine"``: ``Sine()``, ``"noise"``:
+    ``BoundedNoise()``), ``None`` (same as ``"none"``), a :class:`Disturbance`
+    or a plain callable ``d(t)``.
+    """
+    if disturbance is None:
+        return NoDisturbance()
+    if isinstance(disturbance, Disturbance):
+        return disturbance
+    if isinstance(disturbance, str):
+        if disturbance == "none":
+            return NoDisturbance()
+        if disturbance == "sine":
+            return Sine()
+        if disturbance == "noise":
+            return BoundedNoise()
+        raise ValueError(f"disturbance must be one of {DISTURBANCE_NAMES}, a Disturbance or a callable d(t), "
+                         f"got {disturbance!r}")
+    if callable(disturbance):
+        return FunctionDisturbance(disturbance)
+    raise ValueError(f"disturbance must be one of {DISTURBANCE_NAMES}, a Disturbance or a callable d(t), "
+                     f"got {disturbance!r}")

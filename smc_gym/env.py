@@ -1,0 +1,364 @@
+"""The cart-pendulum Gymnasium environment: plant + disturbance + task."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .disturbances import Disturbance, Realisation, make_disturbance
+from .dynamics import MODELS, CartPoleParams, centrifugal_sign, integrate
+from .references import ReferenceFn, make_reference
+from .tasks import TASKS, Task
+
+# Streams spawned from a reset seed, in this order: changing how one of them
+# is used never shifts the others (a new disturbance kind keeps the seed's
+# initial states, say).
+STREAM_INITIAL_STATE, STREAM_PARAMS, STREAM_DISTURBANCE = range(3)
+N_STREAMS = 3
+
+# Finite observation bounds, beyond what a non-terminated episode reaches with
+# the default plant and force (|theta| <= pi/2, |x - x_d| <= 10 m): the bounds
+# document the scale; only the terminating observation of an extreme plant may
+# leave them.
+OBSERVATION_HIGH = np.array([math.pi, 100.0, 20.0, 100.0], dtype=np.float32)
+
+
+def episode_streams(seed: int | None) -> list[np.random.Generator]:
+    """The independent random streams of one seed: initial state, parameter
+    draw, disturbance realisation (indexed by the ``STREAM_*`` constants)."""
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N_STREAMS)]
+
+
+def _check_positive(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+def _check_box(name: str, value: Any) -> tuple[float, float, float, float]:
+    try:
+        box = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        box = np.empty(0)
+    if box.shape != (4,) or not np.all(np.isfinite(box)):
+        raise ValueError(f"{name} must be four finite numbers [theta, theta_dot, x, x_dot], got {value!r}")
+    return tuple(float(v) for v in box)  # type: ignore[return-value]
+
+
+def check_action(action: Any) -> float:
+    """The scalar in a valid action of shape ``(1,)``; ``ValueError`` otherwise."""
+    if type(action) is np.ndarray and action.shape == (1,):
+        a = float(action[0])
+    else:
+        try:
+            arr = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be a finite number array of shape (1,), got {action!r}") from None
+        if arr.shape != (1,):
+            raise ValueError(f"action must have shape (1,), got shape {arr.shape}: {action!r}")
+        a = float(arr[0])
+    if not math.isfinite(a):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return a
+
+
+class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
+    """
+    ## Description
+
+    A cart on a frictionless track carries a pole (a uniform rod) on a free
+    pivot; a horizontal force on the cart must keep the pole upright while the
+    cart follows a reference, under a bounded disturbance added to both
+    accelerations. This is the plant of the thesis "Sliding Mode Control with
+    Adaptive Gain for Nonlinear MIMO Systems", chapter III, equation (III.13)
+    with the sign correction of ``SPEC.md`` (``model="lagrangian"``, default).
+
+    Sign convention (the thesis's): ``theta`` is measured from upright and is
+    **positive when the pole leans towards -x**; ``u > 0`` pushes the cart
+    towards +x. Physics runs in float64 with classical RK4 and a zero-order
+    hold on the force; the disturbance is evaluated at the RK4 stage times.
+
+    Three registered tasks share this class:
+
+    | id                         | reference ``x_d(t)``                     | horizon |
+    |----------------------------|------------------------------------------|---------|
+    | ``SmcCartPole-stabilise-v0`` | ``0``                                  | 20 s    |
+    | ``SmcCartPole-track-v0``     | ramp ``t`` (``reference=`` changes it) | 30 s    |
+    | ``SmcCartPole-square-v0``    | ``-2`` for ``20 <= t <= 40``, else ``+2`` | 60 s |
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the force is ``u = max_force * a`` N. Actions
+    outside the box are **clipped** to it (``info["force"]`` is the force
+    actually applied). A NaN or infinite action, or one whose shape is not
+    ``(1,)``, raises ``ValueError``.
+
+    ## Observation Space
+
+    ``Box(-high, high, (4,), float32)``, the tracking errors:
+
+    | Num | Observation           | Unit  | ``high`` |
+    |-----|-----------------------|-------|----------|
+    | 0   | ``theta``             | rad   | pi       |
+    | 1   | ``theta_dot``         | rad/s | 100      |
+    | 2   | ``x - x_d``           | m     | 20       |
+    | 3   | ``x_dot - x_dot_d``   | m/s   | 100      |
+
+    A non-terminated episode stays well inside (``|theta| <= pi/2``,
+    ``|x - x_d| <= 10``); only the terminating observation of an extreme plant
+    can leave the box.
+
+    The true float64 state ``[theta, theta_dot, x, x_dot]`` is in ``info["state"]``.
+
+    ## Rewards
+
+    Per step, smooth and in ``[0, 1]``:
+    ``r = (1 + cos theta)/2 * 1/(1 + ((x - x_d)/1 m)^2) * (1 - 0.1 a^2)``,
+    highest (1) upright on the reference with no force, and ``0`` on the
+    terminating step, so surviving always pays more than falling
+    (see :mod:`smc_gym.tasks`).
+
+    ## Starting State
+
+    Drawn uniformly from the box ``theta ~ U(-0.5, 0.5)``,
+    ``theta_dot ~ U(-0.2, 0.2)``, ``x ~ U(-1, 1)``, ``x_dot ~ U(-0.2, 0.2)``
+    (``initial_state_low``/``initial_state_high`` change it), or set exactly by
+    ``reset(options={"state": [theta, theta_dot, x, x_dot]})``.
+
+    A reset seed spawns three independent streams: initial state, parameter
+    draw, disturbance realisation. The same seed gives the same episode for any
+    policy; changing the disturbance or the parameter noise leaves the seed's
+    initial state unchanged.
+
+    ## Episode End
+
+    * Termination, ``info["failure"]`` names it: ``|theta| > pi/2`` ("fallen"),
+      ``|x - x_d| > 10`` m ("lost"), a non-finite state ("diverged").
+    * Truncation: at the task's horizon (``ceil(horizon / dt)`` steps), handled
+      inside the env (no ``TimeLimit`` needed, so ``dt`` may change freely).
+
+    ``info`` at every step (and at reset): ``"time"`` (s, of the returned
+    state), ``"state"`` (true float64 state), ``"reference"`` (``(x_d,
+    x_dot_d)``), ``"disturbance"`` (``d`` at the step's start, m/s^2),
+    ``"force"`` (N actually applied; 0 at reset), ``"failure"`` (``None`` or the
+    name).
+
+    ## Arguments
+
+    ```python
+    >>> import gymnasium as gym
+    >>> import smc_gym
+    >>> env = gym.make("SmcCartPole-track-v0", reference="square", disturbance="noise")
+    >>> obs, info = env.reset(seed=0)
+    ```
+
+    | Parameter            | Default        | Description |
+    |----------------------|----------------|-------------|
+    | ``task``             | ``"stabilise"``| ``"stabilise"``, ``"track"``, ``"square"`` or a :class:`~smc_gym.tasks.Task` |
+    | ``reference``        | the task's     | ``"constant"``, ``"ramp"``, ``"square"`` or a callable ``t -> (x_d, x_dot_d, x_ddot_d)`` |
+    | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
+    | ``dt``               | ``0.01``       | control period, s |
+    | ``substeps``         | ``1``          | RK4 steps per control period |
+    | ``max_force``        | ``50.0``       | N, force at ``a = 1`` |
+    | ``model``            | ``"lagrangian"`` | ``"lagrangian"`` or ``"thesis"`` ((III.13) literally) |
+    | ``params``           | thesis values  | true plant, a :class:`~smc_gym.dynamics.CartPoleParams` |
+    | ``param_noise``      | ``0.0``        | ``r`` in ``[0, 1)``: ``m_p``, ``m_c``, ``L`` scaled by independent ``U(1-r, 1+r)`` at each reset |
+    | ``initial_state_low``, ``initial_state_high`` | the box above | initial-state box |
+    | ``horizon``          | the task's     | episode length, s |
+    | ``render_mode``      | ``None``       | ``"rgb_array"`` or ``"human"`` |
+
+    ``env.unwrapped.nominal_params`` holds the nominal parameters (all a
+    controller may know); ``env.unwrapped.params`` the current episode's true ones.
+
+    ## Rendering
+
+    ``render_mode="rgb_array"``: a 400 x 600 x 3 uint8 frame (cart, pole true to
+    the sign convention, the reference ``x_d`` in green, the time); the camera
+    follows the reference. ``"human"`` shows the same frames in a matplotlib
+    window; on a machine without a display (a non-interactive matplotlib
+    backend) it shows nothing and says so at ``gymnasium.logger`` INFO level.
+
+    ## Version History
+
+    * v0: Initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        task: str | Task = "stabilise",
+        reference: str | ReferenceFn | None = None,
+        disturbance: str | Disturbance | Callable[[float], float] | None = "sine",
+        dt: float = 0.01,
+        substeps: int = 1,
+        max_force: float = 50.0,
+        model: str = "lagrangian",
+        params: CartPoleParams | None = None,
+        param_noise: float = 0.0,
+        initial_state_low: Sequence[float] | None = None,
+        initial_state_high: Sequence[float] | None = None,
+        horizon: float | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if isinstance(task, Task):
+            self.task = task
+        elif isinstance(task, str) and task in TASKS:
+            self.task = TASKS[task]
+        else:
+            raise ValueError(f"task must be one of {tuple(TASKS)} or a Task, got {task!r}")
+        self.reference: ReferenceFn = self.task.reference if reference is None else make_reference(reference)
+        self.disturbance: Disturbance = make_disturbance(disturbance)
+        self.dt = _check_positive("dt", dt)
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        self.substeps = int(substeps)
+        self.max_force = _check_positive("max_force", max_force)
+        if model not in MODELS:
+            raise ValueError(f"model must be one of {MODELS}, got {model!r}")
+        self.model = model
+        self._sign = centrifugal_sign(model)
+        if params is None:
+            params = CartPoleParams()
+        if not isinstance(params, CartPoleParams):
+            raise ValueError(f"params must be a CartPoleParams, got {params!r}")
+        self.nominal_params: CartPoleParams = params
+        if isinstance(param_noise, bool) or not isinstance(param_noise, (int, float, np.integer, np.floating)) \
+                or not (0.0 <= param_noise < 1.0):
+            raise ValueError(f"param_noise must be a number in [0, 1), got {param_noise!r}")
+        self.param_noise = float(param_noise)
+        self.initial_state_low = _check_box("initial_state_low",
+                                            self.task.initial_low if initial_state_low is None else initial_state_low)
+        self.initial_state_high = _check_box("initial_state_high",
+                                             self.task.initial_high if initial_state_high is None
+                                             else initial_state_high)
+        if any(lo > hi for lo, hi in zip(self.initial_state_low, self.initial_state_high)):
+            raise ValueError(f"initial_state_low must be <= initial_state_high component-wise, got "
+                             f"{self.initial_state_low} and {self.initial_state_high}")
+        self.horizon = self.task.horizon if horizon is None else _check_positive("horizon", horizon)
+        self.max_steps = max(1, math.ceil(self.horizon / self.dt - 1e-9))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                             f"got {render_mode!r}")
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
+
+        self.params: CartPoleParams = params
+        self._streams: list[np.random.Generator] | None = None
+        self._d: Realisation = make_disturbance("none").realise(np.random.default_rng(0))
+        self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+        self._step = 0
+        self._last_force = 0.0
+        self._viewer: Any = None
+
+    # ------------------------------------------------------------------ episode
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None or self._streams is None:
+            # A seedless first reset still takes its streams from Gymnasium's
+            # np_random, so env.reset() after env.np_random is seeded is reproducible.
+            root = seed if seed is not None else int(self.np_random.integers(2**63))
+            self._streams = episode_streams(root)
+        options = {} if options is None else options
+        unknown = set(options) - {"state"}
+        if unknown:
+            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['state']")
+
+        # Each stream is drawn from at every reset, whatever the options, so an
+        # override of one part of an episode never shifts the next episodes.
+        drawn = self._streams[STREAM_INITIAL_STATE].uniform(self.initial_state_low, self.initial_state_high)
+        r = self.param_noise
+        factors = self._streams[STREAM_PARAMS].uniform(1.0 - r, 1.0 + r, 3)
+        self.params = self.nominal_params.scaled(*(float(f) for f in factors)) if r > 0 else self.nominal_params
+        self._d = self.disturbance.realise(self._streams[STREAM_DISTURBANCE])
+
+        state = _check_box('options["state"]', options["state"]) if "state" in options else drawn
+        self._state = tuple(float(v) for v in state)  # type: ignore[assignment]
+        self._step = 0
+        self._last_force = 0.0
+        x_d, x_dot_d, _ = self.reference(0.0)
+        info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, None)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(x_d, x_dot_d), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = check_action(action)
+        a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
+        force = self.max_force * a
+        t0 = self._step * self.dt
+        p = self.params
+        d0 = self._d(t0)
+        self._state = integrate(self._state, force, t0, self.dt, self.substeps, self._d,
+                                p.m_p, p.m_t, p.L, p.g, self._sign)
+        self._step += 1
+        self._last_force = force
+        t = self._step * self.dt
+        x_d, x_dot_d, _ = self.reference(t)
+        theta, _, x, _ = self._state
+        error = x - x_d
+        finite = all(map(math.isfinite, self._state))
+        failure = self.task.failure(theta, error, finite)
+        terminated = failure is not None
+        reward = 0.0 if terminated else self.task.reward(theta, error, a)
+        truncated = not terminated and self._step >= self.max_steps
+        if self.render_mode == "human":
+            self.render()
+        return (self._observation(x_d, x_dot_d), reward, terminated, truncated,
+                self._info(t, x_d, x_dot_d, d0, force, failure))
+
+    def _observation(self, x_d: float, x_dot_d: float) -> np.ndarray:
+        theta, theta_dot, x, x_dot = self._state
+        return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
+
+    def _info(self, t: float, x_d: float, x_dot_d: float, d: float, force: float,
+              failure: str | None) -> dict[str, Any]:
+        return {"time": t, "state": np.array(self._state, dtype=np.float64), "reference": (x_d, x_dot_d),
+                "disturbance": d, "force": force, "failure": failure}
+
+    @property
+    def time(self) -> float:
+        """Episode time of the current state, s."""
+        return self._step * self.dt
+
+    @property
+    def state(self) -> np.ndarray:
+        """The true state ``[theta, theta_dot, x, x_dot]`` (float64 copy)."""
+        return np.array(self._state, dtype=np.float64)
+
+    # ---------------------------------------------------------------- rendering
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human' "
+                            "to gym.make")
+            return None
+        from .rendering import draw_frame
+
+        t = self.time
+        x_d = self.reference(t)[0]
+        frame = draw_frame(self._state, x_d, t, self.params.L)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._viewer is None:
+            from .rendering import Viewer
+
+            self._viewer = Viewer()
+        self._viewer.show(frame, 1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

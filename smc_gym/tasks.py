@@ -1,0 +1,84 @@
+"""The three tasks as data: reference, horizon, initial-state box, reward.
+
+A task knows nothing of integrators: it says what the cart should follow, for
+how long, where episodes start, what is rewarded and when an episode has
+failed. Registering an env id is one line that points at a task here.
+
+Reward (per step, in ``[0, 1]``, smooth; dm_control-style bounded factors)::
+
+    r = upright * centred * gentle
+    upright = (1 + cos theta) / 2                      1 upright, 0.5 at |theta| = pi/2
+    centred = 1 / (1 + ((x - x_d) / position_scale)^2) 1 on the reference
+    gentle  = 1 - control_weight * a^2                 a = u / max_force in [-1, 1]
+
+and ``r = 0`` on a terminating step, so surviving always pays more than
+falling. The Cauchy-shaped ``centred`` keeps a gradient even metres away from
+the reference (the square wave jumps by 4 m), where a Gaussian would be flat.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .references import Constant, Ramp, ReferenceFn, Square
+
+# Failure names reported in info["failure"].
+FALLEN = "fallen"
+LOST = "lost"
+DIVERGED = "diverged"
+
+
+@dataclass(frozen=True)
+class Task:
+    """One control task.
+
+    Attributes:
+        name: short name, also the middle of the env id.
+        reference: cart reference ``t -> (x_d, x_dot_d, x_ddot_d)``.
+        horizon: episode length in s (truncation).
+        initial_low, initial_high: the default box ``[theta, theta_dot, x, x_dot]``
+            from which the initial state is drawn uniformly.
+        position_scale: m, the cart error at which ``centred`` is 1/2.
+        control_weight: weight of the action penalty, in ``[0, 1)``.
+        max_angle: rad, ``|theta|`` beyond it ends the episode ("fallen").
+        max_position_error: m, ``|x - x_d|`` beyond it ends the episode ("lost").
+    """
+
+    name: str
+    reference: ReferenceFn
+    horizon: float
+    initial_low: tuple[float, float, float, float] = (-0.5, -0.2, -1.0, -0.2)
+    initial_high: tuple[float, float, float, float] = (0.5, 0.2, 1.0, 0.2)
+    position_scale: float = 1.0
+    control_weight: float = 0.1
+    max_angle: float = math.pi / 2
+    max_position_error: float = 10.0
+    thesis_section: str = field(default="", compare=False)
+
+    def reward(self, theta: float, position_error: float, action: float) -> float:
+        """The per-step reward of a non-terminating step (formula in the module docstring)."""
+        e = position_error / self.position_scale
+        return 0.5 * (1.0 + math.cos(theta)) / (1.0 + e * e) * (1.0 - self.control_weight * action * action)
+
+    def failure(self, theta: float, position_error: float, finite: bool) -> str | None:
+        """The failure name of a state, or ``None`` if the episode may go on."""
+        if not finite:
+            return DIVERGED
+        if abs(theta) > self.max_angle:
+            return FALLEN
+        if abs(position_error) > self.max_position_error:
+            return LOST
+        return None
+
+
+STABILISE = Task("stabilise", Constant(0.0), 20.0, thesis_section="III.3.1")
+TRACK = Task("track", Ramp(1.0), 30.0, thesis_section="III.6.1")
+SQUARE = Task("square", Square(), 60.0, thesis_section="III.7.1")
+
+TASKS: dict[str, Task] = {task.name: task for task in (STABILISE, TRACK, SQUARE)}
+
+
+def env_id(task: str) -> str:
+    """The registered Gymnasium id of a task name, e.g. ``"SmcCartPole-track-v0"``."""
+    return f"SmcCartPole-{task}-v0"
