@@ -182,7 +182,7 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
     the sign convention, the reference ``x_d`` in green, the time); the camera
     follows the reference. ``"human"`` shows the same frames in a matplotlib
     window; on a machine without a display (a non-interactive matplotlib
-    backend) it shows nothing and says so at ``gymnasium.logger`` INFO level.
+    backend) it shows nothing and says so on the ``smc_gym`` logger (INFO).
 
     ## Version History
 
@@ -326,6 +326,10 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
               failure: str | None) -> dict[str, Any]:
         return {"time": t, "state": np.array(self._state, dtype=np.float64), "reference": (x_d, x_dot_d),
                 "disturbance": d, "force": force, "failure": failure}
+
+    def disturbance_at(self, t: float) -> float:
+        """This episode's disturbance realisation ``d(t)`` (m/s^2) at time ``t`` (s)."""
+        return self._d(t)
 
     @property
     def time(self) -> float:

@@ -111,7 +111,7 @@ class Viewer:
     """A matplotlib window for ``render_mode="human"``.
 
     matplotlib loads only here. Without a display (a non-interactive backend)
-    it shows nothing, and says so at ``gymnasium.logger`` INFO level: headless
+    it shows nothing, and says so on the ``smc_gym`` logger at INFO level: headless
     machines (CI, the env checkers) are a normal place for a ``"human"`` env,
     and ``"rgb_array"`` is the mode that works there.
     """
@@ -126,9 +126,9 @@ class Viewer:
         self._image: Any = None
         self._figure: Any = None
         if not self._interactive:
-            import gymnasium as gym
+            import logging
 
-            gym.logger.info(f"render_mode='human' needs a display; matplotlib's backend is "
+            logging.getLogger("smc_gym").info(f"render_mode='human' needs a display; matplotlib's backend is "
                             f"{matplotlib.get_backend()!r}, so no window is shown (use 'rgb_array')")
 
     def show(self, frame: np.ndarray, pause: float) -> None:

@@ -1,0 +1,93 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from smc_gym.disturbances import (
+    BoundedNoise,
+    FunctionDisturbance,
+    NoDisturbance,
+    Sine,
+    make_disturbance,
+)
+
+
+def test_sine_default_is_the_thesis_disturbance():
+    d = Sine().realise(np.random.default_rng(0))
+    for t in (0.0, 0.3, 1.0, 17.5):
+        assert d(t) == pytest.approx(0.4 * math.sin(t), abs=1e-15)
+    assert Sine().bound == 0.4
+
+
+def test_none_is_zero():
+    d = NoDisturbance().realise(np.random.default_rng(0))
+    assert d(0.0) == 0.0 and d(12.3) == 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), bound=st.floats(0.0, 10.0), bandwidth=st.floats(0.01, 100.0),
+       n=st.integers(1, 32), times=st.lists(st.floats(-1e4, 1e4), min_size=1, max_size=50))
+def test_bounded_noise_never_exceeds_its_bound(seed, bound, bandwidth, n, times):
+    d = BoundedNoise(bound=bound, bandwidth=bandwidth, n_components=n).realise(np.random.default_rng(seed))
+    for t in times:
+        assert abs(d(t)) <= bound
+
+
+def test_bounded_noise_uses_most_of_its_bound():
+    """Not a trivially small signal: over a long window it comes near the bound."""
+    d = BoundedNoise(bound=0.4).realise(np.random.default_rng(3))
+    values = np.array([d(t) for t in np.arange(0, 200, 0.01)])
+    assert np.max(np.abs(values)) > 0.2
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), t=st.floats(0, 100), h=st.floats(1e-6, 1e-2))
+def test_bounded_noise_is_smooth_lipschitz_by_its_bandwidth(seed, t, h):
+    """|d'(t)| <= sum a_k w_k <= bound * bandwidth, so d is continuous with that Lipschitz constant."""
+    spec = BoundedNoise(bound=0.4, bandwidth=5.0)
+    d = spec.realise(np.random.default_rng(seed))
+    assert abs(d(t + h) - d(t)) <= spec.bound * spec.bandwidth * h * (1 + 1e-9) + 1e-15
+
+
+def test_bounded_noise_is_seeded():
+    spec = BoundedNoise()
+    a = spec.realise(np.random.default_rng(7))
+    b = spec.realise(np.random.default_rng(7))
+    c = spec.realise(np.random.default_rng(8))
+    ts = np.linspace(0, 30, 301)
+    assert [a(t) for t in ts] == [b(t) for t in ts]
+    assert [a(t) for t in ts] != [c(t) for t in ts]
+
+
+def test_make_disturbance_names_and_objects():
+    assert isinstance(make_disturbance("none"), NoDisturbance)
+    assert make_disturbance("sine") == Sine()
+    assert make_disturbance("noise") == BoundedNoise()
+    spec = Sine(amplitude=1.0)
+    assert make_disturbance(spec) is spec
+    wrapped = make_disturbance(math.cos)
+    assert isinstance(wrapped, FunctionDisturbance)
+    assert wrapped.realise(np.random.default_rng(0))(0.0) == 1.0
+
+
+@pytest.mark.parametrize("bad", ["gaussian", 3, ["sine"]])
+def test_unknown_disturbance_is_refused_naming_the_argument(bad):
+    with pytest.raises(ValueError, match="disturbance"):
+        make_disturbance(bad)
+
+
+@pytest.mark.parametrize("kwargs, name", [({"bound": -1.0}, "bound"), ({"bandwidth": 0.0}, "bandwidth"),
+                                          ({"n_components": 0}, "n_components"),
+                                          ({"bound": float("nan")}, "bound")])
+def test_bad_noise_parameters_are_refused(kwargs, name):
+    with pytest.raises(ValueError, match=f"BoundedNoise.{name}"):
+        BoundedNoise(**kwargs)
+
+
+def test_bad_sine_parameters_are_refused():
+    with pytest.raises(ValueError, match="Sine.amplitude"):
+        Sine(amplitude=-0.1)
+    with pytest.raises(ValueError, match="Sine.frequency"):
+        Sine(frequency=float("inf"))
