@@ -1,0 +1,49 @@
+"""Controllers as policies with Stable-Baselines3's ``predict`` interface.
+
+``policy.predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``
+on the env's observation ``[theta, theta_dot, x - x_d, x_dot - x_dot_d]``; see :mod:`.base`.
+
+* :class:`DecoupledSMC`, :class:`AdaptiveDecoupledSMC`, :class:`PendulumSMC` (:mod:`.smc`,
+  thesis chapters III and II), with ``predict_with_diagnostics``;
+* :class:`LQR` (:mod:`.lqr`);
+* :func:`load_ppo`, a trained PPO agent (imports torch / SB3 only when called).
+
+``BASELINES`` maps the names used on the command line and in tables to a
+factory ``env -> policy`` with the default settings, in table order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import partial
+from typing import Any
+
+from .base import Policy, env_settings
+from .lqr import LQR, linearise
+from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
+
+BASELINES: dict[str, Callable[[Any], Policy]] = {
+    "smc": DecoupledSMC.from_env,
+    "smc-sign": partial(DecoupledSMC.from_env, switching="sign"),
+    "asmc": AdaptiveDecoupledSMC.from_env,
+    "asmc-thesis": partial(AdaptiveDecoupledSMC.from_env, adaptation="thesis"),
+    "pendulum-smc": PendulumSMC.from_env,
+    "lqr": LQR.from_env,
+}
+
+
+def load_ppo(path: Any, *args: Any, **kwargs: Any) -> Any:
+    """A trained PPO agent as a policy (see :func:`smc_gym.controllers.ppo.load_ppo`).
+
+    Imports :mod:`smc_gym.controllers.ppo` (and so torch and SB3) only when
+    called, so ``import smc_gym.controllers`` stays light.
+    """
+    from .ppo import load_ppo as _load_ppo
+
+    return _load_ppo(path, *args, **kwargs)
+
+
+__all__ = [
+    "BASELINES", "LQR", "AdaptiveDecoupledSMC", "DecoupledSMC", "PendulumSMC", "Policy", "env_settings",
+    "linearise", "load_ppo",
+]
