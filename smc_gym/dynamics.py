@@ -104,20 +104,29 @@ def pendulum_terms(theta: Any, theta_dot: Any, m_p: Any, m_t: Any, L: Any, g: An
     return f1, c / LD
 
 
-def derivatives(state: State, u: Any, d: Any, m_p: Any, m_t: Any, L: Any, g: Any,
-                sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """Time derivative of ``state`` under force ``u`` and disturbance ``d``.
+def accelerations(theta: Any, theta_dot: Any, u: Any, d: Any, m_p: Any, m_t: Any, L: Any, g: Any,
+                  sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> tuple[Any, Any]:
+    """``(theta_ddot, x_ddot)`` under force ``u`` and disturbance ``d``: the
+    equations of motion (module docstring), the only place they are written.
 
     ``sign`` is :func:`centrifugal_sign` of the model. Works on floats or
     arrays alike (pass ``np.sin``/``np.cos`` for arrays).
     """
-    theta, theta_dot, _, x_dot = state
     s = sin(theta)
     c = cos(theta)
     D = (4.0 / 3.0) * m_t - m_p * c * c
     w2 = theta_dot * theta_dot
     theta_ddot = (m_t * g * s - m_p * L * s * c * w2 + c * u) / (L * D) + d
     x_ddot = (sign * (4.0 / 3.0) * m_p * L * w2 * s + m_p * g * s * c + (4.0 / 3.0) * u) / D + d
+    return theta_ddot, x_ddot
+
+
+def derivatives(state: State, u: Any, d: Any, m_p: Any, m_t: Any, L: Any, g: Any,
+                sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
+    """Time derivative of ``state`` under force ``u`` and disturbance ``d``
+    (see :func:`accelerations`)."""
+    theta, theta_dot, _, x_dot = state
+    theta_ddot, x_ddot = accelerations(theta, theta_dot, u, d, m_p, m_t, L, g, sign, sin, cos)
     return theta_dot, theta_ddot, x_dot, x_ddot
 
 
@@ -128,26 +137,31 @@ def rk4_step(state: State, u: Any, t: Any, dt: float, disturbance: Callable[[Any
 
     ``u`` is held constant over the step (zero-order hold); the disturbance is
     evaluated at the stage times ``t``, ``t + dt/2`` (once, shared by stages 2
-    and 3) and ``t + dt``.
+    and 3) and ``t + dt``. The stages are spelled out on the accelerations
+    alone (the position rates are the velocities), which saves the single env
+    a tuple per stage; the arithmetic is the textbook RK4 on :func:`derivatives`.
     """
     h2 = 0.5 * dt
     d0 = disturbance(t)
     dm = disturbance(t + h2)
     d1 = disturbance(t + dt)
     th, om, x, v = state
-    k1 = derivatives(state, u, d0, m_p, m_t, L, g, sign, sin, cos)
-    k2 = derivatives((th + h2 * k1[0], om + h2 * k1[1], x + h2 * k1[2], v + h2 * k1[3]),
-                     u, dm, m_p, m_t, L, g, sign, sin, cos)
-    k3 = derivatives((th + h2 * k2[0], om + h2 * k2[1], x + h2 * k2[2], v + h2 * k2[3]),
-                     u, dm, m_p, m_t, L, g, sign, sin, cos)
-    k4 = derivatives((th + dt * k3[0], om + dt * k3[1], x + dt * k3[2], v + dt * k3[3]),
-                     u, d1, m_p, m_t, L, g, sign, sin, cos)
+    a1, b1 = accelerations(th, om, u, d0, m_p, m_t, L, g, sign, sin, cos)
+    om2 = om + h2 * a1
+    v2 = v + h2 * b1
+    a2, b2 = accelerations(th + h2 * om, om2, u, dm, m_p, m_t, L, g, sign, sin, cos)
+    om3 = om + h2 * a2
+    v3 = v + h2 * b2
+    a3, b3 = accelerations(th + h2 * om2, om3, u, dm, m_p, m_t, L, g, sign, sin, cos)
+    om4 = om + dt * a3
+    v4 = v + dt * b3
+    a4, b4 = accelerations(th + dt * om3, om4, u, d1, m_p, m_t, L, g, sign, sin, cos)
     h6 = dt / 6.0
     return (
-        th + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-        om + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-        x + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-        v + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+        th + h6 * (om + 2.0 * om2 + 2.0 * om3 + om4),
+        om + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+        x + h6 * (v + 2.0 * v2 + 2.0 * v3 + v4),
+        v + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
     )
 
 
