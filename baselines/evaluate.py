@@ -1,0 +1,129 @@
+"""Baseline evaluation: every controller on the same seeded episodes of every
+task and scenario; the table, ``summary.csv``, ``summary.md`` and the figures.
+
+    python baselines/evaluate.py                       # everything, 20 seeds, into results/
+    python baselines/evaluate.py --tasks square --policies smc,asmc --episodes 5 --out /tmp/r
+
+Policies: the baselines of ``smc_gym.controllers.BASELINES`` and ``ppo`` (the
+checkpoint ``models/<task>/model.zip``; by default included on each task
+where it exists). Exit status 2 on a bad argument or a requested checkpoint
+that is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from smc_gym.controllers import BASELINES
+from smc_gym.evaluation import DEFAULT_SEED, summary_text
+from smc_gym.report import (
+    ALL_SCENARIOS,
+    ALL_TASKS,
+    PPO,
+    factories,
+    figure_jobs,
+    n_runs,
+    policy_names,
+    run_grid,
+    validate_names,
+    write_report,
+)
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _list(text: str) -> list[str]:
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="evaluate.py",
+        description="Compare the baseline controllers (and PPO checkpoints) on identical seeded rollouts.")
+    parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
+                        help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
+    parser.add_argument("--policies", type=_list, default=None,
+                        help=f"comma-separated policies out of {','.join((*BASELINES, PPO))} "
+                             "(default: every baseline, plus ppo on each task with a checkpoint)")
+    parser.add_argument("--scenarios", type=_list, default=list(ALL_SCENARIOS),
+                        help=f"comma-separated scenarios (default: all: {','.join(ALL_SCENARIOS)})")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes (seeds) per run (default: 20)")
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                        help=f"base reset seed; episodes use seed, seed+1, ... (default: {DEFAULT_SEED})")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
+    parser.add_argument("--models", type=Path, default=REPO / "models",
+                        help="folder of the PPO checkpoints <task>/model.zip (default: the repository's models/)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes (default: min(2, CPUs)); results do not depend on it")
+    parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    args = parser.parse_args(argv)
+    try:
+        args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
+        args.scenarios = validate_names("--scenarios", args.scenarios, ALL_SCENARIOS)
+        if args.policies is not None:
+            args.policies = validate_names("--policies", args.policies, (*BASELINES, PPO))
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    except ValueError as error:
+        parser.exit(2, f"evaluate.py: error: {error}\n")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    start = time.perf_counter()
+    args = parse_args(argv)
+    requested_ppo = args.policies is not None and PPO in args.policies
+    names = args.policies if args.policies is not None else policy_names(args.models, args.tasks)
+    try:
+        policies = {task: factories(names, task, args.models, require_ppo=requested_ppo) for task in args.tasks}
+    except FileNotFoundError as error:
+        print(f"evaluate.py: error: {error}", file=sys.stderr)
+        return 2
+
+    from tqdm import tqdm
+
+    total = n_runs(policies, args.scenarios)
+    with tqdm(total=total, desc="rollouts", unit="run", file=sys.stderr) as bar:
+        def step(what: str) -> None:
+            bar.set_postfix_str(what, refresh=False)
+            bar.update()
+
+        try:
+            result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs)
+        except FileNotFoundError as error:  # a checkpoint removed after the start
+            bar.close()
+            print(f"evaluate.py: error: {error}", file=sys.stderr)
+            return 2
+
+    given = sys.argv[1:] if argv is None else argv
+    command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
+    n_figures = 0 if args.no_figures else len(figure_jobs(result))
+    with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as bar:
+        paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
+                             progress=lambda _: bar.update())
+
+    for task in args.tasks:
+        rows = [row for row in result.rows if row["task"] == task]
+        print(f"\n== {task} (mean over {args.episodes} episodes) ==")
+        print(summary_text(rows), end="")
+    n_png = sum(p.suffix == ".png" for p in paths)
+    print(f"\nwrote {args.out / 'summary.csv'}, {args.out / 'summary.md'} and {n_png} figures under "
+          f"{args.out / 'figures'}")
+    episodes = int(np.sum([row["episodes"] for row in result.rows]))
+    print(f"{len(result.rows)} runs, {episodes} episodes; elapsed {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

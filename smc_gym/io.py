@@ -1,0 +1,58 @@
+"""Atomic file output: a result file is either complete or absent (or the old one).
+
+Each writer writes to a temporary file in the destination's folder, flushes
+and fsyncs it, then ``os.replace``-s it onto the final name (atomic on POSIX
+and Windows within one filesystem). If the writer raises, the temporary file
+is removed and the final name is untouched.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+
+def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None], binary: bool = False) -> Path:
+    """Write a file atomically.
+
+    Args:
+        path: the final file name; its folder is created if missing.
+        write: called with the open temporary file; writes the content.
+        binary: open the temporary file in binary mode (else text, UTF-8, ``\\n`` newlines).
+
+    Returns:
+        The final path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # The suffix keeps the extension so that format-sniffing writers still work.
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    try:
+        # mkstemp creates 0600; give the file the permissions a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        if binary:
+            f: IO[Any] = os.fdopen(fd, "wb")
+        else:
+            f = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
+        with f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
+    return atomic_write(path, lambda f: f.write(text))

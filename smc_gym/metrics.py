@@ -1,0 +1,259 @@
+"""Control metrics of recorded episodes, and their aggregates over seeds.
+
+Notation for one episode of ``L`` control steps at period ``dt``: the recorded
+states are the samples ``k = 0..L`` at times ``t_k = k dt`` (``k = 0`` the
+initial state, ``k = L`` the last one, the terminating state if the episode
+failed); ``e_k = x_k - x_d(t_k)`` is the cart error, ``theta_k`` the angle;
+the forces ``u_k`` (N, after saturation), ``k = 0..L-1``, are each held over
+``[t_k, t_{k+1})``; ``T = L dt`` is the episode's duration.
+
+The metrics of a terminated episode cover its life only (a pole that falls
+after 1 s has a small energy); read them together with ``success``.
+
+Each metric has a direction (:data:`METRICS`): for ``return``, ``success`` and
+``settled`` higher is better, for all others lower is better. The "worst 10 %"
+aggregate is the mean of the worst ``ceil(n/10)`` episodes in that direction.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .evaluation import Rollouts
+
+# Settling band of the issue: cart error within 0.05 m and |theta| within 0.02 rad.
+SETTLE_POSITION = 0.05
+SETTLE_ANGLE = 0.02
+# A segment counts as settled only if its final stretch inside the band lasts
+# this long (s): the horizon ends the record, not the motion, and an error that
+# oscillates about the band edge would otherwise "settle" at its last crossing.
+SETTLE_DWELL = 2.0
+
+
+@dataclass(frozen=True)
+class MetricInfo:
+    """How a metric reads: a label for tables, its unit and its bad direction."""
+
+    label: str
+    unit: str
+    higher_is_worse: bool
+    formula: str
+
+
+METRICS: dict[str, MetricInfo] = {
+    "success": MetricInfo("success", "", False, "1 if the horizon was reached without termination, else 0"),
+    "rmse_x": MetricInfo("RMSE x-x_d", "m", True, "sqrt(mean_k e_k^2), k = 0..L"),
+    "rmse_theta": MetricInfo("RMSE theta", "rad", True, "sqrt(mean_k theta_k^2), k = 0..L"),
+    "iae_x": MetricInfo("IAE x-x_d", "m s", True, "trapezoidal integral of |e| over [0, T]"),
+    "max_abs_theta": MetricInfo("max |theta|", "rad", True, "max_k |theta_k|, k = 0..L"),
+    "settling_time": MetricInfo("settling", "s", True,
+                                "max over reference segments of the time from the segment's start until "
+                                "|e| <= 0.05 m and |theta| <= 0.02 rad for the rest of the segment, at least "
+                                "the last 2 s of it (inf: never)"),
+    "settled": MetricInfo("settled", "", False, "1 if every reference segment settled, else 0"),
+    "control_energy": MetricInfo("energy", "N^2 s", True, "sum_k u_k^2 dt = integral of u^2 dt (zero-order hold)"),
+    "chattering": MetricInfo("chattering", "N/s", True, "sum_k |u_{k+1} - u_k| / T (total variation per second)"),
+    "return": MetricInfo("return", "", False, "sum of the rewards"),
+    "final_K_hat": MetricInfo("final K_hat", "", True, "adaptive gain after the last step (NaN if not adaptive)"),
+}
+
+# Aggregates derived from a metric over a subset of the episodes.
+DERIVED: dict[str, MetricInfo] = {
+    "settling_time_settled": MetricInfo("settling*", "s", True,
+                                        "settling_time over the episodes that settled (finite values only)"),
+}
+
+
+def rmse(signal: np.ndarray) -> float:
+    """Root mean square ``sqrt(1/N sum_k s_k^2)`` of the samples ``s`` (any unit).
+
+    Args:
+        signal: 1-D array of ``N >= 1`` samples.
+    """
+    s = np.asarray(signal, dtype=np.float64)
+    return float(np.sqrt(np.mean(s * s)))
+
+
+def iae(signal: np.ndarray, dt: float) -> float:
+    """Integral of the absolute value, trapezoidal rule on a uniform grid:
+    ``dt * sum_k (|s_k| + |s_{k+1}|) / 2`` (unit of ``s`` times s).
+
+    Args:
+        signal: 1-D array of samples at ``t_k = k dt``.
+        dt: sample period in s.
+    """
+    a = np.abs(np.asarray(signal, dtype=np.float64))
+    if a.size < 2:
+        return 0.0
+    return float(dt * (a.sum() - 0.5 * (a[0] + a[-1])))
+
+
+def control_energy(force: np.ndarray, dt: float) -> float:
+    """``integral u^2 dt = dt sum_k u_k^2`` (N^2 s), exact for a force held
+    constant over each control period.
+
+    Args:
+        force: 1-D array of the forces ``u_k`` in N, ``k = 0..L-1``.
+        dt: control period in s.
+    """
+    u = np.asarray(force, dtype=np.float64)
+    return float(dt * np.sum(u * u))
+
+
+def chattering(force: np.ndarray, dt: float) -> float:
+    """Total variation of the force per second, ``sum_k |u_{k+1} - u_k| / T``
+    with ``T = L dt`` (N/s). ``0`` for a constant force; ``2 A w / pi`` for
+    ``u = A sin(w t)`` over whole periods.
+
+    Args:
+        force: 1-D array of the forces ``u_k`` in N, ``k = 0..L-1`` (``L >= 1``).
+        dt: control period in s.
+    """
+    u = np.asarray(force, dtype=np.float64)
+    if u.size == 0:
+        return math.nan
+    return float(np.sum(np.abs(np.diff(u))) / (u.size * dt))
+
+
+def segment_starts(x_d: np.ndarray, x_dot_d: np.ndarray, dt: float, tol: float = 1e-6) -> np.ndarray:
+    """Sample indices where a reference segment starts: ``0`` and every ``k``
+    where ``x_d`` jumps, i.e. ``|x_d[k] - x_d[k-1] - dt (x_dot_d[k-1] + x_dot_d[k]) / 2| > tol``
+    (a ramp's regular increase is not a jump).
+
+    Args:
+        x_d, x_dot_d: the reference position (m) and velocity (m/s) at the samples.
+        dt: sample period in s.
+        tol: m, the smallest jump recognised.
+    """
+    x_d = np.asarray(x_d, dtype=np.float64)
+    x_dot_d = np.asarray(x_dot_d, dtype=np.float64)
+    step = np.diff(x_d) - 0.5 * dt * (x_dot_d[1:] + x_dot_d[:-1])
+    jumps = np.flatnonzero(np.abs(step) > tol) + 1
+    return np.concatenate(([0], jumps)).astype(np.int64)
+
+
+def settling_times(time: np.ndarray, error: np.ndarray, theta: np.ndarray, starts: np.ndarray,
+                   n_samples: int | None = None, position_tol: float = SETTLE_POSITION,
+                   angle_tol: float = SETTLE_ANGLE, min_dwell: float = SETTLE_DWELL) -> np.ndarray:
+    """Settling time of each reference segment (s).
+
+    Segment ``j`` holds the samples ``starts[j] <= k < starts[j+1]`` (the last one
+    up to the last recorded sample). Its settling time is ``t_m - t_{starts[j]}``
+    for the smallest ``m`` in the segment such that every sample ``k >= m`` of
+    the segment has ``|e_k| <= position_tol`` and ``|theta_k| <= angle_tol``
+    (0 if the whole segment is inside the band); ``inf`` if it never settles:
+    the segment's final stretch inside the band, from ``t_m`` to its last
+    sample, is shorter than ``min_dwell`` (in particular if the last sample is
+    outside, e.g. the episode ended in a fall); ``NaN`` if the episode ended
+    before the segment started. A NaN sample counts as outside the band.
+
+    Args:
+        time: sample times in s, shape ``(N,)``.
+        error: cart error ``x - x_d`` in m, shape ``(N,)``.
+        theta: pole angle in rad, shape ``(N,)``.
+        starts: segment start indices (:func:`segment_starts`), increasing, ``starts[0] == 0``.
+        n_samples: how many leading samples are valid (the rest is ignored); all if ``None``.
+        position_tol: m. angle_tol: rad.
+        min_dwell: s, the shortest final stretch inside the band that counts as settled.
+    """
+    n = len(time) if n_samples is None else int(n_samples)
+    inside = (np.abs(np.asarray(error[:n], dtype=np.float64)) <= position_tol) \
+        & (np.abs(np.asarray(theta[:n], dtype=np.float64)) <= angle_tol)
+    out = np.full(len(starts), math.nan)
+    bounds = [*(int(s) for s in starts), None]
+    for j in range(len(starts)):
+        lo = bounds[j]
+        hi = n if bounds[j + 1] is None else min(n, bounds[j + 1])
+        if lo >= n:
+            continue
+        outside = np.flatnonzero(~inside[lo:hi])
+        if outside.size == 0:
+            out[j] = 0.0
+        elif outside[-1] == hi - lo - 1 or time[hi - 1] - time[lo + outside[-1] + 1] < min_dwell - 1e-9:
+            out[j] = math.inf
+        else:
+            out[j] = float(time[lo + outside[-1] + 1] - time[lo])
+    return out
+
+
+def episode_metrics(rollouts: Rollouts) -> dict[str, np.ndarray]:
+    """Every metric of :data:`METRICS` for each episode of ``rollouts``.
+
+    Returns:
+        name -> float64 array of shape ``(n_episodes,)``.
+    """
+    r = rollouts
+    n = r.n_episodes
+    out = {name: np.full(n, math.nan) for name in METRICS}
+    dt = r.dt
+    for i in range(n):
+        L = int(r.length[i])
+        theta = r.state[i, : L + 1, 0]
+        error = r.state[i, : L + 1, 2] - r.reference[i, : L + 1, 0]
+        force = r.force[i, :L]
+        out["success"][i] = 0.0 if r.terminated[i] else 1.0
+        out["rmse_x"][i] = rmse(error)
+        out["rmse_theta"][i] = rmse(theta)
+        out["iae_x"][i] = iae(error, dt)
+        out["max_abs_theta"][i] = float(np.max(np.abs(theta)))
+        starts = segment_starts(r.reference[i, : L + 1, 0], r.reference[i, : L + 1, 1], dt)
+        settle = settling_times(r.time[: L + 1], error, theta, starts)
+        out["settling_time"][i] = float(np.nanmax(settle))
+        out["settled"][i] = float(np.all(np.isfinite(settle)))
+        out["control_energy"][i] = control_energy(force, dt)
+        out["chattering"][i] = chattering(force, dt)
+        out["return"][i] = float(np.sum(r.reward[i, :L]))
+        if r.policy_state is not None and L > 0:
+            out["final_K_hat"][i] = float(r.policy_state[i, L - 1])
+    return out
+
+
+def worst_decile_mean(values: np.ndarray, higher_is_worse: bool) -> float:
+    """Mean of the worst ``max(1, ceil(n/10))`` of the ``n`` non-NaN values
+    (the largest if ``higher_is_worse``, else the smallest); NaN if none."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[~np.isnan(v)]
+    if v.size == 0:
+        return math.nan
+    k = max(1, math.ceil(0.1 * v.size))
+    v = np.sort(v)
+    worst = v[-k:] if higher_is_worse else v[:k]
+    with np.errstate(invalid="ignore"):
+        return float(np.mean(worst))
+
+
+def aggregate(values: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """Aggregates over episodes of per-episode metrics.
+
+    For each metric ``m``: ``m_mean`` (mean), ``m_std`` (population standard
+    deviation) and ``m_worst10`` (:func:`worst_decile_mean` in the metric's bad
+    direction), all ignoring NaN (a metric that does not apply); an infinite
+    value (a segment that never settles) makes the mean infinite. For
+    ``settling_time`` also ``settling_time_settled_{mean,std,worst10}``: the same
+    over the episodes that settled (NaN if none did), see :data:`DERIVED`.
+
+    Args:
+        values: name -> per-episode values, as from :func:`episode_metrics`.
+    """
+    out: dict[str, float] = {}
+    items = list(values.items())
+    if "settling_time" in values:
+        v = np.asarray(values["settling_time"], dtype=np.float64)
+        items.append(("settling_time_settled", np.where(np.isfinite(v), v, np.nan)))
+    for name, v in items:
+        v = np.asarray(v, dtype=np.float64)
+        finite_or_inf = v[~np.isnan(v)]
+        with np.errstate(invalid="ignore"):
+            mean = float(np.mean(finite_or_inf)) if finite_or_inf.size else math.nan
+            std = float(np.std(finite_or_inf)) if finite_or_inf.size else math.nan
+        info = METRICS.get(name) or DERIVED.get(name)
+        out[f"{name}_mean"] = mean
+        out[f"{name}_std"] = std
+        out[f"{name}_worst10"] = worst_decile_mean(v, True if info is None else info.higher_is_worse)
+    return out

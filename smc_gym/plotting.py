@@ -1,0 +1,394 @@
+"""Thesis-style figures from recorded rollouts (:class:`smc_gym.evaluation.Rollouts`).
+
+Headless-safe: figures are :class:`matplotlib.figure.Figure` objects made
+without pyplot (no global state, no GUI backend; PNGs are rendered by Agg),
+and matplotlib is imported only by this module, which ``import smc_gym`` does
+not load.
+
+One rollout (episode ``i`` of a record), figures of chapter III of the thesis
+(stabilisation: III.2-III.8; trajectory tracking: III.9-III.20):
+
+==========================  ===================  ================
+function                    stabilisation        tracking (ramp)
+==========================  ===================  ================
+:func:`plot_states`         III.2, III.3         III.9-III.12
+:func:`plot_errors`         --                   III.13-III.15
+:func:`plot_surfaces`       III.4                III.16
+:func:`plot_control`        III.5                III.18
+:func:`plot_phase`          III.6                III.19
+:func:`plot_theta_z`        III.7                III.17
+:func:`plot_gain`           III.8                III.20
+==========================  ===================  ================
+
+:func:`plot_fixed_vs_adaptive` is III.21-III.23 (square wave, fixed against
+adaptive gain). Comparisons: :func:`plot_metric_bars` (a metric per policy,
+mean and standard deviation over seeds) and :func:`plot_overlay` (every
+policy's trajectory on one seed).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .io import atomic_write
+from .metrics import DERIVED, METRICS
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .evaluation import Rollouts
+
+# Thesis figure numbers of the single-rollout figures, per task.
+THESIS_FIGURES: dict[str, dict[str, str]] = {
+    "stabilise": {"states": "III.2, III.3", "surfaces": "III.4", "control": "III.5", "phase": "III.6",
+                  "theta_z": "III.7", "gain": "III.8"},
+    "track": {"states": "III.9-III.12", "errors": "III.13-III.15", "surfaces": "III.16", "theta_z": "III.17",
+              "control": "III.18", "phase": "III.19", "gain": "III.20"},
+}
+
+_REF_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.0}
+
+
+def _figure(rows: int, cols: int = 1, height: float = 2.2, width: float = 8.0) -> tuple[Figure, np.ndarray]:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, 0.6 + height * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    return fig, axes
+
+
+def _title(figure: str | None, text: str) -> str:
+    return f"Thesis Fig. {figure}: {text}" if figure else text
+
+
+def _caption(r: Rollouts, i: int) -> str:
+    failure = f", {r.failure[i]} at t = {r.length[i] * r.dt:.2f} s" if r.terminated[i] else ""
+    x0 = ", ".join(f"{v:.3g}" for v in r.state[i, 0])
+    return f"{r.policy}, task {r.task}, scenario {r.scenario}, seed {int(r.seeds[i])}, x(0) = [{x0}]{failure}"
+
+
+def _figure_number(r: Rollouts, key: str, figure: str | None) -> str | None:
+    if figure is not None:
+        return figure or None
+    return THESIS_FIGURES.get(r.task, {}).get(key)
+
+
+def _steps(r: Rollouts) -> np.ndarray:
+    return r.time[:-1]
+
+
+def _diag(r: Rollouts, key: str, i: int) -> np.ndarray:
+    if key not in r.diagnostics:
+        raise ValueError(f"rollouts of {r.policy!r} have no diagnostic {key!r} (available: {sorted(r.diagnostics)}); "
+                         f"this figure needs a sliding-mode controller")
+    return r.diagnostics[key][i]
+
+
+def _check_index(r: Rollouts, i: int) -> None:
+    if not 0 <= i < r.n_episodes:
+        raise ValueError(f"episode index i must be in [0, {r.n_episodes}), got {i}")
+
+
+def plot_states(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """theta, theta_dot, x, x_dot against their references (theta_d = theta_dot_d = 0, x_d, x_dot_d).
+
+    Args:
+        r: recorded rollouts. i: episode index.
+        figure: thesis figure number for the title (default: by task, :data:`THESIS_FIGURES`; ``""``: none).
+    """
+    _check_index(r, i)
+    fig, ax = _figure(4, height=1.7)
+    t = r.time
+    names = [(r"$\theta$ [rad]", 0, None), (r"$\dot\theta$ [rad/s]", 1, None), ("x [m]", 2, 0),
+             (r"$\dot x$ [m/s]", 3, 1)]
+    for a, (label, j, ref) in zip(ax, names):
+        a.plot(t, r.state[i, :, j], label="actual")
+        a.plot(t, np.zeros_like(t) if ref is None else r.reference[i, :, ref], label="desired", **_REF_STYLE)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    ax[0].legend(loc="upper right")
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(_title(_figure_number(r, "states", figure), "states and their references") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_errors(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """Tracking errors e1 = theta, e2 = theta_dot, e3 = x - x_d, e4 = x_dot - x_dot_d (the observation)."""
+    _check_index(r, i)
+    fig, ax = _figure(4, height=1.7)
+    labels = [r"$e_1=\theta$ [rad]", r"$e_2=\dot\theta$ [rad/s]", r"$e_3=x-x_d$ [m]", r"$e_4=\dot x-\dot x_d$ [m/s]"]
+    for j, (a, label) in enumerate(zip(ax, labels)):
+        a.plot(r.time, r.observation[i, :, j])
+        a.axhline(0.0, **_REF_STYLE)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(_title(_figure_number(r, "errors", figure), "tracking errors") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_control(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """The applied force u(t) (N, after saturation); for a sliding-mode
+    controller also its equivalent-control part u_eq (clipped to the plot)."""
+    _check_index(r, i)
+    fig, ax = _figure(1, height=3.2)
+    a = ax[0]
+    t = _steps(r)
+    a.plot(t, r.force[i], label="u (applied)", linewidth=1.0)
+    if "u_eq" in r.diagnostics:
+        a.plot(t, np.clip(r.diagnostics["u_eq"][i], -60, 60), label=r"$u_{eq}$", linewidth=0.8, alpha=0.7)
+        a.legend(loc="upper right")
+    a.set_xlabel("t [s]")
+    a.set_ylabel("u [N]")
+    a.grid(alpha=0.3)
+    fig.suptitle(_title(_figure_number(r, "control", figure), "control") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_surfaces(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """The sliding surfaces S1 = c1 (e1 - z) + e2 and S2 = c2 e3 + e4 (decoupled SMC diagnostics)."""
+    _check_index(r, i)
+    fig, ax = _figure(2, height=1.9)
+    t = _steps(r)
+    for a, key in zip(ax, ("S1", "S2")):
+        a.plot(t, _diag(r, key, i))
+        a.axhline(0.0, **_REF_STYLE)
+        a.set_ylabel(f"$S_{key[1]}$")
+        a.grid(alpha=0.3)
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(_title(_figure_number(r, "surfaces", figure), "sliding surfaces S1 and S2") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_theta_z(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """The pole angle theta and the intermediate variable z = z_U sat(S2 / phi_z) it is steered to."""
+    _check_index(r, i)
+    fig, ax = _figure(1, height=3.2)
+    a = ax[0]
+    a.plot(r.time, r.state[i, :, 0], label=r"$\theta$")
+    a.plot(_steps(r), _diag(r, "z", i), label="z", linestyle="--")
+    a.set_xlabel("t [s]")
+    a.set_ylabel("rad")
+    a.legend(loc="upper right")
+    a.grid(alpha=0.3)
+    fig.suptitle(_title(_figure_number(r, "theta_z", figure), "pole angle and z") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_gain(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """The switching gain used at each step (K_hat for an adaptive controller, K for a fixed one)."""
+    _check_index(r, i)
+    fig, ax = _figure(1, height=3.0)
+    a = ax[0]
+    a.plot(_steps(r), _diag(r, "K", i))
+    a.set_xlabel("t [s]")
+    a.set_ylabel(r"$\hat K$ [N]")
+    a.grid(alpha=0.3)
+    fig.suptitle(_title(_figure_number(r, "gain", figure), "adaptive gain") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_phase(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5, figure: str | None = None) -> Figure:
+    """Phase planes with the sliding lines: theta against theta_dot with
+    S1 = 0, i.e. theta_dot = -c1 (theta - z), drawn for z = 0; and
+    e3 = x - x_d against e4 = x_dot - x_dot_d with S2 = 0, i.e. e4 = -c2 e3.
+
+    Args:
+        c1: slope of S1 in 1/s. c2: slope of S2 in 1/s (the controller's; thesis 5 and 0.5).
+    """
+    _check_index(r, i)
+    fig, ax = _figure(1, 2, height=3.6, width=9.0)
+    for a, (jx, jy), c, names in ((ax[0], (0, 1), c1, (r"$\theta$ [rad]", r"$\dot\theta$ [rad/s]", "1")),
+                                  (ax[1], (2, 3), c2, (r"$e_3=x-x_d$ [m]", r"$e_4=\dot x-\dot x_d$ [m/s]", "2"))):
+        px, py = r.observation[i, :, jx], r.observation[i, :, jy]
+        a.plot(px, py, linewidth=0.9, label="trajectory")
+        a.plot(px[0], py[0], "o", color="C2", label="start")
+        lo, hi = np.nanmin(px), np.nanmax(px)
+        pad = 0.1 * (hi - lo) + 1e-3
+        line_x = np.array([lo - pad, hi + pad])
+        a.plot(line_x, -c * line_x, **_REF_STYLE, label=f"$S_{names[2]}=0$" + (" (z = 0)" if jx == 0 else ""))
+        ylo, yhi = np.nanmin(py), np.nanmax(py)
+        ypad = 0.1 * (yhi - ylo) + 1e-3
+        a.set_ylim(ylo - ypad, yhi + ypad)
+        a.set_xlabel(names[0])
+        a.set_ylabel(names[1])
+        a.grid(alpha=0.3)
+        a.legend(loc="best", fontsize="small")
+    fig.suptitle(_title(_figure_number(r, "phase", figure), "phase planes and sliding lines of S1 and S2") + "\n"
+                 + _caption(r, i))
+    return fig
+
+
+def plot_fixed_vs_adaptive(fixed: Rollouts, adaptive: Rollouts, i: int = 0) -> Figure:
+    """Fixed against adaptive gain on the same episode (thesis III.21-III.23):
+    the cart position of both with x_d (III.21), both controls (III.22), both gains (III.23)."""
+    _check_index(fixed, i)
+    _check_index(adaptive, i)
+    if int(fixed.seeds[i]) != int(adaptive.seeds[i]) or fixed.task != adaptive.task:
+        raise ValueError("fixed and adaptive must be rollouts of the same task and seeds")
+    fig, ax = _figure(3, height=2.3)
+    t, ts = fixed.time, _steps(fixed)
+    ax[0].plot(t, fixed.reference[i, :, 0], label="$x_d$", **_REF_STYLE)
+    ax[0].plot(t, fixed.state[i, :, 2], label=f"x, {fixed.policy} (fixed gain)")
+    ax[0].plot(t, adaptive.state[i, :, 2], label=f"x, {adaptive.policy} (adaptive gain)")
+    ax[0].set_ylabel("x [m]")
+    ax[0].set_title("Thesis Fig. III.21: cart position", fontsize="medium")
+    ax[1].plot(ts, fixed.force[i], label=fixed.policy, linewidth=0.9)
+    ax[1].plot(ts, adaptive.force[i], label=adaptive.policy, linewidth=0.9)
+    ax[1].set_ylabel("u [N]")
+    ax[1].set_title("Thesis Fig. III.22: control signals", fontsize="medium")
+    ax[2].plot(ts, _diag(fixed, "K", i), label=f"{fixed.policy}: K")
+    ax[2].plot(ts, _diag(adaptive, "K", i), label=rf"{adaptive.policy}: $\hat K$")
+    ax[2].set_ylabel("gain [N]")
+    ax[2].set_title("Thesis Fig. III.23: adaptive and fixed gain", fontsize="medium")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize="small")
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Thesis Fig. III.21-III.23: fixed against adaptive gain\ntask {fixed.task}, scenario "
+                 f"{fixed.scenario}, seed {int(fixed.seeds[i])}")
+    return fig
+
+
+def plot_overlay(runs: Mapping[str, Rollouts], i: int = 0, title: str | None = None) -> Figure:
+    """Every policy's trajectory on episode ``i`` (the same seed): theta, x with
+    x_d (or the error x - x_d if the reference moves, as the ramp does), and the force.
+
+    Args:
+        runs: label -> rollouts of the same task, scenario and seeds.
+    """
+    records = list(runs.items())
+    if not records:
+        raise ValueError("runs must hold at least one policy's rollouts")
+    first = records[0][1]
+    for _, r in records:
+        _check_index(r, i)
+        if int(r.seeds[i]) != int(first.seeds[i]) or r.task != first.task or r.scenario != first.scenario:
+            raise ValueError("runs must be rollouts of the same task, scenario and seeds")
+    fig, ax = _figure(3, height=2.3)
+    # A moving reference (the ramp) is better read as the error x - x_d.
+    moving = bool(np.nanmax(np.abs(first.reference[i, :, 1])) > 0)
+    if not moving:
+        ax[1].plot(first.time, first.reference[i, :, 0], label="$x_d$", **_REF_STYLE)
+    else:
+        ax[1].axhline(0.0, **_REF_STYLE)
+    # A chattering force would hide the others: the forces are drawn from the
+    # most to the least varying, each policy keeping its colour.
+    variation = [np.nansum(np.abs(np.diff(r.force[i]))) for _, r in records]
+    for k, (label, r) in enumerate(records):
+        end = " (" + r.failure[i] + ")" if r.terminated[i] else ""
+        ax[0].plot(r.time, r.state[i, :, 0], label=label + end, linewidth=1.0, color=f"C{k % 10}")
+        ax[1].plot(r.time, r.error[i] if moving else r.state[i, :, 2], linewidth=1.0, color=f"C{k % 10}")
+    for rank, k in enumerate(np.argsort(variation)[::-1]):
+        label, r = records[k]
+        ax[2].plot(_steps(r), r.force[i], linewidth=0.8, color=f"C{k % 10}", zorder=2 + rank,
+                   alpha=0.5 if rank == 0 and len(records) > 1 else 0.9)
+    ax[0].set_ylabel(r"$\theta$ [rad]")
+    ax[1].set_ylabel("$x - x_d$ [m]" if moving else "x [m]")
+    ax[2].set_ylabel("u [N]")
+    fig.legend(*ax[0].get_legend_handles_labels(), loc="outside lower center", ncol=min(len(records), 7),
+               fontsize="small")
+    for a in ax:
+        a.grid(alpha=0.3)
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(title or f"All policies on one episode: task {first.task}, scenario {first.scenario}, "
+                          f"seed {int(first.seeds[i])}")
+    return fig
+
+
+def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], task: str | None = None,
+                     log: Sequence[str] = ("control_energy", "chattering"), title: str | None = None) -> Figure:
+    """A bar per policy (grouped by scenario) of each metric's mean over the
+    seeds, with the standard deviation as error bar (none for the fractions
+    ``success`` and ``settled``; on a log axis the bar stays above 10 % of the
+    mean); one panel per metric. An infinite mean (some episode never settles)
+    is a hatched bar to the panel's top marked "inf".
+
+    Args:
+        rows: summary rows (:func:`smc_gym.evaluation.summary_row`).
+        metrics: metric names of :data:`smc_gym.metrics.METRICS` or :data:`~smc_gym.metrics.DERIVED`.
+        task: keep only this task's rows (default: all rows, which should then be one task).
+        log: metrics drawn on a log axis (they span decades across policies).
+        title: figure title.
+    """
+    known = {**METRICS, **DERIVED}
+    for m in metrics:
+        if m not in known:
+            raise ValueError(f"metrics must be names of {tuple(known)}, got {m!r}")
+    rows = [r for r in rows if task is None or r["task"] == task]
+    if not rows:
+        raise ValueError(f"no rows for task {task!r}")
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    table = {(r["policy"], r["scenario"]): r for r in rows}
+    cols = min(4, len(metrics))
+    n_rows = math.ceil(len(metrics) / cols)
+    fig, ax = _figure(n_rows, cols, height=2.6, width=3.3 * cols)
+    width = 0.8 / len(policies)
+    x = np.arange(len(scenarios))
+    for a, m in zip(ax, metrics):
+        info = known[m]
+        top = 0.0
+        fraction = m in ("success", "settled")
+        infinite = []
+        for k, p in enumerate(policies):
+            mean = np.array([table.get((p, s), {}).get(f"{m}_mean", math.nan) for s in scenarios], dtype=float)
+            std = np.array([table.get((p, s), {}).get(f"{m}_std", math.nan) for s in scenarios], dtype=float)
+            finite = np.isfinite(mean)
+            shown = np.where(finite, mean, np.nan)
+            err = np.where(np.isfinite(std) & finite & (not fraction), std, 0.0)
+            lower = np.minimum(err, 0.9 * np.abs(np.nan_to_num(shown))) if m in log else err
+            pos = x - 0.4 + width * (k + 0.5)
+            a.bar(pos, shown, width, yerr=None if fraction else np.vstack([lower, err]), capsize=2, label=p,
+                  color=f"C{k % 10}", error_kw={"elinewidth": 0.8})
+            if finite.any():
+                top = max(top, float(np.nanmax(shown + err)))
+            infinite += [(xi, k) for xi in pos[np.isposinf(mean)]]
+        if m in log and top > 0:
+            a.set_yscale("log")
+        if infinite:
+            height = top * 1.05 if top > 0 else 1.0
+            for xi, k in infinite:
+                a.bar(xi, height, width, color=f"C{k % 10}", alpha=0.35, hatch="//", edgecolor=f"C{k % 10}")
+                a.annotate("inf", (xi, height), ha="center", va="bottom", fontsize="x-small")
+        a.set_xticks(x, scenarios, fontsize="small")
+        a.set_title(f"{info.label}" + (f" [{info.unit}]" if info.unit else ""), fontsize="medium")
+        a.grid(alpha=0.3, axis="y")
+    for a in ax[len(metrics):]:
+        a.set_visible(False)
+    handles, labels = ax[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(policies), 7), fontsize="small")
+    episodes = rows[0].get("episodes", "?")
+    fig.suptitle(title or f"Metrics per policy, task {rows[0]['task'] if task is None else task}: "
+                          f"mean and std over {episodes} seeds")
+    return fig
+
+
+def thesis_figures(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5) -> dict[str, Figure]:
+    """The single-rollout thesis figures for ``r``'s task (:data:`THESIS_FIGURES`):
+    key -> figure. Needs the decoupled SMC's diagnostics (S1, S2, z, K)."""
+    numbers = THESIS_FIGURES.get(r.task)
+    if numbers is None:
+        raise ValueError(f"the thesis has single-rollout figures for tasks {tuple(THESIS_FIGURES)}, not {r.task!r}")
+    makers = {"states": plot_states, "errors": plot_errors, "surfaces": plot_surfaces, "control": plot_control,
+              "theta_z": plot_theta_z, "gain": plot_gain}
+    out = {key: makers[key](r, i) for key in numbers if key in makers}
+    out["phase"] = plot_phase(r, i, c1=c1, c2=c2)
+    return out
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 100) -> Path:
+    """Save ``fig`` as PNG atomically (temp file, then rename)."""
+    return atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=dpi), binary=True)
+
+
+__all__ = [
+    "THESIS_FIGURES", "plot_control", "plot_errors", "plot_fixed_vs_adaptive", "plot_gain", "plot_metric_bars",
+    "plot_overlay", "plot_phase", "plot_states", "plot_surfaces", "plot_theta_z", "save_figure", "thesis_figures",
+]

@@ -1,0 +1,243 @@
+"""The same-rollout harness: identical episodes for every policy in every
+scenario (checked against the seed's streams drawn independently), the
+lockstep backend against the plain loop, the recorded diagnostics against the
+control law written out here, save/load, and the summary tables."""
+
+import math
+
+import numpy as np
+import pytest
+
+from smc_gym.controllers import BASELINES
+from smc_gym.disturbances import make_disturbance
+from smc_gym.dynamics import CartPoleParams
+from smc_gym.env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS, episode_streams
+from smc_gym.evaluation import (
+    DEFAULT_SEED,
+    Rollouts,
+    compare,
+    episode_seeds,
+    lockstep_backend,
+    make_env,
+    read_summary_csv,
+    run_rollouts,
+    sequential_backend,
+    summarise,
+    summary_columns,
+    summary_markdown,
+    summary_text,
+    write_summary_csv,
+)
+from smc_gym.scenarios import SCENARIOS
+from smc_gym.tasks import TASKS
+
+SHORT = {"horizon": 2.0}
+
+
+class Linear:
+    """u = -k . obs, saturated; a test policy with the SB3 predict contract."""
+
+    def __init__(self, gains, name="LIN"):
+        self.k = np.asarray(gains, dtype=np.float64)
+        self.name = name
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        o = np.asarray(observation, dtype=np.float64)
+        u = -(self.k[0] * o[..., 0] + self.k[1] * o[..., 1] + self.k[2] * o[..., 2] + self.k[3] * o[..., 3])
+        return np.clip(u / 50.0, -1.0, 1.0).astype(np.float32)[..., None], state
+
+
+class Integrating(Linear):
+    """Linear plus a per-env memory (a running sum of |theta|), to check the state plumbing."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        o = np.asarray(observation, dtype=np.float64)
+        n = 1 if o.ndim == 1 else o.shape[0]
+        if state is None:
+            state = np.zeros(n)
+        state = np.where(np.asarray(episode_start, dtype=bool).reshape(n), 0.0, state)
+        action, _ = super().predict(observation)
+        return action, state + np.abs(o.reshape(n, 4)[:, 0])
+
+
+STABILISING = Linear([106.9, 28.2, -10.0, -17.2])  # an LQR gain of the nominal linearisation
+ZERO = Linear([0.0, 0.0, 0.0, 0.0], name="ZERO")  # the pole falls
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_every_policy_gets_the_same_episodes(scenario):
+    task = "track"
+    seeds = episode_seeds(3, DEFAULT_SEED)
+    policies = {**BASELINES, "lin": STABILISING, "lin2": Linear([80.0, 20.0, -5.0, -10.0]), "zero": ZERO}
+    runs = compare(policies, task, scenario, n_episodes=3, env_kwargs=SHORT)
+    kwargs = SCENARIOS[scenario]
+    spec = make_disturbance(kwargs["disturbance"])
+    r_noise = kwargs.get("param_noise", 0.0)
+    box = TASKS[task]
+    for i, seed in enumerate(seeds):
+        streams = episode_streams(seed)
+        initial = streams[STREAM_INITIAL_STATE].uniform(box.initial_low, box.initial_high)
+        factors = streams[STREAM_PARAMS].uniform(1 - r_noise, 1 + r_noise, 3)
+        nominal = CartPoleParams()
+        expected_params = nominal.scaled(*factors) if r_noise > 0 else nominal
+        d = spec.realise(streams[STREAM_DISTURBANCE])
+        for label, r in runs.items():
+            assert r.seeds.tolist() == seeds
+            np.testing.assert_array_equal(r.state[i, 0], initial, err_msg=label)
+            np.testing.assert_allclose(r.params[i], (expected_params.m_p, expected_params.m_c, expected_params.L),
+                                       rtol=1e-15, err_msg=label)
+            L = r.length[i]
+            expected_d = [d(k * r.dt) for k in range(L)]
+            np.testing.assert_array_equal(r.disturbance[i, :L], expected_d, err_msg=label)
+    # The policies really act differently (the test compares different trajectories).
+    assert not np.allclose(runs["lin"].state[:, 100], runs["lin2"].state[:, 100])
+    assert runs["zero"].terminated.all() and not runs["lin"].terminated.any()
+    if r_noise > 0:
+        assert len({tuple(p) for p in runs["lin"].params}) == 3  # one plant per seed
+
+
+def test_scenarios_share_the_initial_states():
+    first = {name: run_rollouts(STABILISING, "stabilise", name, 4, env_kwargs={"horizon": 0.05}).state[:, 0]
+             for name in SCENARIOS}
+    for states in first.values():
+        np.testing.assert_array_equal(states, first["nominal"])
+    assert len({tuple(s) for s in first["nominal"]}) == 4
+
+
+@pytest.mark.parametrize("policy", [Integrating([106.9, 28.2, -10.0, -17.2]), ZERO, "asmc"])
+def test_lockstep_equals_the_plain_loop(policy):
+    policy = BASELINES[policy] if isinstance(policy, str) else policy
+    kwargs = dict(n_episodes=4, seed=7, env_kwargs={"horizon": 3.0})
+    a = run_rollouts(policy, "square", "noise", backend=lockstep_backend, **kwargs)
+    b = run_rollouts(policy, "square", "noise", backend=sequential_backend, **kwargs)
+    for name in Rollouts._ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        if x.dtype.kind == "f":
+            np.testing.assert_array_equal(x, y, err_msg=name)
+        else:
+            assert (x == y).all(), name
+    assert set(a.diagnostics) == set(b.diagnostics)
+    for key in a.diagnostics:
+        np.testing.assert_array_equal(a.diagnostics[key], b.diagnostics[key], err_msg=key)
+    assert (a.policy_state is None) == (b.policy_state is None)
+    if a.policy_state is not None:
+        np.testing.assert_array_equal(a.policy_state, b.policy_state)
+
+
+def test_terminated_episodes_are_masked():
+    r = run_rollouts(ZERO, "stabilise", "nominal", 5, env_kwargs={"horizon": 5.0})
+    assert r.terminated.all() and set(r.failure) == {"fallen"}
+    for i in range(5):
+        L = r.length[i]
+        assert 0 < L < 500
+        assert abs(r.state[i, L, 0]) > math.pi / 2 >= np.max(np.abs(r.state[i, :L, 0]))
+        assert np.isnan(r.state[i, L + 1:]).all() and np.isnan(r.force[i, L:]).all()
+        assert np.isfinite(r.force[i, :L]).all()
+        assert r.reward[i, L - 1] == 0.0  # the terminating step pays nothing
+
+
+def test_surviving_episodes_reach_the_horizon():
+    r = run_rollouts(STABILISING, "stabilise", "none", 3, env_kwargs={"horizon": 1.0})
+    assert r.length.tolist() == [100, 100, 100] and not r.terminated.any()
+    assert r.time[-1] == pytest.approx(1.0)
+    # A seed fixes everything: the same call gives the same record.
+    again = run_rollouts(STABILISING, "stabilise", "none", 3, env_kwargs={"horizon": 1.0})
+    np.testing.assert_array_equal(r.state, again.state)
+
+
+def test_initial_state_override_keeps_the_seeds_disturbance():
+    start = [-0.5, 0.0, 0.5, 0.0]  # the thesis's x(0)
+    r = run_rollouts(STABILISING, "stabilise", "noise", 3, initial_state=start, env_kwargs={"horizon": 0.5})
+    assert (r.state[:, 0] == start).all()
+    assert len({tuple(d) for d in r.disturbance[:, :10]}) == 3
+
+
+def thesis_law(obs, c1=5.0, c2=0.5, z_U=0.9425, phi_z=5.0):
+    """The decoupled SMC's internals written out from SPEC.md section 3 / thesis (III.25)-(III.30),
+    with the nominal parameters (all the controller knows, also in the mismatch scenario)."""
+    e1, e2, e3, e4 = (obs[..., j].astype(np.float64) for j in range(4))
+    p = CartPoleParams()
+    D = 4.0 / 3.0 * p.m_t - p.m_p * np.cos(e1) ** 2
+    f1 = (p.m_t * p.g * np.sin(e1) - p.m_p * p.L * np.sin(e1) * np.cos(e1) * e2**2) / (p.L * D)
+    g1 = np.cos(e1) / (p.L * D)
+    S2 = c2 * e3 + e4
+    z = z_U * np.clip(S2 / phi_z, -1.0, 1.0)
+    S1 = c1 * (e1 - z) + e2
+    u_eq = (-c1 * e2 - f1) / g1
+    return {"S1": S1, "S2": S2, "z": z, "g1": g1, "f1": f1, "u_eq": u_eq}
+
+
+@pytest.mark.parametrize("name", ["smc", "smc-sign", "asmc", "asmc-thesis"])
+def test_recorded_diagnostics_reproduce_the_control_law(name):
+    r = run_rollouts(BASELINES[name], "square", "mismatch", 3, env_kwargs={"horizon": 4.0})
+    T = r.force.shape[1]
+    obs = r.observation[:, :T]
+    law = thesis_law(obs)
+    diag = r.diagnostics
+    valid = np.isfinite(r.force)
+    for key, value in law.items():
+        np.testing.assert_allclose(diag[key][valid], value[valid], rtol=1e-9, atol=1e-9, err_msg=key)
+    phi_1 = diag["phi_1"]
+    switch = np.sign if name == "smc-sign" else (lambda s: np.clip(s, -1.0, 1.0))
+    u = diag["u_eq"] - diag["K"] * switch(diag["S1"] * diag["g1"] / phi_1)
+    np.testing.assert_allclose(diag["force_unsat"][valid], u[valid], rtol=1e-12, atol=1e-9)
+    # The force the env applied is the saturated law (action float32, so ~1e-6 N).
+    np.testing.assert_allclose(r.force[valid], np.clip(u, -50.0, 50.0)[valid], rtol=0, atol=1e-5)
+    if name in ("smc", "smc-sign"):
+        assert (diag["K"][valid] == 10.0).all() and r.policy_state is None
+    else:
+        K = diag["K"]
+        assert (K[:, 0] == 5.0).all()
+        # K_hat after step k (policy_state) is the gain used at step k + 1.
+        for i in range(3):
+            L = r.length[i]
+            np.testing.assert_array_equal(r.policy_state[i, : L - 1], K[i, 1:L])
+        if name == "asmc-thesis":
+            growth = K[:, 0] + 0.01 * 2.0 * np.abs(diag["S1"][:, 0] * diag["g1"][:, 0])
+            np.testing.assert_allclose(K[:, 1], growth, rtol=1e-12)
+            assert (np.diff(K[valid[:, 1:].all(1)], axis=1) >= 0).all()  # the thesis's law only grows
+
+
+def test_save_and_load_round_trip(tmp_path):
+    r = run_rollouts(BASELINES["asmc"], "track", "noise", 2, env_kwargs={"horizon": 1.0}, label="asmc")
+    path = r.save(tmp_path / "asmc.npz")
+    back = Rollouts.load(path)
+    assert (back.policy, back.task, back.scenario, back.dt) == ("asmc", "track", "noise", 0.01)
+    for name in Rollouts._ARRAYS:
+        np.testing.assert_array_equal(getattr(back, name), getattr(r, name), err_msg=name)
+        assert getattr(back, name).dtype == getattr(r, name).dtype, name
+    assert set(back.diagnostics) == set(r.diagnostics) and "S2" in back.diagnostics
+    np.testing.assert_array_equal(back.policy_state, r.policy_state)
+    np.testing.assert_array_equal(back.metrics()["return"], r.metrics()["return"])
+
+
+def test_bad_arguments_name_the_argument():
+    with pytest.raises(ValueError, match="scenario must be one of"):
+        make_env("track", "windy")
+    with pytest.raises(ValueError, match="task must be one of"):
+        run_rollouts(STABILISING, "balance", "nominal", 1)
+    with pytest.raises(ValueError, match="n_episodes must be an integer >= 1, got 0"):
+        episode_seeds(0)
+    with pytest.raises(ValueError, match="seed must be"):
+        episode_seeds(3, seed=-1)
+    with pytest.raises(ValueError, match="no predict"):
+        run_rollouts(lambda env: object(), "track", "nominal", 1)
+
+
+def test_summary_tables(tmp_path):
+    runs = compare({"lin": STABILISING, "zero": ZERO}, "stabilise", "nominal", n_episodes=3,
+                   env_kwargs={"horizon": 1.0})
+    rows = summarise(runs)
+    assert [r["policy"] for r in rows] == ["lin", "zero"]
+    assert rows[0]["success_mean"] == 1.0 and rows[1]["success_mean"] == 0.0
+    assert rows[1]["settling_time_mean"] == math.inf  # the falling policy never settles
+    path = write_summary_csv(rows, tmp_path / "summary.csv")
+    back = read_summary_csv(path)
+    assert list(back[0]) == summary_columns() and len(back) == 2
+    assert back[0]["rmse_x_mean"] == pytest.approx(rows[0]["rmse_x_mean"], rel=1e-5)
+    assert back[1]["settling_time_mean"] == math.inf and math.isnan(back[0]["final_K_hat_mean"])
+    md = summary_markdown(rows)
+    assert md.count("\n") == 2 + len(rows) and "| stabilise | nominal | zero |" in md
+    text = summary_text(rows)
+    assert len(text.splitlines()) == 2 + len(rows)

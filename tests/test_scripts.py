@@ -1,0 +1,157 @@
+"""End-to-end runs of the command-line scripts.
+
+baselines/evaluate.py: a tiny configuration writes one CSV row per policy x
+task x scenario, the Markdown table and PNGs that load as images; bad flags and
+a missing checkpoint exit 2 with a one-line message; a write interrupted
+midway leaves no partial file under the final name.
+"""
+
+import csv
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+EVALUATE = REPO / "baselines" / "evaluate.py"
+
+
+def run_evaluate(*args, cwd=None):
+    return subprocess.run([sys.executable, str(EVALUATE), *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def load_evaluate():
+    spec = importlib.util.spec_from_file_location("evaluate_script", EVALUATE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_evaluate_end_to_end(tmp_path):
+    from matplotlib.image import imread
+
+    out = tmp_path / "res"
+    result = run_evaluate("--tasks", "stabilise,square", "--policies", "smc,asmc,lqr", "--scenarios",
+                          "nominal,mismatch", "--episodes", "2", "--seed", "1000", "--out", str(out),
+                          "--models", str(tmp_path / "no-models"), "--jobs", "1")
+    assert result.returncode == 0, result.stderr
+    with open(out / "summary.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    keys = sorted((r["policy"], r["task"], r["scenario"]) for r in rows)
+    assert keys == sorted((p, t, s) for p in ("smc", "asmc", "lqr") for t in ("stabilise", "square")
+                          for s in ("nominal", "mismatch"))
+    assert {r["episodes"] for r in rows} == {"2"} and {r["seed"] for r in rows} == {"1000"}
+    assert all(0.0 <= float(r["success_mean"]) <= 1.0 for r in rows)
+    full = (out / "summary.md").read_text().split("## All runs")[1]
+    assert full.count("\n| ") == 1 + len(rows)  # header + one line per row
+    pngs = sorted((out / "figures").glob("*.png"))
+    names = {p.name for p in pngs}
+    assert {"thesis_stabilise_states.png", "thesis_stabilise_phase.png", "thesis_square_fixed_vs_adaptive.png",
+            "overlay_square_nominal.png", "metrics_stabilise.png", "metrics_square.png"} <= names
+    for png in pngs:
+        image = imread(png)
+        assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100 and image.std() > 0.01, png
+    assert "elapsed" in result.stdout and "stabilise  nominal   smc" in result.stdout
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--tasks", "balance"], "unknown --tasks value 'balance'; allowed: stabilise, track, square"),
+    (["--scenarios", "nominal,windy"], "unknown --scenarios value 'windy'"),
+    (["--policies", "smc,mpc"], "unknown --policies value 'mpc'"),
+    (["--episodes", "0"], "--episodes must be >= 1, got 0"),
+    (["--seed", "-3"], "--seed must be >= 0, got -3"),
+    (["--episodes", "two"], "invalid int value: 'two'"),
+    (["--frobnicate"], "unrecognized arguments: --frobnicate"),
+])
+def test_bad_flags_exit_2_with_a_message(args, message, capsys):
+    evaluate = load_evaluate()
+    with pytest.raises(SystemExit) as exit_info:
+        evaluate.main(args)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err.strip().splitlines()[-1]
+
+
+def test_missing_checkpoint_exits_2_in_a_subprocess(tmp_path):
+    result = run_evaluate("--tasks", "track", "--policies", "smc,ppo", "--models", str(tmp_path),
+                          "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no PPO checkpoint for task 'track'" in lines[0], result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+TINY = ["--tasks", "stabilise", "--policies", "smc", "--scenarios", "none", "--episodes", "1", "--jobs", "1"]
+
+
+def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
+    import smc_gym.evaluation as evaluation
+
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "summary.csv").write_text("old,complete\n")
+    calls = {"n": 0}
+    original = evaluation.csv.DictWriter.writerow
+
+    def failing_writerow(self, row):
+        calls["n"] += 1
+        if calls["n"] == 2:  # after the header and first row are in the temporary file
+            raise KeyboardInterrupt("interrupted midway")
+        return original(self, row)
+
+    monkeypatch.setattr(evaluation.csv.DictWriter, "writerow", failing_writerow)
+    with pytest.raises(KeyboardInterrupt):
+        load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"])
+    assert calls["n"] == 2
+    assert (out / "summary.csv").read_text() == "old,complete\n"
+    assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]
+
+
+def test_interrupted_png_write_leaves_no_file(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    out = tmp_path / "res"
+    original = Figure.savefig
+
+    def failing_savefig(self, f, *args, **kwargs):
+        original(self, f, *args, **kwargs)  # the whole image is in the temporary file ...
+        raise OSError("disk full")  # ... then the write fails before the rename
+
+    monkeypatch.setattr(Figure, "savefig", failing_savefig)
+    with pytest.raises(OSError, match="disk full"):
+        load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path)])
+    assert (out / "summary.csv").is_file()  # written before the figures
+    assert list((out / "figures").iterdir()) == []
+
+
+def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
+    """An (untrained) SB3 PPO saved as models/<task>/model.zip is found by default and evaluated as 'ppo'
+    on that task only; its actions are the model's own (checked on the recorded first observation)."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    from smc_gym.evaluation import make_env, read_summary_csv, run_rollouts
+
+    models = tmp_path / "models"
+    (models / "track").mkdir(parents=True)
+    model = PPO("MlpPolicy", make_env("track"), n_steps=64, batch_size=64, seed=0, device="cpu")
+    model.save(models / "track" / "model.zip")
+    out = tmp_path / "res"
+    code = load_evaluate().main(["--tasks", "stabilise,track", "--scenarios", "none", "--episodes", "1",
+                                 "--models", str(models), "--out", str(out), "--no-figures", "--jobs", "1"])
+    assert code == 0
+    keys = [(r["task"], r["policy"]) for r in read_summary_csv(out / "summary.csv")]
+    assert ("track", "ppo") in keys and ("stabilise", "ppo") not in keys
+    assert len(keys) == 2 * 6 + 1
+
+    from smc_gym.controllers import load_ppo
+
+    policy = load_ppo(models / "track")
+    r = run_rollouts(policy, "track", "none", 1, env_kwargs={"horizon": 0.1})
+    expected, _ = model.predict(r.observation[0, 0], deterministic=True)
+    assert r.action[0, 0] == pytest.approx(float(np.clip(expected[0], -1, 1)), abs=1e-6)
