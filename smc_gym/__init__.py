@@ -24,7 +24,8 @@ __version__ = "0.1.0"
 ENV_IDS: tuple[str, ...] = tuple(env_id(name) for name in TASKS)
 
 for _name in TASKS:
-    _register(id=env_id(_name), entry_point="smc_gym.env:CartPoleEnv", kwargs={"task": _name})
+    _register(id=env_id(_name), entry_point="smc_gym.env:CartPoleEnv", kwargs={"task": _name},
+              vector_entry_point="smc_gym.vector_env:CartPoleVectorEnv")
 
 __all__ = [
     "ENV_IDS", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance",

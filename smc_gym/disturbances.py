@@ -14,8 +14,9 @@ the ``D`` of the thesis's ``|d_i(t)| <= D_i``.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -47,6 +48,15 @@ class Disturbance:
         """The function ``d(t)`` for one episode, drawn from ``rng``."""
         raise NotImplementedError
 
+    def batch(self, n: int) -> BatchRealisation:
+        """``n`` realisations side by side, evaluated together (the vector env).
+
+        This generic version holds one :meth:`realise` function per env and
+        calls them in a loop; the built-in disturbances override it with a
+        numpy evaluation that gives the same numbers.
+        """
+        return BatchRealisation(self, n)
+
 
 @dataclass(frozen=True)
 class NoDisturbance(Disturbance):
@@ -56,6 +66,9 @@ class NoDisturbance(Disturbance):
 
     def realise(self, rng: np.random.Generator) -> Realisation:
         return _zero
+
+    def batch(self, n: int) -> BatchRealisation:
+        return _DeterministicBatch(self, n, np.zeros_like)
 
 
 def _zero(t: float) -> float:
@@ -86,13 +99,18 @@ class Sine(Disturbance):
         return self.amplitude
 
     def realise(self, rng: np.random.Generator) -> Realisation:
-        a, w, p = self.amplitude, self.frequency, self.phase
-        sin = math.sin
+        return _sine(self.amplitude, self.frequency, self.phase, math.sin)
 
-        def d(t: float) -> float:
-            return a * sin(w * t + p)
+    def batch(self, n: int) -> BatchRealisation:
+        return _DeterministicBatch(self, n, _sine(self.amplitude, self.frequency, self.phase, np.sin))
 
-        return d
+
+def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
+    # One formula for a float t (math.sin) and an array of times (np.sin).
+    def d(t: float) -> float:
+        return a * sin(w * t + p)
+
+    return d
 
 
 @dataclass(frozen=True)
@@ -138,16 +156,24 @@ class BoundedNoise(Disturbance):
     def realise(self, rng: np.random.Generator) -> Realisation:
         amplitudes, frequencies, phases = self.sample_components(rng)
         terms = tuple(zip(amplitudes.tolist(), frequencies.tolist(), phases.tolist()))
-        bound = self.bound
-        sin = math.sin
+        return _sum_of_sines(terms, self.bound, math.sin, min, max)
 
-        def d(t: float) -> float:
-            total = 0.0
-            for a, w, p in terms:
-                total += a * sin(w * t + p)
-            return min(bound, max(-bound, total))
+    def batch(self, n: int) -> BatchRealisation:
+        return _NoiseBatch(self, n)
 
-        return d
+
+def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
+                  maximum: Callable) -> Realisation:
+    # One formula for a float t (terms of floats, math.sin, min, max) and for n
+    # envs at once (terms of (n,) arrays, np.sin, np.minimum, np.maximum): the
+    # sum runs over the components in the same order, so both give the same bits.
+    def d(t: float) -> float:
+        total = 0.0
+        for a, w, p in terms:
+            total += a * sin(w * t + p)
+        return minimum(bound, maximum(-bound, total))
+
+    return d
 
 
 @dataclass(frozen=True)
@@ -166,6 +192,77 @@ class FunctionDisturbance(Disturbance):
 
     def realise(self, rng: np.random.Generator) -> Realisation:
         return self.function
+
+
+class BatchRealisation:
+    """``n`` realisations of one :class:`Disturbance`, one per env, evaluated
+    together: calling it with the ``(n,)`` array of per-env times ``t`` (s)
+    gives the ``(n,)`` array of ``d_i(t_i)`` (m/s^2).
+
+    :meth:`redraw` gives env ``i`` a new realisation drawn from ``rng``
+    exactly as :meth:`Disturbance.realise` draws it, so env ``i`` of a vector
+    env sees the same disturbance as a single env fed the same stream. This
+    generic version loops over per-env :meth:`~Disturbance.realise` functions
+    (any disturbance, a user's callable included); the built-in ones are
+    vectorised.
+
+    Args:
+        disturbance: the specification.
+        n: number of envs, ``>= 1``.
+    """
+
+    draws: bool = True  # False: redraw() draws nothing and may be skipped
+
+    def __init__(self, disturbance: Disturbance, n: int) -> None:
+        self.disturbance = disturbance
+        self.n = n
+        self._functions: list[Realisation] = [_zero] * n
+
+    def redraw(self, index: int, rng: np.random.Generator) -> None:
+        """Replace env ``index``'s realisation by one drawn from ``rng``."""
+        self._functions[index] = self.disturbance.realise(rng)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        return np.array([f(ti) for f, ti in zip(self._functions, t.tolist())], dtype=np.float64)
+
+
+class _DeterministicBatch(BatchRealisation):
+    """A disturbance that draws nothing: one array function serves every env."""
+
+    draws = False
+
+    def __init__(self, disturbance: Disturbance, n: int, function: Callable[[np.ndarray], np.ndarray]) -> None:
+        super().__init__(disturbance, n)
+        self._function = function
+
+    def redraw(self, index: int, rng: np.random.Generator) -> None:
+        pass  # realise() draws nothing from the stream either
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        return self._function(t)
+
+
+class _NoiseBatch(BatchRealisation):
+    """:class:`BoundedNoise` for ``n`` envs: component arrays of shape ``(n_components, n)``."""
+
+    def __init__(self, disturbance: BoundedNoise, n: int) -> None:
+        super().__init__(disturbance, n)
+        k = disturbance.n_components
+        self._amplitudes = np.zeros((k, n))
+        self._frequencies = np.zeros((k, n))
+        self._phases = np.zeros((k, n))
+        # Rows are views: a redraw writes into them and the function sees it.
+        terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
+        self._function = _sum_of_sines(terms, disturbance.bound, np.sin, np.minimum, np.maximum)
+
+    def redraw(self, index: int, rng: np.random.Generator) -> None:
+        amplitudes, frequencies, phases = self.disturbance.sample_components(rng)  # type: ignore[attr-defined]
+        self._amplitudes[:, index] = amplitudes
+        self._frequencies[:, index] = frequencies
+        self._phases[:, index] = phases
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        return self._function(t)
 
 
 def make_disturbance(disturbance: str | Disturbance | Callable[[float], float] | None) -> Disturbance:

@@ -19,7 +19,11 @@ the reference (the square wave jumps by 4 m), where a Gaussian would be flat.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
 
 from .references import Constant, Ramp, ReferenceFn, Square
 
@@ -56,10 +60,14 @@ class Task:
     max_position_error: float = 10.0
     thesis_section: str = field(default="", compare=False)
 
-    def reward(self, theta: float, position_error: float, action: float) -> float:
-        """The per-step reward of a non-terminating step (formula in the module docstring)."""
+    def reward(self, theta: Any, position_error: Any, action: Any, cos: Callable = math.cos) -> Any:
+        """The per-step reward of a non-terminating step (formula in the module docstring).
+
+        Floats with ``math.cos`` (the default), or ``(n,)`` arrays with
+        ``cos=np.cos`` (the vector env): the same arithmetic either way.
+        """
         e = position_error / self.position_scale
-        return 0.5 * (1.0 + math.cos(theta)) / (1.0 + e * e) * (1.0 - self.control_weight * action * action)
+        return 0.5 * (1.0 + cos(theta)) / (1.0 + e * e) * (1.0 - self.control_weight * action * action)
 
     def failure(self, theta: float, position_error: float, finite: bool) -> str | None:
         """The failure name of a state, or ``None`` if the episode may go on."""
@@ -70,6 +78,12 @@ class Task:
         if abs(position_error) > self.max_position_error:
             return LOST
         return None
+
+    def failed(self, theta: np.ndarray, position_error: np.ndarray, finite: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`failure` for ``(n,)`` arrays: ``True`` where
+        ``failure(...)`` is not ``None`` (the vector env asks :meth:`failure`
+        for the name only where this is ``True``)."""
+        return ~finite | (np.abs(theta) > self.max_angle) | (np.abs(position_error) > self.max_position_error)
 
 
 STABILISE = Task("stabilise", Constant(0.0), 20.0, thesis_section="III.3.1")
