@@ -15,8 +15,11 @@ A policy is anything with the Stable-Baselines3 ``predict`` contract
 
 Rollout backends (``backend=`` of :func:`run_rollouts`) are small functions
 ``(policy, envs, seeds, options, record_diagnostics) -> Rollouts``:
-:func:`lockstep_backend` (default) steps all the episodes' envs together and
-calls the policy once per step on the stacked observations;
+:func:`vector_backend` (the default from :data:`VECTOR_MIN_EPISODES` episodes
+on) runs them as the rows of one native numpy vector env
+(:class:`smc_gym.vector_env.CartPoleVectorEnv`), :func:`lockstep_backend` (the
+default for fewer) steps all the episodes' single envs together; both call the
+policy once per step on the stacked observations and give the same numbers.
 :func:`sequential_backend` is the plain one-env loop (reference for tests).
 
 Example::
@@ -340,7 +343,89 @@ def sequential_backend(policy: Policy, envs: Sequence[CartPoleEnv], seeds: Seque
                                  for env, s in zip(envs, seeds)])
 
 
+def vector_backend(policy: Policy, envs: Sequence[CartPoleEnv], seeds: Sequence[int],
+                   options: dict[str, Any] | None = None, record_diagnostics: bool = True,
+                   task: str = "custom", scenario: str = "custom") -> Rollouts:
+    """:func:`lockstep_backend` on the native vector env: the episodes are the
+    rows of one :class:`~smc_gym.vector_env.CartPoleVectorEnv` (configured as
+    ``envs[0]``; all ``envs`` must share its configuration), stepped in numpy
+    all at once, the policy called once per step on the stacked observations.
+    The same numbers as :func:`lockstep_backend` (an env that ended stays done,
+    the policy sees zeros in its row), faster for many seeds. Arguments as there.
+    """
+    from .vector_env import CartPoleVectorEnv, single_env_config
+
+    _check_envs(envs, seeds)
+    config = single_env_config(envs[0])
+    if any(single_env_config(env) != config for env in envs[1:]):
+        raise ValueError("vector_backend runs envs of one configuration (one vector env); these differ, "
+                         "use lockstep_backend")
+    n = len(envs)
+    steps = envs[0].max_steps
+    venv = CartPoleVectorEnv(n, **config)
+    r = _empty(n, steps, envs[0].dt, _label(policy), task, scenario, seeds)
+    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
+    r.observation[:, 0] = obs
+    r.state[:, 0] = info["state"]
+    r.reference[:, 0] = info["reference"]
+    r.params[:] = [(p.m_p, p.m_c, p.L) for p in venv.params]
+    with_diag = record_diagnostics and hasattr(policy, "predict_with_diagnostics")
+    done = np.zeros(n, dtype=bool)
+    policy_state: Any = None
+    episode_start = np.ones(n, dtype=bool)
+    not_start = np.zeros(n, dtype=bool)
+    obs = np.array(obs)
+    for k in range(steps):
+        active = np.flatnonzero(~done)
+        if active.size == 0:
+            break
+        if with_diag:
+            action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
+                obs, policy_state, episode_start, deterministic=True)
+            for key, value in diag.items():
+                column = r.diagnostics.get(key)
+                if column is None:
+                    column = r.diagnostics[key] = np.full((n, steps), math.nan)
+                column[active, k] = np.asarray(value, dtype=np.float64).reshape(n)[active]
+        else:
+            action, policy_state = policy.predict(obs, state=policy_state, episode_start=episode_start,
+                                                  deterministic=True)
+        episode_start = not_start
+        action = np.asarray(action).reshape(n, 1)
+        r.action[active, k] = action[active, 0]
+        if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
+            if r.policy_state is None:
+                r.policy_state = np.full((n, steps), math.nan)
+            r.policy_state[active, k] = policy_state[active]
+        if done.any():  # ended envs are stepped too (and autoreset), with a harmless action, and ignored
+            action = action.copy()
+            action[done] = 0.0
+        obs, reward, terminated, truncated, info = venv.step(action)
+        rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
+        r.observation[rows, k + 1] = obs[rows]
+        r.state[rows, k + 1] = info["state"][rows]
+        r.reference[rows, k + 1] = info["reference"][rows]
+        r.force[rows, k] = info["force"][rows]
+        r.reward[rows, k] = reward[rows]
+        r.disturbance[rows, k] = info["disturbance"][rows]
+        ended = active[(terminated | truncated)[active]]
+        if ended.size:
+            done[ended] = True
+            r.length[ended] = k + 1
+            r.terminated[ended] = terminated[ended]
+            r.failure[ended] = [name or "" for name in info["failure"][ended]]
+        obs = np.array(obs)
+        if done.any():
+            obs[done] = 0.0  # as lockstep_backend: the policy sees zeros for ended envs
+    return r
+
+
 Backend = Callable[..., Rollouts]
+
+VECTOR_MIN_EPISODES = 16
+"""From this many episodes on :func:`run_rollouts` uses :func:`vector_backend`
+by default (fewer: :func:`lockstep_backend`, faster there; both give the same
+numbers). Measured crossover on a 2-core Xeon: about 14-16 episodes."""
 
 
 # -------------------------------------------------------------------- running
@@ -379,7 +464,7 @@ def _as_policy(policy: PolicyOrFactory, env: CartPoleEnv) -> Policy:
 
 def run_rollouts(policy: PolicyOrFactory, task: str, scenario: str = "nominal", n_episodes: int = 20,
                  seed: int = DEFAULT_SEED, *, initial_state: Sequence[float] | None = None,
-                 env_kwargs: Mapping[str, Any] | None = None, backend: Backend = lockstep_backend,
+                 env_kwargs: Mapping[str, Any] | None = None, backend: Backend | None = None,
                  record_diagnostics: bool = True, label: str | None = None) -> Rollouts:
     """Roll out one policy on ``n_episodes`` seeded episodes of a task and scenario.
 
@@ -393,7 +478,9 @@ def run_rollouts(policy: PolicyOrFactory, task: str, scenario: str = "nominal", 
         initial_state: if given, every episode starts there (``[theta, theta_dot, x, x_dot]``)
             instead of its seed's draw (the seed still fixes parameters and disturbance).
         env_kwargs: extra env arguments (override the scenario's).
-        backend: :func:`lockstep_backend` or :func:`sequential_backend` (or a compatible function).
+        backend: :func:`vector_backend`, :func:`lockstep_backend` or :func:`sequential_backend` (or a
+            compatible function); ``None``: ``vector_backend`` from :data:`VECTOR_MIN_EPISODES` episodes
+            on, else ``lockstep_backend`` (the same numbers either way).
         record_diagnostics: record the controller's diagnostics where it has them.
         label: the policy's name in the result (default: its ``name`` attribute).
     """
@@ -402,6 +489,8 @@ def run_rollouts(policy: PolicyOrFactory, task: str, scenario: str = "nominal", 
     envs = [make_env(task, scenario, **kwargs) for _ in seeds]
     built = _as_policy(policy, envs[0])
     options = None if initial_state is None else {"state": list(initial_state)}
+    if backend is None:
+        backend = vector_backend if len(seeds) >= VECTOR_MIN_EPISODES else lockstep_backend
     r = backend(built, envs, seeds, options, record_diagnostics, task=task, scenario=scenario)
     r.policy = label if label is not None else _label(built)
     return r
