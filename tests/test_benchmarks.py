@@ -1,0 +1,61 @@
+"""The benchmark command runs (quick mode) and prints every row; speeds are not asserted."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "benchmarks" / "run.py"
+
+ROWS = [
+    "single env vs CartPole-v1",
+    *[f"vector {n} envs vs {peer}" for n in (1, 64, 1024) for peer in ("CartPoleVectorEnv", "SyncVectorEnv(ours)")],
+    "ASMC predict 1 envs vs native env step",
+    "ASMC predict 1024 envs vs native env step",
+    "evaluation harness vector vs lockstep backend",
+    "PPO 16 envs native vs DummyVecEnv",
+    "PPO 16 envs native vs PPO on Pendulum-v1",
+    "PPO 16 envs rollouts native vs DummyVecEnv",
+]
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True, timeout=300,
+                          cwd=ROOT)
+
+
+def test_quick_run_prints_every_row_with_a_ratio(tmp_path: Path) -> None:
+    out = tmp_path / "bench.json"
+    result = _run("--quick", "--profile", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    for label in ROWS:
+        matching = [line for line in lines if line.startswith(label + " ")]
+        assert len(matching) == 1, label
+        ratio = re.search(r"\s(\d+\.\d+)x", matching[0])
+        assert ratio is not None and float(ratio.group(1)) > 0, matching[0]
+    assert "Model name" not in result.stdout and "cores" in lines[0]  # the machine line
+    assert "not judged" in result.stdout and "MISSED" not in result.stdout  # quick runs judge no target
+    profile = [line for line in lines if line.startswith("profile: ")]
+    assert any("dynamics.integrate" in line for line in profile)
+    assert sum("PPO 16 envs" in line and "update" in line for line in profile) == 2
+    payload = json.loads(out.read_text())
+    assert [row["label"] for row in payload["rows"]] == ROWS
+    targets = {row["label"]: row["target"] for row in payload["rows"] if row["target"] is not None}
+    assert targets == {"single env vs CartPole-v1": 0.7, "vector 1024 envs vs CartPoleVectorEnv": 0.4,
+                       "vector 1024 envs vs SyncVectorEnv(ours)": 20.0, "PPO 16 envs native vs DummyVecEnv": 1.15}
+    assert payload["profile"] == profile
+    assert not list(tmp_path.glob("*.tmp"))  # written atomically, no temp file left
+
+
+def test_bad_arguments_exit_2_with_a_reason(tmp_path: Path) -> None:
+    result = _run("--rounds", "0")
+    assert result.returncode == 2 and "--rounds" in result.stderr
+    result = _run("--out", str(tmp_path / "missing" / "x.json"))
+    assert result.returncode == 2 and "does not exist" in result.stderr
+    result = _run("--no-such-flag")
+    assert result.returncode == 2
