@@ -1,0 +1,3 @@
+# Which model of the run model.zip is (config key `keep`).
+selected: last
+num_timesteps: 1007616
