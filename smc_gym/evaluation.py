@@ -227,6 +227,33 @@ def _check_envs(envs: Sequence[CartPoleEnv], seeds: Sequence[int]) -> None:
         raise ValueError(f"envs must share dt and horizon, got dt {sorted(dts)} and steps {sorted(steps)}")
 
 
+def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.ndarray, with_diag: bool,
+         r: Rollouts, active: np.ndarray, k: int) -> tuple[np.ndarray, Any]:
+    """One batched policy call of a lockstep rollout at step ``k``: the
+    ``(n, 1)`` action and the new policy state, with the action, the policy's
+    per-env scalar state (``K_hat``) and its diagnostics recorded for the
+    ``active`` envs."""
+    n, steps = r.action.shape
+    if with_diag:
+        action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
+            obs, policy_state, episode_start, deterministic=True)
+        for key, value in diag.items():
+            column = r.diagnostics.get(key)
+            if column is None:
+                column = r.diagnostics[key] = np.full((n, steps), math.nan)
+            column[active, k] = np.asarray(value, dtype=np.float64).reshape(n)[active]
+    else:
+        action, policy_state = policy.predict(obs, state=policy_state, episode_start=episode_start,
+                                              deterministic=True)
+    action = np.asarray(action).reshape(n, 1)
+    r.action[active, k] = action[active, 0]
+    if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
+        if r.policy_state is None:
+            r.policy_state = np.full((n, steps), math.nan)
+        r.policy_state[active, k] = policy_state[active]
+    return action, policy_state
+
+
 def lockstep_backend(policy: Policy, envs: Sequence[CartPoleEnv], seeds: Sequence[int],
                      options: dict[str, Any] | None = None, record_diagnostics: bool = True,
                      task: str = "custom", scenario: str = "custom") -> Rollouts:
@@ -266,24 +293,8 @@ def lockstep_backend(policy: Policy, envs: Sequence[CartPoleEnv], seeds: Sequenc
             break
         if done.any():
             obs[done] = 0.0
-        if with_diag:
-            action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
-                obs, policy_state, episode_start, deterministic=True)
-            for key, value in diag.items():
-                column = r.diagnostics.get(key)
-                if column is None:
-                    column = r.diagnostics[key] = np.full((n, steps), math.nan)
-                column[active, k] = np.asarray(value, dtype=np.float64).reshape(n)[active]
-        else:
-            action, policy_state = policy.predict(obs, state=policy_state, episode_start=episode_start,
-                                                  deterministic=True)
+        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, r, active, k)
         episode_start = not_start
-        action = np.asarray(action).reshape(n, 1)
-        r.action[active, k] = action[active, 0]
-        if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
-            if r.policy_state is None:
-                r.policy_state = np.full((n, steps), math.nan)
-            r.policy_state[active, k] = policy_state[active]
         for i in active:
             o, reward, terminated, truncated, info = envs[i].step(action[i])
             obs[i] = o
@@ -379,24 +390,8 @@ def vector_backend(policy: Policy, envs: Sequence[CartPoleEnv], seeds: Sequence[
         active = np.flatnonzero(~done)
         if active.size == 0:
             break
-        if with_diag:
-            action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
-                obs, policy_state, episode_start, deterministic=True)
-            for key, value in diag.items():
-                column = r.diagnostics.get(key)
-                if column is None:
-                    column = r.diagnostics[key] = np.full((n, steps), math.nan)
-                column[active, k] = np.asarray(value, dtype=np.float64).reshape(n)[active]
-        else:
-            action, policy_state = policy.predict(obs, state=policy_state, episode_start=episode_start,
-                                                  deterministic=True)
+        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, r, active, k)
         episode_start = not_start
-        action = np.asarray(action).reshape(n, 1)
-        r.action[active, k] = action[active, 0]
-        if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
-            if r.policy_state is None:
-                r.policy_state = np.full((n, steps), math.nan)
-            r.policy_state[active, k] = policy_state[active]
         if done.any():  # ended envs are stepped too (and autoreset), with a harmless action, and ignored
             action = action.copy()
             action[done] = 0.0
