@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -104,20 +104,63 @@ def pendulum_terms(theta: Any, theta_dot: Any, m_p: Any, m_t: Any, L: Any, g: An
     return f1, c / LD
 
 
-def accelerations(theta: Any, theta_dot: Any, u: Any, d: Any, m_p: Any, m_t: Any, L: Any, g: Any,
-                  sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> tuple[Any, Any]:
-    """``(theta_ddot, x_ddot)`` under force ``u`` and disturbance ``d``: the
-    equations of motion (module docstring), the only place they are written.
+class PlantCoefficients(NamedTuple):
+    """The constant coefficients of the equations of motion of one plant
+    (floats) or of one plant per env (``(n,)`` arrays), computed once per plant
+    by :func:`plant_coefficients` rather than at every RK4 stage.
 
-    ``sign`` is :func:`centrifugal_sign` of the model. Works on floats or
-    arrays alike (pass ``np.sin``/``np.cos`` for arrays).
+    Attributes:
+        D0: ``(4/3) m_t`` in kg, so that ``D = D0 - m_p cos^2(theta)``.
+        m_p: pole mass in kg.
+        gravity: ``m_t g / L`` in kg/s^2 (the theta equation divided through by ``L``).
+        g: gravitational acceleration in m/s^2.
+        centrifugal: ``s_c (4/3) m_p L`` in kg m (see :func:`centrifugal_sign`).
+        L: half the pole's length in m.
     """
+
+    D0: Any
+    m_p: Any
+    gravity: Any
+    g: Any
+    centrifugal: Any
+    L: Any
+
+
+def plant_coefficients(m_p: Any, m_t: Any, L: Any, g: Any, sign: float) -> PlantCoefficients:
+    """The :class:`PlantCoefficients` of a plant (``m_p``, ``m_t`` in kg, ``L``
+    in m, ``g`` in m/s^2; floats or ``(n,)`` arrays) and ``sign``, the
+    :func:`centrifugal_sign` of the model."""
+    return PlantCoefficients((4.0 / 3.0) * m_t, m_p, m_t * g / L, g, sign * (4.0 / 3.0) * m_p * L, L)
+
+
+def force_terms(u: Any, plant: PlantCoefficients) -> tuple[Any, Any]:
+    """``(u / L, (4/3) u)``: how the force ``u`` (N) enters the theta and the x
+    equation; constant over a control period (zero-order hold), so computed
+    once per period, not at every stage."""
+    return u / plant.L, (4.0 / 3.0) * u
+
+
+def accelerations(theta: Any, theta_dot: Any, u_theta: Any, u_x: Any, d: Any, plant: PlantCoefficients,
+                  sin: Callable = math.sin, cos: Callable = math.cos) -> tuple[Any, Any]:
+    """``(theta_ddot, x_ddot)`` under the force terms ``(u_theta, u_x)`` of
+    :func:`force_terms` and the disturbance ``d``: the equations of motion
+    (module docstring), the only place they are written.
+
+    Works on floats or arrays alike (pass ``np.sin``/``np.cos`` for arrays).
+    The form is factored for the fewest operations (each is a numpy call on
+    arrays), with the shared ``m_p cos`` computed once::
+
+        theta_ddot = [sin (m_t g / L - m_p cos theta_dot^2) + cos u / L] / D + d
+        x_ddot     = [sin (s_c (4/3) m_p L theta_dot^2 + g m_p cos) + (4/3) u] / D + d
+    """
+    D0, m_p, gravity, g, centrifugal, _ = plant
     s = sin(theta)
     c = cos(theta)
-    D = (4.0 / 3.0) * m_t - m_p * c * c
+    mc = m_p * c
+    D = D0 - mc * c
     w2 = theta_dot * theta_dot
-    theta_ddot = (m_t * g * s - m_p * L * s * c * w2 + c * u) / (L * D) + d
-    x_ddot = (sign * (4.0 / 3.0) * m_p * L * w2 * s + m_p * g * s * c + (4.0 / 3.0) * u) / D + d
+    theta_ddot = (s * (gravity - mc * w2) + c * u_theta) / D + d
+    x_ddot = (s * (centrifugal * w2 + g * mc) + u_x) / D + d
     return theta_ddot, x_ddot
 
 
@@ -126,55 +169,78 @@ def derivatives(state: State, u: Any, d: Any, m_p: Any, m_t: Any, L: Any, g: Any
     """Time derivative of ``state`` under force ``u`` and disturbance ``d``
     (see :func:`accelerations`)."""
     theta, theta_dot, _, x_dot = state
-    theta_ddot, x_ddot = accelerations(theta, theta_dot, u, d, m_p, m_t, L, g, sign, sin, cos)
+    plant = plant_coefficients(m_p, m_t, L, g, sign)
+    theta_ddot, x_ddot = accelerations(theta, theta_dot, *force_terms(u, plant), d, plant, sin, cos)
     return theta_dot, theta_ddot, x_dot, x_ddot
 
 
-def rk4_step(state: State, u: Any, t: Any, dt: float, disturbance: Callable[[Any], Any],
-             m_p: Any, m_t: Any, L: Any, g: Any, sign: float,
-             sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """One classical Runge-Kutta 4 step of length ``dt`` from time ``t``.
+def stage_disturbances(disturbance: Callable[[Any], Any], t: Any, dt: float) -> tuple[Any, Any, Any]:
+    """The disturbance at the RK4 stage times of a step of length ``dt`` from
+    ``t``: ``t``, ``t + dt/2`` (shared by stages 2 and 3) and ``t + dt``."""
+    return disturbance(t), disturbance(t + 0.5 * dt), disturbance(t + dt)
 
-    ``u`` is held constant over the step (zero-order hold); the disturbance is
-    evaluated at the stage times ``t``, ``t + dt/2`` (once, shared by stages 2
-    and 3) and ``t + dt``. The stages are spelled out on the accelerations
-    alone (the position rates are the velocities), which saves the single env
-    a tuple per stage; the arithmetic is the textbook RK4 on :func:`derivatives`.
+
+def rk4_step(state: State, forcing: tuple[Any, Any], disturbances: Any, dt: float, plant: PlantCoefficients,
+             sin: Callable = math.sin, cos: Callable = math.cos) -> State:
+    """One classical Runge-Kutta 4 step of length ``dt``.
+
+    ``forcing`` is :func:`force_terms` of the force, held over the step
+    (zero-order hold); ``disturbances`` the three
+    :func:`stage_disturbances` (any sequence of three). The stages are spelled
+    out on the accelerations alone (the position rates are the velocities),
+    which saves the single env a tuple per stage; the arithmetic is the
+    textbook RK4 on :func:`derivatives`, rearranged as below.
     """
+    u_theta, u_x = forcing
+    d0, dm, d1 = disturbances
     h2 = 0.5 * dt
-    d0 = disturbance(t)
-    dm = disturbance(t + h2)
-    d1 = disturbance(t + dt)
     th, om, x, v = state
-    a1, b1 = accelerations(th, om, u, d0, m_p, m_t, L, g, sign, sin, cos)
+    a1, b1 = accelerations(th, om, u_theta, u_x, d0, plant, sin, cos)
     om2 = om + h2 * a1
-    v2 = v + h2 * b1
-    a2, b2 = accelerations(th + h2 * om, om2, u, dm, m_p, m_t, L, g, sign, sin, cos)
+    a2, b2 = accelerations(th + h2 * om, om2, u_theta, u_x, dm, plant, sin, cos)
     om3 = om + h2 * a2
-    v3 = v + h2 * b2
-    a3, b3 = accelerations(th + h2 * om2, om3, u, dm, m_p, m_t, L, g, sign, sin, cos)
+    a3, b3 = accelerations(th + h2 * om2, om3, u_theta, u_x, dm, plant, sin, cos)
     om4 = om + dt * a3
-    v4 = v + dt * b3
-    a4, b4 = accelerations(th + dt * om3, om4, u, d1, m_p, m_t, L, g, sign, sin, cos)
+    a4, b4 = accelerations(th + dt * om3, om4, u_theta, u_x, d1, plant, sin, cos)
+    # The textbook combination with the stage velocities substituted
+    # (om_k = om + c_k dt a_{k-1}, likewise v_k): the positions advance by
+    # dt v + dt^2/6 (b1 + b2 + b3), so the cart's stage velocities, which
+    # nothing else needs (the accelerations depend on neither x nor x_dot),
+    # are never formed; and 2 a2 + 2 a3 = 2 (a2 + a3). Equal in exact
+    # arithmetic, a third fewer operations (each a numpy call on arrays).
     h6 = dt / 6.0
+    hh6 = dt * h6
+    a23 = a2 + a3
+    b23 = b2 + b3
     return (
-        th + h6 * (om + 2.0 * om2 + 2.0 * om3 + om4),
-        om + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
-        x + h6 * (v + 2.0 * v2 + 2.0 * v3 + v4),
-        v + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+        th + dt * om + hh6 * (a1 + a23),
+        om + h6 * (a1 + 2.0 * a23 + a4),
+        x + dt * v + hh6 * (b1 + b23),
+        v + h6 * (b1 + 2.0 * b23 + b4),
     )
+
+
+def advance(state: State, u: Any, t: Any, dt: float, substeps: int, disturbance: Callable[[Any], Any],
+            plant: PlantCoefficients, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
+    """Advance ``state`` by one control period ``dt`` (s) from time ``t`` (s)
+    in ``substeps`` RK4 steps, under the force ``u`` (N, held) and
+    ``disturbance(t)`` (m/s^2), for the plant of :func:`plant_coefficients`."""
+    forcing = force_terms(u, plant)
+    if substeps == 1:
+        return rk4_step(state, forcing, stage_disturbances(disturbance, t, dt), dt, plant, sin, cos)
+    h = dt / substeps
+    for k in range(substeps):
+        state = rk4_step(state, forcing, stage_disturbances(disturbance, t + k * h, h), h, plant, sin, cos)
+    return state
 
 
 def integrate(state: State, u: Any, t: Any, dt: float, substeps: int,
               disturbance: Callable[[Any], Any], m_p: Any, m_t: Any, L: Any, g: Any,
               sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """Advance ``state`` by one control period ``dt`` in ``substeps`` RK4 steps."""
-    if substeps == 1:
-        return rk4_step(state, u, t, dt, disturbance, m_p, m_t, L, g, sign, sin, cos)
-    h = dt / substeps
-    for k in range(substeps):
-        state = rk4_step(state, u, t + k * h, h, disturbance, m_p, m_t, L, g, sign, sin, cos)
-    return state
+    """:func:`advance` for the plant given by its parameters (``m_p``, ``m_t``
+    in kg, ``L`` in m, ``g`` in m/s^2, ``sign`` the :func:`centrifugal_sign`);
+    envs compute the coefficients once per plant and call :func:`advance`."""
+    return advance(state, u, t, dt, substeps, disturbance, plant_coefficients(m_p, m_t, L, g, sign), sin, cos)
 
 
 def energy(state: State, params: CartPoleParams) -> Any:

@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .disturbances import Disturbance, Realisation, make_disturbance
-from .dynamics import MODELS, CartPoleParams, centrifugal_sign, integrate
+from .dynamics import MODELS, CartPoleParams, PlantCoefficients, advance, centrifugal_sign, plant_coefficients
 from .references import ReferenceFn, make_reference
 from .tasks import TASKS, Task
 
@@ -253,6 +253,9 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
 
         self.params: CartPoleParams = params
+        self._plant_params: CartPoleParams = params  # the params of _plant_coefficients
+        self._plant_coefficients: PlantCoefficients = plant_coefficients(params.m_p, params.m_t, params.L,
+                                                                         params.g, self._sign)
         self._streams: list[np.random.Generator] | None = None
         self._d: Realisation = make_disturbance("none").realise(np.random.default_rng(0))
         self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
@@ -298,10 +301,9 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
         force = self.max_force * a
         t0 = self._step * self.dt
-        p = self.params
         d0 = self._d(t0)
-        self._state = integrate(self._state, force, t0, self.dt, self.substeps, self._d,
-                                p.m_p, p.m_t, p.L, p.g, self._sign)
+        plant = self._plant_coefficients if self.params is self._plant_params else self._new_plant()
+        self._state = advance(self._state, force, t0, self.dt, self.substeps, self._d, plant, math.sin, math.cos)
         self._step += 1
         self._last_force = force
         t = self._step * self.dt
@@ -317,6 +319,13 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
             self.render()
         return (self._observation(x_d, x_dot_d), reward, terminated, truncated,
                 self._info(t, x_d, x_dot_d, d0, force, failure))
+
+    def _new_plant(self) -> PlantCoefficients:
+        # The equations' coefficients for self.params, computed when the plant
+        # changes (a reset with param_noise, or params set by hand), not per step.
+        p = self._plant_params = self.params
+        self._plant_coefficients = plant_coefficients(p.m_p, p.m_t, p.L, p.g, self._sign)
+        return self._plant_coefficients
 
     def _observation(self, x_d: float, x_dot_d: float) -> np.ndarray:
         theta, theta_dot, x, x_dot = self._state

@@ -2,9 +2,11 @@
 
 ``gym.make_vec("SmcCartPole-track-v0", num_envs=64)`` builds it (it is each
 id's ``vector_entry_point``). It runs the single env's physics functions
-(:func:`smc_gym.dynamics.integrate` with ``np.sin``/``np.cos`` on ``(n,)``
-arrays, per-env parameters as arrays), the task's reward and failure rules and
-the disturbance's batch evaluation, so env ``i`` of a vector env reset with
+(:func:`smc_gym.dynamics.rk4_step` and :func:`~smc_gym.dynamics.advance` with
+``np.sin``/``np.cos`` on ``(n,)`` arrays, per-env parameters as arrays), the
+task's reward and failure rules and the disturbance's batch evaluation
+(tabulated per step for a disturbance that is one function of time), so env
+``i`` of a vector env reset with
 ``seed`` gives bit for bit the episodes of ``gym.make(id)`` reset with
 ``seed + i`` (what :class:`gymnasium.vector.SyncVectorEnv` would give), for
 every disturbance and parameter noise; ``tests/test_vector_env.py`` checks it
@@ -26,8 +28,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .disturbances import Disturbance
-from .dynamics import CartPoleParams, integrate
+from .disturbances import Disturbance, _DeterministicBatch
+from .dynamics import CartPoleParams, advance, force_terms, plant_coefficients, rk4_step, stage_disturbances
 from .env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS, CartPoleEnv, _check_box, episode_streams
 from .references import ReferenceFn, reference_batch
 from .tasks import Task
@@ -36,10 +38,19 @@ from .tasks import Task
 # episodes ahead per env, in one call per stream: the draws are the same
 # numbers, in the same order, as one call per episode (the single env's), and
 # an autoreset of k envs becomes a few array operations instead of k
-# Python-level draws. Fewer ahead for very many envs (the buffers hold at most
-# DRAWS_BUFFER floats per stream).
-DRAWS_AHEAD = 32
+# Python-level draws. A refill of 128 episodes costs little more than one of 8
+# (the call dominates), so refills are rare even when episodes are short.
+# Fewer ahead for very many envs (the buffers hold at most DRAWS_BUFFER floats
+# per stream).
+DRAWS_AHEAD = 128
 DRAWS_BUFFER = 1 << 22
+
+# A disturbance that is one function of time for all envs (none, sine) is
+# tabulated once at the RK4 stage times of every step of an episode: a step
+# then reads its three stage values in one gather instead of evaluating three
+# sines of (n,) arrays. Only for episodes of at most this many steps (memory:
+# 24 bytes a step).
+DISTURBANCE_TABLE_STEPS = 1 << 18
 
 INFO_KEYS: tuple[str, ...] = ("time", "state", "reference", "disturbance", "force", "failure")
 
@@ -189,6 +200,17 @@ class CartPoleVectorEnv(VectorEnv):
             self._m_c = np.full(n, nominal.m_c)
             self._m_t = np.full(n, nominal.m_t)
             self._L = np.full(n, nominal.L)
+        self._plant = plant_coefficients(self._m_p, self._m_t, self._L, nominal.g, self._sign)
+        self._dist_table: np.ndarray | None = None
+        if isinstance(self._dist, _DeterministicBatch) and self.substeps == 1 \
+                and self.max_steps < DISTURBANCE_TABLE_STEPS:
+            # Row j, column k: the j-th stage disturbance of a step from t = k dt,
+            # at the times of stage_disturbances, so the bits of the single env's
+            # own evaluations (t = k dt is how every clock computes its time). A
+            # _DeterministicBatch is one function of time for every env, which
+            # takes any array of times.
+            t = np.arange(self.max_steps + 1) * self.dt
+            self._dist_table = np.array(stage_disturbances(self._dist, t, self.dt))
 
         self._streams: list[list[np.random.Generator] | None] = [None] * n
         self._ahead = ahead = max(1, min(DRAWS_AHEAD, DRAWS_BUFFER // (4 * n)))
@@ -275,7 +297,8 @@ class CartPoleVectorEnv(VectorEnv):
         t = self._steps * self.dt
         x_d, x_dot_d, _ = reference_batch(self.reference, t)
         stacked = np.array(self._state)
-        obs = self._observe(stacked, x_d, x_dot_d)
+        with np.errstate(over="ignore"):  # see _observe
+            obs = self._observe(stacked, x_d, x_dot_d)
         if len(index) < n:  # not-reset envs keep their last observation
             kept = np.array(self._obs)  # a copy: the last one was handed out, never write into it
             kept[index] = obs[index]
@@ -332,6 +355,7 @@ class CartPoleVectorEnv(VectorEnv):
             self._m_c[index] = m_c
             self._m_t[index] = m_p + m_c
             self._L[index] = p.L * f[:, 2]
+            self._plant = plant_coefficients(self._m_p, self._m_t, self._L, p.g, self._sign)
         self._cursor[index] = cursor + 1
         if self._dist.draws:
             streams = self._streams
@@ -369,20 +393,27 @@ class CartPoleVectorEnv(VectorEnv):
                                    f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
 
         force = self.max_force * a
-        t0 = self._steps * self.dt
-        dist = self._dist
-        d0 = dist(t0)
-
-        def disturbance(t: np.ndarray) -> np.ndarray:
-            # rk4_step asks for d(t0) first: d0, already computed for the info.
-            return d0 if t is t0 else dist(t)
-
         with np.errstate(over="ignore", invalid="ignore"):
             # An env that diverges turns to inf/NaN, is terminated ("diverged")
             # and reset; numpy need not warn meanwhile. Envs being reset this
             # step are integrated too (from their ended state) and overwritten.
-            state = integrate(self._state, force, t0, self.dt, self.substeps, disturbance,
-                              self._m_p, self._m_t, self._L, self.nominal_params.g, self._sign, np.sin, np.cos)
+            table = self._dist_table
+            if table is not None:
+                stage_d = table.take(self._steps, axis=1)  # (3, n): d at each env's stage times
+                d0 = stage_d[0]
+                state = rk4_step(self._state, force_terms(force, self._plant), stage_d, self.dt, self._plant,
+                                 np.sin, np.cos)
+            else:
+                t0 = self._steps * self.dt
+                dist = self._dist
+                d0 = dist(t0)
+
+                def disturbance(t: np.ndarray) -> np.ndarray:
+                    # advance asks for d(t0) first: d0, already computed for the info.
+                    return d0 if t is t0 else dist(t)
+
+                state = advance(self._state, force, t0, self.dt, self.substeps, disturbance, self._plant,
+                                np.sin, np.cos)
             steps = self._steps + 1
             if index is not None:
                 self._put_states(state, index, drawn)
@@ -399,13 +430,14 @@ class CartPoleVectorEnv(VectorEnv):
             if index is not None:
                 terminated[index] = False
                 reward[index] = 0.0
-            truncated = (steps >= self.max_steps) & ~terminated
+            truncated = steps >= self.max_steps
             failed = np.flatnonzero(terminated) if terminated.any() else None
             if failed is not None:
                 reward[failed] = 0.0
+                truncated[failed] = False  # a terminated episode is not also truncated
+            obs = self._observe(stacked, x_d, x_dot_d, error)
         self._state = state
         self._steps = steps
-        obs = self._observe(stacked, x_d, x_dot_d, error)
         failure_args = None if failed is None else (theta, error, finite, failed)
         infos = self._infos(t, stacked, x_d, x_dot_d, d0, force, failure_args, None)
         ended = terminated | truncated
@@ -431,7 +463,8 @@ class CartPoleVectorEnv(VectorEnv):
         t = self._steps * self.dt
         x_d, x_dot_d, _ = reference_batch(self.reference, t)
         stacked = np.array(self._state)
-        new_obs = self._observe(stacked, x_d, x_dot_d)
+        with np.errstate(over="ignore"):  # see _observe
+            new_obs = self._observe(stacked, x_d, x_dot_d)
         new_infos = self._infos(t, stacked, x_d, x_dot_d, self._dist(t), np.zeros(n), None, None)
         going_on = np.ones(n, dtype=np.bool_)
         going_on[index] = False
@@ -455,21 +488,22 @@ class CartPoleVectorEnv(VectorEnv):
             if arr.shape != (n, 1):
                 raise ValueError(f"actions must have shape ({n}, 1), got shape {arr.shape}: {actions!r}")
             actions = arr
-        a = actions[:, 0].astype(np.float64)
-        finite = np.isfinite(a)
-        if not finite.all():
-            bad = int(np.flatnonzero(~finite)[0])
-            raise ValueError(f"actions must be finite, got {a[bad]!r} for env {bad}")
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        a = actions[:, 0]
+        if not np.isfinite(a).all():
+            bad = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise ValueError(f"actions must be finite, got {float(a[bad])!r} for env {bad}")
+        # The cast to float64 happens in the clipping's loop: one array operation fewer.
+        return np.minimum(np.maximum(a, -1.0, dtype=np.float64), 1.0)
 
     def _observe(self, stacked: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
                  error: np.ndarray | None = None) -> np.ndarray:
         # Built as (4, n) rows (contiguous writes), returned as its (n, 4)
-        # transpose, as Gymnasium's CartPoleVectorEnv does.
-        with np.errstate(over="ignore"):  # only a diverging env overflows float32 (to inf, terminated)
-            obs = stacked.astype(np.float32)
-            obs[2] = stacked[2] - x_d if error is None else error
-            obs[3] = stacked[3] - x_dot_d
+        # transpose, as Gymnasium's CartPoleVectorEnv does. Callers silence
+        # numpy's float32 overflow warning (within the errstate they are in
+        # anyway): only a diverging env overflows (to inf, and is terminated).
+        obs = stacked.astype(np.float32)
+        obs[2] = stacked[2] - x_d if error is None else error
+        obs[3] = stacked[3] - x_dot_d
         return obs.T
 
     def _infos(self, t: np.ndarray, stacked: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
@@ -480,8 +514,10 @@ class CartPoleVectorEnv(VectorEnv):
         if failure_args:
             theta, error, finite, failed = failure_args
             name = self.task.failure
-            for i in failed.tolist():
-                failure[i] = name(float(theta[i]), float(error[i]), bool(finite[i]))
+            # Python scalars of the failed envs in one go each (an element access
+            # of a numpy array costs as much as the scalar rule itself).
+            failure[failed] = [name(*args) for args in zip(theta[failed].tolist(), error[failed].tolist(),
+                                                            finite[failed].tolist())]
         values = (t, stacked.T, np.array((x_d, x_dot_d)).T, d, force, failure)
         infos: dict[str, Any] = {}
         if index is None or len(index) == n:
