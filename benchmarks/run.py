@@ -347,8 +347,9 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
         f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step, no disturbance, no "
         f"infos); integrate alone costs {t_integrate / t_cartpole:.2f}x that, 0.4x needs the whole step "
         f"<= {t_cartpole / 0.4:.0f} us",
-        f"profile: one RK4 step is 4 evaluations of the accelerations x (23 array ops + sin + cos), 46 stage "
-        f"and combination ops and 2 disturbance evaluations; at {n} envs one float64 multiply costs {t_mul:.2f} us, "
+        f"profile: one RK4 step is 4 evaluations of the accelerations x (18 array ops + sin + cos) and 34 stage "
+        f"and combination ops; the integrate line above also evaluates the disturbance at the 3 stage times, which "
+        f"the env's step reads from a per-step table instead; at {n} envs one float64 multiply costs {t_mul:.2f} us, "
         f"one np.sin "
         f"{t_sin:.2f} us (libm-exact, the same bits as math.sin)",
     ]
