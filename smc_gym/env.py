@@ -14,6 +14,7 @@ from .disturbances import Disturbance, Realisation, make_disturbance
 from .dynamics import MODELS, CartPoleParams, PlantCoefficients, advance, centrifugal_sign, plant_coefficients
 from .references import ReferenceFn, make_reference
 from .tasks import TASKS, Task
+from .validation import check_positive
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
@@ -32,13 +33,6 @@ def episode_streams(seed: int | None) -> list[np.random.Generator]:
     """The independent random streams of one seed: initial state, parameter
     draw, disturbance realisation (indexed by the ``STREAM_*`` constants)."""
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N_STREAMS)]
-
-
-def _check_positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
 
 
 def _check_box(name: str, value: Any) -> tuple[float, float, float, float]:
@@ -215,11 +209,11 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"task must be one of {tuple(TASKS)} or a Task, got {task!r}")
         self.reference: ReferenceFn = self.task.reference if reference is None else make_reference(reference)
         self.disturbance: Disturbance = make_disturbance(disturbance)
-        self.dt = _check_positive("dt", dt)
+        self.dt = check_positive("dt", dt)
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
         self.substeps = int(substeps)
-        self.max_force = _check_positive("max_force", max_force)
+        self.max_force = check_positive("max_force", max_force)
         if model not in MODELS:
             raise ValueError(f"model must be one of {MODELS}, got {model!r}")
         self.model = model
@@ -241,7 +235,7 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         if any(lo > hi for lo, hi in zip(self.initial_state_low, self.initial_state_high)):
             raise ValueError(f"initial_state_low must be <= initial_state_high component-wise, got "
                              f"{self.initial_state_low} and {self.initial_state_high}")
-        self.horizon = self.task.horizon if horizon is None else _check_positive("horizon", horizon)
+        self.horizon = self.task.horizon if horizon is None else check_positive("horizon", horizon)
         self.max_steps = max(1, math.ceil(self.horizon / self.dt - 1e-9))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "

@@ -24,12 +24,12 @@ randomised ``env.unwrapped.params``).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from ..dynamics import CartPoleParams
+from ..validation import check_positive
 
 OBS_DIM = 4
 
@@ -38,22 +38,6 @@ OBS_DIM = 4
 # metres and rad/s, not 1e6), and the bound keeps products such as f1's
 # theta_dot^2 or c1 * theta finite in float64 for any finite input (even 1e300).
 STATE_CLIP = 1.0e6
-
-
-def check_positive(name: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number > 0, else ``ValueError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-def check_nonnegative(name: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number >= 0, else ``ValueError`` naming ``name``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)
 
 
 def as_observation_batch(observation: Any) -> tuple[np.ndarray, bool]:

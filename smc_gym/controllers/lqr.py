@@ -29,6 +29,7 @@ import numpy as np
 import scipy.linalg
 
 from ..dynamics import CartPoleParams
+from ..validation import check_positive
 from .base import STATE_CLIP, Policy
 
 # Bryson-style default weights: errors of about 0.3 rad, 1 rad/s, 0.3 m and
@@ -81,11 +82,8 @@ class LQR(Policy):
                 or np.linalg.eigvalsh(Q).min() < -1e-12:
             raise ValueError(f"Q must be a finite symmetric positive semi-definite (4, 4) matrix or 4 "
                              f"non-negative diagonal entries, got {Q!r}")
-        if isinstance(R, bool) or not isinstance(R, (int, float, np.integer, np.floating)) \
-                or not np.isfinite(R) or R <= 0:
-            raise ValueError(f"R must be a finite number > 0, got {R!r}")
         self.Q = Q
-        self.R = float(R)
+        self.R = check_positive("R", R)
         self.A, self.B = linearise(self.params)
         self.P = scipy.linalg.solve_continuous_are(self.A, self.B, self.Q, np.array([[self.R]]))
         self.K = (self.B.T @ self.P / self.R).ravel()

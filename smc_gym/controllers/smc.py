@@ -61,7 +61,8 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
-from .base import STATE_CLIP, SWITCHING, Policy, check_nonnegative, check_positive
+from ..validation import check_nonnegative, check_positive
+from .base import STATE_CLIP, SWITCHING, Policy
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
 
