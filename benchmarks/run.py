@@ -31,7 +31,6 @@ import os
 import platform
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -42,6 +41,7 @@ import gymnasium as gym
 import numpy as np
 
 import smc_gym
+from smc_gym.io import atomic_write_text
 
 ENV_ID = "SmcCartPole-stabilise-v0"  # default kwargs: sine disturbance, nominal plant
 
@@ -511,10 +511,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         payload = {"machine": machine(), "quick": args.quick, "rounds": rounds,
                    "rows": [{**asdict(r), "met": r.met} for r in rows], "profile": profile}
-        fd, tmp = tempfile.mkstemp(dir=args.out.parent, prefix=args.out.name, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(payload, f, indent=2)
-        os.replace(tmp, args.out)
+        atomic_write_text(args.out, json.dumps(payload, indent=2))
     return 0
 
 

@@ -15,14 +15,13 @@ with the baseline's ``predict`` on raw observations instead of PPO's.
 
 from __future__ import annotations
 
-import io
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from smc_gym.io import atomic_write
 
 # Seed of evaluation env 0 (env i gets EVAL_SEED + i); disjoint from training (0..) and the harness (1000..).
 EVAL_SEED = 10_000
@@ -146,15 +145,9 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
     ax.set_title(f"{cfg['env_id']}: evaluation on {n_episodes} episodes (seeds 10000..{10000 + n_episodes - 1})")
     fig.legend(fontsize=7, loc="outside lower center", ncol=4)
     ax.grid(alpha=0.3)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    path = atomic_write(folder / "learning_curve.png", lambda f: fig.savefig(f, format="png", dpi=110),
+                        binary=True)
     plt.close(fig)
-    path = folder / "learning_curve.png"
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".learning_curve.", suffix=".tmp")
-    with os.fdopen(fd, "wb") as f:
-        f.write(buf.getvalue())
-    os.chmod(tmp, 0o644)  # mkstemp makes 0600
-    os.replace(tmp, path)
     return path
 
 

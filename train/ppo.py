@@ -43,13 +43,14 @@ import pickle
 import shlex
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+
+from smc_gym.io import atomic_write, atomic_write_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from learning_curve import EVAL_SEED, _EnvFactory, make_eval_env, plot_learning_curve  # noqa: E402,I001
@@ -82,23 +83,8 @@ class UsageError(Exception):
 # ----------------------------------------------------------------- file helpers
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; these are ordinary shareable files
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Text version of :func:`atomic_write_bytes` (UTF-8)."""
-    atomic_write_bytes(path, text.encode("utf-8"))
+    """Write ``data`` to ``path`` atomically (:func:`smc_gym.io.atomic_write`)."""
+    atomic_write(path, lambda f: f.write(data), binary=True)
 
 
 def save_model(model: Any, vec_normalize: Any, out: Path) -> None:
