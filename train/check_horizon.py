@@ -26,7 +26,8 @@ import numpy as np
 
 def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[str, Any] | None = None
                       ) -> tuple[np.ndarray, list[str | None], np.ndarray]:
-    """Run one episode per seed, all envs stepped together with one ``policy.predict`` per step.
+    """Run one episode per seed, all envs stepped together with one ``policy.predict`` per step
+    (the evaluation harness's :func:`~smc_gym.evaluation.lockstep_backend`).
 
     Args:
         policy: SB3 ``predict`` contract on raw observations.
@@ -41,30 +42,12 @@ def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: di
     import gymnasium as gym
 
     import smc_gym  # noqa: F401  (registers the envs)
+    from smc_gym.evaluation import lockstep_backend
 
-    envs = [gym.make(env_id, **(env_kwargs or {})) for _ in seeds]
-    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
-    n = len(envs)
-    alive = np.ones(n, dtype=bool)
-    truncated = np.zeros(n, dtype=bool)
-    failures: list[str | None] = [None] * n
-    returns = np.zeros(n)
-    state = None
-    episode_start = np.ones(n, dtype=bool)
-    while alive.any():
-        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
-        episode_start[:] = False
-        for i in np.flatnonzero(alive):
-            o, r, term, trunc, info = envs[i].step(action[i])
-            obs[i] = o
-            returns[i] += r
-            if term or trunc:
-                alive[i] = False
-                truncated[i] = trunc and not term
-                failures[i] = info["failure"]
-    for env in envs:
-        env.close()
-    return truncated, failures, returns
+    envs = [gym.make(env_id, **(env_kwargs or {})).unwrapped for _ in seeds]
+    r = lockstep_backend(policy, envs, seeds, record_diagnostics=False)
+    failures = [name or None for name in r.failure.tolist()]
+    return ~r.terminated, failures, np.nansum(r.reward, axis=1)
 
 
 def main(argv: list[str] | None = None) -> int:
