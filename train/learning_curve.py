@@ -85,16 +85,11 @@ def evaluation_episode_returns(policy: Any, env_id: str, n_episodes: int, env_kw
 
 
 def baseline_returns(env_id: str, n_episodes: int, env_kwargs: dict[str, Any]) -> dict[str, np.ndarray]:
-    """Episode returns of every ``smc_gym.controllers.BASELINES`` entry on the evaluation episodes.
-
-    Returns an empty dict when the controllers package does not provide ``BASELINES``.
-    """
+    """Episode returns of every ``smc_gym.controllers.BASELINES`` entry on the evaluation episodes."""
     import gymnasium as gym
 
-    try:
-        from smc_gym.controllers import BASELINES
-    except ImportError:
-        return {}
+    from smc_gym.controllers import BASELINES
+
     out = {}
     for name, factory in BASELINES.items():
         policy = factory(gym.make(env_id, **env_kwargs))

@@ -154,16 +154,9 @@ def ppo_kwargs(ppo: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def default_vec() -> str:
-    """The fastest vectorisation available: the native batched env if the module exists, else dummy.
-
-    (The env steps in ~10 us; subprocesses cost more in pickling than they save on 2 cores.)
-    """
-    try:
-        import smc_gym.sb3_vec_env  # noqa: F401
-    except ImportError:
-        return "dummy"
-    return "native"
+# The fastest vectorisation here: the native batched env (the env steps in ~10 us;
+# subprocesses cost more in pickling than they save on 2 cores).
+DEFAULT_VEC = "native"
 
 
 # ------------------------------------------------------------------------- envs
@@ -177,11 +170,8 @@ def make_train_env(env_id: str, n_envs: int, seed: int, vec: str, env_kwargs: di
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
     if vec == "native":
-        try:
-            from smc_gym.sb3_vec_env import SmcSB3VecEnv
-        except ImportError as e:
-            raise UsageError(f"--vec native needs smc_gym.sb3_vec_env.SmcSB3VecEnv, which is not available ({e})"
-                             ) from None
+        from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
         return VecMonitor(SmcSB3VecEnv(env_id, n_envs, seed=seed, env_kwargs=env_kwargs))
     cls = SubprocVecEnv if vec == "subproc" else DummyVecEnv
     env = VecMonitor(cls([_EnvFactory(env_id, env_kwargs)] * n_envs))
@@ -301,7 +291,7 @@ def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = Non
     config_path = args.config if args.config is not None else CONFIG_DIR / f"{args.task}.yaml"
     cfg = load_config(config_path)
     out = args.out if args.out is not None else ROOT / "models" / args.task
-    vec = args.vec if args.vec is not None else default_vec()
+    vec = args.vec if args.vec is not None else DEFAULT_VEC
     if args.n_envs is not None:
         cfg["n_envs"] = args.n_envs
     if args.timesteps is not None:
