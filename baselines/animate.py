@@ -1,0 +1,147 @@
+"""An animated GIF of several policies on the same seeded episode, side by side.
+
+    python baselines/animate.py --task square --policies asmc,lqr,ppo --seed 1000 --out docs/figures/square.gif
+
+Each panel is one policy on the episode of ``--seed`` (the same initial state,
+plant and disturbance for all), drawn from the recorded true states with
+``smc_gym.rendering.draw_frame`` and titled with the policy's name. Policies:
+the names of ``smc_gym.controllers.BASELINES`` and ``ppo`` (the task's shipped
+checkpoint, see ``--models``). Exit status 2 on a bad argument, an output that
+cannot be written or a missing checkpoint, before any rollout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+from smc_gym.controllers import BASELINES, load_ppo
+from smc_gym.evaluation import compare
+from smc_gym.rendering import animation_frames, write_gif
+from smc_gym.tasks import TASKS
+
+REPO = Path(__file__).resolve().parent.parent
+PPO = "ppo"
+MODEL_FILE = "model.zip"
+
+
+def _list(text: str) -> list[str]:
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def checkpoint_candidates(task: str, models: Path | None) -> list[Path]:
+    """Folders that may hold the task's PPO ``model.zip``, in order of preference: under
+    ``--models`` if given (``<task>/``, ``<task>/seed0/``, ``ppo/<task>/seed0/``), else the
+    package's ``pretrained/ppo/<task>/seed0/`` and then the repository's ``models/<task>/``."""
+    if models is not None:
+        return [models / task, models / task / "seed0", models / PPO / task / "seed0"]
+    import smc_gym
+
+    package = Path(smc_gym.__file__).resolve().parent
+    return [package / "pretrained" / PPO / task / "seed0", REPO / "models" / task]
+
+
+def find_checkpoint(task: str, models: Path | None) -> Path:
+    candidates = checkpoint_candidates(task, models)
+    for folder in candidates:
+        if (folder / MODEL_FILE).is_file():
+            return folder
+    raise FileNotFoundError(f"no PPO checkpoint for task {task!r}: none of "
+                            f"{', '.join(str(c / MODEL_FILE) for c in candidates)} exists")
+
+
+def check_writable(out: Path) -> None:
+    """Raise ``ValueError`` unless ``out`` names a GIF file that can be created (its folder made if missing)."""
+    if out.suffix.lower() != ".gif":
+        raise ValueError(f"--out must name a .gif file, got {str(out)!r}")
+    if out.is_dir():
+        raise ValueError(f"--out {str(out)!r} is a directory; give a file name ending in .gif")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out.parent):
+            pass
+    except OSError as error:
+        raise ValueError(f"--out {str(out)!r} cannot be written: {error.strerror or error}") from None
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="animate.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default="square", help=f"one of {', '.join(TASKS)} (default: square)")
+    parser.add_argument("--policies", type=_list, default=["asmc", "lqr", PPO],
+                        help=f"comma-separated, out of {','.join((*BASELINES, PPO))} (default: asmc,lqr,ppo)")
+    parser.add_argument("--seed", type=int, default=1000, help="the episode's reset seed (default: 1000)")
+    parser.add_argument("--out", type=Path, default=None, help="the GIF (default: docs/figures/<task>.gif)")
+    parser.add_argument("--fps", type=float, default=10.0, help="GIF frames per second (default: 10)")
+    parser.add_argument("--every", type=int, default=10,
+                        help="one frame every this many control steps (default: 10; with dt = 0.01 s and "
+                             "--fps 10 the clip plays in real time)")
+    parser.add_argument("--start", type=float, default=0.0, help="clip start, s into the episode (default: 0)")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="clip length, s of episode time (default: to the end of the episode)")
+    parser.add_argument("--panel-width", type=int, default=300, help="pixels per panel (default: 300)")
+    parser.add_argument("--models", type=Path, default=None,
+                        help="folder of PPO checkpoints: <task>/, <task>/seed0/ or ppo/<task>/seed0/ holding "
+                             "model.zip (default: the package's pretrained/, then the repository's models/)")
+    args = parser.parse_args(argv)
+    try:
+        _check(args)
+    except (ValueError, FileNotFoundError) as error:
+        parser.exit(2, f"animate.py: error: {error}\n")
+    return args
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.task not in TASKS:
+        raise ValueError(f"--task must be one of {', '.join(TASKS)}, got {args.task!r}")
+    if not args.policies:
+        raise ValueError(f"--policies must name at least one of {','.join((*BASELINES, PPO))}")
+    for name in args.policies:
+        if name not in BASELINES and name != PPO:
+            raise ValueError(f"--policies: unknown policy {name!r}; allowed: {','.join((*BASELINES, PPO))}")
+    args.policies = list(dict.fromkeys(args.policies))
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if not (math.isfinite(args.fps) and args.fps > 0):
+        raise ValueError(f"--fps must be a positive number, got {args.fps}")
+    if args.every < 1:
+        raise ValueError(f"--every must be an integer >= 1, got {args.every}")
+    horizon = TASKS[args.task].horizon
+    if not (math.isfinite(args.start) and 0 <= args.start < horizon):
+        raise ValueError(f"--start must be in [0, {horizon:g}) s (the {args.task} task's horizon), got {args.start}")
+    if args.seconds is not None and not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise ValueError(f"--seconds must be a positive number, got {args.seconds}")
+    if args.panel_width < 16:
+        raise ValueError(f"--panel-width must be >= 16, got {args.panel_width}")
+    if args.models is not None and not args.models.is_dir():
+        raise ValueError(f"--models {str(args.models)!r} is not a folder")
+    if args.out is None:
+        args.out = REPO / "docs" / "figures" / f"{args.task}.gif"
+    args.checkpoint = find_checkpoint(args.task, args.models) if PPO in args.policies else None
+    check_writable(args.out)  # last: it creates the output folder
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    from tqdm import tqdm
+
+    policies = {name: (load_ppo(args.checkpoint) if name == PPO else BASELINES[name]) for name in args.policies}
+    rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)
+    record = next(iter(rollouts.values()))
+    last = len(record.time) - 1
+    first = min(last, round(args.start / record.dt))
+    end = last if args.seconds is None else min(last, first + round(args.seconds / record.dt))
+    steps = list(range(first, end + 1, args.every))
+    frames = tqdm(animation_frames(rollouts, steps, args.panel_width), total=len(steps), desc="frames",
+                  unit="frame", file=sys.stderr)
+    path = write_gif(args.out, frames, args.fps)
+    size_kb = path.stat().st_size / 1024
+    print(f"wrote {path}: {len(steps)} frames of {', '.join(args.policies)} on {args.task} seed {args.seed}, "
+          f"{size_kb:.0f} KB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
