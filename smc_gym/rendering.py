@@ -281,9 +281,12 @@ def side_by_side(frames: Sequence[np.ndarray], titles: Sequence[str], panel_widt
 
 def _title(label: str, rollouts: Any, episode: int, t: float) -> str:
     # A failure shows in the title from the moment it happens: the frozen last state alone could pass for a pause.
-    failure = str(rollouts.failure[episode])
     end = int(rollouts.length[episode]) * rollouts.dt
-    return f"{label} ({failure} at {end:.1f} s)" if failure and t >= end else label
+    if not rollouts.terminated[episode] or t < end:
+        return label
+    failure = rollouts.failure[episode]
+    what = failure if isinstance(failure, str) and failure else "failed"
+    return f"{label} ({what} at {end:.1f} s)"
 
 
 def animation_frames(rollouts: Mapping[str, Any], steps: Sequence[int], panel_width: int | None = None,
