@@ -179,7 +179,7 @@ class PushRight:
 
 
 def test_after_a_failure_the_last_state_stays_on_screen_and_the_title_says_so():
-    r = run_rollouts(PushRight(), "stabilise", n_episodes=1, seed=0, backend=None)
+    r = run_rollouts(PushRight(), "stabilise", n_episodes=1, seed=0)
     length = int(r.length[0])
     assert r.terminated[0] and length < 300
     late = [length, length + 20]
