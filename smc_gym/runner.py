@@ -1,0 +1,372 @@
+"""Where jobs run: worker processes on this machine, or a Ray cluster.
+
+A :class:`Job` is a pure function of its arguments: a module-level function,
+picklable arguments (task, scenario or sweep level, policy factory or checkpoint
+path, and the seeds it needs) and a human-readable label naming its cell. The
+backend decides only *where* a job runs, never *what* it computes:
+:func:`run_jobs` returns the results in job order, not completion order, and a
+job carries its own seeds, so the results are the same for ``local`` with one
+worker, ``local`` with many, and ``ray`` on any cluster.
+
+Backends:
+
+- ``"local"`` (the default, no extra dependency): worker processes through
+  :mod:`concurrent.futures`; one worker runs the jobs here, in this process.
+- ``"ray"`` (``pip install -e ".[ray]"``): each job is a Ray task. Ray is
+  imported only when this backend runs, and the job function is decorated with
+  ``ray.remote`` here, at the call site, so nothing else in the package knows
+  about Ray.
+
+Failure contract: if any job fails, :func:`run_jobs` raises :class:`JobError`
+naming the job's label and the original exception, and returns nothing, not
+even the results of the jobs that succeeded. A caller writes its output files
+only after :func:`run_jobs` has returned, so a failed run never leaves partial
+results over earlier ones. A worker process that dies mid-job (killed, out of
+memory, a crash in native code) is retried up to ``max_retries`` times by both
+backends before the run fails.
+
+Multi-seed training: :func:`training_jobs` builds one job per seed, each
+setting its own number of torch threads in the worker.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+BACKENDS = ("local", "ray")
+
+# Ray's own default for tasks; the local backend uses the same number.
+DEFAULT_MAX_RETRIES = 3
+
+
+@dataclass(frozen=True)
+class Job:
+    """One unit of work: ``fn(*args, **kwargs)``.
+
+    Attributes:
+        fn: a module-level function (so that it pickles by reference).
+        args, kwargs: its picklable arguments; they must include every seed the job uses.
+        label: the job's cell in words, e.g. ``"task=square policy=lqr scenario=mismatch seeds=1000..1019"``;
+            errors name it.
+        cpus: CPU cores the job occupies (e.g. its torch threads); Ray reserves that many per job,
+            and the local backend runs ``cores // cpus`` jobs at once when ``workers`` is not given.
+        cost: a relative running time, only for scheduling: the costliest jobs start first so
+            that the workers finish together. It never changes a result or the result order.
+    """
+
+    fn: Callable[..., Any]
+    args: tuple[Any, ...] = ()
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+    label: str = ""
+    cpus: int = 1
+    cost: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not callable(self.fn):
+            raise TypeError(f"fn must be callable, got {self.fn!r}")
+        if not isinstance(self.args, tuple):
+            raise TypeError(f"args must be a tuple, got {type(self.args).__name__}")
+        if not isinstance(self.kwargs, Mapping):
+            raise TypeError(f"kwargs must be a mapping, got {type(self.kwargs).__name__}")
+        if not isinstance(self.label, str):
+            raise TypeError(f"label must be a str, got {type(self.label).__name__}")
+        _check_count("cpus", self.cpus)
+        if isinstance(self.cost, bool) or not isinstance(self.cost, (int, float)):
+            raise TypeError(f"cost must be a number, got {type(self.cost).__name__}")
+
+    def run(self) -> Any:
+        return self.fn(*self.args, **self.kwargs)
+
+
+class JobError(RuntimeError):
+    """A job failed; names its cell and the original exception.
+
+    Attributes:
+        label: the failed job's label.
+        cause_type: the original exception's class name (e.g. ``"ValueError"``), or the
+            reason a worker process was lost.
+        cause_message: the original exception's message.
+    """
+
+    def __init__(self, label: str, cause_type: str, cause_message: str) -> None:
+        super().__init__(f"job [{label}] failed: {cause_type}: {cause_message}")
+        self.label = label
+        self.cause_type = cause_type
+        self.cause_message = cause_message
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (JobError, (self.label, self.cause_type, self.cause_message))
+
+
+def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = None, address: str | None = None,
+             progress: bool = False, desc: str = "jobs", max_retries: int = DEFAULT_MAX_RETRIES) -> list[Any]:
+    """Run ``jobs`` and return their results in job order.
+
+    Args:
+        jobs: the jobs.
+        backend: ``"local"`` (worker processes on this machine) or ``"ray"``.
+        workers: how many jobs run at once. ``local``: worker processes (1 runs the jobs in
+            this process); default ``os.cpu_count() // max cpus``. ``ray``: the CPUs of the
+            Ray runtime started for the run; on a runtime that already exists (an ``address``,
+            or Ray initialised by the caller), at most this many jobs in flight; default all.
+        address: ``ray`` only: the cluster to join (``"auto"``: the one ``ray start`` runs on
+            this machine). Default: the ``RAY_ADDRESS`` environment variable, else a local Ray
+            runtime started for this run and shut down after it. If the caller has already
+            called ``ray.init``, that runtime is used.
+        progress: show a progress bar (tqdm, on stderr) over completed jobs.
+        desc: the progress bar's description.
+        max_retries: how many times a job whose worker process died is run again.
+            A job that raises is never retried: it would raise again.
+
+    Raises:
+        JobError: a job raised, or its worker process died more than ``max_retries`` times;
+            names the job's label. No results are returned.
+    """
+    jobs = list(jobs)
+    for k, job in enumerate(jobs):
+        if not isinstance(job, Job):
+            raise TypeError(f"jobs[{k}] must be a Job, got {type(job).__name__}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if workers is not None:
+        _check_count("workers", workers)
+    if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
+        raise ValueError(f"max_retries must be an integer >= 0, got {max_retries!r}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"address is for the ray backend only, got address={address!r} with backend={backend!r}")
+    if address is not None and (not isinstance(address, str) or not address):
+        raise ValueError(f"address must be a non-empty str such as 'auto' or 'host:6379', got {address!r}")
+    if not jobs:
+        return []
+    results: list[Any] = [None] * len(jobs)
+    with _progress_bar(len(jobs), progress, desc) as advance:
+        if backend == "local":
+            done = _run_local(jobs, workers, max_retries)
+        else:
+            done = _run_ray(jobs, workers, address, max_retries)
+        for k, result in done:
+            results[k] = result
+            advance()
+    return results
+
+
+def schedule_order(jobs: Sequence[Job]) -> list[int]:
+    """Job indices, costliest first (ties in job order)."""
+    return sorted(range(len(jobs)), key=lambda k: -jobs[k].cost)
+
+
+# --- local backend --------------------------------------------------------------------------------
+
+
+def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterator[tuple[int, Any]]:
+    if workers is None:
+        workers = max(1, (os.cpu_count() or 1) // max(job.cpus for job in jobs))
+    order = schedule_order(jobs)
+    if workers == 1 or len(jobs) == 1:
+        for k in order:
+            yield k, _run_here(jobs[k])
+        return
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    # spawn, not fork: forking a process that runs threads (Ray's, torch's OpenMP pool, tqdm's)
+    # can deadlock the child, and spawn behaves the same on Linux, macOS and Windows.
+    context = multiprocessing.get_context("spawn")
+    pending, deaths = order, 0
+    while pending:
+        # A dead worker breaks the whole pool: every unfinished job fails with BrokenProcessPool and
+        # the pool cannot say which job's process died. Rerun the unfinished ones in a new pool.
+        broken: list[int] = []
+        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context) as pool:
+            futures = {pool.submit(_run_job, jobs[k]): k for k in pending}
+            for future in as_completed(futures):
+                k = futures[future]
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    broken.append(k)
+                    continue
+                except Exception as exc:
+                    # The jobs already running finish (the pool joins its workers); no new one starts.
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise JobError(jobs[k].label, type(exc).__name__, str(exc)) from exc
+                yield k, result
+        if broken:
+            deaths += 1
+            if deaths > max_retries:
+                labels = "; ".join(jobs[k].label for k in sorted(broken))
+                raise JobError(labels, "WorkerDied",
+                               f"a worker process died {deaths} times (max_retries={max_retries}) while one of "
+                               f"these {len(broken)} unfinished jobs was running")
+        retry = set(broken)
+        pending = [k for k in order if k in retry]
+
+
+def _run_here(job: Job) -> Any:
+    try:
+        return job.run()
+    except Exception as exc:
+        raise JobError(job.label, type(exc).__name__, str(exc)) from exc
+
+
+def _run_job(job: Job) -> Any:
+    # Module level, so that worker processes and Ray can unpickle it by reference.
+    return job.run()
+
+
+# --- ray backend ----------------------------------------------------------------------------------
+
+
+def _run_ray(jobs: list[Job], workers: int | None, address: str | None,
+             max_retries: int) -> Iterator[tuple[int, Any]]:
+    try:
+        import ray
+    except ImportError as exc:
+        raise ImportError('backend="ray" needs Ray: pip install -e ".[ray]"') from exc
+    address = address if address is not None else os.environ.get("RAY_ADDRESS") or None
+    started_here = not ray.is_initialized()
+    if not started_here and address is not None:
+        raise ValueError(f"Ray is already initialised in this process; run without an address to use it, "
+                         f"got address={address!r}")
+    if started_here:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False)
+            in_flight = len(jobs)
+        else:
+            ray.init(address=address)
+            in_flight = workers or len(jobs)
+    else:
+        in_flight = workers or len(jobs)
+    try:
+        _check_ray_fits(ray, jobs)
+        yield from _ray_wait_in_order(ray, jobs, in_flight, max_retries)
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _check_ray_fits(ray: Any, jobs: list[Job]) -> None:
+    # Ray would wait forever for a node with enough cores; say so at once instead.
+    cores = ray.cluster_resources().get("CPU", 0)
+    widest = max(jobs, key=lambda job: job.cpus)
+    if widest.cpus > cores:
+        raise ValueError(f"job [{widest.label}] needs cpus={widest.cpus} but the Ray runtime has {cores:g} CPUs")
+
+
+def _ray_wait_in_order(ray: Any, jobs: list[Job], in_flight: int, max_retries: int) -> Iterator[tuple[int, Any]]:
+    # The decoration happens here, at the call site: the library stays importable without Ray.
+    remote = ray.remote(_run_job)
+    queue = schedule_order(jobs)
+    running: dict[Any, int] = {}
+
+    def submit() -> None:
+        while queue and len(running) < in_flight:
+            k = queue.pop(0)
+            ref = remote.options(num_cpus=jobs[k].cpus, max_retries=max_retries, retry_exceptions=False,
+                                 name=jobs[k].label[:200] or "job").remote(jobs[k])
+            running[ref] = k
+
+    submit()
+    try:
+        while running:
+            (ref,), _ = ray.wait(list(running), num_returns=1)
+            k = running.pop(ref)
+            try:
+                result = ray.get(ref)
+            except ray.exceptions.RayTaskError as exc:
+                # The job raised: Ray wraps the original exception, which is in ``cause``.
+                cause = exc.cause if getattr(exc, "cause", None) is not None else exc
+                raise JobError(jobs[k].label, type(cause).__name__, str(cause)) from cause
+            except ray.exceptions.RayError as exc:
+                # The worker (or node) died more than max_retries times, or the task was lost.
+                raise JobError(jobs[k].label, type(exc).__name__, str(exc)) from exc
+            yield k, result
+            submit()
+    finally:
+        for ref in running:
+            ray.cancel(ref, force=True)
+
+
+# --- multi-seed training --------------------------------------------------------------------------
+
+
+def training_jobs(train: Callable[..., Any], seeds: Iterable[int], threads: int = 1, label: str = "train",
+                  **kwargs: Any) -> list[Job]:
+    """One job per training seed: ``train(seed=seed, **kwargs)`` with ``threads`` torch threads.
+
+    Each job calls ``torch.set_num_threads(threads)`` itself, in its worker, before training,
+    and declares ``cpus=threads``; so on a 2-core machine ``threads=1`` runs two seeds side by
+    side without oversubscribing the cores (torch would otherwise start one thread per core in
+    each run). The training script uses it like this (``train_one`` a module-level function
+    that trains one seed into its own output folder and returns a small summary, e.g. the
+    path of the saved model)::
+
+        jobs = training_jobs(train_one, args.seeds, threads=args.threads, label=f"algo={args.algo}",
+                             config=config, out_dir=args.out)
+        summaries = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address,
+                             progress=True, desc="seeds")
+
+    Args:
+        train: a module-level function taking ``seed=`` and ``kwargs``.
+        seeds: the training seeds, one job each (distinct integers).
+        threads: torch threads per job (>= 1).
+        label: the start of each job's label; `` seed=<seed>`` is appended.
+        kwargs: passed to every job's ``train`` (must be picklable).
+    """
+    if not callable(train):
+        raise TypeError(f"train must be callable, got {train!r}")
+    _check_count("threads", threads)
+    seeds = list(seeds)
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int):
+            raise TypeError(f"seeds must be integers, got {s!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct, got {seeds}")
+    return [Job(_with_torch_threads, (train, threads), {"seed": s, **kwargs}, label=f"{label} seed={s}",
+                cpus=threads) for s in seeds]
+
+
+def _with_torch_threads(train: Callable[..., Any], threads: int, /, **kwargs: Any) -> Any:
+    import torch
+
+    # Restored after, for the in-process case (one local worker) where this is the caller's torch.
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        return train(**kwargs)
+    finally:
+        torch.set_num_threads(previous)
+
+
+# --- helpers --------------------------------------------------------------------------------------
+
+
+def _check_count(name: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"{name} must be >= 1, got {value}")
+
+
+class _progress_bar:
+    """A tqdm bar over ``total`` jobs (if ``show``); the context yields its ``advance``."""
+
+    def __init__(self, total: int, show: bool, desc: str) -> None:
+        self.total, self.show, self.desc = total, show, desc
+        self.bar: Any = None
+
+    def __enter__(self) -> Callable[[], None]:
+        if not self.show:
+            return lambda: None
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=self.total, desc=self.desc, unit="job")
+        return lambda: self.bar.update(1)
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.close()

@@ -1,0 +1,262 @@
+"""The execution layer: the same jobs give the same results on every backend and
+worker count, failures name their cell, and a worker that dies is retried.
+
+Ray runs for real: one local runtime for the whole session (``ray_runtime``).
+The job functions are module level so that worker processes import them.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smc_gym.runner import Job, JobError, run_jobs, schedule_order, training_jobs
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def ray_runtime():
+    """One local Ray runtime for the session (Ray takes seconds to start). The test
+    folder goes on the workers' path so that they can import this module's jobs."""
+    ray = pytest.importorskip("ray")
+    if ray.is_initialized():
+        yield ray
+        return
+    path = os.pathsep.join(p for p in (str(ROOT / "tests"), str(ROOT), os.environ.get("PYTHONPATH")) if p)
+    ray.init(num_cpus=2, include_dashboard=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
+    yield ray
+    ray.shutdown()
+
+
+# --- jobs -----------------------------------------------------------------------------------------
+
+
+def noisy_statistics(seed, n):
+    """A job whose result depends on its seed and nothing else."""
+    x = np.random.default_rng(seed).standard_normal(n)
+    return {"seed": seed, "mean": float(x.mean()), "cumsum": np.cumsum(x)}
+
+
+def fail_on(x, bad):
+    if x == bad:
+        raise ValueError(f"x={x} is the bad value")
+    return x
+
+
+def die_first_time(marker, value):
+    """Kills its own process the first time it runs (``marker`` does not exist yet)."""
+    marker = Path(marker)
+    if not marker.exists():
+        marker.write_text("died once")
+        os._exit(17)
+    return value * value
+
+
+def die_always():
+    os._exit(17)
+
+
+def threads_and_seed(seed, offset):
+    import torch
+
+    return torch.get_num_threads(), seed + offset
+
+
+def _grid(n_jobs=6):
+    return [Job(noisy_statistics, (1000 + k, 50), label=f"task=square seeds={1000 + k}", cost=k % 3)
+            for k in range(n_jobs)]
+
+
+def _assert_same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x["seed"] == y["seed"] and x["mean"] == y["mean"]
+        assert x["cumsum"].tobytes() == y["cumsum"].tobytes()
+
+
+# --- determinism ----------------------------------------------------------------------------------
+
+
+def test_results_are_in_job_order_and_equal_to_a_direct_call():
+    jobs = _grid()
+    results = run_jobs(jobs, workers=1)
+    _assert_same(results, [noisy_statistics(1000 + k, 50) for k in range(6)])
+    # Costs 0,1,2,0,1,2 ran costliest first, yet the results come back in job order.
+    assert schedule_order(jobs) == [2, 5, 1, 4, 0, 3]
+
+
+def test_local_and_ray_give_the_same_results_for_any_worker_count(ray_runtime):
+    jobs = _grid()
+    one = run_jobs(jobs, workers=1)
+    two = run_jobs(jobs, workers=2)
+    on_ray = run_jobs(jobs, backend="ray")
+    one_at_a_time_on_ray = run_jobs(jobs, backend="ray", workers=1)
+    _assert_same(one, two)
+    _assert_same(one, on_ray)
+    _assert_same(one, one_at_a_time_on_ray)
+    # Different seeds really gave different numbers (the comparison above could not pass by accident).
+    assert len({r["mean"] for r in one}) == len(jobs)
+
+
+def test_empty_job_list_runs_nothing():
+    assert run_jobs([], backend="ray") == []
+
+
+# --- faults ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_local_job_that_raises_names_its_cell(workers):
+    jobs = [Job(fail_on, (k, 2), label=f"task=track policy=lqr scenario=mismatch seeds={k}") for k in range(4)]
+    with pytest.raises(JobError) as info:
+        run_jobs(jobs, workers=workers)
+    err = info.value
+    assert err.label == "task=track policy=lqr scenario=mismatch seeds=2"
+    assert err.cause_type == "ValueError" and err.cause_message == "x=2 is the bad value"
+    assert "task=track policy=lqr scenario=mismatch seeds=2" in str(err) and "ValueError" in str(err)
+    assert isinstance(err.__cause__, ValueError)
+
+
+def test_ray_job_that_raises_names_its_cell(ray_runtime):
+    jobs = [Job(fail_on, (k, 1), label=f"task=square policy=ppo seeds={k}") for k in range(3)]
+    with pytest.raises(JobError) as info:
+        run_jobs(jobs, backend="ray")
+    err = info.value
+    assert err.label == "task=square policy=ppo seeds=1"
+    assert err.cause_type == "ValueError" and err.cause_message == "x=1 is the bad value"
+
+
+def test_ray_retries_a_worker_that_died_and_the_results_do_not_change(ray_runtime, tmp_path):
+    expected = [k * k for k in range(3)]
+    jobs = [Job(die_first_time, (str(tmp_path / f"marker{k}"), k), label=f"cell {k}") for k in range(3)]
+    assert run_jobs(jobs, backend="ray") == expected
+    # Every job's first attempt really died.
+    assert all((tmp_path / f"marker{k}").read_text() == "died once" for k in range(3))
+
+
+def test_ray_reports_a_worker_that_keeps_dying(ray_runtime):
+    with pytest.raises(JobError) as info:
+        run_jobs([Job(die_always, label="task=stabilise policy=asmc seeds=7")], backend="ray", max_retries=0)
+    assert info.value.label == "task=stabilise policy=asmc seeds=7"
+    assert "Worker" in info.value.cause_type or "died" in info.value.cause_message.lower()
+
+
+def test_local_pool_reruns_the_jobs_of_a_worker_that_died(tmp_path):
+    jobs = [Job(die_first_time, (str(tmp_path / "marker"), k), label=f"cell {k}") for k in range(4)]
+    assert run_jobs(jobs, workers=2) == [0, 1, 4, 9]
+    assert (tmp_path / "marker").read_text() == "died once"
+
+
+def test_local_pool_reports_a_worker_that_keeps_dying():
+    jobs = [Job(die_always, label="task=square policy=smc seeds=3")]
+    jobs += [Job(fail_on, (k, -1), label=f"fine {k}") for k in range(2)]
+    with pytest.raises(JobError) as info:
+        run_jobs(jobs, workers=2, max_retries=1)
+    err = info.value
+    assert err.cause_type == "WorkerDied"
+    assert "task=square policy=smc seeds=3" in err.label
+    assert "died 2 times" in err.cause_message
+
+
+# --- training seeds -------------------------------------------------------------------------------
+
+
+def test_training_jobs_set_their_torch_threads_in_the_worker(ray_runtime):
+    import torch
+
+    jobs = training_jobs(threads_and_seed, [0, 1, 2], threads=1, label="algo=ppo", offset=100)
+    assert [j.label for j in jobs] == ["algo=ppo seed=0", "algo=ppo seed=1", "algo=ppo seed=2"]
+    assert all(j.cpus == 1 for j in jobs)
+    expected = [(1, 100), (1, 101), (1, 102)]
+    before = torch.get_num_threads()
+    assert run_jobs(jobs, workers=1) == expected
+    assert torch.get_num_threads() == before  # in-process: the caller's torch is left as it was
+    assert run_jobs(jobs, workers=2) == expected
+    assert run_jobs(jobs, backend="ray") == expected
+    two = training_jobs(threads_and_seed, [5], threads=2, offset=0)
+    assert two[0].cpus == 2 and run_jobs(two, backend="ray") == [(2, 5)]
+
+
+def test_training_jobs_reject_bad_seeds_and_threads():
+    with pytest.raises(ValueError, match="seeds must be distinct"):
+        training_jobs(threads_and_seed, [1, 1])
+    with pytest.raises(TypeError, match="seeds must be integers"):
+        training_jobs(threads_and_seed, [1.5])
+    with pytest.raises(ValueError, match="threads must be >= 1, got 0"):
+        training_jobs(threads_and_seed, [1], threads=0)
+
+
+# --- arguments ------------------------------------------------------------------------------------
+
+
+def test_bad_arguments_name_the_argument():
+    job = Job(noisy_statistics, (1, 2))
+    with pytest.raises(ValueError, match="backend must be one of"):
+        run_jobs([job], backend="dask")
+    with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
+        run_jobs([job], workers=0)
+    with pytest.raises(TypeError, match="workers must be an integer"):
+        run_jobs([job], workers=2.0)
+    with pytest.raises(ValueError, match="address is for the ray backend only"):
+        run_jobs([job], address="auto")
+    with pytest.raises(ValueError, match="max_retries must be an integer >= 0"):
+        run_jobs([job], max_retries=-1)
+    with pytest.raises(TypeError, match=r"jobs\[0\] must be a Job"):
+        run_jobs([noisy_statistics])
+    with pytest.raises(TypeError, match="args must be a tuple"):
+        Job(noisy_statistics, [1, 2])
+    with pytest.raises(TypeError, match="fn must be callable"):
+        Job("noisy_statistics")
+
+
+def test_ray_already_initialised_refuses_another_address(ray_runtime):
+    with pytest.raises(ValueError, match="already initialised"):
+        run_jobs([Job(noisy_statistics, (1, 2))], backend="ray", address="auto")
+
+
+def test_ray_job_wider_than_the_runtime_fails_at_once(ray_runtime):
+    with pytest.raises(ValueError, match="needs cpus=3 but the Ray runtime has 2 CPUs"):
+        run_jobs([Job(noisy_statistics, (1, 2), label="wide", cpus=3)], backend="ray")
+
+
+# --- Ray stays optional; a run joins a cluster or starts its own runtime -----------------------------
+
+
+def _python(code, env=None):
+    full_env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    full_env.update(PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "tests")]), **(env or {}))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=full_env, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return out.stdout
+
+
+def test_importing_the_runner_does_not_import_ray():
+    assert _python("import sys, smc_gym.runner; print('ray' in sys.modules)").strip() == "False"
+
+
+def test_a_run_joins_the_cluster_named_by_ray_address(ray_runtime):
+    # A joining job's workers import only what is installed (not this test folder): a stdlib job.
+    address = ray_runtime.get_runtime_context().gcs_address
+    code = ("import json, math, ray; from smc_gym.runner import Job, run_jobs; "
+            "r = run_jobs([Job(math.comb, (60, k), label=f'k={k}') for k in range(5)], backend='ray'); "
+            "print(json.dumps([r, ray.is_initialized()]))")
+    results, still_connected = json.loads(_python(code, env={"RAY_ADDRESS": address}).strip().splitlines()[-1])
+    assert results == [1, 60, 1770, 34220, 487635]  # C(60, k), worked by hand
+    assert still_connected is False
+    # The cluster outlived the run that joined it.
+    assert run_jobs(_grid(1), backend="ray")[0]["mean"] == noisy_statistics(1000, 50)["mean"]
+
+
+def test_a_run_without_address_starts_and_stops_its_own_ray():
+    code = ("import json, ray, test_runner as t; from smc_gym.runner import run_jobs; "
+            "r = run_jobs(t._grid(2), backend='ray', workers=1); "
+            "print(json.dumps([[x['seed'], x['mean']] for x in r] + [ray.is_initialized()]))")
+    out = json.loads(_python(code).strip().splitlines()[-1])
+    local = run_jobs(_grid(2), workers=1)
+    assert out[:-1] == [[x["seed"], x["mean"]] for x in local]
+    assert out[-1] is False
