@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -207,8 +208,11 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
 
 
 def _run_here(job: Job) -> Any:
+    # On a copy, as a worker process would get it: a job that mutates its arguments cannot change
+    # the caller's, and a job that does not pickle fails here too, not only with more workers.
+    copy = pickle.loads(_pickle_job(job))
     try:
-        return job.run()
+        return copy.run()
     except Exception as exc:
         raise JobError(job.label, type(exc).__name__, str(exc)) from exc
 
@@ -216,6 +220,14 @@ def _run_here(job: Job) -> Any:
 def _run_job(job: Job) -> Any:
     # Module level, so that worker processes and Ray can unpickle it by reference.
     return job.run()
+
+
+def _run_pickled(job_bytes: bytes) -> bytes:
+    # Ray's own serialiser would hand numpy arrays over as read-only views of its shared-memory
+    # store (in the job's arguments and in its result, the latter unsafe after ray.shutdown()).
+    # Plain pickle both ways, as the local pool does, makes a job see and return the same objects
+    # on both backends.
+    return pickle.dumps(pickle.loads(job_bytes).run(), protocol=pickle.HIGHEST_PROTOCOL)
 
 
 # --- ray backend ----------------------------------------------------------------------------------
@@ -249,6 +261,14 @@ def _run_ray(jobs: list[Job], workers: int | None, address: str | None,
             ray.shutdown()
 
 
+def _pickle_job(job: Job) -> bytes:
+    try:
+        return pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as exc:
+        raise TypeError(f"job [{job.label}] cannot be pickled (its fn must be a module-level function and its "
+                        f"arguments picklable): {type(exc).__name__}: {exc}") from exc
+
+
 def _check_ray_fits(ray: Any, jobs: list[Job]) -> None:
     # Ray would wait forever for a node with enough cores; say so at once instead.
     cores = ray.cluster_resources().get("CPU", 0)
@@ -259,7 +279,7 @@ def _check_ray_fits(ray: Any, jobs: list[Job]) -> None:
 
 def _ray_wait_in_order(ray: Any, jobs: list[Job], in_flight: int, max_retries: int) -> Iterator[tuple[int, Any]]:
     # The decoration happens here, at the call site: the library stays importable without Ray.
-    remote = ray.remote(_run_job)
+    remote = ray.remote(_run_pickled)
     queue = schedule_order(jobs)
     running: dict[Any, int] = {}
 
@@ -267,7 +287,7 @@ def _ray_wait_in_order(ray: Any, jobs: list[Job], in_flight: int, max_retries: i
         while queue and len(running) < in_flight:
             k = queue.pop(0)
             ref = remote.options(num_cpus=jobs[k].cpus, max_retries=max_retries, retry_exceptions=False,
-                                 name=jobs[k].label[:200] or "job").remote(jobs[k])
+                                 name=jobs[k].label[:200] or "job").remote(_pickle_job(jobs[k]))
             running[ref] = k
 
     submit()
@@ -276,7 +296,7 @@ def _ray_wait_in_order(ray: Any, jobs: list[Job], in_flight: int, max_retries: i
             (ref,), _ = ray.wait(list(running), num_returns=1)
             k = running.pop(ref)
             try:
-                result = ray.get(ref)
+                result = pickle.loads(ray.get(ref))
             except ray.exceptions.RayTaskError as exc:
                 # The job raised: Ray wraps the original exception, which is in ``cause``.
                 cause = exc.cause if getattr(exc, "cause", None) is not None else exc

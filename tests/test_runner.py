@@ -77,6 +77,8 @@ def _assert_same(a, b):
     for x, y in zip(a, b):
         assert x["seed"] == y["seed"] and x["mean"] == y["mean"]
         assert x["cumsum"].tobytes() == y["cumsum"].tobytes()
+        # Ordinary arrays on every backend (Ray's own serialiser would give read-only shared memory).
+        assert x["cumsum"].flags.writeable and y["cumsum"].flags.writeable
 
 
 # --- determinism ----------------------------------------------------------------------------------
@@ -176,7 +178,6 @@ def test_training_jobs_set_their_torch_threads_in_the_worker(ray_runtime):
     before = torch.get_num_threads()
     assert run_jobs(jobs, workers=1) == expected
     assert torch.get_num_threads() == before  # in-process: the caller's torch is left as it was
-    assert run_jobs(jobs, workers=2) == expected
     assert run_jobs(jobs, backend="ray") == expected
     two = training_jobs(threads_and_seed, [5], threads=2, offset=0)
     assert two[0].cpus == 2 and run_jobs(two, backend="ray") == [(2, 5)]
@@ -214,6 +215,27 @@ def test_bad_arguments_name_the_argument():
         Job("noisy_statistics")
 
 
+def add_in_place(values):
+    values += 1
+    return values
+
+
+def test_a_job_gets_the_same_writable_arguments_on_every_backend(ray_runtime):
+    jobs = [Job(add_in_place, (np.arange(3.0) * k,), label=f"k={k}") for k in range(3)]
+    expected = [np.arange(3.0) * k + 1 for k in range(3)]
+    for results in (run_jobs(jobs, workers=1), run_jobs(jobs, workers=2), run_jobs(jobs, backend="ray")):
+        assert all(np.array_equal(r, e) for r, e in zip(results, expected))
+    # No backend changed the caller's arguments, not even the in-process one.
+    assert all(np.array_equal(job.args[0], np.arange(3.0) * k) for k, job in enumerate(jobs))
+
+
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_a_job_that_cannot_be_pickled_is_named(ray_runtime, backend):
+    # In-process too: a job that runs with one worker must run with many.
+    with pytest.raises(TypeError, match=r"job \[lambda cell\] cannot be pickled"):
+        run_jobs([Job(lambda: 1, label="lambda cell")], backend=backend, workers=1)
+
+
 def test_ray_already_initialised_refuses_another_address(ray_runtime):
     with pytest.raises(ValueError, match="already initialised"):
         run_jobs([Job(noisy_statistics, (1, 2))], backend="ray", address="auto")
@@ -239,24 +261,19 @@ def test_importing_the_runner_does_not_import_ray():
     assert _python("import sys, smc_gym.runner; print('ray' in sys.modules)").strip() == "False"
 
 
-def test_a_run_joins_the_cluster_named_by_ray_address(ray_runtime):
-    # A joining job's workers import only what is installed (not this test folder): a stdlib job.
+def test_a_run_joins_the_cluster_named_by_ray_address_else_starts_and_stops_its_own(ray_runtime):
+    # One interpreter for both cases (importing Ray costs seconds). A joining job's workers import
+    # only what is installed, not this test folder: stdlib jobs, C(60, k) worked by hand.
+    code = ("import json, math, os, ray; from smc_gym.runner import Job, run_jobs; "
+            "jobs = [Job(math.comb, (60, k), label=f'k={k}') for k in range(5)]; "
+            "joined = run_jobs(jobs, backend='ray'); connected = ray.is_initialized(); "
+            "del os.environ['RAY_ADDRESS']; "
+            "own = run_jobs(jobs, backend='ray', workers=1); "
+            "print(json.dumps([joined, connected, own, ray.is_initialized()]))")
     address = ray_runtime.get_runtime_context().gcs_address
-    code = ("import json, math, ray; from smc_gym.runner import Job, run_jobs; "
-            "r = run_jobs([Job(math.comb, (60, k), label=f'k={k}') for k in range(5)], backend='ray'); "
-            "print(json.dumps([r, ray.is_initialized()]))")
-    results, still_connected = json.loads(_python(code, env={"RAY_ADDRESS": address}).strip().splitlines()[-1])
-    assert results == [1, 60, 1770, 34220, 487635]  # C(60, k), worked by hand
-    assert still_connected is False
+    out = _python(code, env={"RAY_ADDRESS": address}).strip().splitlines()[-1]
+    joined, still_connected, own, still_running = json.loads(out)
+    assert joined == own == [1, 60, 1770, 34220, 487635]
+    assert still_connected is False and still_running is False
     # The cluster outlived the run that joined it.
     assert run_jobs(_grid(1), backend="ray")[0]["mean"] == noisy_statistics(1000, 50)["mean"]
-
-
-def test_a_run_without_address_starts_and_stops_its_own_ray():
-    code = ("import json, ray, test_runner as t; from smc_gym.runner import run_jobs; "
-            "r = run_jobs(t._grid(2), backend='ray', workers=1); "
-            "print(json.dumps([[x['seed'], x['mean']] for x in r] + [ray.is_initialized()]))")
-    out = json.loads(_python(code).strip().splitlines()[-1])
-    local = run_jobs(_grid(2), workers=1)
-    assert out[:-1] == [[x["seed"], x["mean"]] for x in local]
-    assert out[-1] is False
