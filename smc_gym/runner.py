@@ -12,6 +12,9 @@ Backends:
 
 - ``"local"`` (the default, no extra dependency): worker processes through
   :mod:`concurrent.futures`; one worker runs the jobs here, in this process.
+  The workers are *spawned* (fresh interpreters, as on macOS and Windows), so a
+  script that runs jobs with several workers keeps its top level under
+  ``if __name__ == "__main__":``.
 - ``"ray"`` (``pip install -e ".[ray]"``): each job is a Ray task. Ray is
   imported only when this backend runs, and the job function is decorated with
   ``ray.remote`` here, at the call site, so nothing else in the package knows
@@ -182,14 +185,16 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
         # A dead worker breaks the whole pool: every unfinished job fails with BrokenProcessPool and
         # the pool cannot say which job's process died. Rerun the unfinished ones in a new pool.
         broken: list[int] = []
+        reason = ""
         with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context) as pool:
             futures = {pool.submit(_run_job, jobs[k]): k for k in pending}
             for future in as_completed(futures):
                 k = futures[future]
                 try:
                     result = future.result()
-                except BrokenProcessPool:
+                except BrokenProcessPool as exc:
                     broken.append(k)
+                    reason = str(exc)
                     continue
                 except Exception as exc:
                     # The jobs already running finish (the pool joins its workers); no new one starts.
@@ -202,7 +207,7 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
                 labels = "; ".join(jobs[k].label for k in sorted(broken))
                 raise JobError(labels, "WorkerDied",
                                f"a worker process died {deaths} times (max_retries={max_retries}) while one of "
-                               f"these {len(broken)} unfinished jobs was running")
+                               f"these {len(broken)} unfinished jobs was running ({reason})")
         retry = set(broken)
         pending = [k for k in order if k in retry]
 
