@@ -251,7 +251,9 @@ def _run_ray(jobs: list[Job], workers: int | None, address: str | None,
                          f"got address={address!r}")
     if started_here:
         if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False)
+            # "local", not None: with no address Ray would join a cluster that ``ray start`` left
+            # running on this machine; the contract is a runtime of our own.
+            ray.init(address="local", num_cpus=workers, include_dashboard=False)
             in_flight = len(jobs)
         else:
             ray.init(address=address)
