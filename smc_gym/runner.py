@@ -113,8 +113,8 @@ def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = 
     Args:
         jobs: the jobs.
         backend: ``"local"`` (worker processes on this machine) or ``"ray"``.
-        workers: how many jobs run at once. ``local``: worker processes (1 runs the jobs in
-            this process); default ``os.cpu_count() // max cpus``. ``ray``: the CPUs of the
+        workers: how many jobs run at once. ``local``: worker processes (1, or a single job,
+            runs in this process); default ``os.cpu_count() // max cpus``. ``ray``: the CPUs of the
             Ray runtime started for the run; on a runtime that already exists (an ``address``,
             or Ray initialised by the caller), at most this many jobs in flight; default all.
         address: ``ray`` only: the cluster to join (``"auto"``: the one ``ray start`` runs on

@@ -84,9 +84,11 @@ def _assert_same(a, b):
 # --- determinism ----------------------------------------------------------------------------------
 
 
-def test_results_are_in_job_order_and_equal_to_a_direct_call():
+def test_results_are_in_job_order_and_equal_to_a_direct_call(capsys):
     jobs = _grid()
-    results = run_jobs(jobs, workers=1)
+    results = run_jobs(jobs, workers=1, progress=True, desc="cells")
+    bar = capsys.readouterr().err
+    assert "cells: 100%" in bar and "6/6" in bar
     _assert_same(results, [noisy_statistics(1000 + k, 50) for k in range(6)])
     # Costs 0,1,2,0,1,2 ran costliest first, yet the results come back in job order.
     assert schedule_order(jobs) == [2, 5, 1, 4, 0, 3]
