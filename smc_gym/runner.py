@@ -107,7 +107,8 @@ class JobError(RuntimeError):
 
 
 def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = None, address: str | None = None,
-             progress: bool = False, desc: str = "jobs", max_retries: int = DEFAULT_MAX_RETRIES) -> list[Any]:
+             progress: bool = False, desc: str = "jobs", max_retries: int = DEFAULT_MAX_RETRIES,
+             on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
     """Run ``jobs`` and return their results in job order.
 
     Args:
@@ -125,6 +126,9 @@ def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = 
         desc: the progress bar's description.
         max_retries: how many times a job whose worker process died is run again.
             A job that raises is never retried: it would raise again.
+        on_result: called here, in this process, with ``(job index, result)`` as each job
+            finishes, in completion order: for live progress messages only. The returned
+            list is what a caller keeps and writes.
 
     Raises:
         JobError: a job raised, or its worker process died more than ``max_retries`` times;
@@ -144,6 +148,8 @@ def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = 
         raise ValueError(f"address is for the ray backend only, got address={address!r} with backend={backend!r}")
     if address is not None and (not isinstance(address, str) or not address):
         raise ValueError(f"address must be a non-empty str such as 'auto' or 'host:6379', got {address!r}")
+    if on_result is not None and not callable(on_result):
+        raise TypeError(f"on_result must be callable or None, got {on_result!r}")
     if not jobs:
         return []
     results: list[Any] = [None] * len(jobs)
@@ -155,6 +161,8 @@ def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = 
         for k, result in done:
             results[k] = result
             advance()
+            if on_result is not None:
+                on_result(k, result)
     return results
 
 

@@ -97,7 +97,10 @@ def test_results_are_in_job_order_and_equal_to_a_direct_call(capsys):
 def test_local_and_ray_give_the_same_results_for_any_worker_count(ray_runtime):
     jobs = _grid()
     one = run_jobs(jobs, workers=1)
-    two = run_jobs(jobs, workers=2)
+    seen = []
+    two = run_jobs(jobs, workers=2, on_result=lambda k, r: seen.append((k, r["seed"])))
+    # Every job reported once, as it finished, with its own result.
+    assert sorted(seen) == [(k, 1000 + k) for k in range(len(jobs))]
     on_ray = run_jobs(jobs, backend="ray")
     one_at_a_time_on_ray = run_jobs(jobs, backend="ray", workers=1)
     _assert_same(one, two)
@@ -209,6 +212,8 @@ def test_bad_arguments_name_the_argument():
         run_jobs([job], address="auto")
     with pytest.raises(ValueError, match="max_retries must be an integer >= 0"):
         run_jobs([job], max_retries=-1)
+    with pytest.raises(TypeError, match="on_result must be callable or None, got 3"):
+        run_jobs([job], on_result=3)
     with pytest.raises(TypeError, match=r"jobs\[0\] must be a Job"):
         run_jobs([noisy_statistics])
     with pytest.raises(TypeError, match="args must be a tuple"):
