@@ -195,11 +195,11 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
         broken: list[int] = []
         reason = ""
         with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context) as pool:
-            futures = {pool.submit(_run_job, jobs[k]): k for k in pending}
+            futures = {pool.submit(_run_pickled, _pickle_job(jobs[k])): k for k in pending}
             for future in as_completed(futures):
                 k = futures[future]
                 try:
-                    result = future.result()
+                    result = pickle.loads(future.result())
                 except BrokenProcessPool as exc:
                     broken.append(k)
                     reason = str(exc)
@@ -221,25 +221,22 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
 
 
 def _run_here(job: Job) -> Any:
-    # On a copy, as a worker process would get it: a job that mutates its arguments cannot change
-    # the caller's, and a job that does not pickle fails here too, not only with more workers.
-    copy = pickle.loads(_pickle_job(job))
+    # Pickled both ways, as a worker process would get it: a job that mutates its arguments cannot
+    # change the caller's, and a job that does not pickle fails here too, not only with more workers.
+    job_bytes = _pickle_job(job)
     try:
-        return copy.run()
+        return pickle.loads(_run_pickled(job_bytes))
     except Exception as exc:
         raise JobError(job.label, type(exc).__name__, str(exc)) from exc
 
 
-def _run_job(job: Job) -> Any:
-    # Module level, so that worker processes and Ray can unpickle it by reference.
-    return job.run()
-
-
 def _run_pickled(job_bytes: bytes) -> bytes:
-    # Ray's own serialiser would hand numpy arrays over as read-only views of its shared-memory
-    # store (in the job's arguments and in its result, the latter unsafe after ray.shutdown()).
-    # Plain pickle both ways, as the local pool does, makes a job see and return the same objects
-    # on both backends.
+    """What every backend runs: one job in, its result out, both as plain pickles.
+
+    Module level, so that worker processes and Ray import it by reference. Ray's own serialiser
+    would hand numpy arrays over as read-only views of its shared-memory store (in the job's
+    arguments and in its result, the latter unsafe after ``ray.shutdown()``); plain pickle on
+    every backend gives a job the same objects wherever it runs."""
     return pickle.dumps(pickle.loads(job_bytes).run(), protocol=pickle.HIGHEST_PROTOCOL)
 
 

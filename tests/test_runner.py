@@ -236,11 +236,17 @@ def test_a_job_gets_the_same_writable_arguments_on_every_backend(ray_runtime):
     assert all(np.array_equal(job.args[0], np.arange(3.0) * k) for k, job in enumerate(jobs))
 
 
-@pytest.mark.parametrize("backend", ["local", "ray"])
-def test_a_job_that_cannot_be_pickled_is_named(ray_runtime, backend):
+@pytest.mark.parametrize(("backend", "workers"), [("local", 1), ("local", 2), ("ray", 1)])
+def test_a_job_that_cannot_be_pickled_is_named(ray_runtime, backend, workers):
     # In-process too: a job that runs with one worker must run with many.
+    jobs = [Job(lambda: 1, label="lambda cell")] * 2
     with pytest.raises(TypeError, match=r"job \[lambda cell\] cannot be pickled"):
-        run_jobs([Job(lambda: 1, label="lambda cell")], backend=backend, workers=1)
+        run_jobs(jobs, backend=backend, workers=workers)
+
+
+def test_a_job_raising_type_error_is_still_a_job_error():
+    with pytest.raises(JobError, match=r"job \[cell\] failed: TypeError: "):
+        run_jobs([Job(noisy_statistics, ("not a seed", 3), label="cell")], workers=1)
 
 
 def test_ray_already_initialised_refuses_another_address(ray_runtime):
