@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import DEFAULT_SEED, summary_text
+from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.report import (
     ALL_SCENARIOS,
     ALL_TASKS,
@@ -35,6 +35,7 @@ from smc_gym.report import (
     validate_names,
     write_report,
 )
+from smc_gym.tables import summary_text
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -1,11 +1,11 @@
 """Control metrics of recorded episodes, and their aggregates over seeds.
 
-Notation for one episode of ``L`` control steps at period ``dt``: the recorded
-states are the samples ``k = 0..L`` at times ``t_k = k dt`` (``k = 0`` the
-initial state, ``k = L`` the last one, the terminating state if the episode
+Notation for one episode of ``n`` control steps at period ``dt``: the recorded
+states are the samples ``k = 0..n`` at times ``t_k = k dt`` (``k = 0`` the
+initial state, ``k = n`` the last one, the terminating state if the episode
 failed); ``e_k = x_k - x_d(t_k)`` is the cart error, ``theta_k`` the angle;
-the forces ``u_k`` (N, after saturation), ``k = 0..L-1``, are each held over
-``[t_k, t_{k+1})``; ``T = L dt`` is the episode's duration.
+the forces ``u_k`` (N, after saturation), ``k = 0..n-1``, are each held over
+``[t_k, t_{k+1})``; ``T = n dt`` is the episode's duration.
 
 The metrics of a terminated episode cover its life only (a pole that falls
 after 1 s has a small energy); read them together with ``success``.
@@ -25,9 +25,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .evaluation import Rollouts
+    from .rollouts import Rollouts
 
-# Settling band of the issue: cart error within 0.05 m and |theta| within 0.02 rad.
+# Settling band: cart error within 0.05 m and |theta| within 0.02 rad.
 SETTLE_POSITION = 0.05
 SETTLE_ANGLE = 0.02
 # A segment counts as settled only if its final stretch inside the band lasts
@@ -48,10 +48,10 @@ class MetricInfo:
 
 METRICS: dict[str, MetricInfo] = {
     "success": MetricInfo("success", "", False, "1 if the horizon was reached without termination, else 0"),
-    "rmse_x": MetricInfo("RMSE x-x_d", "m", True, "sqrt(mean_k e_k^2), k = 0..L"),
-    "rmse_theta": MetricInfo("RMSE theta", "rad", True, "sqrt(mean_k theta_k^2), k = 0..L"),
+    "rmse_x": MetricInfo("RMSE x-x_d", "m", True, "sqrt(mean_k e_k^2), k = 0..n"),
+    "rmse_theta": MetricInfo("RMSE theta", "rad", True, "sqrt(mean_k theta_k^2), k = 0..n"),
     "iae_x": MetricInfo("IAE x-x_d", "m s", True, "trapezoidal integral of |e| over [0, T]"),
-    "max_abs_theta": MetricInfo("max |theta|", "rad", True, "max_k |theta_k|, k = 0..L"),
+    "max_abs_theta": MetricInfo("max |theta|", "rad", True, "max_k |theta_k|, k = 0..n"),
     "settling_time": MetricInfo("settling", "s", True,
                                 "max over reference segments of the time from the segment's start until "
                                 "|e| <= 0.05 m and |theta| <= 0.02 rad for the rest of the segment, at least "
@@ -99,7 +99,7 @@ def control_energy(force: np.ndarray, dt: float) -> float:
     constant over each control period.
 
     Args:
-        force: 1-D array of the forces ``u_k`` in N, ``k = 0..L-1``.
+        force: 1-D array of the forces ``u_k`` in N, ``k = 0..n-1``.
         dt: control period in s.
     """
     u = np.asarray(force, dtype=np.float64)
@@ -108,11 +108,11 @@ def control_energy(force: np.ndarray, dt: float) -> float:
 
 def chattering(force: np.ndarray, dt: float) -> float:
     """Total variation of the force per second, ``sum_k |u_{k+1} - u_k| / T``
-    with ``T = L dt`` (N/s). ``0`` for a constant force; ``2 A w / pi`` for
+    with ``T = n dt`` (N/s). ``0`` for a constant force; ``2 A w / pi`` for
     ``u = A sin(w t)`` over whole periods.
 
     Args:
-        force: 1-D array of the forces ``u_k`` in N, ``k = 0..L-1`` (``L >= 1``).
+        force: 1-D array of the forces ``u_k`` in N, ``k = 0..n-1`` (``n >= 1``).
         dt: control period in s.
     """
     u = np.asarray(force, dtype=np.float64)
@@ -193,24 +193,24 @@ def episode_metrics(rollouts: Rollouts) -> dict[str, np.ndarray]:
     out = {name: np.full(n, math.nan) for name in METRICS}
     dt = r.dt
     for i in range(n):
-        L = int(r.length[i])
-        theta = r.state[i, : L + 1, 0]
-        error = r.state[i, : L + 1, 2] - r.reference[i, : L + 1, 0]
-        force = r.force[i, :L]
+        n_steps = int(r.length[i])
+        theta = r.state[i, : n_steps + 1, 0]
+        error = r.state[i, : n_steps + 1, 2] - r.reference[i, : n_steps + 1, 0]
+        force = r.force[i, :n_steps]
         out["success"][i] = 0.0 if r.terminated[i] else 1.0
         out["rmse_x"][i] = rmse(error)
         out["rmse_theta"][i] = rmse(theta)
         out["iae_x"][i] = iae(error, dt)
         out["max_abs_theta"][i] = float(np.max(np.abs(theta)))
-        starts = segment_starts(r.reference[i, : L + 1, 0], r.reference[i, : L + 1, 1], dt)
-        settle = settling_times(r.time[: L + 1], error, theta, starts)
+        starts = segment_starts(r.reference[i, : n_steps + 1, 0], r.reference[i, : n_steps + 1, 1], dt)
+        settle = settling_times(r.time[: n_steps + 1], error, theta, starts)
         out["settling_time"][i] = float(np.nanmax(settle))
         out["settled"][i] = float(np.all(np.isfinite(settle)))
         out["control_energy"][i] = control_energy(force, dt)
         out["chattering"][i] = chattering(force, dt)
-        out["return"][i] = float(np.sum(r.reward[i, :L]))
-        if r.policy_state is not None and L > 0:
-            out["final_K_hat"][i] = float(r.policy_state[i, L - 1])
+        out["return"][i] = float(np.sum(r.reward[i, :n_steps]))
+        if r.policy_state is not None and n_steps > 0:
+            out["final_K_hat"][i] = float(r.policy_state[i, n_steps - 1])
     return out
 
 

@@ -1,4 +1,4 @@
-"""Thesis-style figures from recorded rollouts (:class:`smc_gym.evaluation.Rollouts`).
+"""Thesis-style figures from recorded rollouts (:class:`smc_gym.rollouts.Rollouts`).
 
 Headless-safe: figures are :class:`matplotlib.figure.Figure` objects made
 without pyplot (no global state, no GUI backend; PNGs are rendered by Agg),
@@ -42,7 +42,7 @@ from .metrics import DERIVED, METRICS
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .evaluation import Rollouts
+    from .rollouts import Rollouts
 
 # Thesis figure numbers of the single-rollout figures, per task.
 THESIS_FIGURES: dict[str, dict[str, str]] = {

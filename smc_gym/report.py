@@ -1,6 +1,6 @@
 """The baseline evaluation as a library: which policies, the grid of task x
 scenario x policy runs, and the report (``summary.csv``, ``summary.md``, PNG
-figures). ``baselines/evaluate.py`` is its command line.
+figures; the tables themselves are drawn by :mod:`smc_gym.tables`). ``baselines/evaluate.py`` is its command line.
 
 Every policy of a task runs on the same seeds in every scenario
 (:mod:`smc_gym.evaluation`), so a row of the table differs from another only by
@@ -17,17 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from .controllers import BASELINES, load_ppo
-from .evaluation import (
-    DEFAULT_SEED,
-    Rollouts,
-    make_env,
-    run_rollouts,
-    summary_markdown,
-    summary_row,
-    write_summary_csv,
-)
+from .evaluation import DEFAULT_SEED, make_env, run_rollouts
 from .io import atomic_write_text
+from .rollouts import Rollouts
 from .scenarios import SCENARIOS
+from .tables import overview_markdown, summary_markdown, summary_row, write_summary_csv
 from .tasks import TASKS
 
 PPO = "ppo"
@@ -35,12 +29,6 @@ MODEL_FILE = "model.zip"
 
 # The thesis's initial condition (III.3.1), used for the thesis's figures.
 THESIS_INITIAL_STATE = (-0.5, 0.0, 0.5, 0.0)
-
-# The compact table (README): the main metrics only.
-COMPACT_METRICS: tuple[tuple[str, str], ...] = (
-    ("success", ".2f"), ("rmse_x", ".3f"), ("rmse_theta", ".4f"), ("settled", ".2f"),
-    ("settling_time_settled", ".1f"), ("control_energy", ".0f"), ("chattering", ".0f"),
-)
 
 # Metrics of the bar charts.
 CHART_METRICS: tuple[str, ...] = ("success", "rmse_x", "rmse_theta", "max_abs_theta", "settled",
@@ -281,44 +269,6 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
             if progress is not None:
                 progress(name)
     return paths
-
-
-def compact_markdown(rows: Sequence[Mapping[str, Any]], scenario: str = "nominal") -> str:
-    """The main metrics (means) of one scenario, one line per task x policy."""
-    return summary_markdown([r for r in rows if r["scenario"] == scenario], COMPACT_METRICS, worst=False,
-                            keys=("task", "policy"))
-
-
-def scenario_markdown(rows: Sequence[Mapping[str, Any]], metric: str = "rmse_x", fmt: str = ".3f") -> str:
-    """One metric's mean per task x policy (lines) and scenario (columns); a
-    cell whose success rate is below 1 also shows it, e.g. ``5.02 (25 %)``."""
-    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
-    lines = list(dict.fromkeys((r["task"], r["policy"]) for r in rows))
-    table = {(r["task"], r["policy"], r["scenario"]): r for r in rows}
-    out = ["| task | policy | " + " | ".join(scenarios) + " |", "|---|---|" + "---:|" * len(scenarios)]
-    for task, policy in lines:
-        cells = []
-        for s in scenarios:
-            row = table.get((task, policy, s))
-            if row is None:
-                cells.append("")
-                continue
-            text = format(row[f"{metric}_mean"], fmt)
-            if row["success_mean"] < 1.0:
-                text += f" ({100 * row['success_mean']:.0f} %)"
-            cells.append(text)
-        out.append(f"| {task} | {policy} | " + " | ".join(cells) + " |")
-    return "\n".join(out) + "\n"
-
-
-def overview_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The two compact tables of ``summary.md``'s overview (and the README)."""
-    parts = []
-    if any(r["scenario"] == "nominal" for r in rows):
-        parts.append("Scenario `nominal` (d = 0.4 sin t), mean over the episodes:\n\n" + compact_markdown(rows))
-    parts.append("RMSE of x - x_d [m] in every scenario (success rate in parentheses where below 100 %):\n\n"
-                 + scenario_markdown(rows))
-    return "\n".join(parts)
 
 
 def validate_names(kind: str, values: Sequence[str], allowed: Sequence[str]) -> list[str]:

@@ -14,21 +14,26 @@ from smc_gym.dynamics import CartPoleParams
 from smc_gym.env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS, episode_streams
 from smc_gym.evaluation import (
     DEFAULT_SEED,
-    Rollouts,
     compare,
     episode_seeds,
     lockstep_backend,
     make_env,
-    read_summary_csv,
+    rollout,
     run_rollouts,
     sequential_backend,
+    vector_backend,
+)
+from smc_gym.metrics import episode_metrics
+from smc_gym.rollouts import Rollouts
+from smc_gym.scenarios import SCENARIOS, Scenario
+from smc_gym.tables import (
+    read_summary_csv,
     summarise,
     summary_columns,
     summary_markdown,
     summary_text,
     write_summary_csv,
 )
-from smc_gym.scenarios import SCENARIOS
 from smc_gym.tasks import TASKS
 
 SHORT = {"horizon": 2.0}
@@ -70,7 +75,7 @@ def test_every_policy_gets_the_same_episodes(scenario):
     seeds = episode_seeds(3, DEFAULT_SEED)
     policies = {**BASELINES, "lin": STABILISING, "lin2": Linear([80.0, 20.0, -5.0, -10.0]), "zero": ZERO}
     runs = compare(policies, task, scenario, n_episodes=3, env_kwargs=SHORT)
-    kwargs = SCENARIOS[scenario]
+    kwargs = SCENARIOS[scenario].env_kwargs
     spec = make_disturbance(kwargs["disturbance"])
     r_noise = kwargs.get("param_noise", 0.0)
     box = TASKS[task]
@@ -110,7 +115,7 @@ def test_lockstep_equals_the_plain_loop(policy):
     kwargs = dict(n_episodes=4, seed=7, env_kwargs={"horizon": 3.0})
     a = run_rollouts(policy, "square", "noise", backend=lockstep_backend, **kwargs)
     b = run_rollouts(policy, "square", "noise", backend=sequential_backend, **kwargs)
-    for name in Rollouts._ARRAYS:
+    for name in Rollouts.ARRAYS:
         x, y = getattr(a, name), getattr(b, name)
         assert x.shape == y.shape, name
         if x.dtype.kind == "f":
@@ -154,7 +159,7 @@ def test_initial_state_override_keeps_the_seeds_disturbance():
 
 
 def thesis_law(obs, c1=5.0, c2=0.5, z_U=0.9425, phi_z=5.0):
-    """The decoupled SMC's internals written out from SPEC.md section 3 / thesis (III.25)-(III.30),
+    """The decoupled SMC's internals written out from the thesis (III.25)-(III.30),
     with the nominal parameters (all the controller knows, also in the mismatch scenario)."""
     e1, e2, e3, e4 = (obs[..., j].astype(np.float64) for j in range(4))
     p = CartPoleParams()
@@ -204,12 +209,12 @@ def test_save_and_load_round_trip(tmp_path):
     path = r.save(tmp_path / "asmc.npz")
     back = Rollouts.load(path)
     assert (back.policy, back.task, back.scenario, back.dt) == ("asmc", "track", "noise", 0.01)
-    for name in Rollouts._ARRAYS:
+    for name in Rollouts.ARRAYS:
         np.testing.assert_array_equal(getattr(back, name), getattr(r, name), err_msg=name)
         assert getattr(back, name).dtype == getattr(r, name).dtype, name
     assert set(back.diagnostics) == set(r.diagnostics) and "S2" in back.diagnostics
     np.testing.assert_array_equal(back.policy_state, r.policy_state)
-    np.testing.assert_array_equal(back.metrics()["return"], r.metrics()["return"])
+    np.testing.assert_array_equal(episode_metrics(back)["return"], episode_metrics(r)["return"])
 
 
 def test_bad_arguments_name_the_argument():
@@ -241,3 +246,98 @@ def test_summary_tables(tmp_path):
     assert md.count("\n") == 2 + len(rows) and "| stabilise | nominal | zero |" in md
     text = summary_text(rows)
     assert len(text.splitlines()) == 2 + len(rows)
+
+
+# ------------------------------------------------ backends: one loop, same numbers
+
+
+def _assert_same_rollouts(a, b) -> None:
+    for name in Rollouts.ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name
+    assert set(a.diagnostics) == set(b.diagnostics)
+    for key in a.diagnostics:
+        assert np.array_equal(a.diagnostics[key], b.diagnostics[key], equal_nan=True), key
+    assert (a.policy_state is None) == (b.policy_state is None)
+    if a.policy_state is not None:
+        assert np.array_equal(a.policy_state, b.policy_state, equal_nan=True)
+
+
+@pytest.mark.parametrize("policy, task, scenario", [("asmc", "square", "noise"), ("pendulum-smc", "track", "mismatch"),
+                                                    ("lqr", "stabilise", "nominal")])
+def test_evaluation_vector_backend_gives_the_one_env_loop_numbers(policy: str, task: str, scenario: str) -> None:
+    kwargs = dict(n_episodes=5, seed=1000, env_kwargs={"horizon": 8.0})
+    ours = run_rollouts(BASELINES[policy], task, scenario, backend=vector_backend, **kwargs)
+    for backend in (lockstep_backend, sequential_backend):
+        _assert_same_rollouts(ours, run_rollouts(BASELINES[policy], task, scenario, backend=backend, **kwargs))
+    if policy == "pendulum-smc":  # the cart runs away: episodes that end at different steps
+        assert ours.terminated.any() and len(set(ours.length.tolist())) > 1
+        assert set(ours.failure.tolist()) <= {"", "lost", "fallen"}
+
+
+def test_evaluation_uses_the_vector_backend_for_many_seeds(monkeypatch: pytest.MonkeyPatch) -> None:
+    import smc_gym.evaluation as evaluation
+
+    used = []
+    for name in ("vector_backend", "lockstep_backend"):
+        original = getattr(evaluation, name)
+
+        def spy(*args, _original=original, _name=name, **kwargs):
+            used.append(_name)
+            return _original(*args, **kwargs)
+
+        monkeypatch.setattr(evaluation, name, spy)
+    kwargs = dict(env_kwargs={"horizon": 0.5})
+    many = evaluation.run_rollouts(BASELINES["asmc"], "track", "noise", evaluation.VECTOR_MIN_EPISODES, **kwargs)
+    few = evaluation.run_rollouts(BASELINES["asmc"], "track", "noise", 3, **kwargs)
+    assert used == ["vector_backend", "lockstep_backend"]
+    _assert_same_rollouts(few, many.select([0, 1, 2]))  # same seeds 1000..1002, same numbers
+
+
+def test_backends_build_their_envs_from_keywords_and_rollout_takes_envs() -> None:
+    """A backend builds one configuration from keywords; envs made elsewhere go to rollout(), which
+    refuses envs of different horizons (one record has one time axis)."""
+    envs = [make_env("stabilise", "nominal"), make_env("stabilise", "noise")]
+    with pytest.raises(TypeError, match="rollout"):
+        vector_backend(BASELINES["lqr"](envs[0]), envs, [0, 1])
+    with pytest.raises(ValueError, match="share dt and horizon"):
+        rollout(BASELINES["lqr"](envs[0]), [envs[0], make_env("stabilise", horizon=1.0)], [0, 1])
+    with pytest.raises(ValueError, match="one seed per env"):
+        rollout(BASELINES["lqr"](envs[0]), envs, [0])
+    with pytest.raises(TypeError, match="env must be a gymnasium VectorEnv"):
+        rollout(BASELINES["lqr"](envs[0]), "stabilise", [0])
+
+
+def test_rollout_runs_a_single_env_lockstep_envs_and_a_gym_vector_env_alike() -> None:
+    """The one loop, fed the three shapes of env a user has: a single (wrapped) env, a list of
+    envs, and gym.make_vec's native vector env, gives the numbers of run_rollouts."""
+    import gymnasium as gym
+
+    policy = BASELINES["asmc"](make_env("track"))
+    seeds = [1000, 1001, 1002]
+    expected = run_rollouts(policy, "track", "nominal", 3, env_kwargs={"horizon": 2.0})
+    venv = gym.make_vec("SmcCartPole-track-v0", num_envs=3, vectorization_mode="vector_entry_point", horizon=2.0)
+    for env in (venv, [gym.make("SmcCartPole-track-v0", horizon=2.0) for _ in seeds]):
+        got = rollout(policy, env, seeds, task="track", scenario="nominal")
+        _assert_same_rollouts(expected, got)
+    one = rollout(policy, gym.make("SmcCartPole-track-v0", horizon=2.0), [1001])
+    _assert_same_rollouts(expected.select([1]), one)
+    assert (one.task, one.scenario, one.policy) == ("custom", "custom", "ASMC")
+
+
+def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
+    windy = Scenario("windy", {"disturbance": "noise", "param_noise": 0.1})
+    runs = compare({"lin": STABILISING}, "stabilise", windy, n_episodes=2, env_kwargs={"horizon": 0.5})
+    assert runs["lin"].scenario == "windy"
+    # the settings are the scenario's: the same episodes as the same keywords under a built-in label
+    same = run_rollouts(STABILISING, "stabilise", "nominal", 2,
+                        env_kwargs={"horizon": 0.5, "disturbance": "noise", "param_noise": 0.1})
+    np.testing.assert_array_equal(runs["lin"].state, same.state)
+    assert len({tuple(p) for p in runs["lin"].params}) == 2  # param_noise took effect
+    rows = summarise(runs)
+    assert rows[0]["scenario"] == "windy" and "| stabilise | windy | lin |" in summary_markdown(rows)
+    with pytest.raises(ValueError, match="Scenario"):
+        run_rollouts(STABILISING, "stabilise", "windy", 1)
+    with pytest.raises(TypeError, match="scenario must be"):
+        run_rollouts(STABILISING, "stabilise", {"disturbance": "noise"}, 1)

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from smc_gym.evaluation import Rollouts
 from smc_gym.metrics import (
     METRICS,
     aggregate,
@@ -21,6 +20,7 @@ from smc_gym.metrics import (
     worst_decile_mean,
 )
 from smc_gym.references import Ramp, Square
+from smc_gym.rollouts import Rollouts
 
 DT = 0.01
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import compare, run_rollouts, summarise
+from smc_gym.evaluation import compare, run_rollouts
+from smc_gym.tables import summarise
 
 plotting = pytest.importorskip("smc_gym.plotting")
 

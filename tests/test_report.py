@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import read_summary_csv
 from smc_gym.report import (
     THESIS_INITIAL_STATE,
     factories,
@@ -16,6 +15,7 @@ from smc_gym.report import (
     validate_names,
     write_report,
 )
+from smc_gym.tables import read_summary_csv
 
 
 def test_ppo_is_offered_only_where_a_checkpoint_exists(tmp_path):

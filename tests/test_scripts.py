@@ -90,13 +90,13 @@ TINY = ["--tasks", "stabilise", "--policies", "smc", "--scenarios", "none", "--e
 
 
 def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
-    import smc_gym.evaluation as evaluation
+    import smc_gym.tables as tables
 
     out = tmp_path / "res"
     out.mkdir()
     (out / "summary.csv").write_text("old,complete\n")
     calls = {"n": 0}
-    original = evaluation.csv.DictWriter.writerow
+    original = tables.csv.DictWriter.writerow
 
     def failing_writerow(self, row):
         calls["n"] += 1
@@ -104,7 +104,7 @@ def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
             raise KeyboardInterrupt("interrupted midway")
         return original(self, row)
 
-    monkeypatch.setattr(evaluation.csv.DictWriter, "writerow", failing_writerow)
+    monkeypatch.setattr(tables.csv.DictWriter, "writerow", failing_writerow)
     with pytest.raises(KeyboardInterrupt):
         load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"])
     assert calls["n"] == 2
@@ -135,7 +135,8 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
-    from smc_gym.evaluation import make_env, read_summary_csv, run_rollouts
+    from smc_gym.evaluation import make_env, run_rollouts
+    from smc_gym.tables import read_summary_csv
 
     models = tmp_path / "models"
     (models / "track").mkdir(parents=True)

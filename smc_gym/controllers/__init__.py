@@ -2,6 +2,8 @@
 
 ``policy.predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``
 on the env's observation ``[theta, theta_dot, x - x_d, x_dot - x_dot_d]``; see :mod:`.base`.
+A custom controller subclasses :class:`Controller` and implements its one public
+method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 
 * :class:`DecoupledSMC`, :class:`AdaptiveDecoupledSMC`, :class:`PendulumSMC` (:mod:`.smc`,
   thesis chapters III and II), with ``predict_with_diagnostics``;
@@ -18,11 +20,11 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
-from .base import Policy, env_settings
+from .base import Controller, ControlStep, DiagnosticController, Policy, env_settings
 from .lqr import LQR, linearise
 from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
 
-BASELINES: dict[str, Callable[[Any], Policy]] = {
+BASELINES: dict[str, Callable[[Any], Controller]] = {
     "smc": DecoupledSMC.from_env,
     "smc-sign": partial(DecoupledSMC.from_env, switching="sign"),
     "asmc": AdaptiveDecoupledSMC.from_env,
@@ -44,6 +46,6 @@ def load_ppo(path: Any, *args: Any, **kwargs: Any) -> Any:
 
 
 __all__ = [
-    "BASELINES", "LQR", "AdaptiveDecoupledSMC", "DecoupledSMC", "PendulumSMC", "Policy", "env_settings",
-    "linearise", "load_ppo",
+    "BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC", "DiagnosticController",
+    "PendulumSMC", "Policy", "env_settings", "linearise", "load_ppo",
 ]

@@ -1,6 +1,6 @@
-"""The policy contract shared by every controller, and its input checks.
+"""The policy contract, the base class of the controllers and its input checks.
 
-Every controller is a :class:`Policy` with Stable-Baselines3's ``predict``::
+A :class:`Policy` is anything with Stable-Baselines3's ``predict``::
 
     action, state = policy.predict(observation, state=None, episode_start=None, deterministic=True)
 
@@ -14,17 +14,22 @@ Every controller is a :class:`Policy` with Stable-Baselines3's ``predict``::
   re-initialised before acting. Stateless controllers hand ``state`` back
   unchanged.
 
-Controllers are pure: nothing about an episode is kept in attributes, so one
-object serves any number of envs (``state`` carries everything).
+:class:`Controller` is the base class of this package's controllers: a
+subclass implements one public method, :meth:`Controller.compute_action`, on a
+checked float64 ``(n, 4)`` batch, and inherits ``predict`` (shapes, checks,
+``episode_start``, the memory). Controllers are pure: nothing about an episode
+is kept in attributes, so one object serves any number of envs (``state``
+carries everything). See ``docs/controllers.md`` for the laws and an example.
 
 A controller sees only observations and the *nominal* plant
-(:meth:`Policy.from_env` reads ``env.unwrapped.nominal_params``, never the
+(:meth:`Controller.from_env` reads ``env.unwrapped.nominal_params``, never the
 randomised ``env.unwrapped.params``).
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -129,11 +134,35 @@ def env_settings(env: Any) -> dict[str, Any]:
     return {"dt": float(_get_attr(env, "dt")), "max_force": float(_get_attr(env, "max_force")), "params": params}
 
 
-class Policy:
-    """Base class of the controllers: the SB3 ``predict`` contract.
+@runtime_checkable
+class Policy(Protocol):
+    """The Stable-Baselines3 ``predict`` contract (module docstring): what the
+    evaluation harness runs (the controllers, SB3 models, the PPO adapter)."""
 
-    Subclasses implement :meth:`_predict` on a float64 ``(n, 4)`` batch with a
-    state already initialised; :meth:`predict` handles shapes, checks and
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+
+
+class ControlStep(NamedTuple):
+    """What :meth:`Controller.compute_action` returns for a batch of ``n`` observations.
+
+    Attributes:
+        action: ``(n,)`` (or ``(n, 1)``) actions in ``[-1, 1]`` (force / ``max_force``).
+        memory: the next per-env memory, float64 ``(n,)``, for a stateful controller; ``None`` otherwise.
+        diagnostics: name -> ``(n,)`` values of the law's internals (``predict_with_diagnostics``).
+    """
+
+    action: np.ndarray
+    memory: np.ndarray | None = None
+    diagnostics: Mapping[str, np.ndarray] = {}
+
+
+class Controller:
+    """Base class of the controllers: the SB3 ``predict`` contract around one law.
+
+    A subclass implements :meth:`compute_action` (the law on a checked batch)
+    and, if it keeps per-env memory, sets ``stateful = True`` and overrides
+    :meth:`initial_state`. :meth:`predict` handles shapes, checks and
     ``episode_start``.
 
     Args:
@@ -161,7 +190,7 @@ class Policy:
             self.name = name
 
     @classmethod
-    def from_env(cls, env: Any, **overrides: Any) -> Policy:
+    def from_env(cls, env: Any, **overrides: Any) -> Controller:
         """A controller for ``env``: its ``dt``, ``max_force`` and nominal parameters.
 
         Args:
@@ -195,21 +224,50 @@ class Policy:
             memory[starts] = self.initial_state(n)[starts]
         return memory
 
-    # ------------------------------------------------------------ predict
+    # ------------------------------------------------------------ the law
 
-    def _predict(self, obs: np.ndarray, memory: np.ndarray | None
-                 ) -> tuple[np.ndarray, np.ndarray | None, dict[str, np.ndarray]]:
-        """Action ``(n,)`` float64 in [-1, 1], next memory, diagnostics, for a checked batch."""
-        raise NotImplementedError
+    def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep | np.ndarray:
+        """The law: the actions for a batch of observations. Implement this in a subclass.
+
+        Args:
+            obs: float64 ``(n, 4)``, checked finite: ``[theta, theta_dot, x - x_d, x_dot - x_dot_d]``.
+            memory: float64 ``(n,)``, each env's memory before this step (already
+                re-initialised where an episode starts), or ``None`` for a stateless controller.
+
+        Returns:
+            the actions, an ``(n,)`` array in ``[-1, 1]``, or a :class:`ControlStep`
+            ``(action, memory, diagnostics)`` (a stateful controller must return one,
+            with the next memory).
+        """
+        raise NotImplementedError(f"{type(self).__name__} must implement compute_action(obs, memory), returning "
+                                  f"the (n,) actions or a ControlStep(action, memory, diagnostics)")
+
+    def _checked_step(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
+        out = self.compute_action(obs, memory)
+        n = obs.shape[0]
+        expected = ("the (n,) actions or a ControlStep(action, memory, diagnostics)" if not self.stateful
+                    else "a ControlStep(action, memory, diagnostics) with memory of shape (n,)")
+        where = f"{type(self).__name__}.compute_action(obs, memory) must return {expected} for n = {n}"
+        if isinstance(out, np.ndarray):
+            out = ControlStep(out)
+        elif not isinstance(out, ControlStep):
+            kind = f"a tuple of {len(out)} values" if isinstance(out, tuple) else type(out).__name__
+            raise TypeError(f"{where}; got {kind}")
+        action = np.asarray(out.action)
+        if action.shape not in ((n,), (n, 1)):
+            raise ValueError(f"{where}; got action of shape {action.shape}")
+        if self.stateful and (out.memory is None or np.shape(out.memory) != (n,)):
+            raise ValueError(f"{where}; got memory {out.memory if out.memory is None else np.shape(out.memory)}")
+        return out
 
     def _run(self, observation: Any, state: Any, episode_start: Any
-             ) -> tuple[np.ndarray, Any, dict[str, np.ndarray]]:
+             ) -> tuple[np.ndarray, Any, Mapping[str, np.ndarray]]:
         obs, single = as_observation_batch(observation)
         n = obs.shape[0]
         starts = as_episode_start(episode_start, n)
         memory = self._prepare_state(state, starts, n)
-        action, new_memory, diagnostics = self._predict(obs, memory)
-        action = action.astype(np.float32).reshape(n, 1)
+        action, new_memory, diagnostics = self._checked_step(obs, memory)
+        action = np.asarray(action).astype(np.float32).reshape(n, 1)
         if single:
             action = action[0]
         return action, (new_memory if self.stateful else state), diagnostics
@@ -234,3 +292,17 @@ class Policy:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, dt={self.dt}, max_force={self.max_force})"
+
+
+class DiagnosticController(Controller):
+    """A :class:`Controller` that also offers ``predict_with_diagnostics``, so
+    that the evaluation harness records the ``diagnostics`` of its
+    :class:`ControlStep` at every step."""
+
+    def predict_with_diagnostics(self, observation: Any, state: Any = None, episode_start: Any = None,
+                                 deterministic: bool = True) -> tuple[np.ndarray, Any, Mapping[str, np.ndarray]]:
+        """:meth:`predict` plus the ``diagnostics`` that :meth:`compute_action` returned.
+
+        Returns ``(action, state, diagnostics)``; ``action`` and ``state`` are exactly :meth:`predict`'s.
+        """
+        return self._run(observation, state, episode_start)

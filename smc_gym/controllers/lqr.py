@@ -1,6 +1,6 @@
 """Linear-quadratic regulator on the nominal linearisation about upright.
 
-Linearising the equations of ``SPEC.md`` section 1 about ``theta = theta_dot = 0``
+Linearising the equations of motion (``docs/physics.md``) about ``theta = theta_dot = 0``
 (``sin th ~ th``, ``cos th ~ 1``, ``theta_dot^2 ~ 0``; both models agree, as
 they differ only in a ``theta_dot^2`` term), with ``D0 = (4/3) m_t - m_p``::
 
@@ -30,7 +30,7 @@ import scipy.linalg
 
 from ..dynamics import CartPoleParams
 from ..validation import check_positive
-from .base import STATE_CLIP, Policy
+from .base import STATE_CLIP, Controller, ControlStep
 
 # Bryson-style default weights: errors of about 0.3 rad, 1 rad/s, 0.3 m and
 # 1 m/s cost as much as a force of 10 N (a fifth of max_force), which keeps
@@ -52,7 +52,7 @@ def linearise(params: CartPoleParams) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-class LQR(Policy):
+class LQR(Controller):
     """LQR state feedback ``u = -K e`` on the nominal linearisation (module docstring).
 
     Stateless: ``predict`` returns ``state`` unchanged. No diagnostics.
@@ -88,10 +88,10 @@ class LQR(Policy):
         self.P = scipy.linalg.solve_continuous_are(self.A, self.B, self.Q, np.array([[self.R]]))
         self.K = (self.B.T @ self.P / self.R).ravel()
 
-    def _predict(self, obs: np.ndarray, memory: np.ndarray | None
-                 ) -> tuple[np.ndarray, None, dict[str, np.ndarray]]:
+    def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
+        """``clip(-K e / max_force, -1, 1)`` on a checked ``(n, 4)`` batch; no memory, no diagnostics."""
         force = -np.clip(obs, -STATE_CLIP, STATE_CLIP) @ self.K
-        return np.clip(force / self.max_force, -1.0, 1.0), None, {}
+        return ControlStep(np.clip(force / self.max_force, -1.0, 1.0))
 
     def __repr__(self) -> str:
         return f"LQR(name={self.name!r}, K={np.array2string(self.K, precision=3)}, R={self.R})"

@@ -19,7 +19,7 @@ Adaptive gain, (III.31)-(III.39) (:class:`AdaptiveDecoupledSMC`)::
     u_n   = -K_hat sw(S1 g1 / phi_1)           (III.38) (sign in the thesis)
     dK_hat/dt = eta |S1 g1|                    (III.39), adaptation="thesis"
 
-and the bounded law (adaptation="bounded", the default; SPEC section 3)::
+and the bounded law (adaptation="bounded", the default; see ``docs/controllers.md``)::
 
     dK_hat/dt = eta |S1 g1|              if |S1 g1| > phi_1   (outside the boundary layer)
               = -sigma (K_hat - K_min)   otherwise            (leakage to the floor)
@@ -33,14 +33,15 @@ In every case the force sent to the plant is ``clip(u, -max_force, max_force)``
 and the action ``u_sat / max_force``. The law is written once, vectorised over
 ``n_envs``; a ``(4,)`` observation is the ``n = 1`` case.
 
-Choices the thesis leaves open (checked in ``tests/test_controllers.py``):
+Choices the thesis leaves open (checked in ``tests/test_controllers.py``; the
+measurements behind them are collected in ``docs/controllers.md``):
 
 * ``phi_z = 5``: the cart loop's rate is about ``g z_U / phi_z`` (a lean of
   ``z`` rad accelerates the cart at about ``g z`` m/s^2), 1.85 /s here, well
   below the pendulum loop's ``c1 = 5`` /s, so the pendulum follows ``z``
   faster than ``z`` moves. With ``phi_z = 1`` the two rates are comparable
-  (9.2 vs 5 /s) and the cart enters a limit cycle of metres (SPEC section 3;
-  measured on the thesis case over 40 s: 7 m peak to peak with ``phi_z = 1``,
+  (9.2 vs 5 /s) and the cart enters a limit cycle of metres (measured on
+  the thesis case over 40 s: 7 m peak to peak with ``phi_z = 1``,
   0.13 m, the sine's forced response, with ``phi_z = 5``).
 * ``phi_1 = 0.5``: inside the boundary layer ``S1`` decays at
   ``g1^2 K / phi_1`` (43 /s at ``K = 10``), fast against ``c1`` yet with
@@ -62,7 +63,7 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_nonnegative, check_positive
-from .base import STATE_CLIP, SWITCHING, Policy
+from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
 
@@ -78,7 +79,7 @@ def _check_switching(switching: Any) -> str:
     return switching
 
 
-class _SlidingMode(Policy):
+class _SlidingMode(DiagnosticController):
     """What the sliding-mode controllers share: ``u_eq``, the switching term,
     the (optionally adaptive) gain, saturation and diagnostics.
 
@@ -133,8 +134,9 @@ class _SlidingMode(Policy):
                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         raise NotImplementedError
 
-    def _predict(self, obs: np.ndarray, memory: np.ndarray | None
-                 ) -> tuple[np.ndarray, np.ndarray | None, dict[str, np.ndarray]]:
+    def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
+        """The law on a checked ``(n, 4)`` batch (module docstring); the diagnostics as
+        :meth:`predict_with_diagnostics` lists them."""
         e1, e2, e3, e4 = np.clip(obs, -STATE_CLIP, STATE_CLIP).T
         p = self.params
         f1, g1 = pendulum_terms(e1, e2, p.m_p, p.m_t, p.L, p.g, sin=np.sin, cos=np.cos)
@@ -150,7 +152,7 @@ class _SlidingMode(Policy):
         diagnostics = {"S1": S1, **extra, "g1": g1, "f1": f1, "u_eq": u_eq, "K": K.copy(),
                        "phi_1": np.full(obs.shape[0], self.phi_1), "u_switch": u_switch,
                        "force_unsat": force_unsat, "force": self.max_force * action.astype(np.float64)}
-        return action, new_memory, diagnostics
+        return ControlStep(action, new_memory, diagnostics)
 
     def predict_with_diagnostics(self, observation: Any, state: Any = None, episode_start: Any = None,
                                  deterministic: bool = True) -> tuple[np.ndarray, Any, dict[str, np.ndarray]]:
@@ -249,7 +251,7 @@ class AdaptiveDecoupledSMC(DecoupledSMC):
 
     * ``adaptation="thesis"``: ``dK_hat/dt = eta |S1 g1|`` (III.39). ``K_hat``
       can only grow; under sampled control with ``sign`` switching ``|S1 g1|``
-      never reaches 0 and ``K_hat`` drifts without bound (SPEC section 3).
+      never reaches 0 and ``K_hat`` drifts without bound (``docs/controllers.md``).
     * ``adaptation="bounded"`` (default): ``dK_hat/dt = eta |S1 g1|`` only
       outside the boundary layer (``|S1 g1| > phi_1``), leakage
       ``-sigma (K_hat - K_min)`` inside it, then projection onto
