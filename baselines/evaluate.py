@@ -6,8 +6,9 @@ task and scenario; the table, ``summary.csv``, ``summary.md`` and the figures.
 
 Policies: the baselines of ``smc_gym.controllers.BASELINES`` and ``ppo`` (the
 checkpoint ``models/<task>/model.zip``; by default included on each task
-where it exists). Exit status 2 on a bad argument or a requested checkpoint
-that is missing.
+where it exists). Exit status 2, before any work, on a bad argument, a
+``--models`` folder that does not exist, an ``--out`` folder that cannot be
+written, or a requested checkpoint that is missing.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import numpy as np
 
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
+from smc_gym.io import prepare_output_dir
 from smc_gym.report import (
     ALL_SCENARIOS,
     ALL_TASKS,
@@ -38,6 +40,7 @@ from smc_gym.report import (
 from smc_gym.tables import summary_text
 
 REPO = Path(__file__).resolve().parent.parent
+DEFAULT_MODELS = REPO / "models"
 
 
 def _list(text: str) -> list[str]:
@@ -59,8 +62,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED,
                         help=f"base reset seed; episodes use seed, seed+1, ... (default: {DEFAULT_SEED})")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
-    parser.add_argument("--models", type=Path, default=REPO / "models",
-                        help="folder of the PPO checkpoints <task>/model.zip (default: the repository's models/)")
+    parser.add_argument("--models", type=Path, default=None,
+                        help="folder of the PPO checkpoints <task>/model.zip, which must exist "
+                             "(default: the repository's models/, if present)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="worker processes (default: min(2, CPUs)); results do not depend on it")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
@@ -76,6 +80,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        if args.models is None:
+            args.models = DEFAULT_MODELS
+        elif not args.models.is_dir():
+            raise ValueError(f"--models {args.models} is not a folder (it must hold <task>/model.zip)")
     except ValueError as error:
         parser.exit(2, f"evaluate.py: error: {error}\n")
     return args
@@ -89,6 +97,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         policies = {task: factories(names, task, args.models, require_ppo=requested_ppo) for task in args.tasks}
     except FileNotFoundError as error:
+        print(f"evaluate.py: error: {error}", file=sys.stderr)
+        return 2
+    try:  # before any work: an output folder that cannot be written fails now, not after the runs
+        prepare_output_dir(args.out, "--out")
+    except ValueError as error:
         print(f"evaluate.py: error: {error}", file=sys.stderr)
         return 2
 

@@ -56,3 +56,28 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     return atomic_write(path, lambda f: f.write(text))
+
+
+def prepare_output_dir(path: str | os.PathLike[str], argument: str = "--out") -> Path:
+    """Create the folder ``path`` (and its parents) if missing and check that a
+    file can be written in it, so that a script fails at its start, not after
+    its work.
+
+    Args:
+        path: the output folder.
+        argument: the name of the argument (or flag) that gave it, for the message.
+
+    Raises:
+        ValueError: one line naming ``argument``, the path and why it cannot be used
+            (it is a file, it cannot be created, or it is not writable).
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{argument} {path} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as error:
+        raise ValueError(f"{argument} {path} cannot be written to: {error.strerror or error}") from None
+    return path

@@ -2,7 +2,8 @@
 chattering, gain drift, the policy contract, and an LQR hand-check.
 
 Rollouts step many gymnasium envs in lockstep and call the controller once per
-step on the stacked observations (``_rollout``), which keeps the module fast.
+step on the stacked observations (``_rollout``, on the evaluation harness's
+loop), which keeps the module fast.
 """
 
 from __future__ import annotations
@@ -18,8 +19,20 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import smc_gym  # noqa: F401  (registers the envs)
-from smc_gym.controllers import BASELINES, LQR, AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC, linearise
+from smc_gym.controllers import (
+    BASELINES,
+    LQR,
+    AdaptiveDecoupledSMC,
+    Controller,
+    ControlStep,
+    DecoupledSMC,
+    DiagnosticController,
+    PendulumSMC,
+    Policy,
+    linearise,
+)
 from smc_gym.dynamics import CartPoleParams, centrifugal_sign, derivatives
+from smc_gym.evaluation import rollout
 from smc_gym.tasks import DIVERGED, FALLEN, LOST
 
 THESIS_STATE = [-0.5, 0.0, 0.5, 0.0]  # thesis III.3.1: theta, theta_dot, x, x_dot
@@ -38,41 +51,20 @@ SEED_CASES = {  # name -> (env id, env kwargs, seeds)
 
 
 def _rollout(policy, env_id: str, seeds, state=None, diagnostics: bool = False, **env_kwargs) -> dict:
-    """Run ``policy`` on one env per seed, all in lockstep, to the horizon.
+    """Run ``policy`` on one env per seed, all in lockstep, to the horizon, with
+    the evaluation harness's one loop (:func:`smc_gym.evaluation.rollout`).
 
-    Returns ``t`` (T+1,), ``obs`` (T+1, n, 4) (the errors), ``force`` (T, n) in
-    N as applied by the env, ``reward`` (T, n), ``diag`` (key -> (T, n)),
-    ``failure`` (list of n names or None) and ``steps`` (n,) taken.
+    Returns ``t`` (T+1,), ``obs`` (T+1, n, 4) (the errors; NaN after an episode
+    ended), ``force`` (T, n) in N as applied by the env, ``reward`` (T, n),
+    ``diag`` (key -> (T, n)), ``failure`` (list of n names or None) and
+    ``steps`` (n,) taken.
     """
     envs = [gym.make(env_id, **env_kwargs) for _ in seeds]
     options = None if state is None else {"state": state}
-    obs = np.stack([env.reset(seed=seed, options=options)[0] for env, seed in zip(envs, seeds)]).astype(np.float64)
-    n, T = len(envs), envs[0].unwrapped.max_steps
-    record = {"obs": np.zeros((T + 1, n, 4)), "force": np.zeros((T, n)), "reward": np.zeros((T, n)), "diag": {}}
-    record["obs"][0] = obs
-    alive = np.ones(n, dtype=bool)
-    steps = np.zeros(n, dtype=int)
-    failure: list[str | None] = [None] * n
-    memory = None
-    for k in range(T):
-        live_obs = np.where(alive[:, None], obs, 0.0)  # ended envs get a dummy observation
-        if diagnostics:
-            action, memory, diag = policy.predict_with_diagnostics(live_obs, memory)
-            for key, value in diag.items():
-                record["diag"].setdefault(key, np.full((T, n), np.nan))[k] = value
-        else:
-            action, memory = policy.predict(live_obs, memory)
-        for i in np.flatnonzero(alive):
-            obs[i], reward, terminated, _, info = envs[i].step(action[i])
-            record["force"][k, i] = info["force"]
-            record["reward"][k, i] = reward
-            steps[i] += 1
-            if terminated:
-                alive[i] = False
-                failure[i] = info["failure"]
-        record["obs"][k + 1] = obs
-    record.update(t=np.arange(T + 1) * envs[0].unwrapped.dt, failure=failure, steps=steps)
-    return record
+    r = rollout(policy, envs, list(seeds), options=options, record_diagnostics=diagnostics)
+    return {"t": r.time, "obs": r.observation.astype(np.float64).transpose(1, 0, 2), "force": r.force.T,
+            "reward": r.reward.T, "diag": {key: value.T for key, value in r.diagnostics.items()},
+            "failure": [name or None for name in r.failure.tolist()], "steps": r.length}
 
 
 @functools.cache
@@ -143,7 +135,7 @@ def test_lqr_stabilises_thesis_case() -> None:
 
 def test_phi_z_choice() -> None:
     """The documented reason for phi_z = 5: with phi_z = 1 the cart loop is as fast as
-    the pendulum's and the cart enters a limit cycle of metres (SPEC section 3)."""
+    the pendulum's and the cart enters a limit cycle of metres (docs/controllers.md)."""
     swings = {}
     for phi_z in (1.0, 5.0):
         policy = DecoupledSMC(phi_z=phi_z)
@@ -208,9 +200,9 @@ def test_pendulum_smc_loses_the_cart(adaptation: str | None) -> None:
     """Chapter II's SMC keeps the pole up but does nothing for the cart."""
     run = _thesis_run("pendulum", adaptation=adaptation)
     assert run["failure"][0] != FALLEN
-    x, theta = run["obs"][:, 0, 2], run["obs"][:, 0, 0]
-    assert np.max(np.abs(x)) > 1.0
     steps = run["steps"][0]
+    x, theta = run["obs"][: steps + 1, 0, 2], run["obs"][: steps + 1, 0, 0]  # the episode's samples
+    assert np.max(np.abs(x)) > 1.0
     after_transient = slice(200, steps + 1)  # t >= 2 s, to the end of the episode
     assert np.max(np.abs(theta[after_transient])) < 0.05
     # with the pole upright (after the transient) the cart keeps running away
@@ -609,3 +601,69 @@ def test_lqr_hand_check(Q, R) -> None:
     # theta > 0 leans the pole towards -x: the cart must move under it, towards -x
     assert lqr.predict(np.array([1.0, 0, 0, 0]))[0][0] == -1.0
 
+
+
+# ---------------------------------------------------- the extension point
+
+
+class _Proportional(Controller):
+    """A user's stateless controller: u = -k theta - d theta_dot, as a fraction of max_force."""
+
+    name = "P"
+
+    def compute_action(self, obs, memory):
+        return np.clip(-(60.0 * obs[:, 0] + 10.0 * obs[:, 1]) / self.max_force, -1.0, 1.0)
+
+
+class _Counting(DiagnosticController):
+    """A user's stateful controller: counts its steps in the memory and reports a diagnostic."""
+
+    stateful = True
+
+    def initial_state(self, n_envs):
+        return np.zeros(n_envs)
+
+    def compute_action(self, obs, memory):
+        return ControlStep(np.zeros(obs.shape[0]), memory + 1.0, {"theta_abs": np.abs(obs[:, 0])})
+
+
+def test_a_custom_controller_implements_compute_action() -> None:
+    p = _Proportional()
+    obs = np.array([[0.1, -0.2, 0.0, 0.0], [0.0, 0.5, 1.0, 0.0]])
+    action, state = p.predict(obs)
+    np.testing.assert_allclose(action[:, 0], [-(6.0 - 2.0) / 50.0, -5.0 / 50.0], rtol=1e-6)
+    assert action.dtype == np.float32 and state is None and isinstance(p, Policy)
+    assert p.predict(obs[0])[0].shape == (1,)
+    c = _Counting()
+    _, memory, diag = c.predict_with_diagnostics(obs, None)
+    _, memory, diag = c.predict_with_diagnostics(obs, memory, np.array([True, False]))
+    np.testing.assert_array_equal(memory, [1.0, 2.0])  # the episode start re-initialised env 0
+    np.testing.assert_array_equal(diag["theta_abs"], [0.1, 0.0])
+    # and the harness runs it like a built-in one, recording its memory and diagnostics
+    run = _rollout(c, "SmcCartPole-stabilise-v0", [0, 1], diagnostics=True, horizon=0.05)
+    assert run["steps"].tolist() == [5, 5] and set(run["diag"]) == {"theta_abs"}
+
+
+def test_wrong_compute_action_returns_name_the_method_and_the_contract() -> None:
+    class TwoValues(Controller):
+        def compute_action(self, obs, memory):
+            return np.zeros(obs.shape[0]), memory
+
+    class WrongShape(Controller):
+        def compute_action(self, obs, memory):
+            return np.zeros((obs.shape[0], 2))
+
+    class LostMemory(_Counting):
+        def compute_action(self, obs, memory):
+            return ControlStep(np.zeros(obs.shape[0]))
+
+    obs = np.zeros((3, 4))
+    with pytest.raises(TypeError, match=r"TwoValues\.compute_action\(obs, memory\) must return the \(n,\) actions "
+                                        r"or a ControlStep\(action, memory, diagnostics\) for n = 3; got a tuple of 2"):
+        TwoValues().predict(obs)
+    with pytest.raises(ValueError, match=r"WrongShape\.compute_action.*got action of shape \(3, 2\)"):
+        WrongShape().predict(obs)
+    with pytest.raises(ValueError, match=r"LostMemory\.compute_action.*memory of shape \(n,\); got memory None"):
+        LostMemory().predict(obs)
+    with pytest.raises(NotImplementedError, match="must implement compute_action"):
+        Controller().predict(obs)

@@ -43,3 +43,17 @@ def test_complete_write_replaces(tmp_path):
     atomic_write(tmp_path / "b.bin", lambda f: f.write(b"\x00\x01"), binary=True)
     assert (tmp_path / "b.bin").read_bytes() == b"\x00\x01"
     assert sorted(os.listdir(tmp_path)) == ["a.md", "b.bin"]
+
+
+def test_prepare_output_dir_creates_checks_and_names_the_argument(tmp_path):
+    from smc_gym.io import prepare_output_dir
+
+    made = prepare_output_dir(tmp_path / "a" / "b", "--out")
+    assert made.is_dir() and os.listdir(made) == []  # the probe file is gone
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ValueError, match=r"^--out .*file is a file, not a folder$"):
+        prepare_output_dir(tmp_path / "file", "--out")
+    with pytest.raises(ValueError, match=r"^--dest /proc/nope cannot be written to: "):
+        prepare_output_dir("/proc/nope", "--dest")
+    with pytest.raises(ValueError, match=r"cannot be written to"):
+        prepare_output_dir(tmp_path / "file" / "below", "--out")  # a parent that is a file

@@ -2,7 +2,8 @@
 
 baselines/evaluate.py: a tiny configuration writes one CSV row per policy x
 task x scenario, the Markdown table and PNGs that load as images; bad flags and
-a missing checkpoint exit 2 with a one-line message; a write interrupted
+a missing checkpoint, a missing models folder and an unwritable output folder
+exit 2 with a one-line message before any work; a write interrupted
 midway leaves no partial file under the final name.
 """
 
@@ -35,6 +36,7 @@ def test_evaluate_end_to_end(tmp_path):
     from matplotlib.image import imread
 
     out = tmp_path / "res"
+    (tmp_path / "no-models").mkdir()  # a models folder without checkpoints: no ppo rows
     result = run_evaluate("--tasks", "stabilise,square", "--policies", "smc,asmc,lqr", "--scenarios",
                           "nominal,mismatch", "--episodes", "2", "--seed", "1000", "--out", str(out),
                           "--models", str(tmp_path / "no-models"), "--jobs", "1")
@@ -84,6 +86,26 @@ def test_missing_checkpoint_exits_2_in_a_subprocess(tmp_path):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "no PPO checkpoint for task 'track'" in lines[0], result.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--out", "/proc/nope"], "--out /proc/nope cannot be written to"),
+    (["--models", "/nonexistent"], "--models /nonexistent is not a folder"),
+])
+def test_bad_paths_exit_2_before_any_work(tmp_path, args, message):
+    """Checked at the start: the run would take minutes before failing (or, for --models, silently drop PPO)."""
+    result = run_evaluate(*args, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert "rollouts" not in result.stderr and result.stdout == ""  # no progress bar: no work started
+    assert not (tmp_path / "results").exists()
+
+
+def test_an_output_path_that_is_a_file_exits_2(tmp_path):
+    (tmp_path / "taken").write_text("a file")
+    result = run_evaluate("--out", str(tmp_path / "taken"), "--tasks", "stabilise", "--episodes", "1")
+    assert result.returncode == 2 and "is a file, not a folder" in result.stderr.strip().splitlines()[-1]
 
 
 TINY = ["--tasks", "stabilise", "--policies", "smc", "--scenarios", "none", "--episodes", "1", "--jobs", "1"]
