@@ -113,10 +113,10 @@ def _label(policy: Any) -> str:
 
 
 def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.ndarray, with_diag: bool,
-         r: Rollouts, active: np.ndarray, k: int) -> tuple[np.ndarray, Any]:
+         r: Rollouts, active: np.ndarray | slice, k: int) -> tuple[np.ndarray, Any]:
     """One batched policy call at step ``k``: the ``(n, 1)`` action and the
     new policy state, with the action, the policy's per-env scalar state
-    (``K_hat``) and its diagnostics recorded for the ``active`` envs."""
+    (``K_hat``) and its diagnostics recorded for the ``active`` rows."""
     n, steps = r.action.shape
     if with_diag:
         action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
@@ -138,10 +138,9 @@ def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.n
     return action, policy_state
 
 
-def _record_step(r: Rollouts, k: int, active: np.ndarray, obs: np.ndarray, reward: np.ndarray,
+def _record_step(r: Rollouts, k: int, rows: np.ndarray | slice, obs: np.ndarray, reward: np.ndarray,
                  info: Mapping[str, Any]) -> None:
     n = r.n_episodes
-    rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
     r.observation[rows, k + 1] = obs[rows]
     r.state[rows, k + 1] = _rows(info["state"], n)[rows]
     r.reference[rows, k + 1] = _rows(info["reference"], n)[rows]
@@ -194,13 +193,14 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
         active = np.flatnonzero(~done)
         if active.size == 0:
             break
-        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, r, active, k)
+        rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
+        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, r, rows, k)
         episode_start = not_start
         if active.size < n:
             action = action.copy()
             action[done] = 0.0
         obs, reward, terminated, truncated, info = venv.step(action)
-        _record_step(r, k, active, obs, reward, info)
+        _record_step(r, k, rows, obs, reward, info)
         ended = active[(terminated | truncated)[active]]
         if ended.size:
             done[ended] = True
@@ -268,10 +268,12 @@ def sequential_backend(policy: Policy, env_kwargs: Mapping[str, Any], seeds: Seq
 Backend = Callable[..., Rollouts]
 """``(policy, env_kwargs, seeds, options, record_diagnostics, task=, scenario=) -> Rollouts``."""
 
-VECTOR_MIN_EPISODES = 16
+VECTOR_MIN_EPISODES = 6
 """From this many episodes on :func:`run_rollouts` uses :func:`vector_backend`
 by default (fewer: :func:`lockstep_backend`, faster there; both give the same
-numbers). Measured crossover on a 2-core Xeon: about 14-16 episodes."""
+numbers). Measured on a 2-core Xeon (ASMC, 10 s of the track task, CPU time):
+equal at 4 episodes, the vector env 1.25x faster at 8 and 1.75x at 16, the
+lockstep envs 1.5x faster for one episode."""
 
 
 # ----------------------------------------------------------------- running

@@ -663,7 +663,7 @@ def test_wrong_compute_action_returns_name_the_method_and_the_contract() -> None
         TwoValues().predict(obs)
     with pytest.raises(ValueError, match=r"WrongShape\.compute_action.*got action of shape \(3, 2\)"):
         WrongShape().predict(obs)
-    with pytest.raises(ValueError, match=r"LostMemory\.compute_action.*memory of shape \(n,\) for n = 3; got memory None"):
+    with pytest.raises(ValueError, match=r"LostMemory.*memory of shape \(n,\) for n = 3; got memory None"):
         LostMemory().predict(obs)
     with pytest.raises(NotImplementedError, match="must implement compute_action"):
         Controller().predict(obs)

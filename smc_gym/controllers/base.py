@@ -28,6 +28,7 @@ randomised ``env.unwrapped.params``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
@@ -62,7 +63,9 @@ def as_observation_batch(observation: Any) -> tuple[np.ndarray, bool]:
     if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
         raise ValueError(f"observation must have shape (4,) or (n_envs, 4) with n_envs >= 1, "
                          f"got shape {np.shape(observation)}")
-    if not np.all(np.isfinite(obs)):
+    # One sum is cheaper than an elementwise test and is finite whenever every entry is (an overflow to
+    # inf of finite entries only sends the check to the elementwise test, which then passes).
+    if not math.isfinite(obs.sum()) and not np.all(np.isfinite(obs)):
         bad = np.argwhere(~np.isfinite(obs))[0]
         raise ValueError(f"observation must be finite (no NaN or inf), got {obs[tuple(bad)]!r} at index "
                          f"{tuple(int(i) for i in bad)}{' of a (4,) observation' if single else ''}")
@@ -92,9 +95,20 @@ def as_episode_start(episode_start: Any, n: int) -> np.ndarray | None:
     return starts
 
 
+def clip(x: np.ndarray, low: float, high: float) -> np.ndarray:
+    """``np.clip(x, low, high)``, the same numbers (NaN stays NaN), at half its cost.
+
+    Speed: ``np.clip``'s Python-level argument handling costs ~3 us a call, two
+    ufuncs ~1.5 us; the sliding-mode law clips six times per step, and its
+    ``predict`` costs about as much as a step of the native vector env, so the
+    evaluation harness's time is partly this (profile of ``baselines/evaluate.py``).
+    """
+    return np.minimum(np.maximum(x, low), high)
+
+
 def sat(x: np.ndarray) -> np.ndarray:
     """The saturation function ``sat(x) = x`` for ``|x| <= 1``, ``sign(x)`` beyond."""
-    return np.clip(x, -1.0, 1.0)
+    return clip(x, -1.0, 1.0)
 
 
 SWITCHING = {"sat": sat, "sign": np.sign, "tanh": np.tanh}

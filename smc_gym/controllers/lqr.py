@@ -30,7 +30,7 @@ import scipy.linalg
 
 from ..dynamics import CartPoleParams
 from ..validation import check_positive
-from .base import STATE_CLIP, Controller, ControlStep
+from .base import STATE_CLIP, Controller, ControlStep, clip
 
 # Bryson-style default weights: errors of about 0.3 rad, 1 rad/s, 0.3 m and
 # 1 m/s cost as much as a force of 10 N (a fifth of max_force), which keeps
@@ -90,8 +90,8 @@ class LQR(Controller):
 
     def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
         """``clip(-K e / max_force, -1, 1)`` on a checked ``(n, 4)`` batch; no memory, no diagnostics."""
-        force = -np.clip(obs, -STATE_CLIP, STATE_CLIP) @ self.K
-        return ControlStep(np.clip(force / self.max_force, -1.0, 1.0))
+        force = -clip(obs, -STATE_CLIP, STATE_CLIP) @ self.K
+        return ControlStep(clip(force / self.max_force, -1.0, 1.0))
 
     def __repr__(self) -> str:
         return f"LQR(name={self.name!r}, K={np.array2string(self.K, precision=3)}, R={self.R})"

@@ -63,7 +63,7 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_nonnegative, check_positive
-from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController
+from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
 
@@ -126,7 +126,7 @@ class _SlidingMode(DiagnosticController):
         if self.adaptation == "thesis":
             return grow  # (III.39): can only grow
         leak = K - self.dt * self.sigma * (K - self.K_min)
-        return np.clip(np.where(s_abs > self.phi_1, grow, leak), self.K_min, self.K_max)
+        return clip(np.where(s_abs > self.phi_1, grow, leak), self.K_min, self.K_max)
 
     # ------------------------------------------------------------------ law
 
@@ -137,7 +137,7 @@ class _SlidingMode(DiagnosticController):
     def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
         """The law on a checked ``(n, 4)`` batch (module docstring); the diagnostics as
         :meth:`predict_with_diagnostics` lists them."""
-        e1, e2, e3, e4 = np.clip(obs, -STATE_CLIP, STATE_CLIP).T
+        e1, e2, e3, e4 = clip(obs, -STATE_CLIP, STATE_CLIP).T
         p = self.params
         f1, g1 = pendulum_terms(e1, e2, p.m_p, p.m_t, p.L, p.g, sin=np.sin, cos=np.cos)
         S1, extra = self._surface(e1, e2, e3, e4)
@@ -147,7 +147,7 @@ class _SlidingMode(DiagnosticController):
         K = memory if memory is not None else np.full(obs.shape[0], self.K)
         u_switch = -K * self._sw(s / self.phi_1)
         force_unsat = u_eq + u_switch
-        action = np.clip(force_unsat / self.max_force, -1.0, 1.0).astype(np.float32)
+        action = clip(force_unsat / self.max_force, -1.0, 1.0).astype(np.float32)
         new_memory = self._adapt(K, np.abs(s)) if memory is not None else None
         diagnostics = {"S1": S1, **extra, "g1": g1, "f1": f1, "u_eq": u_eq, "K": K.copy(),
                        "phi_1": np.full(obs.shape[0], self.phi_1), "u_switch": u_switch,
@@ -233,7 +233,7 @@ class DecoupledSMC(_SlidingMode):
     def _surface(self, e1: np.ndarray, e2: np.ndarray, e3: np.ndarray, e4: np.ndarray
                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         S2 = self.c2 * e3 + e4
-        z = self.z_U * np.clip(S2 / self.phi_z, -1.0, 1.0)
+        z = self.z_U * clip(S2 / self.phi_z, -1.0, 1.0)
         S1 = self.c1 * (e1 - z) + e2
         return S1, {"S2": S2, "z": z}
 
