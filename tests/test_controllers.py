@@ -667,3 +667,20 @@ def test_wrong_compute_action_returns_name_the_method_and_the_contract() -> None
         LostMemory().predict(obs)
     with pytest.raises(NotImplementedError, match="must implement compute_action"):
         Controller().predict(obs)
+
+
+def test_the_example_of_docs_controllers_runs_as_written() -> None:
+    """The custom-controller example of docs/controllers.md, executed: its PD row and the ASMC row
+    come out of the tables, and the scenario example labels its run with its own name."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "controllers.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    example, scenario = blocks[1], blocks[2]
+    namespace: dict = {}
+    exec(example.replace("print(", "printed = ("), namespace)
+    lines = namespace["printed"].splitlines()
+    assert [line.split()[2] for line in lines[2:]] == ["pd", "asmc"]
+    exec(scenario, namespace)
+    assert namespace["runs"]["pd"].scenario == "gusty"
