@@ -149,6 +149,18 @@ def _record_step(r: Rollouts, k: int, rows: np.ndarray | slice, obs: np.ndarray,
     r.disturbance[rows, k] = _rows(info["disturbance"], n)[rows]
 
 
+def _reset(r: Rollouts, venv: gym.vector.VectorEnv, seeds: Sequence[int], options: dict[str, Any] | None
+           ) -> np.ndarray:
+    """Reset every env with its seed, record row 0 and the true plants; the first observations (a copy)."""
+    n = r.n_episodes
+    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
+    r.observation[:, 0] = obs
+    r.state[:, 0] = _rows(info["state"], n)
+    r.reference[:, 0] = _rows(info["reference"], n)
+    r.params[:] = [(p.m_p, p.m_c, p.L) for p in _per_env(venv, "params")]
+    return np.array(obs)
+
+
 def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str, Any] | None = None,
             record_diagnostics: bool = True, task: str = CUSTOM, scenario: str = CUSTOM) -> Rollouts:
     """Run one episode per env of ``env`` with the reset seeds ``seeds``, the
@@ -179,16 +191,11 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
         raise ValueError(f"seeds must hold one seed per env ({n}), got {len(seeds)}")
     steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
     r = Rollouts.empty(n, steps, dt, seeds, _label(policy), task, scenario)
-    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
-    r.observation[:, 0] = obs
-    r.state[:, 0] = _rows(info["state"], n)
-    r.reference[:, 0] = _rows(info["reference"], n)
-    r.params[:] = [(p.m_p, p.m_c, p.L) for p in _per_env(venv, "params")]
+    obs = _reset(r, venv, seeds, options)
     with_diag = record_diagnostics and hasattr(policy, "predict_with_diagnostics")
     done = np.zeros(n, dtype=bool)
     policy_state: Any = None
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
-    obs = np.array(obs)
     for k in range(steps):
         active = np.flatnonzero(~done)
         if active.size == 0:
@@ -366,7 +373,8 @@ def compare(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | 
 
 
 __all__ = [
-    "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "Rollouts", "Scenario", "as_vector_env",
+    "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "PolicyOrFactory", "Rollouts", "Scenario",
+    "as_vector_env",
     "compare", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout", "run_rollouts",
     "sequential_backend", "vector_backend",
 ]

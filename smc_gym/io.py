@@ -81,3 +81,6 @@ def prepare_output_dir(path: str | os.PathLike[str], argument: str = "--out") ->
     except OSError as error:
         raise ValueError(f"{argument} {path} cannot be written to: {error.strerror or error}") from None
     return path
+
+
+__all__ = ["atomic_write", "atomic_write_text", "prepare_output_dir"]

@@ -257,3 +257,9 @@ def aggregate(values: Mapping[str, np.ndarray]) -> dict[str, float]:
         out[f"{name}_std"] = std
         out[f"{name}_worst10"] = worst_decile_mean(v, True if info is None else info.higher_is_worse)
     return out
+
+
+__all__ = [
+    "DERIVED", "METRICS", "SETTLE_ANGLE", "SETTLE_DWELL", "SETTLE_POSITION", "MetricInfo", "aggregate", "chattering",
+    "control_energy", "episode_metrics", "iae", "rmse", "segment_starts", "settling_times", "worst_decile_mean",
+]

@@ -311,7 +311,7 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
     is a hatched bar to the panel's top marked "inf".
 
     Args:
-        rows: summary rows (:func:`smc_gym.evaluation.summary_row`).
+        rows: summary rows (:func:`smc_gym.tables.summary_row`).
         metrics: metric names of :data:`smc_gym.metrics.METRICS` or :data:`~smc_gym.metrics.DERIVED`.
         task: keep only this task's rows (default: all rows, which should then be one task).
         log: metrics drawn on a log axis (they span decades across policies).
@@ -330,36 +330,8 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
     cols = min(4, len(metrics))
     n_rows = math.ceil(len(metrics) / cols)
     fig, ax = _figure(n_rows, cols, height=2.6, width=3.3 * cols)
-    width = 0.8 / len(policies)
-    x = np.arange(len(scenarios))
     for a, m in zip(ax, metrics):
-        info = known[m]
-        top = 0.0
-        fraction = m in ("success", "settled")
-        infinite = []
-        for k, p in enumerate(policies):
-            mean = np.array([table.get((p, s), {}).get(f"{m}_mean", math.nan) for s in scenarios], dtype=float)
-            std = np.array([table.get((p, s), {}).get(f"{m}_std", math.nan) for s in scenarios], dtype=float)
-            finite = np.isfinite(mean)
-            shown = np.where(finite, mean, np.nan)
-            err = np.where(np.isfinite(std) & finite & (not fraction), std, 0.0)
-            lower = np.minimum(err, 0.9 * np.abs(np.nan_to_num(shown))) if m in log else err
-            pos = x - 0.4 + width * (k + 0.5)
-            a.bar(pos, shown, width, yerr=None if fraction else np.vstack([lower, err]), capsize=2, label=p,
-                  color=f"C{k % 10}", error_kw={"elinewidth": 0.8})
-            if finite.any():
-                top = max(top, float(np.nanmax(shown + err)))
-            infinite += [(xi, k) for xi in pos[np.isposinf(mean)]]
-        if m in log and top > 0:
-            a.set_yscale("log")
-        if infinite:
-            height = top * 1.05 if top > 0 else 1.0
-            for xi, k in infinite:
-                a.bar(xi, height, width, color=f"C{k % 10}", alpha=0.35, hatch="//", edgecolor=f"C{k % 10}")
-                a.annotate("inf", (xi, height), ha="center", va="bottom", fontsize="x-small")
-        a.set_xticks(x, scenarios, fontsize="small")
-        a.set_title(f"{info.label}" + (f" [{info.unit}]" if info.unit else ""), fontsize="medium")
-        a.grid(alpha=0.3, axis="y")
+        _metric_panel(a, m, known[m], policies, scenarios, table, m in log)
     for a in ax[len(metrics):]:
         a.set_visible(False)
     handles, labels = ax[0].get_legend_handles_labels()
@@ -368,6 +340,39 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
     fig.suptitle(title or f"Metrics per policy, task {rows[0]['task'] if task is None else task}: "
                           f"mean and std over {episodes} seeds")
     return fig
+
+
+def _metric_panel(a: Any, m: str, info: Any, policies: Sequence[str], scenarios: Sequence[str],
+                  table: Mapping[tuple[str, str], Mapping[str, Any]], log: bool) -> None:
+    """One panel of :func:`plot_metric_bars`: metric ``m``'s bars per policy, grouped by scenario."""
+    width = 0.8 / len(policies)
+    x = np.arange(len(scenarios))
+    top = 0.0
+    fraction = m in ("success", "settled")
+    infinite = []
+    for k, p in enumerate(policies):
+        mean = np.array([table.get((p, s), {}).get(f"{m}_mean", math.nan) for s in scenarios], dtype=float)
+        std = np.array([table.get((p, s), {}).get(f"{m}_std", math.nan) for s in scenarios], dtype=float)
+        finite = np.isfinite(mean)
+        shown = np.where(finite, mean, np.nan)
+        err = np.where(np.isfinite(std) & finite & (not fraction), std, 0.0)
+        lower = np.minimum(err, 0.9 * np.abs(np.nan_to_num(shown))) if log else err
+        pos = x - 0.4 + width * (k + 0.5)
+        a.bar(pos, shown, width, yerr=None if fraction else np.vstack([lower, err]), capsize=2, label=p,
+              color=f"C{k % 10}", error_kw={"elinewidth": 0.8})
+        if finite.any():
+            top = max(top, float(np.nanmax(shown + err)))
+        infinite += [(xi, k) for xi in pos[np.isposinf(mean)]]
+    if log and top > 0:
+        a.set_yscale("log")
+    if infinite:
+        height = top * 1.05 if top > 0 else 1.0
+        for xi, k in infinite:
+            a.bar(xi, height, width, color=f"C{k % 10}", alpha=0.35, hatch="//", edgecolor=f"C{k % 10}")
+            a.annotate("inf", (xi, height), ha="center", va="bottom", fontsize="x-small")
+    a.set_xticks(x, scenarios, fontsize="small")
+    a.set_title(f"{info.label}" + (f" [{info.unit}]" if info.unit else ""), fontsize="medium")
+    a.grid(alpha=0.3, axis="y")
 
 
 def thesis_figures(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5) -> dict[str, Figure]:

@@ -129,11 +129,7 @@ def run_grid(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[
         progress: called with a short description after each policy's run.
         jobs: worker processes (1: run here).
     """
-    for s in scenarios:
-        if s not in SCENARIOS:
-            raise ValueError(f"scenarios must be names of {tuple(SCENARIOS)}, got {s!r}")
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    _check_grid(scenarios, jobs)
     cells = [(task, scenario) for task in policies for scenario in scenarios]
     # The longest cells first, so that the workers finish together.
     order = sorted(range(len(cells)), key=lambda k: -TASKS[cells[k][0]].horizon * len(policies[cells[k][0]]))
@@ -172,6 +168,14 @@ def run_grid(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[
             result.thesis[(task, label)] = run_rollouts(policy, task, "nominal", 1, seed, label=label,
                                                         initial_state=THESIS_INITIAL_STATE)
     return result
+
+
+def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
+    for s in scenarios:
+        if s not in SCENARIOS:
+            raise ValueError(f"scenarios must be names of {tuple(SCENARIOS)}, got {s!r}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
 
 
 def _run_cell(task: str, scenario: str, named: Mapping[str, Factory], n_episodes: int, seed: int,
@@ -288,3 +292,10 @@ ALL_SCENARIOS: tuple[str, ...] = tuple(SCENARIOS)
 def n_runs(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[str]) -> int:
     """How many task x scenario x policy runs :func:`run_grid` makes."""
     return sum(len(named) for named in policies.values()) * len(scenarios)
+
+
+__all__ = [
+    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MODEL_FILE", "PPO",
+    "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "checkpoint", "factories", "figure_jobs",
+    "n_runs", "policy_names", "report_preamble", "run_grid", "thesis_labels", "validate_names", "write_report",
+]

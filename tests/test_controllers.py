@@ -43,7 +43,7 @@ SEED_CASES = {  # name -> (env id, env kwargs, seeds)
     "track": ("SmcCartPole-track-v0", {}, SEEDS),
     "square": ("SmcCartPole-square-v0", {}, SEEDS),
     "stabilise-param_noise=0.2": ("SmcCartPole-stabilise-v0", {"param_noise": 0.2}, SEEDS),
-    # beyond the list (20 seeds, to keep the module fast): the hardest task on a
+    # beyond the per-task cases above (20 seeds, to keep the module fast): the hardest task on a
     # perturbed plant under the random bounded disturbance
     "square-param_noise=0.2-noise": ("SmcCartPole-square-v0", {"param_noise": 0.2, "disturbance": "noise"},
                                      SEEDS[:20]),

@@ -320,3 +320,9 @@ class DiagnosticController(Controller):
         Returns ``(action, state, diagnostics)``; ``action`` and ``state`` are exactly :meth:`predict`'s.
         """
         return self._run(observation, state, episode_start)
+
+
+__all__ = [
+    "OBS_DIM", "STATE_CLIP", "SWITCHING", "ControlStep", "Controller", "DiagnosticController", "Policy",
+    "as_episode_start", "as_observation_batch", "clip", "env_settings", "sat",
+]
