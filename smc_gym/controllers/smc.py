@@ -137,6 +137,9 @@ class _SlidingMode(DiagnosticController):
     def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
         """The law on a checked ``(n, 4)`` batch (module docstring); the diagnostics as
         :meth:`predict_with_diagnostics` lists them."""
+        # Plain numpy, no numba: at the harness's batch of 20 envs this costs about as much as a step of the
+        # native vector env (profile of baselines/evaluate.py), and a compiled law could not promise numpy's
+        # last bits of sin/cos, which the byte-identical results of the harness rely on.
         e1, e2, e3, e4 = clip(obs, -STATE_CLIP, STATE_CLIP).T
         p = self.params
         f1, g1 = pendulum_terms(e1, e2, p.m_p, p.m_t, p.L, p.g, sin=np.sin, cos=np.cos)
