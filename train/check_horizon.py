@@ -27,7 +27,7 @@ import numpy as np
 def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[str, Any] | None = None
                       ) -> tuple[np.ndarray, list[str | None], np.ndarray]:
     """Run one episode per seed, all envs stepped together with one ``policy.predict`` per step
-    (the evaluation harness's :func:`~smc_gym.evaluation.lockstep_backend`).
+    (the evaluation harness's :func:`~smc_gym.evaluation.rollout` on a ``SyncVectorEnv`` of them).
 
     Args:
         policy: SB3 ``predict`` contract on raw observations.
@@ -42,10 +42,10 @@ def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: di
     import gymnasium as gym
 
     import smc_gym  # noqa: F401  (registers the envs)
-    from smc_gym.evaluation import lockstep_backend
+    from smc_gym.evaluation import rollout
 
     envs = [gym.make(env_id, **(env_kwargs or {})).unwrapped for _ in seeds]
-    r = lockstep_backend(policy, envs, seeds, record_diagnostics=False)
+    r = rollout(policy, envs, seeds, record_diagnostics=False)
     failures = [name or None for name in r.failure.tolist()]
     return ~r.terminated, failures, np.nansum(r.reward, axis=1)
 
