@@ -20,23 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from .validation import check_number, lookup
+
 Realisation = Callable[[float], float]
-
-DISTURBANCE_NAMES: tuple[str, ...] = ("none", "sine", "noise")
-
-
-def _check_number(owner: str, name: str, value: object, *, positive: bool = False,
-                  nonnegative: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{owner}.{name} must be > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise ValueError(f"{owner}.{name} must be >= 0, got {value!r}")
-    return value
 
 
 class Disturbance:
@@ -57,6 +43,12 @@ class Disturbance:
         """
         return BatchRealisation(self, n)
 
+    def common_function(self) -> Callable[[np.ndarray], np.ndarray] | None:
+        """For a disturbance that draws nothing, so that every env sees the
+        same ``d(t)``: that function for an array of times (the vector env
+        tabulates it once on the step grid). ``None`` for the others."""
+        return None
+
 
 @dataclass(frozen=True)
 class NoDisturbance(Disturbance):
@@ -69,6 +61,9 @@ class NoDisturbance(Disturbance):
 
     def batch(self, n: int) -> BatchRealisation:
         return _DeterministicBatch(self, n, np.zeros_like)
+
+    def common_function(self) -> Callable[[np.ndarray], np.ndarray]:
+        return np.zeros_like
 
 
 def _zero(t: float) -> float:
@@ -90,9 +85,9 @@ class Sine(Disturbance):
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "amplitude", _check_number("Sine", "amplitude", self.amplitude, nonnegative=True))
-        object.__setattr__(self, "frequency", _check_number("Sine", "frequency", self.frequency, nonnegative=True))
-        object.__setattr__(self, "phase", _check_number("Sine", "phase", self.phase))
+        object.__setattr__(self, "amplitude", check_number("Sine.amplitude", self.amplitude, low=0.0))
+        object.__setattr__(self, "frequency", check_number("Sine.frequency", self.frequency, low=0.0))
+        object.__setattr__(self, "phase", check_number("Sine.phase", self.phase))
 
     @property
     def bound(self) -> float:  # type: ignore[override]
@@ -102,7 +97,10 @@ class Sine(Disturbance):
         return _sine(self.amplitude, self.frequency, self.phase, math.sin)
 
     def batch(self, n: int) -> BatchRealisation:
-        return _DeterministicBatch(self, n, _sine(self.amplitude, self.frequency, self.phase, np.sin))
+        return _DeterministicBatch(self, n, self.common_function())
+
+    def common_function(self) -> Callable[[np.ndarray], np.ndarray]:
+        return _sine(self.amplitude, self.frequency, self.phase, np.sin)
 
 
 def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
@@ -136,13 +134,11 @@ class BoundedNoise(Disturbance):
     n_components: int = 8
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "bound", _check_number("BoundedNoise", "bound", self.bound, nonnegative=True))
+        object.__setattr__(self, "bound", check_number("BoundedNoise.bound", self.bound, low=0.0))
         object.__setattr__(self, "bandwidth",
-                           _check_number("BoundedNoise", "bandwidth", self.bandwidth, positive=True))
-        n = self.n_components
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"BoundedNoise.n_components must be an integer >= 1, got {n!r}")
-        object.__setattr__(self, "n_components", int(n))
+                           check_number("BoundedNoise.bandwidth", self.bandwidth, low=0.0, low_open=True))
+        object.__setattr__(self, "n_components",
+                           check_number("BoundedNoise.n_components", self.n_components, low=1, integer=True))
 
     def sample_components(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Amplitudes, angular frequencies and phases of one realisation."""
@@ -188,7 +184,7 @@ class FunctionDisturbance(Disturbance):
 
     def __post_init__(self) -> None:
         if not callable(self.function):
-            raise ValueError(f"FunctionDisturbance.function must be callable, got {self.function!r}")
+            raise TypeError(f"FunctionDisturbance.function must be callable, got {self.function!r}")
 
     def realise(self, rng: np.random.Generator) -> Realisation:
         return self.function
@@ -265,27 +261,23 @@ class _NoiseBatch(BatchRealisation):
         return self._function(t)
 
 
+# The disturbance=... names of the env, each a factory of its specification.
+DISTURBANCES: dict[str, Callable[[], Disturbance]] = {"none": NoDisturbance, "sine": Sine, "noise": BoundedNoise}
+DISTURBANCE_NAMES: tuple[str, ...] = tuple(DISTURBANCES)
+
+
 def make_disturbance(disturbance: str | Disturbance | Callable[[float], float] | None) -> Disturbance:
     """Turn the env's ``disturbance=`` argument into a :class:`Disturbance`.
 
     Accepts a name (``"none"``, ``"sine"``: ``Sine()``, ``"noise"``:
     ``BoundedNoise()``), ``None`` (same as ``"none"``), a :class:`Disturbance`
-    or a plain callable ``d(t)``.
+    or a plain callable ``d(t)``. An unknown name raises ``ValueError``,
+    anything else ``TypeError``.
     """
     if disturbance is None:
         return NoDisturbance()
     if isinstance(disturbance, Disturbance):
         return disturbance
-    if isinstance(disturbance, str):
-        if disturbance == "none":
-            return NoDisturbance()
-        if disturbance == "sine":
-            return Sine()
-        if disturbance == "noise":
-            return BoundedNoise()
-        raise ValueError(f"disturbance must be one of {DISTURBANCE_NAMES}, a Disturbance or a callable d(t), "
-                         f"got {disturbance!r}")
     if callable(disturbance):
         return FunctionDisturbance(disturbance)
-    raise ValueError(f"disturbance must be one of {DISTURBANCE_NAMES}, a Disturbance or a callable d(t), "
-                     f"got {disturbance!r}")
+    return lookup("disturbance", disturbance, DISTURBANCES, "a Disturbance or a callable d(t)")()

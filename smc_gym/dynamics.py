@@ -1,46 +1,43 @@
 """Cart with an inverted pendulum: parameters, equations of motion, RK4.
 
-The equations are written once and serve two shapes:
-
-* a single state, as Python floats, with ``math.sin``/``math.cos`` (fast for a
-  single :class:`gymnasium.Env`: no numpy call per stage);
-* a batch of states, as numpy arrays of shape ``(n,)`` per component, with
-  ``np.sin``/``np.cos`` (the vector env).
-
-Only arithmetic appears in the equations, so the sine and cosine are the only
-thing that changes between the two shapes; they are passed in. Parameters may
-also be arrays (one plant per env, as parameter randomisation needs).
+The equations are written once, in :func:`accelerations`, as plain float
+arithmetic with ``math.sin``/``math.cos``. The single env calls them through
+:func:`advance`; :mod:`smc_gym.kernel` compiles these very functions with
+numba for a batch of envs (and for the single env's step), so there is no
+second copy of the equations anywhere. Derivation, sign conventions and the
+integrator: ``docs/physics.md``.
 
 State ``s = (theta, theta_dot, x, x_dot)`` in rad, rad/s, m, m/s. ``theta`` is
 measured from upright and is positive when the pole leans towards **-x** (the
-pole's top is at ``x - 2 L sin(theta)``), the thesis's convention. ``u`` is the
-force on the cart in N (``u > 0`` pushes towards +x), ``d`` the disturbance
-added to both accelerations, as in the thesis's (III.1) and (III.13).
-
-With ``D(theta) = (4/3) m_t - m_p cos^2(theta)``::
+pole's top is at ``x - 2 L sin(theta)``). ``force`` is the force on the cart in
+N (``> 0`` pushes towards +x), ``disturbance`` the ``d`` added to both
+accelerations. With ``D(theta) = (4/3) m_t - m_p cos^2(theta)``::
 
     theta_ddot = [m_t g sin - m_p L sin cos theta_dot^2 + cos u] / (L D) + d
     x_ddot     = [s_c (4/3) m_p L theta_dot^2 sin + m_p g sin cos + (4/3) u] / D + d
 
 where ``s_c = -1`` for ``model="lagrangian"`` (derived from the Lagrangian of a
 cart and a uniform rod; conserves energy) and ``s_c = +1`` for
-``model="thesis"`` (equation (III.13) as printed). See ``SPEC.md`` section 1.
+``model="thesis"`` (the thesis's equation (III.13) as printed).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, NamedTuple
+from typing import Any
 
 import numpy as np
 
-Model = Literal["lagrangian", "thesis"]
-MODELS: tuple[str, ...] = ("lagrangian", "thesis")
+from .validation import check_number, lookup
 
-# A state is four components, each a float (single env) or an (n,) array (batch).
-State = tuple[Any, Any, Any, Any]
+# The sign s_c of the cart equation's theta_dot^2 term, by model name.
+CENTRIFUGAL_SIGN: dict[str, float] = {"lagrangian": -1.0, "thesis": 1.0}
+MODELS: tuple[str, ...] = tuple(CENTRIFUGAL_SIGN)
+
+# A state: four floats (theta, theta_dot, x, x_dot).
+State = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -54,7 +51,8 @@ class CartPoleParams:
         g: gravitational acceleration in m/s^2.
 
     The defaults are the thesis's (section III.3.1). Each must be a finite
-    positive number; anything else raises ``ValueError`` naming the field.
+    number > 0: another type raises ``TypeError``, another value ``ValueError``,
+    naming the field.
     """
 
     m_p: float = 0.1
@@ -64,12 +62,8 @@ class CartPoleParams:
 
     def __post_init__(self) -> None:
         for name in ("m_p", "m_c", "L", "g"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-                raise ValueError(f"CartPoleParams.{name} must be a positive number, got {value!r}")
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"CartPoleParams.{name} must be a finite positive number, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, check_number(f"CartPoleParams.{name}", getattr(self, name),
+                                                        low=0.0, low_open=True))
 
     @property
     def m_t(self) -> float:
@@ -82,20 +76,19 @@ class CartPoleParams:
 
 
 def centrifugal_sign(model: str) -> float:
-    """The sign of the ``theta_dot^2`` term of the cart equation for ``model``."""
-    if model == "lagrangian":
-        return -1.0
-    if model == "thesis":
-        return 1.0
-    raise ValueError(f"model must be one of {MODELS}, got {model!r}")
+    """The sign ``s_c`` of the ``theta_dot^2`` term of the cart equation for ``model``."""
+    return lookup("model", model, CENTRIFUGAL_SIGN)
 
 
 def pendulum_terms(theta: Any, theta_dot: Any, m_p: Any, m_t: Any, L: Any, g: Any,
                    sin: Callable = math.sin, cos: Callable = math.cos) -> tuple[Any, Any]:
     """``(f1, g1)`` of the thesis's (III.1): ``theta_ddot = f1 + g1 u + d``.
 
-    ``f1 = (m_t g sin - m_p L sin cos theta_dot^2) / (L D)``, ``g1 = cos / (L D)``.
-    Both models share them; controllers use them with the nominal parameters.
+    ``f1 = (m_t g sin - m_p L sin cos theta_dot^2) / (L D)``, ``g1 = cos / (L D)``:
+    the theta equation of :func:`accelerations` split into its force-free part
+    and its gain (both models share it). The controllers evaluate it on
+    arrays of observations with the nominal parameters (``sin=np.sin``,
+    ``cos=np.cos``).
     """
     s = sin(theta)
     c = cos(theta)
@@ -104,148 +97,96 @@ def pendulum_terms(theta: Any, theta_dot: Any, m_p: Any, m_t: Any, L: Any, g: An
     return f1, c / LD
 
 
-class PlantCoefficients(NamedTuple):
-    """The constant coefficients of the equations of motion of one plant
-    (floats) or of one plant per env (``(n,)`` arrays), computed once per plant
-    by :func:`plant_coefficients` rather than at every RK4 stage.
-
-    Attributes:
-        D0: ``(4/3) m_t`` in kg, so that ``D = D0 - m_p cos^2(theta)``.
-        m_p: pole mass in kg.
-        gravity: ``m_t g / L`` in kg/s^2 (the theta equation divided through by ``L``).
-        g: gravitational acceleration in m/s^2.
-        centrifugal: ``s_c (4/3) m_p L`` in kg m (see :func:`centrifugal_sign`).
-        L: half the pole's length in m.
-    """
-
-    D0: Any
-    m_p: Any
-    gravity: Any
-    g: Any
-    centrifugal: Any
-    L: Any
-
-
-def plant_coefficients(m_p: Any, m_t: Any, L: Any, g: Any, sign: float) -> PlantCoefficients:
-    """The :class:`PlantCoefficients` of a plant (``m_p``, ``m_t`` in kg, ``L``
-    in m, ``g`` in m/s^2; floats or ``(n,)`` arrays) and ``sign``, the
-    :func:`centrifugal_sign` of the model."""
-    return PlantCoefficients((4.0 / 3.0) * m_t, m_p, m_t * g / L, g, sign * (4.0 / 3.0) * m_p * L, L)
-
-
-def force_terms(u: Any, plant: PlantCoefficients) -> tuple[Any, Any]:
-    """``(u / L, (4/3) u)``: how the force ``u`` (N) enters the theta and the x
-    equation; constant over a control period (zero-order hold), so computed
-    once per period, not at every stage."""
-    return u / plant.L, (4.0 / 3.0) * u
-
-
-def accelerations(theta: Any, theta_dot: Any, u_theta: Any, u_x: Any, d: Any, plant: PlantCoefficients,
-                  sin: Callable = math.sin, cos: Callable = math.cos) -> tuple[Any, Any]:
-    """``(theta_ddot, x_ddot)`` under the force terms ``(u_theta, u_x)`` of
-    :func:`force_terms` and the disturbance ``d``: the equations of motion
+def accelerations(theta: float, theta_dot: float, force: float, disturbance: float,
+                  m_p: float, m_t: float, L: float, g: float, sign: float) -> tuple[float, float]:
+    """``(theta_ddot, x_ddot)`` in rad/s^2 and m/s^2: the equations of motion
     (module docstring), the only place they are written.
 
-    Works on floats or arrays alike (pass ``np.sin``/``np.cos`` for arrays).
-    The form is factored for the fewest operations (each is a numpy call on
-    arrays), with the shared ``m_p cos`` computed once::
-
-        theta_ddot = [sin (m_t g / L - m_p cos theta_dot^2) + cos u / L] / D + d
-        x_ddot     = [sin (s_c (4/3) m_p L theta_dot^2 + g m_p cos) + (4/3) u] / D + d
+    Args:
+        theta, theta_dot: the pole's angle (rad) and rate (rad/s).
+        force: N on the cart. disturbance: m/s^2, added to both accelerations.
+        m_p, m_t: pole and total mass (kg). L: half pole length (m). g: m/s^2.
+        sign: :func:`centrifugal_sign` of the model.
     """
-    D0, m_p, gravity, g, centrifugal, _ = plant
-    s = sin(theta)
-    c = cos(theta)
-    mc = m_p * c
-    D = D0 - mc * c
-    w2 = theta_dot * theta_dot
-    theta_ddot = (s * (gravity - mc * w2) + c * u_theta) / D + d
-    x_ddot = (s * (centrifugal * w2 + g * mc) + u_x) / D + d
+    sin = math.sin(theta)
+    cos = math.cos(theta)
+    D = (4.0 / 3.0) * m_t - m_p * cos * cos
+    spin = theta_dot * theta_dot
+    theta_ddot = (m_t * g * sin - m_p * L * sin * cos * spin + cos * force) / (L * D) + disturbance
+    x_ddot = (sign * (4.0 / 3.0) * m_p * L * spin * sin + m_p * g * sin * cos + (4.0 / 3.0) * force) / D \
+        + disturbance
     return theta_ddot, x_ddot
 
 
-def derivatives(state: State, u: Any, d: Any, m_p: Any, m_t: Any, L: Any, g: Any,
-                sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """Time derivative of ``state`` under force ``u`` and disturbance ``d``
-    (see :func:`accelerations`)."""
+def derivatives(state: State, force: float, disturbance: float, m_p: float, m_t: float, L: float, g: float,
+                sign: float) -> State:
+    """The time derivative ``ds/dt`` of ``state`` (see :func:`accelerations`)."""
     theta, theta_dot, _, x_dot = state
-    plant = plant_coefficients(m_p, m_t, L, g, sign)
-    theta_ddot, x_ddot = accelerations(theta, theta_dot, *force_terms(u, plant), d, plant, sin, cos)
+    theta_ddot, x_ddot = accelerations(theta, theta_dot, force, disturbance, m_p, m_t, L, g, sign)
     return theta_dot, theta_ddot, x_dot, x_ddot
 
 
-def stage_disturbances(disturbance: Callable[[Any], Any], t: Any, dt: float) -> tuple[Any, Any, Any]:
-    """The disturbance at the RK4 stage times of a step of length ``dt`` from
-    ``t``: ``t``, ``t + dt/2`` (shared by stages 2 and 3) and ``t + dt``."""
-    return disturbance(t), disturbance(t + 0.5 * dt), disturbance(t + dt)
+def euler_shift(state: State, rate: State, h: float) -> State:
+    """``state + h rate``, component by component (written out: numba compiles no generator)."""
+    return (state[0] + h * rate[0], state[1] + h * rate[1], state[2] + h * rate[2], state[3] + h * rate[3])
 
 
-def rk4_step(state: State, forcing: tuple[Any, Any], disturbances: Any, dt: float, plant: PlantCoefficients,
-             sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """One classical Runge-Kutta 4 step of length ``dt``.
+def rk4_step(state: State, force: float, d_start: float, d_mid: float, d_end: float, h: float,
+             m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
+    """One classical Runge-Kutta 4 step of length ``h`` (s) on :func:`derivatives`.
 
-    ``forcing`` is :func:`force_terms` of the force, held over the step
-    (zero-order hold); ``disturbances`` the three
-    :func:`stage_disturbances` (any sequence of three). The stages are spelled
-    out on the accelerations alone (the position rates are the velocities),
-    which saves the single env a tuple per stage; the arithmetic is the
-    textbook RK4 on :func:`derivatives`, rearranged as below.
+    ``force`` is held over the step (zero-order hold); ``d_start``, ``d_mid``
+    and ``d_end`` are the disturbance at the step's start, middle (stages 2
+    and 3) and end (see :func:`stage_times`).
     """
-    u_theta, u_x = forcing
-    d0, dm, d1 = disturbances
-    h2 = 0.5 * dt
-    th, om, x, v = state
-    a1, b1 = accelerations(th, om, u_theta, u_x, d0, plant, sin, cos)
-    om2 = om + h2 * a1
-    a2, b2 = accelerations(th + h2 * om, om2, u_theta, u_x, dm, plant, sin, cos)
-    om3 = om + h2 * a2
-    a3, b3 = accelerations(th + h2 * om2, om3, u_theta, u_x, dm, plant, sin, cos)
-    om4 = om + dt * a3
-    a4, b4 = accelerations(th + dt * om3, om4, u_theta, u_x, d1, plant, sin, cos)
-    # The textbook combination with the stage velocities substituted
-    # (om_k = om + c_k dt a_{k-1}, likewise v_k): the positions advance by
-    # dt v + dt^2/6 (b1 + b2 + b3), so the cart's stage velocities, which
-    # nothing else needs (the accelerations depend on neither x nor x_dot),
-    # are never formed; and 2 a2 + 2 a3 = 2 (a2 + a3). Equal in exact
-    # arithmetic, a third fewer operations (each a numpy call on arrays).
-    h6 = dt / 6.0
-    hh6 = dt * h6
-    a23 = a2 + a3
-    b23 = b2 + b3
-    return (
-        th + dt * om + hh6 * (a1 + a23),
-        om + h6 * (a1 + 2.0 * a23 + a4),
-        x + dt * v + hh6 * (b1 + b23),
-        v + h6 * (b1 + 2.0 * b23 + b4),
-    )
+    k1 = derivatives(state, force, d_start, m_p, m_t, L, g, sign)
+    k2 = derivatives(euler_shift(state, k1, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
+    k3 = derivatives(euler_shift(state, k2, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
+    k4 = derivatives(euler_shift(state, k3, h), force, d_end, m_p, m_t, L, g, sign)
+    h6 = h / 6.0
+    return (state[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            state[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            state[2] + h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+            state[3] + h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]))
 
 
-def advance(state: State, u: Any, t: Any, dt: float, substeps: int, disturbance: Callable[[Any], Any],
-            plant: PlantCoefficients, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """Advance ``state`` by one control period ``dt`` (s) from time ``t`` (s)
-    in ``substeps`` RK4 steps, under the force ``u`` (N, held) and
-    ``disturbance(t)`` (m/s^2), for the plant of :func:`plant_coefficients`."""
-    forcing = force_terms(u, plant)
-    if substeps == 1:
-        return rk4_step(state, forcing, stage_disturbances(disturbance, t, dt), dt, plant, sin, cos)
+def stage_times(t: Any, dt: float, substeps: int) -> list[Any]:
+    """The ``3 substeps`` times (s) at which a control period of ``dt`` from
+    ``t`` evaluates the disturbance: for each RK4 step ``k`` of length
+    ``h = dt / substeps``, its start ``t_k = t + k h``, middle ``t_k + h/2``
+    and end ``t_k + h``. ``t`` may be a float or an array (one time per env)."""
+    h = dt / substeps
+    times = []
+    for k in range(substeps):
+        start = t + k * h
+        times += [start, start + 0.5 * h, start + h]
+    return times
+
+
+def advance(state: State, force: float, disturbances: Sequence[float], dt: float, substeps: int,
+            m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
+    """Advance ``state`` by one control period ``dt`` (s) in ``substeps`` RK4
+    steps under the held ``force`` (N); ``disturbances`` are the ``3 substeps``
+    values of ``d`` (m/s^2) at the :func:`stage_times`."""
     h = dt / substeps
     for k in range(substeps):
-        state = rk4_step(state, forcing, stage_disturbances(disturbance, t + k * h, h), h, plant, sin, cos)
+        state = rk4_step(state, force, disturbances[3 * k], disturbances[3 * k + 1], disturbances[3 * k + 2], h,
+                         m_p, m_t, L, g, sign)
     return state
 
 
-def integrate(state: State, u: Any, t: Any, dt: float, substeps: int,
-              disturbance: Callable[[Any], Any], m_p: Any, m_t: Any, L: Any, g: Any,
-              sign: float, sin: Callable = math.sin, cos: Callable = math.cos) -> State:
-    """:func:`advance` for the plant given by its parameters (``m_p``, ``m_t``
-    in kg, ``L`` in m, ``g`` in m/s^2, ``sign`` the :func:`centrifugal_sign`);
-    envs compute the coefficients once per plant and call :func:`advance`."""
-    return advance(state, u, t, dt, substeps, disturbance, plant_coefficients(m_p, m_t, L, g, sign), sin, cos)
+def integrate(state: State, force: float, t: float, dt: float, substeps: int,
+              disturbance: Callable[[float], float], m_p: float, m_t: float, L: float, g: float,
+              sign: float) -> State:
+    """:func:`advance` from time ``t`` (s) under the function ``disturbance(t)``,
+    evaluated at the :func:`stage_times`."""
+    return advance(state, force, [disturbance(s) for s in stage_times(t, dt, substeps)], dt, substeps,
+                   m_p, m_t, L, g, sign)
 
 
-def energy(state: State, params: CartPoleParams) -> Any:
-    """Total mechanical energy in J (``SPEC.md`` section 1), conserved for
-    ``model="lagrangian"`` with ``u = 0`` and ``d = 0``::
+def energy(state: Any, params: CartPoleParams) -> Any:
+    """Total mechanical energy in J, conserved for ``model="lagrangian"`` with
+    ``u = 0`` and ``d = 0`` (``docs/physics.md``)::
 
         E = 1/2 m_t x_dot^2 - m_p L cos(th) x_dot theta_dot
             + (2/3) m_p L^2 theta_dot^2 + m_p g L cos(th)

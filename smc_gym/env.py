@@ -1,20 +1,22 @@
-"""The cart-pendulum Gymnasium environment: plant + disturbance + task."""
+"""The cart-pendulum Gymnasium environment: plant + disturbance + task.
+
+Physics, conventions and the seed streams: ``docs/physics.md``.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .disturbances import Disturbance, Realisation, make_disturbance
-from .dynamics import MODELS, CartPoleParams, PlantCoefficients, advance, centrifugal_sign, plant_coefficients
-from .references import ReferenceFn, make_reference
-from .tasks import TASKS, Task
-from .validation import check_positive
+from .config import EnvConfig, check_state, make_config
+from .disturbances import Disturbance, NoDisturbance, Realisation
+from .dynamics import CartPoleParams, stage_times
+from .references import ReferenceFn
+from .tasks import Task
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
@@ -35,16 +37,6 @@ def episode_streams(seed: int | None) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N_STREAMS)]
 
 
-def _check_box(name: str, value: Any) -> tuple[float, float, float, float]:
-    try:
-        box = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        box = np.empty(0)
-    if box.shape != (4,) or not np.all(np.isfinite(box)):
-        raise ValueError(f"{name} must be four finite numbers [theta, theta_dot, x, x_dot], got {value!r}")
-    return tuple(float(v) for v in box)  # type: ignore[return-value]
-
-
 def check_action(action: Any) -> float:
     """The scalar in a valid action of shape ``(1,)``; ``ValueError`` otherwise."""
     if type(action) is np.ndarray and action.shape == (1,):
@@ -62,7 +54,83 @@ def check_action(action: Any) -> float:
     return a
 
 
-class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
+class ConfiguredEnv:
+    """The configuration's values as read-only attributes of an env (the
+    single and the vector env alike); ``config`` holds them all."""
+
+    config: EnvConfig
+
+    @property
+    def task(self) -> Task:
+        return self.config.task  # type: ignore[return-value]
+
+    @property
+    def reference(self) -> ReferenceFn:
+        return self.config.reference  # type: ignore[return-value]
+
+    @property
+    def disturbance(self) -> Disturbance:
+        return self.config.disturbance  # type: ignore[return-value]
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return self.config.dt
+
+    @property
+    def substeps(self) -> int:
+        return self.config.substeps
+
+    @property
+    def max_force(self) -> float:
+        """N, the force at action 1."""
+        return self.config.max_force
+
+    @property
+    def model(self) -> str:
+        return self.config.model
+
+    @property
+    def nominal_params(self) -> CartPoleParams:
+        """The nominal plant (all a controller may know)."""
+        return self.config.params  # type: ignore[return-value]
+
+    @property
+    def param_noise(self) -> float:
+        return self.config.param_noise
+
+    @property
+    def initial_state_low(self) -> tuple[float, float, float, float]:
+        return self.config.initial_state_low  # type: ignore[return-value]
+
+    @property
+    def initial_state_high(self) -> tuple[float, float, float, float]:
+        return self.config.initial_state_high  # type: ignore[return-value]
+
+    @property
+    def horizon(self) -> float:
+        """Episode length, s."""
+        return self.config.horizon  # type: ignore[return-value]
+
+    @property
+    def max_steps(self) -> int:
+        """Steps per episode, ``ceil(horizon / dt)``."""
+        return self.config.max_steps
+
+
+# The compiled dynamics.advance, loaded at the first step (numba is imported then, not by import smc_gym).
+_compiled_advance: Any = None
+
+
+def _load_compiled_advance() -> Any:
+    global _compiled_advance
+    from .kernel import advance
+
+    _compiled_advance = advance
+    return advance
+
+
+class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     """
     ## Description
 
@@ -71,12 +139,15 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
     cart follows a reference, under a bounded disturbance added to both
     accelerations. This is the plant of the thesis "Sliding Mode Control with
     Adaptive Gain for Nonlinear MIMO Systems", chapter III, equation (III.13)
-    with the sign correction of ``SPEC.md`` (``model="lagrangian"``, default).
+    with the sign correction derived in ``docs/physics.md``
+    (``model="lagrangian"``, default).
 
     Sign convention (the thesis's): ``theta`` is measured from upright and is
     **positive when the pole leans towards -x**; ``u > 0`` pushes the cart
     towards +x. Physics runs in float64 with classical RK4 and a zero-order
-    hold on the force; the disturbance is evaluated at the RK4 stage times.
+    hold on the force; the disturbance is evaluated at the RK4 stage times
+    (``docs/physics.md``). The step runs :func:`smc_gym.dynamics.advance`
+    compiled by numba (:mod:`smc_gym.kernel`, imported at the first step).
 
     Three registered tasks share this class:
 
@@ -167,6 +238,12 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
     | ``horizon``          | the task's     | episode length, s |
     | ``render_mode``      | ``None``       | ``"rgb_array"`` or ``"human"`` |
 
+    The keywords are the fields of :class:`smc_gym.config.EnvConfig`, which
+    checks them (``TypeError`` for a wrong type, ``ValueError`` for a wrong
+    value, naming the argument); ``CartPoleEnv(config=EnvConfig(...))`` takes
+    a ready one, and ``env.unwrapped.config`` is the env's. ``step()`` before
+    the first ``reset()`` raises ``RuntimeError``.
+
     ``env.unwrapped.nominal_params`` holds the nominal parameters (all a
     controller may know); ``env.unwrapped.params`` the current episode's true ones.
 
@@ -180,81 +257,27 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    * v0: Initial version.
+    * v0: Initial version. The same seed gives the same episodes as the first
+      release, up to the last bits of the floats (the RK4 was rewritten from a
+      rearranged form to the textbook one).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
-    def __init__(
-        self,
-        task: str | Task = "stabilise",
-        reference: str | ReferenceFn | None = None,
-        disturbance: str | Disturbance | Callable[[float], float] | None = "sine",
-        dt: float = 0.01,
-        substeps: int = 1,
-        max_force: float = 50.0,
-        model: str = "lagrangian",
-        params: CartPoleParams | None = None,
-        param_noise: float = 0.0,
-        initial_state_low: Sequence[float] | None = None,
-        initial_state_high: Sequence[float] | None = None,
-        horizon: float | None = None,
-        render_mode: str | None = None,
-    ) -> None:
-        if isinstance(task, Task):
-            self.task = task
-        elif isinstance(task, str) and task in TASKS:
-            self.task = TASKS[task]
-        else:
-            raise ValueError(f"task must be one of {tuple(TASKS)} or a Task, got {task!r}")
-        self.reference: ReferenceFn = self.task.reference if reference is None else make_reference(reference)
-        self.disturbance: Disturbance = make_disturbance(disturbance)
-        self.dt = check_positive("dt", dt)
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
-        self.substeps = int(substeps)
-        self.max_force = check_positive("max_force", max_force)
-        if model not in MODELS:
-            raise ValueError(f"model must be one of {MODELS}, got {model!r}")
-        self.model = model
-        self._sign = centrifugal_sign(model)
-        if params is None:
-            params = CartPoleParams()
-        if not isinstance(params, CartPoleParams):
-            raise ValueError(f"params must be a CartPoleParams, got {params!r}")
-        self.nominal_params: CartPoleParams = params
-        if isinstance(param_noise, bool) or not isinstance(param_noise, (int, float, np.integer, np.floating)) \
-                or not (0.0 <= param_noise < 1.0):
-            raise ValueError(f"param_noise must be a number in [0, 1), got {param_noise!r}")
-        self.param_noise = float(param_noise)
-        self.initial_state_low = _check_box("initial_state_low",
-                                            self.task.initial_low if initial_state_low is None else initial_state_low)
-        self.initial_state_high = _check_box("initial_state_high",
-                                             self.task.initial_high if initial_state_high is None
-                                             else initial_state_high)
-        if any(lo > hi for lo, hi in zip(self.initial_state_low, self.initial_state_high)):
-            raise ValueError(f"initial_state_low must be <= initial_state_high component-wise, got "
-                             f"{self.initial_state_low} and {self.initial_state_high}")
-        self.horizon = self.task.horizon if horizon is None else check_positive("horizon", horizon)
-        self.max_steps = max(1, math.ceil(self.horizon / self.dt - 1e-9))
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                             f"got {render_mode!r}")
-        self.render_mode = render_mode
+    def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
+        self.config = make_config(config, kwargs)
+        self.render_mode = self.config.render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
-
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
 
-        self.params: CartPoleParams = params
-        self._plant_params: CartPoleParams = params  # the params of _plant_coefficients
-        self._plant_coefficients: PlantCoefficients = plant_coefficients(params.m_p, params.m_t, params.L,
-                                                                         params.g, self._sign)
-        self._streams: list[np.random.Generator] | None = None
-        self._d: Realisation = make_disturbance("none").realise(np.random.default_rng(0))
+        self.params: CartPoleParams = self.nominal_params
+        self._plant_params: CartPoleParams | None = None  # the params of _plant, see _plant_constants
+        self._plant: tuple[float, float, float, float, float] = (0.0,) * 5
+        self._streams: list[np.random.Generator] | None = None  # None: never reset
+        self._d: Realisation = NoDisturbance().realise(np.random.default_rng(0))
         self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._step = 0
-        self._last_force = 0.0
         self._viewer: Any = None
 
     # ------------------------------------------------------------------ episode
@@ -280,10 +303,9 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         self.params = self.nominal_params.scaled(*(float(f) for f in factors)) if r > 0 else self.nominal_params
         self._d = self.disturbance.realise(self._streams[STREAM_DISTURBANCE])
 
-        state = _check_box('options["state"]', options["state"]) if "state" in options else drawn
+        state = check_state('options["state"]', options["state"]) if "state" in options else drawn
         self._state = tuple(float(v) for v in state)  # type: ignore[assignment]
         self._step = 0
-        self._last_force = 0.0
         x_d, x_dot_d, _ = self.reference(0.0)
         info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, None)
         if self.render_mode == "human":
@@ -291,35 +313,37 @@ class CartPoleEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._observation(x_d, x_dot_d), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._streams is None:
+            raise RuntimeError("reset() must be called before step() (this env was never reset)")
         a = check_action(action)
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
         force = self.max_force * a
-        t0 = self._step * self.dt
-        d0 = self._d(t0)
-        plant = self._plant_coefficients if self.params is self._plant_params else self._new_plant()
-        self._state = advance(self._state, force, t0, self.dt, self.substeps, self._d, plant, math.sin, math.cos)
+        dt, substeps = self.config.dt, self.config.substeps
+        t0 = self._step * dt
+        disturbances = tuple(map(self._d, stage_times(t0, dt, substeps)))
+        advance = _compiled_advance or _load_compiled_advance()
+        self._state = advance(self._state, force, disturbances, dt, substeps, *self._plant_constants())
         self._step += 1
-        self._last_force = force
-        t = self._step * self.dt
+        t = self._step * dt
         x_d, x_dot_d, _ = self.reference(t)
         theta, _, x, _ = self._state
         error = x - x_d
-        finite = all(map(math.isfinite, self._state))
-        failure = self.task.failure(theta, error, finite)
+        failure = self.task.failure(theta, error, all(map(math.isfinite, self._state)))
         terminated = failure is not None
         reward = 0.0 if terminated else self.task.reward(theta, error, a)
-        truncated = not terminated and self._step >= self.max_steps
+        truncated = not terminated and self._step >= self.config.max_steps
         if self.render_mode == "human":
             self.render()
         return (self._observation(x_d, x_dot_d), reward, terminated, truncated,
-                self._info(t, x_d, x_dot_d, d0, force, failure))
+                self._info(t, x_d, x_dot_d, disturbances[0], force, failure))
 
-    def _new_plant(self) -> PlantCoefficients:
-        # The equations' coefficients for self.params, computed when the plant
-        # changes (a reset with param_noise, or params set by hand), not per step.
-        p = self._plant_params = self.params
-        self._plant_coefficients = plant_coefficients(p.m_p, p.m_t, p.L, p.g, self._sign)
-        return self._plant_coefficients
+    def _plant_constants(self) -> tuple[float, float, float, float, float]:
+        # (m_p, m_t, L, g, sign) of self.params, recomputed only when the plant
+        # changes (a reset with param_noise, or params set by hand).
+        if self.params is not self._plant_params:
+            p = self._plant_params = self.params
+            self._plant = (p.m_p, p.m_t, p.L, p.g, self.config.centrifugal_sign)
+        return self._plant
 
     def _observation(self, x_d: float, x_dot_d: float) -> np.ndarray:
         theta, theta_dot, x, x_dot = self._state

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ReferenceFn = Callable[[float], tuple[float, float, float]]
+from .validation import lookup
 
-REFERENCE_NAMES: tuple[str, ...] = ("constant", "ramp", "square")
+ReferenceFn = Callable[[float], tuple[float, float, float]]
 
 
 @dataclass(frozen=True)
@@ -69,10 +69,10 @@ class Square:
         inside = (t >= self.t_on) & (t <= self.t_off)
         return np.where(inside, self.low, self.high), np.zeros_like(t), np.zeros_like(t)
 
-    @property
-    def switch_times(self) -> tuple[float, float]:
-        """The times at which ``x_d`` jumps (s)."""
-        return self.t_on, self.t_off
+
+# The reference=... names of the env, each a factory of the built-in reference.
+REFERENCES: dict[str, Callable[[], ReferenceFn]] = {"constant": Constant, "ramp": Ramp, "square": Square}
+REFERENCE_NAMES: tuple[str, ...] = tuple(REFERENCES)
 
 
 def make_reference(reference: str | ReferenceFn) -> ReferenceFn:
@@ -80,20 +80,11 @@ def make_reference(reference: str | ReferenceFn) -> ReferenceFn:
 
     A name (``"constant"``, ``"ramp"``, ``"square"``) gives the built-in
     reference; a callable is checked once: ``reference(0.0)`` must return
-    three finite numbers ``(x_d, x_dot_d, x_ddot_d)``.
+    three finite numbers ``(x_d, x_dot_d, x_ddot_d)`` (else ``ValueError``).
+    An unknown name raises ``ValueError``, anything else ``TypeError``.
     """
-    if isinstance(reference, str):
-        if reference == "constant":
-            return Constant()
-        if reference == "ramp":
-            return Ramp()
-        if reference == "square":
-            return Square()
-        raise ValueError(f"reference must be one of {REFERENCE_NAMES} or a callable t -> (x_d, x_dot_d, x_ddot_d), "
-                         f"got {reference!r}")
     if not callable(reference):
-        raise ValueError(f"reference must be one of {REFERENCE_NAMES} or a callable t -> (x_d, x_dot_d, x_ddot_d), "
-                         f"got {reference!r}")
+        return lookup("reference", reference, REFERENCES, "a callable t -> (x_d, x_dot_d, x_ddot_d)")()
     value = reference(0.0)
     try:
         triple = tuple(float(v) for v in value)

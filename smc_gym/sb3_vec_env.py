@@ -30,6 +30,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from .config import EnvConfig
+from .validation import is_integer
 from .vector_env import CartPoleVectorEnv
 
 VECTOR_ENTRY_POINT = "smc_gym.vector_env:CartPoleVectorEnv"
@@ -50,14 +52,15 @@ class SmcSB3VecEnv(VecEnv):
             (``disturbance``, ``param_noise``, ...), as for ``gym.make``.
 
     Raises:
-        ValueError: for an unknown id, an id of another env, ``num_envs < 1``
-            or an invalid env argument (the message names it).
+        TypeError: an argument of the wrong type (the message names it).
+        ValueError: an unknown id, an id of another env, ``num_envs < 1`` or
+            an invalid env argument (the message names it).
     """
 
     def __init__(self, env_id: str, num_envs: int, seed: int | None = None,
                  env_kwargs: dict[str, Any] | None = None) -> None:
         if not isinstance(env_id, str):
-            raise ValueError(f"env_id must be a registered env id string, got {env_id!r}")
+            raise TypeError(f"env_id must be a registered env id string, got {env_id!r}")
         try:
             spec = gym.spec(env_id)
         except gym.error.Error as exc:
@@ -67,15 +70,16 @@ class SmcSB3VecEnv(VecEnv):
             raise ValueError(f"env_id must be an smc-gym id (vector entry point {VECTOR_ENTRY_POINT}), "
                              f"got {env_id!r}")
         if env_kwargs is not None and not isinstance(env_kwargs, dict):
-            raise ValueError(f"env_kwargs must be a dict or None, got {env_kwargs!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise ValueError(f"seed must be an int or None, got {seed!r}")
+            raise TypeError(f"env_kwargs must be a dict or None, got {env_kwargs!r}")
+        if seed is not None and not is_integer(seed):
+            raise TypeError(f"seed must be an int or None, got {seed!r}")
         kwargs = {**spec.kwargs, **(env_kwargs or {})}
         for key in ("num_envs", "autoreset_mode"):
             if key in kwargs:
                 raise ValueError(f"env_kwargs must not contain {key!r}; it is set by SmcSB3VecEnv")
         self.env_id = env_id
-        self.vector_env = CartPoleVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
+        self.vector_env = CartPoleVectorEnv(num_envs, config=EnvConfig(**kwargs),
+                                            autoreset_mode=AutoresetMode.SAME_STEP)
         vec = self.vector_env
         super().__init__(vec.num_envs, vec.single_observation_space, vec.single_action_space)
         self.metadata = {**self.vector_env.metadata, **self.metadata}
@@ -141,12 +145,18 @@ class SmcSB3VecEnv(VecEnv):
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Set a shared attribute (all envs share one vector env; ``indices``
-        must be ``None`` or cover every env)."""
+        must be ``None`` or cover every env). A keyword of
+        :class:`~smc_gym.config.EnvConfig` (``max_force``, ``disturbance``, ...)
+        changes the configuration, validated, for the steps and episodes to come."""
         index = set(self._get_indices(indices))
         if index != set(range(self.num_envs)):
             raise ValueError(f"set_attr sets {attr_name!r} for all envs at once (they share one vector env); "
                              f"indices must be None or all of range({self.num_envs}), got {indices!r}")
-        setattr(self.vector_env, attr_name, value)
+        vec = self.vector_env
+        if attr_name in vec.config.kwargs():
+            vec.set_config(vec.config.replace(**{attr_name: value}))
+        else:
+            setattr(vec, attr_name, value)
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
                    **method_kwargs: Any) -> list[Any]:

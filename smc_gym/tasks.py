@@ -19,18 +19,38 @@ the reference (the square wave jumps by 4 m), where a Gaussian would be flat.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
-
-import numpy as np
 
 from .references import Constant, Ramp, ReferenceFn, Square
 
-# Failure names reported in info["failure"].
+# Failure names reported in info["failure"], and the integer codes the
+# compiled kernel returns for them (0: the episode goes on).
 FALLEN = "fallen"
 LOST = "lost"
 DIVERGED = "diverged"
+NO_FAILURE, FALLEN_CODE, LOST_CODE, DIVERGED_CODE = range(4)
+FAILURE_NAMES: tuple[str | None, ...] = (None, FALLEN, LOST, DIVERGED)  # indexed by code
+
+
+def step_reward(theta: float, position_error: float, action: float, position_scale: float,
+                control_weight: float) -> float:
+    """The per-step reward of a non-terminating step (formula in the module
+    docstring); plain float arithmetic, which the compiled kernel shares."""
+    e = position_error / position_scale
+    return 0.5 * (1.0 + math.cos(theta)) / (1.0 + e * e) * (1.0 - control_weight * action * action)
+
+
+def failure_code(theta: float, position_error: float, finite: bool, max_angle: float,
+                 max_position_error: float) -> int:
+    """The failure code of a state (``FAILURE_NAMES[code]`` names it): a
+    non-finite state has diverged, before it can have fallen or got lost."""
+    if not finite:
+        return DIVERGED_CODE
+    if abs(theta) > max_angle:
+        return FALLEN_CODE
+    if abs(position_error) > max_position_error:
+        return LOST_CODE
+    return NO_FAILURE
 
 
 @dataclass(frozen=True)
@@ -60,30 +80,14 @@ class Task:
     max_position_error: float = 10.0
     thesis_section: str = field(default="", compare=False)
 
-    def reward(self, theta: Any, position_error: Any, action: Any, cos: Callable = math.cos) -> Any:
-        """The per-step reward of a non-terminating step (formula in the module docstring).
-
-        Floats with ``math.cos`` (the default), or ``(n,)`` arrays with
-        ``cos=np.cos`` (the vector env): the same arithmetic either way.
-        """
-        e = position_error / self.position_scale
-        return 0.5 * (1.0 + cos(theta)) / (1.0 + e * e) * (1.0 - self.control_weight * action * action)
+    def reward(self, theta: float, position_error: float, action: float) -> float:
+        """The per-step reward of a non-terminating step (see :func:`step_reward`)."""
+        return step_reward(theta, position_error, action, self.position_scale, self.control_weight)
 
     def failure(self, theta: float, position_error: float, finite: bool) -> str | None:
         """The failure name of a state, or ``None`` if the episode may go on."""
-        if not finite:
-            return DIVERGED
-        if abs(theta) > self.max_angle:
-            return FALLEN
-        if abs(position_error) > self.max_position_error:
-            return LOST
-        return None
-
-    def failed(self, theta: np.ndarray, position_error: np.ndarray, finite: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`failure` for ``(n,)`` arrays: ``True`` where
-        ``failure(...)`` is not ``None`` (the vector env asks :meth:`failure`
-        for the name only where this is ``True``)."""
-        return ~finite | (np.abs(theta) > self.max_angle) | (np.abs(position_error) > self.max_position_error)
+        return FAILURE_NAMES[failure_code(theta, position_error, finite, self.max_angle,
+                                          self.max_position_error)]
 
 
 STABILISE = Task("stabilise", Constant(0.0), 20.0, thesis_section="III.3.1")

@@ -1,16 +1,13 @@
-"""The cart-pendulum for ``n`` envs at once: a native numpy ``gymnasium.vector.VectorEnv``.
+"""The cart-pendulum for ``n`` envs at once: a native ``gymnasium.vector.VectorEnv``.
 
 ``gym.make_vec("SmcCartPole-track-v0", num_envs=64)`` builds it (it is each
-id's ``vector_entry_point``). It runs the single env's physics functions
-(:func:`smc_gym.dynamics.rk4_step` and :func:`~smc_gym.dynamics.advance` with
-``np.sin``/``np.cos`` on ``(n,)`` arrays, per-env parameters as arrays), the
-task's reward and failure rules and the disturbance's batch evaluation
-(tabulated per step for a disturbance that is one function of time), so env
-``i`` of a vector env reset with
-``seed`` gives bit for bit the episodes of ``gym.make(id)`` reset with
-``seed + i`` (what :class:`gymnasium.vector.SyncVectorEnv` would give), for
-every disturbance and parameter noise; ``tests/test_vector_env.py`` checks it
-with ``np.array_equal``.
+id's ``vector_entry_point``). The class is glue -- spaces, seeding, resets,
+autoreset, infos -- over :func:`smc_gym.kernel.step_envs`, which advances all
+envs in one compiled pass with the single env's own functions (physics:
+``docs/physics.md``). Env ``i`` of a vector env reset with ``seed`` gives bit
+for bit the episodes of ``gym.make(id)`` reset with ``seed + i`` (what
+:class:`gymnasium.vector.SyncVectorEnv` would give), for every disturbance and
+parameter noise; ``tests/test_vector_env.py`` checks it with ``np.array_equal``.
 
 Differences from ``SyncVectorEnv`` of the single env, all in the infos:
 ``info["reference"]`` is a float ``(n, 2)`` array ``[x_d, x_dot_d]`` (not an
@@ -21,62 +18,107 @@ read-only array shared by all steps).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .disturbances import Disturbance, _DeterministicBatch
-from .dynamics import CartPoleParams, advance, force_terms, plant_coefficients, rk4_step, stage_disturbances
-from .env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS, CartPoleEnv, _check_box, episode_streams
-from .references import ReferenceFn, reference_batch
-from .tasks import Task
+from .config import EnvConfig, check_state, make_config
+from .dynamics import CartPoleParams, stage_times
+from .env import (
+    OBSERVATION_HIGH,
+    STREAM_DISTURBANCE,
+    STREAM_INITIAL_STATE,
+    STREAM_PARAMS,
+    CartPoleEnv,
+    ConfiguredEnv,
+    episode_streams,
+)
+from .references import reference_batch
+from .tasks import FAILURE_NAMES
+from .validation import check_number, is_integer
+
+# The disturbance (when it is one function of time for every env) and the
+# reference are tabulated on the step grid for episodes of at most this many
+# steps (memory: 8 bytes per value, 3 substeps + 2 values a step); the kernel
+# then reads them by step index. Longer episodes evaluate them at each step.
+TABLE_STEPS = 1 << 18
 
 # Episodes' initial states and parameter factors are drawn up to this many
-# episodes ahead per env, in one call per stream: the draws are the same
-# numbers, in the same order, as one call per episode (the single env's), and
-# an autoreset of k envs becomes a few array operations instead of k
-# Python-level draws. A refill of 128 episodes costs little more than one of 8
-# (the call dominates), so refills are rare even when episodes are short.
-# Fewer ahead for very many envs (the buffers hold at most DRAWS_BUFFER floats
-# per stream).
+# episodes ahead per env, in one call per stream: the same numbers, in the
+# same order, as the single env's one call per reset, and an autoreset of k
+# envs becomes a few array operations instead of 2 k generator calls (a
+# generator call costs ~1 us: with random actions at 1024 envs about ten
+# episodes end per step, which would cost ~20 us of a ~60 us step, see the
+# "vector 1024" row of benchmarks/run.py). Fewer ahead for very many envs (at
+# most DRAWS_BUFFER floats per stream).
 DRAWS_AHEAD = 128
 DRAWS_BUFFER = 1 << 22
 
-# A disturbance that is one function of time for all envs (none, sine) is
-# tabulated once at the RK4 stage times of every step of an episode: a step
-# then reads its three stage values in one gather instead of evaluating three
-# sines of (n,) arrays. Only for episodes of at most this many steps (memory:
-# 24 bytes a step).
-DISTURBANCE_TABLE_STEPS = 1 << 18
-
 INFO_KEYS: tuple[str, ...] = ("time", "state", "reference", "disturbance", "force", "failure")
 
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+_FAILURE_NAMES = np.array(FAILURE_NAMES, dtype=object)  # failure code -> info["failure"]
 
 
-def _check_num_envs(num_envs: Any) -> int:
-    if not _is_int(num_envs) or num_envs < 1:
-        raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-    return int(num_envs)
+class EpisodeDraws:
+    """Each env's random streams (:func:`smc_gym.env.episode_streams`) and the
+    initial states and plant factors of its next episodes, drawn ahead."""
+
+    def __init__(self, n: int, low: Sequence[float], high: Sequence[float], param_noise: float,
+                 previous: EpisodeDraws | None = None) -> None:
+        self.streams: list[list[np.random.Generator] | None] = [None] * n if previous is None else previous.streams
+        self.low, self.high, self.param_noise = np.asarray(low), np.asarray(high), param_noise
+        self.ahead = max(1, min(DRAWS_AHEAD, DRAWS_BUFFER // (4 * n)))
+        self._states = np.zeros((n, self.ahead, 4))
+        self._factors = np.ones((n, self.ahead, 3))
+        self._cursor = np.full(n, self.ahead, dtype=np.int64)  # nothing drawn ahead yet
+
+    def seeded(self, i: int) -> bool:
+        return self.streams[i] is not None
+
+    def seed(self, i: int, root: int) -> None:
+        """New streams for env ``i`` from the seed ``root``."""
+        self.streams[i] = episode_streams(root)
+        self._cursor[i] = self.ahead  # the draws ahead belong to the old streams
+
+    def stream(self, i: int, which: int) -> np.random.Generator:
+        return self.streams[i][which]  # type: ignore[index]
+
+    def next(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The next episode's initial states ``(k, 4)`` of the envs ``index``
+        and their plant factors ``(k, 3)`` (``None`` without parameter noise)."""
+        cursor = self._cursor[index]
+        exhausted = cursor >= self.ahead
+        if exhausted.any():
+            for i in index[exhausted].tolist():
+                self._refill(i)
+            cursor = self._cursor[index]
+        self._cursor[index] = cursor + 1
+        factors = self._factors[index, cursor] if self.param_noise > 0 else None
+        return self._states[index, cursor], factors
+
+    def _refill(self, i: int) -> None:
+        # One call per stream for the episodes ahead: the same numbers in the
+        # same order as the single env's one call per reset.
+        self._states[i] = self.stream(i, STREAM_INITIAL_STATE).uniform(self.low, self.high, (self.ahead, 4))
+        if self.param_noise > 0:
+            r = self.param_noise
+            self._factors[i] = self.stream(i, STREAM_PARAMS).uniform(1.0 - r, 1.0 + r, (self.ahead, 3))
+        self._cursor[i] = 0
 
 
 def single_env_config(env: CartPoleEnv) -> dict[str, Any]:
-    """The constructor arguments that rebuild ``env``'s configuration (its
-    validated values: task, reference, disturbance, dt, ..., horizon)."""
-    return {"task": env.task, "reference": env.reference, "disturbance": env.disturbance, "dt": env.dt,
-            "substeps": env.substeps, "max_force": env.max_force, "model": env.model,
-            "params": env.nominal_params, "param_noise": env.param_noise,
-            "initial_state_low": env.initial_state_low, "initial_state_high": env.initial_state_high,
-            "horizon": env.horizon}
+    """The keywords that rebuild ``env``'s configuration, without its render
+    mode: ``env.config.kwargs()`` (kept for callers written before
+    :class:`~smc_gym.config.EnvConfig`; ``env.unwrapped.config`` is the object)."""
+    return env.config.replace(render_mode=None).kwargs()
 
 
-class CartPoleVectorEnv(VectorEnv):
-    """``num_envs`` cart-pendulum envs stepped together in numpy.
+class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
+    """``num_envs`` cart-pendulum envs stepped together by one compiled kernel.
 
     The same env as :class:`smc_gym.env.CartPoleEnv` (whose docstring is the
     reference for the plant, observation, action, reward and episode end),
@@ -118,10 +160,10 @@ class CartPoleVectorEnv(VectorEnv):
 
     ``num_envs`` (``>= 1``), ``autoreset_mode`` (``"NextStep"``, default;
     ``"SameStep"``; ``"Disabled"``; or an :class:`~gymnasium.vector.AutoresetMode`),
-    and every argument of :class:`smc_gym.env.CartPoleEnv` with its meaning,
-    default and validation (a template single env checks them), except that
-    ``render_mode`` may only be ``None`` or ``"rgb_array"`` (a tuple of frames,
-    one per env).
+    ``config`` (an :class:`~smc_gym.config.EnvConfig`) and/or every keyword of
+    :class:`smc_gym.env.CartPoleEnv` with its meaning, default and validation,
+    except that ``render_mode`` may only be ``None`` or ``"rgb_array"`` (a
+    tuple of frames, one per env).
 
     ``CartPoleVectorEnv.like(env, n)`` builds ``n`` envs configured as a given
     single env. ``nominal_params`` holds the nominal parameters (all a
@@ -131,95 +173,23 @@ class CartPoleVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        task: str | Task = "stabilise",
-        reference: str | ReferenceFn | None = None,
-        disturbance: str | Disturbance | Callable[[float], float] | None = "sine",
-        dt: float = 0.01,
-        substeps: int = 1,
-        max_force: float = 50.0,
-        model: str = "lagrangian",
-        params: CartPoleParams | None = None,
-        param_noise: float = 0.0,
-        initial_state_low: Sequence[float] | None = None,
-        initial_state_high: Sequence[float] | None = None,
-        horizon: float | None = None,
-        render_mode: str | None = None,
-        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-    ) -> None:
-        self.num_envs = n = _check_num_envs(num_envs)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                             f"got {render_mode!r}")
+    def __init__(self, num_envs: int = 1, *, config: EnvConfig | None = None,
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any) -> None:
+        from . import kernel  # numba is imported here, not by import smc_gym
+
+        self._kernel = kernel.step_envs
+        self.num_envs = n = check_number("num_envs", num_envs, low=1, integer=True)
         try:
-            mode = AutoresetMode(autoreset_mode)
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
             raise ValueError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
                              f"got {autoreset_mode!r}") from None
-        # The single env validates every argument and derives the constants; the
-        # vector env reads them from it, so both always agree.
-        single = CartPoleEnv(task=task, reference=reference, disturbance=disturbance, dt=dt, substeps=substeps,
-                             max_force=max_force, model=model, params=params, param_noise=param_noise,
-                             initial_state_low=initial_state_low, initial_state_high=initial_state_high,
-                             horizon=horizon, render_mode=render_mode)
-        self.task: Task = single.task
-        self.reference: ReferenceFn = single.reference
-        self.disturbance: Disturbance = single.disturbance
-        self.dt: float = single.dt
-        self.substeps: int = single.substeps
-        self.max_force: float = single.max_force
-        self.model: str = single.model
-        self._sign = single._sign
-        self.nominal_params: CartPoleParams = single.nominal_params
-        self.param_noise: float = single.param_noise
-        self.initial_state_low = single.initial_state_low
-        self.initial_state_high = single.initial_state_high
-        self.horizon: float = single.horizon
-        self.max_steps: int = single.max_steps
-        self.render_mode = render_mode
-        self.autoreset_mode = mode
-        self.metadata = {**self.metadata, "render_fps": single.metadata["render_fps"], "autoreset_mode": mode}
-
-        self.single_action_space = single.action_space
-        self.single_observation_space = single.observation_space
+        self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
+        self.single_observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
 
-        self._low = np.asarray(self.initial_state_low, dtype=np.float64)
-        self._high = np.asarray(self.initial_state_high, dtype=np.float64)
-        self._dist = self.disturbance.batch(n)
-        nominal = self.nominal_params
-        # Scalars while every env has the nominal plant (cheaper than arrays).
-        self._m_p: Any = nominal.m_p
-        self._m_t: Any = nominal.m_t
-        self._L: Any = nominal.L
-        if self.param_noise > 0:
-            self._m_p = np.full(n, nominal.m_p)
-            self._m_c = np.full(n, nominal.m_c)
-            self._m_t = np.full(n, nominal.m_t)
-            self._L = np.full(n, nominal.L)
-        self._plant = plant_coefficients(self._m_p, self._m_t, self._L, nominal.g, self._sign)
-        self._dist_table: np.ndarray | None = None
-        if isinstance(self._dist, _DeterministicBatch) and self.substeps == 1 \
-                and self.max_steps < DISTURBANCE_TABLE_STEPS:
-            # Row j, column k: the j-th stage disturbance of a step from t = k dt,
-            # at the times of stage_disturbances, so the bits of the single env's
-            # own evaluations (t = k dt is how every clock computes its time). A
-            # _DeterministicBatch is one function of time for every env, which
-            # takes any array of times.
-            t = np.arange(self.max_steps + 1) * self.dt
-            self._dist_table = np.array(stage_disturbances(self._dist, t, self.dt))
-
-        self._streams: list[list[np.random.Generator] | None] = [None] * n
-        self._ahead = ahead = max(1, min(DRAWS_AHEAD, DRAWS_BUFFER // (4 * n)))
-        self._state_draws = np.zeros((n, ahead, 4))
-        self._factor_draws = np.ones((n, ahead, 3) if self.param_noise > 0 else (0, ahead, 3))
-        self._cursor = np.full(n, ahead, dtype=np.int64)
-        zeros = np.zeros(n)
-        self._state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = (zeros, zeros.copy(), zeros.copy(),
-                                                                             zeros.copy())
+        self._state = np.zeros((n, 4))
         self._steps = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, 4), dtype=np.float32)
         self._needs_reset = np.ones(n, dtype=np.bool_)  # never reset yet
@@ -227,21 +197,53 @@ class CartPoleVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._any_ended = False
         self._all_envs = np.arange(n)
-        # The "_key" mask of infos every env reports (read-only: shared by all steps).
+        # Read-only masks shared by all steps: every env reports every info key;
+        # no env restarts in a step after none ended.
         self._everyone = np.ones(n, dtype=np.bool_)
-        self._everyone.flags.writeable = False
+        self._nobody = np.zeros(n, dtype=np.bool_)
+        self._everyone.flags.writeable = self._nobody.flags.writeable = False
+        self.set_config(make_config(config, kwargs))
+
+    def set_config(self, config: EnvConfig) -> None:
+        """Use ``config`` from now on (episodes under way go on with their state,
+        clock and plant; new episodes draw from the new configuration)."""
+        if not isinstance(config, EnvConfig):
+            raise TypeError(f"config must be an EnvConfig, got {type(config).__name__} {config!r}")
+        if config.render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                             f"got {config.render_mode!r}")
+        n, task, plant = self.num_envs, config.task, config.params
+        self.config = config
+        self.render_mode = config.render_mode
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / config.dt)),
+                         "autoreset_mode": self.autoreset_mode}
+        self._draws = EpisodeDraws(n, config.initial_state_low, config.initial_state_high, config.param_noise,
+                                   getattr(self, "_draws", None))
+        self._m_p, self._m_c, self._L = (np.full(n, getattr(plant, name)) for name in ("m_p", "m_c", "L"))
+        self._m_t = self._m_p + self._m_c
+        self._constants = (plant.g, config.centrifugal_sign, config.dt, config.substeps, config.max_force,
+                           config.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
+                           float(task.max_angle), float(task.max_position_error))  # type: ignore[union-attr]
+        self._dist = config.disturbance.batch(n)  # type: ignore[union-attr]
+        common = config.disturbance.common_function()  # type: ignore[union-attr]
+        tabulate = config.max_steps < TABLE_STEPS
+        grid = np.arange(config.max_steps + 1) * config.dt  # t = k dt, as every clock computes it
+        # (3 substeps, steps + 1): d at the stage times of a step from each grid time.
+        self._d_table = np.array([common(t) for t in stage_times(grid, config.dt, config.substeps)]) \
+            if tabulate and common is not None else None
+        self._ref_table = np.array(reference_batch(config.reference, grid)[:2]) if tabulate else None
 
     @classmethod
     def like(cls, env: Any, num_envs: int, **overrides: Any) -> CartPoleVectorEnv:
         """``num_envs`` envs configured as the single env ``env`` (a
-        :class:`~smc_gym.env.CartPoleEnv`, wrapped or not): same task,
-        reference, disturbance, timing, plant, noise, initial-state box and
-        horizon; ``overrides`` are further constructor arguments
+        :class:`~smc_gym.env.CartPoleEnv`, wrapped or not; its render mode
+        excepted); ``overrides`` are further constructor arguments
         (``autoreset_mode=...``, ``render_mode=...``)."""
         single = getattr(env, "unwrapped", env)
         if not isinstance(single, CartPoleEnv):
-            raise ValueError(f"env must be a CartPoleEnv (or a wrapper of one), got {env!r}")
-        return cls(num_envs, **{**single_env_config(single), **overrides})
+            raise TypeError(f"env must be a CartPoleEnv (or a wrapper of one), got {env!r}")
+        autoreset = {"autoreset_mode": overrides.pop("autoreset_mode")} if "autoreset_mode" in overrides else {}
+        return cls(num_envs, config=single.config.replace(render_mode=None, **overrides), **autoreset)
 
     # ------------------------------------------------------------------ resets
 
@@ -261,51 +263,48 @@ class CartPoleVectorEnv(VectorEnv):
             The observations ``(num_envs, 4)`` (not-reset envs keep their last
             one) and the infos of the reset envs (the ``_key`` masks say which).
         """
-        n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif _is_int(seed):
-            super().reset(seed=int(seed))  # type: ignore[arg-type]
-            seeds = [int(seed) + i for i in range(n)]  # type: ignore[arg-type]
-        elif isinstance(seed, Sequence) and len(seed) == n and all(s is None or _is_int(s) for s in seed):
-            seeds = [None if s is None else int(s) for s in seed]
-        else:
-            raise ValueError(f"seed must be None, an int or a list of {n} ints or None, got {seed!r}")
+        seeds = self._check_seeds(seed)
         options = {} if options is None else dict(options)
         unknown = set(options) - {"state", "reset_mask"}
         if unknown:
             raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['reset_mask', 'state']")
-        mask = options.get("reset_mask")
-        if mask is None:
-            index = self._all_envs
-        else:
-            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
-                raise ValueError(f'options["reset_mask"] must be a boolean numpy array of shape ({n},) with at '
-                                 f"least one True, got {mask!r}")
-            index = np.flatnonzero(mask)
+        index = self._check_mask(options.get("reset_mask"))
         states = self._check_states(options["state"], index) if "state" in options else None
         for i in index.tolist():
-            if seeds[i] is not None or self._streams[i] is None:
-                root = seeds[i] if seeds[i] is not None else int(self.np_random.integers(2**63))
-                self._seed_env(i, root)
+            if seeds[i] is not None or not self._draws.seeded(i):
+                self._draws.seed(i, seeds[i] if seeds[i] is not None else int(self.np_random.integers(2**63)))
         drawn = self._new_episodes(index)
-        self._put_states(self._state, index, drawn if states is None else states)
         self._needs_reset[index] = False
         self._ready = not self._needs_reset.any()
         self._autoreset[index] = False
         self._any_ended = bool(self._autoreset.any())
-        t = self._steps * self.dt
-        x_d, x_dot_d, _ = reference_batch(self.reference, t)
-        stacked = np.array(self._state)
-        with np.errstate(over="ignore"):  # see _observe
-            obs = self._observe(stacked, x_d, x_dot_d)
-        if len(index) < n:  # not-reset envs keep their last observation
-            kept = np.array(self._obs)  # a copy: the last one was handed out, never write into it
+        obs, infos = self._restart_observation(index, drawn if states is None else states)
+        if len(index) < self.num_envs:  # not-reset envs keep their last observation
+            kept = self._obs.copy()  # the last one was handed out: never write into it
             kept[index] = obs[index]
             obs = kept
         self._obs = obs
-        infos = self._infos(t, stacked, x_d, x_dot_d, self._dist(t), np.zeros(n), None, index)
-        return obs, infos
+        return obs, self._infos(*infos, index)
+
+    def _check_seeds(self, seed: Any) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if is_integer(seed):
+            super().reset(seed=int(seed))
+            return [int(seed) + i for i in range(n)]
+        if isinstance(seed, Sequence) and len(seed) == n and all(s is None or is_integer(s) for s in seed):
+            return [None if s is None else int(s) for s in seed]
+        raise ValueError(f"seed must be None, an int or a list of {n} ints or None, got {seed!r}")
+
+    def _check_mask(self, mask: Any) -> np.ndarray:
+        if mask is None:
+            return self._all_envs
+        n = self.num_envs
+        if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
+            raise ValueError(f'options["reset_mask"] must be a boolean numpy array of shape ({n},) with at '
+                             f"least one True, got {mask!r}")
+        return np.flatnonzero(mask)
 
     def _check_states(self, value: Any, index: np.ndarray) -> np.ndarray:
         try:
@@ -313,62 +312,45 @@ class CartPoleVectorEnv(VectorEnv):
         except (TypeError, ValueError):
             arr = np.empty(0)
         if arr.shape == (4,):
-            return np.tile(np.asarray(_check_box('options["state"]', arr)), (len(index), 1))
+            return np.tile(np.asarray(check_state('options["state"]', arr)), (len(index), 1))
         if arr.shape == (self.num_envs, 4) and np.all(np.isfinite(arr)):
             return arr[index]
         raise ValueError(f'options["state"] must be four finite numbers [theta, theta_dot, x, x_dot] or a finite '
                          f"array of shape ({self.num_envs}, 4), got {value!r}")
 
-    def _seed_env(self, i: int, root: int) -> None:
-        self._streams[i] = episode_streams(root)
-        self._cursor[i] = self._ahead  # the draws ahead belong to the old streams
-
-    def _refill(self, i: int) -> None:
-        streams = self._streams[i]
-        assert streams is not None
-        # One call for the episodes ahead: the same numbers in the same order as
-        # the single env's one call per reset.
-        ahead = self._ahead
-        self._state_draws[i] = streams[STREAM_INITIAL_STATE].uniform(self._low, self._high, (ahead, 4))
-        if self.param_noise > 0:
-            r = self.param_noise
-            self._factor_draws[i] = streams[STREAM_PARAMS].uniform(1.0 - r, 1.0 + r, (ahead, 3))
-        self._cursor[i] = 0
-
     def _new_episodes(self, index: np.ndarray) -> np.ndarray:
-        """Start new episodes in the envs ``index``: parameters, disturbance,
-        clock; returns their drawn initial states ``(k, 4)`` (not yet written)."""
-        cursor = self._cursor[index]
-        exhausted = cursor >= self._ahead
-        if exhausted.any():
-            for i in index[exhausted].tolist():
-                self._refill(i)
-            cursor = self._cursor[index]
-        drawn = self._state_draws[index, cursor]
-        if self.param_noise > 0:
-            f = self._factor_draws[index, cursor]
+        """Start new episodes in the envs ``index``: plant, disturbance, clock;
+        returns their drawn initial states ``(k, 4)`` (not yet written)."""
+        drawn, factors = self._draws.next(index)
+        if factors is not None:
             p = self.nominal_params
             # The products of CartPoleParams.scaled, for k envs at once.
-            m_p = p.m_p * f[:, 0]
-            m_c = p.m_c * f[:, 1]
+            m_p = p.m_p * factors[:, 0]
+            m_c = p.m_c * factors[:, 1]
             self._m_p[index] = m_p
             self._m_c[index] = m_c
             self._m_t[index] = m_p + m_c
-            self._L[index] = p.L * f[:, 2]
-            self._plant = plant_coefficients(self._m_p, self._m_t, self._L, p.g, self._sign)
-        self._cursor[index] = cursor + 1
+            self._L[index] = p.L * factors[:, 2]
         if self._dist.draws:
-            streams = self._streams
-            redraw = self._dist.redraw
             for i in index.tolist():
-                redraw(i, streams[i][STREAM_DISTURBANCE])  # type: ignore[index]
+                self._dist.redraw(i, self._draws.stream(i, STREAM_DISTURBANCE))
         self._steps[index] = 0
         return drawn
 
-    @staticmethod
-    def _put_states(state: tuple[np.ndarray, ...], index: np.ndarray, values: np.ndarray) -> None:
-        for component, column in zip(state, values.T):
-            component[index] = column
+    def _restart_observation(self, index: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """Write ``states`` into the envs ``index`` (at time 0); every env's
+        observation and the values of its infos."""
+        self._state = self._state.copy()  # the last one was handed out in an info
+        self._state[index] = states
+        steps, state, n = self._steps, self._state, self.num_envs
+        x_d, x_dot_d, _ = reference_batch(self.reference, steps * self.dt)
+        with np.errstate(over="ignore"):  # a huge user state overflows float32 to inf, as in the kernel
+            obs = state.astype(np.float32)
+            obs[:, 2] = state[:, 2] - x_d
+            obs[:, 3] = state[:, 3] - x_dot_d
+        d_start = self._d_table[0].take(steps) if self._d_table is not None else self._dist(steps * self.dt)
+        return obs, (steps, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
+                     np.zeros(n, np.int8))
 
     # -------------------------------------------------------------------- step
 
@@ -381,75 +363,50 @@ class CartPoleVectorEnv(VectorEnv):
         """
         if not self._ready:
             raise RuntimeError("reset() must be called before step() (some envs were never reset)")
-        a = self._check_actions(actions)
-        mode = self.autoreset_mode
-        index = None
-        if self._any_ended:
-            if mode is AutoresetMode.NEXT_STEP:
-                index = np.flatnonzero(self._autoreset)
-                drawn = self._new_episodes(index)  # the clock of these envs is now 0
-            elif mode is AutoresetMode.DISABLED:
-                raise RuntimeError(f"envs {np.flatnonzero(self._autoreset).tolist()} have ended; with autoreset_mode "
-                                   f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
-
-        force = self.max_force * a
-        with np.errstate(over="ignore", invalid="ignore"):
-            # An env that diverges turns to inf/NaN, is terminated ("diverged")
-            # and reset; numpy need not warn meanwhile. Envs being reset this
-            # step are integrated too (from their ended state) and overwritten.
-            table = self._dist_table
-            if table is not None:
-                stage_d = table.take(self._steps, axis=1)  # (3, n): d at each env's stage times
-                d0 = stage_d[0]
-                state = rk4_step(self._state, force_terms(force, self._plant), stage_d, self.dt, self._plant,
-                                 np.sin, np.cos)
-            else:
-                t0 = self._steps * self.dt
-                dist = self._dist
-                d0 = dist(t0)
-
-                def disturbance(t: np.ndarray) -> np.ndarray:
-                    # advance asks for d(t0) first: d0, already computed for the info.
-                    return d0 if t is t0 else dist(t)
-
-                state = advance(self._state, force, t0, self.dt, self.substeps, disturbance, self._plant,
-                                np.sin, np.cos)
-            steps = self._steps + 1
-            if index is not None:
-                self._put_states(state, index, drawn)
-                steps[index] = 0
-                force[index] = 0.0
-            t = steps * self.dt
-            x_d, x_dot_d, _ = reference_batch(self.reference, t)
-            stacked = np.array(state)
-            theta = state[0]
-            error = state[2] - x_d
-            finite = np.isfinite(stacked).all(axis=0)
-            terminated = self.task.failed(theta, error, finite)
-            reward = self.task.reward(theta, error, a, np.cos)
-            if index is not None:
-                terminated[index] = False
-                reward[index] = 0.0
-            truncated = steps >= self.max_steps
-            failed = np.flatnonzero(terminated) if terminated.any() else None
-            if failed is not None:
-                reward[failed] = 0.0
-                truncated[failed] = False  # a terminated episode is not also truncated
-            obs = self._observe(stacked, x_d, x_dot_d, error)
-        self._state = state
-        self._steps = steps
-        failure_args = None if failed is None else (theta, error, finite, failed)
-        infos = self._infos(t, stacked, x_d, x_dot_d, d0, force, failure_args, None)
+        actions = self._check_actions(actions)
+        restarted = self._restart_ended()
+        state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference = self._kernel(
+            self._state, self._steps, actions, restarted, *self._stage_disturbances(),
+            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants)
+        self._state, self._steps = state, steps
+        infos = self._infos(steps, state, reference, d_start, force, failure, None)
         ended = terminated | truncated
-        any_ended = failed is not None or bool(truncated.any())
-        if mode is AutoresetMode.SAME_STEP and any_ended:
+        self._any_ended = bool(ended.any())
+        if self._any_ended and self.autoreset_mode is AutoresetMode.SAME_STEP:
             obs, infos = self._reset_same_step(np.flatnonzero(ended), obs, infos)
-            any_ended = False
-            ended = np.zeros(self.num_envs, dtype=np.bool_)
+            ended, self._any_ended = self._nobody, False
         self._autoreset = ended
-        self._any_ended = any_ended
         self._obs = obs
         return obs, reward, terminated, truncated, infos
+
+    def _restart_ended(self) -> np.ndarray:
+        """Gymnasium's NEXT_STEP: new episodes for the envs that ended at the
+        last step; the mask of them (the kernel leaves them at time 0)."""
+        if not self._any_ended:
+            return self._nobody
+        ended = self._autoreset
+        if self.autoreset_mode is AutoresetMode.DISABLED:
+            raise RuntimeError(f"envs {np.flatnonzero(ended).tolist()} have ended; with autoreset_mode "
+                               f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
+        index = np.flatnonzero(ended)
+        self._state = self._state.copy()
+        self._state[index] = self._new_episodes(index)
+        return ended
+
+    def _stage_disturbances(self) -> tuple[np.ndarray, bool]:
+        """``d`` at the stage times of this step, for the kernel: the table
+        (by step index), or this step's ``(3 substeps, n)`` values (by env)."""
+        if self._d_table is not None:
+            return self._d_table, True
+        times = stage_times(self._steps * self.dt, self.dt, self.substeps)
+        return np.array([self._dist(t) for t in times]), False
+
+    def _references(self, restarted: np.ndarray) -> tuple[np.ndarray, bool]:
+        """``(x_d, x_dot_d)`` at each env's time after this step, for the kernel."""
+        if self._ref_table is not None:
+            return self._ref_table, True
+        x_d, x_dot_d, _ = reference_batch(self.reference, np.where(restarted, 0, self._steps + 1) * self.dt)
+        return np.array((x_d, x_dot_d)), False
 
     def _reset_same_step(self, index: np.ndarray, obs: np.ndarray, infos: dict[str, Any]
                          ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -459,13 +416,8 @@ class CartPoleVectorEnv(VectorEnv):
         final_obs = np.empty(n, dtype=object)
         for i in index.tolist():
             final_obs[i] = obs[i].copy()
-        self._put_states(self._state, index, self._new_episodes(index))
-        t = self._steps * self.dt
-        x_d, x_dot_d, _ = reference_batch(self.reference, t)
-        stacked = np.array(self._state)
-        with np.errstate(over="ignore"):  # see _observe
-            new_obs = self._observe(stacked, x_d, x_dot_d)
-        new_infos = self._infos(t, stacked, x_d, x_dot_d, self._dist(t), np.zeros(n), None, None)
+        new_obs, values = self._restart_observation(index, self._new_episodes(index))
+        new_infos = self._infos(*values, None)
         going_on = np.ones(n, dtype=np.bool_)
         going_on[index] = False
         new_obs[going_on] = obs[going_on]
@@ -478,61 +430,40 @@ class CartPoleVectorEnv(VectorEnv):
         return new_obs, new_infos
 
     def _check_actions(self, actions: Any) -> np.ndarray:
-        """The vectorised :func:`smc_gym.env.check_action`: the clipped float64 ``(n,)`` actions."""
+        """Valid ``(n, 1)`` float actions (as given if float32/float64; the kernel clips)."""
         n = self.num_envs
-        if type(actions) is not np.ndarray or actions.shape != (n, 1):
+        if type(actions) is not np.ndarray or actions.shape != (n, 1) \
+                or actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
             try:
-                arr = np.asarray(actions, dtype=np.float64)
+                arr = np.ascontiguousarray(actions, dtype=np.float64)
             except (TypeError, ValueError):
                 raise ValueError(f"actions must be a finite number array of shape ({n}, 1), got {actions!r}") from None
             if arr.shape != (n, 1):
                 raise ValueError(f"actions must have shape ({n}, 1), got shape {arr.shape}: {actions!r}")
             actions = arr
-        a = actions[:, 0]
-        if not np.isfinite(a).all():
-            bad = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise ValueError(f"actions must be finite, got {float(a[bad])!r} for env {bad}")
-        # The cast to float64 happens in the clipping's loop: one array operation fewer.
-        return np.minimum(np.maximum(a, -1.0, dtype=np.float64), 1.0)
+        if not np.isfinite(actions).all():
+            bad = int(np.flatnonzero(~np.isfinite(actions[:, 0]))[0])
+            raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
+        return actions
 
-    def _observe(self, stacked: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
-                 error: np.ndarray | None = None) -> np.ndarray:
-        # Built as (4, n) rows (contiguous writes), returned as its (n, 4)
-        # transpose, as Gymnasium's CartPoleVectorEnv does. Callers silence
-        # numpy's float32 overflow warning (within the errstate they are in
-        # anyway): only a diverging env overflows (to inf, and is terminated).
-        obs = stacked.astype(np.float32)
-        obs[2] = stacked[2] - x_d if error is None else error
-        obs[3] = stacked[3] - x_dot_d
-        return obs.T
-
-    def _infos(self, t: np.ndarray, stacked: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
-               d: np.ndarray, force: np.ndarray, failure_args: tuple | None,
-               index: np.ndarray | None) -> dict[str, Any]:
+    def _infos(self, steps: np.ndarray, state: np.ndarray, reference: np.ndarray, d_start: np.ndarray,
+               force: np.ndarray, failure: np.ndarray, index: np.ndarray | None) -> dict[str, Any]:
         n = self.num_envs
-        failure = np.empty(n, dtype=object)  # all None
-        if failure_args:
-            theta, error, finite, failed = failure_args
-            name = self.task.failure
-            # Python scalars of the failed envs in one go each (an element access
-            # of a numpy array costs as much as the scalar rule itself).
-            failure[failed] = [name(*args) for args in zip(theta[failed].tolist(), error[failed].tolist(),
-                                                            finite[failed].tolist())]
-        values = (t, stacked.T, np.array((x_d, x_dot_d)).T, d, force, failure)
-        infos: dict[str, Any] = {}
+        values = (steps * self.dt, state, reference, d_start, force, _FAILURE_NAMES.take(failure))
         if index is None or len(index) == n:
-            everyone = self._everyone
+            infos: dict[str, Any] = {}
             for key, value in zip(INFO_KEYS, values):
                 infos[key] = value
-                infos["_" + key] = everyone
-        else:
-            mask = np.zeros(n, dtype=np.bool_)
-            mask[index] = True
-            for key, value in zip(INFO_KEYS, values):
-                only = np.empty(n, dtype=object) if value.dtype == object else np.zeros_like(value)
-                only[index] = value[index]
-                infos[key] = only
-                infos["_" + key] = mask.copy()
+                infos["_" + key] = self._everyone
+            return infos
+        mask = np.zeros(n, dtype=np.bool_)
+        mask[index] = True
+        infos = {}
+        for key, value in zip(INFO_KEYS, values):
+            only = np.empty(n, dtype=object) if value.dtype == object else np.zeros_like(value)
+            only[index] = value[index]
+            infos[key] = only
+            infos["_" + key] = mask.copy()
         return infos
 
     # -------------------------------------------------------------- attributes
@@ -544,8 +475,8 @@ class CartPoleVectorEnv(VectorEnv):
 
     @property
     def state(self) -> np.ndarray:
-        """The true states ``[theta, theta_dot, x, x_dot]``, float64 ``(num_envs, 4)``."""
-        return np.stack(self._state, axis=1)
+        """The true states ``[theta, theta_dot, x, x_dot]``, float64 ``(num_envs, 4)`` (a copy)."""
+        return self._state.copy()
 
     @property
     def params(self) -> tuple[CartPoleParams, ...]:
@@ -573,4 +504,3 @@ class CartPoleVectorEnv(VectorEnv):
 
     def __repr__(self) -> str:
         return f"CartPoleVectorEnv(task={self.task.name!r}, num_envs={self.num_envs})"
-

@@ -72,9 +72,9 @@ def test_make_disturbance_names_and_objects():
     assert wrapped.realise(np.random.default_rng(0))(0.0) == 1.0
 
 
-@pytest.mark.parametrize("bad", ["gaussian", 3, ["sine"]])
-def test_unknown_disturbance_is_refused_naming_the_argument(bad):
-    with pytest.raises(ValueError, match="disturbance"):
+@pytest.mark.parametrize("bad, error", [("gaussian", ValueError), (3, TypeError), (["sine"], TypeError)])
+def test_unknown_disturbance_is_refused_naming_the_argument(bad, error):
+    with pytest.raises(error, match="disturbance"):
         make_disturbance(bad)
 
 
@@ -84,6 +84,21 @@ def test_unknown_disturbance_is_refused_naming_the_argument(bad):
 def test_bad_noise_parameters_are_refused(kwargs, name):
     with pytest.raises(ValueError, match=f"BoundedNoise.{name}"):
         BoundedNoise(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, name", [({"bound": "0.4"}, "bound"), ({"n_components": 2.0}, "n_components"),
+                                          ({"bandwidth": None}, "bandwidth")])
+def test_wrong_noise_parameter_types_are_refused(kwargs, name):
+    with pytest.raises(TypeError, match=f"BoundedNoise.{name}"):
+        BoundedNoise(**kwargs)
+
+
+def test_only_time_functions_shared_by_every_env_offer_a_common_function():
+    t = np.linspace(0.0, 7.0, 11)
+    assert np.array_equal(Sine(0.3, 2.0, 0.5).common_function()(t), 0.3 * np.sin(2.0 * t + 0.5))
+    assert np.array_equal(NoDisturbance().common_function()(t), np.zeros_like(t))
+    assert BoundedNoise().common_function() is None
+    assert FunctionDisturbance(math.sin).common_function() is None
 
 
 def test_bad_sine_parameters_are_refused():

@@ -13,6 +13,8 @@ from smc_gym.dynamics import (
     energy,
     integrate,
     pendulum_terms,
+    rk4_step,
+    stage_times,
 )
 
 P = CartPoleParams()
@@ -22,22 +24,6 @@ THESIS = centrifugal_sign("thesis")
 
 def zero(t):
     return 0.0
-
-
-def lagrangian_accelerations(theta, theta_dot, u, params):
-    """Accelerations from the Lagrangian of a cart and a uniform rod, solved as
-    the 2x2 mass-matrix system (independent of the closed form in dynamics.py).
-
-    Pole centre at (x - L sin th, L cos th); T = 1/2 m_t xd^2 - m_p L c xd thd
-    + 2/3 m_p L^2 thd^2; V = m_p g L c. Lagrange's equations:
-        m_t xdd - m_p L c thdd = u - m_p L s thd^2
-        -c xdd + 4/3 L thdd    = g s
-    """
-    s, c = math.sin(theta), math.cos(theta)
-    mass = np.array([[params.m_t, -params.m_p * params.L * c], [-c, 4.0 / 3.0 * params.L]])
-    rhs = np.array([u - params.m_p * params.L * s * theta_dot**2, params.g * s])
-    x_ddot, theta_ddot = np.linalg.solve(mass, rhs)
-    return theta_ddot, x_ddot
 
 
 def run(state, seconds, sign, dt=0.01):
@@ -63,12 +49,12 @@ def test_energy_is_not_conserved_by_the_thesis_model(state):
     assert drift > 1e-2
 
 
-def test_closed_form_matches_the_mass_matrix_form_of_the_lagrangian():
+def test_closed_form_matches_the_mass_matrix_form_of_the_lagrangian(lagrangian):
     rng = np.random.default_rng(0)
     params = CartPoleParams(m_p=0.3, m_c=2.0, L=0.7, g=9.0)
     for _ in range(200):
         theta, theta_dot, u = rng.uniform(-3, 3), rng.uniform(-5, 5), rng.uniform(-50, 50)
-        expected = lagrangian_accelerations(theta, theta_dot, u, params)
+        expected = lagrangian(theta, theta_dot, u, params)
         got = derivatives((theta, theta_dot, 0.0, 0.0), u, 0.0, params.m_p, params.m_t, params.L, params.g,
                           LAGRANGIAN)
         assert got[1] == pytest.approx(expected[0], rel=1e-12, abs=1e-12)
@@ -109,31 +95,51 @@ def test_pendulum_terms_are_the_theta_equation():
         assert f1 + g1 * u == pytest.approx(theta_ddot, rel=1e-12, abs=1e-12)
 
 
-def test_one_implementation_serves_a_batch_and_a_single_state_bit_for_bit():
-    rng = np.random.default_rng(2)
-    n = 64
-    batch = tuple(rng.uniform(-1, 1, n) for _ in range(4))
-    u = rng.uniform(-50, 50, n)
-    m_p = P.m_p * rng.uniform(0.8, 1.2, n)
+def test_rk4_step_is_the_textbook_combination_of_the_stages():
+    """One RK4 step against the classical tableau written out on derivatives
+    (k1..k4 at t, t + h/2, t + h/2, t + h), in exact-arithmetic order."""
+    state, u, h = (0.4, -0.3, 0.2, 0.1), 7.0, 0.01
+    d = (0.1, 0.2, 0.3)
+    args = (P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+    k1 = np.array(derivatives(state, u, d[0], *args))
+    k2 = np.array(derivatives(tuple(np.array(state) + h / 2 * k1), u, d[1], *args))
+    k3 = np.array(derivatives(tuple(np.array(state) + h / 2 * k2), u, d[1], *args))
+    k4 = np.array(derivatives(tuple(np.array(state) + h * k3), u, d[2], *args))
+    expected = np.array(state) + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(rk4_step(state, u, *d, h, *args), expected, rtol=1e-15, atol=1e-15)
 
-    def d_batch(t):
-        return 0.4 * np.sin(t)
 
-    def d_single(t):
-        return 0.4 * math.sin(t)
+def test_rk4_is_fourth_order():
+    """Halving the step divides the error after 1 s by about 2^4 = 16."""
+    state = (0.8, 0.0, 0.0, 0.0)
 
-    t = np.full(n, 0.37)
-    out = integrate(batch, u, t, 0.01, 2, d_batch, m_p, m_p + P.m_c, P.L, P.g, LAGRANGIAN, np.sin, np.cos)
-    for i in range(n):
-        single = integrate(tuple(float(c[i]) for c in batch), float(u[i]), 0.37, 0.01, 2, d_single,
-                           float(m_p[i]), float(m_p[i]) + P.m_c, P.L, P.g, LAGRANGIAN)
-        assert tuple(float(c[i]) for c in out) == single
+    def after_one_second(dt):
+        s = state
+        for k in range(int(round(1.0 / dt))):
+            s = integrate(s, 3.0, k * dt, dt, 1, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+        return np.array(s)
+
+    fine = after_one_second(0.0005)
+    ratio = np.linalg.norm(after_one_second(0.02) - fine) / np.linalg.norm(after_one_second(0.01) - fine)
+    assert 13 < ratio < 19
+
+
+def test_substeps_split_the_period_at_the_stage_times():
+    t, dt = 0.3, 0.01
+    assert stage_times(t, dt, 1) == [t, t + 0.005, t + 0.01]
+    times = stage_times(t, dt, 2)
+    assert times == [t, t + 0.0025, t + 0.005, t + 0.005, t + 0.005 + 0.0025, t + 0.005 + 0.005]
+    state = (0.2, 0.1, 0.0, 0.0)
+    two = integrate(state, 1.0, t, dt, 2, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+    half = integrate(state, 1.0, t, dt / 2, 1, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+    assert two == integrate(half, 1.0, t + dt / 2, dt / 2, 1, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
 
 
 @pytest.mark.parametrize("field", ["m_p", "m_c", "L", "g"])
-@pytest.mark.parametrize("value", [-0.1, 0.0, float("nan"), float("inf"), "1", True])
-def test_bad_parameters_are_refused_naming_the_field(field, value):
-    with pytest.raises(ValueError, match=rf"CartPoleParams\.{field} "):
+@pytest.mark.parametrize("value, error", [(-0.1, ValueError), (0.0, ValueError), (float("nan"), ValueError),
+                                          (float("inf"), ValueError), ("1", TypeError), (True, TypeError)])
+def test_bad_parameters_are_refused_naming_the_field(field, value, error):
+    with pytest.raises(error, match=rf"CartPoleParams\.{field} "):
         CartPoleParams(**{field: value})
 
 

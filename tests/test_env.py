@@ -40,16 +40,12 @@ def test_stable_baselines3_env_checker_passes_without_warnings(env_id):
 
 # ------------------------------------------ accuracy against an independent ODE
 
-def lagrangian_rhs(params, force, disturbance):
-    """The Lagrangian equations in mass-matrix form (independent of dynamics.py)."""
-    m_p, m_t, L, g = params.m_p, params.m_t, params.L, params.g
+def lagrangian_rhs(lagrangian, params, force, disturbance):
+    """The Lagrangian equations in mass-matrix form (tests/conftest.py, independent of dynamics.py)."""
 
     def rhs(t, y):
         theta, theta_dot, _, x_dot = y
-        s, c = math.sin(theta), math.cos(theta)
-        mass = np.array([[m_t, -m_p * L * c], [-c, 4.0 / 3.0 * L]])
-        b = np.array([force - m_p * L * s * theta_dot**2, g * s])
-        x_ddot, theta_ddot = np.linalg.solve(mass, b)
+        theta_ddot, x_ddot = lagrangian(theta, theta_dot, force, params)
         d = disturbance(t)
         return [theta_dot, theta_ddot + d, x_dot, x_ddot + d]
 
@@ -59,7 +55,7 @@ def lagrangian_rhs(params, force, disturbance):
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("disturbance", ["none", "sine", "noise"])
 @pytest.mark.parametrize("param_noise", [0.0, 0.2])
-def test_trajectory_matches_a_high_accuracy_ode_solution(env_id, disturbance, param_noise):
+def test_trajectory_matches_a_high_accuracy_ode_solution(env_id, disturbance, param_noise, lagrangian):
     env = gym.make(env_id, disturbance=disturbance, param_noise=param_noise)
     _, info = env.reset(seed=11, options={"state": [0.05, -0.1, 0.3, 0.0]})
     plant = env.unwrapped
@@ -70,7 +66,7 @@ def test_trajectory_matches_a_high_accuracy_ode_solution(env_id, disturbance, pa
         action = rng.uniform(-0.4, 0.4, 1).astype(np.float32)
         force = plant.max_force * float(action[0])
         t0 = k * plant.dt
-        sol = solve_ivp(lagrangian_rhs(plant.params, force, plant.disturbance_at), (t0, t0 + plant.dt), y,
+        sol = solve_ivp(lagrangian_rhs(lagrangian, plant.params, force, plant.disturbance_at), (t0, t0 + plant.dt), y,
                         method="DOP853", rtol=1e-10, atol=1e-12)
         y = sol.y[:, -1]
         _, _, terminated, truncated, info = env.step(action)
@@ -161,10 +157,9 @@ def test_initial_box_kwargs():
 # ---------------------------------------------------------------- bad inputs
 
 @pytest.mark.parametrize("kwargs, argument", [
-    ({"params": CartPoleParams} , "params"),
     ({"dt": 0.0}, "dt"), ({"dt": -0.01}, "dt"), ({"dt": float("nan")}, "dt"),
     ({"reference": "sawtooth"}, "reference"), ({"disturbance": "wind"}, "disturbance"),
-    ({"max_force": 0}, "max_force"), ({"substeps": 0}, "substeps"), ({"substeps": 1.5}, "substeps"),
+    ({"max_force": 0}, "max_force"), ({"substeps": 0}, "substeps"),
     ({"param_noise": 1.0}, "param_noise"), ({"param_noise": -0.1}, "param_noise"),
     ({"model": "newton"}, "model"), ({"task": "balance"}, "task"), ({"render_mode": "ansi"}, "render_mode"),
     ({"initial_state_low": [0, 0, 0]}, "initial_state_low"),
@@ -174,6 +169,27 @@ def test_initial_box_kwargs():
 def test_bad_constructor_arguments_raise_naming_the_argument(kwargs, argument):
     with pytest.raises(ValueError, match=argument):
         CartPoleEnv(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, argument", [
+    ({"params": CartPoleParams}, "params"), ({"substeps": 1.5}, "substeps"), ({"dt": "0.01"}, "dt"),
+    ({"max_force": True}, "max_force"), ({"task": 3}, "task"), ({"model": None}, "model"),
+    ({"disturbance": 3}, "disturbance"), ({"reference": 3.0}, "reference"), ({"param_noise": None}, "param_noise"),
+])
+def test_wrong_types_raise_type_errors_naming_the_argument(kwargs, argument):
+    with pytest.raises(TypeError, match=argument):
+        CartPoleEnv(**kwargs)
+
+
+def test_unknown_keyword_raises_type_error():
+    with pytest.raises(TypeError, match="obs_noise"):
+        CartPoleEnv(obs_noise=0.1)
+
+
+def test_step_before_reset_raises():
+    env = CartPoleEnv()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(1, np.float32))
 
 
 def test_negative_mass_raises_naming_the_field():

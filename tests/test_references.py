@@ -32,7 +32,13 @@ def test_user_callable_is_accepted_and_batched_by_calls():
     assert x[1] == pytest.approx(np.sin(1.0)) and v[0] == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("bad", ["sawtooth", 3.0, lambda t: t, lambda t: (t, 1.0), lambda t: (np.nan, 0, 0)])
+@pytest.mark.parametrize("bad", ["sawtooth", lambda t: t, lambda t: (t, 1.0), lambda t: (np.nan, 0, 0)])
 def test_bad_references_are_refused_naming_the_argument(bad):
     with pytest.raises(ValueError, match="reference"):
+        make_reference(bad)
+
+
+@pytest.mark.parametrize("bad", [3.0, None, ["ramp"]])
+def test_references_of_a_wrong_type_are_refused_naming_the_argument(bad):
+    with pytest.raises(TypeError, match="reference"):
         make_reference(bad)

@@ -100,9 +100,11 @@ def test_attributes_and_unsupported_calls() -> None:
         ours.set_attr("max_force", 30.0, indices=[0])
     with pytest.raises(NotImplementedError):
         ours.env_method("reset")
-    for bad in ("CartPole-v1", "NoSuchEnv-v0", 3):
+    for bad in ("CartPole-v1", "NoSuchEnv-v0"):
         with pytest.raises(ValueError, match="env_id"):
-            SmcSB3VecEnv(bad, 2)  # type: ignore[arg-type]
+            SmcSB3VecEnv(bad, 2)
+    with pytest.raises(TypeError, match="env_id"):  # a wrong type
+        SmcSB3VecEnv(3, 2)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="num_envs"):
         SmcSB3VecEnv("SmcCartPole-stabilise-v0", 0)
     with pytest.raises(ValueError, match="max_force"):

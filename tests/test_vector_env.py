@@ -18,7 +18,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 import smc_gym
 from smc_gym.disturbances import BoundedNoise, FunctionDisturbance, NoDisturbance, Sine
 from smc_gym.references import Square
-from smc_gym.tasks import DIVERGED, FALLEN, LOST, TASKS
+from smc_gym.tasks import DIVERGED, TASKS
 from smc_gym.vector_env import DRAWS_AHEAD, CartPoleVectorEnv
 
 IDS = smc_gym.ENV_IDS
@@ -131,7 +131,7 @@ def test_draws_ahead_run_out_and_refill_identically(buffer: int | None, monkeypa
     # a small buffer, as for very many envs: 2 episodes ahead here).
     if buffer is not None:
         monkeypatch.setattr("smc_gym.vector_env.DRAWS_BUFFER", buffer)
-        assert CartPoleVectorEnv(2)._ahead == 2
+        assert CartPoleVectorEnv(2)._draws.ahead == 2
     counts = _run_against_sync("SmcCartPole-stabilise-v0", 2, (DRAWS_AHEAD + 8) * 4, seed=2,
                                param_noise=0.2, horizon=0.03)
     assert counts["truncated"] >= 2 * (DRAWS_AHEAD + 4)
@@ -173,23 +173,6 @@ def test_batch_realisation_equals_the_scalar_realisation(disturbance) -> None:
         assert np.all(np.abs(values) <= disturbance.bound)
     if isinstance(disturbance, BoundedNoise):  # each env its own realisation
         assert len({float(v) for v in batch(np.full(n, 1.234))}) == n
-
-
-def test_task_failed_and_reward_agree_with_the_scalar_rules() -> None:
-    task = TASKS["track"]
-    rng = np.random.default_rng(0)
-    theta = np.concatenate([rng.uniform(-2, 2, 200), [math.pi / 2, -math.pi / 2, np.nan, 0.0, np.inf]])
-    error = np.concatenate([rng.uniform(-12, 12, 200), [0.0, 10.0, 0.0, -np.inf, 0.0]])
-    finite = np.isfinite(theta) & np.isfinite(error)
-    failed = task.failed(theta, error, finite)
-    names = [task.failure(float(a), float(b), bool(c)) for a, b, c in zip(theta, error, finite)]
-    assert failed.tolist() == [name is not None for name in names]
-    assert {FALLEN, LOST, DIVERGED, None} <= set(names)
-    action = rng.uniform(-1, 1, theta.size)
-    ok = ~failed
-    rewards = task.reward(theta[ok], error[ok], action[ok], np.cos)
-    assert np.array_equal(rewards, [task.reward(float(a), float(b), float(c))
-                                    for a, b, c in zip(theta[ok], error[ok], action[ok])])
 
 
 # ---------------------------------------------------------------- autoreset
@@ -406,7 +389,7 @@ def test_like_copies_a_single_envs_configuration() -> None:
     assert vec.autoreset_mode is AutoresetMode.SAME_STEP
     obs, _ = vec.reset(seed=4)
     assert np.array_equal(obs[0], single.reset(seed=4)[0])
-    with pytest.raises(ValueError, match="CartPoleEnv"):
+    with pytest.raises(TypeError, match="CartPoleEnv"):
         CartPoleVectorEnv.like(gym.make("CartPole-v1"), 2)
 
 

@@ -1,0 +1,134 @@
+"""The env's configuration: the ``gym.make`` keywords, validated once.
+
+:class:`EnvConfig` is the one list of the keywords that
+:class:`~smc_gym.env.CartPoleEnv`, :class:`~smc_gym.vector_env.CartPoleVectorEnv`
+and :class:`~smc_gym.sb3_vec_env.SmcSB3VecEnv` take: each builds one from its
+keywords (``EnvConfig(**kwargs)``) or is handed one (``config=``). A new
+keyword is a new field here, with its check in :meth:`EnvConfig.__post_init__`
+(and, if the physics uses it, an argument of :mod:`smc_gym.kernel`).
+
+The fields hold the validated, normalised values: ``task`` a
+:class:`~smc_gym.tasks.Task`, ``reference`` a callable, ``disturbance`` a
+:class:`~smc_gym.disturbances.Disturbance`, the boxes tuples of floats, and
+``reference``, ``initial_state_*`` and ``horizon`` filled from the task when
+not given, so that two configurations are equal exactly when they make the
+same episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .disturbances import Disturbance, make_disturbance
+from .dynamics import CENTRIFUGAL_SIGN, CartPoleParams
+from .references import ReferenceFn, make_reference
+from .tasks import TASKS, Task
+from .validation import check_number, lookup
+
+RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
+
+Box = tuple[float, float, float, float]
+
+
+def check_state(name: str, value: Any) -> Box:
+    """Four finite numbers ``[theta, theta_dot, x, x_dot]`` as a tuple of floats
+    (an initial-state bound or a state); ``ValueError`` naming ``name`` otherwise."""
+    try:
+        box = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        box = np.empty(0)
+    if box.shape != (4,) or not np.all(np.isfinite(box)):
+        raise ValueError(f"{name} must be four finite numbers [theta, theta_dot, x, x_dot], got {value!r}")
+    return tuple(float(v) for v in box)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The configuration of a cart-pendulum env (units and meaning in
+    :class:`~smc_gym.env.CartPoleEnv`'s docstring, section Arguments).
+
+    Raises (at construction):
+        TypeError: an argument of the wrong type, or an unknown keyword.
+        ValueError: an argument of the right type but a bad value.
+    Each message names the argument, the value and what is allowed.
+    """
+
+    task: Task | str = "stabilise"
+    reference: ReferenceFn | str | None = None
+    disturbance: Disturbance | str | Callable[[float], float] | None = "sine"
+    dt: float = 0.01
+    substeps: int = 1
+    max_force: float = 50.0
+    model: str = "lagrangian"
+    params: CartPoleParams | None = None
+    param_noise: float = 0.0
+    initial_state_low: Sequence[float] | None = None
+    initial_state_high: Sequence[float] | None = None
+    horizon: float | None = None
+    render_mode: str | None = None
+
+    def __post_init__(self) -> None:
+        task = self.task if isinstance(self.task, Task) else lookup("task", self.task, TASKS, "a Task")
+        params = CartPoleParams() if self.params is None else self.params
+        if not isinstance(params, CartPoleParams):
+            raise TypeError(f"params must be a CartPoleParams or None, got {type(params).__name__} {params!r}")
+        low = check_state("initial_state_low", task.initial_low if self.initial_state_low is None
+                          else self.initial_state_low)
+        high = check_state("initial_state_high", task.initial_high if self.initial_state_high is None
+                           else self.initial_state_high)
+        if any(lo > hi for lo, hi in zip(low, high)):
+            raise ValueError(f"initial_state_low must be <= initial_state_high component-wise, got {low} and {high}")
+        lookup("model", self.model, CENTRIFUGAL_SIGN)
+        if self.render_mode is not None:
+            lookup("render_mode", self.render_mode, dict.fromkeys(RENDER_MODES), "None")
+        values = {
+            "task": task,
+            "reference": task.reference if self.reference is None else make_reference(self.reference),
+            "disturbance": make_disturbance(self.disturbance),
+            "dt": check_number("dt", self.dt, low=0.0, low_open=True),
+            "substeps": check_number("substeps", self.substeps, low=1, integer=True),
+            "max_force": check_number("max_force", self.max_force, low=0.0, low_open=True),
+            "params": params,
+            "param_noise": check_number("param_noise", self.param_noise, low=0.0, high=1.0, high_open=True),
+            "initial_state_low": low,
+            "initial_state_high": high,
+            "horizon": task.horizon if self.horizon is None
+            else check_number("horizon", self.horizon, low=0.0, low_open=True),
+        }
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def max_steps(self) -> int:
+        """Steps per episode: ``ceil(horizon / dt)`` (at least 1); the 1e-9 keeps
+        a horizon that is a whole number of periods from gaining a step to rounding."""
+        return max(1, math.ceil(self.horizon / self.dt - 1e-9))  # type: ignore[operator]
+
+    @property
+    def centrifugal_sign(self) -> float:
+        """The sign of the cart equation's ``theta_dot^2`` term for ``model``."""
+        return CENTRIFUGAL_SIGN[self.model]
+
+    def kwargs(self) -> dict[str, Any]:
+        """The keywords that rebuild this configuration (``EnvConfig(**c.kwargs()) == c``)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def replace(self, **changes: Any) -> EnvConfig:
+        """A copy with some keywords changed (validated like a new one)."""
+        return dataclasses.replace(self, **changes)
+
+
+def make_config(config: EnvConfig | None, kwargs: dict[str, Any]) -> EnvConfig:
+    """The configuration of an env built with ``config=`` and/or keywords: the
+    keywords alone, or ``config`` with the keywords changed."""
+    if config is None:
+        return EnvConfig(**kwargs)
+    if not isinstance(config, EnvConfig):
+        raise TypeError(f"config must be an EnvConfig or None, got {type(config).__name__} {config!r}")
+    return config.replace(**kwargs) if kwargs else config

@@ -1,0 +1,173 @@
+"""The compiled step: one control period of a batch of envs in one pass.
+
+:func:`step_envs` advances ``n`` envs by one control period: the RK4 stages
+(:func:`smc_gym.dynamics.advance`, the very function the single env runs),
+the reward (:func:`smc_gym.tasks.step_reward`), the failure check
+(:func:`smc_gym.tasks.failure_code`) and the observation, env by env, in one
+loop. Those Python functions are compiled by numba as they are (plain float
+arithmetic, ``math.sin``/``math.cos``): there is no second copy of the
+equations. Without ``fastmath`` numba keeps IEEE semantics (no reassociation,
+no fused multiply-add) and calls the same libm ``sin``/``cos`` as Python's
+``math`` module, so a compiled step gives the bits of the Python one
+(``tests/test_kernel.py`` checks it). Physics and integrator: ``docs/physics.md``.
+
+What does not depend on the state comes in precomputed: the disturbance at
+the RK4 stage times and the reference ``(x_d, x_dot_d)``, either tabulated on
+the step grid (one column per step index, shared by every env: a sine, a
+square wave) or evaluated for this step (one column per env: a random
+disturbance such as ``BoundedNoise``, or a horizon too long to tabulate).
+
+Batches of at least :data:`PARALLEL_MIN_ENVS` envs run on all of numba's
+threads (``prange``); each env's arithmetic is independent of the others, so
+the results never depend on the number of threads.
+
+This module imports numba; :mod:`smc_gym` imports it only when an env steps
+for the first time. Compiled code is cached on disk (``cache=True``): the first
+run on a machine compiles (a few seconds, see ``benchmarks/run.py``), later
+runs load it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+from typing import Any
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+
+from . import dynamics, tasks
+
+# The smallest batch that runs threaded: below it, starting numba's threads
+# costs more than the work they share (measured with benchmarks/run.py on a
+# 2-core machine: at 256 envs one thread and two were even).
+PARALLEL_MIN_ENVS = 512
+
+_COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
+             dynamics.advance, tasks.step_reward, tasks.failure_code)
+for _function in _COMPILED:
+    register_jitable(_function)
+
+# numba's cache is keyed on the file of the compiled function only; the
+# kernels below capture this digest of the functions they compile from other
+# modules, so an edit there compiles them anew instead of loading stale code.
+SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in _COMPILED).encode()).hexdigest()
+
+
+def _kernels(source_digest: str) -> tuple[Any, ...]:
+    # Closures over the digest (numba keys its cache on closure variables, not
+    # on globals); they call one another through the module's globals below.
+
+    def step_env(i, state, steps, actions, restarted, disturbance, disturbance_by_step, reference,
+                 reference_by_step, m_p, m_t, L, constants, out):
+        """Env ``i`` of :func:`step_envs`: writes its row of each output."""
+        _ = source_digest
+        g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
+            max_position_error = constants
+        new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref = out
+        step = steps[i]
+        column = step if disturbance_by_step else i
+        d_start[i] = disturbance[0, column]
+        theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+        a = 0.0
+        if restarted[i]:  # a new episode starts here, its action ignored (Gymnasium's NEXT_STEP)
+            force[i] = 0.0
+        else:
+            a = min(max(actions[i, 0], -1.0), 1.0)
+            u = max_force * a
+            force[i] = u
+            theta, theta_dot, x, x_dot = dynamics.advance((theta, theta_dot, x, x_dot), u, disturbance[:, column],
+                                                          dt, substeps, m_p[i], m_t[i], L[i], g, sign)
+            step += 1
+        new_steps[i] = step
+        column = step if reference_by_step else i
+        x_d = reference[0, column]
+        x_dot_d = reference[1, column]
+        error = x - x_d
+        finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+        code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle, max_position_error)
+        failure[i] = code
+        terminated[i] = code != 0
+        truncated[i] = code == 0 and step >= max_steps
+        if code != 0 or restarted[i]:
+            reward[i] = 0.0
+        else:
+            reward[i] = tasks.step_reward(theta, error, a, position_scale, control_weight)
+        new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
+        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+        x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+
+    def serial(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+               m_p, m_t, L, constants):
+        _ = source_digest
+        out = _allocate(state.shape[0])
+        for i in range(state.shape[0]):
+            _step_env(i, state, steps, actions, restarted, disturbance, disturbance_by_step, reference,
+                      reference_by_step, m_p, m_t, L, constants, out)
+        return out
+
+    def threaded(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+                 m_p, m_t, L, constants):
+        _ = source_digest
+        out = _allocate(state.shape[0])
+        for i in numba.prange(state.shape[0]):
+            # prange's index is unsigned; as int64 it indexes like range's (uint64
+            # and int64 would unify to float64 in step_env's column choice).
+            _step_env(np.int64(i), state, steps, actions, restarted, disturbance, disturbance_by_step, reference,
+                      reference_by_step, m_p, m_t, L, constants, out)
+        return out
+
+    return step_env, serial, threaded
+
+
+def _allocate_py(n):
+    return (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n),
+            np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.int8), np.empty(n), np.empty(n),
+            np.empty((n, 2)))
+
+
+_step_env_py, _serial_py, _threaded_py = _kernels(SOURCE_DIGEST)
+_allocate = numba.njit(cache=True)(_allocate_py)
+_step_env = numba.njit(cache=True)(_step_env_py)
+_serial = numba.njit(cache=True)(_serial_py)
+_threaded = numba.njit(cache=True, parallel=True)(_threaded_py)
+# The single env's step: dynamics.advance itself, compiled (cached against dynamics.py).
+advance = numba.njit(cache=True)(dynamics.advance)
+
+
+def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
+              disturbance: np.ndarray, disturbance_by_step: bool, reference: np.ndarray, reference_by_step: bool,
+              m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray, constants: tuple) -> tuple[np.ndarray, ...]:
+    """Advance ``n`` envs by one control period.
+
+    Args:
+        state: float64 ``(n, 4)``, each env's ``[theta, theta_dot, x, x_dot]``.
+        steps: int64 ``(n,)``, each env's step index (its time is ``steps * dt``).
+        actions: float64 ``(n, 1)``, finite; clipped to ``[-1, 1]`` here.
+        restarted: bool ``(n,)``: envs whose new episode starts at this step
+            (state and step already set by the caller): not integrated, action
+            ignored, reward 0, never terminated.
+        disturbance: float64 ``(3 substeps, columns)``, ``d`` at the stage
+            times (:func:`smc_gym.dynamics.stage_times`) of a step: column
+            ``steps[i]`` if ``disturbance_by_step`` (a table on the step grid),
+            else column ``i`` (this step's values, one per env).
+        reference: float64 ``(2, columns)``, ``(x_d, x_dot_d)`` at an env's time
+            after the step: column = the new step index if ``reference_by_step``,
+            else ``i``.
+        m_p, m_t, L: float64 ``(n,)``, each env's plant.
+        constants: ``(g, sign, dt, substeps, max_force, max_steps,
+            position_scale, control_weight, max_angle, max_position_error)``,
+            floats except ``substeps`` and ``max_steps`` (ints).
+
+    Returns:
+        New arrays ``(state, steps, obs, reward, terminated, truncated,
+        failure, force, d_start, reference)``: the new float64 states, step
+        indices, float32 observations ``(n, 4)``, rewards, termination and
+        truncation flags, int8 failure codes (``smc_gym.tasks.FAILURE_NAMES``),
+        applied forces (N), the disturbance at each step's start and the
+        ``(n, 2)`` reference at the new time.
+    """
+    kernel = _threaded if state.shape[0] >= PARALLEL_MIN_ENVS else _serial
+    return kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+                  m_p, m_t, L, constants)

@@ -1,0 +1,34 @@
+"""Shared independent references for the physics tests."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from smc_gym.dynamics import CartPoleParams
+
+
+def lagrangian_accelerations(theta: float, theta_dot: float, u: float, params: CartPoleParams) -> tuple[float, float]:
+    """``(theta_ddot, x_ddot)`` from the Lagrangian of a cart and a uniform rod,
+    solved as the 2x2 mass-matrix system (independent of the closed form in
+    smc_gym.dynamics; derivation in docs/physics.md).
+
+    Pole centre at (x - L sin th, L cos th); T = 1/2 m_t xd^2 - m_p L c xd thd
+    + 2/3 m_p L^2 thd^2; V = m_p g L c. Lagrange's equations:
+        m_t xdd - m_p L c thdd = u - m_p L s thd^2
+        -c xdd + 4/3 L thdd    = g s
+    """
+    s, c = math.sin(theta), math.cos(theta)
+    mass = np.array([[params.m_t, -params.m_p * params.L * c], [-c, 4.0 / 3.0 * params.L]])
+    rhs = np.array([u - params.m_p * params.L * s * theta_dot**2, params.g * s])
+    x_ddot, theta_ddot = np.linalg.solve(mass, rhs)
+    return theta_ddot, x_ddot
+
+
+@pytest.fixture
+def lagrangian() -> Callable[[float, float, float, CartPoleParams], tuple[float, float]]:
+    """:func:`lagrangian_accelerations`, the mass-matrix reference."""
+    return lagrangian_accelerations

@@ -1,0 +1,139 @@
+"""The compiled kernel against the Python functions it compiles: the same
+bits, for any number of threads."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from smc_gym import kernel
+from smc_gym.dynamics import CartPoleParams, advance, centrifugal_sign, stage_times
+from smc_gym.tasks import DIVERGED, FAILURE_NAMES, FALLEN, LOST, TASKS, failure_code, step_reward
+
+P = CartPoleParams()
+TASK = TASKS["track"]
+
+
+def _batch(n: int, seed: int = 0, substeps: int = 1):
+    """Random kernel inputs for n envs: states, steps, actions, per-env plants,
+    per-env disturbances and references (column i for env i)."""
+    rng = np.random.default_rng(seed)
+    state = np.column_stack([rng.uniform(-1.4, 1.4, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
+                             rng.uniform(-2, 2, n)])
+    steps = rng.integers(0, 50, n)
+    actions = rng.uniform(-1.5, 1.5, (n, 1))
+    restarted = rng.uniform(size=n) < 0.1
+    disturbance = rng.uniform(-0.4, 0.4, (3 * substeps, n))
+    reference = rng.uniform(-2, 2, (2, n))
+    m_p = P.m_p * rng.uniform(0.7, 1.3, n)
+    m_c = P.m_c * rng.uniform(0.7, 1.3, n)
+    L = P.L * rng.uniform(0.7, 1.3, n)
+    constants = (P.g, centrifugal_sign("lagrangian"), 0.01, substeps, 50.0, 40, TASK.position_scale,
+                 TASK.control_weight, TASK.max_angle, TASK.max_position_error)
+    return state, steps, actions, restarted, disturbance, False, reference, False, m_p, m_p + m_c, L, constants
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_kernel_step_equals_the_python_functions_bit_for_bit(substeps: int) -> None:
+    inputs = _batch(300, substeps=substeps)
+    state, steps, actions, restarted, disturbance, _, reference, _, m_p, m_t, L, constants = inputs
+    new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref = \
+        kernel.step_envs(*inputs)
+    g, sign, dt, _, max_force, max_steps = constants[:6]
+    for i in range(len(state)):
+        a = min(max(float(actions[i, 0]), -1.0), 1.0)
+        if restarted[i]:
+            expected, step, a, u = tuple(state[i]), steps[i], 0.0, 0.0
+        else:
+            u = max_force * a
+            expected = advance(tuple(state[i]), u, tuple(disturbance[:, i]), dt, substeps, m_p[i], m_t[i], L[i], g,
+                               sign)
+            step = steps[i] + 1
+        assert tuple(new_state[i]) == expected and new_steps[i] == step and force[i] == u
+        error = expected[2] - reference[0, i]
+        code = 0 if restarted[i] else failure_code(expected[0], error, all(map(math.isfinite, expected)),
+                                                   TASK.max_angle, TASK.max_position_error)
+        assert failure[i] == code and terminated[i] == (code != 0)
+        assert truncated[i] == (code == 0 and step >= max_steps)
+        assert reward[i] == (0.0 if code or restarted[i] else TASK.reward(expected[0], error, a))
+        assert obs[i].tolist() == np.array([expected[0], expected[1], error, expected[3] - reference[1, i]],
+                                           np.float32).tolist()
+        assert d_start[i] == disturbance[0, i] and tuple(x_ref[i]) == tuple(reference[:, i])
+    assert terminated.any() and (~terminated).any() and restarted.any()
+
+
+def test_tabulated_columns_are_read_by_step_index() -> None:
+    inputs = list(_batch(50))
+    steps = inputs[1]
+    table_d = np.random.default_rng(1).uniform(-1, 1, (3, 60))
+    table_r = np.random.default_rng(2).uniform(-1, 1, (2, 60))
+    inputs[4:8] = table_d, True, table_r, True
+    by_step = kernel.step_envs(*inputs)
+    inputs[4:8] = table_d[:, steps], False, table_r[:, by_step[1]], False
+    by_env = kernel.step_envs(*inputs)
+    for a, b in zip(by_step, by_env):
+        assert np.array_equal(a, b)
+
+
+def test_results_do_not_depend_on_the_number_of_threads() -> None:
+    n = 2 * kernel.PARALLEL_MIN_ENVS  # the threaded kernel
+    inputs = _batch(n, seed=3)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = kernel.step_envs(*inputs)
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        two = kernel.step_envs(*inputs)
+    finally:
+        numba.set_num_threads(before)
+    serial = kernel._serial(*inputs)
+    for a, b, c in zip(one, two, serial):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
+def test_compiled_advance_is_the_python_advance_bit_for_bit() -> None:
+    rng = np.random.default_rng(4)
+    for substeps in (1, 2):
+        for _ in range(200):
+            state = tuple(rng.uniform(-2, 2, 4).tolist())
+            u = float(rng.uniform(-50, 50))
+            d = tuple(0.4 * math.sin(t) for t in stage_times(float(rng.uniform(0, 10)), 0.01, substeps))
+            plant = (0.1 * float(rng.uniform(0.8, 1.2)), 1.1, 0.5, 9.81, -1.0)
+            assert kernel.advance(state, u, d, 0.01, substeps, *plant) == advance(state, u, d, 0.01, substeps,
+                                                                                  *plant)
+
+
+def test_failure_codes_and_rewards_are_the_task_rules() -> None:
+    rng = np.random.default_rng(0)
+    theta = np.concatenate([rng.uniform(-2, 2, 200), [math.pi / 2, -math.pi / 2, np.nan, 0.0, np.inf]])
+    error = np.concatenate([rng.uniform(-12, 12, 200), [0.0, 10.0, 0.0, -np.inf, 0.0]])
+    finite = np.isfinite(theta) & np.isfinite(error)
+    compiled_code = numba.njit(failure_code)
+    codes = [compiled_code(float(a), float(b), bool(c), TASK.max_angle, TASK.max_position_error)
+             for a, b, c in zip(theta, error, finite)]
+    names = [TASK.failure(float(a), float(b), bool(c)) for a, b, c in zip(theta, error, finite)]
+    assert [FAILURE_NAMES[c] for c in codes] == names
+    assert {FALLEN, LOST, DIVERGED, None} <= set(names)
+    action = rng.uniform(-1, 1, theta.size)
+    compiled_reward = numba.njit(step_reward)
+    ok = [c == 0 for c in codes]
+    rewards = [compiled_reward(float(a), float(b), float(c), TASK.position_scale, TASK.control_weight)
+               for a, b, c, keep in zip(theta, error, action, ok) if keep]
+    assert rewards == [TASK.reward(float(a), float(b), float(c))
+                       for a, b, c, keep in zip(theta, error, action, ok) if keep]
+
+
+def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
+    import hashlib
+    import inspect
+
+    from smc_gym import dynamics, tasks
+
+    functions = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
+                 dynamics.advance, tasks.step_reward, tasks.failure_code)
+    digest = hashlib.sha256("".join(inspect.getsource(f) for f in functions).encode()).hexdigest()
+    assert kernel.SOURCE_DIGEST == digest
+    assert kernel._step_env.py_func.__closure__[0].cell_contents == digest
