@@ -7,8 +7,13 @@
 Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
 
 * single env ``gym.make`` steps/s against Gymnasium's ``CartPole-v1`` (``gym.make``);
-* the native vector env (``gym.make_vec``) at 1, 64 and 1024 envs against
-  Gymnasium's ``CartPoleVectorEnv`` and against ``SyncVectorEnv`` of our env;
+* the native vector env (``gym.make_vec``) at 1, 16, 64, 1024 and 4096 envs
+  against Gymnasium's ``CartPoleVectorEnv`` (as a user gets both: numba's
+  default threads, see ``smc_gym.kernel.PARALLEL_MIN_ENVS``), at 1, 64 and
+  1024 against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with the
+  kernel on one thread (``numba.set_num_threads(1)``);
+* the kernel's compile cost: a first run with an empty numba cache against a
+  run that loads the cache (fresh processes; ``--quick``: both cached);
 * ``AdaptiveDecoupledSMC.predict`` cost per env-step at 1 and 1024 envs,
   against the native env's step at the same number of envs;
 * the evaluation harness on 100 seeds, its vector env backend against the
@@ -53,13 +58,18 @@ PPO_ENVS = 16
 PPO_KWARGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 10}
 PPO_QUICK_KWARGS: dict[str, Any] = {"n_steps": 16, "batch_size": 64, "n_epochs": 1}
 
-# Targets of issue 6 (ratio >= target), by row label.
+# Targets (ratio >= target), by row label; PPO's end-to-end ratio is bounded
+# by SB3's update and is reported, not targeted.
 TARGETS: dict[str, float] = {
-    "single env vs CartPole-v1": 0.7,
-    "vector 1024 envs vs CartPoleVectorEnv": 0.4,
+    "single env vs CartPole-v1": 1.0,
+    "vector 1024 envs vs CartPoleVectorEnv": 1.0,
+    "vector 4096 envs vs CartPoleVectorEnv": 1.0,
     "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
-    "PPO 16 envs native vs DummyVecEnv": 1.15,
+    "PPO 16 envs rollouts native vs DummyVecEnv": 1.5,
 }
+VECTOR_SIZES = (1, 16, 64, 1024, 4096)
+SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
+SINGLE_THREAD_SIZES = (1024, 4096)
 
 
 @dataclass
@@ -150,7 +160,7 @@ def _work(quick: bool, n: int) -> int:
     """Vector steps per block: a few ms of work, so that many rounds fit (quick: a few steps)."""
     if quick:
         return 3
-    return {1: 200, 64: 60, 1024: 20}.get(n, 20)
+    return {1: 200, 16: 120, 64: 60, 1024: 20, 4096: 6}.get(n, 20)
 
 
 def bench_single(quick: bool, rounds: int) -> Row:
@@ -164,27 +174,81 @@ def bench_single(quick: bool, rounds: int) -> Row:
 
 
 def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
+    import numba
+
     ours = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
     cartpole = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
-    sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync")
     steps = _work(quick, n)
-    sync_steps = max(1, steps * 4 // n) if not quick else 1
     ours_block = vector_env_block(ours, continuous_actions(n), steps)
     cartpole_block = vector_env_block(cartpole, discrete_actions(n), steps)
-    sync_block = vector_env_block(sync, continuous_actions(n), sync_steps)
-    # Two passes against each peer, the SyncVectorEnv pass between the two
-    # CartPole ones; our best over all of them.
+    peers = [("CartPoleVectorEnv", cartpole_block)]
+    if n in SYNC_SIZES:
+        sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync")
+        peers.append(("SyncVectorEnv(ours)", vector_env_block(sync, continuous_actions(n),
+                                                              max(1, steps * 4 // n) if not quick else 1)))
+    # Two passes against CartPoleVectorEnv with the SyncVectorEnv pass between
+    # them; our best over all of them.
     t_ours1, t_cartpole1 = best_interleaved([ours_block, cartpole_block], rounds)
-    t_ours2, t_sync = best_of_passes([ours_block, sync_block], rounds)
+    t_peers = {"CartPoleVectorEnv": t_cartpole1}
+    t_ours = [t_ours1]
+    if n in SYNC_SIZES:
+        t_ours2, t_peers["SyncVectorEnv(ours)"] = best_of_passes([ours_block, peers[1][1]], rounds)
+        t_ours.append(t_ours2)
     t_ours3, t_cartpole2 = best_interleaved([ours_block, cartpole_block], rounds)
-    t_ours, t_cartpole = min(t_ours1, t_ours2, t_ours3), min(t_cartpole1, t_cartpole2)
+    t_ours.append(t_ours3)
+    t_peers["CartPoleVectorEnv"] = min(t_cartpole1, t_cartpole2)
+    best = min(t_ours)
     rows = []
-    for peer, t_peer in (("CartPoleVectorEnv", t_cartpole), ("SyncVectorEnv(ours)", t_sync)):
+    for peer, t_peer in t_peers.items():
         label = f"vector {n} envs vs {peer}"
-        rows.append(Row(label, 1 / t_ours, 1 / t_peer, "env-steps/s", t_peer / t_ours, TARGETS.get(label)))
-    for env in (ours, cartpole, sync):
-        env.close()
+        rows.append(Row(label, 1 / best, 1 / t_peer, "env-steps/s", t_peer / best, TARGETS.get(label)))
+    if n in SINGLE_THREAD_SIZES:
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            t_one, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
+        finally:
+            numba.set_num_threads(threads)
+        rows.append(Row(f"vector {n} envs 1 thread vs CartPoleVectorEnv", 1 / t_one, 1 / t_cartpole3,
+                        "env-steps/s", t_cartpole3 / t_one))
+    ours.close()
+    cartpole.close()
     return rows
+
+
+COMPILE_PROBE = """
+import time
+start = time.perf_counter()
+import gymnasium as gym, numpy as np, smc_gym
+for n in (16, 1024):
+    env = gym.make_vec("{env_id}", num_envs=n, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    env.step(np.zeros((n, 1), np.float32))
+single = gym.make("{env_id}")
+single.reset(seed=0)
+single.step(np.zeros(1, np.float32))
+print(time.perf_counter() - start)
+"""
+
+
+def bench_compile(quick: bool) -> Row:
+    """Seconds from ``import smc_gym`` to the first steps of a 16-env, a 1024-env
+    vector env and a single env, in a fresh process: with an empty numba cache
+    (the first run on a machine compiles the kernels) against a warm one."""
+    import tempfile
+
+    probe = COMPILE_PROBE.format(env_id=ENV_ID)
+
+    def seconds(cache_dir: str | None) -> float:
+        env = {**os.environ, **({"NUMBA_CACHE_DIR": cache_dir} if cache_dir else {})}
+        out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=900,
+                             check=True)
+        return float(out.stdout.strip().splitlines()[-1])
+
+    with tempfile.TemporaryDirectory() as cache:
+        first = seconds(None if quick else cache)  # quick: the default cache, warm after the test suite
+        cached = seconds(None if quick else cache)
+    return Row("kernel first run vs cached run", cached, first, "s to 1st step", first / cached)
 
 
 def bench_predict(n: int, quick: bool, rounds: int) -> Row:
@@ -293,8 +357,8 @@ def bench_ppo(quick: bool, rounds: int) -> list[Row]:
         label = f"PPO {PPO_ENVS} envs native vs {peer}"
         rows.append(Row(label, 1 / t_native, 1 / t_peer, "steps/s", t_peer / t_native, TARGETS.get(label)))
     r_native, r_dummy = rollout_best["native"], rollout_best["dummy"]
-    rows.append(Row(f"PPO {PPO_ENVS} envs rollouts native vs DummyVecEnv", 1 / r_native, 1 / r_dummy, "steps/s",
-                    r_dummy / r_native))
+    label = f"PPO {PPO_ENVS} envs rollouts native vs DummyVecEnv"
+    rows.append(Row(label, 1 / r_native, 1 / r_dummy, "steps/s", r_dummy / r_native, TARGETS.get(label)))
     for venv in envs.values():
         venv.close()
     return rows
@@ -305,7 +369,9 @@ def bench_ppo(quick: bool, rounds: int) -> list[Row]:
 
 def profile_vector_step(quick: bool, rounds: int) -> list[str]:
     """Where a native step at 1024 envs goes, against CartPoleVectorEnv's whole step."""
-    from smc_gym.dynamics import integrate
+    import numba
+
+    from smc_gym import kernel
 
     n = 1024
     env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
@@ -316,42 +382,35 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
     ours_block = vector_env_block(env, actions, steps)
     for action in actions:  # a typical mix of states, some episodes ended
         env.step(action)
-    state, t0, dist = venv._state, venv.time, venv._dist
-    force = venv.max_force * actions[0][:, 0].astype(np.float64)
-    plant = (venv._m_p, venv._m_t, venv._L, venv.nominal_params.g, venv._sign)
-    x = state[0].copy()
+    # The kernel's inputs as the env passes them (a sine disturbance and the
+    # reference tabulated on the step grid, read by step index).
+    inputs = (venv.state, venv._steps, actions[0], np.zeros(n, dtype=bool), venv._d_table, True, venv._ref_table,
+              True, venv._m_p, venv._m_t, venv._L, venv._constants)
 
-    def integrate_block() -> int:
-        for _ in range(steps):
-            integrate(state, force, t0, venv.dt, venv.substeps, dist, *plant, np.sin, np.cos)
-        return steps * n
+    def kernel_block(threads: int) -> Callable[[], int]:
+        def block() -> int:
+            before = numba.get_num_threads()
+            numba.set_num_threads(threads)
+            try:
+                for _ in range(steps):
+                    kernel.step_envs(*inputs)
+            finally:
+                numba.set_num_threads(before)
+            return steps * n
 
-    def multiply_block() -> int:
-        for _ in range(steps * 10):
-            x * x
-        return steps * 10 * n
+        return block
 
-    def sin_block() -> int:
-        for _ in range(steps * 10):
-            np.sin(x)
-        return steps * 10 * n
-
-    t_step, t_integrate, t_cartpole, t_mul, t_sin = (
+    t_step, t_kernel, t_kernel_1, t_cartpole = (
         t * n * 1e6 for t in best_of_passes(
-            [ours_block, integrate_block, vector_env_block(cartpole, discrete_actions(n), steps), multiply_block,
-             sin_block], rounds))
+            [ours_block, kernel_block(numba.get_num_threads()), kernel_block(1),
+             vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
     return [
-        f"profile: native step at {n} envs {t_step:.0f} us = dynamics.integrate {t_integrate:.0f} us "
-        f"({100 * t_integrate / t_step:.0f}%) + {t_step - t_integrate:.0f} us for the rest (action check, resets, "
-        f"reference, reward, failure, observation, infos)",
-        f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step, no disturbance, no "
-        f"infos); integrate alone costs {t_integrate / t_cartpole:.2f}x that, 0.4x needs the whole step "
-        f"<= {t_cartpole / 0.4:.0f} us",
-        f"profile: one RK4 step is 4 evaluations of the accelerations x (18 array ops + sin + cos) and 34 stage "
-        f"and combination ops; the integrate line above also evaluates the disturbance at the 3 stage times, which "
-        f"the env's step reads from a per-step table instead; at {n} envs one float64 multiply costs {t_mul:.2f} us, "
-        f"one np.sin "
-        f"{t_sin:.2f} us (libm-exact, the same bits as math.sin)",
+        f"profile: native step at {n} envs {t_step:.0f} us = kernel {t_kernel:.0f} us "
+        f"({100 * t_kernel / t_step:.0f}%; {numba.get_num_threads()} threads, {t_kernel_1:.0f} us on one) + "
+        f"{t_step - t_kernel:.0f} us of glue (action check, autoresets, infos)",
+        f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step: 2 trig calls and ~25 "
+        f"operations per env, no disturbance, no infos); our kernel does one RK4 step (8 trig calls, ~100 "
+        f"operations per env), reward, failure and observation",
     ]
 
 
@@ -421,8 +480,7 @@ def profile_ppo(quick: bool, rounds: int) -> list[str]:
     env_d, policy_d, update_d = best["DummyVecEnv"]
     whole_d = env_d + policy_d + update_d
     lines.append(f"profile: with an env that cost nothing PPO would run at most {whole_d / (whole_d - env_d):.2f}x "
-                 f"the DummyVecEnv rate (1.15x needs the env to be >= {100 * (1 - 1 / 1.15):.0f}% of the "
-                 f"DummyVecEnv run and nearly free natively)")
+                 f"the DummyVecEnv rate (the end-to-end ratio is bounded by the update)")
     return lines
 
 
@@ -461,7 +519,8 @@ def run(quick: bool, rounds: int) -> list[Row]:
 
     jobs: list[tuple[str, Callable[[], Row | list[Row]]]] = [
         ("single env", lambda: bench_single(quick, rounds)),
-        *[(f"vector {n}", lambda n=n: bench_vector(n, quick, rounds)) for n in (1, 64, 1024)],
+        *[(f"vector {n}", lambda n=n: bench_vector(n, quick, rounds)) for n in VECTOR_SIZES],
+        ("compile", lambda: bench_compile(quick)),
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
         ("PPO", lambda: bench_ppo(quick, max(1, rounds // 2))),

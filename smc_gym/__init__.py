@@ -7,12 +7,14 @@ Gymnasium environments, with the thesis's sliding-mode controllers as policies.
     SmcCartPole-track-v0       ramp x_d = t, 30 s     (thesis III.6.1)
     SmcCartPole-square-v0      square wave +-2 m, 60 s (thesis III.7.1)
 
-It stays light: torch, stable-baselines3 and matplotlib load only in the
-modules that use them.
+It stays light: torch, stable-baselines3, matplotlib and numba load only in
+the modules that use them (numba with the first env step). Physics and
+conventions: ``docs/physics.md``.
 """
 
 from gymnasium.envs.registration import register as _register
 
+from .config import EnvConfig
 from .disturbances import BoundedNoise, Disturbance, NoDisturbance, Sine
 from .dynamics import CartPoleParams
 from .env import CartPoleEnv
@@ -28,6 +30,6 @@ for _name in TASKS:
               vector_entry_point="smc_gym.vector_env:CartPoleVectorEnv")
 
 __all__ = [
-    "ENV_IDS", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance",
+    "ENV_IDS", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance", "EnvConfig",
     "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id",
 ]

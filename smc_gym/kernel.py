@@ -42,7 +42,7 @@ from . import dynamics, tasks
 # The smallest batch that runs threaded: below it, starting numba's threads
 # costs more than the work they share (measured with benchmarks/run.py on a
 # 2-core machine: at 256 envs one thread and two were even).
-PARALLEL_MIN_ENVS = 512
+PARALLEL_MIN_ENVS = 1024
 
 _COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
              dynamics.advance, tasks.step_reward, tasks.failure_code)

@@ -13,7 +13,13 @@ SCRIPT = ROOT / "benchmarks" / "run.py"
 
 ROWS = [
     "single env vs CartPole-v1",
-    *[f"vector {n} envs vs {peer}" for n in (1, 64, 1024) for peer in ("CartPoleVectorEnv", "SyncVectorEnv(ours)")],
+    "vector 1 envs vs CartPoleVectorEnv", "vector 1 envs vs SyncVectorEnv(ours)",
+    "vector 16 envs vs CartPoleVectorEnv",
+    "vector 64 envs vs CartPoleVectorEnv", "vector 64 envs vs SyncVectorEnv(ours)",
+    "vector 1024 envs vs CartPoleVectorEnv", "vector 1024 envs vs SyncVectorEnv(ours)",
+    "vector 1024 envs 1 thread vs CartPoleVectorEnv",
+    "vector 4096 envs vs CartPoleVectorEnv", "vector 4096 envs 1 thread vs CartPoleVectorEnv",
+    "kernel first run vs cached run",
     "ASMC predict 1 envs vs native env step",
     "ASMC predict 1024 envs vs native env step",
     "evaluation harness vector vs lockstep backend",
@@ -41,13 +47,14 @@ def test_quick_run_prints_every_row_with_a_ratio(tmp_path: Path) -> None:
     assert "Model name" not in result.stdout and "cores" in lines[0]  # the machine line
     assert "not judged" in result.stdout and "MISSED" not in result.stdout  # quick runs judge no target
     profile = [line for line in lines if line.startswith("profile: ")]
-    assert any("dynamics.integrate" in line for line in profile)
+    assert any("kernel" in line and "glue" in line for line in profile)
     assert sum("PPO 16 envs" in line and "update" in line for line in profile) == 2
     payload = json.loads(out.read_text())
     assert [row["label"] for row in payload["rows"]] == ROWS
     targets = {row["label"]: row["target"] for row in payload["rows"] if row["target"] is not None}
-    assert targets == {"single env vs CartPole-v1": 0.7, "vector 1024 envs vs CartPoleVectorEnv": 0.4,
-                       "vector 1024 envs vs SyncVectorEnv(ours)": 20.0, "PPO 16 envs native vs DummyVecEnv": 1.15}
+    assert targets == {"single env vs CartPole-v1": 1.0, "vector 1024 envs vs CartPoleVectorEnv": 1.0,
+                       "vector 4096 envs vs CartPoleVectorEnv": 1.0, "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
+                       "PPO 16 envs rollouts native vs DummyVecEnv": 1.5}
     assert payload["profile"] == profile
     assert not list(tmp_path.glob("*.tmp"))  # written atomically, no temp file left
 
