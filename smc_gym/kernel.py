@@ -47,7 +47,8 @@ PARALLEL_MIN_ENVS = 1024
 _COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
              dynamics.advance, tasks.step_reward, tasks.failure_code)
 for _function in _COMPILED:
-    register_jitable(_function)
+    # Inlined into the kernel (numba IR), where LLVM optimises across them.
+    register_jitable(inline="always")(_function)
 
 # numba's cache is keyed on the file of the compiled function only; the
 # kernels below capture this digest of the functions they compile from other
@@ -55,83 +56,62 @@ for _function in _COMPILED:
 SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in _COMPILED).encode()).hexdigest()
 
 
-def _kernels(source_digest: str) -> tuple[Any, ...]:
-    # Closures over the digest (numba keys its cache on closure variables, not
-    # on globals); they call one another through the module's globals below.
+def _kernel(source_digest: str, threaded: bool) -> Any:
+    # A closure over the digest and the flag: numba keys its cache on closure
+    # variables (not on globals), so the threaded and the serial build, and any
+    # edit of the compiled sources, each get their own cache entry.
 
-    def step_env(i, state, steps, actions, restarted, disturbance, disturbance_by_step, reference,
-                 reference_by_step, m_p, m_t, L, constants, out):
-        """Env ``i`` of :func:`step_envs`: writes its row of each output."""
-        _ = source_digest
+    def kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+               m_p, m_t, L, constants):
+        _ = (source_digest, threaded)
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
-        new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref = out
-        step = steps[i]
-        column = step if disturbance_by_step else i
-        d_start[i] = disturbance[0, column]
-        theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
-        a = 0.0
-        if restarted[i]:  # a new episode starts here, its action ignored (Gymnasium's NEXT_STEP)
-            force[i] = 0.0
-        else:
-            a = min(max(actions[i, 0], -1.0), 1.0)
-            u = max_force * a
-            force[i] = u
-            theta, theta_dot, x, x_dot = dynamics.advance((theta, theta_dot, x, x_dot), u, disturbance[:, column],
-                                                          dt, substeps, m_p[i], m_t[i], L[i], g, sign)
-            step += 1
-        new_steps[i] = step
-        column = step if reference_by_step else i
-        x_d = reference[0, column]
-        x_dot_d = reference[1, column]
-        error = x - x_d
-        finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
-        code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle, max_position_error)
-        failure[i] = code
-        terminated[i] = code != 0
-        truncated[i] = code == 0 and step >= max_steps
-        if code != 0 or restarted[i]:
-            reward[i] = 0.0
-        else:
-            reward[i] = tasks.step_reward(theta, error, a, position_scale, control_weight)
-        new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
-        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
-        x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+        n = state.shape[0]
+        new_state, new_steps, obs, x_ref = np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), \
+            np.empty((n, 2))
+        reward, terminated, truncated, failure = np.empty(n), np.empty(n, np.bool_), np.empty(n, np.bool_), \
+            np.empty(n, np.int8)
+        force, d_start = np.empty(n), np.empty(n)
+        # Each env reads and writes only its own rows (prange is range in the serial build).
+        for index in numba.prange(n):
+            i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
+            step = steps[i]
+            column = step if disturbance_by_step else i
+            d_start[i] = disturbance[0, column]
+            theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+            a = 0.0 if restarted[i] else min(max(actions[i, 0], -1.0), 1.0)
+            force[i] = max_force * a
+            if not restarted[i]:  # a restarted env's new episode starts here, its action ignored (NEXT_STEP)
+                # dynamics.advance's loop, with the stage disturbances read as scalars:
+                # an array view per env made the kernel 30% slower.
+                h = dt / substeps
+                for k in range(substeps):
+                    theta, theta_dot, x, x_dot = dynamics.rk4_step(
+                        (theta, theta_dot, x, x_dot), force[i], disturbance[3 * k, column],
+                        disturbance[3 * k + 1, column], disturbance[3 * k + 2, column], h, m_p[i], m_t[i], L[i], g,
+                        sign)
+                step += 1
+            new_steps[i] = step
+            column = step if reference_by_step else i
+            x_d, x_dot_d = reference[0, column], reference[1, column]
+            error = x - x_d
+            finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+            code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle, max_position_error)
+            failure[i] = code
+            terminated[i] = code != 0
+            truncated[i] = code == 0 and step >= max_steps
+            reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward(theta, error, a, position_scale,
+                                                                                 control_weight)
+            new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
+            obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+            x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+        return new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref
 
-    def serial(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-               m_p, m_t, L, constants):
-        _ = source_digest
-        out = _allocate(state.shape[0])
-        for i in range(state.shape[0]):
-            _step_env(i, state, steps, actions, restarted, disturbance, disturbance_by_step, reference,
-                      reference_by_step, m_p, m_t, L, constants, out)
-        return out
-
-    def threaded(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-                 m_p, m_t, L, constants):
-        _ = source_digest
-        out = _allocate(state.shape[0])
-        for i in numba.prange(state.shape[0]):
-            # prange's index is unsigned; as int64 it indexes like range's (uint64
-            # and int64 would unify to float64 in step_env's column choice).
-            _step_env(np.int64(i), state, steps, actions, restarted, disturbance, disturbance_by_step, reference,
-                      reference_by_step, m_p, m_t, L, constants, out)
-        return out
-
-    return step_env, serial, threaded
+    return kernel
 
 
-def _allocate_py(n):
-    return (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n),
-            np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.int8), np.empty(n), np.empty(n),
-            np.empty((n, 2)))
-
-
-_step_env_py, _serial_py, _threaded_py = _kernels(SOURCE_DIGEST)
-_allocate = numba.njit(cache=True)(_allocate_py)
-_step_env = numba.njit(cache=True)(_step_env_py)
-_serial = numba.njit(cache=True)(_serial_py)
-_threaded = numba.njit(cache=True, parallel=True)(_threaded_py)
+_serial = numba.njit(cache=True)(_kernel(SOURCE_DIGEST, False))
+_threaded = numba.njit(cache=True, parallel=True)(_kernel(SOURCE_DIGEST, True))
 # The single env's step: dynamics.advance itself, compiled (cached against dynamics.py).
 advance = numba.njit(cache=True)(dynamics.advance)
 

@@ -136,4 +136,4 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
                  dynamics.advance, tasks.step_reward, tasks.failure_code)
     digest = hashlib.sha256("".join(inspect.getsource(f) for f in functions).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
-    assert kernel._step_env.py_func.__closure__[0].cell_contents == digest
+    assert digest in [cell.cell_contents for cell in kernel._serial.py_func.__closure__]
