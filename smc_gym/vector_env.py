@@ -276,6 +276,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         drawn = self._new_episodes(index)
         self._needs_reset[index] = False
         self._ready = not self._needs_reset.any()
+        self._autoreset = self._autoreset.copy()  # it may be the shared read-only mask of no env
         self._autoreset[index] = False
         self._any_ended = bool(self._autoreset.any())
         obs, infos = self._restart_observation(index, drawn if states is None else states)

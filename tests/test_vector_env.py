@@ -237,6 +237,16 @@ def test_same_step_autoreset_matches_sync_vector_env_same_step() -> None:
     assert finals > 5
 
 
+def test_reset_after_same_step_autoresets() -> None:
+    env = CartPoleVectorEnv(2, horizon=0.02, autoreset_mode="SameStep")
+    env.reset(seed=0)
+    for _ in range(3):  # the episodes end at step 2 and restart at once
+        env.step(np.zeros((2, 1), np.float32))
+    obs, info = env.reset(seed=0)
+    assert np.array_equal(obs, CartPoleVectorEnv(2, horizon=0.02).reset(seed=0)[0])
+    assert info["time"].tolist() == [0.0, 0.0]
+
+
 def test_disabled_autoreset_needs_a_masked_reset() -> None:
     env = CartPoleVectorEnv(2, horizon=0.02, autoreset_mode="Disabled")
     env.reset(seed=0)
