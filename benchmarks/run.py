@@ -8,10 +8,10 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
 
 * single env ``gym.make`` steps/s against Gymnasium's ``CartPole-v1`` (``gym.make``);
 * the native vector env (``gym.make_vec``) at 1, 16, 64, 1024 and 4096 envs
-  against Gymnasium's ``CartPoleVectorEnv`` (as a user gets both: numba's
-  default threads, see ``smc_gym.kernel.PARALLEL_MIN_ENVS``), at 1, 64 and
-  1024 against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with the
-  kernel on one thread (``numba.set_num_threads(1)``);
+  against Gymnasium's ``CartPoleVectorEnv`` (as a user gets both: our kernel
+  on one thread, see ``smc_gym.kernel.PARALLEL_MIN_ENVS``), at 1, 64 and 1024
+  against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with the kernel
+  opted in to numba's threads;
 * the kernel's compile cost: a first run with an empty numba cache against a
   run that loads the cache (fresh processes; ``--quick``: both cached);
 * ``AdaptiveDecoupledSMC.predict`` cost per env-step at 1 and 1024 envs,
@@ -69,7 +69,7 @@ TARGETS: dict[str, float] = {
 }
 VECTOR_SIZES = (1, 16, 64, 1024, 4096)
 SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
-SINGLE_THREAD_SIZES = (1024, 4096)
+THREADED_SIZES = (1024, 4096)
 
 
 @dataclass
@@ -174,7 +174,6 @@ def bench_single(quick: bool, rounds: int) -> Row:
 
 
 def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
-    import numba
 
     ours = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
     cartpole = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
@@ -202,15 +201,17 @@ def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
     for peer, t_peer in t_peers.items():
         label = f"vector {n} envs vs {peer}"
         rows.append(Row(label, 1 / best, 1 / t_peer, "env-steps/s", t_peer / best, TARGETS.get(label)))
-    if n in SINGLE_THREAD_SIZES:
-        threads = numba.get_num_threads()
-        numba.set_num_threads(1)
+    if n in THREADED_SIZES:
+        from smc_gym import kernel
+
+        default = kernel.PARALLEL_MIN_ENVS
+        kernel.PARALLEL_MIN_ENVS = 1  # opt in: numba's default threads
         try:
-            t_one, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
+            t_threads, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
         finally:
-            numba.set_num_threads(threads)
-        rows.append(Row(f"vector {n} envs 1 thread vs CartPoleVectorEnv", 1 / t_one, 1 / t_cartpole3,
-                        "env-steps/s", t_cartpole3 / t_one))
+            kernel.PARALLEL_MIN_ENVS = default
+        rows.append(Row(f"vector {n} envs threaded vs CartPoleVectorEnv", 1 / t_threads,
+                        1 / t_cartpole3, "env-steps/s", t_cartpole3 / t_threads))
     ours.close()
     cartpole.close()
     return rows
@@ -387,26 +388,27 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
     inputs = (venv.state, venv._steps, actions[0], np.zeros(n, dtype=bool), venv._d_table, True, venv._ref_table,
               True, venv._m_p, venv._m_t, venv._L, venv._constants)
 
-    def kernel_block(threads: int) -> Callable[[], int]:
+    def kernel_block(threads: bool) -> Callable[[], int]:
         def block() -> int:
-            before = numba.get_num_threads()
-            numba.set_num_threads(threads)
+            default = kernel.PARALLEL_MIN_ENVS
+            kernel.PARALLEL_MIN_ENVS = 1 if threads else None
             try:
                 for _ in range(steps):
                     kernel.step_envs(*inputs)
             finally:
-                numba.set_num_threads(before)
+                kernel.PARALLEL_MIN_ENVS = default
             return steps * n
 
         return block
 
-    t_step, t_kernel, t_kernel_1, t_cartpole = (
+    t_step, t_kernel, t_kernel_threads, t_cartpole = (
         t * n * 1e6 for t in best_of_passes(
-            [ours_block, kernel_block(numba.get_num_threads()), kernel_block(1),
+            [ours_block, kernel_block(False), kernel_block(True),
              vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
     return [
         f"profile: native step at {n} envs {t_step:.0f} us = kernel {t_kernel:.0f} us "
-        f"({100 * t_kernel / t_step:.0f}%; {numba.get_num_threads()} threads, {t_kernel_1:.0f} us on one) + "
+        f"({100 * t_kernel / t_step:.0f}%, one thread; {t_kernel_threads:.0f} us on {numba.get_num_threads()} "
+        f"threads) + "
         f"{t_step - t_kernel:.0f} us of glue (action check, autoresets, infos)",
         f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step: 2 trig calls and ~25 "
         f"operations per env, no disturbance, no infos); our kernel does one RK4 step (8 trig calls, ~100 "

@@ -17,9 +17,9 @@ the step grid (one column per step index, shared by every env: a sine, a
 square wave) or evaluated for this step (one column per env: a random
 disturbance such as ``BoundedNoise``, or a horizon too long to tabulate).
 
-Batches of at least :data:`PARALLEL_MIN_ENVS` envs run on all of numba's
-threads (``prange``); each env's arithmetic is independent of the others, so
-the results never depend on the number of threads.
+Batches of at least :data:`PARALLEL_MIN_ENVS` envs (opt-in, see there) run on
+numba's threads (``prange``); each env's arithmetic is independent of the
+others', so the results never depend on the number of threads.
 
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
 for the first time. Compiled code is cached on disk (``cache=True``): the first
@@ -39,10 +39,14 @@ from numba.extending import register_jitable
 
 from . import dynamics, tasks
 
-# The smallest batch that runs threaded: below it, starting numba's threads
-# costs more than the work they share (measured with benchmarks/run.py on a
-# 2-core machine: at 256 envs one thread and two were even).
-PARALLEL_MIN_ENVS = 1024
+# The smallest batch that runs on numba's threads (prange); None: never (the
+# default). Threads are opt-in because on a shared machine a worker thread's
+# wake-up waits for the scheduler: measured on the 2-core machine of
+# benchmarks/run.py while other jobs kept it loaded, the threaded kernel at
+# 1024 envs took 81-158 us at best but a median of 16-24 ms, against a steady
+# 81 us on one thread (at 4096: 158 us best, 308 us on one thread). On an idle
+# machine, smc_gym.kernel.PARALLEL_MIN_ENVS = 1024 halves the kernel's time.
+PARALLEL_MIN_ENVS: int | None = None
 
 _COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
              dynamics.advance, tasks.step_reward, tasks.failure_code)
@@ -148,6 +152,7 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
         applied forces (N), the disturbance at each step's start and the
         ``(n, 2)`` reference at the new time.
     """
-    kernel = _threaded if state.shape[0] >= PARALLEL_MIN_ENVS else _serial
+    threaded = PARALLEL_MIN_ENVS is not None and state.shape[0] >= PARALLEL_MIN_ENVS
+    kernel = _threaded if threaded else _serial
     return kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
                   m_p, m_t, L, constants)

@@ -110,6 +110,81 @@ class EpisodeDraws:
         self._cursor[i] = 0
 
 
+def check_seeds(seed: Any, n: int) -> list[int | None]:
+    """Each env's reset seed from ``reset(seed=...)`` (see :meth:`CartPoleVectorEnv.reset`)."""
+    if seed is None:
+        return [None] * n
+    if is_integer(seed):
+        return [int(seed) + i for i in range(n)]
+    if isinstance(seed, Sequence) and len(seed) == n and all(s is None or is_integer(s) for s in seed):
+        return [None if s is None else int(s) for s in seed]
+    raise ValueError(f"seed must be None, an int or a list of {n} ints or None, got {seed!r}")
+
+
+def check_reset_mask(mask: Any, n: int) -> np.ndarray | None:
+    """The indices of the envs of ``options["reset_mask"]`` (``None``: all)."""
+    if mask is None:
+        return None
+    if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
+        raise ValueError(f'options["reset_mask"] must be a boolean numpy array of shape ({n},) with at '
+                         f"least one True, got {mask!r}")
+    return np.flatnonzero(mask)
+
+
+def check_states(value: Any, index: np.ndarray, n: int) -> np.ndarray:
+    """The initial states ``(len(index), 4)`` of ``options["state"]``: one
+    state ``(4,)`` for every reset env, or one per env ``(n, 4)``."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = np.empty(0)
+    if arr.shape == (4,):
+        return np.tile(np.asarray(check_state('options["state"]', arr)), (len(index), 1))
+    if arr.shape == (n, 4) and np.all(np.isfinite(arr)):
+        return arr[index]
+    raise ValueError(f'options["state"] must be four finite numbers [theta, theta_dot, x, x_dot] or a finite '
+                     f"array of shape ({n}, 4), got {value!r}")
+
+
+def check_actions(actions: Any, n: int) -> np.ndarray:
+    """Valid ``(n, 1)`` float actions: as given if float32/float64 and
+    C-contiguous, else converted to float64 (the kernel clips them)."""
+    if type(actions) is not np.ndarray or actions.shape != (n, 1) \
+            or actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
+        try:
+            arr = np.ascontiguousarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be a finite number array of shape ({n}, 1), got {actions!r}") from None
+        if arr.shape != (n, 1):
+            raise ValueError(f"actions must have shape ({n}, 1), got shape {arr.shape}: {actions!r}")
+        actions = arr
+    if not np.isfinite(actions).all():
+        bad = int(np.flatnonzero(~np.isfinite(actions[:, 0]))[0])
+        raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
+    return actions
+
+
+def build_infos(values: tuple[np.ndarray, ...], index: np.ndarray | None, everyone: np.ndarray) -> dict[str, Any]:
+    """The infos dict of the :data:`INFO_KEYS` ``values`` (each ``(n, ...)``),
+    for every env (``index`` ``None``; masks ``everyone``) or only the envs
+    ``index`` (the others' entries zero or ``None``, masked out)."""
+    n = len(everyone)
+    infos: dict[str, Any] = {}
+    if index is None or len(index) == n:
+        for key, value in zip(INFO_KEYS, values):
+            infos[key] = value
+            infos["_" + key] = everyone
+        return infos
+    mask = np.zeros(n, dtype=np.bool_)
+    mask[index] = True
+    for key, value in zip(INFO_KEYS, values):
+        only = np.empty(n, dtype=object) if value.dtype == object else np.zeros_like(value)
+        only[index] = value[index]
+        infos[key] = only
+        infos["_" + key] = mask.copy()
+    return infos
+
+
 def single_env_config(env: CartPoleEnv) -> dict[str, Any]:
     """The keywords that rebuild ``env``'s configuration, without its render
     mode: ``env.config.kwargs()`` (kept for callers written before
@@ -263,13 +338,16 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             The observations ``(num_envs, 4)`` (not-reset envs keep their last
             one) and the infos of the reset envs (the ``_key`` masks say which).
         """
-        seeds = self._check_seeds(seed)
+        seeds = check_seeds(seed, self.num_envs)
+        if is_integer(seed):
+            super().reset(seed=int(seed))  # type: ignore[arg-type]
         options = {} if options is None else dict(options)
         unknown = set(options) - {"state", "reset_mask"}
         if unknown:
             raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['reset_mask', 'state']")
-        index = self._check_mask(options.get("reset_mask"))
-        states = self._check_states(options["state"], index) if "state" in options else None
+        index = check_reset_mask(options.get("reset_mask"), self.num_envs)
+        index = self._all_envs if index is None else index
+        states = check_states(options["state"], index, self.num_envs) if "state" in options else None
         for i in index.tolist():
             if seeds[i] is not None or not self._draws.seeded(i):
                 self._draws.seed(i, seeds[i] if seeds[i] is not None else int(self.np_random.integers(2**63)))
@@ -285,39 +363,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             kept[index] = obs[index]
             obs = kept
         self._obs = obs
-        return obs, self._infos(*infos, index)
-
-    def _check_seeds(self, seed: Any) -> list[int | None]:
-        n = self.num_envs
-        if seed is None:
-            return [None] * n
-        if is_integer(seed):
-            super().reset(seed=int(seed))
-            return [int(seed) + i for i in range(n)]
-        if isinstance(seed, Sequence) and len(seed) == n and all(s is None or is_integer(s) for s in seed):
-            return [None if s is None else int(s) for s in seed]
-        raise ValueError(f"seed must be None, an int or a list of {n} ints or None, got {seed!r}")
-
-    def _check_mask(self, mask: Any) -> np.ndarray:
-        if mask is None:
-            return self._all_envs
-        n = self.num_envs
-        if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
-            raise ValueError(f'options["reset_mask"] must be a boolean numpy array of shape ({n},) with at '
-                             f"least one True, got {mask!r}")
-        return np.flatnonzero(mask)
-
-    def _check_states(self, value: Any, index: np.ndarray) -> np.ndarray:
-        try:
-            arr = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            arr = np.empty(0)
-        if arr.shape == (4,):
-            return np.tile(np.asarray(check_state('options["state"]', arr)), (len(index), 1))
-        if arr.shape == (self.num_envs, 4) and np.all(np.isfinite(arr)):
-            return arr[index]
-        raise ValueError(f'options["state"] must be four finite numbers [theta, theta_dot, x, x_dot] or a finite '
-                         f"array of shape ({self.num_envs}, 4), got {value!r}")
+        return obs, self._infos(infos, index)
 
     def _new_episodes(self, index: np.ndarray) -> np.ndarray:
         """Start new episodes in the envs ``index``: plant, disturbance, clock;
@@ -364,13 +410,13 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         """
         if not self._ready:
             raise RuntimeError("reset() must be called before step() (some envs were never reset)")
-        actions = self._check_actions(actions)
+        actions = check_actions(actions, self.num_envs)
         restarted = self._restart_ended()
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference = self._kernel(
             self._state, self._steps, actions, restarted, *self._stage_disturbances(),
             *self._references(restarted), self._m_p, self._m_t, self._L, self._constants)
         self._state, self._steps = state, steps
-        infos = self._infos(steps, state, reference, d_start, force, failure, None)
+        infos = self._infos((steps, state, reference, d_start, force, failure), None)
         ended = terminated | truncated
         self._any_ended = bool(ended.any())
         if self._any_ended and self.autoreset_mode is AutoresetMode.SAME_STEP:
@@ -418,7 +464,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         for i in index.tolist():
             final_obs[i] = obs[i].copy()
         new_obs, values = self._restart_observation(index, self._new_episodes(index))
-        new_infos = self._infos(*values, None)
+        new_infos = self._infos(values, None)
         going_on = np.ones(n, dtype=np.bool_)
         going_on[index] = False
         new_obs[going_on] = obs[going_on]
@@ -430,42 +476,11 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         new_infos["final_info"], new_infos["_final_info"] = infos, ended
         return new_obs, new_infos
 
-    def _check_actions(self, actions: Any) -> np.ndarray:
-        """Valid ``(n, 1)`` float actions (as given if float32/float64; the kernel clips)."""
-        n = self.num_envs
-        if type(actions) is not np.ndarray or actions.shape != (n, 1) \
-                or actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
-            try:
-                arr = np.ascontiguousarray(actions, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"actions must be a finite number array of shape ({n}, 1), got {actions!r}") from None
-            if arr.shape != (n, 1):
-                raise ValueError(f"actions must have shape ({n}, 1), got shape {arr.shape}: {actions!r}")
-            actions = arr
-        if not np.isfinite(actions).all():
-            bad = int(np.flatnonzero(~np.isfinite(actions[:, 0]))[0])
-            raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
-        return actions
-
-    def _infos(self, steps: np.ndarray, state: np.ndarray, reference: np.ndarray, d_start: np.ndarray,
-               force: np.ndarray, failure: np.ndarray, index: np.ndarray | None) -> dict[str, Any]:
-        n = self.num_envs
-        values = (steps * self.dt, state, reference, d_start, force, _FAILURE_NAMES.take(failure))
-        if index is None or len(index) == n:
-            infos: dict[str, Any] = {}
-            for key, value in zip(INFO_KEYS, values):
-                infos[key] = value
-                infos["_" + key] = self._everyone
-            return infos
-        mask = np.zeros(n, dtype=np.bool_)
-        mask[index] = True
-        infos = {}
-        for key, value in zip(INFO_KEYS, values):
-            only = np.empty(n, dtype=object) if value.dtype == object else np.zeros_like(value)
-            only[index] = value[index]
-            infos[key] = only
-            infos["_" + key] = mask.copy()
-        return infos
+    def _infos(self, values: tuple[np.ndarray, ...], index: np.ndarray | None) -> dict[str, Any]:
+        # values: (steps, state, reference, d_start, force, failure codes)
+        steps, state, reference, d_start, force, failure = values
+        return build_infos((steps * self.dt, state, reference, d_start, force, _FAILURE_NAMES.take(failure)), index,
+                           self._everyone)
 
     # -------------------------------------------------------------- attributes
 

@@ -79,19 +79,36 @@ def test_tabulated_columns_are_read_by_step_index() -> None:
 
 
 def test_results_do_not_depend_on_the_number_of_threads() -> None:
-    n = 2 * kernel.PARALLEL_MIN_ENVS  # the threaded kernel
-    inputs = _batch(n, seed=3)
+    inputs = _batch(2048, seed=3)
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        one = kernel.step_envs(*inputs)
+        one = kernel._threaded(*inputs)
         numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = kernel.step_envs(*inputs)
+        two = kernel._threaded(*inputs)
     finally:
         numba.set_num_threads(before)
     serial = kernel._serial(*inputs)
     for a, b, c in zip(one, two, serial):
         assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
+def test_threads_are_opt_in(monkeypatch: pytest.MonkeyPatch) -> None:
+    import gymnasium as gym
+
+    assert kernel.PARALLEL_MIN_ENVS is None  # the default: one thread
+    plain = gym.make_vec("SmcCartPole-track-v0", num_envs=64, vectorization_mode="vector_entry_point",
+                         disturbance="noise")
+    monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 32)
+    threaded = gym.make_vec("SmcCartPole-track-v0", num_envs=64, vectorization_mode="vector_entry_point",
+                            disturbance="noise")
+    actions = np.random.default_rng(0).uniform(-1, 1, (64, 1))
+    for env in (plain, threaded):
+        env.reset(seed=5)
+    for _ in range(30):
+        a, b = plain.step(actions), threaded.step(actions)
+        for x, y in zip(a[:4], b[:4]):
+            assert np.array_equal(x, y)
 
 
 def test_compiled_advance_is_the_python_advance_bit_for_bit() -> None:
