@@ -66,16 +66,12 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     # edit of the compiled sources, each get their own cache entry.
 
     def kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-               m_p, m_t, L, constants):
+               m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated, failure, force,
+               d_start, x_ref):
         _ = (source_digest, threaded)
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
         n = state.shape[0]
-        new_state, new_steps, obs, x_ref = np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), \
-            np.empty((n, 2))
-        reward, terminated, truncated, failure = np.empty(n), np.empty(n, np.bool_), np.empty(n, np.bool_), \
-            np.empty(n, np.int8)
-        force, d_start = np.empty(n), np.empty(n)
         # Each env reads and writes only its own rows (prange is range in the serial build).
         for index in numba.prange(n):
             i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
@@ -109,7 +105,6 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
             new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
             obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
             x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
-        return new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref
 
     return kernel
 
@@ -152,7 +147,12 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
         applied forces (N), the disturbance at each step's start and the
         ``(n, 2)`` reference at the new time.
     """
-    threaded = PARALLEL_MIN_ENVS is not None and state.shape[0] >= PARALLEL_MIN_ENVS
-    kernel = _threaded if threaded else _serial
-    return kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-                  m_p, m_t, L, constants)
+    n = state.shape[0]
+    # Allocated here, not in the kernel: numba's boxing of ten returned arrays
+    # cost more than the kernel's work at 16 envs.
+    out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
+           np.empty(n, np.bool_), np.empty(n, np.int8), np.empty(n), np.empty(n), np.empty((n, 2)))
+    kernel = _threaded if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS else _serial
+    kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+           m_p, m_t, L, constants, *out)
+    return out

@@ -78,17 +78,18 @@ def test_tabulated_columns_are_read_by_step_index() -> None:
         assert np.array_equal(a, b)
 
 
-def test_results_do_not_depend_on_the_number_of_threads() -> None:
+def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.MonkeyPatch) -> None:
     inputs = _batch(2048, seed=3)
+    serial = kernel.step_envs(*inputs)
+    monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 1)
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        one = kernel._threaded(*inputs)
+        one = kernel.step_envs(*inputs)
         numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = kernel._threaded(*inputs)
+        two = kernel.step_envs(*inputs)
     finally:
         numba.set_num_threads(before)
-    serial = kernel._serial(*inputs)
     for a, b, c in zip(one, two, serial):
         assert np.array_equal(a, b) and np.array_equal(a, c)
 
