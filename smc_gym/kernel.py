@@ -22,9 +22,11 @@ numba's threads (``prange``); each env's arithmetic is independent of the
 others', so the results never depend on the number of threads.
 
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
-for the first time. Compiled code is cached on disk (``cache=True``): the first
-run on a machine compiles (a few seconds, see ``benchmarks/run.py``), later
-runs load it.
+for the first time (or a vector env is built). Compiled code is cached on disk
+(``cache=True``, in ``__pycache__`` beside this file): the first run after an
+edit compiles (about 10 s to the first steps of a single and two vector envs
+on the 2-core benchmark machine, 25 s under load; ``benchmarks/run.py``, row
+"kernel first run vs cached run"), later runs load it in about 1 s.
 """
 
 from __future__ import annotations
