@@ -479,8 +479,11 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     def _infos(self, values: tuple[np.ndarray, ...], index: np.ndarray | None) -> dict[str, Any]:
         # values: (steps, state, reference, d_start, force, failure codes)
         steps, state, reference, d_start, force, failure = values
-        return build_infos((steps * self.dt, state, reference, d_start, force, _FAILURE_NAMES.take(failure)), index,
-                           self._everyone)
+        names = np.empty(self.num_envs, dtype=object)  # all None; a take() of every code cost 4x more
+        failed = np.flatnonzero(failure)
+        if failed.size:
+            names[failed] = _FAILURE_NAMES.take(failure[failed])
+        return build_infos((steps * self.dt, state, reference, d_start, force, names), index, self._everyone)
 
     # -------------------------------------------------------------- attributes
 
