@@ -1,0 +1,160 @@
+"""The compiled step: one control period of a batch of envs in one pass.
+
+:func:`step_envs` advances ``n`` envs by one control period: the RK4 stages
+(:func:`smc_gym.dynamics.advance`, the very function the single env runs),
+the reward (:func:`smc_gym.tasks.step_reward`), the failure check
+(:func:`smc_gym.tasks.failure_code`) and the observation, env by env, in one
+loop. Those Python functions are compiled by numba as they are (plain float
+arithmetic, ``math.sin``/``math.cos``): there is no second copy of the
+equations. Without ``fastmath`` numba keeps IEEE semantics (no reassociation,
+no fused multiply-add) and calls the same libm ``sin``/``cos`` as Python's
+``math`` module, so a compiled step gives the bits of the Python one
+(``tests/test_kernel.py`` checks it). Physics and integrator: ``docs/physics.md``.
+
+What does not depend on the state comes in precomputed: the disturbance at
+the RK4 stage times and the reference ``(x_d, x_dot_d)``, either tabulated on
+the step grid (one column per step index, shared by every env: a sine, a
+square wave) or evaluated for this step (one column per env: a random
+disturbance such as ``BoundedNoise``, or a horizon too long to tabulate).
+
+Batches of at least :data:`PARALLEL_MIN_ENVS` envs (opt-in, see there) run on
+numba's threads (``prange``); each env's arithmetic is independent of the
+others', so the results never depend on the number of threads.
+
+This module imports numba; :mod:`smc_gym` imports it only when an env steps
+for the first time (or a vector env is built). Compiled code is cached on disk
+(``cache=True``, in ``__pycache__`` beside this file): the first run after an
+edit compiles (about 10 s to the first steps of a single and two vector envs
+on the 2-core benchmark machine, 25 s under load; ``benchmarks/run.py``, row
+"kernel first run vs cached run"), later runs load it in about 1 s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+from typing import Any
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+
+from . import dynamics, tasks
+
+# The smallest batch that runs on numba's threads (prange); None: never (the
+# default). Threads are opt-in because on a shared machine a worker thread's
+# wake-up waits for the scheduler: measured on the 2-core machine of
+# benchmarks/run.py while other jobs kept it loaded, the threaded kernel at
+# 1024 envs took 81-158 us at best but a median of 16-24 ms, against a steady
+# 81 us on one thread (at 4096: 158 us best, 308 us on one thread). On an idle
+# machine, smc_gym.kernel.PARALLEL_MIN_ENVS = 1024 halves the kernel's time.
+PARALLEL_MIN_ENVS: int | None = None
+
+_COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
+             dynamics.advance, tasks.step_reward, tasks.failure_code)
+for _function in _COMPILED:
+    # Inlined into the kernel (numba IR), where LLVM optimises across them.
+    register_jitable(inline="always")(_function)
+
+# numba's cache is keyed on the file of the compiled function only; the
+# kernels below capture this digest of the functions they compile from other
+# modules, so an edit there compiles them anew instead of loading stale code.
+SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in _COMPILED).encode()).hexdigest()
+
+
+def _kernel(source_digest: str, threaded: bool) -> Any:
+    # A closure over the digest and the flag: numba keys its cache on closure
+    # variables (not on globals), so the threaded and the serial build, and any
+    # edit of the compiled sources, each get their own cache entry.
+
+    def kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+               m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated, failure, force,
+               d_start, x_ref):
+        _ = (source_digest, threaded)
+        g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
+            max_position_error = constants
+        n = state.shape[0]
+        # Each env reads and writes only its own rows (prange is range in the serial build).
+        for index in numba.prange(n):
+            i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
+            step = steps[i]
+            column = step if disturbance_by_step else i
+            d_start[i] = disturbance[0, column]
+            theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+            a = 0.0 if restarted[i] else min(max(actions[i, 0], -1.0), 1.0)
+            force[i] = max_force * a
+            if not restarted[i]:  # a restarted env's new episode starts here, its action ignored (NEXT_STEP)
+                # dynamics.advance's loop, with the stage disturbances read as scalars:
+                # an array view per env made the kernel 30% slower.
+                h = dt / substeps
+                for k in range(substeps):
+                    theta, theta_dot, x, x_dot = dynamics.rk4_step(
+                        (theta, theta_dot, x, x_dot), force[i], disturbance[3 * k, column],
+                        disturbance[3 * k + 1, column], disturbance[3 * k + 2, column], h, m_p[i], m_t[i], L[i], g,
+                        sign)
+                step += 1
+            new_steps[i] = step
+            column = step if reference_by_step else i
+            x_d, x_dot_d = reference[0, column], reference[1, column]
+            error = x - x_d
+            finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+            code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle, max_position_error)
+            failure[i] = code
+            terminated[i] = code != 0
+            truncated[i] = code == 0 and step >= max_steps
+            reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward(theta, error, a, position_scale,
+                                                                                 control_weight)
+            new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
+            obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+            x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+
+    return kernel
+
+
+_serial = numba.njit(cache=True)(_kernel(SOURCE_DIGEST, False))
+_threaded = numba.njit(cache=True, parallel=True)(_kernel(SOURCE_DIGEST, True))
+# The single env's step: dynamics.advance itself, compiled (cached against dynamics.py).
+advance = numba.njit(cache=True)(dynamics.advance)
+
+
+def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
+              disturbance: np.ndarray, disturbance_by_step: bool, reference: np.ndarray, reference_by_step: bool,
+              m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray, constants: tuple) -> tuple[np.ndarray, ...]:
+    """Advance ``n`` envs by one control period.
+
+    Args:
+        state: float64 ``(n, 4)``, each env's ``[theta, theta_dot, x, x_dot]``.
+        steps: int64 ``(n,)``, each env's step index (its time is ``steps * dt``).
+        actions: float64 ``(n, 1)``, finite; clipped to ``[-1, 1]`` here.
+        restarted: bool ``(n,)``: envs whose new episode starts at this step
+            (state and step already set by the caller): not integrated, action
+            ignored, reward 0, never terminated.
+        disturbance: float64 ``(3 substeps, columns)``, ``d`` at the stage
+            times (:func:`smc_gym.dynamics.stage_times`) of a step: column
+            ``steps[i]`` if ``disturbance_by_step`` (a table on the step grid),
+            else column ``i`` (this step's values, one per env).
+        reference: float64 ``(2, columns)``, ``(x_d, x_dot_d)`` at an env's time
+            after the step: column = the new step index if ``reference_by_step``,
+            else ``i``.
+        m_p, m_t, L: float64 ``(n,)``, each env's plant.
+        constants: ``(g, sign, dt, substeps, max_force, max_steps,
+            position_scale, control_weight, max_angle, max_position_error)``,
+            floats except ``substeps`` and ``max_steps`` (ints).
+
+    Returns:
+        New arrays ``(state, steps, obs, reward, terminated, truncated,
+        failure, force, d_start, reference)``: the new float64 states, step
+        indices, float32 observations ``(n, 4)``, rewards, termination and
+        truncation flags, int8 failure codes (``smc_gym.tasks.FAILURE_NAMES``),
+        applied forces (N), the disturbance at each step's start and the
+        ``(n, 2)`` reference at the new time.
+    """
+    n = state.shape[0]
+    # Allocated here, not in the kernel: numba's boxing of ten returned arrays
+    # cost more than the kernel's work at 16 envs.
+    out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
+           np.empty(n, np.bool_), np.empty(n, np.int8), np.empty(n), np.empty(n), np.empty((n, 2)))
+    kernel = _threaded if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS else _serial
+    kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
+           m_p, m_t, L, constants, *out)
+    return out
