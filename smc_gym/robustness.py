@@ -1,0 +1,625 @@
+"""Robustness sweeps: how far each kind of uncertainty can grow before a
+controller fails, on the same rollouts for every controller.
+
+A sweep is data (:class:`Sweep`, like :mod:`smc_gym.scenarios`): a name, a
+function ``level -> env keyword arguments``, its levels, the nominal level,
+which way is harder, which tasks. The region of attraction is a grid of
+initial states instead (:class:`RoaGrid`). Everything else here is the
+arithmetic on the results:
+
+* **success** of an episode: it reaches the horizon without termination
+  (the harness's ``success`` metric). Each cell (sweep, task, policy, level)
+  reports the success rate with its Wilson 95 % interval
+  (:func:`smc_gym.stats.wilson_interval`) and the harness's metrics
+  (:func:`smc_gym.metrics.aggregate`: mean and mean of the worst 10 %).
+* **same rollouts**: every policy sees the reset seeds
+  ``SWEEP_SEED, SWEEP_SEED + 1, ...`` (:data:`SWEEP_SEED` = 5000, disjoint from
+  the baseline evaluation's 1000..1019) at every level, so two cells differ
+  by the policy or the level only. A level changes the env's configuration,
+  never the seed's initial state or disturbance realisation (the env draws
+  them from separate streams).
+* **breaking point** (:func:`breaking_point`): walking from the easy end of
+  the sweep (its nominal level for a two-sided sweep) towards the harder
+  end, the last level before the first level whose success rate is below
+  :data:`SURVIVAL_RATE` = 0.95. The rule uses the point estimate (a level
+  with 48 of 50 successes survives, one with 47 does not); the Wilson
+  interval of the breaking level is reported beside it, so the reader sees
+  how much 50 episodes can tell. A level that fails ends the walk even if a
+  harder level is survived again (a non-monotone sweep): everything up to
+  the breaking point is survived, nothing is claimed beyond it.
+* **worst corner** of the relative box ``r`` (:func:`box_corners`,
+  :func:`worst_corner`): the 8 plants with ``m_p``, ``m_c``, ``L`` each
+  scaled by ``1 - r`` or ``1 + r``; the worst is the lowest success rate,
+  ties broken by the highest mean RMSE of ``x - x_d``.
+* **region of attraction** (:func:`roa_area`): on the stabilise task without
+  disturbance, an initial state belongs to it if the episode reaches the
+  horizon and its final state is inside the settling band of
+  :mod:`smc_gym.metrics` (``|x - x_d| <= 0.05`` m, ``|theta| <= 0.02`` rad).
+  Its area is the fraction of grid points that succeed times the grid's
+  extent.
+
+Controllers always keep the nominal model: a plant sweep changes the true
+plant (``params=``) while the policy is built from a nominal env.
+
+The harness is reached through one function, :func:`run_cell`.
+"""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache, partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .disturbances import BoundedNoise, Sine
+from .dynamics import CartPoleParams
+from .env import CartPoleEnv
+from .metrics import DERIVED, METRICS, SETTLE_ANGLE, SETTLE_POSITION, aggregate
+from .stats import wilson_interval
+from .tasks import TASKS
+
+SWEEP_SEED = 5000
+"""Base reset seed of the sweeps: episodes use ``5000, 5001, ...``."""
+
+SURVIVAL_RATE = 0.95
+"""A level is survived if its success rate is at least this."""
+
+DEFAULT_EPISODES = 50
+QUICK_EPISODES = 4
+
+ALL_TASKS: tuple[str, ...] = tuple(TASKS)
+HARDER = ("up", "down", "both")
+
+# The fixed amplitude of the frequency sweep, m/s^2: on the square task at
+# 1 rad/s every sliding-mode law and PPO survive it and LQR does not, so the
+# frequency sweep shows where the frequency helps or hurts each of them.
+FREQUENCY_SWEEP_AMPLITUDE = 6.0
+
+MAX_FORCE = 50.0  # N, the env's default actuator (the actuator-limit sweep's nominal)
+
+
+def grid(values: Any, *extra: float) -> tuple[float, ...]:
+    """Sorted unique levels: ``values`` (an ``np.linspace`` / ``np.geomspace``
+    grid, which keeps both end points) plus ``extra`` (the nominal level),
+    each rounded to 6 significant digits so that a level reads the same in a
+    table as in the code (``0.2``, not ``0.19999999999999998``)."""
+    return tuple(sorted({float(f"{float(v):.6g}") for v in (*np.asarray(values, dtype=np.float64), *extra)}))
+
+
+# ------------------------------------------------------------------ sweeps
+
+
+def _sine_amplitude(level: float) -> dict[str, Any]:
+    return {"disturbance": Sine(amplitude=level)}
+
+
+def _sine_frequency(level: float) -> dict[str, Any]:
+    return {"disturbance": Sine(amplitude=FREQUENCY_SWEEP_AMPLITUDE, frequency=level)}
+
+
+def _noise_bound(level: float) -> dict[str, Any]:
+    return {"disturbance": BoundedNoise(bound=level)}
+
+
+def _plant_factor(parameter: str, level: float) -> dict[str, Any]:
+    return {"params": CartPoleParams().scaled(**{parameter: level})}
+
+
+def _param_noise(level: float) -> dict[str, Any]:
+    return {"param_noise": level}
+
+
+def _corner_plant(factors: tuple[float, float, float]) -> dict[str, Any]:
+    m_p, m_c, length = factors
+    return {"params": CartPoleParams().scaled(m_p=m_p, m_c=m_c, L=length)}
+
+
+def _obs_noise(level: float) -> dict[str, Any]:
+    return {"obs_noise": level}
+
+
+def _action_delay(level: float) -> dict[str, Any]:
+    return {"action_delay": int(round(level))}
+
+
+def _actuator_limit(level: float) -> dict[str, Any]:
+    return {"actuator_limit": level}
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One robustness sweep.
+
+    Attributes:
+        name: the command-line name.
+        description: one line, with the unit of the level.
+        env_kwargs: ``level -> CartPoleEnv keyword arguments`` (on top of the
+            nominal scenario: the thesis's ``0.4 sin t``, the nominal plant).
+        levels: increasing, both end points included.
+        nominal: the level of the nominal scenario (one of ``levels``).
+        harder: ``"up"`` (larger levels are harder), ``"down"`` or ``"both"``
+            (both sides of the nominal level, e.g. a mass factor).
+        tasks: the tasks it runs on.
+        log_scale: the levels are log-spaced (the figures' x axis).
+        quick_levels: the levels of a quick run (a subset, with the nominal).
+        requires: env keywords it needs (the sweep is skipped while
+            :class:`~smc_gym.env.CartPoleEnv` lacks one).
+        corners: the level is a relative box ``r`` and a cell is the worst of
+            its 8 corners (:func:`worst_corner`) instead of one env setting.
+        unit: the level's unit, for axes and tables.
+    """
+
+    name: str
+    description: str
+    env_kwargs: Callable[[float], dict[str, Any]]
+    levels: tuple[float, ...]
+    nominal: float
+    harder: str = "up"
+    tasks: tuple[str, ...] = ALL_TASKS
+    log_scale: bool = False
+    quick_levels: tuple[float, ...] = ()
+    requires: tuple[str, ...] = ()
+    corners: bool = False
+    unit: str = ""
+    notes: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        levels = tuple(float(v) for v in self.levels)
+        if len(levels) < 2 or any(b <= a for a, b in zip(levels, levels[1:])):
+            raise ValueError(f"Sweep {self.name!r}: levels must be >= 2 strictly increasing numbers, got {levels}")
+        if self.nominal not in levels:
+            raise ValueError(f"Sweep {self.name!r}: nominal {self.nominal!r} must be one of the levels {levels}")
+        if self.harder not in HARDER:
+            raise ValueError(f"Sweep {self.name!r}: harder must be one of {HARDER}, got {self.harder!r}")
+        quick = tuple(float(v) for v in self.quick_levels) or (self.nominal, levels[-1])
+        if any(v not in levels for v in quick) or self.nominal not in quick:
+            raise ValueError(f"Sweep {self.name!r}: quick_levels must be levels including the nominal, got {quick}")
+        unknown = [t for t in self.tasks if t not in TASKS]
+        if unknown or not self.tasks:
+            raise ValueError(f"Sweep {self.name!r}: tasks must be names of {tuple(TASKS)}, got {self.tasks}")
+        object.__setattr__(self, "levels", levels)
+        object.__setattr__(self, "quick_levels", tuple(sorted(quick)))
+
+    def missing_keywords(self) -> tuple[str, ...]:
+        """The env keywords this sweep needs that :class:`CartPoleEnv` does not accept (yet)."""
+        accepted = inspect.signature(CartPoleEnv).parameters
+        return tuple(k for k in self.requires if k not in accepted)
+
+    @property
+    def available(self) -> bool:
+        return not self.missing_keywords()
+
+
+# Each range below was set by quick runs (square task, seeds 5000..5007,
+# every baseline and the shipped PPO); the comment beside it says where
+# each policy broke. pendulum-smc controls the pendulum only and loses the
+# cart at every level of every cart task: it fails throughout and is left
+# out of the "every policy fails" reasoning.
+SWEEPS: dict[str, Sweep] = {s.name: s for s in (
+    Sweep("sine-amplitude", "amplitude A of the disturbance d = A sin t, m/s^2", _sine_amplitude,
+          # square: lqr fails from 4, ppo from 8, asmc 12 % at 8, smc / smc-sign
+          # survive 8 and fail at 12, asmc-thesis 62 % at 12; all fail at 16.
+          grid(np.linspace(2.0, 16.0, 8), 0.4), 0.4, "up", quick_levels=(0.4, 8.0, 16.0), unit="m/s^2"),
+    Sweep("sine-frequency", f"angular frequency w of d = {FREQUENCY_SWEEP_AMPLITUDE:g} sin(w t), rad/s",
+          _sine_frequency,
+          # square at A = 6: lqr fails below 3 rad/s, every other law survives
+          # 0.1..30. The end points are physical limits: below 0.1 rad/s the
+          # period (63 s) exceeds the longest horizon (60 s), so d is a
+          # quasi-constant bias; at 30 rad/s a disturbance acceleration moves
+          # the state by A / w^2 = 7 mm, less at higher w.
+          grid(np.geomspace(0.1, 30.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.1, 1.0, 30.0),
+          unit="rad/s"),
+    Sweep("noise-bound", "bound D of the smooth bounded noise |d| <= D (bandwidth 5 rad/s), m/s^2", _noise_bound,
+          # TODO(measure)
+          grid(np.linspace(4.0, 32.0, 8), 0.4), 0.4, "up", quick_levels=(0.4, 16.0, 32.0), unit="m/s^2"),
+    Sweep("mass-pole", "factor of the true pole mass m_p (controllers keep the nominal 0.1 kg)",
+          partial(_plant_factor, "m_p"),
+          # square: asmc and lqr fail at 10x, smc / smc-sign / asmc-thesis /
+          # ppo survive 10x and fail at 30x; all survive 0.1x. The light end
+          # is a physical limit: the pole's coupling to the cart scales with
+          # m_p / (m_p + m_c), already under 1 % at 0.1x.
+          grid(np.geomspace(0.1, 30.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.1, 1.0, 30.0)),
+    Sweep("mass-cart", "factor of the true cart mass m_c (controllers keep the nominal 1 kg)",
+          partial(_plant_factor, "m_c"),
+          # TODO(measure)
+          grid(np.geomspace(0.03, 30.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.03, 1.0, 30.0)),
+    Sweep("length", "factor of the true pole half-length L (controllers keep the nominal 0.5 m)",
+          partial(_plant_factor, "L"),
+          # TODO(measure)
+          grid(np.geomspace(0.1, 10.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.1, 1.0, 10.0)),
+    Sweep("mismatch-box", "relative box r: m_p, m_c, L each scaled by U(1 - r, 1 + r) at every reset",
+          _param_noise,
+          # TODO(measure)
+          grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9)),
+    Sweep("mismatch-box-worst", "relative box r: the worst of the 8 corner plants (1 +- r) m_p, m_c, L",
+          _corner_plant,  # called with a corner's factors, see box_corners
+          grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9), corners=True),
+    Sweep("sensor-noise", "scale of the Gaussian observation noise (1 = the env's per-component default)",
+          _obs_noise, grid(np.linspace(0.0, 5.0, 11)), 0.0, "up", quick_levels=(0.0, 2.5, 5.0),
+          requires=("obs_noise",)),
+    Sweep("delay", "delay of the applied force, control periods (0.01 s each)", _action_delay,
+          grid(np.linspace(0.0, 20.0, 11)), 0.0, "up", quick_levels=(0.0, 10.0, 20.0),
+          requires=("action_delay",), unit="periods"),
+    Sweep("actuator-limit", "saturation of the applied force, N (the action still means a * 50 N)", _actuator_limit,
+          grid(np.geomspace(0.5, MAX_FORCE, 11)), MAX_FORCE, "down", log_scale=True,
+          quick_levels=(0.5, 5.0, MAX_FORCE), requires=("actuator_limit",), unit="N"),
+)}
+
+
+# ----------------------------------------------------- region of attraction
+
+
+STATE_AXES: dict[str, tuple[int, str]] = {"theta": (0, "rad"), "theta_dot": (1, "rad/s"), "x": (2, "m"),
+                                          "x_dot": (3, "m/s")}
+
+
+@dataclass(frozen=True)
+class RoaGrid:
+    """A grid of initial states for the region of attraction.
+
+    The two named state components run over ``low..high`` (``np.linspace``,
+    end points included) on a ``points x points`` grid; the other two are 0.
+    Episodes run on ``task`` with no disturbance.
+    """
+
+    name: str
+    axes: tuple[str, str]
+    low: tuple[float, float]
+    high: tuple[float, float]
+    points: int = 41
+    quick_points: int = 9
+    task: str = "stabilise"
+    notes: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        if any(a not in STATE_AXES for a in self.axes) or self.axes[0] == self.axes[1]:
+            raise ValueError(f"RoaGrid {self.name!r}: axes must be two of {tuple(STATE_AXES)}, got {self.axes}")
+        if any(hi <= lo for lo, hi in zip(self.low, self.high)):
+            raise ValueError(f"RoaGrid {self.name!r}: low must be < high, got {self.low} and {self.high}")
+
+    def values(self, points: int) -> tuple[np.ndarray, np.ndarray]:
+        """The two axes' grid values."""
+        return (np.linspace(self.low[0], self.high[0], points), np.linspace(self.low[1], self.high[1], points))
+
+    def initial_states(self, points: int) -> np.ndarray:
+        """``(points * points, 4)`` initial states, first axis slowest (``indexing="ij"``)."""
+        first, second = np.meshgrid(*self.values(points), indexing="ij")
+        states = np.zeros((points * points, 4))
+        states[:, STATE_AXES[self.axes[0]][0]] = first.ravel()
+        states[:, STATE_AXES[self.axes[1]][0]] = second.ravel()
+        return states
+
+    @property
+    def extent(self) -> float:
+        """The grid's area, in the product of the axes' units."""
+        return float((self.high[0] - self.low[0]) * (self.high[1] - self.low[1]))
+
+    @property
+    def area_unit(self) -> str:
+        return f"{STATE_AXES[self.axes[0]][1]} x {STATE_AXES[self.axes[1]][1]}"
+
+
+ROA_GRIDS: dict[str, RoaGrid] = {g.name: g for g in (
+    # TODO(measure) ranges
+    RoaGrid("roa-theta-theta_dot", ("theta", "theta_dot"), (-1.5, -6.0), (1.5, 6.0)),
+    RoaGrid("roa-theta-x", ("theta", "x"), (-1.5, -9.0), (1.5, 9.0)),
+)}
+
+ROA = "roa"
+SWEEP_NAMES: tuple[str, ...] = (*SWEEPS, ROA)
+"""The names ``--sweeps`` accepts: every :data:`SWEEPS` entry and ``"roa"`` (both grids)."""
+
+
+def roa_area(success: np.ndarray, roa: RoaGrid) -> float:
+    """The region of attraction's area: the fraction of grid points that
+    succeed times the grid's extent (unit :attr:`RoaGrid.area_unit`)."""
+    s = np.asarray(success, dtype=bool)
+    if s.ndim != 2 or s.shape[0] != s.shape[1] or s.size == 0:
+        raise ValueError(f"success must be a square 2-D grid, got shape {s.shape}")
+    return float(s.mean() * roa.extent)
+
+
+# ----------------------------------------------------------- breaking point
+
+
+@dataclass(frozen=True)
+class BreakingPoint:
+    """Where a policy breaks in one direction of a sweep.
+
+    Attributes:
+        direction: ``"up"`` or ``"down"`` (the way the walk went).
+        level: the last survived level before the first failed one; ``None``
+            if the walk's first level already failed.
+        success, success_lo, success_hi: that level's success rate and Wilson
+            95 % interval (NaN if ``level`` is ``None``).
+        first_failure: the first failed level, ``None`` if every level of the
+            walk was survived (the breaking point lies beyond the range).
+    """
+
+    direction: str
+    level: float | None
+    success: float
+    success_lo: float
+    success_hi: float
+    first_failure: float | None
+
+    @property
+    def in_range(self) -> bool:
+        """The policy failed somewhere in the range."""
+        return self.first_failure is not None
+
+
+def _walk(direction: str, order: Sequence[int], levels: Sequence[float], successes: Sequence[int],
+          episodes: Sequence[int], threshold: float) -> BreakingPoint:
+    last_survived: int | None = None
+    first_failed: int | None = None
+    for i in order:
+        if successes[i] / episodes[i] < threshold:
+            first_failed = i
+            break
+        last_survived = i
+    first_failure = None if first_failed is None else float(levels[first_failed])
+    if last_survived is None:
+        return BreakingPoint(direction, None, math.nan, math.nan, math.nan, first_failure)
+    k, n = int(successes[last_survived]), int(episodes[last_survived])
+    lo, hi = wilson_interval(k, n)
+    return BreakingPoint(direction, float(levels[last_survived]), k / n, lo, hi, first_failure)
+
+
+def breaking_point(levels: Sequence[float], successes: Sequence[int], episodes: Sequence[int], harder: str,
+                   nominal: float | None = None, threshold: float = SURVIVAL_RATE) -> tuple[BreakingPoint, ...]:
+    """The breaking point(s) of one policy on one sweep.
+
+    Args:
+        levels: the sweep's levels, increasing.
+        successes, episodes: per level, the successful and total episodes.
+        harder: ``"up"`` walks from the smallest level upwards, ``"down"`` from
+            the largest downwards, ``"both"`` from ``nominal`` both ways.
+        nominal: the start of a ``"both"`` walk (one of ``levels``).
+        threshold: the survival rate (default :data:`SURVIVAL_RATE`).
+
+    Returns:
+        One :class:`BreakingPoint` (``"up"`` / ``"down"``), or two (down, up) for ``"both"``.
+    """
+    n = len(levels)
+    if not (len(successes) == len(episodes) == n) or n == 0:
+        raise ValueError(f"levels, successes and episodes must have one equal non-zero length, got "
+                         f"{n}, {len(successes)}, {len(episodes)}")
+    if any(b <= a for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"levels must be strictly increasing, got {list(levels)}")
+    if any(e < 1 or not 0 <= s <= e for s, e in zip(successes, episodes)):
+        raise ValueError(f"need 0 <= successes <= episodes and episodes >= 1, got {list(successes)} of "
+                         f"{list(episodes)}")
+    walk = partial(_walk, levels=levels, successes=successes, episodes=episodes, threshold=threshold)
+    if harder == "up":
+        return (walk("up", range(n)),)
+    if harder == "down":
+        return (walk("down", range(n - 1, -1, -1)),)
+    if harder != "both":
+        raise ValueError(f"harder must be one of {HARDER}, got {harder!r}")
+    if nominal not in levels:
+        raise ValueError(f"nominal must be one of the levels for harder='both', got {nominal!r}")
+    k = list(levels).index(nominal)
+    return walk("down", range(k, -1, -1)), walk("up", range(k, n))
+
+
+# ------------------------------------------------------------ worst corner
+
+
+def box_corners(r: float) -> list[tuple[float, float, float]]:
+    """The distinct corners ``(f_mp, f_mc, f_L)`` of the relative box ``r``:
+    each factor ``1 - r`` or ``1 + r``, 8 corners for ``0 < r < 1`` (one, the
+    nominal plant, at ``r = 0``), in ``itertools.product`` order."""
+    if not isinstance(r, (int, float, np.integer, np.floating)) or not 0.0 <= r < 1.0:
+        raise ValueError(f"r must be a number in [0, 1), got {r!r}")
+    corners = itertools.product((1.0 - r, 1.0 + r), repeat=3)
+    return list(dict.fromkeys(tuple(float(f) for f in c) for c in corners))
+
+
+def worst_corner(r: float, evaluate: Callable[[tuple[float, float, float]], Mapping[str, Any]],
+                 metric: str = "rmse_x_mean") -> tuple[tuple[float, float, float], Mapping[str, Any]]:
+    """The worst corner of the box ``r`` and its evaluation.
+
+    Args:
+        r: the relative box.
+        evaluate: ``corner -> row`` with ``"success"`` (a rate) and ``metric``.
+        metric: the tie-breaker, higher is worse (NaN counts as best).
+
+    Returns:
+        ``(corner, row)`` of the lowest success rate, then the highest
+        ``metric``; the first such corner in :func:`box_corners` order.
+    """
+    best: tuple[tuple[float, float, float], Mapping[str, Any]] | None = None
+    best_key: tuple[float, float] | None = None
+    for corner in box_corners(r):
+        row = evaluate(corner)
+        value = float(row[metric])
+        key = (float(row["success"]), -value if not math.isnan(value) else math.inf)
+        if best_key is None or key < best_key:
+            best, best_key = (corner, row), key
+    assert best is not None
+    return best
+
+
+def corner_label(corner: tuple[float, float, float]) -> str:
+    """``"m_p*0.5 m_c*1.5 L*0.5"``."""
+    return " ".join(f"{name}*{f:.6g}" for name, f in zip(("m_p", "m_c", "L"), corner))
+
+
+# ------------------------------------------------------------ the harness
+
+
+@dataclass(frozen=True)
+class CellEpisodes:
+    """The per-episode results of one cell.
+
+    Attributes:
+        metrics: the harness's per-episode metrics, name -> ``(n,)``.
+        in_band: ``(n,)`` True where the episode succeeded and its final state
+            is inside the settling band (the region-of-attraction criterion).
+    """
+
+    metrics: dict[str, np.ndarray]
+    in_band: np.ndarray
+
+
+def run_cell(policy: Any, task: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+             initial_states: np.ndarray | None = None) -> CellEpisodes:
+    """Run one cell: ``policy`` on ``task`` with the env settings
+    ``env_kwargs`` (over the nominal scenario) on the reset ``seeds``.
+
+    This is the only function that calls the rollout harness: pointing it at
+    another backend changes nothing else in this module.
+
+    Args:
+        policy: a built policy (``predict``), already made from the nominal model.
+        task: a task name.
+        env_kwargs: CartPoleEnv keyword arguments (a sweep level's).
+        seeds: consecutive reset seeds, one per episode.
+        initial_states: ``(len(seeds), 4)`` initial states (the seeds then fix
+            only the parameters and the disturbance), or ``None``: each seed's draw.
+    """
+    from .evaluation import run_rollouts, vector_backend
+
+    seeds = [int(s) for s in seeds]
+    if not seeds or seeds != list(range(seeds[0], seeds[0] + len(seeds))):
+        raise ValueError(f"seeds must be non-empty and consecutive, got {seeds[:5]}...")
+    backend = None
+    if initial_states is not None:
+        initial_states = np.asarray(initial_states, dtype=np.float64)
+        if initial_states.shape != (len(seeds), 4):
+            raise ValueError(f"initial_states must have shape ({len(seeds)}, 4), got {initial_states.shape}")
+        backend = vector_backend  # the only backend that takes one initial state per episode
+    r = run_rollouts(policy, task, "nominal", len(seeds), seeds[0], env_kwargs=dict(env_kwargs),
+                     initial_state=initial_states, backend=backend, record_diagnostics=False)
+    rows = np.arange(r.n_episodes)
+    final = r.state[rows, r.length]
+    error = final[:, 2] - r.reference[rows, r.length, 0]
+    in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
+    return CellEpisodes(metrics=r.metrics(), in_band=in_band)
+
+
+# The metric columns of a cell (success has its own columns).
+METRIC_COLUMNS: tuple[str, ...] = tuple(f"{m}_{a}" for m in (*METRICS, *DERIVED) if m != "success"
+                                        for a in ("mean", "worst10"))
+CELL_COLUMNS: tuple[str, ...] = ("episodes", "successes", "success", "success_lo", "success_hi", *METRIC_COLUMNS)
+
+
+def cell_row(episodes: CellEpisodes) -> dict[str, Any]:
+    """The summary of a cell: episodes, successes, the success rate with its
+    Wilson 95 % interval, and :data:`METRIC_COLUMNS` (:func:`smc_gym.metrics.aggregate`)."""
+    success = np.asarray(episodes.metrics["success"])
+    n, k = int(success.size), int(np.sum(success == 1.0))
+    lo, hi = wilson_interval(k, n)
+    summary = aggregate(episodes.metrics)
+    return {"episodes": n, "successes": k, "success": k / n, "success_lo": lo, "success_hi": hi,
+            **{c: summary[c] for c in METRIC_COLUMNS}}
+
+
+# ----------------------------------------------------------------- policies
+
+PPO_ALGO = "ppo"
+MODEL_FILE = "model.zip"
+
+
+def discover_checkpoints(folder: str | Path, task: str) -> dict[str, Path]:
+    """The RL checkpoints for ``task`` under ``folder``, name -> checkpoint folder.
+
+    Two layouts: ``folder/<task>/model.zip`` (named ``"ppo"``) and
+    ``folder/<algo>/<task>/seed<k>/model.zip`` (named ``"<algo>-seed<k>"``,
+    by algorithm then seed number).
+    """
+    folder = Path(folder)
+    out: dict[str, Path] = {}
+    if (folder / task / MODEL_FILE).is_file():
+        out[PPO_ALGO] = folder / task
+    if not folder.is_dir():
+        return out
+    for algo in sorted(p for p in folder.iterdir() if p.is_dir()):
+        seeds = [p for p in (algo / task).glob("seed*") if (p / MODEL_FILE).is_file() and p.name[4:].isdigit()]
+        for seed_dir in sorted(seeds, key=lambda p: int(p.name[4:])):
+            out[f"{algo.name}-{seed_dir.name}"] = seed_dir
+    return out
+
+
+def checkpoint_algo(name: str) -> str:
+    """The algorithm of a checkpoint name of :func:`discover_checkpoints`."""
+    return name.rsplit("-seed", 1)[0] if "-seed" in name else name
+
+
+def loadable(name: str) -> bool:
+    """Whether a checkpoint of this name has a loader (PPO today)."""
+    return checkpoint_algo(name) == PPO_ALGO
+
+
+@lru_cache(maxsize=16)
+def _load_checkpoint(path: str) -> Any:
+    # One load per worker process and checkpoint: a policy is pure (its state
+    # travels in predict's state argument), so sharing it between cells is safe.
+    from .controllers import load_ppo
+
+    return load_ppo(path)
+
+
+def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
+    """The policy ``name`` for ``task``, from the nominal model: a baseline of
+    :data:`smc_gym.controllers.BASELINES`, or the RL checkpoint folder ``checkpoint``."""
+    from .controllers import BASELINES
+    from .evaluation import make_env
+
+    if checkpoint is not None:
+        if not loadable(name):
+            raise ValueError(f"no loader for the checkpoint {name!r} (algorithm {checkpoint_algo(name)!r}); "
+                             f"loadable: {PPO_ALGO}")
+        return _load_checkpoint(str(checkpoint))
+    if name not in BASELINES:
+        raise ValueError(f"policy must be one of {tuple(BASELINES)} or come with a checkpoint, got {name!r}")
+    return BASELINES[name](make_env(task))
+
+
+# --------------------------------------------------------------------- jobs
+
+
+def sweep_seeds(n_episodes: int, seed: int = SWEEP_SEED) -> tuple[int, ...]:
+    """The reset seeds of every cell: ``seed .. seed + n_episodes - 1``."""
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    return tuple(range(int(seed), int(seed) + int(n_episodes)))
+
+
+def sweep_job(sweep: str, task: str, policy: str, level: float, seeds: tuple[int, ...],
+              checkpoint: str | None = None) -> dict[str, Any]:
+    """One (sweep, task, policy, level) cell on ``seeds``: its row
+    (labels, ``detail`` = the worst corner for a corner sweep, :func:`cell_row`).
+    A pure function of its arguments (worker processes run it)."""
+    s = SWEEPS[sweep]
+    built = build_policy(policy, task, checkpoint)
+    detail = ""
+    if s.corners:
+        corner, row = worst_corner(level, lambda c: cell_row(run_cell(built, task, s.env_kwargs(c), seeds)))
+        detail = corner_label(corner)
+    else:
+        row = cell_row(run_cell(built, task, s.env_kwargs(level), seeds))
+    return {"sweep": sweep, "task": task, "policy": policy, "level": float(level), "detail": detail, **row}
+
+
+def roa_job(grid_name: str, policy: str, points: int, first_row: int, n_rows: int, seed: int,
+            checkpoint: str | None = None) -> np.ndarray:
+    """Rows ``first_row .. first_row + n_rows - 1`` of a region-of-attraction
+    grid of ``points x points``: ``(n_rows, points)`` bool, True where the
+    episode from that initial state succeeds inside the settling band.
+    Grid point ``k`` (flat, row-major) runs on reset seed ``seed + k``."""
+    roa = ROA_GRIDS[grid_name]
+    states = roa.initial_states(points)[first_row * points:(first_row + n_rows) * points]
+    built = build_policy(policy, roa.task, checkpoint)
+    first = seed + first_row * points
+    cell = run_cell(built, roa.task, {"disturbance": "none"}, range(first, first + len(states)), states)
+    return cell.in_band.reshape(n_rows, points)
