@@ -553,18 +553,31 @@ def checkpoint_algo(name: str) -> str:
     return name.rsplit("-seed", 1)[0] if "-seed" in name else name
 
 
+def _any_algorithm_loader() -> Callable[[str], Any] | None:
+    from . import controllers
+
+    return getattr(controllers, "load_policy", None)
+
+
 def loadable(name: str) -> bool:
-    """Whether a checkpoint of this name has a loader (PPO today)."""
-    return checkpoint_algo(name) == PPO_ALGO
+    """Whether a checkpoint of this name can be loaded: PPO always, other
+    algorithms once :mod:`smc_gym.controllers` has ``load_policy``."""
+    return checkpoint_algo(name) == PPO_ALGO or _any_algorithm_loader() is not None
 
 
 @lru_cache(maxsize=16)
 def _load_checkpoint(path: str) -> Any:
     # One load per worker process and checkpoint: a policy is pure (its state
     # travels in predict's state argument), so sharing it between cells is safe.
+    # One torch thread per worker: the workers are the parallelism, and a
+    # batch of a few hundred observations gains nothing from more threads.
+    import torch
+
     from .controllers import load_ppo
 
-    return load_ppo(path)
+    torch.set_num_threads(1)
+    load_any = _any_algorithm_loader()
+    return load_any(path) if load_any is not None else load_ppo(path)
 
 
 def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
@@ -575,8 +588,8 @@ def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
 
     if checkpoint is not None:
         if not loadable(name):
-            raise ValueError(f"no loader for the checkpoint {name!r} (algorithm {checkpoint_algo(name)!r}); "
-                             f"loadable: {PPO_ALGO}")
+            raise ValueError(f"no loader for the checkpoint {name!r} (algorithm {checkpoint_algo(name)!r}): "
+                             "smc_gym.controllers has no load_policy, only load_ppo")
         return _load_checkpoint(str(checkpoint))
     if name not in BASELINES:
         raise ValueError(f"policy must be one of {tuple(BASELINES)} or come with a checkpoint, got {name!r}")

@@ -1,0 +1,470 @@
+"""Where each controller breaks: every robustness sweep of
+``smc_gym.robustness`` for every baseline and every shipped RL checkpoint,
+on the same seeded rollouts.
+
+    python baselines/robustness.py                         # everything, 50 episodes per cell
+    python baselines/robustness.py --quick                 # a few levels and episodes (minutes)
+    python baselines/robustness.py --sweeps sine-amplitude,roa --tasks square,stabilise --policies smc,lqr
+
+Writes under ``--out`` (default ``results/robustness/``): ``robustness.csv``
+(one row per sweep, task, policy, level), ``breaking_points.csv`` and
+``breaking_points.md`` (sweep x policy per task), ``roa.npz`` and
+``roa_area.csv`` (the region-of-attraction grids per policy), and figures
+(success against level per sweep, region-of-attraction maps). Policies: the
+baselines and the RL checkpoints found under ``--models`` (``<task>/model.zip``
+as ``ppo``, ``<algo>/<task>/seed<k>/model.zip`` as ``<algo>-seed<k>``).
+Sweeps whose env keyword does not exist yet are skipped with a message.
+Exit status 2 on a bad argument or a missing path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import os
+import shlex
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from smc_gym.controllers import BASELINES
+from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.robustness import (
+    CELL_COLUMNS,
+    DEFAULT_EPISODES,
+    QUICK_EPISODES,
+    ROA,
+    ROA_GRIDS,
+    SURVIVAL_RATE,
+    SWEEP_NAMES,
+    SWEEP_SEED,
+    SWEEPS,
+    breaking_point,
+    discover_checkpoints,
+    loadable,
+    roa_area,
+    roa_job,
+    sweep_job,
+    sweep_seeds,
+)
+from smc_gym.tasks import TASKS
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_MODELS = (REPO / "models", REPO / "smc_gym" / "pretrained")
+ALL_TASKS = tuple(TASKS)
+# Region-of-attraction episodes per job: whole grid rows, about this many episodes.
+ROA_EPISODES_PER_JOB = 256
+
+ROW_COLUMNS = ("sweep", "task", "policy", "level", "detail", *CELL_COLUMNS)
+BREAK_COLUMNS = ("sweep", "task", "policy", "direction", "breaking_point", "success", "success_lo", "success_hi",
+                 "first_failure", "in_range")
+ROA_COLUMNS = ("grid", "task", "policy", "points", "fraction", "area", "area_unit", "extent")
+
+
+def _list(text: str) -> list[str]:
+    return [item.strip() for item in text.split(",") if item.strip()]
+
+
+def _names(flag: str, values: Sequence[str], allowed: Sequence[str]) -> list[str]:
+    if not values:
+        raise ValueError(f"{flag} must name at least one of {', '.join(allowed)}")
+    for v in values:
+        if v not in allowed:
+            raise ValueError(f"{flag}: unknown value {v!r}; allowed: {', '.join(allowed)}")
+    return list(dict.fromkeys(values))
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="robustness.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sweeps", type=_list, default=list(SWEEP_NAMES),
+                        help=f"comma-separated sweeps (default: all: {','.join(SWEEP_NAMES)})")
+    parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
+                        help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
+    parser.add_argument("--policies", type=_list, default=None,
+                        help=f"comma-separated policies out of {','.join(BASELINES)} and the checkpoint names "
+                             "found under --models (default: all of them)")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help=f"episodes (seeds) per cell (default: {DEFAULT_EPISODES}; {QUICK_EPISODES} with --quick)")
+    parser.add_argument("--seed", type=int, default=SWEEP_SEED,
+                        help=f"base reset seed; episodes use seed, seed+1, ... (default: {SWEEP_SEED}, disjoint "
+                             "from baselines/evaluate.py's 1000..1019)")
+    parser.add_argument("--out", type=Path, default=Path("results") / "robustness",
+                        help="output folder (default: results/robustness)")
+    parser.add_argument("--models", type=Path, default=None,
+                        help="folder of RL checkpoints (default: the repository's models/ and smc_gym/pretrained/)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes (default: min(2, CPUs)); results do not depend on it")
+    parser.add_argument("--quick", action="store_true",
+                        help="a few levels per sweep, few episodes, a coarse region-of-attraction grid")
+    parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    args = parser.parse_args(argv)
+    try:
+        args.sweeps = _names("--sweeps", args.sweeps, SWEEP_NAMES)
+        args.tasks = _names("--tasks", args.tasks, ALL_TASKS)
+        if args.episodes is not None and args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        if args.jobs < 1:
+            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        if args.models is not None and not args.models.is_dir():
+            raise ValueError(f"--models: {args.models} is not a folder")
+        if args.out.exists() and not args.out.is_dir():
+            raise ValueError(f"--out: {args.out} exists and is not a folder")
+    except ValueError as error:
+        parser.exit(2, f"robustness.py: error: {error}\n")
+    args.episodes = args.episodes or (QUICK_EPISODES if args.quick else DEFAULT_EPISODES)
+    return args
+
+
+def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], models: Sequence[Path],
+                     say: Callable[[str], None]) -> dict[str, dict[str, str | None]]:
+    """task -> (policy name -> checkpoint folder, ``None`` for a baseline).
+
+    Raises:
+        ValueError: a requested name that is neither a baseline nor a
+            checkpoint found for any task.
+    """
+    found: dict[str, dict[str, Path]] = {}
+    for task in tasks:
+        found[task] = {}
+        for folder in models:
+            for name, path in discover_checkpoints(folder, task).items():
+                found[task].setdefault(name, path)
+    known = list(dict.fromkeys([*BASELINES, *(n for f in found.values() for n in f)]))
+    names = known if requested is None else _names("--policies", requested, known)
+    out: dict[str, dict[str, str | None]] = {}
+    for task in tasks:
+        out[task] = {}
+        for name in names:
+            if name in BASELINES:
+                out[task][name] = None
+            elif name not in found[task]:
+                say(f"policy {name!r}: no checkpoint for task {task!r}, left out there")
+            elif not loadable(name):
+                say(f"policy {name!r}: no loader for its algorithm yet (PPO only), left out")
+            else:
+                out[task][name] = str(found[task][name])
+    return out
+
+
+# ------------------------------------------------------------------- plan
+
+
+class Job:
+    """One unit of work for a worker process: a module-level function and its arguments."""
+
+    def __init__(self, kind: str, function: Callable[..., Any], args: tuple[Any, ...], cost: float) -> None:
+        self.kind, self.function, self.args, self.cost = kind, function, args, cost
+
+
+def sweep_levels(name: str, quick: bool) -> tuple[float, ...]:
+    sweep = SWEEPS[name]
+    return sweep.quick_levels if quick else sweep.levels
+
+
+def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str | None]],
+              say: Callable[[str], None]) -> list[Job]:
+    """Every cell as a job, in output order."""
+    seeds = sweep_seeds(args.episodes, args.seed)
+    jobs: list[Job] = []
+    for name in args.sweeps:
+        if name == ROA:
+            continue
+        sweep = SWEEPS[name]
+        if not sweep.available:
+            say(f"sweep {name!r} skipped: CartPoleEnv has no keyword {', '.join(sweep.missing_keywords())} yet")
+            continue
+        for task in (t for t in args.tasks if t in sweep.tasks):
+            steps = TASKS[task].horizon * len(seeds) * (8 if sweep.corners else 1)
+            for policy, checkpoint in policies[task].items():
+                for level in sweep_levels(name, args.quick):
+                    jobs.append(Job("sweep", sweep_job, (name, task, policy, level, seeds, checkpoint), steps))
+    if ROA in args.sweeps:
+        for grid in ROA_GRIDS.values():
+            if grid.task not in args.tasks:
+                say(f"{grid.name} skipped: it runs on the {grid.task} task, not in --tasks")
+                continue
+            points = grid.quick_points if args.quick else grid.points
+            rows = max(1, ROA_EPISODES_PER_JOB // points)
+            for policy, checkpoint in policies[grid.task].items():
+                for first in range(0, points, rows):
+                    n_rows = min(rows, points - first)
+                    jobs.append(Job("roa", roa_job, (grid.name, policy, points, first, n_rows, args.seed, checkpoint),
+                                    TASKS[grid.task].horizon * n_rows * points))
+    return jobs
+
+
+def run_jobs(jobs: Sequence[Job], workers: int, progress: Callable[[Job], None]) -> list[Any]:
+    """The results of ``jobs`` in their order, run in ``workers`` processes
+    (the costliest first, so that the workers finish together)."""
+    order = sorted(range(len(jobs)), key=lambda k: -jobs[k].cost)
+    results: list[Any] = [None] * len(jobs)
+    if workers == 1 or len(jobs) <= 1:
+        for k in order:
+            results[k] = jobs[k].function(*jobs[k].args)
+            progress(jobs[k])
+        return results
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        futures = {pool.submit(jobs[k].function, *jobs[k].args): k for k in order}
+        for future in as_completed(futures):
+            k = futures[future]
+            results[k] = future.result()
+            progress(jobs[k])
+    return results
+
+
+# -------------------------------------------------------------- assemble
+
+
+def breaking_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (sweep, task, policy, direction) from the cell rows."""
+    groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["sweep"], row["task"], row["policy"]), []).append(row)
+    out = []
+    for (sweep, task, policy), cells in groups.items():
+        cells = sorted(cells, key=lambda r: r["level"])
+        levels = [c["level"] for c in cells]
+        # Every run's levels (full or quick) include the nominal one.
+        for bp in breaking_point(levels, [c["successes"] for c in cells], [c["episodes"] for c in cells],
+                                 SWEEPS[sweep].harder, SWEEPS[sweep].nominal):
+            out.append({"sweep": sweep, "task": task, "policy": policy, "direction": bp.direction,
+                        "breaking_point": bp.level, "success": bp.success, "success_lo": bp.success_lo,
+                        "success_hi": bp.success_hi, "first_failure": bp.first_failure, "in_range": bp.in_range})
+    return out
+
+
+def roa_grids(jobs: Sequence[Job], results: Sequence[Any]) -> dict[tuple[str, str], np.ndarray]:
+    """(grid, policy) -> the full success grid, from the row-chunk jobs."""
+    parts: dict[tuple[str, str], list[tuple[int, np.ndarray]]] = {}
+    for job, result in zip(jobs, results):
+        if job.kind == "roa":
+            grid, policy, _, first = job.args[:4]
+            parts.setdefault((grid, policy), []).append((first, result))
+    return {key: np.concatenate([r for _, r in sorted(chunks, key=lambda c: c[0])]) for key, chunks in parts.items()}
+
+
+def roa_rows(grids: Mapping[tuple[str, str], np.ndarray]) -> list[dict[str, Any]]:
+    out = []
+    for (name, policy), success in grids.items():
+        grid = ROA_GRIDS[name]
+        out.append({"grid": name, "task": grid.task, "policy": policy, "points": success.shape[0],
+                    "fraction": float(success.mean()), "area": roa_area(success, grid), "area_unit": grid.area_unit,
+                    "extent": grid.extent})
+    return out
+
+
+# ----------------------------------------------------------------- write
+
+
+def _text(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def write_csv(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> Path:
+    def write(f: Any) -> None:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(columns)
+        for row in rows:
+            w.writerow([_text(row[c]) for c in columns])
+
+    return atomic_write(path, write)
+
+
+def _side(bp: Mapping[str, Any]) -> str:
+    level = bp["breaking_point"]
+    if level is None:
+        return f"fails at {bp['first_failure']:.3g}"
+    text = f"{level:.3g}"
+    if not bp["in_range"]:
+        text = ("<= " if bp["direction"] == "down" else ">= ") + text
+    if bp["success"] < 1.0:
+        text += f" ({bp['success']:.2f})"
+    return text
+
+
+def breaking_markdown(breaks: Sequence[Mapping[str, Any]], roa: Sequence[Mapping[str, Any]], preamble: str) -> str:
+    """Per task: a sweep x policy table of breaking points, then the region-of-attraction areas."""
+    buf = io.StringIO()
+    buf.write(preamble)
+    for task in dict.fromkeys([*(b["task"] for b in breaks), *(r["task"] for r in roa)]):
+        buf.write(f"## {task}\n\n")
+        rows = [b for b in breaks if b["task"] == task]
+        policies = list(dict.fromkeys(b["policy"] for b in rows))
+        if rows:
+            buf.write("| sweep | harder | " + " | ".join(policies) + " |\n|---|---|" + "---:|" * len(policies) + "\n")
+            for sweep in dict.fromkeys(b["sweep"] for b in rows):
+                cells = []
+                for policy in policies:
+                    sides = [b for b in rows if b["sweep"] == sweep and b["policy"] == policy]
+                    cells.append(" .. ".join(_side(b) for b in sides))
+                unit = f" [{SWEEPS[sweep].unit}]" if SWEEPS[sweep].unit else ""
+                buf.write(f"| {sweep}{unit} | {SWEEPS[sweep].harder} | " + " | ".join(cells) + " |\n")
+            buf.write("\n")
+        areas = [r for r in roa if r["task"] == task]
+        if areas:
+            names = list(dict.fromkeys(r["policy"] for r in areas))
+            buf.write("Region of attraction, area (fraction of the grid):\n\n| grid | unit | " + " | ".join(names)
+                      + " |\n|---|---|" + "---:|" * len(names) + "\n")
+            for grid in dict.fromkeys(r["grid"] for r in areas):
+                by = {r["policy"]: r for r in areas if r["grid"] == grid}
+                cells = [f"{by[p]['area']:.3g} ({100 * by[p]['fraction']:.0f} %)" if p in by else "" for p in names]
+                buf.write(f"| {grid} | {ROA_GRIDS[grid].area_unit} | " + " | ".join(cells) + " |\n")
+            buf.write("\n")
+    return buf.getvalue()
+
+
+def preamble(args: argparse.Namespace, command: str) -> str:
+    return (f"# Robustness: breaking points\n\nRegenerate: `{command}`\n\n"
+            f"Every cell: {args.episodes} episodes on reset seeds {args.seed}..{args.seed + args.episodes - 1}, "
+            "the same for every policy and level. A level is survived if its success rate (episodes reaching "
+            f"the horizon) is at least {SURVIVAL_RATE}. Breaking point: walking from the easy end of the sweep "
+            "(from the nominal level both ways for a two-sided sweep, shown `down .. up`), the last level "
+            "before the first failed one; `>= v` / `<= v`: survived up to the end of the range; `fails at v`: "
+            "the first level of the walk already failed; a rate below 1 in parentheses. Wilson 95 % intervals: "
+            "`breaking_points.csv`; every cell: `robustness.csv`.\n\n")
+
+
+def write_roa_npz(path: Path, grids: Mapping[tuple[str, str], np.ndarray]) -> Path:
+    arrays: dict[str, np.ndarray] = {}
+    for (name, policy), success in grids.items():
+        first, second = ROA_GRIDS[name].values(success.shape[0])
+        arrays[f"{name}/{ROA_GRIDS[name].axes[0]}"] = first
+        arrays[f"{name}/{ROA_GRIDS[name].axes[1]}"] = second
+        arrays[f"{name}/{policy}"] = success
+    return atomic_write(path, lambda f: np.savez_compressed(f, **arrays), binary=True)
+
+
+# --------------------------------------------------------------- figures
+
+
+def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
+    """Success rate against level, one panel per task, every policy on each
+    panel with its Wilson interval as a band."""
+    import matplotlib.pyplot as plt
+
+    sweep = SWEEPS[name]
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.8), squeeze=False, sharey=True)
+    for ax, task in zip(axes[0], tasks):
+        for policy in dict.fromkeys(r["policy"] for r in rows if r["task"] == task):
+            cells = sorted((r for r in rows if r["task"] == task and r["policy"] == policy), key=lambda r: r["level"])
+            x = [c["level"] for c in cells]
+            (line,) = ax.plot(x, [c["success"] for c in cells], marker="o", ms=3, label=policy)
+            ax.fill_between(x, [c["success_lo"] for c in cells], [c["success_hi"] for c in cells],
+                            color=line.get_color(), alpha=0.15, lw=0)
+        ax.axhline(SURVIVAL_RATE, color="grey", lw=0.8, ls=":")
+        ax.axvline(sweep.nominal, color="grey", lw=0.8, ls="--")
+        if sweep.log_scale:
+            ax.set_xscale("log")
+        ax.set_title(f"{name} on {task}")
+        ax.set_xlabel(sweep.description)
+        ax.set_ylim(-0.03, 1.03)
+    axes[0][0].set_ylabel("success rate (Wilson 95 %)")
+    axes[0][-1].legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def roa_figure(name: str, grids: Mapping[str, np.ndarray]) -> Any:
+    """The region of attraction of each policy, one panel per policy."""
+    import matplotlib.pyplot as plt
+
+    grid = ROA_GRIDS[name]
+    n = len(grids)
+    cols = min(4, n)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.0 * rows), squeeze=False)
+    extent = (grid.low[1], grid.high[1], grid.low[0], grid.high[0])
+    for ax, (policy, success) in zip(axes.ravel(), grids.items()):
+        ax.imshow(success, origin="lower", extent=extent, aspect="auto", cmap="Greens", vmin=0, vmax=1,
+                  interpolation="nearest")
+        ax.set_title(f"{policy}: {roa_area(success, grid):.3g} {grid.area_unit}", fontsize=9)
+        ax.set_xlabel(grid.axes[1])
+        ax.set_ylabel(grid.axes[0])
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.suptitle(f"{name}: success and inside the settling band at {TASKS[grid.task].horizon:g} s (green)")
+    fig.tight_layout()
+    return fig
+
+
+def write_figures(out: Path, rows: Sequence[Mapping[str, Any]], grids: Mapping[tuple[str, str], np.ndarray]
+                  ) -> list[Path]:
+    from smc_gym.plotting import save_figure
+
+    paths = []
+    for name in dict.fromkeys(r["sweep"] for r in rows):
+        paths.append(save_figure(sweep_figure(name, [r for r in rows if r["sweep"] == name]),
+                                 out / "figures" / f"sweep_{name}.png"))
+    for name in dict.fromkeys(g for g, _ in grids):
+        paths.append(save_figure(roa_figure(name, {p: s for (g, p), s in grids.items() if g == name}),
+                                 out / "figures" / f"{name}.png"))
+    return paths
+
+
+# ------------------------------------------------------------------ main
+
+
+def main(argv: list[str] | None = None) -> int:
+    start = time.perf_counter()
+    args = parse_args(argv)
+
+    def say(message: str) -> None:
+        print(f"robustness.py: {message}", file=sys.stderr)
+
+    models = (args.models,) if args.models is not None else DEFAULT_MODELS
+    try:
+        policies = resolve_policies(args.policies, args.tasks, models, say)
+    except ValueError as error:
+        print(f"robustness.py: error: {error}", file=sys.stderr)
+        return 2
+    jobs = plan_jobs(args, policies, say)
+    if not jobs:
+        say("nothing to run (every requested sweep is skipped)")
+        return 0
+
+    from tqdm import tqdm
+
+    with tqdm(total=len(jobs), desc="robustness", unit="cell", file=sys.stderr) as bar:
+        def step(job: Job) -> None:
+            bar.set_postfix_str("/".join(str(a) for a in job.args[:3]), refresh=False)
+            bar.update()
+
+        results = run_jobs(jobs, args.jobs, step)
+    rows = [r for job, r in zip(jobs, results) if job.kind == "sweep"]
+    breaks = breaking_rows(rows)
+    grids = roa_grids(jobs, results)
+    areas = roa_rows(grids)
+    given = sys.argv[1:] if argv is None else argv
+    command = " ".join(["python baselines/robustness.py", *([shlex.join(given)] if given else [])])
+    out = args.out
+    paths = [write_csv(out / "robustness.csv", ROW_COLUMNS, rows),
+             write_csv(out / "breaking_points.csv", BREAK_COLUMNS, breaks),
+             atomic_write_text(out / "breaking_points.md", breaking_markdown(breaks, areas, preamble(args, command)))]
+    if grids:
+        paths += [write_csv(out / "roa_area.csv", ROA_COLUMNS, areas), write_roa_npz(out / "roa.npz", grids)]
+    if not args.no_figures:
+        paths += write_figures(out, rows, grids)
+    print(breaking_markdown(breaks, areas, ""), end="")
+    print(f"wrote {len(paths)} files under {out}; {len(jobs)} cells, elapsed {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
