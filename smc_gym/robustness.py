@@ -84,12 +84,13 @@ FREQUENCY_SWEEP_AMPLITUDE = 6.0
 MAX_FORCE = 50.0  # N, the env's default actuator (the actuator-limit sweep's nominal)
 
 
-def grid(values: Any, *extra: float) -> tuple[float, ...]:
-    """Sorted unique levels: ``values`` (an ``np.linspace`` / ``np.geomspace``
-    grid, which keeps both end points) plus ``extra`` (the nominal level),
-    each rounded to 6 significant digits so that a level reads the same in a
-    table as in the code (``0.2``, not ``0.19999999999999998``)."""
-    return tuple(sorted({float(f"{float(v):.6g}") for v in (*np.asarray(values, dtype=np.float64), *extra)}))
+def grid(*parts: Any) -> tuple[float, ...]:
+    """Sorted unique levels of ``parts`` (``np.linspace`` / ``np.geomspace``
+    grids, which keep both end points, or single levels such as the nominal
+    one), each rounded to 6 significant digits so that a level reads the same
+    in a table as in the code (``0.2``, not ``0.19999999999999998``)."""
+    values = np.concatenate([np.atleast_1d(np.asarray(p, dtype=np.float64)) for p in parts])
+    return tuple(sorted({float(f"{v:.6g}") for v in values}))
 
 
 # ------------------------------------------------------------------ sweeps
@@ -196,57 +197,84 @@ class Sweep:
         return not self.missing_keywords()
 
 
-# Each range below was set by quick runs (square task, seeds 5000..5007,
-# every baseline and the shipped PPO); the comment beside it says where
-# each policy broke. pendulum-smc controls the pendulum only and loses the
-# cart at every level of every cart task: it fails throughout and is left
-# out of the "every policy fails" reasoning.
+# Each range below was set by quick runs on the square task (seeds
+# 5000..5007, every baseline and the shipped PPO); the comment beside it says
+# where each policy broke (a rate: the success rate at that level). The ranges
+# reach the level where every policy fails, or a physical limit said there.
+# pendulum-smc controls the pendulum only and loses the cart at every level of
+# every cart task (success <= 25 % throughout): it is left out of the "every
+# policy fails" reasoning.
 SWEEPS: dict[str, Sweep] = {s.name: s for s in (
     Sweep("sine-amplitude", "amplitude A of the disturbance d = A sin t, m/s^2", _sine_amplitude,
-          # square: lqr fails from 4, ppo from 8, asmc 12 % at 8, smc / smc-sign
+          # lqr fails from 4, ppo from 8, asmc 12 % at 8, smc / smc-sign
           # survive 8 and fail at 12, asmc-thesis 62 % at 12; all fail at 16.
-          grid(np.linspace(2.0, 16.0, 8), 0.4), 0.4, "up", quick_levels=(0.4, 8.0, 16.0), unit="m/s^2"),
+          grid(0.4, np.linspace(2.0, 16.0, 8)), 0.4, "up", quick_levels=(0.4, 8.0, 16.0), unit="m/s^2"),
     Sweep("sine-frequency", f"angular frequency w of d = {FREQUENCY_SWEEP_AMPLITUDE:g} sin(w t), rad/s",
           _sine_frequency,
-          # square at A = 6: lqr fails below 3 rad/s, every other law survives
-          # 0.1..30. The end points are physical limits: below 0.1 rad/s the
-          # period (63 s) exceeds the longest horizon (60 s), so d is a
-          # quasi-constant bias; at 30 rad/s a disturbance acceleration moves
-          # the state by A / w^2 = 7 mm, less at higher w.
-          grid(np.geomspace(0.1, 30.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.1, 1.0, 30.0),
-          unit="rad/s"),
+          # At A = 6: lqr fails below 3 rad/s; every other law survives
+          # 0.1..30 (at A = 8 asmc and ppo fail at 1 rad/s only). The end
+          # points are physical limits: below 0.1 rad/s the period (63 s)
+          # exceeds the longest horizon (60 s), so d is a quasi-constant bias;
+          # at 30 rad/s the disturbance moves the state by about A / w^2 = 7 mm.
+          grid(np.geomspace(0.1, 1.0, 4), np.geomspace(1.0, 30.0, 6)), 1.0, "both", log_scale=True,
+          quick_levels=(0.1, 1.0, 30.0), unit="rad/s"),
     Sweep("noise-bound", "bound D of the smooth bounded noise |d| <= D (bandwidth 5 rad/s), m/s^2", _noise_bound,
-          # TODO(measure)
-          grid(np.linspace(4.0, 32.0, 8), 0.4), 0.4, "up", quick_levels=(0.4, 16.0, 32.0), unit="m/s^2"),
+          # lqr 62 % at 8; at 32 smc 38 %, smc-sign 50 %, asmc 0, asmc-thesis
+          # 88 %, lqr 50 %, ppo 62 %; at 48 all <= 38 %; all fail at 64, past
+          # the 45 m/s^2 (50 N / 1.1 kg) the actuator can give the cart.
+          grid(0.4, np.linspace(8.0, 64.0, 8)), 0.4, "up", quick_levels=(0.4, 32.0, 64.0), unit="m/s^2"),
     Sweep("mass-pole", "factor of the true pole mass m_p (controllers keep the nominal 0.1 kg)",
           partial(_plant_factor, "m_p"),
-          # square: asmc and lqr fail at 10x, smc / smc-sign / asmc-thesis /
-          # ppo survive 10x and fail at 30x; all survive 0.1x. The light end
-          # is a physical limit: the pole's coupling to the cart scales with
-          # m_p / (m_p + m_c), already under 1 % at 0.1x.
-          grid(np.geomspace(0.1, 30.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.1, 1.0, 30.0)),
+          # asmc and lqr survive 3x and fail at 10x; smc, smc-sign and
+          # asmc-thesis survive 10x and fail at 15x (asmc-thesis 12 %); ppo
+          # survives 15x and fails at 20x; all fail at 30x. The light end is a
+          # physical limit: every policy survives 0.01x, the pole's coupling to
+          # the cart, m_p / (m_p + m_c), is already 1 % at 0.1x.
+          grid(np.geomspace(0.1, 1.0, 4), np.geomspace(1.0, 30.0, 7)), 1.0, "both", log_scale=True,
+          quick_levels=(0.1, 1.0, 30.0)),
     Sweep("mass-cart", "factor of the true cart mass m_c (controllers keep the nominal 1 kg)",
           partial(_plant_factor, "m_c"),
-          # TODO(measure)
-          grid(np.geomspace(0.03, 30.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.03, 1.0, 30.0)),
+          # Heavier: smc, smc-sign, asmc and lqr survive 1.5x and fail at 2x,
+          # asmc-thesis and ppo survive 2x and fail at 3x. Lighter: asmc-thesis
+          # 88 % and ppo 38 % at 0.03x; at 0.01x every sliding-mode law and ppo
+          # <= 50 %, asmc-thesis and ppo <= 25 % at 0.003x. lqr survives even
+          # 0.001x, where the physical limit ends the range: a 1 g cart under
+          # a 100 g pole is a pole on a massless pivot.
+          grid(np.geomspace(0.001, 1.0, 7), np.geomspace(1.0, 4.0, 7)), 1.0, "both", log_scale=True,
+          quick_levels=(0.001, 1.0, 4.0)),
     Sweep("length", "factor of the true pole half-length L (controllers keep the nominal 0.5 m)",
           partial(_plant_factor, "L"),
-          # TODO(measure)
-          grid(np.geomspace(0.1, 10.0, 9), 1.0), 1.0, "both", log_scale=True, quick_levels=(0.1, 1.0, 10.0)),
+          # Longer: lqr and ppo fail at 1.5x; smc and smc-sign survive 2x and
+          # fail at 3x, asmc 62 % and asmc-thesis 75 % at 3x; all fail at 10x.
+          # Shorter: asmc, asmc-thesis, lqr and ppo survive 0.1x and fail at
+          # 0.03x, smc and smc-sign survive 0.03x; all fail at 0.01x.
+          grid(np.geomspace(0.01, 1.0, 5), np.geomspace(1.0, 10.0, 7)), 1.0, "both", log_scale=True,
+          quick_levels=(0.01, 1.0, 10.0)),
     Sweep("mismatch-box", "relative box r: m_p, m_c, L each scaled by U(1 - r, 1 + r) at every reset",
           _param_noise,
-          # TODO(measure)
+          # lqr 88 % from 0.2; at 0.9 every law but asmc-thesis 88 %,
+          # asmc-thesis 100 %. 0.9 is the physical limit: r < 1 keeps every
+          # mass and length positive (0.9 leaves a tenth of each).
           grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9)),
     Sweep("mismatch-box-worst", "relative box r: the worst of the 8 corner plants (1 +- r) m_p, m_c, L",
           _corner_plant,  # called with a corner's factors, see box_corners
+          # The corners lie inside the factor sweeps above: 1.9x L alone breaks
+          # lqr and ppo, 1.9x m_c all but asmc-thesis and ppo.
           grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9), corners=True),
+    # The three below wait for their env keyword; their ranges are set by
+    # physical limits until they can be measured.
     Sweep("sensor-noise", "scale of the Gaussian observation noise (1 = the env's per-component default)",
           _obs_noise, grid(np.linspace(0.0, 5.0, 11)), 0.0, "up", quick_levels=(0.0, 2.5, 5.0),
           requires=("obs_noise",)),
     Sweep("delay", "delay of the applied force, control periods (0.01 s each)", _action_delay,
-          grid(np.linspace(0.0, 20.0, 11)), 0.0, "up", quick_levels=(0.0, 10.0, 20.0),
+          # Up to 0.24 s: the upright pole's unstable eigenvalue is about
+          # 4 rad/s (time constant 0.25 s); a delay that long leaves any
+          # controller a pole that has doubled its angle before the force acts.
+          grid(np.linspace(0.0, 24.0, 13)), 0.0, "up", quick_levels=(0.0, 12.0, 24.0),
           requires=("action_delay",), unit="periods"),
     Sweep("actuator-limit", "saturation of the applied force, N (the action still means a * 50 N)", _actuator_limit,
+          # Down to 0.5 N: cancelling the nominal 0.4 m/s^2 on the 1.1 kg
+          # cart and pole takes 0.44 N, so below that nothing can hold on.
           grid(np.geomspace(0.5, MAX_FORCE, 11)), MAX_FORCE, "down", log_scale=True,
           quick_levels=(0.5, 5.0, MAX_FORCE), requires=("actuator_limit",), unit="N"),
 )}
@@ -306,9 +334,13 @@ class RoaGrid:
 
 
 ROA_GRIDS: dict[str, RoaGrid] = {g.name: g for g in (
-    # TODO(measure) ranges
-    RoaGrid("roa-theta-theta_dot", ("theta", "theta_dot"), (-1.5, -6.0), (1.5, 6.0)),
-    RoaGrid("roa-theta-x", ("theta", "x"), (-1.5, -9.0), (1.5, 9.0)),
+    # theta spans the whole range the task allows (|theta| > pi/2 is a
+    # fall), and so does x (|x - x_d| > 10 m is lost). theta_dot: at theta =
+    # 0 the sliding-mode laws hold 6 rad/s and lose 8, lqr and ppo lose 6; at
+    # theta = -1.5 rad the sliding-mode laws hold theta_dot = 10 rad/s (back
+    # towards upright) and lose 12, so the band ends inside +-12 rad/s.
+    RoaGrid("roa-theta-theta_dot", ("theta", "theta_dot"), (-math.pi / 2, -12.0), (math.pi / 2, 12.0)),
+    RoaGrid("roa-theta-x", ("theta", "x"), (-math.pi / 2, -10.0), (math.pi / 2, 10.0)),
 )}
 
 ROA = "roa"

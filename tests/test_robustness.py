@@ -167,8 +167,8 @@ def test_lqr_holds_a_small_angle_and_loses_a_falling_pole():
 
 
 def test_roa_job_rows_on_a_coarse_grid():
-    # 3 x 3 over theta in [-1.5, 1.5], theta_dot in [-6, 6]: the centre (the
-    # equilibrium itself) is inside, the corner (1.5 rad, falling at 6 rad/s) is not.
+    # 3 x 3 over theta in [-pi/2, pi/2], theta_dot in [-12, 12]: the centre (the
+    # equilibrium itself) is inside, the corner (pi/2 rad, falling at 12 rad/s) is not.
     grid = roa_job("roa-theta-theta_dot", "lqr", 3, 1, 2, SWEEP_SEED)
     assert grid.shape == (2, 3) and grid.dtype == bool
     assert grid[0, 1] and not grid[1, 2]
