@@ -115,8 +115,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
         if args.models is not None and not args.models.is_dir():
             raise ValueError(f"--models: {args.models} is not a folder")
-        if args.out.exists() and not args.out.is_dir():
+        existing = next(p for p in (args.out.absolute(), *args.out.absolute().parents) if p.exists())
+        if existing == args.out.absolute() and not existing.is_dir():
             raise ValueError(f"--out: {args.out} exists and is not a folder")
+        if not existing.is_dir() or not os.access(existing, os.W_OK):
+            raise ValueError(f"--out: {args.out} cannot be created ({existing} is not a writable folder)")
     except ValueError as error:
         parser.exit(2, f"robustness.py: error: {error}\n")
     args.episodes = args.episodes or (QUICK_EPISODES if args.quick else DEFAULT_EPISODES)

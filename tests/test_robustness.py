@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import run_rollouts, summary_row
+from smc_gym.evaluation import make_env, run_rollouts, summary_row
 from smc_gym.robustness import (
     METRIC_COLUMNS,
     ROA_GRIDS,
@@ -207,9 +207,14 @@ def test_plant_sweeps_keep_the_nominal_model_in_the_controller():
 
 def test_every_sweep_is_well_formed():
     for sweep in SWEEPS.values():
-        assert sweep.levels[0] < sweep.nominal <= sweep.levels[-1] or sweep.nominal == sweep.levels[0]
+        assert all(b > a for a, b in zip(sweep.levels, sweep.levels[1:])) and sweep.nominal in sweep.levels
         assert set(sweep.quick_levels) <= set(sweep.levels) and sweep.nominal in sweep.quick_levels
-        assert sweep.env_kwargs is not None and sweep.tasks
+        # A one-way sweep starts at its nominal level (its easy end), so its
+        # breaking point is measured from the nominal conditions.
+        if sweep.harder == "up":
+            assert sweep.nominal == sweep.levels[0], sweep.name
+        if sweep.harder == "down":
+            assert sweep.nominal == sweep.levels[-1], sweep.name
     assert SWEEPS["actuator-limit"].harder == "down" and SWEEPS["actuator-limit"].nominal == 50.0
     assert SWEEPS["sine-frequency"].levels[0] == 0.1 and SWEEPS["sine-frequency"].levels[-1] == 30.0
     assert SWEEPS["mismatch-box"].levels[0] == 0.0 and SWEEPS["mismatch-box"].levels[-1] == 0.9
@@ -218,6 +223,20 @@ def test_every_sweep_is_well_formed():
     for name in ("mass-pole", "mass-cart", "length"):
         assert SWEEPS[name].levels[0] < 1.0 < SWEEPS[name].levels[-1] and SWEEPS[name].harder == "both"
     assert min(SWEEP_SEED, SWEEP_SEED + 10_000) > 1019  # disjoint from baselines/evaluate.py's 1000..1019
+
+
+def test_every_level_of_every_available_sweep_builds_its_env():
+    for sweep in SWEEPS.values():
+        if not sweep.available:
+            continue
+        for level in sweep.levels:
+            settings = [sweep.env_kwargs(c) for c in box_corners(level)] if sweep.corners else [sweep.env_kwargs(level)]
+            for kwargs in settings:
+                make_env("square", **kwargs)
+    assert make_env("square", **SWEEPS["mass-pole"].env_kwargs(30.0)).params.m_p == pytest.approx(3.0)
+    assert make_env("square", **SWEEPS["length"].env_kwargs(0.01)).params.L == pytest.approx(0.005)
+    assert make_env("square", **SWEEPS["sine-frequency"].env_kwargs(30.0)).disturbance.frequency == 30.0
+    assert make_env("square", **SWEEPS["mismatch-box"].env_kwargs(0.9)).param_noise == 0.9
 
 
 def test_a_sweep_needing_a_missing_env_keyword_says_so():
@@ -271,15 +290,25 @@ def test_bad_flags_exit_2_naming_the_flag(args, flag, capsys):
     assert flag in capsys.readouterr().err
 
 
-def test_bad_paths_and_policies_exit_2_before_any_work(tmp_path):
+def test_bad_paths_and_policies_exit_2_before_any_work(tmp_path, capsys):
+    script = load_script()
     a_file = tmp_path / "file"
     a_file.write_text("x")
     for args, text in ((["--models", str(tmp_path / "missing")], "--models"), (["--out", str(a_file)], "--out"),
+                       (["--out", str(a_file / "below")], "--out"),
                        (["--policies", "smc,nope", "--models", str(tmp_path)], "--policies")):
-        result = run_script(*args, "--quick")
-        assert result.returncode == 2, result.stderr
-        assert text in result.stderr and len(result.stderr.strip().splitlines()) == 1
+        try:
+            code = script.main([*args, "--quick", "--out", str(tmp_path / "results")] if args[0] != "--out"
+                               else [*args, "--quick"])
+        except SystemExit as exit_info:
+            code = exit_info.code
+        assert code == 2, args
+        err = capsys.readouterr().err
+        assert text in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "results").exists()
+    # The real process: a bad flag's exit status.
+    result = run_script("--tasks", "balance")
+    assert result.returncode == 2 and "--tasks" in result.stderr and "balance" in result.stderr
 
 
 def read_csv(path):
@@ -287,19 +316,20 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
-def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_path):
+def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_path, capsys):
     from matplotlib.image import imread
 
+    script = load_script()
     common = ["--quick", "--sweeps", "sine-amplitude,mismatch-box-worst,roa,delay", "--tasks", "stabilise",
               "--policies", "lqr", "--episodes", "2", "--models", str(tmp_path)]
-    first = run_script(*common, "--out", str(tmp_path / "a"), "--jobs", "2")
-    assert first.returncode == 0, first.stderr
-    second = run_script(*common, "--out", str(tmp_path / "b"), "--jobs", "1", "--no-figures")
-    assert second.returncode == 0, second.stderr
+    assert script.main([*common, "--out", str(tmp_path / "a"), "--jobs", "2"]) == 0
+    first = capsys.readouterr()
+    assert script.main([*common, "--out", str(tmp_path / "b"), "--jobs", "1", "--no-figures"]) == 0
     for name in ("robustness.csv", "breaking_points.csv", "roa_area.csv"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
     if not SWEEPS["delay"].available:
-        assert "'delay' skipped" in first.stderr and "action_delay" in first.stderr
+        assert "'delay' skipped" in first.err and "action_delay" in first.err
+    assert "| sine-amplitude [m/s^2] | up |" in first.out
 
     rows = read_csv(tmp_path / "a" / "robustness.csv")
     assert [(r["sweep"], r["level"]) for r in rows] == [("sine-amplitude", "0.4"), ("sine-amplitude", "8"),
