@@ -41,6 +41,7 @@ from smc_gym.robustness import (
     QUICK_EPISODES,
     ROA,
     ROA_GRIDS,
+    STATE_AXES,
     SURVIVAL_RATE,
     SWEEP_NAMES,
     SWEEP_SEED,
@@ -375,11 +376,12 @@ def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
         ax.axvline(sweep.nominal, color="grey", lw=0.8, ls="--")
         if sweep.log_scale:
             ax.set_xscale("log")
-        ax.set_title(f"{name} on {task}")
-        ax.set_xlabel(sweep.description)
+        ax.set_title(task)
+        ax.set_xlabel(f"{name} [{sweep.unit}]" if sweep.unit else name)
         ax.set_ylim(-0.03, 1.03)
     axes[0][0].set_ylabel("success rate (Wilson 95 %)")
     axes[0][-1].legend(fontsize=7, loc="best")
+    fig.suptitle(f"{name}: {sweep.description}", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -393,13 +395,16 @@ def roa_figure(name: str, grids: Mapping[str, np.ndarray]) -> Any:
     cols = min(4, n)
     rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.0 * rows), squeeze=False)
-    extent = (grid.low[1], grid.high[1], grid.low[0], grid.high[0])
+    units = [STATE_AXES[a][1] for a in grid.axes]
     for ax, (policy, success) in zip(axes.ravel(), grids.items()):
+        # Each cell centred on its grid point: the extent reaches half a step past the end points.
+        half = [(hi - lo) / (2 * (success.shape[0] - 1)) for lo, hi in zip(grid.low, grid.high)]
+        extent = (grid.low[1] - half[1], grid.high[1] + half[1], grid.low[0] - half[0], grid.high[0] + half[0])
         ax.imshow(success, origin="lower", extent=extent, aspect="auto", cmap="Greens", vmin=0, vmax=1,
                   interpolation="nearest")
         ax.set_title(f"{policy}: {roa_area(success, grid):.3g} {grid.area_unit}", fontsize=9)
-        ax.set_xlabel(grid.axes[1])
-        ax.set_ylabel(grid.axes[0])
+        ax.set_xlabel(f"{grid.axes[1]} [{units[1]}]")
+        ax.set_ylabel(f"{grid.axes[0]} [{units[0]}]")
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     fig.suptitle(f"{name}: success and inside the settling band at {TASKS[grid.task].horizon:g} s (green)")

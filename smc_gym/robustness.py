@@ -198,7 +198,9 @@ class Sweep:
 
 
 # Each range below was set by quick runs on the square task (seeds
-# 5000..5007, every baseline and the shipped PPO); the comment beside it says
+# 5000..5007, every baseline and the shipped PPO), then checked on the
+# stabilise and track tasks (4 seeds) and extended where lqr or ppo still
+# held on there; the comment beside it says
 # where each policy broke (a rate: the success rate at that level). The ranges
 # reach the level where every policy fails, or a physical limit said there.
 # pendulum-smc controls the pendulum only and loses the cart at every level of
@@ -206,9 +208,13 @@ class Sweep:
 # policy fails" reasoning.
 SWEEPS: dict[str, Sweep] = {s.name: s for s in (
     Sweep("sine-amplitude", "amplitude A of the disturbance d = A sin t, m/s^2", _sine_amplitude,
-          # lqr fails from 4, ppo from 8, asmc 12 % at 8, smc / smc-sign
+          # Square: lqr fails from 4, ppo from 8, asmc 12 % at 8, smc / smc-sign
           # survive 8 and fail at 12, asmc-thesis 62 % at 12; all fail at 16.
-          grid(0.4, np.linspace(2.0, 16.0, 8)), 0.4, "up", quick_levels=(0.4, 8.0, 16.0), unit="m/s^2"),
+          # Stabilise: ppo 88 % at 24 and fails at 32, lqr survives 32 and
+          # fails at 48, past the 45 m/s^2 (50 N / 1.1 kg) the actuator can
+          # give the cart: the physical limit.
+          grid(0.4, np.linspace(2.0, 16.0, 8), np.linspace(24.0, 48.0, 4)), 0.4, "up",
+          quick_levels=(0.4, 8.0, 48.0), unit="m/s^2"),
     Sweep("sine-frequency", f"angular frequency w of d = {FREQUENCY_SWEEP_AMPLITUDE:g} sin(w t), rad/s",
           _sine_frequency,
           # At A = 6: lqr fails below 3 rad/s; every other law survives
@@ -227,21 +233,23 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           partial(_plant_factor, "m_p"),
           # asmc and lqr survive 3x and fail at 10x; smc, smc-sign and
           # asmc-thesis survive 10x and fail at 15x (asmc-thesis 12 %); ppo
-          # survives 15x and fails at 20x; all fail at 30x. The light end is a
-          # physical limit: every policy survives 0.01x, the pole's coupling to
-          # the cart, m_p / (m_p + m_c), is already 1 % at 0.1x.
-          grid(np.geomspace(0.1, 1.0, 4), np.geomspace(1.0, 30.0, 7)), 1.0, "both", log_scale=True,
-          quick_levels=(0.1, 1.0, 30.0)),
+          # survives 15x and fails at 20x on the square task; on stabilise lqr
+          # 50 % at 60x, ppo 38 % at 100x: the range ends at 100x. The light
+          # end is a physical limit: every policy survives 0.01x, the pole's
+          # coupling to the cart, m_p / (m_p + m_c), is already 1 % at 0.1x.
+          grid(np.geomspace(0.1, 1.0, 4), np.geomspace(1.0, 100.0, 7)), 1.0, "both", log_scale=True,
+          quick_levels=(0.1, 1.0, 100.0), unit="x nominal"),
     Sweep("mass-cart", "factor of the true cart mass m_c (controllers keep the nominal 1 kg)",
           partial(_plant_factor, "m_c"),
           # Heavier: smc, smc-sign, asmc and lqr survive 1.5x and fail at 2x,
-          # asmc-thesis and ppo survive 2x and fail at 3x. Lighter: asmc-thesis
+          # asmc-thesis and ppo survive 2x and fail at 3x (square); lqr and ppo
+          # survive 4x and fail at 10x on stabilise. Lighter: asmc-thesis
           # 88 % and ppo 38 % at 0.03x; at 0.01x every sliding-mode law and ppo
           # <= 50 %, asmc-thesis and ppo <= 25 % at 0.003x. lqr survives even
           # 0.001x, where the physical limit ends the range: a 1 g cart under
           # a 100 g pole is a pole on a massless pivot.
-          grid(np.geomspace(0.001, 1.0, 7), np.geomspace(1.0, 4.0, 7)), 1.0, "both", log_scale=True,
-          quick_levels=(0.001, 1.0, 4.0)),
+          grid(np.geomspace(0.001, 1.0, 7), np.geomspace(1.0, 10.0, 7)), 1.0, "both", log_scale=True,
+          quick_levels=(0.001, 1.0, 10.0), unit="x nominal"),
     Sweep("length", "factor of the true pole half-length L (controllers keep the nominal 0.5 m)",
           partial(_plant_factor, "L"),
           # Longer: lqr and ppo fail at 1.5x; smc and smc-sign survive 2x and
@@ -249,7 +257,7 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           # Shorter: asmc, asmc-thesis, lqr and ppo survive 0.1x and fail at
           # 0.03x, smc and smc-sign survive 0.03x; all fail at 0.01x.
           grid(np.geomspace(0.01, 1.0, 5), np.geomspace(1.0, 10.0, 7)), 1.0, "both", log_scale=True,
-          quick_levels=(0.01, 1.0, 10.0)),
+          quick_levels=(0.01, 1.0, 10.0), unit="x nominal"),
     Sweep("mismatch-box", "relative box r: m_p, m_c, L each scaled by U(1 - r, 1 + r) at every reset",
           _param_noise,
           # lqr 88 % from 0.2; at 0.9 every law but asmc-thesis 88 %,

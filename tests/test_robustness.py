@@ -332,9 +332,10 @@ def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_p
     assert "| sine-amplitude [m/s^2] | up |" in first.out
 
     rows = read_csv(tmp_path / "a" / "robustness.csv")
-    assert [(r["sweep"], r["level"]) for r in rows] == [("sine-amplitude", "0.4"), ("sine-amplitude", "8"),
-                                                        ("sine-amplitude", "16"), ("mismatch-box-worst", "0"),
-                                                        ("mismatch-box-worst", "0.5"), ("mismatch-box-worst", "0.9")]
+    assert [(r["sweep"], float(r["level"])) for r in rows] == [
+        *(("sine-amplitude", v) for v in SWEEPS["sine-amplitude"].quick_levels),
+        *(("mismatch-box-worst", v) for v in SWEEPS["mismatch-box-worst"].quick_levels)]
+    assert len(rows) == 6
     assert {r["episodes"] for r in rows} == {"2"} and {r["policy"] for r in rows} == {"lqr"}
     for r in rows:
         k = int(r["successes"])
