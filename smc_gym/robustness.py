@@ -41,7 +41,7 @@ arithmetic on the results:
 Controllers always keep the nominal model: a plant sweep changes the true
 plant (``params=``) while the policy is built from a nominal env.
 
-The harness is reached through one function, :func:`run_cell`.
+The harness is reached through one function, :func:`run_cells`.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ import inspect
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any
@@ -141,7 +141,8 @@ class Sweep:
         name: the command-line name.
         description: one line, with the unit of the level.
         env_kwargs: ``level -> CartPoleEnv keyword arguments`` (on top of the
-            nominal scenario: the thesis's ``0.4 sin t``, the nominal plant).
+            nominal scenario: the thesis's ``0.4 sin t``, the nominal plant);
+            for a corner sweep ``(f_mp, f_mc, f_L) -> keyword arguments``.
         levels: increasing, both end points included.
         nominal: the level of the nominal scenario (one of ``levels``).
         harder: ``"up"`` (larger levels are harder), ``"down"`` or ``"both"``
@@ -168,7 +169,6 @@ class Sweep:
     requires: tuple[str, ...] = ()
     corners: bool = False
     unit: str = ""
-    notes: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         levels = tuple(float(v) for v in self.levels)
@@ -311,7 +311,6 @@ class RoaGrid:
     points: int = 41
     quick_points: int = 9
     task: str = "stabilise"
-    notes: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         if any(a not in STATE_AXES for a in self.axes) or self.axes[0] == self.axes[1]:
@@ -509,21 +508,26 @@ class CellEpisodes:
     in_band: np.ndarray
 
 
-def run_cell(policy: Any, task: str, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
-             initial_states: np.ndarray | None = None) -> CellEpisodes:
-    """Run one cell: ``policy`` on ``task`` with the env settings
-    ``env_kwargs`` (over the nominal scenario) on the reset ``seeds``.
+def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], seeds: Sequence[int],
+              initial_states: np.ndarray | None = None) -> list[CellEpisodes]:
+    """Run cells that share a policy, a task and the reset seeds: ``policy``
+    on ``task`` with each of the env ``settings`` (CartPoleEnv keyword
+    arguments over the nominal scenario), every one on the same ``seeds``.
 
     This is the only function that calls the rollout harness: pointing it at
-    another backend changes nothing else in this module.
+    another backend (one vector env for every setting x seed, say) changes
+    nothing else in this module. Today: one ``run_rollouts`` per setting.
 
     Args:
         policy: a built policy (``predict``), already made from the nominal model.
         task: a task name.
-        env_kwargs: CartPoleEnv keyword arguments (a sweep level's).
+        settings: one mapping of env keyword arguments per cell (a sweep level's, a corner's).
         seeds: consecutive reset seeds, one per episode.
         initial_states: ``(len(seeds), 4)`` initial states (the seeds then fix
             only the parameters and the disturbance), or ``None``: each seed's draw.
+
+    Returns:
+        One :class:`CellEpisodes` per setting, in order.
     """
     from .evaluation import run_rollouts, vector_backend
 
@@ -536,13 +540,16 @@ def run_cell(policy: Any, task: str, env_kwargs: Mapping[str, Any], seeds: Seque
         if initial_states.shape != (len(seeds), 4):
             raise ValueError(f"initial_states must have shape ({len(seeds)}, 4), got {initial_states.shape}")
         backend = vector_backend  # the only backend that takes one initial state per episode
-    r = run_rollouts(policy, task, "nominal", len(seeds), seeds[0], env_kwargs=dict(env_kwargs),
-                     initial_state=initial_states, backend=backend, record_diagnostics=False)
-    rows = np.arange(r.n_episodes)
-    final = r.state[rows, r.length]
-    error = final[:, 2] - r.reference[rows, r.length, 0]
-    in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
-    return CellEpisodes(metrics=r.metrics(), in_band=in_band)
+    cells = []
+    for env_kwargs in settings:
+        r = run_rollouts(policy, task, "nominal", len(seeds), seeds[0], env_kwargs=dict(env_kwargs),
+                         initial_state=initial_states, backend=backend, record_diagnostics=False)
+        rows = np.arange(r.n_episodes)
+        final = r.state[rows, r.length]
+        error = final[:, 2] - r.reference[rows, r.length, 0]
+        in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
+        cells.append(CellEpisodes(metrics=r.metrics(), in_band=in_band))
+    return cells
 
 
 # The metric columns of a cell (success has its own columns).
@@ -657,10 +664,14 @@ def sweep_job(sweep: str, task: str, policy: str, level: float, seeds: tuple[int
     built = build_policy(policy, task, checkpoint)
     detail = ""
     if s.corners:
-        corner, row = worst_corner(level, lambda c: cell_row(run_cell(built, task, s.env_kwargs(c), seeds)))
+        corners = box_corners(level)
+        cells = run_cells(built, task, [s.env_kwargs(c) for c in corners], seeds)
+        rows = {c: cell_row(cell) for c, cell in zip(corners, cells)}
+        corner, row = worst_corner(level, rows.__getitem__)
         detail = corner_label(corner)
     else:
-        row = cell_row(run_cell(built, task, s.env_kwargs(level), seeds))
+        (cell,) = run_cells(built, task, [s.env_kwargs(level)], seeds)
+        row = cell_row(cell)
     return {"sweep": sweep, "task": task, "policy": policy, "level": float(level), "detail": detail, **row}
 
 
@@ -674,5 +685,5 @@ def roa_job(grid_name: str, policy: str, points: int, first_row: int, n_rows: in
     states = roa.initial_states(points)[first_row * points:(first_row + n_rows) * points]
     built = build_policy(policy, roa.task, checkpoint)
     first = seed + first_row * points
-    cell = run_cell(built, roa.task, {"disturbance": "none"}, range(first, first + len(states)), states)
+    (cell,) = run_cells(built, roa.task, [{"disturbance": "none"}], range(first, first + len(states)), states)
     return cell.in_band.reshape(n_rows, points)

@@ -35,7 +35,7 @@ from smc_gym.robustness import (
     discover_checkpoints,
     roa_area,
     roa_job,
-    run_cell,
+    run_cells,
     sweep_job,
     sweep_seeds,
     worst_corner,
@@ -161,9 +161,18 @@ def test_roa_grid_states_cover_both_end_points_first_axis_slowest():
 def test_lqr_holds_a_small_angle_and_loses_a_falling_pole():
     lqr = build_policy("lqr", "stabilise")
     states = np.array([[0.05, 0.0, 0.0, 0.0], [-0.05, 0.1, 0.0, 0.0], [1.4, 3.0, 0.0, 0.0]])
-    cell = run_cell(lqr, "stabilise", {"disturbance": "none"}, [SWEEP_SEED, SWEEP_SEED + 1, SWEEP_SEED + 2], states)
+    (cell,) = run_cells(lqr, "stabilise", [{"disturbance": "none"}], [SWEEP_SEED, SWEEP_SEED + 1, SWEEP_SEED + 2],
+                        states)
     assert cell.in_band.tolist() == [True, True, False]
     assert cell.metrics["success"].tolist() == [1.0, 1.0, 0.0]
+
+
+def test_run_cells_refuses_seeds_it_cannot_pass_to_the_harness():
+    lqr = build_policy("lqr", "stabilise")
+    with pytest.raises(ValueError, match="consecutive"):
+        run_cells(lqr, "stabilise", [{}], [5000, 5002])
+    with pytest.raises(ValueError, match="initial_states"):
+        run_cells(lqr, "stabilise", [{}], [5000, 5001], np.zeros((3, 4)))
 
 
 def test_roa_job_rows_on_a_coarse_grid():
