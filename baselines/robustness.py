@@ -316,7 +316,8 @@ def breaking_markdown(breaks: Sequence[Mapping[str, Any]], roa: Sequence[Mapping
                 cells = []
                 for policy in policies:
                     sides = [b for b in rows if b["sweep"] == sweep and b["policy"] == policy]
-                    cells.append(" .. ".join(_side(b) for b in sides))
+                    texts = list(dict.fromkeys(_side(b) for b in sides))  # "fails at 1" once, not both ways
+                    cells.append(" .. ".join(texts))
                 unit = f" [{SWEEPS[sweep].unit}]" if SWEEPS[sweep].unit else ""
                 buf.write(f"| {sweep}{unit} | {SWEEPS[sweep].harder} | " + " | ".join(cells) + " |\n")
             buf.write("\n")
