@@ -266,8 +266,11 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9)),
     Sweep("mismatch-box-worst", "relative box r: the worst of the 8 corner plants (1 +- r) m_p, m_c, L",
           _corner_plant,  # called with a corner's factors, see box_corners
-          # The corners lie inside the factor sweeps above: 1.9x L alone breaks
-          # lqr and ppo, 1.9x m_c all but asmc-thesis and ppo.
+          # Quick run (4 seeds, r = 0, 0.5, 0.9): on the square task every
+          # policy but asmc-thesis fails the worst corner at 0.5, asmc-thesis
+          # at 0.9; on stabilise asmc, asmc-thesis and ppo hold 0.5, and all
+          # fail at 0.9. The corners' single factors already break them
+          # (1.5x L breaks lqr and ppo, 2x m_c every law but asmc-thesis and ppo).
           grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9), corners=True),
     # The three below wait for their env keyword; their ranges are set by
     # physical limits until they can be measured.
