@@ -21,7 +21,22 @@ function                    stabilisation        tracking (ramp)
 ==========================  ===================  ================
 
 :func:`plot_fixed_vs_adaptive` is III.21-III.23 (square wave, fixed against
-adaptive gain). Comparisons: :func:`plot_metric_bars` (a metric per policy,
+adaptive gain).
+
+Chapter II (section II.9, the pendulum alone on the ``balance`` task,
+:mod:`smc_gym.chapter2`), :data:`THESIS_II_FIGURES`:
+
+==============================  ============  ============
+function                        sign (II.48)  sat (II.49)
+==============================  ============  ============
+:func:`plot_pendulum_states`    II.12         II.18
+:func:`plot_control`            II.13         II.19
+:func:`plot_pendulum_errors`    II.14         II.20, II.21
+:func:`plot_pendulum_phase`     II.15         II.22
+:func:`plot_pendulum_surface`   II.16         II.23
+:func:`plot_gain`               II.17         II.24
+==============================  ============  ============
+ Comparisons: :func:`plot_metric_bars` (a metric per policy,
 mean and standard deviation over seeds) and :func:`plot_overlay` (every
 policy's trajectory on one seed).
 """
@@ -50,6 +65,15 @@ THESIS_FIGURES: dict[str, dict[str, str]] = {
                   "theta_z": "III.7", "gain": "III.8"},
     "track": {"states": "III.9-III.12", "errors": "III.13-III.15", "surfaces": "III.16", "theta_z": "III.17",
               "control": "III.18", "phase": "III.19", "gain": "III.20"},
+}
+
+# Chapter II's figure numbers: switching law -> figure key -> numbers (one per
+# panel where the thesis draws a panel per figure, as II.20 and II.21).
+THESIS_II_FIGURES: dict[str, dict[str, tuple[str, ...]]] = {
+    "sign": {"states": ("II.12",), "control": ("II.13",), "errors": ("II.14",), "phase": ("II.15",),
+             "surface": ("II.16",), "gain": ("II.17",)},
+    "sat": {"states": ("II.18",), "control": ("II.19",), "errors": ("II.20", "II.21"), "phase": ("II.22",),
+            "surface": ("II.23",), "gain": ("II.24",)},
 }
 
 _REF_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.0}
@@ -388,12 +412,122 @@ def thesis_figures(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5) ->
     return out
 
 
+def plot_pendulum_states(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """Chapter II: the pendulum's theta and theta_dot, real and set-point (0) (thesis II.12, II.18)."""
+    _check_index(r, i)
+    fig, ax = _figure(2, height=2.0)
+    for a, j, label in ((ax[0], 0, r"$\theta$ [rad]"), (ax[1], 1, r"$\dot\theta$ [rad/s]")):
+        a.plot(r.time, r.state[i, :, j], label="real")
+        a.plot(r.time, np.zeros_like(r.time), label="set-point", **_REF_STYLE)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+    ax[0].legend(loc="upper right")
+    ax[-1].set_xlabel("t [s]")
+    fig.suptitle(_title(figure, "pendulum position and speed, real and set-point") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_pendulum_errors(r: Rollouts, i: int = 0, figures: Sequence[str] = ()) -> Figure:
+    """Chapter II: the errors e1 = theta - theta_d and e2 = theta_dot - theta_dot_d
+    (thesis II.14 for both; II.20 and II.21, one each).
+
+    Args:
+        figures: one number for the whole figure, or one per panel (e1, e2).
+    """
+    _check_index(r, i)
+    if len(figures) > 2:
+        raise ValueError(f"figures must hold at most 2 numbers (one per panel), got {figures!r}")
+    fig, ax = _figure(2, height=2.0)
+    for k, (a, label) in enumerate(zip(ax, (r"$e_1=\theta$ [rad]", r"$e_2=\dot\theta$ [rad/s]"))):
+        a.plot(r.time, r.observation[i, :, k])
+        a.axhline(0.0, **_REF_STYLE)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+        if len(figures) == 2:
+            a.set_title(_title(figures[k], f"error of the pendulum {('position', 'speed')[k]} $e_{k + 1}$"),
+                        fontsize="medium")
+    ax[-1].set_xlabel("t [s]")
+    number = ", ".join(figures) or None
+    fig.suptitle(_title(number, "pendulum position and speed errors") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_pendulum_phase(r: Rollouts, i: int = 0, c: float = 5.0, figure: str | None = None,
+                        zoom_from: float = 2.0) -> Figure:
+    """Chapter II: the phase plane (theta, theta_dot) with the sliding line
+    S = c theta + theta_dot = 0 (thesis II.15, II.22); the right panel is the
+    trajectory from ``zoom_from`` s on, where chattering along the line shows.
+
+    Args:
+        c: the surface's slope in 1/s (the controller's ``c``).
+    """
+    _check_index(r, i)
+    fig, ax = _figure(1, 2, height=3.6, width=9.0)
+    start = min(int(round(zoom_from / r.dt)), r.state.shape[1] - 1)
+    for a, first, name in ((ax[0], 0, "whole episode"), (ax[1], start, f"from t = {zoom_from:g} s")):
+        px, py = r.observation[i, first:, 0], r.observation[i, first:, 1]
+        a.plot(px, py, linewidth=0.8, label="trajectory")
+        a.plot(px[0], py[0], "o", color="C2", label="start")
+        lo, hi = np.nanmin(px), np.nanmax(px)
+        pad = 0.1 * (hi - lo) + 1e-4
+        line_x = np.array([lo - pad, hi + pad])
+        a.plot(line_x, -c * line_x, **_REF_STYLE, label=f"sliding line $S = {c:g}\\theta + \\dot\\theta = 0$")
+        ylo, yhi = np.nanmin(py), np.nanmax(py)
+        ypad = 0.1 * (yhi - ylo) + 1e-4
+        a.set_ylim(ylo - ypad, yhi + ypad)
+        a.set_xlabel(r"$\theta$ [rad]")
+        a.set_ylabel(r"$\dot\theta$ [rad/s]")
+        a.set_title(name, fontsize="medium")
+        a.grid(alpha=0.3)
+        a.legend(loc="best", fontsize="small")
+    fig.suptitle(_title(figure, "phase plane and sliding line") + "\n" + _caption(r, i))
+    return fig
+
+
+def plot_pendulum_surface(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
+    """Chapter II: the sliding surface S = c e1 + e2 over time (thesis II.16, II.23)."""
+    _check_index(r, i)
+    fig, ax = _figure(1, height=3.2)
+    ax[0].plot(_steps(r), _diag(r, "S1", i), linewidth=0.9)
+    ax[0].axhline(0.0, **_REF_STYLE)
+    ax[0].set_xlabel("t [s]")
+    ax[0].set_ylabel("S [rad/s]")
+    ax[0].grid(alpha=0.3)
+    fig.suptitle(_title(figure, "sliding surface S") + "\n" + _caption(r, i))
+    return fig
+
+
+def chapter2_figures(r: Rollouts, switching: str, i: int = 0, c: float = 5.0) -> dict[str, Figure]:
+    """Chapter II's figures of one run of the pendulum-alone SMC with ``switching``
+    (``"sign"``: II.12-II.17, ``"sat"``: II.18-II.24): key -> figure, keys as
+    :data:`THESIS_II_FIGURES`. Needs the sliding-mode diagnostics (S1, K)."""
+    return {key: make() for key, make in chapter2_figure_makers(r, switching, i, c).items()}
+
+
+def chapter2_figure_makers(r: Rollouts, switching: str, i: int = 0, c: float = 5.0) -> dict[str, Any]:
+    """As :func:`chapter2_figures`, the figures not yet drawn: key -> function of no argument."""
+    numbers = THESIS_II_FIGURES.get(switching)
+    if numbers is None:
+        raise ValueError(f"switching must be one of {tuple(THESIS_II_FIGURES)}, got {switching!r}")
+    one = {key: ", ".join(n) for key, n in numbers.items()}
+    return {
+        "states": lambda: plot_pendulum_states(r, i, figure=one["states"]),
+        "control": lambda: plot_control(r, i, figure=one["control"]),
+        "errors": lambda: plot_pendulum_errors(r, i, figures=numbers["errors"]),
+        "phase": lambda: plot_pendulum_phase(r, i, c=c, figure=one["phase"]),
+        "surface": lambda: plot_pendulum_surface(r, i, figure=one["surface"]),
+        "gain": lambda: plot_gain(r, i, figure=one["gain"]),
+    }
+
+
 def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 100) -> Path:
     """Save ``fig`` as PNG atomically (temp file, then rename)."""
     return atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=dpi), binary=True)
 
 
 __all__ = [
-    "THESIS_FIGURES", "plot_control", "plot_errors", "plot_fixed_vs_adaptive", "plot_gain", "plot_metric_bars",
-    "plot_overlay", "plot_phase", "plot_states", "plot_surfaces", "plot_theta_z", "save_figure", "thesis_figures",
+    "THESIS_FIGURES", "THESIS_II_FIGURES", "chapter2_figure_makers", "chapter2_figures", "plot_control",
+    "plot_errors", "plot_fixed_vs_adaptive", "plot_gain", "plot_metric_bars", "plot_overlay",
+    "plot_pendulum_errors", "plot_pendulum_phase", "plot_pendulum_states", "plot_pendulum_surface", "plot_phase",
+    "plot_states", "plot_surfaces", "plot_theta_z", "save_figure", "thesis_figures",
 ]

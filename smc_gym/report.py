@@ -16,6 +16,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+from . import chapter2
 from .controllers import BASELINES, load_ppo
 from .evaluation import DEFAULT_SEED, make_env, run_rollouts
 from .io import atomic_write_text
@@ -167,6 +168,8 @@ def run_grid(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[
         for label, policy in built.items():
             result.thesis[(task, label)] = run_rollouts(policy, task, "nominal", 1, seed, label=label,
                                                         initial_state=THESIS_INITIAL_STATE)
+    if thesis_runs and chapter2.TASK in policies:  # chapter II's case: its own controllers, state and disturbance
+        result.thesis.update({(chapter2.TASK, label): r for label, r in chapter2.thesis_runs(seed).items()})
     return result
 
 
@@ -219,6 +222,7 @@ def figure_jobs(result: GridResult) -> list[tuple[str, Callable[[], Any]]]:
             c1, c2 = getattr(policy, "c1", 5.0), getattr(policy, "c2", 0.5)
             for key in plotting.THESIS_FIGURES[task]:
                 jobs.append((f"thesis_{task}_{key}.png", _single(plotting, key, r, c1, c2)))
+    jobs += chapter2.figure_jobs(result.thesis)
     fixed = [r for (task, label), r in result.thesis.items() if task == "square" and label in FIXED_GAIN]
     adaptive = [r for (task, label), r in result.thesis.items() if task == "square" and label in ADAPTIVE_GAIN]
     if fixed and adaptive:

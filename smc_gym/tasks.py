@@ -1,4 +1,4 @@
-"""The three tasks as data: reference, horizon, initial-state box, reward.
+"""The four tasks as data: reference, horizon, initial-state box, reward.
 
 A task knows nothing of integrators: it says what the cart should follow, for
 how long, where episodes start, what is rewarded and when an episode has
@@ -14,6 +14,16 @@ Reward (per step, in ``[0, 1]``, smooth; dm_control-style bounded factors)::
 and ``r = 0`` on a terminating step, so surviving always pays more than
 falling. The Cauchy-shaped ``centred`` keeps a gradient even metres away from
 the reference (the square wave jumps by 4 m), where a Gaussian would be flat.
+
+The ``balance`` task (thesis II.9, the pendulum alone) says in its data that
+the cart does not matter: ``position_scale = inf`` makes ``centred`` 1 and
+``max_position_error = inf`` makes "lost" impossible, ``control_weight = 0``
+makes ``gentle`` 1, so its reward is the upright term alone,
+``r = (1 + cos theta) / 2``, and only the pole falling (or a diverging state)
+ends an episode early. Its initial box ``theta, theta_dot ~ U(-0.5, 0.5)``
+with the cart at rest at 0 has the thesis's case ``[0.5, 0.5]`` as a corner
+(the cart's start does not matter to the task; at rest at 0 it keeps
+``x - x_d`` in the observation small early on).
 """
 
 from __future__ import annotations
@@ -93,8 +103,10 @@ class Task:
 STABILISE = Task("stabilise", Constant(0.0), 20.0, thesis_section="III.3.1")
 TRACK = Task("track", Ramp(1.0), 30.0, thesis_section="III.6.1")
 SQUARE = Task("square", Square(), 60.0, thesis_section="III.7.1")
+BALANCE = Task("balance", Constant(0.0), 20.0, initial_low=(-0.5, -0.5, 0.0, 0.0), initial_high=(0.5, 0.5, 0.0, 0.0),
+               position_scale=math.inf, control_weight=0.0, max_position_error=math.inf, thesis_section="II.9")
 
-TASKS: dict[str, Task] = {task.name: task for task in (STABILISE, TRACK, SQUARE)}
+TASKS: dict[str, Task] = {task.name: task for task in (STABILISE, TRACK, SQUARE, BALANCE)}
 
 
 def env_id(task: str) -> str:
