@@ -467,7 +467,7 @@ def plot_pendulum_phase(r: Rollouts, i: int = 0, c: float = 5.0, figure: str | N
     for a, first, name in ((ax[0], 0, "whole episode"), (ax[1], start, f"from t = {zoom_from:g} s")):
         px, py = r.observation[i, first:, 0], r.observation[i, first:, 1]
         a.plot(px, py, linewidth=0.8, label="trajectory")
-        a.plot(px[0], py[0], "o", color="C2", label="start")
+        a.plot(px[0], py[0], "o", color="C2", label="start" if first == 0 else f"t = {r.time[first]:g} s")
         lo, hi = np.nanmin(px), np.nanmax(px)
         pad = 0.1 * (hi - lo) + 1e-4
         line_x = np.array([lo - pad, hi + pad])

@@ -10,12 +10,13 @@ def test_import_smc_gym_stays_light():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_import_registers_the_three_envs():
+def test_import_registers_the_four_envs():
     import gymnasium as gym
 
     import smc_gym
 
-    assert smc_gym.ENV_IDS == ("SmcCartPole-stabilise-v0", "SmcCartPole-track-v0", "SmcCartPole-square-v0")
+    assert smc_gym.ENV_IDS == ("SmcCartPole-stabilise-v0", "SmcCartPole-track-v0", "SmcCartPole-square-v0",
+                               "SmcCartPole-balance-v0")
     for env_id in smc_gym.ENV_IDS:
         assert env_id in gym.registry
         assert gym.make(env_id).unwrapped.task.name in env_id
