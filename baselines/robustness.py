@@ -36,6 +36,7 @@ import numpy as np
 from smc_gym.controllers import BASELINES
 from smc_gym.io import atomic_write, atomic_write_text
 from smc_gym.robustness import (
+    ALL_TASKS,
     CELL_COLUMNS,
     DEFAULT_EPISODES,
     QUICK_EPISODES,
@@ -58,7 +59,6 @@ from smc_gym.tasks import TASKS
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_MODELS = (REPO / "models", REPO / "smc_gym" / "pretrained")
-ALL_TASKS = tuple(TASKS)
 # Region-of-attraction episodes per job: whole grid rows, about this many episodes.
 ROA_EPISODES_PER_JOB = 256
 

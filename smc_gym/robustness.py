@@ -73,7 +73,9 @@ SURVIVAL_RATE = 0.95
 DEFAULT_EPISODES = 50
 QUICK_EPISODES = 4
 
-ALL_TASKS: tuple[str, ...] = tuple(TASKS)
+# The tasks swept: chapter III's. The chapter II task "balance" (the cart free) is
+# left out, so that a new task does not silently lengthen the default run.
+ALL_TASKS: tuple[str, ...] = tuple(name for name in TASKS if name != "balance")
 HARDER = ("up", "down", "both")
 
 # The fixed amplitude of the frequency sweep, m/s^2: on the square task at

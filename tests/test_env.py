@@ -161,7 +161,7 @@ def test_initial_box_kwargs():
     ({"reference": "sawtooth"}, "reference"), ({"disturbance": "wind"}, "disturbance"),
     ({"max_force": 0}, "max_force"), ({"substeps": 0}, "substeps"),
     ({"param_noise": 1.0}, "param_noise"), ({"param_noise": -0.1}, "param_noise"),
-    ({"model": "newton"}, "model"), ({"task": "balance"}, "task"), ({"render_mode": "ansi"}, "render_mode"),
+    ({"model": "newton"}, "model"), ({"task": "swing-up"}, "task"), ({"render_mode": "ansi"}, "render_mode"),
     ({"initial_state_low": [0, 0, 0]}, "initial_state_low"),
     ({"initial_state_low": [1, 0, 0, 0], "initial_state_high": [0, 0, 0, 0]}, "initial_state_low"),
     ({"horizon": -1}, "horizon"),

@@ -221,7 +221,7 @@ def test_bad_arguments_name_the_argument():
     with pytest.raises(ValueError, match="scenario must be one of"):
         make_env("track", "windy")
     with pytest.raises(ValueError, match="task must be one of"):
-        run_rollouts(STABILISING, "balance", "nominal", 1)
+        run_rollouts(STABILISING, "swing-up", "nominal", 1)
     with pytest.raises(ValueError, match="n_episodes must be an integer >= 1, got 0"):
         episode_seeds(0)
     with pytest.raises(ValueError, match="seed must be"):

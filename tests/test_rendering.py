@@ -207,7 +207,7 @@ def load_animate():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--task", "balance"], "--task"),
+    (["--task", "swing-up"], "--task"),
     (["--policies", "asmc,pid"], "--policies: unknown policy 'pid'"),
     (["--policies", ","], "--policies"),
     (["--fps", "0"], "--fps"),

@@ -62,7 +62,7 @@ def test_evaluate_end_to_end(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--tasks", "balance"], "unknown --tasks value 'balance'; allowed: stabilise, track, square"),
+    (["--tasks", "swing-up"], "unknown --tasks value 'swing-up'; allowed: stabilise, track, square, balance"),
     (["--scenarios", "nominal,windy"], "unknown --scenarios value 'windy'"),
     (["--policies", "smc,mpc"], "unknown --policies value 'mpc'"),
     (["--episodes", "0"], "--episodes must be >= 1, got 0"),
