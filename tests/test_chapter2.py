@@ -149,7 +149,7 @@ def test_sat_boundary_layer_residual_matches_the_hand_worked_band(runs) -> None:
 def test_sign_chatters_sat_is_smooth(runs) -> None:
     """II.13 (sign: "a high control signal at each instant") against II.19 (sat: "a continuous
     control"). A sign law switching +-K_hat at nearly every 100 Hz period varies by about
-    2 K_hat / dt ~ 2000-3000 N/s; the sat law only follows the sine, -d / g1 (about 0.35 N/s)."""
+    2 K_hat / dt ~ 2000-3000 N/s; the sat law only follows the sine, u ~ -d / g1(0) = -0.547 sin t."""
     sign, sat = (runs[chapter2.LABELS[s]] for s in ("sign", "sat"))
 
     def variation_per_second(r, t0=2.0):
@@ -159,7 +159,9 @@ def test_sign_chatters_sat_is_smooth(runs) -> None:
     tv_sign, tv_sat = variation_per_second(sign), variation_per_second(sat)
     K_sign = sign.diagnostics["K"][0]
     assert tv_sign >= 0.8 * 2 * K_sign[0] / sign.dt  # switches at (nearly) every period
-    assert tv_sat <= 2.0
+    sine_following = 4.0 * (D_BOUND / g1_thesis(0.0)) / (2.0 * math.pi)  # TV per second of 0.547 sin t: 0.348 N/s
+    assert sine_following == pytest.approx(0.348, abs=1e-3)
+    assert tv_sat <= 1.5 * sine_following
     assert tv_sign / tv_sat > 1000
     # the sign law's switching term is +-K_hat exactly; the sat law's stays inside the layer's linear part
     switch = sign.diagnostics["u_switch"][0]
