@@ -62,6 +62,7 @@ def figure_jobs(thesis: Mapping[tuple[str, str], Rollouts]) -> list[tuple[str, C
     for switching, label in LABELS.items():
         r = thesis.get((TASK, label))
         if r is not None:
+            # the runs' controllers keep PendulumSMC's default slope c, the phase plane's sliding line
             makers = plotting.chapter2_figure_makers(r, switching, c=PendulumSMC().c)
             jobs += [(f"thesis_{TASK}_{switching}_{key}.png", make) for key, make in makers.items()]
     return jobs
