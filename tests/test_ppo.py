@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import pickle
 import shutil
 import subprocess
@@ -17,15 +16,9 @@ ROOT = Path(__file__).resolve().parent.parent
 TASK_NAMES = ("stabilise", "track", "square")
 
 
-def _load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"_train_{name}", ROOT / "train" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-ppo_script = _load_script("ppo")
-check_horizon = _load_script("check_horizon")
+from train import check_horizon, learning_curve  # noqa: E402
+from train import envs as train_envs  # noqa: E402
+from train import ppo as ppo_script  # noqa: E402
 
 # A few-thousand-step configuration: 4 envs x 256 steps = 1024 samples per update.
 TINY_CONFIG = {
@@ -72,7 +65,9 @@ def test_tiny_training_writes_a_model_that_loads_and_acts(tiny_run):
         assert (tiny_run / name).is_file(), name
     assert list((tiny_run / "checkpoints").glob("ppo_*_steps.zip")), "no periodic checkpoint"
     assert PPO.load(tiny_run / "model.zip").num_timesteps == 4096
-    assert yaml.safe_load((tiny_run / "model.yaml").read_text()) == {"selected": "last", "num_timesteps": 4096}
+    info = yaml.safe_load((tiny_run / "model.yaml").read_text())
+    assert {k: info[k] for k in ("selected", "num_timesteps")} == {"selected": "last", "num_timesteps": 4096}
+    assert (info["algo"], info["sb3_class"], info["seed"], info["trained_timesteps"]) == ("ppo", "PPO", 3, 4096)
     cfg = yaml.safe_load((tiny_run / "config.yaml").read_text())
     assert (cfg["task"], cfg["seed"], cfg["n_timesteps"], cfg["env_id"]) == ("stabilise", 3, 4096,
                                                                                "SmcCartPole-stabilise-v0")
@@ -165,7 +160,6 @@ def test_every_evaluation_plays_the_same_episodes_as_the_baseline_lines(tmp_path
     seeds 10000 + i and to learning_curve's evaluation of the same policy."""
     from smc_gym.controllers import load_ppo
 
-    learning_curve = _load_script("learning_curve")
     config = _write_config(tmp_path / "frozen.yaml", normalize=None, eval_env_kwargs={"horizon": 2.0},
                            ppo={**TINY_CONFIG["ppo"], "learning_rate": 0.0}, keep="best")
     out = tmp_path / "run"
@@ -181,7 +175,7 @@ def test_every_evaluation_plays_the_same_episodes_as_the_baseline_lines(tmp_path
                                              {"horizon": 2.0})[2]
     # evaluate_policy lists returns in the order the episodes end: compare as sets.
     np.testing.assert_allclose(np.sort(results[-1]), np.sort(replay), rtol=1e-5)
-    again = learning_curve.evaluation_episode_returns(policy, "SmcCartPole-stabilise-v0", 2, {"horizon": 2.0})
+    again = train_envs.evaluation_episode_returns(policy, "SmcCartPole-stabilise-v0", 2, {"horizon": 2.0})
     np.testing.assert_allclose(np.sort(again), np.sort(replay), rtol=1e-5)
     # The episodes differ between eval envs (different seeds), so the comparison is not vacuous.
     assert replay[0] != replay[1]
@@ -212,7 +206,6 @@ def test_learning_curve_baselines_play_the_evaluation_episodes(tiny_run):
 
     from smc_gym.controllers import BASELINES
 
-    learning_curve = _load_script("learning_curve")
     kwargs = {"horizon": 1.0}  # the tiny config's eval_env_kwargs
     baselines = learning_curve.baseline_returns("SmcCartPole-stabilise-v0", 2, kwargs)
     assert list(baselines) == list(BASELINES)
@@ -238,7 +231,7 @@ def test_shipped_checkpoint_reaches_the_horizon_on_five_seeds(task):
     from smc_gym.controllers import load_ppo
     from smc_gym.tasks import env_id
 
-    folder = ROOT / "models" / task
+    folder = ROOT / "smc_gym" / "pretrained" / "ppo" / task / "seed0"
     policy = load_ppo(folder)
     assert (folder / "model.zip").stat().st_size < 1_000_000
     reached, failures, _ = check_horizon.lockstep_rollouts(policy, env_id(task), [5000, 5001, 5002, 5003, 5004])

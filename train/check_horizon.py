@@ -1,16 +1,19 @@
-"""How often a trained PPO reaches the horizon on held-out seeds (nominal env).
+"""How often a trained agent reaches the horizon on held-out seeds (nominal env).
 
 Usage::
 
-    python train/check_horizon.py models/stabilise                 # seeds 1000..1049
-    python train/check_horizon.py models/square --base-seed 1000 --episodes 50
+    python train/check_horizon.py smc_gym/pretrained/sac/square/seed0            # seeds 1000..1049
+    python train/check_horizon.py models/ppo/track/seed1 --base-seed 2000 --episodes 200
+    python train/check_horizon.py FOLDER --write     # also writes FOLDER/horizon_check.yaml
 
-Plays ``--episodes`` episodes of the folder's task in lockstep (episode ``i``
-on its own env reset with seed ``base_seed + i``; the default env, i.e. the
-nominal scenario: sine disturbance ``0.4 sin t``, nominal plant), one batched
-``predict`` per step, and prints how many reached the horizon and how the
-others failed. A quick self-check; the project's metrics come from
-``baselines/evaluate.py``.
+Loads the folder with :func:`smc_gym.controllers.load_policy` (any algorithm)
+and plays ``--episodes`` episodes of its task in lockstep (episode ``i`` on
+its own env reset with seed ``base_seed + i``; the default env, i.e. the
+nominal scenario: sine disturbance ``0.4 sin t``, nominal plant, whatever the
+training envs were), one batched ``predict`` per step, and prints how many
+reached the horizon and how the others failed. A shipped checkpoint must
+reach it on at least :data:`REQUIRED_FRACTION` of seeds 1000..1049. A quick
+self-check; the project's metrics come from ``baselines/evaluate.py``.
 """
 
 from __future__ import annotations
@@ -22,6 +25,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+# A shipped checkpoint reaches the horizon on at least this fraction of the held-out seeds.
+REQUIRED_FRACTION = 0.95
+RESULT_FILE = "horizon_check.yaml"
 
 
 def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[str, Any] | None = None
@@ -50,26 +57,49 @@ def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: di
     return ~r.terminated, failures, np.nansum(r.reward, axis=1)
 
 
+def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50) -> dict[str, Any]:
+    """Play the held-out episodes with the folder's model; the result as a dict (``horizon_check.yaml``)."""
+    import yaml
+
+    from smc_gym.controllers import load_policy
+
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    seeds = list(range(base_seed, base_seed + episodes))
+    ok, failures, returns = lockstep_rollouts(load_policy(folder), cfg["env_id"], seeds)
+    reached = int(ok.sum())
+    return {"env_id": cfg["env_id"], "seeds": f"{seeds[0]}..{seeds[-1]}", "episodes": len(seeds),
+            "reached_horizon": reached, "fraction": reached / len(seeds),
+            "required_fraction": REQUIRED_FRACTION, "passed": reached >= REQUIRED_FRACTION * len(seeds),
+            "mean_return": float(returns.mean()),
+            "failures": {str(k): int(v) for k, v in Counter(f for f in failures if f is not None).items()}}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Command line; exit 2 with one line on a missing model."""
+    """Command line; exit 2 with one line on a missing model or bad counts."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("folder", type=Path, help="training output folder (models/<task>)")
+    p.add_argument("folder", type=Path, help="checkpoint folder (holding model.zip and config.yaml)")
     p.add_argument("--base-seed", type=int, default=1000)
     p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--write", action="store_true", help=f"write the result to FOLDER/{RESULT_FILE}")
     args = p.parse_args(argv)
     if not (args.folder / "model.zip").is_file() or not (args.folder / "config.yaml").is_file():
         print(f"check_horizon.py: error: {args.folder} lacks model.zip or config.yaml", file=sys.stderr)
         return 2
-    import yaml
+    if args.episodes < 1 or args.base_seed < 0:
+        print(f"check_horizon.py: error: --episodes must be >= 1 and --base-seed >= 0, got {args.episodes} "
+              f"and {args.base_seed}", file=sys.stderr)
+        return 2
+    result = check_folder(args.folder, args.base_seed, args.episodes)
+    print(f"{result['env_id']}: horizon reached on {result['reached_horizon']}/{result['episodes']} seeds "
+          f"{result['seeds']} ({100 * result['fraction']:.0f} %), mean return {result['mean_return']:.1f}; "
+          f"failures {result['failures']}")
+    if args.write:
+        import yaml
 
-    from smc_gym.controllers.ppo import load_ppo
+        from smc_gym.io import atomic_write_text
 
-    cfg = yaml.safe_load((args.folder / "config.yaml").read_text())
-    seeds = list(range(args.base_seed, args.base_seed + args.episodes))
-    ok, failures, returns = lockstep_rollouts(load_ppo(args.folder), cfg["env_id"], seeds)
-    print(f"{cfg['env_id']}: horizon reached on {int(ok.sum())}/{len(seeds)} seeds "
-          f"{seeds[0]}..{seeds[-1]} ({100 * ok.mean():.0f} %), mean return {returns.mean():.1f}; "
-          f"failures {dict(Counter(f for f in failures if f is not None))}")
+        atomic_write_text(args.folder / RESULT_FILE, "# python train/check_horizon.py on held-out seeds "
+                          "(nominal env).\n" + yaml.safe_dump(result, sort_keys=False))
     return 0
 
 

@@ -6,7 +6,8 @@ on the env's observation ``[theta, theta_dot, x - x_d, x_dot - x_dot_d]``; see :
 * :class:`DecoupledSMC`, :class:`AdaptiveDecoupledSMC`, :class:`PendulumSMC` (:mod:`.smc`,
   thesis chapters III and II), with ``predict_with_diagnostics``;
 * :class:`LQR` (:mod:`.lqr`);
-* :func:`load_ppo`, a trained PPO agent (imports torch / SB3 only when called).
+* :func:`load_policy` (any shipped algorithm) and :func:`load_ppo`, trained agents
+  (:mod:`.trained`; import torch / SB3 only when called).
 
 ``BASELINES`` maps the names used on the command line and in tables to a
 factory ``env -> policy`` with the default settings, in table order.
@@ -43,7 +44,15 @@ def load_ppo(path: Any, *args: Any, **kwargs: Any) -> Any:
     return _load_ppo(path, *args, **kwargs)
 
 
+def load_policy(path: Any, *args: Any, **kwargs: Any) -> Any:
+    """A trained SB3 agent of any shipped algorithm as a policy (see
+    :func:`smc_gym.controllers.trained.load_policy`); torch and SB3 load only when called."""
+    from .trained import load_policy as _load_policy
+
+    return _load_policy(path, *args, **kwargs)
+
+
 __all__ = [
     "BASELINES", "LQR", "AdaptiveDecoupledSMC", "DecoupledSMC", "PendulumSMC", "Policy", "env_settings",
-    "linearise", "load_ppo",
+    "linearise", "load_policy", "load_ppo",
 ]

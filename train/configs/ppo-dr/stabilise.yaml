@@ -1,22 +1,23 @@
-# PPO hyperparameters for SmcCartPole-stabilise-v0 (RL Zoo style: one file per task).
-# `python train/ppo.py --task stabilise` reads this file; the resolved values
-# (after command-line overrides) are written to models/stabilise/config.yaml.
+# Domain-randomised PPO (ppo-dr) hyperparameters for SmcCartPole-stabilise-v0.
+# `python train/train.py --algo ppo-dr --task stabilise` reads this file; the resolved
+# values are written to the run folder's config.yaml.
 #
-# Why these values: the reward is in [0, 1] per step and 0 once the pole falls,
-# so a return of ~2000 (20 s at dt = 0.01 s) means "upright and centred the whole
-# episode". gamma = 0.99 looks ~1 s ahead, long enough to see a fall coming.
-# Starts are rare (one per 2000 steps per env) and the hard ones (the corners of
-# the initial-state box: |theta| ~ 0.4-0.5 rad leaning away from the side the cart
-# must go) rarer still: trial runs on the plain task learnt them and forgot them
-# after ~300k steps (49/50 held-out seeds). So the training envs start from a box
-# wider than the task's (theta +-0.6 rad, theta_dot +-0.5 rad/s, x +-2 m,
-# x_dot +-0.5 m/s against +-0.5, +-0.2, +-1, +-0.2) and are cut to 10 s (horizon: 10;
-# truncation is bootstrapped), so every corner of the task's box is inside the
-# training data and seen often; evaluation is on the nominal 20 s task. 16 envs
-# and 512-sample minibatches (8192 samples per update) make the updates steadier.
-# Observations are error coordinates with very different scales (rad, m/s), so
-# VecNormalize normalises them; the reward is normalised too (returns ~100 under
-# gamma = 0.99 would otherwise dominate the value loss).
+# ppo-dr is PPO trained on perturbed plants and random bounded disturbances:
+# domain randomisation, RL's own answer to robustness, the natural opponent of
+# the adaptive sliding-mode controller in the robustness study. It is this
+# config, not code: everything is the PPO config (train/configs/ppo/stabilise.yaml;
+# every value is explained there) except the training envs' env_kwargs, which add
+#   param_noise: 0.3      m_p, m_c and L of the true plant each scaled by an
+#                         independent U(0.7, 1.3) at every reset (the evaluation
+#                         scenario `mismatch` uses 0.2: training covers it);
+#   disturbance: noise    the bounded smooth noise (|d| <= 0.4, a new random
+#                         sum of sinusoids at every reset) instead of 0.4 sin t,
+#                         so the policy cannot learn one disturbance by heart.
+# Not yet randomised, because the env has no such arguments yet: the noise's
+# amplitude (bound) per episode, sensor noise and sensor delay. They will be
+# added to env_kwargs here when the env has them.
+# Evaluation (eval_env_kwargs: {}) is on the nominal task, as for PPO, so the
+# learning curves of ppo and ppo-dr are on the same episodes.
 n_timesteps: 800000        # default --timesteps
 n_envs: 16                 # training envs, seeded seed .. seed + n_envs - 1
 policy: MlpPolicy
@@ -40,6 +41,8 @@ normalize:                 # VecNormalize keyword arguments; `normalize: null` d
   clip_obs: 10.0
   gamma: 0.99              # reward-normalisation discount, = ppo.gamma
 env_kwargs:                # training envs: gym.make(env_id, **env_kwargs)
+  param_noise: 0.3         # plant randomisation: m_p, m_c, L x U(0.7, 1.3) per reset
+  disturbance: noise       # bounded random noise, |d| <= 0.4, new realisation per reset
   horizon: 10.0            # s: short episodes, more starts from the initial-state box
   initial_state_low: [-0.6, -0.5, -2.0, -0.5]   # [theta rad, theta_dot rad/s, x m, x_dot m/s]
   initial_state_high: [0.6, 0.5, 2.0, 0.5]

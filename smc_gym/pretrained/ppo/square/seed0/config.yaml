@@ -1,10 +1,11 @@
-# Resolved configuration of the run in this folder (from track.yaml and the command line).
-task: track
-env_id: SmcCartPole-track-v0
+# Resolved configuration of the run in this folder (from square.yaml and the command line).
+algo: ppo
+task: square
+env_id: SmcCartPole-square-v0
 seed: 0
 vec: native
-n_timesteps: 1000000
-n_envs: 16
+n_timesteps: 600000
+n_envs: 8
 policy: MlpPolicy
 policy_kwargs:
   net_arch:
@@ -13,7 +14,7 @@ policy_kwargs:
   log_std_init: -0.5
 ppo:
   n_steps: 512
-  batch_size: 512
+  batch_size: 256
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
@@ -30,18 +31,18 @@ normalize:
 env_kwargs:
   horizon: 10.0
   initial_state_low:
-  - -0.6
   - -0.5
-  - -2.0
   - -0.5
+  - -3.0
+  - -1.0
   initial_state_high:
-  - 0.6
   - 0.5
-  - 2.0
+  - 0.5
+  - 7.0
   - 1.0
 eval_env_kwargs: {}
 eval:
-  n_episodes: 20
-  freq: 20000
+  n_episodes: 10
+  freq: 25000
 checkpoint_freq: 100000
-keep: last
+keep: best

@@ -1,23 +1,23 @@
-# PPO hyperparameters for SmcCartPole-square-v0 (RL Zoo style: one file per task).
-# `python train/ppo.py --task square` reads this file; the resolved values
-# (after command-line overrides) are written to models/square/config.yaml.
+# Domain-randomised PPO (ppo-dr) hyperparameters for SmcCartPole-square-v0.
+# `python train/train.py --algo ppo-dr --task square` reads this file; the resolved
+# values are written to the run folder's config.yaml.
 #
-# Why these values: the reward is in [0, 1] per step and 0 once the pole falls;
-# the episode is 60 s (6000 steps) and the reference jumps by 4 m at t = 20 s and
-# t = 40 s, so the observation x - x_d jumps by 4 m and the policy must carry the
-# cart 4 m without letting the pole fall. The policy sees only error coordinates,
-# so a jump looks exactly like an episode that starts 4 m off the reference.
-# Training on the 60 s task itself shows a 4 m error twice per 6000 steps: too
-# rarely; PPO learnt the jumps and then forgot them (falls at t ~ 20.8 s after
-# ~250k steps in trial runs) or settled ~1 m off the reference. So the training
-# envs here are the square task cut to 10 s episodes (horizon: 10, so no jump
-# happens in training; truncation is bootstrapped) that start anywhere in a cart
-# error of [-5, 5] m (x_d(0) = +2, so x in [-3, 7]): a large-error transient every
-# 1000 steps per env. The evaluation envs are the nominal 60 s task with its jumps.
-# gamma = 0.99 (~1 s ahead): 0.995 settled ~1 m off the reference in a trial run.
-# Observations are error coordinates with very different scales (rad, m/s), so
-# VecNormalize normalises them; the reward is normalised too (returns ~100 under
-# gamma = 0.99 would otherwise dominate the value loss).
+# ppo-dr is PPO trained on perturbed plants and random bounded disturbances:
+# domain randomisation, RL's own answer to robustness, the natural opponent of
+# the adaptive sliding-mode controller in the robustness study. It is this
+# config, not code: everything is the PPO config (train/configs/ppo/square.yaml;
+# every value is explained there) except the training envs' env_kwargs, which add
+#   param_noise: 0.3      m_p, m_c and L of the true plant each scaled by an
+#                         independent U(0.7, 1.3) at every reset (the evaluation
+#                         scenario `mismatch` uses 0.2: training covers it);
+#   disturbance: noise    the bounded smooth noise (|d| <= 0.4, a new random
+#                         sum of sinusoids at every reset) instead of 0.4 sin t,
+#                         so the policy cannot learn one disturbance by heart.
+# Not yet randomised, because the env has no such arguments yet: the noise's
+# amplitude (bound) per episode, sensor noise and sensor delay. They will be
+# added to env_kwargs here when the env has them.
+# Evaluation (eval_env_kwargs: {}) is on the nominal task, as for PPO, so the
+# learning curves of ppo and ppo-dr are on the same episodes.
 n_timesteps: 600000        # default --timesteps
 n_envs: 8                  # training envs, seeded seed .. seed + n_envs - 1
 policy: MlpPolicy
@@ -41,6 +41,8 @@ normalize:                 # VecNormalize keyword arguments; `normalize: null` d
   clip_obs: 10.0
   gamma: 0.99              # reward-normalisation discount, = ppo.gamma
 env_kwargs:                # training envs: gym.make(env_id, **env_kwargs)
+  param_noise: 0.3         # plant randomisation: m_p, m_c, L x U(0.7, 1.3) per reset
+  disturbance: noise       # bounded random noise, |d| <= 0.4, new realisation per reset
   horizon: 10.0            # s: short episodes, so many start far from the reference
   initial_state_low: [-0.5, -0.5, -3.0, -1.0]   # [theta rad, theta_dot rad/s, x m, x_dot m/s]
   initial_state_high: [0.5, 0.5, 7.0, 1.0]

@@ -1,6 +1,6 @@
-# PPO hyperparameters for SmcCartPole-track-v0 (RL Zoo style: one file per task).
-# `python train/ppo.py --task track` reads this file; the resolved values
-# (after command-line overrides) are written to models/track/config.yaml.
+# PPO hyperparameters for SmcCartPole-track-v0 (RL Zoo style: one file per algorithm and task).
+# `python train/train.py --algo ppo --task track` reads this file; the resolved values
+# (after command-line overrides) are written to the run folder's config.yaml.
 #
 # Why these values: the reward is in [0, 1] per step and 0 once the pole falls,
 # so a return of ~3000 (30 s at dt = 0.01 s) means "upright and on the ramp the

@@ -1,4 +1,5 @@
 # Resolved configuration of the run in this folder (from stabilise.yaml and the command line).
+algo: ppo
 task: stabilise
 env_id: SmcCartPole-stabilise-v0
 seed: 0

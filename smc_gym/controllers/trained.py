@@ -1,0 +1,244 @@
+"""Trained Stable-Baselines3 agents (PPO, SAC, ...) as policies on raw env observations.
+
+``load_policy(folder)`` reads a checkpoint folder of any shipped algorithm and
+returns a :class:`TrainedPolicy` with the policy contract of the other
+controllers (SB3 ``predict``; see :mod:`smc_gym.controllers.base`): it takes
+the env's raw observations, applies the observation normalisation saved
+beside the model (``vecnormalize.pkl``, exactly as ``VecNormalize`` does:
+``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)``) and calls
+``model.predict``. The policy is stateless (MLP policies have no memory):
+``state`` passes through unchanged.
+
+A checkpoint folder holds ``model.zip`` and, when trained with normalisation,
+``vecnormalize.pkl``. Its ``model.yaml`` (written by ``train/train.py``) says
+what it is (``algo``: ``ppo``, ``sac``, ``ppo-dr``; ``sb3_class``: ``PPO``,
+``SAC``). A folder without those keys (the first PPO runs, or a model saved
+by hand) is read by the policy class recorded in ``model.zip`` itself.
+
+:func:`pretrained` loads a checkpoint shipped inside the package
+(``smc_gym/pretrained/<algo>/<task>/seed<k>/``), so it works from an
+installed wheel too.
+
+This module imports only the standard library and numpy at import time;
+torch and Stable-Baselines3 load when a model is loaded.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import zipfile
+from collections.abc import Mapping
+from importlib.resources import as_file, files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MODEL_FILE = "model.zip"
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+MODEL_INFO_FILE = "model.yaml"
+# The algorithms shipped in smc_gym/pretrained/ -> their Stable-Baselines3 class.
+SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO"}
+# The module of the policy class SB3 records in model.zip -> the algorithm's class
+# (for folders without model.yaml's sb3_class).
+_POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
+                                   "stable_baselines3.sac.policies": "SAC",
+                                   "stable_baselines3.td3.policies": "TD3"}
+SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+
+
+class TrainedPolicy:
+    """A trained SB3 model plus its (optional) observation normalisation.
+
+    Args:
+        model: a Stable-Baselines3 model (``PPO``, ``SAC``, or anything with ``predict``
+            and ``observation_space``).
+        obs_mean, obs_var: running mean/variance of the observations from
+            ``VecNormalize.obs_rms``, shape ``(4,)``; ``None`` for a model trained
+            without normalisation.
+        clip_obs: ``VecNormalize.clip_obs``, the bound of normalised observations.
+        epsilon: ``VecNormalize.epsilon``, added to the variance.
+        name: the label in tables (``"PPO"``, ``"SAC"``, ``"PPO-DR"``).
+    """
+
+    def __init__(self, model: Any, obs_mean: np.ndarray | None = None, obs_var: np.ndarray | None = None,
+                 clip_obs: float = 10.0, epsilon: float = 1e-8, name: str = "PPO") -> None:
+        if (obs_mean is None) != (obs_var is None):
+            raise ValueError("obs_mean and obs_var must be given together (both None: no normalisation)")
+        self.model = model
+        self.obs_mean = None if obs_mean is None else np.asarray(obs_mean, dtype=np.float64)
+        self.obs_var = None if obs_var is None else np.asarray(obs_var, dtype=np.float64)
+        self.clip_obs = float(clip_obs)
+        self.epsilon = float(epsilon)
+        self.name = str(name)
+        self.obs_dim = int(np.prod(model.observation_space.shape))
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        """The observation as the model saw it in training (identity without normalisation)."""
+        obs = np.asarray(observation)
+        if self.obs_mean is None:
+            return obs
+        return np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The action for raw observations.
+
+        Args:
+            observation: shape ``(4,)`` or ``(n_envs, 4)``, the env's raw observation(s).
+            state: passed through unchanged (the policy has no memory).
+            episode_start: ignored (no memory to reset); accepted for the contract.
+            deterministic: the policy's mean action (default) or a sample.
+
+        Returns:
+            ``(action, state)``, action float32 of shape ``(1,)`` or ``(n_envs, 1)`` in ``[-1, 1]``.
+        """
+        obs = np.asarray(observation)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
+            raise ValueError(f"observation must have shape ({self.obs_dim},) or (n_envs, {self.obs_dim}), "
+                             f"got shape {obs.shape}")
+        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
+
+    def __repr__(self) -> str:
+        return f"TrainedPolicy(name={self.name!r}, normalised={self.obs_mean is not None})"
+
+
+# The name of the first version of this class (a PPO model plus its normalisation).
+PPOPolicy = TrainedPolicy
+
+
+def _model_zip(path: str | Path, caller: str) -> Path:
+    path = Path(path)
+    zip_path = path / MODEL_FILE if path.is_dir() else path
+    if not zip_path.is_file():
+        raise FileNotFoundError(f"{caller}: no model at {zip_path} (path must be a folder holding "
+                                f"{MODEL_FILE} or the .zip itself)")
+    return zip_path
+
+
+def read_model_info(folder: Path) -> dict[str, Any]:
+    """The folder's ``model.yaml`` as a dict (``{}`` when absent)."""
+    import yaml
+
+    path = folder / MODEL_INFO_FILE
+    if not path.is_file():
+        return {}
+    info = yaml.safe_load(path.read_text())
+    if not isinstance(info, Mapping):
+        raise ValueError(f"{path} must hold a mapping, got {type(info).__name__}")
+    return dict(info)
+
+
+def sb3_class_of(zip_path: Path) -> str:
+    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy class in the zip.
+
+    Raises:
+        ValueError: neither says (an unknown policy module or a bad ``sb3_class``).
+    """
+    name = read_model_info(zip_path.parent).get("sb3_class") if zip_path.name == MODEL_FILE else None
+    if name is None:
+        with zipfile.ZipFile(zip_path) as z:
+            module = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
+        name = _POLICY_MODULES.get(module)
+        if name is None:
+            raise ValueError(f"{zip_path}: cannot tell the algorithm (policy module {module!r}; "
+                             f"known: {sorted(_POLICY_MODULES)}); write sb3_class into {MODEL_INFO_FILE}")
+    if name not in SB3_CLASSES:
+        raise ValueError(f"{zip_path.parent / MODEL_INFO_FILE}: sb3_class must be one of {SB3_CLASSES}, "
+                         f"got {name!r}")
+    return name
+
+
+def _label(info: Mapping[str, Any], sb3_class: str) -> str:
+    algo = info.get("algo")
+    return str(algo).upper() if algo else sb3_class
+
+
+def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
+    """Load a trained SB3 agent of any shipped algorithm as a policy on raw observations.
+
+    Args:
+        path: a checkpoint folder (holding ``model.zip``, and ``vecnormalize.pkl`` if trained
+            with normalisation; its ``model.yaml`` names the algorithm) or the ``.zip`` itself
+            (its folder is searched for ``vecnormalize.pkl``).
+        device: torch device for the network (``"cpu"``).
+
+    Raises:
+        FileNotFoundError: no model at ``path``.
+        ValueError: the algorithm cannot be told (see :func:`sb3_class_of`).
+    """
+    import stable_baselines3
+
+    zip_path = _model_zip(path, "load_policy")
+    sb3_class = sb3_class_of(zip_path)
+    info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
+    model = getattr(stable_baselines3, sb3_class).load(zip_path, device=device)
+    label = _label(info, sb3_class)
+    stats_path = zip_path.parent / VECNORMALIZE_FILE
+    if not stats_path.is_file():
+        return TrainedPolicy(model, name=label)
+    with stats_path.open("rb") as f:
+        vec_normalize = pickle.load(f)  # a VecNormalize without its envs: the statistics only
+    if not vec_normalize.norm_obs:
+        return TrainedPolicy(model, name=label)
+    rms = vec_normalize.obs_rms
+    return TrainedPolicy(model, rms.mean, rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon,
+                         name=label)
+
+
+def load_ppo(path: str | Path, device: str = "cpu") -> TrainedPolicy:
+    """Load a trained PPO as a policy on raw observations (:func:`load_policy` for PPO folders).
+
+    Args:
+        path: a training folder (holding ``model.zip`` and, if trained with
+            normalisation, ``vecnormalize.pkl``) or the ``.zip`` itself.
+        device: torch device for the network (``"cpu"``).
+
+    Raises:
+        FileNotFoundError: no model at ``path``.
+        ValueError: the folder holds another algorithm's model.
+    """
+    zip_path = _model_zip(path, "load_ppo")
+    sb3_class = sb3_class_of(zip_path)
+    if sb3_class != "PPO":
+        raise ValueError(f"load_ppo: {zip_path} holds a {sb3_class} model; use load_policy")
+    return load_policy(zip_path.parent if zip_path.name == MODEL_FILE else zip_path, device=device)
+
+
+def pretrained_folder(task: str, algo: str = "ppo", seed: int = 0) -> Any:
+    """The package-data folder (a ``Traversable``) of a shipped checkpoint; see :func:`pretrained`."""
+    from ..tasks import TASKS
+
+    if not isinstance(algo, str) or algo not in SHIPPED_ALGORITHMS:
+        raise ValueError(f"algo must be one of {tuple(SHIPPED_ALGORITHMS)}, got {algo!r}")
+    if not isinstance(task, str) or task not in TASKS:
+        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an int, got {seed!r}")
+    folder = files("smc_gym").joinpath("pretrained", algo, task, f"seed{int(seed)}")
+    if not folder.joinpath(MODEL_FILE).is_file():
+        parent = files("smc_gym").joinpath("pretrained", algo, task)
+        shipped = sorted(p.name for p in parent.iterdir() if p.joinpath(MODEL_FILE).is_file()) \
+            if parent.is_dir() else []
+        raise FileNotFoundError(f"no shipped {algo} checkpoint for task {task!r} with seed {seed} "
+                                f"(shipped: {shipped or 'none'})")
+    return folder
+
+
+def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu") -> TrainedPolicy:
+    """A checkpoint shipped with the package, loaded as a policy: ``pretrained("square", algo="sac", seed=1)``.
+
+    Args:
+        task: ``"stabilise"``, ``"track"`` or ``"square"``.
+        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
+        seed: the training seed (0, 1 or 2).
+        device: torch device for the network.
+
+    Raises:
+        ValueError / TypeError: an unknown task or algorithm, a non-integer seed.
+        FileNotFoundError: that checkpoint is not shipped (the message lists the shipped seeds).
+    """
+    with as_file(pretrained_folder(task, algo, seed)) as folder:
+        return load_policy(folder, device=device)

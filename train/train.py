@@ -1,0 +1,377 @@
+"""Train a Stable-Baselines3 agent (PPO, SAC, or domain-randomised PPO) on one smc-gym task.
+
+Usage::
+
+    python train/train.py --algo ppo --task stabilise --seed 0
+    python train/train.py --algo sac --task square --seeds 0 1 2     # three runs, one after the other
+    python train/train.py --algo ppo-dr --task track --out runs/dr   # writes runs/dr/
+    python train/train.py --algo ppo --task square --resume          # continue up to --timesteps
+
+Hyperparameters live in ``train/configs/<algo>/<task>.yaml`` (every value
+commented there; ``--config`` takes another file; see :mod:`train.config`).
+``ppo-dr`` is PPO on perturbed plants and random bounded disturbances: a
+config, not code. A run's folder (default ``models/<algo>/<task>/seed<k>/``;
+``--out DIR`` for one seed, ``DIR/seed<k>`` for several) receives:
+
+* ``model.zip``         the model (SB3 format; an off-policy model without its replay buffer)
+* ``vecnormalize.pkl``  the observation/reward normalisation statistics (if the config normalises)
+* ``model.yaml``        what the folder holds: algorithm, task, seed, which model of the run
+  ``model.zip`` is (``keep: last``: the final one; ``keep: best``: the best mean evaluation
+  return), its step count and why it was chosen, and the run's wall time
+* ``config.yaml``       the resolved configuration (file + command-line overrides)
+* ``command.txt``       the exact command(s) that produced the folder (one line per run)
+* ``evaluations.npz``   evaluation results (``timesteps``, ``results``, ``ep_lengths``)
+* ``learning_curve.png`` (unless ``--no-plot``) evaluation returns with the baselines' lines
+* ``checkpoints/``      periodic checkpoints, ``best/`` and ``last/``; never shipped
+
+Evaluations run every ``eval.freq`` *total* steps, so a resumed run keeps the
+schedule (:mod:`train.callbacks`). Ctrl-C saves the model and exits with
+status 130. ``--resume`` loads the last model and statistics
+(``checkpoints/last/``, or ``model.zip`` and ``vecnormalize.pkl`` when that
+folder is absent) and trains until the model's step count reaches
+``--timesteps`` (the count and the learning-rate schedule go on). Torch runs
+on ``--threads`` threads (default 1: the nets are small, and several runs
+share the machine's cores). Bad arguments, missing files or an output folder
+that cannot be written: a one-line message and exit status 2, before any work.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+if __name__ == "__main__" and not __package__:
+    # Started as `python train/train.py`: sys.path[0] is train/, where `train` is this file, not the package.
+    sys.path[0] = str(Path(__file__).resolve().parent.parent)
+
+import argparse  # noqa: E402
+import shlex  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from typing import Any  # noqa: E402
+
+import yaml  # noqa: E402
+
+from smc_gym.io import atomic_write, atomic_write_text  # noqa: E402
+from train.config import (  # noqa: E402
+    ALGORITHMS,
+    Algorithm,
+    UsageError,
+    algorithm_kwargs,
+    config_path,
+    load_config,
+)
+from train.envs import DEFAULT_VEC, VEC_CHOICES  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CHECKPOINTS = "checkpoints"
+# Best model so far by mean evaluation return (model.zip, vecnormalize.pkl, info.yaml).
+BEST_DIR = Path(CHECKPOINTS) / "best"
+# The model at the end of the last run (what --resume continues when present).
+LAST_DIR = Path(CHECKPOINTS) / "last"
+MODEL_INFO = "model.yaml"
+
+
+@dataclass
+class Run:
+    """One training run's settings, resolved from the command line and its config file."""
+
+    algo: Algorithm
+    task: str
+    seed: int
+    out: Path
+    cfg: dict[str, Any]
+    config_file: Path
+    vec: str
+    resume: bool
+    tensorboard: bool
+    progress: bool
+    plot: bool
+    command: str
+
+    @property
+    def env_id(self) -> str:
+        from smc_gym.tasks import env_id
+
+        return env_id(self.task)
+
+
+# --------------------------------------------------------------------- arguments
+
+def parse_args(argv: list[str] | None, prog: str = "train.py", default_algo: str | None = None
+               ) -> argparse.Namespace:
+    """The command line, checked; ``UsageError`` (one line) on anything wrong."""
+    from smc_gym.tasks import TASKS
+
+    class _Parser(argparse.ArgumentParser):
+        def error(self, message: str) -> None:  # one line, exit 2
+            raise UsageError(message)
+
+    p = _Parser(prog=prog, description="Train an SB3 agent on an smc-gym task.")
+    p.add_argument("--algo", choices=tuple(ALGORITHMS), default=default_algo, required=default_algo is None,
+                   help="; ".join(f"{a.name}: {a.description}" for a in ALGORITHMS.values()))
+    p.add_argument("--task", required=True, choices=tuple(TASKS), help="task name")
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=None, help="seed of training env 0 (env i: seed + i) and of "
+                       "the algorithm (default 0)")
+    seeds.add_argument("--seeds", type=int, nargs="+", default=None, help="several seeds, one run each")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="total training steps (default: the config's n_timesteps); with --resume the target total")
+    p.add_argument("--config", type=Path, default=None,
+                   help="hyperparameter file (default train/configs/<algo>/<task>.yaml)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default models/<algo>/<task>/seed<k>; with --seeds: <out>/seed<k>)")
+    p.add_argument("--vec", choices=VEC_CHOICES, default=DEFAULT_VEC, help="vectorisation of the training envs")
+    p.add_argument("--n-envs", type=int, default=None, help="override the config's n_envs")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--resume", action="store_true", help="continue the model in the output folder")
+    p.add_argument("--tensorboard", action="store_true", help="write TensorBoard logs to <out>/tensorboard")
+    p.add_argument("--no-progress", action="store_true", help="hide SB3's progress bar")
+    p.add_argument("--no-plot", action="store_true", help="skip the learning-curve figure at the end")
+    args = p.parse_args(argv)
+    for name in ("timesteps", "n_envs", "threads"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    args.seeds = args.seeds if args.seeds is not None else [0 if args.seed is None else args.seed]
+    if min(args.seeds) < 0:
+        raise UsageError(f"seeds must be >= 0, got {args.seeds}")
+    if len(set(args.seeds)) != len(args.seeds):
+        raise UsageError(f"--seeds must be distinct, got {args.seeds}")
+    return args
+
+
+def check_writable(folder: Path) -> None:
+    """Create ``folder`` and write a file in it, or raise ``UsageError`` saying why not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as e:
+        raise UsageError(f"--out {folder}: cannot create or write there ({e.strerror or e})") from None
+
+
+def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list[Run]:
+    """One :class:`Run` per seed; checks the config, the resume sources and the output folders."""
+    algo = ALGORITHMS[args.algo]
+    config_file = args.config if args.config is not None else config_path(algo.name, args.task)
+    runs = []
+    for seed in args.seeds:
+        cfg = load_config(config_file, algo)
+        if args.n_envs is not None:
+            cfg["n_envs"] = args.n_envs
+        if args.timesteps is not None:
+            cfg["n_timesteps"] = args.timesteps
+        if args.out is None:
+            out = ROOT / "models" / algo.name / args.task / f"seed{seed}"
+        else:
+            out = args.out / f"seed{seed}" if len(args.seeds) > 1 else args.out
+        if args.resume:
+            source = resume_source(out)
+            for name in ("model.zip",) + (("vecnormalize.pkl",) if cfg["normalize"] is not None else ()):
+                if not (source / name).is_file():
+                    raise UsageError(f"--resume needs {source / name}, which does not exist")
+        runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
+                        not args.no_progress, not args.no_plot, shlex.join(["python", script, *argv])))
+    for run in runs:
+        check_writable(run.out)
+    return runs
+
+
+def resume_source(out: Path) -> Path:
+    """Where ``--resume`` reads the model: the last model of the previous run, else ``model.zip``
+    (a folder without checkpoints, e.g. a fresh clone: checkpoints are never committed)."""
+    return out / LAST_DIR if (out / LAST_DIR / "model.zip").is_file() else out
+
+
+# ------------------------------------------------------------------------ model
+
+def build(run: Run) -> tuple[Any, Any, Any]:
+    """The training env, its ``VecNormalize`` (or ``None``) and the model: new, or loaded for ``--resume``."""
+    import stable_baselines3
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.envs import make_train_env
+
+    cls = getattr(stable_baselines3, run.algo.sb3_class)
+    env = make_train_env(run.env_id, int(run.cfg["n_envs"]), run.seed, run.vec, run.cfg["env_kwargs"])
+    tensorboard = str(run.out / "tensorboard") if run.tensorboard else None
+    vec_normalize = None
+    if run.resume:
+        source = resume_source(run.out)
+        if run.cfg["normalize"] is not None:
+            env = vec_normalize = VecNormalize.load(str(source / "vecnormalize.pkl"), env)
+            vec_normalize.training = True
+        model = cls.load(source / "model.zip", env=env, device="cpu", tensorboard_log=tensorboard)
+        return env, vec_normalize, model
+    if run.cfg["normalize"] is not None:
+        env = vec_normalize = VecNormalize(env, **run.cfg["normalize"])
+    model = cls(run.cfg["policy"], env, seed=run.seed, device="cpu", verbose=0,
+                policy_kwargs=dict(run.cfg["policy_kwargs"]), tensorboard_log=tensorboard,
+                **algorithm_kwargs(run.cfg, run.algo))
+    return env, vec_normalize, model
+
+
+def callbacks(run: Run) -> tuple[Any, Any, list[Any]]:
+    """The evaluation env, the evaluation callback and all callbacks of a run."""
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from train.callbacks import SeededEvaluation, read_evaluations
+    from train.envs import make_eval_env
+
+    n_eval = int(run.cfg["eval"]["n_episodes"])
+    eval_env = make_eval_env(run.env_id, n_eval, run.cfg["eval_env_kwargs"])
+    if run.cfg["normalize"] is not None:
+        # Statistics are synced from the training env at every evaluation; rewards stay raw.
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False,
+                                **{k: v for k, v in run.cfg["normalize"].items() if k != "norm_reward"})
+    previous = read_evaluations(run.out / "evaluations.npz") if run.resume else None
+    evaluation = SeededEvaluation(eval_env, n_eval, int(run.cfg["eval"]["freq"]), run.out / "evaluations.npz",
+                                  run.out / BEST_DIR, previous)
+    n_envs = int(run.cfg["n_envs"])
+    checkpoint = CheckpointCallback(save_freq=max(int(run.cfg["checkpoint_freq"]) // n_envs, 1),
+                                    save_path=str(run.out / CHECKPOINTS), name_prefix=run.algo.name,
+                                    save_vecnormalize=run.cfg["normalize"] is not None)
+    return eval_env, evaluation, [evaluation, checkpoint]
+
+
+def write_metadata(run: Run) -> None:
+    """``config.yaml`` (resolved settings) and ``command.txt`` (one line per run, resumes appended)."""
+    resolved = {"algo": run.algo.name, "task": run.task, "env_id": run.env_id, "seed": run.seed, "vec": run.vec,
+                **run.cfg}
+    atomic_write_text(run.out / "config.yaml", f"# Resolved configuration of the run in this folder (from "
+                                               f"{run.config_file.name} and the command line).\n"
+                      + yaml.safe_dump(resolved, sort_keys=False))
+    previous = (run.out / "command.txt").read_text() if run.resume and (run.out / "command.txt").is_file() else ""
+    atomic_write_text(run.out / "command.txt", previous + run.command + "\n")
+
+
+# --------------------------------------------------------------------- training
+
+def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, completed: bool) -> dict[str, Any]:
+    """Put the model the config's ``keep`` asks for into ``model.zip``; returns what was chosen and why."""
+    from train.callbacks import BEST_INFO, save_model
+
+    best = run.out / BEST_DIR
+    trained = int(model.num_timesteps)
+    if completed and run.cfg["keep"] == "best" and (best / "model.zip").is_file():
+        for name in ("model.zip", "vecnormalize.pkl"):
+            if (best / name).is_file():
+                data = (best / name).read_bytes()
+                atomic_write(run.out / name, lambda f, d=data: f.write(d), binary=True)
+        info = yaml.safe_load((best / BEST_INFO).read_text())
+        return {"selected": "best", "num_timesteps": int(info["num_timesteps"]),
+                "mean_eval_return": float(info["mean_eval_return"]),
+                "reason": f"keep: best; the best mean evaluation return of the run's "
+                          f"{len(evaluation.timesteps)} evaluations (trained to {trained} steps)"}
+    save_model(model, vec_normalize, run.out)
+    if not completed:
+        reason = f"interrupted at {trained} steps: the model at that moment"
+    elif run.cfg["keep"] == "best":
+        reason = "keep: best, but no evaluation ran: the final model"
+    else:
+        reason = "keep: last; the final model of the run"
+    info: dict[str, Any] = {"selected": "last", "num_timesteps": trained, "reason": reason}
+    if evaluation.timesteps and evaluation.timesteps[-1] == trained:
+        info["mean_eval_return"] = float(sum(evaluation.results[-1]) / len(evaluation.results[-1]))
+    return info
+
+
+def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps: int, wall: float) -> None:
+    """``model.yaml``: what the folder holds (the loader reads ``algo`` and ``sb3_class``) and the wall time."""
+    previous = {}
+    if run.resume and (run.out / MODEL_INFO).is_file():
+        previous = yaml.safe_load((run.out / MODEL_INFO).read_text()) or {}
+    segments = list(previous.get("segments", [])) + [
+        {"from_steps": start_steps, "to_steps": trained, "wall_seconds": round(wall, 1)}]
+    info = {"algo": run.algo.name, "sb3_class": run.algo.sb3_class, "task": run.task, "env_id": run.env_id,
+            "seed": run.seed, "normalized": run.cfg["normalize"] is not None, **chosen,
+            "trained_timesteps": trained, "wall_seconds": round(sum(s["wall_seconds"] for s in segments), 1),
+            "segments": segments}
+    atomic_write_text(run.out / MODEL_INFO, "# What this folder holds: the algorithm, and which model of the run "
+                      "model.zip is (config key `keep`) and why; wall time of the training (learn) segments.\n"
+                      + yaml.safe_dump(info, sort_keys=False))
+
+
+def train_one(run: Run, threads: int = 1, extra_callbacks: list[Any] | None = None) -> int:
+    """Train one run into its folder; returns 0, or 130 after Ctrl-C (the model is saved either way)."""
+    import torch
+
+    from train.callbacks import save_model
+
+    torch.set_num_threads(threads)
+    start = time.perf_counter()
+    env, vec_normalize, model = build(run)
+    write_metadata(run)
+    eval_env, evaluation, cbs = callbacks(run)
+    start_steps = int(model.num_timesteps)
+    remaining = int(run.cfg["n_timesteps"]) - start_steps
+    status = 0
+    try:
+        if remaining <= 0:
+            print(f"{run.out}: the model already has {start_steps} >= {run.cfg['n_timesteps']} steps; "
+                  f"nothing to train")
+        else:
+            model.learn(total_timesteps=remaining, callback=cbs + list(extra_callbacks or []),
+                        reset_num_timesteps=not run.resume, progress_bar=run.progress, tb_log_name=run.algo.name)
+    except KeyboardInterrupt:
+        status = 130
+        print(f"\ninterrupted at {model.num_timesteps} steps; saving the model", file=sys.stderr)
+    finally:
+        save_model(model, vec_normalize, run.out / LAST_DIR)
+        chosen = select_model(run, model, vec_normalize, evaluation, completed=status == 0)
+        wall = time.perf_counter() - start
+        write_model_info(run, chosen, int(model.num_timesteps), start_steps, wall)
+        env.close()
+        eval_env.close()
+    print(describe(run, chosen, int(model.num_timesteps), wall))
+    if status == 0 and run.plot and (run.out / "evaluations.npz").is_file():
+        from train.learning_curve import plot_learning_curve
+
+        plot_learning_curve(run.out)
+    return status
+
+
+def describe(run: Run, chosen: dict[str, Any], trained: int, wall: float) -> str:
+    """The final message: which model ``model.zip`` holds (its steps, why it was chosen), and the run."""
+    score = f", mean evaluation return {chosen['mean_eval_return']:.1f}" if "mean_eval_return" in chosen else ""
+    return (f"{run.out / 'model.zip'}: {run.algo.name} model at {chosen['num_timesteps']} steps "
+            f"({chosen['selected']}{score}; {chosen['reason']}); {wall:.0f} s wall this run")
+
+
+def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = None, script: str = "train/train.py",
+          default_algo: str | None = None) -> int:
+    """Run the command line's trainings (one per seed); returns the exit status (0, or 130 after Ctrl-C).
+
+    Args:
+        argv: command-line arguments (default ``sys.argv[1:]``).
+        extra_callbacks: SB3 callbacks added to the standard ones (tests use it to interrupt a run).
+        script: the script named in ``command.txt``.
+        default_algo: ``--algo``'s default (``train/ppo.py`` sets ``ppo``); ``None``: required.
+
+    Raises:
+        UsageError: bad arguments, missing files, an output folder that cannot be written.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parse_args(argv, prog=Path(script).name, default_algo=default_algo)
+    runs = resolve_runs(args, argv, script)
+    for run in runs:
+        status = train_one(run, threads=args.threads, extra_callbacks=extra_callbacks)
+        if status != 0:
+            return status
+    return 0
+
+
+def main(argv: list[str] | None = None, script: str = "train/train.py", default_algo: str | None = None) -> int:
+    """Command-line entry: :func:`train` with ``UsageError`` turned into one line and status 2."""
+    try:
+        return train(argv, script=script, default_algo=default_algo)
+    except UsageError as e:
+        print(f"{Path(script).name}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
