@@ -8,7 +8,10 @@ Usage::
 
 Each run is one documented command, ``python train/train.py --algo A --task T
 --seed K --out smc_gym/pretrained/A/T/seedK --no-progress --no-plot`` (one
-torch thread), started as its own process; ``--jobs`` run side by side. After
+torch thread), started as its own process; ``--jobs`` run side by side. The
+code that runs is this file's checkout; the folders are written into
+``--into`` (default: the same checkout), so a queue can run from a frozen copy
+of the code while the checkout it fills is being edited. After
 a run the queue checks it on the held-out seeds (``python
 train/check_horizon.py FOLDER --write``: ``horizon_check.yaml``), writes
 ``timing.yaml`` (the command's wall time and how many runs shared the machine)
@@ -92,16 +95,16 @@ class Log:
         print(line, flush=True)
 
 
-def run_job(job: Job, log_dir: Path, log: Log, concurrent: int) -> str:
+def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> str:
     """Train (unless already trained) and check one job; returns its summary line."""
-    folder = ROOT / job.folder
+    folder = into / job.folder
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     with (log_dir / f"{job.name}.log").open("a") as out:
         if not (folder / "model.zip").is_file():
             log(f"start {job.name}: {shlex.join(job.train_command())}")
             start = time.perf_counter()
-            code = subprocess.run([sys.executable, *job.train_command()[1:]], cwd=ROOT, env=env, stdout=out,
-                                  stderr=subprocess.STDOUT).returncode
+            code = subprocess.run([sys.executable, str(ROOT / job.train_command()[1]), *job.train_command()[2:]],
+                                  cwd=into, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
             wall = time.perf_counter() - start
             if code != 0:
                 log(f"FAILED {job.name}: train.py exit status {code} after {wall:.0f} s")
@@ -112,8 +115,8 @@ def run_job(job: Job, log_dir: Path, log: Log, concurrent: int) -> str:
                                    "runs_side_by_side": concurrent, "torch_threads": 1,
                                    "finished": time.strftime("%Y-%m-%d %H:%M:%S")}, sort_keys=False))
             log(f"trained {job.name} in {wall:.0f} s")
-        code = subprocess.run([sys.executable, *job.check_command()[1:]], cwd=ROOT, env=env, stdout=out,
-                              stderr=subprocess.STDOUT).returncode
+        code = subprocess.run([sys.executable, str(ROOT / job.check_command()[1]), *job.check_command()[2:]],
+                              cwd=into, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
     shutil.rmtree(folder / "checkpoints", ignore_errors=True)
     if code != 0:
         log(f"FAILED {job.name}: check_horizon.py exit status {code}")
@@ -130,16 +133,22 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--algos", nargs="+", choices=ALGO_ORDER, default=list(ALGO_ORDER))
     p.add_argument("--jobs", type=int, default=2, help="runs side by side (default 2)")
+    p.add_argument("--into", type=Path, default=ROOT, help="checkout that receives smc_gym/pretrained/... "
+                   "(default: this one)")
     p.add_argument("--log-dir", type=Path, default=ROOT / "runs" / "ship-logs")
     p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
     args = p.parse_args(argv)
     if args.jobs < 1:
         print(f"ship.py: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2
-    todo = [j for j in jobs(tuple(args.algos)) if not (ROOT / j.folder / "horizon_check.yaml").is_file()]
+    into = args.into.resolve()
+    if not (into / PRETRAINED).is_dir():
+        print(f"ship.py: error: --into {args.into}: no {PRETRAINED} folder there", file=sys.stderr)
+        return 2
+    todo = [j for j in jobs(tuple(args.algos)) if not (into / j.folder / "horizon_check.yaml").is_file()]
     if args.dry_run:
         for job in todo:
-            print(shlex.join(job.train_command()) if not (ROOT / job.folder / "model.zip").is_file()
+            print(shlex.join(job.train_command()) if not (into / job.folder / "model.zip").is_file()
                   else f"(trained) {shlex.join(job.check_command())}")
         return 0
     try:
@@ -150,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     log = Log(args.log_dir / "queue.log")
     log(f"queue of {len(todo)} jobs, {args.jobs} at a time")
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        lines = list(pool.map(lambda j: run_job(j, args.log_dir, log, args.jobs), todo))
+        lines = list(pool.map(lambda j: run_job(j, into, args.log_dir, log, args.jobs), todo))
     log("summary:\n" + "\n".join(lines))
     return 0
 

@@ -8,7 +8,9 @@
 # (train/configs/ppo/square.yaml: why there): 10 s episodes starting anywhere in a
 # cart error of [-5, 5] m, so a large-error transient comes every 1000 steps per
 # env; evaluation is on the nominal 60 s task with its jumps. A trial run (seed 0,
-# these values) reached the horizon on 20/20 held-out seeds at 50k and 100k steps.
+# these values) reached the horizon on 20/20 held-out seeds at 50k, 100k and 150k
+# steps (mean return 5592, 5211, 5700; the shipped PPO's best evaluation: 5696),
+# at ~300 env steps/s on the shared machine: 150k steps keep a run near 9 minutes.
 #
 # Starting point: RL Zoo's tuned SAC for the pybullet continuous-control tasks
 # (rl_zoo3 hyperparams/sac.yml, HalfCheetahBulletEnv-v0 "pybullet-defaults", also
@@ -29,7 +31,7 @@
 # keep: best, because SAC's evaluation return swings between evaluations (a trial
 # on stabilise: 1747 at 40k steps, 728 at 60k, 1906 at 80k) while the horizon rate
 # stays high: the best evaluation is the steadiest model.
-n_timesteps: 250000        # default --timesteps
+n_timesteps: 150000        # default --timesteps
 n_envs: 4                  # training envs, seeded seed .. seed + 3
 policy: MlpPolicy
 policy_kwargs:

@@ -7,7 +7,8 @@
 # episode". The training envs are those of the PPO config (train/configs/ppo/
 # stabilise.yaml: why there): a start box wider than the task's, 10 s episodes.
 # A trial run (seed 0, these values) reached the horizon on 20/20 held-out seeds
-# from 20k steps on; 150k steps leave room for other seeds.
+# at every check from 20k to 100k steps (every 20k); 100k steps leave room
+# for slower seeds.
 #
 # Starting point: RL Zoo's tuned SAC for the pybullet continuous-control tasks
 # (rl_zoo3 hyperparams/sac.yml, HalfCheetahBulletEnv-v0 "pybullet-defaults", also
@@ -28,7 +29,7 @@
 # keep: best, because SAC's evaluation return swings between evaluations (a trial
 # on stabilise: 1747 at 40k steps, 728 at 60k, 1906 at 80k) while the horizon rate
 # stays high: the best evaluation is the steadiest model.
-n_timesteps: 150000        # default --timesteps
+n_timesteps: 100000        # default --timesteps
 n_envs: 4                  # training envs, seeded seed .. seed + 3
 policy: MlpPolicy
 policy_kwargs:

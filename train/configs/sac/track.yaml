@@ -26,7 +26,7 @@
 # keep: best, because SAC's evaluation return swings between evaluations (a trial
 # on stabilise: 1747 at 40k steps, 728 at 60k, 1906 at 80k) while the horizon rate
 # stays high: the best evaluation is the steadiest model.
-n_timesteps: 200000        # default --timesteps
+n_timesteps: 120000        # default --timesteps
 n_envs: 4                  # training envs, seeded seed .. seed + 3
 policy: MlpPolicy
 policy_kwargs:

@@ -1,0 +1,159 @@
+"""The training entry point train/train.py: every algorithm, every shipped config, resume, bad output folders."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from train import train as train_script  # noqa: E402
+from train.config import ALGORITHMS, algorithm_kwargs, config_path, load_config  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+TASK_NAMES = ("stabilise", "track", "square")
+# A few-thousand-step configuration: 4 envs, an evaluation every 2048 total steps on 2 one-second episodes.
+TINY = {
+    "n_timesteps": 4096,
+    "n_envs": 4,
+    "policy": "MlpPolicy",
+    "policy_kwargs": {"net_arch": [16, 16]},
+    "normalize": {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0},
+    "env_kwargs": {"horizon": 2.0},
+    "eval_env_kwargs": {"horizon": 1.0},
+    "eval": {"n_episodes": 2, "freq": 2048},
+    "checkpoint_freq": 2048,
+}
+SECTIONS = {
+    "ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 2, "gamma": 0.99},
+    "sac": {"learning_starts": 512, "batch_size": 64, "train_freq": 8, "gradient_steps": 2, "buffer_size": 8192},
+}
+
+
+def tiny_config(tmp_path: Path, algo: str, **changes) -> Path:
+    section = ALGORITHMS[algo].section
+    path = tmp_path / f"{algo}.yaml"
+    path.write_text(yaml.safe_dump({**TINY, section: SECTIONS[section], **changes}))
+    return path
+
+
+def tiny_args(algo: str, out: Path, config: Path, *extra: str) -> list[str]:
+    return ["--algo", algo, "--task", "stabilise", "--out", str(out), "--config", str(config), "--no-progress",
+            "--no-plot", *extra]
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "ppo-dr"])
+def test_each_algorithm_trains_through_the_entry_point(algo, tmp_path):
+    """A few thousand steps: the folder says what it holds, the loader gives the model's own actions."""
+    import stable_baselines3
+
+    from smc_gym.controllers import load_policy
+
+    out = tmp_path / "run"
+    assert train_script.train(tiny_args(algo, out, tiny_config(tmp_path, algo), "--seed", "2")) == 0
+    info = yaml.safe_load((out / "model.yaml").read_text())
+    sb3_class = ALGORITHMS[algo].sb3_class
+    assert (info["algo"], info["sb3_class"], info["seed"], info["num_timesteps"]) == (algo, sb3_class, 2, 4096)
+    assert info["wall_seconds"] > 0 and info["segments"][0]["to_steps"] == 4096
+    assert list(np.load(out / "evaluations.npz")["timesteps"]) == [2048, 4096]
+    model = getattr(stable_baselines3, sb3_class).load(out / "model.zip")
+    assert model.num_timesteps == 4096
+    policy = load_policy(out)
+    assert policy.name == algo.upper() and isinstance(policy.model, type(model))
+    obs = np.random.default_rng(0).normal(size=(8, 4)).astype(np.float32)
+    normalised = np.clip((obs - policy.obs_mean) / np.sqrt(policy.obs_var + 1e-8), -10, 10)
+    np.testing.assert_allclose(policy.predict(obs)[0], np.clip(model.predict(normalised, deterministic=True)[0],
+                                                                 -1, 1), atol=1e-6)
+
+
+@pytest.mark.parametrize("algo", list(ALGORITHMS))
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_every_shipped_config_builds_its_model(algo, task):
+    """Each train/configs/<algo>/<task>.yaml loads, and its section is valid keyword arguments of its SB3 class."""
+    import stable_baselines3
+
+    from train.envs import make_train_env
+
+    a = ALGORITHMS[algo]
+    cfg = load_config(config_path(algo, task), a)
+    env = make_train_env(f"SmcCartPole-{task}-v0", 2, 0, "native", cfg["env_kwargs"])
+    model = getattr(stable_baselines3, a.sb3_class)(cfg["policy"], env, policy_kwargs=cfg["policy_kwargs"],
+                                                    device="cpu", **algorithm_kwargs(cfg, a))
+    assert model.gamma == cfg[a.section]["gamma"]
+    if algo == "ppo-dr":
+        # Domain randomisation is config: the PPO file plus randomised training envs, the nominal evaluation.
+        ppo = load_config(config_path("ppo", task), ALGORITHMS["ppo"])
+        assert cfg["ppo"] == ppo["ppo"] and cfg["eval_env_kwargs"] == {}
+        assert (cfg["env_kwargs"]["param_noise"], cfg["env_kwargs"]["disturbance"]) == (0.3, "noise")
+        assert {k: v for k, v in cfg["env_kwargs"].items() if k not in ("param_noise", "disturbance")} \
+            == ppo["env_kwargs"]
+    env.close()
+
+
+def test_resume_keeps_the_evaluation_schedule_and_names_the_model_in_model_zip(tmp_path, capsys):
+    """3072 steps, then --resume to 6144: evaluations at 2048, 4096, 6144 (total steps, not 3072 + 2048),
+    and each final message names the steps of the model model.zip actually holds."""
+    from stable_baselines3 import PPO
+
+    out = tmp_path / "run"
+    config = tiny_config(tmp_path, "ppo", keep="best")
+    assert train_script.train(tiny_args("ppo", out, config, "--timesteps", "3072")) == 0
+    first = capsys.readouterr().out
+    assert list(np.load(out / "evaluations.npz")["timesteps"]) == [2048]
+    # keep: best, one evaluation: model.zip is the 2048-step model although the run trained 3072 steps.
+    assert PPO.load(out / "model.zip").num_timesteps == 2048
+    assert "model at 2048 steps (best" in first and "trained to 3072 steps" in first
+
+    assert train_script.train(tiny_args("ppo", out, config, "--timesteps", "6144", "--resume")) == 0
+    second = capsys.readouterr().out
+    evaluations = np.load(out / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == [2048, 4096, 6144]
+    info = yaml.safe_load((out / "model.yaml").read_text())
+    steps = PPO.load(out / "model.zip").num_timesteps
+    best = int(evaluations["timesteps"][np.argmax(evaluations["results"].mean(axis=1))])
+    assert steps == info["num_timesteps"] == best
+    assert f"model at {steps} steps (best" in second
+    assert info["trained_timesteps"] == 6144 and [s["to_steps"] for s in info["segments"]] == [3072, 6144]
+    assert (out / "command.txt").read_text().count("\n") == 2
+
+
+def test_seeds_run_one_folder_each(tmp_path):
+    out = tmp_path / "runs"
+    config = tiny_config(tmp_path, "ppo", n_timesteps=1024, eval={"n_episodes": 1, "freq": 1024})
+    assert train_script.train(tiny_args("ppo", out, config, "--seeds", "4", "5")) == 0
+    for seed in (4, 5):
+        assert yaml.safe_load((out / f"seed{seed}" / "config.yaml").read_text())["seed"] == seed
+    # Different seeds, different training: the two models differ.
+    a, b = (np.load(out / f"seed{s}" / "evaluations.npz")["results"] for s in (4, 5))
+    assert (out / "seed4" / "model.zip").read_bytes() != (out / "seed5" / "model.zip").read_bytes()
+    assert a.shape == b.shape == (1, 1)
+
+
+@pytest.mark.parametrize("make_out, message", [
+    (lambda tmp: Path("/proc/smc-gym-test/out"), "--out /proc/smc-gym-test/out: cannot create or write there"),
+    (lambda tmp: (tmp / "a-file").touch() or tmp / "a-file", "cannot create or write there"),
+    (lambda tmp: tmp, "--algo: invalid choice"),
+])
+def test_bad_output_folder_exits_2_before_any_work(make_out, message, tmp_path):
+    out = make_out(tmp_path)
+    algo = "nope" if "invalid choice" in message else "sac"
+    code = ("import sys, train.train as t; rc = t.main(sys.argv[1:]); "
+            "heavy = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; "
+            "print(heavy); sys.exit(rc)")
+    result = subprocess.run([sys.executable, "-c", code, "--algo", algo, "--task", "stabilise", "--out", str(out)],
+                            capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert result.stdout.strip() == "[]", "no work may start (torch loaded) before the check"
+
+
+def test_script_runs_by_path_and_ppo_alias_defaults_to_ppo(tmp_path):
+    """`python train/train.py` and `python train/ppo.py` run from any folder (the package import works)."""
+    for script, extra in (("train.py", ["--algo", "ppo"]), ("ppo.py", [])):
+        result = subprocess.run([sys.executable, str(ROOT / "train" / script), *extra, "--task", "stabilise",
+                                 "--timesteps", "0"], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+        assert result.returncode == 2 and "--timesteps must be >= 1, got 0" in result.stderr, result.stderr
