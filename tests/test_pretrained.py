@@ -1,0 +1,177 @@
+"""The checkpoint loader on every folder layout, the shipped checkpoints, and their travel in the wheel."""
+
+from __future__ import annotations
+
+import pickle
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+PRETRAINED = ROOT / "smc_gym" / "pretrained"
+SHIPPED = sorted(PRETRAINED.glob("*/*/seed*/model.zip"))
+OBS = np.random.default_rng(7).normal(size=(6, 4)).astype(np.float32)
+
+
+def _save(model, folder: Path, vec_normalize=None, info: dict | None = None) -> Path:
+    folder.mkdir(parents=True)
+    model.save(folder / "model.zip")
+    if vec_normalize is not None:
+        (folder / "vecnormalize.pkl").write_bytes(pickle.dumps(vec_normalize))
+    if info is not None:
+        (folder / "model.yaml").write_text(yaml.safe_dump(info))
+    return folder
+
+
+@pytest.fixture(scope="module")
+def sac_parts():
+    """An (untrained) SAC with VecNormalize statistics of a few hundred random steps."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
+    env = VecNormalize(SmcSB3VecEnv("SmcCartPole-track-v0", 2, seed=0), norm_reward=False)
+    env.reset()
+    for _ in range(300):
+        env.step(np.random.default_rng(0).uniform(-1, 1, size=(2, 1)).astype(np.float32))
+    model = SAC("MlpPolicy", env, policy_kwargs={"net_arch": [8, 8]}, seed=0, device="cpu")
+    return model, env
+
+
+def test_every_shipped_checkpoint_loads_with_its_files_and_size():
+    from smc_gym.controllers import load_policy
+
+    assert len(SHIPPED) >= 3
+    for zip_path in SHIPPED:
+        folder = zip_path.parent
+        info = yaml.safe_load((folder / "model.yaml").read_text())
+        algo, task = folder.parent.parent.name, folder.parent.name
+        assert (info["algo"], info["task"], f"seed{info['seed']}") == (algo, task, folder.name)
+        for name in ("config.yaml", "command.txt", "evaluations.npz") + (("vecnormalize.pkl",) if info["normalized"]
+                                                                         else ()):
+            assert (folder / name).is_file(), folder / name
+        assert sum(p.stat().st_size for p in folder.rglob("*") if p.is_file()) <= 1_000_000, folder
+        policy = load_policy(folder)
+        assert policy.name == algo.upper()
+        actions, state = policy.predict(OBS, state="s")
+        assert actions.shape == (6, 1) and actions.dtype == np.float32 and state == "s"
+        assert np.all(np.abs(actions) <= 1)
+
+
+def test_folder_without_metadata_is_read_by_the_policy_class_in_the_zip(tmp_path, sac_parts):
+    """The first PPO folders had no algo/sb3_class; a hand-saved SAC has no model.yaml at all."""
+    from stable_baselines3 import PPO, SAC
+
+    from smc_gym.controllers import load_policy, load_ppo
+
+    shipped = PRETRAINED / "ppo" / "square" / "seed0"
+    legacy = tmp_path / "legacy"
+    shutil.copytree(shipped, legacy)
+    (legacy / "model.yaml").write_text(yaml.safe_dump({"selected": "best", "num_timesteps": 350000}))
+    old, new = load_policy(legacy), load_policy(shipped)
+    assert isinstance(old.model, PPO) and old.name == "PPO"
+    np.testing.assert_array_equal(old.predict(OBS)[0], new.predict(OBS)[0])
+    np.testing.assert_array_equal(load_ppo(legacy).predict(OBS)[0], new.predict(OBS)[0])
+
+    model, env = sac_parts
+    folder = _save(model, tmp_path / "sac", env)
+    policy = load_policy(folder)
+    assert isinstance(policy.model, SAC) and policy.name == "SAC"
+    expected, _ = model.predict(env.normalize_obs(OBS), deterministic=True)
+    np.testing.assert_allclose(policy.predict(OBS)[0], expected, atol=1e-6)
+    with pytest.raises(ValueError, match="holds a SAC model; use load_policy"):
+        load_ppo(folder)
+
+
+def test_zip_path_and_folder_without_normalisation(tmp_path, sac_parts):
+    from smc_gym.controllers import load_policy
+
+    model, env = sac_parts
+    folder = _save(model, tmp_path / "raw", info={"algo": "sac", "sb3_class": "SAC"})
+    policy = load_policy(folder / "model.zip")
+    assert policy.obs_mean is None
+    # No statistics beside the model: raw observations go to the network.
+    np.testing.assert_allclose(policy.predict(OBS)[0], model.predict(OBS, deterministic=True)[0], atol=1e-6)
+    assert not np.allclose(policy.predict(OBS)[0], model.predict(env.normalize_obs(OBS), deterministic=True)[0])
+
+
+def test_loader_errors_name_the_problem(tmp_path, sac_parts):
+    from smc_gym.controllers import load_policy
+
+    with pytest.raises(FileNotFoundError, match="no model at"):
+        load_policy(tmp_path / "nothing")
+    folder = _save(sac_parts[0], tmp_path / "bad", info={"sb3_class": "DQN-ish"})
+    with pytest.raises(ValueError, match="sb3_class must be one of"):
+        load_policy(folder)
+
+
+def test_pretrained_one_liner_is_the_shipped_folder():
+    from smc_gym.controllers import load_policy
+    from smc_gym.controllers.trained import pretrained
+
+    policy = pretrained("square", algo="ppo", seed=0)
+    np.testing.assert_array_equal(policy.predict(OBS)[0],
+                                  load_policy(PRETRAINED / "ppo" / "square" / "seed0").predict(OBS)[0])
+    with pytest.raises(ValueError, match="algo must be one of"):
+        pretrained("square", algo="dqn")
+    with pytest.raises(ValueError, match="task must be one of"):
+        pretrained("swing-up")
+    with pytest.raises(TypeError, match="seed must be an int"):
+        pretrained("square", seed=True)
+    with pytest.raises(FileNotFoundError, match=r"seed 7 \(shipped: \['seed0'"):
+        pretrained("square", seed=7)
+
+
+def test_loader_module_imports_no_torch():
+    code = ("import sys, smc_gym.controllers.trained, smc_gym.controllers.ppo; "
+            "heavy = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; print(heavy); "
+            "sys.exit(1 if heavy else 0)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp_path):
+    """Build the wheel, unpack it outside the repository and, with no site-packages .pth processing (so no
+    editable install of the checkout), load a shipped checkpoint by pretrained() and play an episode."""
+    dist = tmp_path / "dist"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
+                    str(ROOT)], check=True, capture_output=True, timeout=300)
+    (wheel,) = dist.glob("*.whl")
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+        z.extractall(tmp_path / "site")
+    for zip_path in SHIPPED:
+        rel = zip_path.parent.relative_to(ROOT).as_posix()
+        needed = {"model.zip", "model.yaml", "config.yaml", "command.txt"} | (
+            {"vecnormalize.pkl"} if (zip_path.parent / "vecnormalize.pkl").is_file() else set())
+        assert {f"{rel}/{n}" for n in needed} <= names, rel
+    assert not [n for n in names if n.endswith((".png", ".npz")) or "/checkpoints/" in n]
+    import sysconfig
+
+    deps = sysconfig.get_paths()["purelib"]
+    script = tmp_path / "use_wheel.py"
+    script.write_text(textwrap.dedent(f"""
+        import smc_gym, gymnasium as gym
+        from smc_gym.controllers.trained import pretrained
+        assert smc_gym.__file__.startswith({str(tmp_path / "site")!r}), smc_gym.__file__
+        policy = pretrained("stabilise")
+        env = gym.make("SmcCartPole-stabilise-v0", horizon=1.0)
+        obs, _ = env.reset(seed=1000)
+        done, n = False, 0
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(policy.predict(obs)[0])
+            done, n = terminated or truncated, n + 1
+        print(n, terminated)
+    """))
+    result = subprocess.run([sys.executable, "-S", str(script)], capture_output=True, text=True, timeout=120,
+                            cwd=tmp_path, env={"PYTHONPATH": f"{tmp_path / 'site'}:{deps}", "PATH": "/usr/bin:/bin"})
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["100", "False"]  # 1 s at dt = 0.01 s, upright to the end
