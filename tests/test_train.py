@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -157,3 +158,43 @@ def test_script_runs_by_path_and_ppo_alias_defaults_to_ppo(tmp_path):
         result = subprocess.run([sys.executable, str(ROOT / "train" / script), *extra, "--task", "stabilise",
                                  "--timesteps", "0"], capture_output=True, text=True, timeout=60, cwd=tmp_path)
         assert result.returncode == 2 and "--timesteps must be >= 1, got 0" in result.stderr, result.stderr
+
+
+def test_rlzoo_files_are_the_ones_the_configs_generate():
+    """train/rlzoo/<algo>.yml is generated from train/configs (one source of truth): committed == regenerated."""
+    from train import rlzoo
+
+    for algo in ALGORITHMS:
+        committed = yaml.safe_load((ROOT / "train" / "rlzoo" / f"{algo}.yml").read_text())
+        assert (ROOT / "train" / "rlzoo" / f"{algo}.yml").read_text() == rlzoo.render(algo)
+        for task in TASK_NAMES:
+            cfg = load_config(config_path(algo, task), ALGORITHMS[algo])
+            entry = committed[f"SmcCartPole-{task}-v0"]
+            assert entry["n_envs"] == cfg["n_envs"] and entry["env_kwargs"] == cfg["env_kwargs"]
+            assert {k: entry[k] for k in cfg[ALGORITHMS[algo].section]} == cfg[ALGORITHMS[algo].section]
+    assert rlzoo.main(["--check"]) == 0
+
+
+def test_rl_zoo_trains_with_the_generated_file(tmp_path):
+    """rl_zoo3 itself, a few thousand steps: it reads our hyperparameters, and load_policy reads its run."""
+    from stable_baselines3 import PPO
+
+    from smc_gym.controllers import load_policy
+
+    result = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SmcCartPole-track-v0", "--gym-packages",
+         "smc_gym", "--conf-file", str(ROOT / "train" / "rlzoo" / "ppo.yml"), "-n", "2048", "--eval-freq", "-1",
+         "--eval-env-kwargs", "horizon:None", "-f", str(tmp_path / "logs"), "--seed", "3", "--log-interval", "-1"],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert result.returncode == 0, result.stderr[-2000:]
+    run = tmp_path / "logs" / "ppo" / "SmcCartPole-track-v0_1"
+    # RL Zoo writes its resolved hyperparameters as an OrderedDict (a python tag): read our own run's file.
+    saved = dict(yaml.unsafe_load((run / "SmcCartPole-track-v0" / "config.yml").read_text()))
+    cfg = load_config(config_path("ppo", "track"), ALGORITHMS["ppo"])
+    for key in ("n_steps", "batch_size", "gae_lambda", "n_envs"):
+        assert saved[key] == cfg["ppo"].get(key, cfg.get(key)), key
+    model = PPO.load(run / "SmcCartPole-track-v0.zip")
+    # One rollout of 16 envs x 512 steps, the least PPO collects: more than the 2048 asked.
+    assert (model.n_envs, model.n_steps, model.num_timesteps) == (16, 512, 8192)
+    policy = load_policy(run / "SmcCartPole-track-v0.zip")
+    assert policy.obs_mean is not None  # RL Zoo's vecnormalize.pkl, found in <run>/<env_id>/

@@ -12,8 +12,8 @@ beside the model (``vecnormalize.pkl``, exactly as ``VecNormalize`` does:
 A checkpoint folder holds ``model.zip`` and, when trained with normalisation,
 ``vecnormalize.pkl``. Its ``model.yaml`` (written by ``train/train.py``) says
 what it is (``algo``: ``ppo``, ``sac``, ``ppo-dr``; ``sb3_class``: ``PPO``,
-``SAC``). A folder without those keys (the first PPO runs, or a model saved
-by hand) is read by the policy class recorded in ``model.zip`` itself.
+``SAC``). A folder without those keys (the first PPO runs, a model saved by
+hand, an RL Zoo run) is read by the policy class recorded in the zip itself.
 
 :func:`pretrained` loads a checkpoint shipped inside the package
 (``smc_gym/pretrained/<algo>/<task>/seed<k>/``), so it works from an
@@ -156,13 +156,23 @@ def _label(info: Mapping[str, Any], sb3_class: str) -> str:
     return str(algo).upper() if algo else sb3_class
 
 
+def _statistics_beside(zip_path: Path) -> Path | None:
+    """``vecnormalize.pkl`` beside the zip, or where RL Zoo puts it (``<run>/<env_id>/`` for ``<run>/<env_id>.zip``)."""
+    for candidate in (zip_path.parent / VECNORMALIZE_FILE, zip_path.parent / zip_path.stem / VECNORMALIZE_FILE):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
 def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
     """Load a trained SB3 agent of any shipped algorithm as a policy on raw observations.
 
     Args:
         path: a checkpoint folder (holding ``model.zip``, and ``vecnormalize.pkl`` if trained
             with normalisation; its ``model.yaml`` names the algorithm) or the ``.zip`` itself
-            (its folder is searched for ``vecnormalize.pkl``).
+            (``vecnormalize.pkl`` is looked for beside it, and in RL Zoo's place: the
+            folder named like the zip, e.g. ``<run>/SmcCartPole-track-v0/`` for
+            ``<run>/SmcCartPole-track-v0.zip``).
         device: torch device for the network (``"cpu"``).
 
     Raises:
@@ -176,8 +186,8 @@ def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
     info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
     model = getattr(stable_baselines3, sb3_class).load(zip_path, device=device)
     label = _label(info, sb3_class)
-    stats_path = zip_path.parent / VECNORMALIZE_FILE
-    if not stats_path.is_file():
+    stats_path = _statistics_beside(zip_path)
+    if stats_path is None:
         return TrainedPolicy(model, name=label)
     with stats_path.open("rb") as f:
         vec_normalize = pickle.load(f)  # a VecNormalize without its envs: the statistics only
