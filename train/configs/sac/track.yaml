@@ -5,7 +5,9 @@
 # Why these values: a return of ~3000 (30 s at dt = 0.01 s) means "upright and
 # on the ramp the whole episode". The training envs are those of the PPO config
 # (train/configs/ppo/track.yaml: why there): a start box wider than the task's,
-# cart up to 1.5 m/s behind the ramp, 10 s episodes.
+# cart up to 1.5 m/s behind the ramp, 10 s episodes. A trial run (seed 0, these
+# values) reached the horizon on 18/20 held-out seeds at 20k steps and 20/20 at
+# 40k (mean return 2973 of ~3000): 80k steps.
 #
 # Starting point: RL Zoo's tuned SAC for the pybullet continuous-control tasks
 # (rl_zoo3 hyperparams/sac.yml, HalfCheetahBulletEnv-v0 "pybullet-defaults", also
@@ -16,7 +18,8 @@
 # - 4 training envs with 8 gradient steps per 8 env steps (32 transitions): a
 #   replay ratio of 1/4 instead of 1, so that a run fits well inside 15 minutes
 #   with two runs sharing this 2-core machine (trials: ~600 env steps/s alone,
-#   ~300 with the machine shared);
+#   ~300 with the machine shared, ~150 when the queue's two runs share it with
+#   other jobs: the step counts below are set for that worst case);
 # - learning_starts 5000 instead of 10000 (runs are 5x shorter than RL Zoo's 1M);
 # - no gSDE: plain Gaussian exploration learnt every task in the trials.
 # gamma 0.98 looks ~0.5 s ahead, enough to see a fall coming (a fall takes < 1 s).
@@ -26,7 +29,7 @@
 # keep: best, because SAC's evaluation return swings between evaluations (a trial
 # on stabilise: 1747 at 40k steps, 728 at 60k, 1906 at 80k) while the horizon rate
 # stays high: the best evaluation is the steadiest model.
-n_timesteps: 120000        # default --timesteps
+n_timesteps: 80000         # default --timesteps
 n_envs: 4                  # training envs, seeded seed .. seed + 3
 policy: MlpPolicy
 policy_kwargs:
