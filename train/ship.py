@@ -113,6 +113,8 @@ def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> s
                               "train/ship.py.\n" + yaml.safe_dump(
                                   {"command": shlex.join(job.train_command()), "command_wall_seconds": round(wall, 1),
                                    "runs_side_by_side": concurrent, "torch_threads": 1,
+                                   # Other jobs on the machine stretch a run: the load when it ended.
+                                   "load_average_1_5_15_min": [round(x, 2) for x in os.getloadavg()],
                                    "finished": time.strftime("%Y-%m-%d %H:%M:%S")}, sort_keys=False))
             log(f"trained {job.name} in {wall:.0f} s")
         code = subprocess.run([sys.executable, str(ROOT / job.check_command()[1]), *job.check_command()[2:]],
