@@ -198,3 +198,33 @@ def test_rl_zoo_trains_with_the_generated_file(tmp_path):
     assert (model.n_envs, model.n_steps, model.num_timesteps) == (16, 512, 8192)
     policy = load_policy(run / "SmcCartPole-track-v0.zip")
     assert policy.obs_mean is not None  # RL Zoo's vecnormalize.pkl, found in <run>/<env_id>/
+
+
+def _fake_run(folder: Path, timesteps, results, n_episodes=2, eval_env_kwargs=None) -> None:
+    folder.mkdir(parents=True)
+    np.savez(folder / "evaluations.npz", timesteps=np.array(timesteps), results=np.array(results, dtype=float),
+             ep_lengths=np.ones_like(np.array(results)))
+    (folder / "config.yaml").write_text(yaml.safe_dump({
+        "env_id": "SmcCartPole-stabilise-v0", "eval": {"n_episodes": n_episodes, "freq": 10},
+        "eval_env_kwargs": eval_env_kwargs or {}}))
+
+
+def test_task_curves_average_the_seeds_at_their_common_steps(tmp_path):
+    from train.learning_curve import plot_task_curves, seed_curves
+
+    _fake_run(tmp_path / "sac" / "stabilise" / "seed0", [10, 20, 30], [[1, 3], [2, 4], [5, 5]])
+    _fake_run(tmp_path / "sac" / "stabilise" / "seed1", [10, 20], [[3, 3], [0, 0]])
+    steps, means, _ = seed_curves(tmp_path / "sac" / "stabilise")
+    # Per seed, the mean over its 2 episodes, at the steps both seeds have (30 only seed 0 has).
+    np.testing.assert_array_equal(steps, [10, 20])
+    np.testing.assert_array_equal(means, [[2.0, 3.0], [3.0, 0.0]])
+    _fake_run(tmp_path / "ppo" / "stabilise" / "seed0", [10], [[1, 1]])
+    path = plot_task_curves(tmp_path, "stabilise", tmp_path / "fig.png", baselines={"smc": np.array([4.0, 4.0])})
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    _fake_run(tmp_path / "ppo-dr" / "stabilise" / "seed0", [10], [[1, 1, 1]], n_episodes=3)
+    with pytest.raises(ValueError, match="evaluated on different episodes"):
+        plot_task_curves(tmp_path, "stabilise", tmp_path / "fig.png", baselines={})
+    _fake_run(tmp_path / "x" / "stabilise" / "seed0", [10], [[1, 1]], eval_env_kwargs={"horizon": 1.0})
+    _fake_run(tmp_path / "x" / "stabilise" / "seed1", [10], [[1, 1]])
+    with pytest.raises(ValueError, match="seeds were evaluated on different episodes"):
+        seed_curves(tmp_path / "x" / "stabilise")
