@@ -58,7 +58,9 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
         for name in ("config.yaml", "command.txt", "evaluations.npz") + (("vecnormalize.pkl",) if info["normalized"]
                                                                          else ()):
             assert (folder / name).is_file(), folder / name
-        assert sum(p.stat().st_size for p in folder.rglob("*") if p.is_file()) <= 1_000_000, folder
+        # checkpoints/ is the run's scratch (gitignored, removed by the queue after its check), never shipped.
+        shipped = [p for p in folder.rglob("*") if p.is_file() and "checkpoints" not in p.relative_to(folder).parts]
+        assert sum(p.stat().st_size for p in shipped) <= 1_000_000, folder
         policy = load_policy(folder)
         assert policy.name == algo.upper()
         actions, state = policy.predict(OBS, state="s")
@@ -175,3 +177,13 @@ def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp
                             cwd=tmp_path, env={"PYTHONPATH": f"{tmp_path / 'site'}:{deps}", "PATH": "/usr/bin:/bin"})
     assert result.returncode == 0, result.stderr
     assert result.stdout.split() == ["100", "False"]  # 1 s at dt = 0.01 s, upright to the end
+
+
+def test_shipped_checkpoints_lists_the_package_folders():
+    from smc_gym.controllers.trained import shipped_checkpoints
+
+    listed = shipped_checkpoints()
+    on_disk = sorted((p.parent.parent.parent.name, p.parent.parent.name, int(p.parent.name[4:])) for p in SHIPPED)
+    assert listed == on_disk and ("ppo", "square", 0) in listed
+    assert shipped_checkpoints(algo="ppo", task="track") == [t for t in on_disk if t[:2] == ("ppo", "track")]
+    assert shipped_checkpoints(task="no-such-task") == []

@@ -17,7 +17,7 @@ hand, an RL Zoo run) is read by the policy class recorded in the zip itself.
 
 :func:`pretrained` loads a checkpoint shipped inside the package
 (``smc_gym/pretrained/<algo>/<task>/seed<k>/``), so it works from an
-installed wheel too.
+installed wheel too; :func:`shipped_checkpoints` lists them.
 
 This module imports only the standard library and numpy at import time;
 torch and Stable-Baselines3 load when a model is loaded.
@@ -235,6 +235,23 @@ def pretrained_folder(task: str, algo: str = "ppo", seed: int = 0) -> Any:
         raise FileNotFoundError(f"no shipped {algo} checkpoint for task {task!r} with seed {seed} "
                                 f"(shipped: {shipped or 'none'})")
     return folder
+
+
+def shipped_checkpoints(algo: str | None = None, task: str | None = None) -> list[tuple[str, str, int]]:
+    """The ``(algo, task, seed)`` of every checkpoint shipped in the package, sorted; optionally of one
+    algorithm and/or task (e.g. to aggregate an algorithm over its training seeds)."""
+    root = files("smc_gym").joinpath("pretrained")
+    found = []
+    if root.is_dir():
+        for a in root.iterdir():
+            if a.name not in SHIPPED_ALGORITHMS or (algo is not None and a.name != algo):
+                continue
+            for t in a.iterdir():
+                if task is not None and t.name != task or not t.is_dir():
+                    continue
+                found += [(a.name, t.name, int(s.name[4:])) for s in t.iterdir()
+                          if s.name.startswith("seed") and s.name[4:].isdigit() and s.joinpath(MODEL_FILE).is_file()]
+    return sorted(found)
 
 
 def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu") -> TrainedPolicy:
