@@ -43,7 +43,7 @@ SmcCartPole-track-v0:
   train_freq: 8
   gradient_steps: 8
 SmcCartPole-square-v0:
-  n_timesteps: 100000
+  n_timesteps: 70000
   n_envs: 4
   policy: MlpPolicy
   policy_kwargs:

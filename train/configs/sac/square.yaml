@@ -9,8 +9,9 @@
 # cart error of [-5, 5] m, so a large-error transient comes every 1000 steps per
 # env; evaluation is on the nominal 60 s task with its jumps. A trial run (seed 0,
 # these values) reached the horizon on 20/20 held-out seeds at 50k, 100k and 150k
-# steps (mean return 5592, 5211, 5700; the shipped PPO's best evaluation: 5696),
-# 100k steps.
+# steps (mean return 5592, 5211, 5700; the shipped PPO's best evaluation: 5696):
+# 70k steps, evaluated every 14k (an evaluation plays 10 x 6000 steps: ~30 s on
+# the shared machine).
 #
 # Starting point: RL Zoo's tuned SAC for the pybullet continuous-control tasks
 # (rl_zoo3 hyperparams/sac.yml, HalfCheetahBulletEnv-v0 "pybullet-defaults", also
@@ -32,7 +33,7 @@
 # keep: best, because SAC's evaluation return swings between evaluations (a trial
 # on stabilise: 1747 at 40k steps, 728 at 60k, 1906 at 80k) while the horizon rate
 # stays high: the best evaluation is the steadiest model.
-n_timesteps: 100000        # default --timesteps
+n_timesteps: 70000         # default --timesteps
 n_envs: 4                  # training envs, seeded seed .. seed + 3
 policy: MlpPolicy
 policy_kwargs:
@@ -58,6 +59,6 @@ env_kwargs:                # training envs: gym.make(env_id, **env_kwargs)
 eval_env_kwargs: {}        # evaluation envs: the nominal task
 eval:
   n_episodes: 10           # one episode per eval env, env i seeded 10_000 + i
-  freq: 25000              # total training steps between evaluations
+  freq: 14000              # total training steps between evaluations (5 per run)
 checkpoint_freq: 50000     # total training steps between checkpoints
 keep: best                 # model.zip = the model with the best mean evaluation return (or `last`)
