@@ -269,8 +269,11 @@ def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, comp
     save_model(model, vec_normalize, run.out)
     if not completed:
         reason = f"interrupted at {trained} steps: the model at that moment"
-    elif run.cfg["keep"] == "best":
+    elif run.cfg["keep"] == "best" and not evaluation.timesteps:
         reason = "keep: best, but no evaluation ran: the final model"
+    elif run.cfg["keep"] == "best":
+        reason = (f"keep: best, but the best evaluation's model is not in {BEST_DIR} (a resumed folder without "
+                  f"its checkpoints) and this run did not beat it: the final model")
     else:
         reason = "keep: last; the final model of the run"
     info: dict[str, Any] = {"selected": "last", "num_timesteps": trained, "reason": reason}
