@@ -294,7 +294,8 @@ def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps
             "trained_timesteps": trained, "wall_seconds": round(sum(s["wall_seconds"] for s in segments), 1),
             "segments": segments}
     atomic_write_text(run.out / MODEL_INFO, "# What this folder holds: the algorithm, and which model of the run "
-                      "model.zip is (config key `keep`) and why; wall time of the training (learn) segments.\n"
+                      "model.zip is (config key `keep`) and why;\n# wall time of each training segment "
+                      "(set-up, learning, saving).\n"
                       + yaml.safe_dump(info, sort_keys=False))
 
 
