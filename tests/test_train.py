@@ -228,3 +228,27 @@ def test_task_curves_average_the_seeds_at_their_common_steps(tmp_path):
     _fake_run(tmp_path / "x" / "stabilise" / "seed1", [10], [[1, 1]])
     with pytest.raises(ValueError, match="seeds were evaluated on different episodes"):
         seed_curves(tmp_path / "x" / "stabilise")
+
+
+def test_ship_queue_order_and_what_it_skips(tmp_path, capsys):
+    """SAC first, domain randomisation last; a checked folder is skipped, a trained one only checked."""
+    from train import ship
+
+    order = ship.jobs(("ppo", "sac", "ppo-dr"))
+    assert len(order) == 27 and len(set(order)) == 27
+    assert [j.algo for j in order] == ["sac"] * 9 + ["ppo"] * 9 + ["ppo-dr"] * 9
+    assert order[0].train_command()[:8] == ["python", "train/train.py", "--algo", "sac", "--task", "stabilise",
+                                            "--seed", "0"]
+    checked = tmp_path / "smc_gym" / "pretrained" / "sac" / "stabilise" / "seed0"
+    trained = tmp_path / "smc_gym" / "pretrained" / "sac" / "track" / "seed0"
+    for folder in (checked, trained):
+        folder.mkdir(parents=True)
+        (folder / "model.zip").write_bytes(b"")
+    (checked / "horizon_check.yaml").write_text("passed: true\n")
+    assert ship.main(["--algos", "sac", "--into", str(tmp_path), "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 8
+    assert lines[0] == "(trained) python train/check_horizon.py smc_gym/pretrained/sac/track/seed0 --write"
+    assert lines[1].startswith("python train/train.py --algo sac --task square --seed 0 --out "
+                               "smc_gym/pretrained/sac/square/seed0")
+    assert ship.main(["--into", str(tmp_path / "nowhere"), "--dry-run"]) == 2
