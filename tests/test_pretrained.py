@@ -143,6 +143,7 @@ def test_loader_module_imports_no_torch():
 def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp_path):
     """Build the wheel, unpack it outside the repository and, with no site-packages .pth processing (so no
     editable install of the checkout), load a shipped checkpoint by pretrained() and play an episode."""
+    pytest.importorskip("setuptools")  # the build backend, used in place (no isolated download)
     dist = tmp_path / "dist"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
                     str(ROOT)], check=True, capture_output=True, timeout=300)

@@ -177,6 +177,7 @@ def test_rlzoo_files_are_the_ones_the_configs_generate():
 
 def test_rl_zoo_trains_with_the_generated_file(tmp_path):
     """rl_zoo3 itself, a few thousand steps: it reads our hyperparameters, and load_policy reads its run."""
+    pytest.importorskip("rl_zoo3")
     from stable_baselines3 import PPO
 
     from smc_gym.controllers import load_policy
