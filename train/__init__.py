@@ -8,8 +8,11 @@ entry point (:mod:`train.train`); hyperparameters are data under
 * :mod:`train.envs`       training and evaluation envs, their seeds;
 * :mod:`train.callbacks`  the seeded evaluation and the best-model bookkeeping;
 * :mod:`train.train`      the command line and the training run;
-* :mod:`train.check_horizon`, :mod:`train.learning_curve`, :mod:`train.rlzoo`,
-  :mod:`train.queue`      checks, figures, RL Zoo files, the shipped-run queue.
+* :mod:`train.ppo`        ``train/ppo.py``: ``train.py --algo ppo`` under its first name;
+* :mod:`train.check_horizon`  held-out horizon check of a checkpoint folder;
+* :mod:`train.learning_curve` learning-curve figures, one run or all seeds of a task;
+* :mod:`train.rlzoo`      RL Zoo hyperparameter files generated from the configs;
+* :mod:`train.ship`       the queue that trains the shipped checkpoints.
 
 Each file also runs as a script (``python train/<name>.py``). Python puts
 the script's folder first on ``sys.path``, where ``train`` would name the file
