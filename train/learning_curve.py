@@ -1,8 +1,10 @@
-"""Learning-curve figure of a PPO training folder, with the SMC baselines on the same episodes.
+"""Learning-curve figure of a training folder, with the SMC baselines on the same episodes.
 
 Usage::
 
-    python train/learning_curve.py models/stabilise      # writes models/stabilise/learning_curve.png
+    python train/learning_curve.py models/ppo/stabilise/seed0   # writes .../learning_curve.png
+    python train/learning_curve.py --task square    # train/figures/learning_curve_square.png: every
+                                                    # algorithm of smc_gym/pretrained/, mean over seeds
 
 The curve is the EvalCallback's mean return (with the min-max band over its
 episodes) against training steps, read from ``evaluations.npz``. Each baseline
@@ -10,78 +12,35 @@ of ``smc_gym.controllers.BASELINES`` is a horizontal line at its mean return on
 *the same episodes*: the same eval envs (``make_eval_env``: one env per
 episode, env ``i`` seeded ``10_000 + i``, the config's ``eval_env_kwargs``),
 played by the same SB3 ``evaluate_policy`` call the EvalCallback makes, only
-with the baseline's ``predict`` on raw observations instead of PPO's.
+with the baseline's ``predict`` on raw observations instead of the agent's.
+
+``--task`` draws, for every algorithm under ``--root``, the mean over its
+training seeds of each seed's mean evaluation return, with the min-max band
+over seeds (at the evaluation steps all seeds have), and the same baseline
+lines: all seeds of all algorithms of a task are evaluated on the same
+episodes (their configs share ``eval.n_episodes`` and ``eval_env_kwargs``;
+checked).
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
 
-import numpy as np
+if __name__ == "__main__" and not __package__:
+    # Started as `python train/learning_curve.py`: sys.path[0] is train/, where `train` is train/train.py.
+    sys.path[0] = str(Path(__file__).resolve().parent.parent)
 
-from smc_gym.io import atomic_write
+from typing import Any  # noqa: E402
 
-# Seed of evaluation env 0 (env i gets EVAL_SEED + i); disjoint from training (0..) and the harness (1000..).
-EVAL_SEED = 10_000
+import numpy as np  # noqa: E402
 
+from smc_gym.io import atomic_write  # noqa: E402
+from train.envs import EVAL_SEED, evaluation_episode_returns  # noqa: E402
 
-class _EnvFactory:
-    """A picklable ``() -> gym.make(env_id, **env_kwargs)`` (SubprocVecEnv sends it to workers)."""
-
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any]) -> None:
-        self.env_id, self.env_kwargs = env_id, dict(env_kwargs)
-
-    def __call__(self) -> Any:
-        import gymnasium as gym
-
-        import smc_gym  # noqa: F401  (registers the envs in a fresh worker)
-
-        return gym.make(self.env_id, **self.env_kwargs)
-
-
-def make_eval_env(env_id: str, n_episodes: int, env_kwargs: dict[str, Any]) -> Any:
-    """The evaluation envs: ``VecMonitor(DummyVecEnv)`` of single ``gym.make`` envs, one per episode.
-
-    Env ``i`` is seeded ``EVAL_SEED + i``; call ``.seed(EVAL_SEED)`` before each
-    evaluation (the training's EvalCallback does) so every evaluation plays the
-    same episodes.
-
-    Args:
-        env_id: registered env id.
-        n_episodes: number of envs = episodes per evaluation.
-        env_kwargs: keyword arguments of ``gym.make``.
-    """
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
-
-    env = VecMonitor(DummyVecEnv([_EnvFactory(env_id, env_kwargs)] * n_episodes))
-    env.seed(EVAL_SEED)
-    return env
-
-
-def evaluation_episode_returns(policy: Any, env_id: str, n_episodes: int, env_kwargs: dict[str, Any]
-                               ) -> np.ndarray:
-    """Returns of ``policy`` on the EvalCallback's episodes.
-
-    Args:
-        policy: anything with the SB3 ``predict`` contract on raw observations.
-        env_id: registered env id.
-        n_episodes: number of episodes (= eval envs, env ``i`` seeded ``10_000 + i``).
-        env_kwargs: the config's ``eval_env_kwargs``.
-
-    Returns:
-        float array ``(n_episodes,)`` of undiscounted episode returns, in the order the
-        episodes ended (``evaluate_policy``'s order, as in ``evaluations.npz``).
-    """
-    from stable_baselines3.common.evaluation import evaluate_policy
-
-    env = make_eval_env(env_id, n_episodes, env_kwargs)
-    env.seed(EVAL_SEED)
-    returns, _ = evaluate_policy(policy, env, n_eval_episodes=n_episodes, deterministic=True,
-                                 return_episode_rewards=True)
-    env.close()
-    return np.asarray(returns, dtype=np.float64)
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_ROOT = ROOT / "smc_gym" / "pretrained"
+FIGURES = ROOT / "train" / "figures"
 
 
 def baseline_returns(env_id: str, n_episodes: int, env_kwargs: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -119,13 +78,14 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
     with np.load(folder / "evaluations.npz") as f:
         steps, results = f["timesteps"], f["results"]
     n_episodes = results.shape[1]
+    label = str(cfg.get("algo", "ppo")).upper()
     if baselines is None:
         baselines = baseline_returns(cfg["env_id"], n_episodes, cfg.get("eval_env_kwargs") or {})
 
     fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
     ax.fill_between(steps, results.min(axis=1), results.max(axis=1), color="C0", alpha=0.2,
-                    label="PPO min-max over episodes")
-    ax.plot(steps, results.mean(axis=1), "o-", color="C0", ms=3, label="PPO mean return")
+                    label=f"{label} min-max over episodes")
+    ax.plot(steps, results.mean(axis=1), "o-", color="C0", ms=3, label=f"{label} mean return")
     if (folder / "model.yaml").is_file():
         # Mark the evaluation of the model that model.zip holds (config key `keep`).
         chosen = yaml.safe_load((folder / "model.yaml").read_text())
@@ -137,7 +97,8 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
         ax.axhline(float(np.mean(rets)), color=f"C{i + 1}", ls="--", lw=1.2, label=f"{name} (mean)")
     ax.set_xlabel("training steps")
     ax.set_ylabel("episode return (sum of rewards)")
-    ax.set_title(f"{cfg['env_id']}: evaluation on {n_episodes} episodes (seeds 10000..{10000 + n_episodes - 1})")
+    ax.set_title(f"{cfg['env_id']}: evaluation on {n_episodes} episodes "
+                 f"(seeds {EVAL_SEED}..{EVAL_SEED + n_episodes - 1})")
     fig.legend(fontsize=7, loc="outside lower center", ncol=4)
     ax.grid(alpha=0.3)
     path = atomic_write(folder / "learning_curve.png", lambda f: fig.savefig(f, format="png", dpi=110),
@@ -146,19 +107,113 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
     return path
 
 
+def seed_curves(task_dir: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]] | None:
+    """One algorithm's evaluations on one task, over its seed folders ``task_dir/seed<k>/``.
+
+    Returns:
+        ``(steps, per_seed_mean, cfg)``: the evaluation steps every seed has, the
+        ``(n_seeds, n_steps)`` mean evaluation return of each seed there, and one
+        seed's ``config.yaml``; ``None`` when no seed folder has evaluations.
+
+    Raises:
+        ValueError: the seeds were evaluated on different episodes (``eval`` or ``eval_env_kwargs``).
+    """
+    import yaml
+
+    runs = []
+    for folder in sorted(task_dir.glob("seed*")):
+        if (folder / "evaluations.npz").is_file() and (folder / "config.yaml").is_file():
+            with np.load(folder / "evaluations.npz") as f:
+                runs.append((f["timesteps"], f["results"], yaml.safe_load((folder / "config.yaml").read_text())))
+    if not runs:
+        return None
+    episodes = {(r.shape[1], repr(c.get("eval_env_kwargs") or {})) for _, r, c in runs}
+    if len(episodes) != 1:
+        raise ValueError(f"{task_dir}: the seeds were evaluated on different episodes: {sorted(episodes)}")
+    steps = runs[0][0]
+    for t, _, _ in runs[1:]:
+        steps = np.intersect1d(steps, t)
+    means = np.array([r.mean(axis=1)[np.isin(t, steps)] for t, r, _ in runs])
+    return steps, means, runs[0][2]
+
+
+def plot_task_curves(root: str | Path, task: str, out: str | Path,
+                     baselines: dict[str, np.ndarray] | None = None) -> Path:
+    """Every algorithm's learning curve on ``task``: the mean over its seeds of each seed's mean
+    evaluation return, with the min-max band over seeds, and the baselines on the same episodes.
+
+    Args:
+        root: a folder of ``<algo>/<task>/seed<k>/`` runs (``smc_gym/pretrained``, ``models``).
+        task: the task name.
+        out: the PNG to write.
+        baselines: precomputed baseline returns by name; default: run them now.
+
+    Raises:
+        FileNotFoundError: no run of ``task`` under ``root`` has evaluations.
+        ValueError: the algorithms were evaluated on different episodes.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    root = Path(root)
+    curves = {d.name: c for d in sorted(root.iterdir()) if d.is_dir()
+              for c in [seed_curves(d / task)] if c is not None}
+    if not curves:
+        raise FileNotFoundError(f"no {root}/<algo>/{task}/seed<k>/evaluations.npz")
+    episodes = {(c[2]["eval"]["n_episodes"], repr(c[2].get("eval_env_kwargs") or {}))
+                for c in curves.values()}
+    if len(episodes) != 1:
+        raise ValueError(f"the algorithms on {task} were evaluated on different episodes: {sorted(episodes)}")
+    cfg = next(iter(curves.values()))[2]
+    n_episodes = int(cfg["eval"]["n_episodes"])
+    if baselines is None:
+        baselines = baseline_returns(cfg["env_id"], n_episodes, cfg.get("eval_env_kwargs") or {})
+    fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+    for i, (algo, (steps, means, _)) in enumerate(curves.items()):
+        ax.fill_between(steps, means.min(axis=0), means.max(axis=0), color=f"C{i}", alpha=0.2)
+        ax.plot(steps, means.mean(axis=0), "o-", color=f"C{i}", ms=2.5,
+                label=f"{algo.upper()}: mean over {len(means)} seeds (band: min-max)")
+    for j, (name, rets) in enumerate(baselines.items()):
+        ax.axhline(float(np.mean(rets)), color=f"C{len(curves) + j}", ls="--", lw=1.1, label=f"{name} (mean)")
+    ax.set_xscale("log")  # SAC learns in ~1e5 steps, PPO in ~1e6: both readable on one axis
+    ax.set_xlabel("training steps (log scale)")
+    ax.set_ylabel("mean evaluation return (sum of rewards)")
+    ax.set_title(f"{cfg['env_id']}: evaluation on {n_episodes} episodes "
+                 f"(seeds {EVAL_SEED}..{EVAL_SEED + n_episodes - 1})")
+    fig.legend(fontsize=7, loc="outside lower center", ncol=3)
+    ax.grid(alpha=0.3, which="both")
+    path = atomic_write(out, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python train/learning_curve.py FOLDER``: exit 2 with one line if the folder lacks its files."""
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("learning_curve.py: error: usage: learning_curve.py FOLDER (a training output folder)",
-              file=sys.stderr)
+    """``learning_curve.py FOLDER`` or ``learning_curve.py --task T``; exit 2 with one line on missing files."""
+    import argparse
+
+    p = argparse.ArgumentParser(description="Learning-curve figures with the baselines on the same episodes.")
+    p.add_argument("folder", type=Path, nargs="?", help="one training folder: writes FOLDER/learning_curve.png")
+    p.add_argument("--task", help="all algorithms and seeds of a task under --root (instead of FOLDER)")
+    p.add_argument("--root", type=Path, default=DEFAULT_ROOT, help="folder of <algo>/<task>/seed<k>/ runs")
+    p.add_argument("--out", type=Path, default=None, help="PNG (default train/figures/learning_curve_<task>.png)")
+    args = p.parse_args(argv)
+    if (args.folder is None) == (args.task is None):
+        print("learning_curve.py: error: give a FOLDER or --task, not both", file=sys.stderr)
         return 2
-    folder = Path(argv[0])
-    for name in ("config.yaml", "evaluations.npz"):
-        if not (folder / name).is_file():
-            print(f"learning_curve.py: error: {folder / name} does not exist", file=sys.stderr)
+    if args.task is not None:
+        try:
+            print(plot_task_curves(args.root, args.task, args.out or FIGURES / f"learning_curve_{args.task}.png"))
+        except (FileNotFoundError, ValueError) as e:
+            print(f"learning_curve.py: error: {e}", file=sys.stderr)
             return 2
-    print(plot_learning_curve(folder))
+        return 0
+    for name in ("config.yaml", "evaluations.npz"):
+        if not (args.folder / name).is_file():
+            print(f"learning_curve.py: error: {args.folder / name} does not exist", file=sys.stderr)
+            return 2
+    print(plot_learning_curve(args.folder))
     return 0
 
 
