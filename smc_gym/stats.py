@@ -104,7 +104,7 @@ def stratified_bootstrap(strata: Sequence[Sequence[float]], statistic: str = "me
     Args:
         strata: one sequence of per-episode values per training seed (a
             deterministic controller: one stratum). Every stratum keeps its size
-            in each resample.
+            in each resample (a stratum of one value is that value in each).
         statistic: ``"mean"`` or ``"iqm"`` of the pooled values.
         confidence: the interval's level.
         n_resamples: bootstrap resamples.
@@ -135,10 +135,20 @@ def stratified_bootstrap(strata: Sequence[Sequence[float]], statistic: str = "me
         # (scipy warns and returns NaN on a degenerate distribution).
         return Estimate(value, value, value)
 
+    # A stratum of one episode is that episode in every resample (scipy refuses samples of one
+    # value): it joins each resampled pool as a constant.
+    varying = tuple(s for s in samples if s.size > 1)
+    fixed = np.concatenate([s for s in samples if s.size == 1] or [np.empty(0)])
+    if not varying:
+        return Estimate(value, value, value)
+
     def pooled_statistic(*resampled: np.ndarray, axis: int = -1) -> np.ndarray:
+        if fixed.size:
+            shape = (*resampled[0].shape[:-1], fixed.size)
+            resampled = (*resampled, np.broadcast_to(fixed, shape))
         return reduce(np.concatenate(resampled, axis=axis), axis=axis)
 
-    result = _scipy_stats.bootstrap(tuple(samples), pooled_statistic, n_resamples=int(n_resamples),
+    result = _scipy_stats.bootstrap(varying, pooled_statistic, n_resamples=int(n_resamples),
                                     paired=False, vectorized=True, confidence_level=confidence,
                                     method="percentile", rng=np.random.default_rng(seed))
     low, high = result.confidence_interval

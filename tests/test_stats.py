@@ -90,3 +90,15 @@ def test_bootstrap_refuses_bad_input():
         stratified_bootstrap([[1.0], []])
     with pytest.raises(ValueError, match="finite"):
         stratified_bootstrap([[1.0, float("nan")]])
+
+
+def test_a_stratum_of_one_episode_is_held_fixed():
+    # Seed A has one defined value (5.0), seed B the values 0 and 1. Every resample keeps A's 5.0
+    # and draws B's two values with replacement: the pooled mean is (5 + b1 + b2) / 3 with
+    # b1 + b2 in {0, 1, 2}, so the interval's end points are among 5/3, 2, 7/3, and the value is 2.
+    est = stratified_bootstrap([[5.0], [0.0, 1.0]])
+    assert est.value == 2.0
+    assert est.low == pytest.approx(5 / 3) and est.high == pytest.approx(7 / 3)
+    # Strata that are all single values are constant: the interval is the point.
+    assert stratified_bootstrap([[1.0], [3.0]]) == stratified_bootstrap([[1.0], [3.0]], n_resamples=5)
+    assert stratified_bootstrap([[1.0], [3.0]]).low == 2.0
