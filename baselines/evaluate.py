@@ -4,11 +4,24 @@ task and scenario; the table, ``summary.csv``, ``summary.md`` and the figures.
     python baselines/evaluate.py                       # everything, 20 seeds, into results/
     python baselines/evaluate.py --tasks square --policies smc,asmc --episodes 5 --out /tmp/r
 
-Policies: the baselines of ``smc_gym.controllers.BASELINES`` and ``ppo`` (the
-checkpoint ``models/<task>/model.zip``; by default included on each task
-where it exists). Exit status 2, before any work, on a bad argument, a
-``--models`` folder that does not exist, an ``--out`` folder that cannot be
-written, or a requested checkpoint that is missing.
+Policies: the baselines of ``smc_gym.controllers.BASELINES`` and the trained
+algorithms ``ppo``, ``sac`` and ``ppo-dr``, each with every training seed it has
+for a task: the checkpoints shipped in the package
+(``smc_gym/pretrained/<algo>/<task>/seed<k>/``) and those of a ``--models``
+folder (same layout, or the legacy ``<task>/model.zip`` of PPO), which replace
+the shipped ones of the algorithms it has. By default every algorithm is
+included on each task where it has checkpoints. An algorithm's row pools all
+its seeds, with 95 % intervals, and its per-seed rows follow
+(``smc_gym.tables``).
+
+The task x scenario cells run as jobs (``smc_gym.runner``) on local worker
+processes (``--backend local``, ``--jobs`` of them) or on Ray (``--backend ray``,
+``--address``); the files do not depend on where they ran.
+
+Exit status 2, before any work, on a bad argument, a ``--models`` folder that
+does not exist, an ``--out`` folder that cannot be written, or a requested
+checkpoint that is missing; 1 if a cell fails (the message names it; no file
+is written, earlier results stay).
 """
 
 from __future__ import annotations
@@ -28,7 +41,7 @@ from smc_gym.io import prepare_output_dir
 from smc_gym.report import (
     ALL_SCENARIOS,
     ALL_TASKS,
-    PPO,
+    RL_ALGORITHMS,
     factories,
     figure_jobs,
     n_runs,
@@ -37,7 +50,8 @@ from smc_gym.report import (
     validate_names,
     write_report,
 )
-from smc_gym.tables import summary_text
+from smc_gym.runner import BACKENDS, JobError
+from smc_gym.tables import is_seed_row, summary_text
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_MODELS = REPO / "models"
@@ -50,12 +64,14 @@ def _list(text: str) -> list[str]:
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="evaluate.py",
-        description="Compare the baseline controllers (and PPO checkpoints) on identical seeded rollouts.")
+        description="Compare the baseline controllers and the trained agents (over their training seeds) on "
+                    "identical seeded rollouts.")
     parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
                         help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
     parser.add_argument("--policies", type=_list, default=None,
-                        help=f"comma-separated policies out of {','.join((*BASELINES, PPO))} "
-                             "(default: every baseline, plus ppo on each task with a checkpoint)")
+                        help=f"comma-separated policies out of {','.join((*BASELINES, *RL_ALGORITHMS))}; an "
+                             "algorithm runs all its training seeds (default: every baseline, plus every algorithm "
+                             "on each task where it has checkpoints)")
     parser.add_argument("--scenarios", type=_list, default=list(ALL_SCENARIOS),
                         help=f"comma-separated scenarios (default: all: {','.join(ALL_SCENARIOS)})")
     parser.add_argument("--episodes", type=int, default=20, help="episodes (seeds) per run (default: 20)")
@@ -63,27 +79,44 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help=f"base reset seed; episodes use seed, seed+1, ... (default: {DEFAULT_SEED})")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
     parser.add_argument("--models", type=Path, default=None,
-                        help="folder of the PPO checkpoints <task>/model.zip, which must exist "
+                        help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip (or <task>/model.zip for "
+                             "ppo), which must exist; they replace the shipped ones of their algorithms "
                              "(default: the repository's models/, if present)")
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
-                        help="worker processes (default: min(2, CPUs)); results do not depend on it")
+    parser.add_argument("--no-shipped", action="store_true",
+                        help="leave out the checkpoints shipped in the package (only --models' ones)")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="local: worker processes (default: min(2, CPUs)); ray: at most this many cells at "
+                             "once (default: all); results do not depend on it")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="where the cells run: local worker processes or a Ray cluster; results do not "
+                             "depend on it (default: local)")
+    parser.add_argument("--address", default=None,
+                        help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
+                             "a Ray runtime started for the run)")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
     args = parser.parse_args(argv)
     try:
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
         args.scenarios = validate_names("--scenarios", args.scenarios, ALL_SCENARIOS)
         if args.policies is not None:
-            args.policies = validate_names("--policies", args.policies, (*BASELINES, PPO))
+            args.policies = validate_names("--policies", args.policies, (*BASELINES, *RL_ALGORITHMS))
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        if args.jobs < 1:
+        if args.jobs is not None and args.jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        if args.jobs is None and args.backend == "local":
+            args.jobs = min(2, os.cpu_count() or 1)
+        if args.address is not None and args.backend != "ray":
+            raise ValueError(f"--address needs --backend ray, got --backend {args.backend}")
+        if args.address is not None and not args.address.strip():
+            raise ValueError("--address must name a cluster (auto or host:port), got an empty string")
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
         if args.models is None:
             args.models = DEFAULT_MODELS
         elif not args.models.is_dir():
-            raise ValueError(f"--models {args.models} is not a folder (it must hold <task>/model.zip)")
+            raise ValueError(f"--models {args.models} is not a folder (it must hold <algo>/<task>/seed<k>/model.zip "
+                             "or <task>/model.zip)")
     except ValueError as error:
         parser.exit(2, f"evaluate.py: error: {error}\n")
     return args
@@ -92,10 +125,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     args = parse_args(argv)
-    requested_ppo = args.policies is not None and PPO in args.policies
-    names = args.policies if args.policies is not None else policy_names(args.models, args.tasks)
+    shipped = not args.no_shipped
+    models = args.models if args.models.is_dir() else None
+    requested = args.policies is not None and any(p in RL_ALGORITHMS for p in args.policies)
+    names = args.policies if args.policies is not None else policy_names(args.tasks, models, shipped)
     try:
-        policies = {task: factories(names, task, args.models, require_ppo=requested_ppo) for task in args.tasks}
+        policies = {task: factories(names, task, models, require_trained=requested, shipped=shipped)
+                    for task in args.tasks}
     except FileNotFoundError as error:
         print(f"evaluate.py: error: {error}", file=sys.stderr)
         return 2
@@ -108,17 +144,19 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     total = n_runs(policies, args.scenarios)
-    with tqdm(total=total, desc="rollouts", unit="run", file=sys.stderr) as bar:
+    with tqdm(total=total, desc="rollouts", unit="row", file=sys.stderr) as bar:
         def step(what: str) -> None:
             bar.set_postfix_str(what, refresh=False)
             bar.update()
 
         try:
-            result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs)
-        except FileNotFoundError as error:  # a checkpoint removed after the start
+            result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
+                              backend=args.backend, address=args.address)
+        except (JobError, FileNotFoundError) as error:  # a cell failed or a checkpoint vanished: nothing written
             bar.close()
             print(f"evaluate.py: error: {error}", file=sys.stderr)
-            return 2
+            missing = isinstance(error, FileNotFoundError) or isinstance(error.__cause__, FileNotFoundError)
+            return 2 if missing else 1
 
     given = sys.argv[1:] if argv is None else argv
     command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
@@ -128,14 +166,16 @@ def main(argv: list[str] | None = None) -> int:
                              progress=lambda _: bar.update())
 
     for task in args.tasks:
-        rows = [row for row in result.rows if row["task"] == task]
-        print(f"\n== {task} (mean over {args.episodes} episodes) ==")
+        rows = [row for row in result.rows if row["task"] == task and not is_seed_row(row)]
+        print(f"\n== {task} (mean over {args.episodes} episodes x training seeds [95 % interval]; "
+              "per-seed rows in summary.csv) ==")
         print(summary_text(rows), end="")
     n_png = sum(p.suffix == ".png" for p in paths)
     print(f"\nwrote {args.out / 'summary.csv'}, {args.out / 'summary.md'} and {n_png} figures under "
           f"{args.out / 'figures'}")
-    episodes = int(np.sum([row["episodes"] for row in result.rows]))
-    print(f"{len(result.rows)} runs, {episodes} episodes; elapsed {time.perf_counter() - start:.1f} s")
+    episodes = int(np.sum([row["episodes"] for row in result.rows if not is_seed_row(row)]))
+    print(f"{len(result.rows)} rows, {episodes} episodes; elapsed {time.perf_counter() - start:.1f} s "
+          f"(backend {args.backend})")
     return 0
 
 

@@ -9,21 +9,34 @@ the policy (or the scenario), never by luck of the draw.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 from pathlib import Path
 from typing import Any
 
-from .controllers import BASELINES, load_ppo
+from .controllers import BASELINES
 from .evaluation import DEFAULT_SEED, make_env, run_rollouts
 from .io import atomic_write_text
 from .rollouts import Rollouts
+from .runner import Job, run_jobs
 from .scenarios import SCENARIOS
-from .tables import overview_markdown, summary_markdown, summary_row, write_summary_csv
+from .tables import (
+    SEED_LABEL_KEYS,
+    is_seed_row,
+    overview_markdown,
+    pooled_row,
+    seed_label,
+    summary_markdown,
+    summary_row,
+    write_summary_csv,
+)
 from .tasks import TASKS
 
+# The trained algorithms (the names of smc_gym.controllers.trained.SHIPPED_ALGORITHMS, spelled
+# here so that importing the report does not import the loaders' module).
+RL_ALGORITHMS: tuple[str, ...] = ("ppo", "sac", "ppo-dr")
 PPO = "ppo"
 MODEL_FILE = "model.zip"
 
@@ -37,51 +50,119 @@ CHART_METRICS: tuple[str, ...] = ("success", "rmse_x", "rmse_theta", "max_abs_th
 Factory = Callable[[Any], Any]
 
 
-def checkpoint(models_dir: str | os.PathLike[str], task: str) -> Path | None:
-    """``models_dir/<task>/model.zip`` if it exists, else ``None``."""
-    path = Path(models_dir) / task / MODEL_FILE
-    return path if path.is_file() else None
+@dataclass(frozen=True)
+class TrainedSeeds:
+    """The checkpoints of one trained algorithm on one task, one per training seed.
+
+    Attributes:
+        algo: the algorithm (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
+        folders: ``(training seed, checkpoint folder)`` pairs, seeds increasing.
+    """
+
+    algo: str
+    folders: tuple[tuple[int, str], ...]
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        return tuple(k for k, _ in self.folders)
 
 
-def policy_names(models_dir: str | os.PathLike[str], tasks: Iterable[str]) -> list[str]:
-    """The default policies: every baseline, plus ``"ppo"`` if some task has a checkpoint."""
-    names = list(BASELINES)
-    if any(checkpoint(models_dir, t) is not None for t in tasks):
-        names.append(PPO)
-    return names
+PolicyEntry = Factory | TrainedSeeds
 
 
-def factories(names: Sequence[str], task: str, models_dir: str | os.PathLike[str],
-              require_ppo: bool = False) -> dict[str, Factory]:
-    """label -> factory ``env -> policy`` of the named policies on ``task``.
+def _seed_folders(root: Path) -> dict[int, Path]:
+    """``seed<k>/`` folders holding a model under ``root`` -> k."""
+    if not root.is_dir():
+        return {}
+    return {int(d.name[4:]): d for d in root.iterdir()
+            if d.name.startswith("seed") and d.name[4:].isdigit() and (d / MODEL_FILE).is_file()}
 
-    ``"ppo"`` loads ``models_dir/<task>/model.zip`` with
-    :func:`smc_gym.controllers.load_ppo`; without that checkpoint it is left
-    out, or, if ``require_ppo``, ``FileNotFoundError`` is raised.
+
+def user_checkpoints(models_dir: str | os.PathLike[str], task: str) -> dict[str, dict[int, Path]]:
+    """A user's checkpoints of ``task`` under ``models_dir``: algorithm -> training seed -> folder.
+
+    Layouts: ``<algo>/<task>/seed<k>/model.zip`` (what ``train/train.py`` writes), and the
+    legacy ``<task>/model.zip`` of the first PPO runs, read as ``ppo`` with the seed its
+    ``model.yaml`` names (0 if it names none) unless that seed is in the first layout too.
+    """
+    root = Path(models_dir)
+    found = {algo: seeds for algo in RL_ALGORITHMS if (seeds := _seed_folders(root / algo / task))}
+    legacy = root / task
+    if (legacy / MODEL_FILE).is_file():
+        from .controllers.trained import read_model_info
+
+        seed = int(read_model_info(legacy).get("seed", 0))
+        found.setdefault(PPO, {}).setdefault(seed, legacy)
+    return found
+
+
+def find_checkpoints(task: str, models_dir: str | os.PathLike[str] | None = None,
+                     shipped: bool = True) -> dict[str, TrainedSeeds]:
+    """Every trained algorithm with checkpoints for ``task``: algorithm -> :class:`TrainedSeeds`.
+
+    The checkpoints shipped in the package (``shipped``) and a user's ``models_dir``
+    (:func:`user_checkpoints`); where the user's folder has checkpoints of an algorithm, they
+    replace the shipped ones of that algorithm (pooling seeds of two different trainings
+    into one row would mix two experiments).
+    """
+    found: dict[str, dict[int, Path]] = {}
+    if shipped:
+        from .controllers.trained import pretrained_folder, shipped_checkpoints
+
+        for algo, _, seed in shipped_checkpoints(task=task):
+            found.setdefault(algo, {})[seed] = Path(str(pretrained_folder(task, algo, seed)))
+    if models_dir is not None:
+        found.update(user_checkpoints(models_dir, task))
+    return {algo: TrainedSeeds(algo, tuple((k, str(found[algo][k])) for k in sorted(found[algo])))
+            for algo in RL_ALGORITHMS if found.get(algo)}
+
+
+def policy_names(tasks: Iterable[str], models_dir: str | os.PathLike[str] | None = None,
+                 shipped: bool = True) -> list[str]:
+    """The default policies: every baseline, plus every algorithm with checkpoints for some task."""
+    trained: set[str] = set()
+    for task in tasks:
+        trained.update(find_checkpoints(task, models_dir, shipped))
+    return [*BASELINES, *(algo for algo in RL_ALGORITHMS if algo in trained)]
+
+
+def factories(names: Sequence[str], task: str, models_dir: str | os.PathLike[str] | None = None,
+              require_trained: bool = False, shipped: bool = True) -> dict[str, PolicyEntry]:
+    """label -> what runs it on ``task``: a factory ``env -> policy`` for a baseline, the
+    :class:`TrainedSeeds` of an algorithm (all its training seeds, :func:`find_checkpoints`).
+
+    An algorithm without checkpoints for ``task`` is left out, or, if ``require_trained``,
+    ``FileNotFoundError`` is raised.
 
     Raises:
         ValueError: an unknown name.
     """
-    out: dict[str, Factory] = {}
+    allowed = (*BASELINES, *RL_ALGORITHMS)
+    for name in names:
+        if name not in allowed:
+            raise ValueError(f"policy must be one of {allowed}, got {name!r}")
+    trained = find_checkpoints(task, models_dir, shipped) if set(names) & set(RL_ALGORITHMS) else {}
+    out: dict[str, PolicyEntry] = {}
     for name in names:
         if name in BASELINES:
             out[name] = BASELINES[name]
-        elif name == PPO:
-            path = checkpoint(models_dir, task)
-            if path is None:
-                if require_ppo:
-                    raise FileNotFoundError(f"no PPO checkpoint for task {task!r}: "
-                                            f"{Path(models_dir) / task / MODEL_FILE} is missing")
-                continue
-            out[name] = partial(_ppo_factory, path.parent)
-        else:
-            raise ValueError(f"policy must be one of {(*BASELINES, PPO)}, got {name!r}")
+        elif name in trained:
+            out[name] = trained[name]
+        elif require_trained:
+            where = [*(["the package"] if shipped else []), *([str(models_dir)] if models_dir is not None else [])]
+            raise FileNotFoundError(f"no {name.upper()} checkpoint for task {task!r} in "
+                                    f"{' or '.join(where) or 'nowhere'} (layout <algo>/<task>/seed<k>/{MODEL_FILE}, "
+                                    f"or <task>/{MODEL_FILE} for ppo)")
     return out
 
 
-def _ppo_factory(folder: Path, env: Any) -> Any:
-    # A module-level function (through functools.partial) so that worker processes can unpickle it.
-    return load_ppo(folder)
+@functools.lru_cache(maxsize=64)
+def _load_checkpoint(folder: str) -> Any:
+    # One load per worker process and checkpoint: a loaded policy is stateless (its predict
+    # reads the weights only), so reusing it across cells changes no number.
+    from .controllers.trained import load_policy
+
+    return load_policy(folder)
 
 
 @dataclass
@@ -109,60 +190,60 @@ FIXED_GAIN = ("smc", "smc-sign")
 ADAPTIVE_GAIN = ("asmc", "asmc-thesis")
 
 
-def run_grid(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[str], n_episodes: int = 20,
+def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequence[str], n_episodes: int = 20,
              seed: int = DEFAULT_SEED, keep_scenarios: Sequence[str] = ("nominal",), thesis_runs: bool = True,
-             progress: Callable[[str], None] | None = None, jobs: int = 1) -> GridResult:
+             progress: Callable[[str], None] | None = None, jobs: int | None = 1, backend: str = "local",
+             address: str | None = None) -> GridResult:
     """Run every task's policies in every scenario on the seeds ``seed ..``.
 
-    The task x scenario cells are independent; with ``jobs > 1`` they run in
-    that many worker processes (the factories must then be picklable, as
-    :func:`factories`' are). The result does not depend on ``jobs``.
+    The task x scenario cells are independent jobs (:mod:`smc_gym.runner`): on
+    ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
+    as Ray tasks. The factories must be picklable, as :func:`factories`' are.
+    The result does not depend on the backend or the number of workers.
 
     Args:
-        policies: task -> (label -> factory), as from :func:`factories`.
+        policies: task -> (label -> factory or :class:`TrainedSeeds`), as from :func:`factories`.
+            A trained algorithm gives one row over all its training seeds (labelled with the
+            algorithm), then one row per seed (:func:`smc_gym.tables.seed_label`).
         scenarios: scenario names.
-        n_episodes: episodes (seeds) per task x scenario x policy.
+        n_episodes: episodes (seeds) per task x scenario x policy (x training seed).
         seed: base seed.
         keep_scenarios: scenarios whose first episode is kept (with diagnostics) for the figures.
         thesis_runs: also run one episode from the thesis's initial state (nominal scenario)
             for the controllers the thesis's figures show.
-        progress: called with a short description after each policy's run.
-        jobs: worker processes (1: run here).
+        progress: called with a short description after each row's run.
+        jobs: ``local``: worker processes (``None``: the runner's default); ``ray``: at most
+            this many cells at once.
+        backend: ``"local"`` or ``"ray"``.
+        address: ``ray`` only: the cluster to join (default ``RAY_ADDRESS``, else a Ray runtime
+            started for the run).
+
+    Raises:
+        smc_gym.runner.JobError: a cell failed (the message names it); nothing is returned.
     """
     _check_grid(scenarios, jobs)
     cells = [(task, scenario) for task in policies for scenario in scenarios]
-    # The longest cells first, so that the workers finish together.
-    order = sorted(range(len(cells)), key=lambda k: -TASKS[cells[k][0]].horizon * len(policies[cells[k][0]]))
-    done: dict[int, tuple[list[dict[str, Any]], dict[str, Rollouts]]] = {}
+    work = [Job(_run_cell, (task, scenario, dict(policies[task]), n_episodes, seed, scenario in keep_scenarios),
+                label=(f"task={task} scenario={scenario} policies={','.join(policies[task])} "
+                       f"seeds={seed}..{seed + n_episodes - 1}"),
+                cost=TASKS[task].horizon * _n_rollouts(policies[task]))  # the longest cells first
+            for task, scenario in cells]
 
-    def collect(k: int, out: tuple[list[dict[str, Any]], dict[str, Rollouts]]) -> None:
-        done[k] = out
-        if progress is not None:
-            for row in out[0]:
-                progress(f"{row['task']}/{row['scenario']}/{row['policy']}")
+    def report(_: int, out: tuple[list[dict[str, Any]], dict[str, Rollouts]]) -> None:
+        for row in out[0]:
+            progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
 
-    args = [(cells[k][0], cells[k][1], dict(policies[cells[k][0]]), n_episodes, seed, cells[k][1] in keep_scenarios)
-            for k in range(len(cells))]
-    if jobs == 1 or len(cells) == 1:
-        for k in order:
-            collect(k, _run_cell(*args[k]))
-    else:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(max_workers=min(jobs, len(cells))) as pool:
-            futures = {pool.submit(_run_cell, *args[k]): k for k in order}
-            for future in as_completed(futures):
-                collect(futures[future], future.result())
+    outs = run_jobs(work, backend=backend, workers=jobs, address=address,
+                    on_result=report if progress is not None else None)
     result = GridResult()
-    for k, (task, scenario) in enumerate(cells):
-        rows, kept = done[k]
+    for (task, scenario), (rows, kept) in zip(cells, outs):
         result.rows.extend(rows)
         if kept:
             result.kept[(task, scenario)] = kept
     for task, named in policies.items():
         env = make_env(task)
         labels = thesis_labels(task, named) if thesis_runs else []
-        built = {label: named[label](env) for label in labels}
+        built = {label: named[label](env) for label in labels}  # type: ignore[operator]
         result.controllers.update({(task, label): p for label, p in built.items()})
         for label, policy in built.items():
             result.thesis[(task, label)] = run_rollouts(policy, task, "nominal", 1, seed, label=label,
@@ -170,25 +251,52 @@ def run_grid(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[
     return result
 
 
+def _n_rollouts(named: Mapping[str, PolicyEntry]) -> int:
+    return sum(len(e.folders) if isinstance(e, TrainedSeeds) else 1 for e in named.values())
+
+
 def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
     for s in scenarios:
         if s not in SCENARIOS:
             raise ValueError(f"scenarios must be names of {tuple(SCENARIOS)}, got {s!r}")
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ValueError(f"jobs must be None or an integer >= 1, got {jobs!r}")
 
 
-def _run_cell(task: str, scenario: str, named: Mapping[str, Factory], n_episodes: int, seed: int,
+def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
               keep: bool) -> tuple[list[dict[str, Any]], dict[str, Rollouts]]:
-    """One task x scenario: the summary row of each policy and, if ``keep``, its first episode."""
+    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode."""
     env = make_env(task)
     rows, kept = [], {}
-    for label, factory in named.items():
-        r = run_rollouts(factory(env), task, scenario, n_episodes, seed, label=label, record_diagnostics=keep)
-        rows.append(summary_row(r))
+    for label, entry in named.items():
+        if isinstance(entry, TrainedSeeds):
+            runs, seed_rows = _run_trained(entry, label, task, scenario, n_episodes, seed, keep)
+            rows.append(pooled_row(runs, entry.seeds, label))
+            rows.extend(seed_rows)
+        else:
+            runs = [run_rollouts(entry(env), task, scenario, n_episodes, seed, label=label, record_diagnostics=keep)]
+            rows.append(summary_row(runs[0]))
         if keep:
-            kept[label] = r.select([0])
+            kept[label] = runs[0].select([0])
+            kept[label].policy = label
     return rows, kept
+
+
+def _run_trained(entry: TrainedSeeds, label: str, task: str, scenario: str, n_episodes: int, seed: int,
+                 keep: bool) -> tuple[list[Rollouts], list[dict[str, Any]]]:
+    """Every training seed of ``entry`` on the same episodes: the records and the per-seed rows."""
+    import torch
+
+    # One torch thread wherever the cell runs: the cells are the parallelism, and a fixed
+    # thread count keeps the numbers independent of the machine.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        runs = [run_rollouts(_load_checkpoint(folder), task, scenario, n_episodes, seed,
+                             label=seed_label(label, k), record_diagnostics=keep) for k, folder in entry.folders]
+    finally:
+        torch.set_num_threads(threads)
+    return runs, [summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, runs)]
 
 
 def thesis_labels(task: str, available: Iterable[str]) -> list[str]:
@@ -226,9 +334,10 @@ def figure_jobs(result: GridResult) -> list[tuple[str, Callable[[], Any]]]:
                      lambda: plotting.plot_fixed_vs_adaptive(fixed[0], adaptive[0])))
     for (task, scenario), runs in result.kept.items():
         jobs.append((f"overlay_{task}_{scenario}.png", lambda runs=runs: plotting.plot_overlay(runs)))
-    for task in dict.fromkeys(row["task"] for row in result.rows):
+    pooled = [row for row in result.rows if not is_seed_row(row)]
+    for task in dict.fromkeys(row["task"] for row in pooled):
         jobs.append((f"metrics_{task}.png",
-                     lambda task=task: plotting.plot_metric_bars(result.rows, CHART_METRICS, task=task)))
+                     lambda task=task: plotting.plot_metric_bars(pooled, CHART_METRICS, task=task)))
     return jobs
 
 
@@ -245,15 +354,22 @@ def report_preamble(n_episodes: int, seed: int, command: str) -> str:
     return (f"# Baseline evaluation\n\nRegenerate: `{command}`\n\n"
             f"Each row: one policy on one task and scenario, over {n_episodes} episodes "
             f"(reset seeds {seed}..{seed + n_episodes - 1}, the same for every policy). "
-            "Cells are the mean over the episodes, with the mean of the worst 10 % of episodes in parentheses "
-            "(worst = highest, except for success, settled and return: lowest). "
+            "A trained algorithm (ppo, sac, ppo-dr) has one row over all its training seeds (`training seeds`: "
+            "which; every aggregate over all (training seed, episode) pairs) and one row per seed "
+            "(`ppo/seed1`). Cells are the mean over the episodes, with the mean of the worst 10 % of episodes in "
+            "parentheses (worst = highest, except for success, settled and return: lowest). In brackets: the "
+            "95 % interval of the mean, a stratified bootstrap over episodes within each training seed (one "
+            "stratum for a controller that is not trained; resampling seed 0, 2000 resamples), for success the "
+            "Wilson interval of the pooled count; it is an interval over episodes (and seeds), not over "
+            "scenarios. `summary.csv` also has the interquartile mean (IQM) with its interval and, per metric, "
+            "`<metric>_n`: the episodes where it is defined, over which its interval is computed. "
             "Settling time of an episode: the latest, over the reference segments, of the time from a "
             "segment's start until |x - x_d| <= 0.05 m and |theta| <= 0.02 rad hold for the rest of it (at "
             "least its last 2 s); `settled`: the fraction of episodes where every segment settled; "
             "`settling*`: the mean settling time of those episodes (`summary.csv`'s `settling_time_mean` is "
             "`inf` as soon as one episode never settles). Energy: integral of u^2 dt. Chattering: total variation "
-            "of the force per second. `-`: does not apply. All metrics: `summary.csv`; formulas: "
-            "`smc_gym/metrics.py`.\n\n")
+            "of the force per second. `-`: does not apply. All metrics: `summary.csv` (columns: "
+            "`smc_gym/tables.py`); formulas: `smc_gym/metrics.py`.\n\n")
 
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
@@ -264,7 +380,7 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
     paths = [write_summary_csv(result.rows, out / "summary.csv"),
              atomic_write_text(out / "summary.md", report_preamble(n_episodes, seed, command)
                                + "## Overview\n\n" + overview_markdown(result.rows)
-                               + "\n## All runs\n\n" + summary_markdown(result.rows))]
+                               + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
     if figures:
         from .plotting import save_figure
 
@@ -289,13 +405,16 @@ ALL_TASKS: tuple[str, ...] = tuple(TASKS)
 ALL_SCENARIOS: tuple[str, ...] = tuple(SCENARIOS)
 
 
-def n_runs(policies: Mapping[str, Mapping[str, Factory]], scenarios: Sequence[str]) -> int:
-    """How many task x scenario x policy runs :func:`run_grid` makes."""
-    return sum(len(named) for named in policies.values()) * len(scenarios)
+def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequence[str]) -> int:
+    """How many table rows :func:`run_grid` makes: one per task x scenario x baseline, and per
+    trained algorithm one pooled row plus one per training seed."""
+    return sum(len(e.folders) + 1 if isinstance(e, TrainedSeeds) else 1
+               for named in policies.values() for e in named.values()) * len(scenarios)
 
 
 __all__ = [
     "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MODEL_FILE", "PPO",
-    "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "checkpoint", "factories", "figure_jobs",
-    "n_runs", "policy_names", "report_preamble", "run_grid", "thesis_labels", "validate_names", "write_report",
+    "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "PolicyEntry",
+    "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "n_runs", "policy_names", "report_preamble",
+    "run_grid", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
 ]

@@ -1,6 +1,29 @@
 """The tables of a comparison: one summary row per record (the labels and the
-metrics' aggregates over the episodes), the CSV file, and the Markdown and
-plain-text tables drawn from the rows.
+metrics' aggregates over the episodes, with 95 % intervals), the CSV file, and
+the Markdown and plain-text tables drawn from the rows.
+
+The rows and the CSV columns (:func:`summary_columns`):
+
+* labels: ``policy``, ``task``, ``scenario``, ``episodes`` (the episodes the row
+  pools: for a trained algorithm over several training seeds, all (training
+  seed, episode) pairs), ``seed`` (the first reset seed) and ``training_seeds``
+  (``""`` for a controller that is not trained; ``"0,1,2"`` on the row of an
+  algorithm that pools its seeds, labelled with the algorithm's name, e.g.
+  ``ppo``; ``"1"`` on a per-seed row, labelled ``ppo/seed1``: see
+  :func:`seed_label`).
+* ``<metric>_{mean,std,worst10}`` for every metric: mean, population standard
+  deviation and worst-10 % mean over the pooled episodes, NaN ignored
+  (:func:`smc_gym.metrics.aggregate`).
+* for every metric of :data:`INTERVAL_METRICS`, ``<metric>_n``: the episodes
+  where the metric is defined (finite), over which the interval columns are
+  computed; ``<metric>_mean_{low,high}``: the 95 % interval of the mean;
+  ``<metric>_iqm`` and ``<metric>_iqm_{low,high}``: the interquartile mean and
+  its 95 % interval. The intervals are stratified bootstrap percentile
+  intervals (:func:`smc_gym.stats.stratified_bootstrap`, resampling episodes
+  within each training seed; a controller that is not trained, or one seed, is
+  one stratum; resampling seed :data:`BOOTSTRAP_SEED`, so a table is
+  reproducible to the byte), except ``success_mean_{low,high}``: the Wilson
+  interval of the pooled success count (:func:`smc_gym.stats.wilson_interval`).
 
 Example::
 
@@ -20,19 +43,101 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .io import atomic_write, atomic_write_text
 from .metrics import DERIVED, METRICS, aggregate, episode_metrics
 from .rollouts import Rollouts
+from .stats import stratified_bootstrap, wilson_interval
 
-SUMMARY_KEYS = ("policy", "task", "scenario", "episodes", "seed")
+SUMMARY_KEYS = ("policy", "task", "scenario", "episodes", "seed", "training_seeds")
+
+# Every metric gets intervals except settling_time, whose mean is inf as soon as one episode never
+# settles: its part where it is defined (finite) is settling_time_settled.
+INTERVAL_METRICS: tuple[str, ...] = tuple(m for m in (*METRICS, *DERIVED) if m != "settling_time")
+INTERVAL_SUFFIXES = ("n", "mean_low", "mean_high", "iqm", "iqm_low", "iqm_high")
+# The bootstrap's resampling seed: the same table from the same episodes, byte for byte.
+BOOTSTRAP_SEED = 0
 
 
-def summary_row(rollouts: Rollouts, seed: int | None = None) -> dict[str, Any]:
-    """One table row: the labels and :func:`smc_gym.metrics.aggregate` of the episodes' metrics."""
+def seed_label(policy: str, training_seed: int) -> str:
+    """The label of one training seed's row, e.g. ``ppo/seed1``."""
+    return f"{policy}/seed{int(training_seed)}"
+
+
+def is_seed_row(row: Mapping[str, Any]) -> bool:
+    """True for the row of one training seed of an algorithm that also has a pooled row."""
+    return "/seed" in str(row["policy"])
+
+
+def _with_settled(values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-episode values plus ``settling_time_settled`` (the settling time where it is finite)."""
+    out = dict(values)
+    settling = np.asarray(values["settling_time"], dtype=np.float64)
+    out["settling_time_settled"] = np.where(np.isfinite(settling), settling, np.nan)
+    return out
+
+
+def interval_estimates(strata: Sequence[Mapping[str, np.ndarray]]) -> dict[str, float | int]:
+    """The interval columns (``<metric>_n``, ``_mean_low``, ``_mean_high``, ``_iqm``, ``_iqm_low``,
+    ``_iqm_high``) of :data:`INTERVAL_METRICS`, from per-episode values, one mapping per stratum
+    (training seed). Each metric is summarised over its finite values; a stratum without any
+    drops out; no finite value at all gives ``n = 0`` and NaN."""
+    out: dict[str, float | int] = {}
+    for m in INTERVAL_METRICS:
+        per_seed = [np.asarray(v[m], dtype=np.float64) for v in strata]
+        defined = [v[np.isfinite(v)] for v in per_seed]
+        defined = [v for v in defined if v.size]
+        n = int(sum(v.size for v in defined))
+        out[f"{m}_n"] = n
+        if n == 0:
+            out.update({f"{m}_{s}": math.nan for s in INTERVAL_SUFFIXES[1:]})
+            continue
+        mean = stratified_bootstrap(defined, "mean", seed=BOOTSTRAP_SEED)
+        low, high = mean.low, mean.high
+        if m == "success":
+            low, high = wilson_interval(int(round(sum(float(v.sum()) for v in defined))), n)
+        iqm = stratified_bootstrap(defined, "iqm", seed=BOOTSTRAP_SEED)
+        out.update({f"{m}_mean_low": low, f"{m}_mean_high": high, f"{m}_iqm": iqm.value,
+                    f"{m}_iqm_low": iqm.low, f"{m}_iqm_high": iqm.high})
+    return out
+
+
+def summary_row(rollouts: Rollouts, seed: int | None = None, training_seeds: str = "") -> dict[str, Any]:
+    """One table row: the labels, :func:`smc_gym.metrics.aggregate` of the
+    episodes' metrics and their intervals (one stratum)."""
     r = rollouts
     row: dict[str, Any] = {"policy": r.policy, "task": r.task, "scenario": r.scenario,
-                           "episodes": r.n_episodes, "seed": int(r.seeds[0]) if seed is None else seed}
-    row.update(aggregate(episode_metrics(r)))
+                           "episodes": r.n_episodes, "seed": int(r.seeds[0]) if seed is None else seed,
+                           "training_seeds": training_seeds}
+    values = episode_metrics(r)
+    row.update(aggregate(values))
+    row.update(interval_estimates([_with_settled(values)]))
+    return row
+
+
+def pooled_row(strata: Sequence[Rollouts], training_seeds: Sequence[int], policy: str) -> dict[str, Any]:
+    """The row of an algorithm over its training seeds: ``strata[k]`` holds the episodes of
+    training seed ``training_seeds[k]``; every aggregate is over all (seed, episode) pairs,
+    the intervals resample episodes within each seed.
+
+    Raises:
+        ValueError: no strata, a seed count that does not match, or strata of different tasks or scenarios.
+    """
+    if not strata or len(strata) != len(training_seeds):
+        raise ValueError(f"strata must be one record per training seed, got {len(strata)} records for "
+                         f"training_seeds {list(training_seeds)}")
+    cells = {(r.task, r.scenario) for r in strata}
+    if len(cells) != 1:
+        raise ValueError(f"strata must share one task and scenario, got {sorted(cells)}")
+    first = strata[0]
+    per_seed = [episode_metrics(r) for r in strata]
+    pooled = {m: np.concatenate([values[m] for values in per_seed]) for m in METRICS}
+    row: dict[str, Any] = {"policy": policy, "task": first.task, "scenario": first.scenario,
+                           "episodes": int(sum(r.n_episodes for r in strata)), "seed": int(first.seeds[0]),
+                           "training_seeds": ",".join(str(int(k)) for k in training_seeds)}
+    row.update(aggregate(pooled))
+    row.update(interval_estimates([_with_settled(values) for values in per_seed]))
     return row
 
 
@@ -43,8 +148,10 @@ def summarise(rollouts: Mapping[str, Rollouts] | Iterable[Rollouts]) -> list[dic
 
 
 def summary_columns() -> list[str]:
-    """The CSV columns: labels, then ``<metric>_{mean,std,worst10}`` for every metric."""
-    return [*SUMMARY_KEYS, *(f"{m}_{a}" for m in (*METRICS, *DERIVED) for a in ("mean", "std", "worst10"))]
+    """The CSV columns: labels, ``<metric>_{mean,std,worst10}`` for every metric, then the
+    interval columns ``<metric>_{n,mean_low,mean_high,iqm,iqm_low,iqm_high}`` (module docstring)."""
+    return [*SUMMARY_KEYS, *(f"{m}_{a}" for m in (*METRICS, *DERIVED) for a in ("mean", "std", "worst10")),
+            *(f"{m}_{a}" for m in INTERVAL_METRICS for a in INTERVAL_SUFFIXES)]
 
 
 def write_summary_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
@@ -67,7 +174,7 @@ def read_summary_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
         rows = list(csv.DictReader(f))
     for row in rows:
         for key, value in row.items():
-            if key in ("episodes", "seed"):
+            if key in ("episodes", "seed") or key.endswith("_n"):
                 row[key] = int(value)
             elif key not in SUMMARY_KEYS:
                 row[key] = float(value)
@@ -91,6 +198,10 @@ def _cell(value: float, fmt: str) -> str:
 
 
 LABEL_KEYS = ("task", "scenario", "policy")
+# Label columns of the tables that also show per-seed rows.
+SEED_LABEL_KEYS = ("task", "scenario", "policy", "training_seeds")
+# The columns of the compact and printed tables that show their 95 % interval.
+KEY_INTERVALS: tuple[str, ...] = ("success", "rmse_x", "rmse_theta", "control_energy")
 
 
 def table_header(metrics: Sequence[tuple[str, str]] = TABLE_METRICS,
@@ -100,42 +211,53 @@ def table_header(metrics: Sequence[tuple[str, str]] = TABLE_METRICS,
     for m, _ in metrics:
         info = METRICS[m] if m in METRICS else DERIVED[m]
         titles.append(f"{info.label} [{info.unit}]" if info.unit else info.label)
-    return [*keys, *titles]
+    return [*(k.replace("_", " ") for k in keys), *titles]
+
+
+def _value_cell(row: Mapping[str, Any], metric: str, fmt: str, worst: bool, interval: bool) -> str:
+    text = _cell(row[f"{metric}_mean"], fmt)
+    if text == "-":
+        return text
+    if interval and f"{metric}_mean_low" in row and not math.isnan(row[f"{metric}_mean_low"]):
+        text += f" [{_cell(row[f'{metric}_mean_low'], fmt)}, {_cell(row[f'{metric}_mean_high'], fmt)}]"
+    if worst:
+        text += f" ({_cell(row[f'{metric}_worst10'], fmt)})"
+    return text
 
 
 def table_cells(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple[str, str]] = TABLE_METRICS,
-                worst: bool = False, keys: Sequence[str] = LABEL_KEYS) -> list[list[str]]:
-    """Text cells of the table: the label columns ``keys``, then the mean of
-    each metric (``worst=True``: also the worst-10 % mean in parentheses);
-    ``-`` where it does not apply."""
+                worst: bool = False, keys: Sequence[str] = LABEL_KEYS,
+                intervals: Sequence[str] = ()) -> list[list[str]]:
+    """Text cells of the table: the label columns ``keys`` (``-`` for an empty
+    label), then the mean of each metric, for the metrics in ``intervals`` with
+    its 95 % interval in brackets (``worst=True``: also the worst-10 % mean in
+    parentheses); ``-`` where it does not apply."""
     out = []
     for row in rows:
-        cells = [str(row[k]) for k in keys]
-        for m, fmt in metrics:
-            text = _cell(row[f"{m}_mean"], fmt)
-            if worst and text != "-":
-                text += f" ({_cell(row[f'{m}_worst10'], fmt)})"
-            cells.append(text)
+        cells = [str(row[k]) if str(row[k]) else "-" for k in keys]
+        cells += [_value_cell(row, m, fmt, worst, m in intervals) for m, fmt in metrics]
         out.append(cells)
     return out
 
 
 def summary_markdown(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple[str, str]] = TABLE_METRICS,
-                     worst: bool = True, keys: Sequence[str] = LABEL_KEYS) -> str:
+                     worst: bool = True, keys: Sequence[str] = LABEL_KEYS, intervals: Sequence[str] = ()) -> str:
     """A Markdown table of the rows (one line per row, label columns ``keys``):
-    mean over the episodes, the worst-10 % mean in parentheses (``worst``)."""
+    mean over the episodes, the 95 % interval in brackets for the metrics in
+    ``intervals``, the worst-10 % mean in parentheses (``worst``)."""
     header = [h.replace("|", "\\|") for h in table_header(metrics, keys)]
     buf = io.StringIO()
     buf.write("| " + " | ".join(header) + " |\n")
     buf.write("|" + "|".join("---" if i < len(keys) else "---:" for i in range(len(header))) + "|\n")
-    for cells in table_cells(rows, metrics, worst, keys):
+    for cells in table_cells(rows, metrics, worst, keys, intervals):
         buf.write("| " + " | ".join(cells) + " |\n")
     return buf.getvalue()
 
 
-def summary_text(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple[str, str]] = TABLE_METRICS) -> str:
-    """The table as plain aligned text (means only)."""
-    table = [table_header(metrics), *table_cells(rows, metrics)]
+def summary_text(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple[str, str]] = TABLE_METRICS,
+                 intervals: Sequence[str] = KEY_INTERVALS) -> str:
+    """The table as plain aligned text: means, with the 95 % interval for the metrics in ``intervals``."""
+    table = [table_header(metrics), *table_cells(rows, metrics, intervals=intervals)]
     widths = [max(len(r[j]) for r in table) for j in range(len(table[0]))]
     lines = ["  ".join(c.ljust(w) if j < 3 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths)))
              for r in table]
@@ -157,14 +279,17 @@ COMPACT_METRICS: tuple[tuple[str, str], ...] = (
 
 
 def compact_markdown(rows: Sequence[Mapping[str, Any]], scenario: str = "nominal") -> str:
-    """The main metrics (means) of one scenario, one line per task x policy."""
-    return summary_markdown([r for r in rows if r["scenario"] == scenario], COMPACT_METRICS, worst=False,
-                            keys=("task", "policy"))
+    """The main metrics of one scenario, one line per task x policy (per-seed rows left out):
+    means, with the 95 % interval for :data:`KEY_INTERVALS`."""
+    chosen = [r for r in rows if r["scenario"] == scenario and not is_seed_row(r)]
+    return summary_markdown(chosen, COMPACT_METRICS, worst=False, keys=("task", "policy", "training_seeds"),
+                            intervals=KEY_INTERVALS)
 
 
 def scenario_markdown(rows: Sequence[Mapping[str, Any]], metric: str = "rmse_x", fmt: str = ".3f") -> str:
     """One metric's mean per task x policy (lines) and scenario (columns); a
-    cell whose success rate is below 1 also shows it, e.g. ``5.02 (25 %)``."""
+    cell whose success rate is below 1 also shows it, e.g. ``5.02 (25 %)``. Per-seed rows are left out."""
+    rows = [r for r in rows if not is_seed_row(r)]
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     lines = list(dict.fromkeys((r["task"], r["policy"]) for r in rows))
     table = {(r["task"], r["policy"], r["scenario"]): r for r in rows}
@@ -188,14 +313,17 @@ def overview_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """The two compact tables of ``summary.md``'s overview (and the README)."""
     parts = []
     if any(r["scenario"] == "nominal" for r in rows):
-        parts.append("Scenario `nominal` (d = 0.4 sin t), mean over the episodes:\n\n" + compact_markdown(rows))
+        parts.append("Scenario `nominal` (d = 0.4 sin t), mean over the episodes (of all training seeds, for a "
+                     "trained policy) with its 95 % interval in brackets:\n\n" + compact_markdown(rows))
     parts.append("RMSE of x - x_d [m] in every scenario (success rate in parentheses where below 100 %):\n\n"
                  + scenario_markdown(rows))
     return "\n".join(parts)
 
 
 __all__ = [
-    "COMPACT_METRICS", "LABEL_KEYS", "SUMMARY_KEYS", "TABLE_METRICS", "compact_markdown", "overview_markdown",
-    "read_summary_csv", "scenario_markdown", "summarise", "summary_columns", "summary_markdown", "summary_row",
-    "summary_text", "table_cells", "table_header", "write_summary_csv", "write_summary_markdown",
+    "BOOTSTRAP_SEED", "COMPACT_METRICS", "INTERVAL_METRICS", "INTERVAL_SUFFIXES", "KEY_INTERVALS", "LABEL_KEYS",
+    "SEED_LABEL_KEYS", "SUMMARY_KEYS", "TABLE_METRICS", "compact_markdown", "interval_estimates", "is_seed_row",
+    "overview_markdown", "pooled_row", "read_summary_csv", "scenario_markdown", "seed_label", "summarise",
+    "summary_columns", "summary_markdown", "summary_row", "summary_text", "table_cells", "table_header",
+    "write_summary_csv", "write_summary_markdown",
 ]

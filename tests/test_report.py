@@ -1,35 +1,81 @@
-"""The evaluation grid behind baselines/evaluate.py: policy selection (PPO
-only where a checkpoint exists), row order, independence of the worker count,
-the thesis runs' initial state, and the report's files."""
+"""The evaluation grid behind baselines/evaluate.py: policy selection (a
+trained algorithm only where it has checkpoints, every layout, the user's
+replacing the shipped), row order, a trained algorithm's pooled and per-seed
+rows, the baselines' means equal to the harness's, independence of the
+backend and worker count, a failing cell, the thesis runs' initial state, and
+the report's files."""
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from smc_gym.controllers import BASELINES
+from smc_gym.controllers.trained import shipped_checkpoints
+from smc_gym.evaluation import run_rollouts
+from smc_gym.metrics import METRICS, episode_metrics
 from smc_gym.report import (
+    RL_ALGORITHMS,
     THESIS_INITIAL_STATE,
+    TrainedSeeds,
     factories,
     figure_jobs,
+    find_checkpoints,
     policy_names,
     run_grid,
     validate_names,
     write_report,
 )
+from smc_gym.runner import JobError
 from smc_gym.tables import read_summary_csv
 
 
-def test_ppo_is_offered_only_where_a_checkpoint_exists(tmp_path):
-    assert policy_names(tmp_path, ["stabilise", "track"]) == list(BASELINES)
-    (tmp_path / "track").mkdir()
-    (tmp_path / "track" / "model.zip").write_bytes(b"not loaded until used")
-    assert policy_names(tmp_path, ["stabilise", "track"]) == [*BASELINES, "ppo"]
-    assert policy_names(tmp_path, ["stabilise"]) == list(BASELINES)
-    assert list(factories(["smc", "ppo"], "stabilise", tmp_path)) == ["smc"]  # skipped where missing
-    assert list(factories(["smc", "ppo"], "track", tmp_path)) == ["smc", "ppo"]
+def _checkpoint(folder, seed=None):
+    folder.mkdir(parents=True)
+    (folder / "model.zip").write_bytes(b"not loaded until used")
+    if seed is not None:
+        (folder / "model.yaml").write_text(f"algo: ppo\nseed: {seed}\n")
+
+
+def test_trained_algorithms_are_offered_only_where_checkpoints_exist(tmp_path):
+    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == list(BASELINES)
+    _checkpoint(tmp_path / "track")  # the legacy layout: ppo, seed 0
+    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == [*BASELINES, "ppo"]
+    assert policy_names(["stabilise"], tmp_path, shipped=False) == list(BASELINES)
+    assert list(factories(["smc", "ppo"], "stabilise", tmp_path, shipped=False)) == ["smc"]  # skipped where missing
+    assert list(factories(["smc", "ppo"], "track", tmp_path, shipped=False)) == ["smc", "ppo"]
     with pytest.raises(FileNotFoundError, match="no PPO checkpoint for task 'stabilise'"):
-        factories(["ppo"], "stabilise", tmp_path, require_ppo=True)
+        factories(["ppo"], "stabilise", tmp_path, require_trained=True, shipped=False)
     with pytest.raises(ValueError, match="policy must be one of"):
         factories(["mpc"], "track", tmp_path)
+
+
+def test_checkpoint_layouts_and_seeds(tmp_path):
+    for k in (2, 0):
+        _checkpoint(tmp_path / "sac" / "square" / f"seed{k}")
+    (tmp_path / "sac" / "square" / "seed5").mkdir()  # no model.zip: not a checkpoint
+    _checkpoint(tmp_path / "ppo" / "square" / "seed1")
+    _checkpoint(tmp_path / "square", seed=3)  # legacy, its seed from model.yaml
+    found = find_checkpoints("square", tmp_path, shipped=False)
+    assert list(found) == ["ppo", "sac"]  # in the order of RL_ALGORITHMS
+    assert found["sac"].seeds == (0, 2) and found["sac"].folders[1][1] == str(tmp_path / "sac" / "square" / "seed2")
+    assert found["ppo"].seeds == (1, 3)
+    assert factories(["sac"], "square", tmp_path, shipped=False)["sac"] == found["sac"]
+
+
+def test_the_shipped_checkpoints_and_a_users_replacing_them(tmp_path):
+    shipped = shipped_checkpoints(task="square")
+    found = find_checkpoints("square")
+    assert {(a, "square", k) for a, t in found.items() for k in t.seeds} == set(shipped)
+    for algo, trained in found.items():
+        for _, folder in trained.folders:
+            assert (Path(folder) / "model.zip").is_file() and Path(folder).parts[-3] == algo
+    assert policy_names(["square"]) == [*BASELINES, *(a for a in RL_ALGORITHMS if a in found)]
+    _checkpoint(tmp_path / "sac" / "square" / "seed7")
+    mine = find_checkpoints("square", tmp_path)
+    # The user's sac replaces all the shipped sac seeds; the other algorithms stay shipped.
+    assert mine["sac"].folders == ((7, str(tmp_path / "sac" / "square" / "seed7")),)
+    assert {a: t for a, t in mine.items() if a != "sac"} == {a: t for a, t in found.items() if a != "sac"}
 
 
 def test_validate_names():
@@ -43,7 +89,7 @@ def test_validate_names():
 
 @pytest.fixture(scope="module")
 def grids(tmp_path_factory):
-    policies = {task: factories(["smc", "asmc", "lqr"], task, tmp_path_factory.mktemp("models"))
+    policies = {task: factories(["smc", "asmc", "lqr"], task, tmp_path_factory.mktemp("models"), shipped=False)
                 for task in ("stabilise", "square")}
     one = run_grid(policies, ["none", "nominal"], n_episodes=2, seed=3, jobs=1)
     two = run_grid(policies, ["none", "nominal"], n_episodes=2, seed=3, jobs=2)
@@ -86,3 +132,69 @@ def test_report_files(grids, tmp_path):
     overview, full = md.split("## All runs")
     assert full.count("\n| square |") == 6  # 2 scenarios x 3 policies
     assert "## Overview" in overview and overview.count("\n| square |") == 3 + 3  # nominal table + RMSE pivot
+
+
+def _same_rows(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.keys() == y.keys()
+        for k in x:
+            assert x[k] == y[k] or (isinstance(x[k], float) and np.isnan(x[k]) and np.isnan(y[k])), k
+
+
+def test_baseline_means_are_the_harness_plain_means(grids):
+    one, _ = grids
+    row = next(r for r in one.rows if (r["task"], r["scenario"], r["policy"]) == ("square", "nominal", "asmc"))
+    values = episode_metrics(run_rollouts(BASELINES["asmc"], "square", "nominal", 2, 3))
+    for m in METRICS:
+        v = values[m][~np.isnan(values[m])]
+        expected = float(np.mean(v)) if v.size else float("nan")
+        assert row[f"{m}_mean"] == expected or (np.isnan(expected) and np.isnan(row[f"{m}_mean"])), m
+    assert row["training_seeds"] == "" and row["rmse_x_n"] == 2
+
+
+def test_the_csv_is_byte_identical_for_one_and_two_workers(grids, tmp_path):
+    one, two = grids
+    a = write_report(one, tmp_path / "a", 2, 3, "cmd", figures=False)[0]
+    b = write_report(two, tmp_path / "b", 2, 3, "cmd", figures=False)[0]
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_ray_gives_the_same_rows(grids, ray_runtime):
+    one, _ = grids
+    policies = {task: factories(["smc", "asmc", "lqr"], task, shipped=False) for task in ("stabilise", "square")}
+    _same_rows(one.rows, run_grid(policies, ["none", "nominal"], n_episodes=2, seed=3, backend="ray").rows)
+
+
+def test_a_trained_algorithm_pools_its_seeds_and_keeps_its_seed_rows():
+    seeds = find_checkpoints("stabilise").get("sac")
+    if seeds is None or len(seeds.folders) < 2:
+        pytest.skip("needs two shipped sac checkpoints for stabilise")
+    pytest.importorskip("stable_baselines3")
+    from smc_gym.controllers.trained import load_policy
+
+    two = TrainedSeeds("sac", seeds.folders[:2])
+    result = run_grid({"stabilise": {"lqr": BASELINES["lqr"], "sac": two}}, ["none"], n_episodes=2, seed=5,
+                      thesis_runs=False)
+    labels = [(r["policy"], r["training_seeds"], r["episodes"]) for r in result.rows]
+    k0, k1 = two.seeds
+    assert labels == [("lqr", "", 2), ("sac", f"{k0},{k1}", 4), (f"sac/seed{k0}", str(k0), 2),
+                      (f"sac/seed{k1}", str(k1), 2)]
+    pooled, first, second = result.rows[1:]
+    # A seed's row is the harness's run of that checkpoint; the pooled mean over 2 + 2 episodes is the
+    # mean of the two seeds' means.
+    direct = episode_metrics(run_rollouts(load_policy(two.folders[0][1]), "stabilise", "none", 2, 5))
+    assert first["rmse_x_mean"] == pytest.approx(float(np.mean(direct["rmse_x"])), rel=1e-12)
+    for m in ("rmse_x", "control_energy", "return"):
+        assert pooled[f"{m}_mean"] == pytest.approx((first[f"{m}_mean"] + second[f"{m}_mean"]) / 2, rel=1e-12)
+        assert pooled[f"{m}_mean_low"] <= pooled[f"{m}_mean"] <= pooled[f"{m}_mean_high"]
+    assert pooled["rmse_x_n"] == 4 and list(result.kept) == []
+
+
+def test_a_failing_cell_is_named_and_returns_nothing(tmp_path):
+    broken = tmp_path / "sac" / "stabilise" / "seed0"
+    broken.mkdir(parents=True)
+    (broken / "model.zip").write_bytes(b"not a zip file")
+    policies = {"stabilise": factories(["smc", "sac"], "stabilise", tmp_path, shipped=False)}
+    with pytest.raises(JobError, match=r"task=stabilise scenario=none policies=smc,sac seeds=5\.\.6"):
+        run_grid(policies, ["none"], n_episodes=2, seed=5, thesis_runs=False)

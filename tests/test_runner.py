@@ -1,7 +1,7 @@
 """The execution layer: the same jobs give the same results on every backend and
 worker count, failures name their cell, and a worker that dies is retried.
 
-Ray runs for real: one local runtime for the whole session (``ray_runtime``).
+Ray runs for real: one local runtime for the whole session (``ray_runtime``, in conftest.py).
 The job functions are module level so that worker processes import them.
 """
 
@@ -17,20 +17,6 @@ import pytest
 from smc_gym.runner import Job, JobError, run_jobs, schedule_order, training_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="session")
-def ray_runtime():
-    """One local Ray runtime for the session (Ray takes seconds to start). The test
-    folder goes on the workers' path so that they can import this module's jobs."""
-    ray = pytest.importorskip("ray")
-    if ray.is_initialized():
-        yield ray
-        return
-    path = os.pathsep.join(p for p in (str(ROOT / "tests"), str(ROOT), os.environ.get("PYTHONPATH")) if p)
-    ray.init(address="local", num_cpus=2, include_dashboard=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
-    yield ray
-    ray.shutdown()
 
 
 # --- jobs -----------------------------------------------------------------------------------------

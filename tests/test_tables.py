@@ -1,5 +1,7 @@
 """The tables: a summary row from a record whose metrics are known by hand,
-the CSV's number format and round trip, and the Markdown / text tables."""
+the pooled row of two training seeds (mean, IQM and intervals by hand,
+including an interval that stratification makes a point), the CSV's columns,
+number format and round trip, and the Markdown / text tables."""
 
 from __future__ import annotations
 
@@ -11,9 +13,14 @@ import pytest
 from smc_gym.rollouts import Rollouts
 from smc_gym.tables import (
     COMPACT_METRICS,
+    SEED_LABEL_KEYS,
+    compact_markdown,
+    is_seed_row,
     overview_markdown,
+    pooled_row,
     read_summary_csv,
     scenario_markdown,
+    seed_label,
     summarise,
     summary_columns,
     summary_markdown,
@@ -91,3 +98,94 @@ def test_scenario_and_overview_tables() -> None:
     assert overview.startswith("Scenario `nominal`") and "RMSE of x - x_d [m] in every scenario" in overview
     assert not overview_markdown([windy]).startswith("Scenario `nominal`")
     assert np.isfinite(nominal["rmse_x_mean"])
+
+
+def _episodes(errors: list[float], force: float, seeds: list[int], policy: str = "algo") -> Rollouts:
+    """Episodes of 6 steps of dt = 0.5 s on x_d = 0, theta = 0: episode i keeps the cart error
+    errors[i] (an error within the 5 cm band settles at once: settling time 0; outside: never)
+    under a constant force (N), and reaches the horizon."""
+    n = len(errors)
+    r = Rollouts.empty(n, 6, 0.5, seeds, policy=policy, task="stabilise", scenario="nominal")
+    r.length[:] = 6
+    r.state[:] = 0.0
+    r.state[:, :, 2] = np.asarray(errors)[:, None]
+    r.reference[:] = 0.0
+    r.force[:] = force
+    r.reward[:] = 1.0
+    return r
+
+
+def test_pooled_row_over_two_training_seeds_by_hand() -> None:
+    # Seed 0: errors 0.1 and 0.3 m under 2 N; seed 1: 0.01 and 0.6 m under 4 N.
+    seed0 = _episodes([0.1, 0.3], 2.0, [1000, 1001])
+    seed1 = _episodes([0.01, 0.6], 4.0, [1000, 1001])
+    row = pooled_row([seed0, seed1], [0, 1], "algo")
+    assert {k: row[k] for k in ("policy", "episodes", "seed", "training_seeds")} == {
+        "policy": "algo", "episodes": 4, "seed": 1000, "training_seeds": "0,1"}
+    # RMSE of a constant error is the error: pooled mean (0.1 + 0.3 + 0.01 + 0.6) / 4 = 0.2525; the IQM
+    # trims one value at each end of the sorted 0.01, 0.1, 0.3, 0.6: (0.1 + 0.3) / 2 = 0.2.
+    assert row["rmse_x_mean"] == pytest.approx(0.2525) and row["rmse_x_iqm"] == pytest.approx(0.2)
+    assert row["rmse_x_n"] == 4
+    assert row["rmse_x_mean_low"] < 0.2525 < row["rmse_x_mean_high"]
+    # Energy sum u^2 dt over 6 steps of 0.5 s: 12 N^2 s for every episode of seed 0, 48 for seed 1.
+    # Resampling within each seed always keeps two of each: the interval is the point (a bootstrap
+    # that pooled the episodes as runs would spread over [12, 48]).
+    assert (row["control_energy_mean"], row["control_energy_mean_low"], row["control_energy_mean_high"]) == \
+        pytest.approx((30.0, 30.0, 30.0))
+    assert (row["control_energy_iqm_low"], row["control_energy_iqm_high"]) == pytest.approx((30.0, 30.0))
+    # Success 4/4: the Wilson interval [n / (n + z^2), 1] = [4 / 7.841459, 1] = [0.510109, 1].
+    assert (row["success_mean"], row["success_mean_low"], row["success_mean_high"]) == \
+        pytest.approx((1.0, 0.510109, 1.0), abs=1e-6)
+    # Settling is defined (finite) only for the episode with the 1 cm error: summarised over it, n = 1.
+    assert row["settled_mean"] == 0.25 and row["settling_time_mean"] == math.inf
+    assert row["settling_time_settled_n"] == 1 and row["settling_time_settled_mean"] == 0.0
+    assert row["settling_time_settled_mean_low"] == row["settling_time_settled_mean_high"] == 0.0
+    # Not adaptive: no final gain anywhere.
+    assert row["final_K_hat_n"] == 0 and math.isnan(row["final_K_hat_mean_low"])
+    # The per-episode aggregates are the plain means of the pooled episodes.
+    plain = summary_row(_episodes([0.1, 0.3, 0.01, 0.6], 3.0, [1, 2, 3, 4]))
+    assert row["rmse_x_std"] == pytest.approx(plain["rmse_x_std"]) and row["settled_mean"] == plain["settled_mean"]
+    with pytest.raises(ValueError, match="one record per training seed"):
+        pooled_row([seed0], [0, 1], "algo")
+    with pytest.raises(ValueError, match="one task and scenario"):
+        pooled_row([seed0, _two_episodes()], [0, 1], "algo")
+
+
+def test_a_controller_row_has_one_stratum_intervals() -> None:
+    row = summary_row(_episodes([0.1, 0.3, 0.2], 2.0, [7, 8, 9]))
+    assert row["training_seeds"] == "" and row["rmse_x_n"] == 3
+    assert row["rmse_x_mean"] == pytest.approx(0.2) and row["rmse_x_iqm"] == pytest.approx(0.2)
+    # Percentile bootstrap of 3 values: the end points are means of resamples, inside [0.1, 0.3].
+    assert 0.1 <= row["rmse_x_mean_low"] < 0.2 < row["rmse_x_mean_high"] <= 0.3
+    again = summary_row(_episodes([0.1, 0.3, 0.2], 2.0, [7, 8, 9]))  # a fixed resampling seed
+    assert str(again) == str(row)  # (NaN != NaN: compare the spelling)
+
+
+def test_tables_show_intervals_and_leave_seed_rows_out_of_the_overview() -> None:
+    runs = [_episodes([0.1, 0.3], 2.0, [1000, 1001]), _episodes([0.01, 0.6], 4.0, [1000, 1001])]
+    rows = [pooled_row(runs, [0, 1], "algo"),
+            *(summary_row(r, training_seeds=str(k)) for k, r in enumerate(runs))]
+    rows[1]["policy"], rows[2]["policy"] = seed_label("algo", 0), seed_label("algo", 1)
+    assert [is_seed_row(r) for r in rows] == [False, True, True]
+    compact = compact_markdown(rows).splitlines()
+    assert compact[0].startswith("| task | policy | training seeds | success |") and len(compact) == 3
+    low, high = rows[0]["rmse_x_mean_low"], rows[0]["rmse_x_mean_high"]
+    assert compact[2].startswith(f"| stabilise | algo | 0,1 | 1.00 [0.51, 1.00] | 0.253 [{low:.3f}, {high:.3f}] |")
+    assert "| 30 [30, 30] |" in compact[2]
+    full = summary_markdown(rows, keys=SEED_LABEL_KEYS).splitlines()
+    assert [line.split(" | ")[2:4] for line in full[2:]] == [["algo", "0,1"], ["algo/seed0", "0"], ["algo/seed1", "1"]]
+    text = summary_text(rows[:1]).splitlines()
+    assert text[2].split()[3:6] == ["1.00", "[0.51,", "1.00]"]
+
+
+def test_interval_columns_and_their_csv_round_trip(tmp_path) -> None:
+    columns = summary_columns()
+    assert columns[:6] == ["policy", "task", "scenario", "episodes", "seed", "training_seeds"]
+    assert "rmse_x_iqm_high" in columns and "success_mean_low" in columns and "settling_time_n" not in columns
+    assert len(columns) == 6 + 3 * 12 + 6 * 11
+    row = pooled_row([_episodes([0.1, 0.3], 2.0, [1, 2]), _episodes([0.01, 0.6], 4.0, [1, 2])], [0, 2], "algo")
+    path = write_summary_csv([row], tmp_path / "s.csv")
+    back = read_summary_csv(path)[0]
+    assert back["training_seeds"] == "0,2" and back["rmse_x_n"] == 4 and isinstance(back["rmse_x_n"], int)
+    assert back["rmse_x_iqm"] == pytest.approx(0.2)
+    assert write_summary_csv([row], tmp_path / "t.csv").read_bytes() == path.read_bytes()
