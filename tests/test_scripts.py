@@ -4,7 +4,9 @@ baselines/evaluate.py: a tiny configuration writes one CSV row per policy x
 task x scenario, the Markdown table and PNGs that load as images; bad flags and
 a missing checkpoint, a missing models folder and an unwritable output folder
 exit 2 with a one-line message before any work; a write interrupted
-midway leaves no partial file under the final name.
+midway leaves no partial file under the final name; the CSV is byte-identical
+for local with 1 and 2 workers and Ray, and across runs; a failing cell exits 1
+naming it and leaves the earlier results.
 """
 
 import csv
@@ -20,9 +22,9 @@ REPO = Path(__file__).resolve().parent.parent
 EVALUATE = REPO / "baselines" / "evaluate.py"
 
 
-def run_evaluate(*args, cwd=None):
+def run_evaluate(*args, cwd=None, env=None):
     return subprocess.run([sys.executable, str(EVALUATE), *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+                          timeout=300, env=env)
 
 
 def load_evaluate():
@@ -69,6 +71,12 @@ def test_evaluate_end_to_end(tmp_path):
     (["--seed", "-3"], "--seed must be >= 0, got -3"),
     (["--episodes", "two"], "invalid int value: 'two'"),
     (["--frobnicate"], "unrecognized arguments: --frobnicate"),
+    (["--policies", "smc,td3"], "unknown --policies value 'td3'"),
+    (["--backend", "dask"], "argument --backend: invalid choice: 'dask'"),
+    (["--address", "auto"], "--address needs --backend ray, got --backend local"),
+    (["--backend", "local", "--address", "10.0.0.1:6379"], "--address needs --backend ray"),
+    (["--backend", "ray", "--address", ""], "--address must name a cluster"),
+    (["--jobs", "0"], "--jobs must be >= 1, got 0"),
 ])
 def test_bad_flags_exit_2_with_a_message(args, message, capsys):
     evaluate = load_evaluate()
@@ -81,7 +89,7 @@ def test_bad_flags_exit_2_with_a_message(args, message, capsys):
 
 def test_missing_checkpoint_exits_2_in_a_subprocess(tmp_path):
     result = run_evaluate("--tasks", "track", "--policies", "smc,ppo", "--models", str(tmp_path),
-                          "--out", str(tmp_path / "out"))
+                          "--no-shipped", "--out", str(tmp_path / "out"))
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "no PPO checkpoint for task 'track'" in lines[0], result.stderr
@@ -166,11 +174,14 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     model.save(models / "track" / "model.zip")
     out = tmp_path / "res"
     code = load_evaluate().main(["--tasks", "stabilise,track", "--scenarios", "none", "--episodes", "1",
-                                 "--models", str(models), "--out", str(out), "--no-figures", "--jobs", "1"])
+                                 "--models", str(models), "--no-shipped", "--out", str(out), "--no-figures",
+                                 "--jobs", "1"])
     assert code == 0
-    keys = [(r["task"], r["policy"]) for r in read_summary_csv(out / "summary.csv")]
+    rows = read_summary_csv(out / "summary.csv")
+    keys = [(r["task"], r["policy"]) for r in rows]
     assert ("track", "ppo") in keys and ("stabilise", "ppo") not in keys
-    assert len(keys) == 2 * 6 + 1
+    assert len(keys) == 2 * 6 + 2  # the baselines, and ppo's pooled row plus its one seed's row
+    assert [r["training_seeds"] for r in rows if r["policy"].startswith("ppo")] == ["0", "0"]
 
     from smc_gym.controllers import load_ppo
 
@@ -178,3 +189,61 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     r = run_rollouts(policy, "track", "none", 1, env_kwargs={"horizon": 0.1})
     expected, _ = model.predict(r.observation[0, 0], deterministic=True)
     assert r.action[0, 0] == pytest.approx(float(np.clip(expected[0], -1, 1)), abs=1e-6)
+
+
+SMALL = ["--tasks", "stabilise", "--policies", "smc,sac", "--scenarios", "none,nominal", "--episodes", "2",
+         "--no-figures"]
+
+
+def _ray_env(ray_runtime):
+    import os
+
+    env = dict(os.environ)
+    env["RAY_ADDRESS"] = ray_runtime.get_runtime_context().gcs_address
+    return env
+
+
+def test_the_csv_does_not_depend_on_the_backend_or_the_workers(tmp_path, ray_runtime):
+    """local with 1 worker, local with 2 and Ray (the session's runtime, joined through
+    RAY_ADDRESS): byte-identical summary.csv (three processes, so also across runs), with sac
+    pooled over its seeds."""
+    runs = {"local1": ["--jobs", "1"], "local2": ["--jobs", "2"], "ray": ["--backend", "ray"]}
+    for name, extra in runs.items():
+        env = _ray_env(ray_runtime) if name == "ray" else None
+        result = run_evaluate(*SMALL, *extra, "--out", str(tmp_path / name), env=env)
+        assert result.returncode == 0, result.stderr
+        assert f"(backend {'ray' if name == 'ray' else 'local'})" in result.stdout
+    first = (tmp_path / "local1" / "summary.csv").read_bytes()
+
+    def tables(name):  # summary.md below its "Regenerate: <command>" line, which names the flags
+        return (tmp_path / name / "summary.md").read_text().split("\n", 3)[3]
+
+    for name in runs:
+        assert (tmp_path / name / "summary.csv").read_bytes() == first, name
+        assert tables(name) == tables("local1"), name
+    with open(tmp_path / "local1" / "summary.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    sac = [r for r in rows if r["policy"] == "sac"]
+    n_seeds = len(sac[0]["training_seeds"].split(","))
+    assert len(sac) == 2 and {r["episodes"] for r in sac} == {str(2 * n_seeds)}
+    assert {r["policy"] for r in rows} >= {"smc", "sac", "sac/seed0"}
+    assert len(rows) == 2 * (1 + 1 + n_seeds)
+    for r in rows:  # every interval holds its value
+        assert float(r["rmse_x_mean_low"]) <= float(r["rmse_x_mean"]) <= float(r["rmse_x_mean_high"])
+        assert float(r["success_mean_low"]) <= float(r["success_mean"]) <= float(r["success_mean_high"])
+
+
+def test_a_failing_cell_exits_1_naming_it_and_keeps_earlier_results(tmp_path):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "summary.csv").write_text("earlier,results\n")
+    broken = tmp_path / "models" / "sac" / "stabilise" / "seed0"
+    broken.mkdir(parents=True)
+    (broken / "model.zip").write_bytes(b"not a zip file")
+    result = run_evaluate("--tasks", "stabilise", "--policies", "smc,sac", "--scenarios", "none", "--episodes", "1",
+                          "--models", str(tmp_path / "models"), "--out", str(out), "--jobs", "1")
+    assert result.returncode == 1
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("evaluate.py: error: job [task=stabilise scenario=none policies=smc,sac seeds=1000..1000]")
+    assert (out / "summary.csv").read_text() == "earlier,results\n" and sorted(p.name for p in out.iterdir()) == [
+        "summary.csv"]
