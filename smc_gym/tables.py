@@ -24,6 +24,9 @@ The rows and the CSV columns (:func:`summary_columns`):
   one stratum; resampling seed :data:`BOOTSTRAP_SEED`, so a table is
   reproducible to the byte), except ``success_mean_{low,high}``: the Wilson
   interval of the pooled success count (:func:`smc_gym.stats.wilson_interval`).
+  Stratified by training seed, an interval holds the seeds fixed: it measures
+  how precisely the episodes pin down these checkpoints' performance, not the
+  spread between training runs (which three seeds cannot estimate).
 
 Example::
 
