@@ -1,9 +1,11 @@
-"""Shared independent references for the physics tests."""
+"""Shared test fixtures: independent references for the physics tests, one Ray runtime per session."""
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,3 +34,19 @@ def lagrangian_accelerations(theta: float, theta_dot: float, u: float, params: C
 def lagrangian() -> Callable[[float, float, float, CartPoleParams], tuple[float, float]]:
     """:func:`lagrangian_accelerations`, the mass-matrix reference."""
     return lagrangian_accelerations
+
+
+@pytest.fixture(scope="session")
+def ray_runtime():
+    """One local Ray runtime for the session (Ray takes seconds to start). The test folder and
+    the repository go on the workers' path so that they import this checkout's modules; a
+    script run in a subprocess joins it with ``RAY_ADDRESS=ray_runtime.get_runtime_context().gcs_address``."""
+    ray = pytest.importorskip("ray")
+    if ray.is_initialized():
+        yield ray
+        return
+    root = Path(__file__).resolve().parents[1]
+    path = os.pathsep.join(p for p in (str(root / "tests"), str(root), os.environ.get("PYTHONPATH")) if p)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
+    yield ray
+    ray.shutdown()
