@@ -29,7 +29,7 @@ from .disturbances import Disturbance, make_disturbance
 from .dynamics import CENTRIFUGAL_SIGN, CartPoleParams
 from .references import ReferenceFn, make_reference
 from .tasks import TASKS, Task
-from .validation import check_number, lookup
+from .validation import check_number, is_number, lookup
 
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
 
@@ -72,6 +72,10 @@ class EnvConfig:
     initial_state_high: Sequence[float] | None = None
     horizon: float | None = None
     render_mode: str | None = None
+    # Sensors and actuator (kept at the end: older positional uses stay valid).
+    obs_noise: float | Sequence[float] = 0.0
+    action_delay: int = 0
+    actuator_limit: float | None = None
 
     def __post_init__(self) -> None:
         task = self.task if isinstance(self.task, Task) else lookup("task", self.task, TASKS, "a Task")
@@ -100,6 +104,7 @@ class EnvConfig:
             "initial_state_high": high,
             "horizon": task.horizon if self.horizon is None
             else check_number("horizon", self.horizon, low=0.0, low_open=True),
+            **sensor_and_actuator_values(self.obs_noise, self.action_delay, self.actuator_limit),
         }
         for name, value in values.items():
             object.__setattr__(self, name, value)
@@ -122,6 +127,44 @@ class EnvConfig:
     def replace(self, **changes: Any) -> EnvConfig:
         """A copy with some keywords changed (validated like a new one)."""
         return dataclasses.replace(self, **changes)
+
+
+    @property
+    def obs_noise_std(self) -> Box:
+        """The observation noise's standard deviations ``(rad, rad/s, m, m/s)``."""
+        return self.obs_noise  # type: ignore[return-value]
+
+    @property
+    def force_limit(self) -> float:
+        """The saturation of the applied force, N (``inf`` without ``actuator_limit``)."""
+        return math.inf if self.actuator_limit is None else self.actuator_limit
+
+
+OBS_NOISE_SCALE: Box = (0.01, 0.05, 0.01, 0.05)
+"""The standard deviations of ``obs_noise=1``: 0.01 rad (0.6 deg, a cheap
+encoder's or IMU's angle error), 0.05 rad/s and 0.05 m/s (a rate differentiated
+from such samples at 100 Hz, or a gyro), 0.01 m (a cart encoder or a camera).
+A scalar ``obs_noise=s`` scales all four."""
+
+
+def sensor_and_actuator_values(obs_noise: Any, action_delay: Any, actuator_limit: Any) -> dict[str, Any]:
+    """The validated ``obs_noise`` (four standard deviations), ``action_delay``
+    (periods) and ``actuator_limit`` (N or ``None``) of :class:`EnvConfig`."""
+    if is_number(obs_noise):
+        scale = check_number("obs_noise", obs_noise, low=0.0)
+        stds = tuple(scale * s for s in OBS_NOISE_SCALE)
+    elif isinstance(obs_noise, (str, bytes)) or not isinstance(obs_noise, (Sequence, np.ndarray)):
+        raise TypeError(f"obs_noise must be a number >= 0 (a scale of {OBS_NOISE_SCALE}) or four standard "
+                        f"deviations, got {type(obs_noise).__name__} {obs_noise!r}")
+    else:
+        if len(obs_noise) != 4:
+            raise ValueError(f"obs_noise must be a number >= 0 or four standard deviations "
+                             f"[theta, theta_dot, x, x_dot], got {obs_noise!r}")
+        stds = tuple(check_number(f"obs_noise[{i}]", v, low=0.0) for i, v in enumerate(obs_noise))
+    limit = None if actuator_limit is None else \
+        check_number("actuator_limit", actuator_limit, low=0.0, low_open=True)
+    return {"obs_noise": stds, "action_delay": check_number("action_delay", action_delay, low=0, integer=True),
+            "actuator_limit": limit}
 
 
 def make_config(config: EnvConfig | None, kwargs: dict[str, Any]) -> EnvConfig:

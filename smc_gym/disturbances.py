@@ -13,8 +13,9 @@ the ``D`` of the thesis's ``|d_i(t)| <= D_i``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -280,4 +281,29 @@ def make_disturbance(disturbance: str | Disturbance | Callable[[float], float] |
         return disturbance
     if callable(disturbance):
         return FunctionDisturbance(disturbance)
-    return lookup("disturbance", disturbance, DISTURBANCES, "a Disturbance or a callable d(t)")()
+    if isinstance(disturbance, Mapping):
+        return disturbance_from_data(disturbance)
+    return lookup("disturbance", disturbance, DISTURBANCES, "a Disturbance, a dict or a callable d(t)")()
+
+
+def disturbance_from_data(data: Mapping[str, Any]) -> Disturbance:
+    """A disturbance written as data, for sweeps and config files:
+    ``{"kind": "sine", "amplitude": 2.0, "frequency": 3.0}`` is
+    ``Sine(amplitude=2.0, frequency=3.0)``; ``"kind"`` is a name of
+    :data:`DISTURBANCES`, the other keys the fields of its class
+    (``Sine``: amplitude, frequency, phase; ``BoundedNoise``: bound,
+    bandwidth, n_components; ``none``: no fields).
+
+    Raises:
+        ValueError: no ``"kind"``, an unknown kind or a key its class lacks
+            (the message names them); TypeError/ValueError of the class's own checks.
+    """
+    if "kind" not in data:
+        raise ValueError(f"disturbance as a dict needs a 'kind' out of {list(DISTURBANCE_NAMES)}, got {dict(data)!r}")
+    fields = {k: v for k, v in data.items() if k != "kind"}
+    factory = lookup('disturbance["kind"]', data["kind"], DISTURBANCES)
+    allowed = [f.name for f in dataclasses.fields(factory) if f.init]  # type: ignore[arg-type]
+    unknown = sorted(set(fields) - set(allowed))
+    if unknown:
+        raise ValueError(f"disturbance of kind {data['kind']!r} has no field(s) {unknown}; allowed: {allowed}")
+    return factory(**fields)

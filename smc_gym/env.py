@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .actuator import delayed_force, saturated_force
 from .config import EnvConfig, check_state, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
 from .dynamics import CartPoleParams, stage_times
@@ -20,9 +21,11 @@ from .tasks import Task
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
-# initial states, say).
-STREAM_INITIAL_STATE, STREAM_PARAMS, STREAM_DISTURBANCE = range(3)
-N_STREAMS = 3
+# initial states, say). SeedSequence.spawn(4)'s first three children are
+# spawn(3)'s, so the observation-noise stream added fourth left every earlier
+# episode as it was.
+STREAM_INITIAL_STATE, STREAM_PARAMS, STREAM_DISTURBANCE, STREAM_OBS_NOISE = range(4)
+N_STREAMS = 4
 
 # Finite observation bounds, beyond what a non-terminated episode reaches with
 # the default plant and force (|theta| <= pi/2, |x - x_d| <= 10 m): the bounds
@@ -33,7 +36,8 @@ OBSERVATION_HIGH = np.array([math.pi, 100.0, 20.0, 100.0], dtype=np.float32)
 
 def episode_streams(seed: int | None) -> list[np.random.Generator]:
     """The independent random streams of one seed: initial state, parameter
-    draw, disturbance realisation (indexed by the ``STREAM_*`` constants)."""
+    draw, disturbance realisation, observation noise (indexed by the
+    ``STREAM_*`` constants)."""
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N_STREAMS)]
 
 
@@ -279,6 +283,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._step = 0
         self._viewer: Any = None
+        self._init_actuator_and_sensors()
 
     # ------------------------------------------------------------------ episode
 
@@ -306,6 +311,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         state = check_state('options["state"]', options["state"]) if "state" in options else drawn
         self._state = tuple(float(v) for v in state)  # type: ignore[assignment]
         self._step = 0
+        self._delay_line[:] = 0.0
         x_d, x_dot_d, _ = self.reference(0.0)
         info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, None)
         if self.render_mode == "human":
@@ -317,7 +323,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             raise RuntimeError("reset() must be called before step() (this env was never reset)")
         a = check_action(action)
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
-        force = self.max_force * a
+        force = self._applied_force(a)
         dt, substeps = self.config.dt, self.config.substeps
         t0 = self._step * dt
         disturbances = tuple(map(self._d, stage_times(t0, dt, substeps)))
@@ -347,7 +353,28 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     def _observation(self, x_d: float, x_dot_d: float) -> np.ndarray:
         theta, theta_dot, x, x_dot = self._state
+        if self._noisy:
+            # One draw per observation, from the seed's fourth stream; the
+            # float64 sum is rounded to float32 once, as in the kernel.
+            n = self._obs_noise_std * self._streams[STREAM_OBS_NOISE].standard_normal(4)  # type: ignore[index]
+            return np.array((theta + n[0], theta_dot + n[1], (x - x_d) + n[2], (x_dot - x_dot_d) + n[3]),
+                            dtype=np.float32)
         return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
+
+    # ------------------------------------------------- actuator and sensors
+
+    def _init_actuator_and_sensors(self) -> None:
+        config = self.config
+        self._obs_noise_std = np.array(config.obs_noise_std, dtype=np.float64)
+        self._noisy = bool(np.any(self._obs_noise_std > 0))
+        self._delay = config.action_delay
+        self._delay_line = np.zeros((1, max(1, self._delay)))
+        self._force_limit = config.force_limit
+
+    def _applied_force(self, a: float) -> float:
+        """The force of the clipped action ``a`` after saturation and delay (:mod:`smc_gym.actuator`)."""
+        force = saturated_force(a, self.config.max_force, self._force_limit)
+        return float(delayed_force(self._delay_line, 0, self._delay, self._step, force))
 
     def _info(self, t: float, x_d: float, x_dot_d: float, d: float, force: float,
               failure: str | None) -> dict[str, Any]:

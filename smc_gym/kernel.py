@@ -39,7 +39,8 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from . import dynamics, tasks
+from . import actuator, dynamics, tasks
+from .actuator import ActuatorAndSensors
 
 # The smallest batch that runs on numba's threads (prange); None: never (the
 # default). Threads are opt-in because on a shared machine a worker thread's
@@ -51,7 +52,8 @@ from . import dynamics, tasks
 PARALLEL_MIN_ENVS: int | None = None
 
 _COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
-             dynamics.advance, tasks.step_reward, tasks.failure_code)
+             dynamics.advance, tasks.step_reward, tasks.failure_code, actuator.saturated_force,
+             actuator.delayed_force)
 for _function in _COMPILED:
     # Inlined into the kernel (numba IR), where LLVM optimises across them.
     register_jitable(inline="always")(_function)
@@ -69,7 +71,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
 
     def kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
                m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated, failure, force,
-               d_start, x_ref):
+               d_start, x_ref, force_limit, delay, delay_line, noise, noisy, disturbance_offset):
         _ = (source_digest, threaded)
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
@@ -78,11 +80,15 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
         for index in numba.prange(n):
             i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
             step = steps[i]
-            column = step if disturbance_by_step else i
+            column = disturbance_offset[i] + step if disturbance_by_step else i
             d_start[i] = disturbance[0, column]
             theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
             a = 0.0 if restarted[i] else min(max(actions[i, 0], -1.0), 1.0)
-            force[i] = max_force * a
+            if restarted[i]:
+                force[i] = 0.0
+            else:
+                force[i] = actuator.delayed_force(delay_line, i, delay[i], step,
+                                                  actuator.saturated_force(a, max_force, force_limit[i]))
             if not restarted[i]:  # a restarted env's new episode starts here, its action ignored (NEXT_STEP)
                 # dynamics.advance's loop, with the stage disturbances read as scalars:
                 # an array view per env made the kernel 30% slower.
@@ -105,7 +111,11 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
             reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward(theta, error, a, position_scale,
                                                                                  control_weight)
             new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
-            obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+            if noisy[i]:
+                obs[i, 0], obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
+                obs[i, 2], obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
+            else:
+                obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
             x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
 
     return kernel
@@ -119,7 +129,8 @@ advance = numba.njit(cache=True)(dynamics.advance)
 
 def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
               disturbance: np.ndarray, disturbance_by_step: bool, reference: np.ndarray, reference_by_step: bool,
-              m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray, constants: tuple) -> tuple[np.ndarray, ...]:
+              m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray, constants: tuple,
+              actuator_and_sensors: ActuatorAndSensors | None = None) -> tuple[np.ndarray, ...]:
     """Advance ``n`` envs by one control period.
 
     Args:
@@ -140,6 +151,9 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
         constants: ``(g, sign, dt, substeps, max_force, max_steps,
             position_scale, control_weight, max_angle, max_position_error)``,
             floats except ``substeps`` and ``max_steps`` (ints).
+        actuator_and_sensors: each env's force limit, delay line, observation
+            noise and disturbance-table offset (:class:`ActuatorAndSensors`);
+            ``None``: none of them (no limit, no delay, no noise, offset 0).
 
     Returns:
         New arrays ``(state, steps, obs, reward, terminated, truncated,
@@ -155,6 +169,8 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
     out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
            np.empty(n, np.bool_), np.empty(n, np.int8), np.empty(n), np.empty(n), np.empty((n, 2)))
     kernel = _threaded if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS else _serial
+    extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
     kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-           m_p, m_t, L, constants, *out)
+           m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line, extra.noise, extra.noisy,
+           extra.disturbance_offset)
     return out

@@ -26,12 +26,15 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .actuator import ActuatorAndSensors
+from .batch_settings import DisturbanceGroups, check_batch_configs
 from .config import EnvConfig, check_state, make_config
-from .dynamics import CartPoleParams, stage_times
+from .dynamics import CartPoleParams
 from .env import (
     OBSERVATION_HIGH,
     STREAM_DISTURBANCE,
     STREAM_INITIAL_STATE,
+    STREAM_OBS_NOISE,
     STREAM_PARAMS,
     CartPoleEnv,
     ConfiguredEnv,
@@ -67,14 +70,17 @@ class EpisodeDraws:
     """Each env's random streams (:func:`smc_gym.env.episode_streams`) and the
     initial states and plant factors of its next episodes, drawn ahead."""
 
-    def __init__(self, n: int, low: Sequence[float], high: Sequence[float], param_noise: float,
-                 previous: EpisodeDraws | None = None) -> None:
+    def __init__(self, n: int, low: Sequence[float], high: Sequence[float], param_noise: float | np.ndarray,
+                 previous: EpisodeDraws | None = None, obs_noise_std: np.ndarray | None = None) -> None:
         self.streams: list[list[np.random.Generator] | None] = [None] * n if previous is None else previous.streams
-        self.low, self.high, self.param_noise = np.asarray(low), np.asarray(high), param_noise
+        self.low, self.high = np.asarray(low), np.asarray(high)
+        self.param_noise = np.broadcast_to(np.asarray(param_noise, dtype=np.float64), (n,))  # per env
+        self._any_param_noise = bool(np.any(self.param_noise > 0))
         self.ahead = max(1, min(DRAWS_AHEAD, DRAWS_BUFFER // (4 * n)))
         self._states = np.zeros((n, self.ahead, 4))
         self._factors = np.ones((n, self.ahead, 3))
         self._cursor = np.full(n, self.ahead, dtype=np.int64)  # nothing drawn ahead yet
+        self._init_noise(n, obs_noise_std, previous)
 
     def seeded(self, i: int) -> bool:
         return self.streams[i] is not None
@@ -83,6 +89,7 @@ class EpisodeDraws:
         """New streams for env ``i`` from the seed ``root``."""
         self.streams[i] = episode_streams(root)
         self._cursor[i] = self.ahead  # the draws ahead belong to the old streams
+        self._noise_cursor[i] = self.ahead
 
     def stream(self, i: int, which: int) -> np.random.Generator:
         return self.streams[i][which]  # type: ignore[index]
@@ -97,18 +104,50 @@ class EpisodeDraws:
                 self._refill(i)
             cursor = self._cursor[index]
         self._cursor[index] = cursor + 1
-        factors = self._factors[index, cursor] if self.param_noise > 0 else None
+        factors = self._factors[index, cursor] if self._any_param_noise else None
         return self._states[index, cursor], factors
 
     def _refill(self, i: int) -> None:
         # One call per stream for the episodes ahead: the same numbers in the
         # same order as the single env's one call per reset.
         self._states[i] = self.stream(i, STREAM_INITIAL_STATE).uniform(self.low, self.high, (self.ahead, 4))
-        if self.param_noise > 0:
-            r = self.param_noise
+        r = float(self.param_noise[i])
+        if r > 0:
             self._factors[i] = self.stream(i, STREAM_PARAMS).uniform(1.0 - r, 1.0 + r, (self.ahead, 3))
         self._cursor[i] = 0
 
+    # The observation noise: one standard normal 4-vector per observation of
+    # a noisy env, drawn ahead from its fourth stream in blocks (numpy's
+    # standard_normal((k, 4)) gives the numbers of k calls standard_normal(4)).
+
+    def _init_noise(self, n: int, std: np.ndarray | None, previous: EpisodeDraws | None) -> None:
+        self.noise_std = np.zeros((n, 4)) if std is None else std
+        self.noisy = np.any(self.noise_std > 0, axis=1)
+        self.any_noisy = bool(self.noisy.any())
+        self._noise = np.zeros((n, self.ahead, 4)) if self.any_noisy else np.zeros((n, 1, 4))
+        self._noise_cursor = np.full(n, self.ahead, dtype=np.int64)
+        if previous is not None and previous.any_noisy and self.any_noisy and previous.ahead == self.ahead:
+            # The same streams go on: keep the normals drawn ahead from them.
+            self._noise, self._noise_cursor = previous._noise, previous._noise_cursor
+        self.zero_noise = np.zeros((n, 4))
+
+    def noise(self, index: np.ndarray | None) -> np.ndarray:
+        """The scaled observation noise ``(n, 4)`` of one observation of the
+        noisy envs among ``index`` (``None``: all), zero in the other rows."""
+        if not self.any_noisy:
+            return self.zero_noise
+        chosen = np.flatnonzero(self.noisy) if index is None else index[self.noisy[index]]
+        cursor = self._noise_cursor[chosen]
+        exhausted = cursor >= self.ahead
+        if exhausted.any():
+            for i in chosen[exhausted].tolist():
+                self._noise[i] = self.stream(i, STREAM_OBS_NOISE).standard_normal((self.ahead, 4))
+                self._noise_cursor[i] = 0
+            cursor = self._noise_cursor[chosen]
+        self._noise_cursor[chosen] = cursor + 1
+        noise = np.zeros((len(self.noisy), 4))
+        noise[chosen] = self.noise_std[chosen] * self._noise[chosen, cursor]
+        return noise
 
 def check_seeds(seed: Any, n: int) -> list[int | None]:
     """Each env's reset seed from ``reset(seed=...)`` (see :meth:`CartPoleVectorEnv.reset`)."""
@@ -284,29 +323,67 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         clock and plant; new episodes draw from the new configuration)."""
         if not isinstance(config, EnvConfig):
             raise TypeError(f"config must be an EnvConfig, got {type(config).__name__} {config!r}")
+        self.set_configs((config,) * self.num_envs)
+
+    def set_configs(self, configs: Sequence[EnvConfig]) -> None:
+        """Give env ``i`` the configuration ``configs[i]`` from now on (as
+        :meth:`set_config`); they may differ only in
+        :data:`smc_gym.batch_settings.PER_ENV_FIELDS` (plant, disturbance,
+        parameter noise, observation noise, action delay, actuator limit).
+        ``config`` is then env 0's configuration, ``configs`` all of them."""
+        configs = check_batch_configs(configs, self.num_envs)
+        config = configs[0]
         if config.render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
                              f"got {config.render_mode!r}")
         n, task, plant = self.num_envs, config.task, config.params
-        self.config = config
+        self.config, self.configs = config, configs
         self.render_mode = config.render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / config.dt)),
                          "autoreset_mode": self.autoreset_mode}
-        self._draws = EpisodeDraws(n, config.initial_state_low, config.initial_state_high, config.param_noise,
-                                   getattr(self, "_draws", None))
-        self._m_p, self._m_c, self._L = (np.full(n, getattr(plant, name)) for name in ("m_p", "m_c", "L"))
+        self._nominal = tuple(c.params for c in configs)
+        self._nominal_arrays = tuple(np.array([getattr(p, name) for p in self._nominal])
+                                     for name in ("m_p", "m_c", "L"))
+        self._draws = EpisodeDraws(n, config.initial_state_low, config.initial_state_high,
+                                   np.array([c.param_noise for c in configs]), getattr(self, "_draws", None),
+                                   np.array([c.obs_noise_std for c in configs], dtype=np.float64))
+        self._m_p, self._m_c, self._L = (a.copy() for a in self._nominal_arrays)
         self._m_t = self._m_p + self._m_c
         self._constants = (plant.g, config.centrifugal_sign, config.dt, config.substeps, config.max_force,
                            config.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
                            float(task.max_angle), float(task.max_position_error))  # type: ignore[union-attr]
-        self._dist = config.disturbance.batch(n)  # type: ignore[union-attr]
-        common = config.disturbance.common_function()  # type: ignore[union-attr]
         tabulate = config.max_steps < TABLE_STEPS
+        self._dist = DisturbanceGroups([c.disturbance for c in configs], config.max_steps, config.dt,  # type: ignore
+                                       config.substeps, tabulate)
         grid = np.arange(config.max_steps + 1) * config.dt  # t = k dt, as every clock computes it
-        # (3 substeps, steps + 1): d at the stage times of a step from each grid time.
-        self._d_table = np.array([common(t) for t in stage_times(grid, config.dt, config.substeps)]) \
-            if tabulate and common is not None else None
         self._ref_table = np.array(reference_batch(config.reference, grid)[:2]) if tabulate else None
+        delays = np.array([c.action_delay for c in configs], dtype=np.int64)
+        self._actuator = ActuatorAndSensors(
+            force_limit=np.array([c.force_limit for c in configs]), delay=delays,
+            delay_line=np.zeros((n, max(1, int(delays.max())))), noise=self._draws.zero_noise,
+            noisy=self._draws.noisy, disturbance_offset=self._dist.offset)
+
+    @classmethod
+    def from_configs(cls, configs: Sequence[EnvConfig],
+                     autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> CartPoleVectorEnv:
+        """One env per configuration, stepped together: env ``i`` gives the
+        episodes of ``CartPoleEnv(config=configs[i])`` (bit for bit). The
+        configurations may differ in the true plant ``params``, the
+        ``disturbance`` (kind, amplitude, frequency, bound), ``param_noise``,
+        ``obs_noise``, ``action_delay`` and ``actuator_limit``, and must share
+        everything else (task, reference, dt, substeps, horizon, max force,
+        model, initial-state box, render mode).
+
+        Raises:
+            TypeError: not a non-empty sequence of :class:`~smc_gym.config.EnvConfig`.
+            ValueError: configurations that differ in a shared field (the message names it).
+        """
+        if isinstance(configs, (str, bytes)) or not isinstance(configs, Sequence) or len(configs) == 0:
+            raise TypeError(f"configs must be a non-empty sequence of EnvConfig, got {configs!r}")
+        configs = check_batch_configs(configs, len(configs))
+        venv = cls(len(configs), config=configs[0], autoreset_mode=autoreset_mode)
+        venv.set_configs(configs)
+        return venv
 
     @classmethod
     def like(cls, env: Any, num_envs: int, **overrides: Any) -> CartPoleVectorEnv:
@@ -370,17 +447,19 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         returns their drawn initial states ``(k, 4)`` (not yet written)."""
         drawn, factors = self._draws.next(index)
         if factors is not None:
-            p = self.nominal_params
-            # The products of CartPoleParams.scaled, for k envs at once.
-            m_p = p.m_p * factors[:, 0]
-            m_c = p.m_c * factors[:, 1]
+            nominal_m_p, nominal_m_c, nominal_L = self._nominal_arrays
+            # The products of CartPoleParams.scaled, for k envs at once (a
+            # factor 1.0 where an env has no parameter noise: its nominal plant).
+            m_p = nominal_m_p[index] * factors[:, 0]
+            m_c = nominal_m_c[index] * factors[:, 1]
             self._m_p[index] = m_p
             self._m_c[index] = m_c
             self._m_t[index] = m_p + m_c
-            self._L[index] = p.L * factors[:, 2]
+            self._L[index] = nominal_L[index] * factors[:, 2]
         if self._dist.draws:
             for i in index.tolist():
                 self._dist.redraw(i, self._draws.stream(i, STREAM_DISTURBANCE))
+        self._actuator.delay_line[index] = 0.0
         self._steps[index] = 0
         return drawn
 
@@ -395,9 +474,22 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             obs = state.astype(np.float32)
             obs[:, 2] = state[:, 2] - x_d
             obs[:, 3] = state[:, 3] - x_dot_d
-        d_start = self._d_table[0].take(steps) if self._d_table is not None else self._dist(steps * self.dt)
+            if self._draws.any_noisy:
+                obs = self._noisy_observation(index, state, x_d, x_dot_d, obs)
+        d_start = self._dist.start_values(steps)
         return obs, (steps, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
                      np.zeros(n, np.int8))
+
+    def _noisy_observation(self, index: np.ndarray, state: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
+                           obs: np.ndarray) -> np.ndarray:
+        """``obs`` with the noise of one observation added to the noisy envs
+        among ``index`` (the float64 sum rounded to float32 once, as in the kernel)."""
+        noisy = index[self._draws.noisy[index]]
+        noise = self._draws.noise(index)[noisy]
+        errors = np.stack((state[noisy, 0], state[noisy, 1], state[noisy, 2] - x_d[noisy],
+                           state[noisy, 3] - x_dot_d[noisy]), axis=1)
+        obs[noisy] = (errors + noise).astype(np.float32)
+        return obs
 
     # -------------------------------------------------------------------- step
 
@@ -412,9 +504,10 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             raise RuntimeError("reset() must be called before step() (some envs were never reset)")
         actions = check_actions(actions, self.num_envs)
         restarted = self._restart_ended()
+        actuator = self._actuator._replace(noise=self._draws.noise(None)) if self._draws.any_noisy else self._actuator
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference = self._kernel(
             self._state, self._steps, actions, restarted, *self._stage_disturbances(),
-            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants)
+            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator)
         self._state, self._steps = state, steps
         infos = self._infos((steps, state, reference, d_start, force, failure), None)
         ended = terminated | truncated
@@ -443,10 +536,9 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     def _stage_disturbances(self) -> tuple[np.ndarray, bool]:
         """``d`` at the stage times of this step, for the kernel: the table
         (by step index), or this step's ``(3 substeps, n)`` values (by env)."""
-        if self._d_table is not None:
-            return self._d_table, True
-        times = stage_times(self._steps * self.dt, self.dt, self.substeps)
-        return np.array([self._dist(t) for t in times]), False
+        if self._dist.table is not None:
+            return self._dist.table, True
+        return self._dist.stage_values(self._steps), False
 
     def _references(self, restarted: np.ndarray) -> tuple[np.ndarray, bool]:
         """``(x_d, x_dot_d)`` at each env's time after this step, for the kernel."""
@@ -500,8 +592,8 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     @property
     def params(self) -> tuple[CartPoleParams, ...]:
         """The current episodes' true plants, one per env."""
-        if self.param_noise == 0:
-            return (self.nominal_params,) * self.num_envs
+        if not self._draws._any_param_noise:
+            return self._nominal
         g = self.nominal_params.g
         return tuple(CartPoleParams(m_p=float(mp), m_c=float(mc), L=float(L), g=g)
                      for mp, mc, L in zip(self._m_p, self._m_c, self._L))

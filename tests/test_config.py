@@ -72,7 +72,7 @@ def test_make_config_refuses_what_is_not_a_config() -> None:
     with pytest.raises(TypeError, match="config"):
         make_config({"dt": 0.02}, {})  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="unexpected keyword"):
-        EnvConfig(obs_noise=0.1)  # type: ignore[call-arg]
+        EnvConfig(obs_nosie=0.1)  # type: ignore[call-arg]
 
 
 @pytest.mark.parametrize("value", [[0, 0, 0], [0, np.nan, 0, 0], "abcd", None])

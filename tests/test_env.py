@@ -182,8 +182,8 @@ def test_wrong_types_raise_type_errors_naming_the_argument(kwargs, argument):
 
 
 def test_unknown_keyword_raises_type_error():
-    with pytest.raises(TypeError, match="obs_noise"):
-        CartPoleEnv(obs_noise=0.1)
+    with pytest.raises(TypeError, match="obs_nosie"):
+        CartPoleEnv(obs_nosie=0.1)
 
 
 def test_step_before_reset_raises():
