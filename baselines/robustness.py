@@ -51,7 +51,7 @@ from smc_gym.robustness import (
     loadable,
     roa_area,
     roa_job,
-    sweep_job,
+    sweep_levels_job,
     sweep_seeds,
 )
 from smc_gym.tasks import TASKS
@@ -187,9 +187,11 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
             continue
         for task in (t for t in args.tasks if t in sweep.tasks):
             steps = TASKS[task].horizon * len(seeds) * (8 if sweep.corners else 1)
+            levels = sweep_levels(name, args.quick)
             for policy, checkpoint in policies[task].items():
-                for level in sweep_levels(name, args.quick):
-                    jobs.append(Job("sweep", sweep_job, (name, task, policy, level, seeds, checkpoint), steps))
+                # All levels of a (sweep, task, policy) in one job: one batch, one policy call per step.
+                jobs.append(Job("sweep", sweep_levels_job, (name, task, policy, levels, seeds, checkpoint),
+                                steps * len(levels)))
     if ROA in args.sweeps:
         for grid in ROA_GRIDS.values():
             if grid.task not in args.tasks:
@@ -456,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
             bar.update()
 
         results = run_jobs(jobs, args.jobs, step)
-    rows = [r for job, r in zip(jobs, results) if job.kind == "sweep"]
+    rows = [row for job, r in zip(jobs, results) if job.kind == "sweep" for row in r]
     breaks = breaking_rows(rows)
     grids = roa_grids(jobs, results)
     areas = roa_rows(grids)
@@ -471,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_figures:
         paths += write_figures(out, rows, grids)
     print(breaking_markdown(breaks, areas, ""), end="")
-    print(f"wrote {len(paths)} files under {out}; {len(jobs)} cells, elapsed {time.perf_counter() - start:.1f} s")
+    print(f"wrote {len(paths)} files under {out}; {len(rows)} cells, elapsed {time.perf_counter() - start:.1f} s")
     return 0
 
 

@@ -46,7 +46,7 @@ The harness is reached through one function, :func:`run_cells`.
 
 from __future__ import annotations
 
-import inspect
+import dataclasses
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -57,9 +57,9 @@ from typing import Any
 
 import numpy as np
 
+from .config import EnvConfig
 from .disturbances import BoundedNoise, Sine
 from .dynamics import CartPoleParams
-from .env import CartPoleEnv
 from .metrics import DERIVED, METRICS, SETTLE_ANGLE, SETTLE_POSITION, aggregate
 from .stats import wilson_interval
 from .tasks import TASKS
@@ -189,7 +189,7 @@ class Sweep:
 
     def missing_keywords(self) -> tuple[str, ...]:
         """The env keywords this sweep needs that :class:`CartPoleEnv` does not accept (yet)."""
-        accepted = inspect.signature(CartPoleEnv).parameters
+        accepted = {f.name for f in dataclasses.fields(EnvConfig)}
         return tuple(k for k in self.requires if k not in accepted)
 
     @property
@@ -511,15 +511,33 @@ class CellEpisodes:
     in_band: np.ndarray
 
 
+BATCH_ENV_STEPS = 3_000_000
+"""At most this many env-steps (envs x steps per episode) in one batch of
+:func:`run_cells`: the harness records whole trajectories (~100 bytes per
+env-step), so a batch stays under ~300 MB; more cells run as several batches."""
+
+
+def _cell_batches(n_cells: int, n_seeds: int, max_steps: int) -> list[range]:
+    """Consecutive cells grouped so that each batch holds at most :data:`BATCH_ENV_STEPS` env-steps."""
+    per_batch = max(1, BATCH_ENV_STEPS // max(1, n_seeds * max_steps))
+    return [range(k, min(n_cells, k + per_batch)) for k in range(0, n_cells, per_batch)]
+
+
 def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], seeds: Sequence[int],
               initial_states: np.ndarray | None = None) -> list[CellEpisodes]:
     """Run cells that share a policy, a task and the reset seeds: ``policy``
     on ``task`` with each of the env ``settings`` (CartPoleEnv keyword
     arguments over the nominal scenario), every one on the same ``seeds``.
 
-    This is the only function that calls the rollout harness: pointing it at
-    another backend (one vector env for every setting x seed, say) changes
-    nothing else in this module. Today: one ``run_rollouts`` per setting.
+    This is the only function that calls the rollout harness. Every setting x
+    seed runs in one batch: one :class:`~smc_gym.vector_env.CartPoleVectorEnv`
+    (:meth:`~smc_gym.vector_env.CartPoleVectorEnv.from_configs`) whose envs
+    differ in their settings, the policy called once per step for all of them
+    (:func:`smc_gym.evaluation.rollout`); env ``i`` gives exactly the episode
+    of a single env with its setting, so the numbers are those of one
+    rollout per setting. Settings may therefore differ only in what a vector
+    env's envs may (plant, disturbance, parameter noise, sensors, actuator);
+    more than :data:`BATCH_ENV_STEPS` env-steps run as several batches.
 
     Args:
         policy: a built policy (``predict``), already made from the nominal model.
@@ -532,26 +550,37 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     Returns:
         One :class:`CellEpisodes` per setting, in order.
     """
-    from .evaluation import run_rollouts, vector_backend
+    from .config import EnvConfig
+    from .evaluation import env_kwargs_of, rollout
+    from .vector_env import CartPoleVectorEnv
 
     seeds = [int(s) for s in seeds]
     if not seeds or seeds != list(range(seeds[0], seeds[0] + len(seeds))):
         raise ValueError(f"seeds must be non-empty and consecutive, got {seeds[:5]}...")
-    backend = None
     if initial_states is not None:
         initial_states = np.asarray(initial_states, dtype=np.float64)
         if initial_states.shape != (len(seeds), 4):
             raise ValueError(f"initial_states must have shape ({len(seeds)}, 4), got {initial_states.shape}")
-        backend = vector_backend  # the only backend that takes one initial state per episode
-    cells = []
-    for env_kwargs in settings:
-        r = run_rollouts(policy, task, "nominal", len(seeds), seeds[0], env_kwargs=dict(env_kwargs),
-                         initial_state=initial_states, backend=backend, record_diagnostics=False)
+    configs = [EnvConfig(**env_kwargs_of(task, "nominal", **dict(env_kwargs))) for env_kwargs in settings]
+    cells: list[CellEpisodes] = []
+    n = len(seeds)
+    for batch in _cell_batches(len(configs), n, configs[0].max_steps if configs else 1):
+        k = len(batch)
+        venv = CartPoleVectorEnv.from_configs([configs[j] for j in batch for _ in seeds])
+        options = None if initial_states is None else {"state": np.tile(initial_states, (k, 1))}
+        try:
+            r = rollout(policy, venv, seeds * k, options=options, record_diagnostics=False, task=task)
+        finally:
+            venv.close()
         rows = np.arange(r.n_episodes)
         final = r.state[rows, r.length]
         error = final[:, 2] - r.reference[rows, r.length, 0]
         in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
-        cells.append(CellEpisodes(metrics=r.metrics(), in_band=in_band))
+        metrics = r.metrics()
+        for j in range(k):
+            part = slice(j * n, (j + 1) * n)
+            cells.append(CellEpisodes(metrics={name: values[part] for name, values in metrics.items()},
+                                      in_band=in_band[part]))
     return cells
 
 
@@ -663,19 +692,31 @@ def sweep_job(sweep: str, task: str, policy: str, level: float, seeds: tuple[int
     """One (sweep, task, policy, level) cell on ``seeds``: its row
     (labels, ``detail`` = the worst corner for a corner sweep, :func:`cell_row`).
     A pure function of its arguments (worker processes run it)."""
+    (row,) = sweep_levels_job(sweep, task, policy, (level,), seeds, checkpoint)
+    return row
+
+
+def sweep_levels_job(sweep: str, task: str, policy: str, levels: Sequence[float], seeds: tuple[int, ...],
+                     checkpoint: str | None = None) -> list[dict[str, Any]]:
+    """The rows of :func:`sweep_job` for several levels of one sweep, all
+    their episodes (every corner of every level, for a corner sweep) run as
+    one batch by :func:`run_cells`: the same rows as one :func:`sweep_job`
+    per level, in the order of ``levels``. A pure function of its arguments."""
     s = SWEEPS[sweep]
     built = build_policy(policy, task, checkpoint)
-    detail = ""
     if s.corners:
-        corners = box_corners(level)
-        cells = run_cells(built, task, [s.env_kwargs(c) for c in corners], seeds)
-        rows = {c: cell_row(cell) for c, cell in zip(corners, cells)}
-        corner, row = worst_corner(level, rows.__getitem__)
-        detail = corner_label(corner)
+        corners = [box_corners(level) for level in levels]
+        cells = iter(run_cells(built, task, [s.env_kwargs(c) for level in corners for c in level], seeds))
+        rows = []
+        for level, level_corners in zip(levels, corners):
+            by_corner = {c: cell_row(next(cells)) for c in level_corners}
+            corner, row = worst_corner(level, by_corner.__getitem__)
+            rows.append((level, corner_label(corner), row))
     else:
-        (cell,) = run_cells(built, task, [s.env_kwargs(level)], seeds)
-        row = cell_row(cell)
-    return {"sweep": sweep, "task": task, "policy": policy, "level": float(level), "detail": detail, **row}
+        cells = run_cells(built, task, [s.env_kwargs(level) for level in levels], seeds)
+        rows = [(level, "", cell_row(cell)) for level, cell in zip(levels, cells)]
+    return [{"sweep": sweep, "task": task, "policy": policy, "level": float(level), "detail": detail, **row}
+            for level, detail, row in rows]
 
 
 def roa_job(grid_name: str, policy: str, points: int, first_row: int, n_rows: int, seed: int,

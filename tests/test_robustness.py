@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import make_env, run_rollouts, summary_row
+from smc_gym.dynamics import CartPoleParams
+from smc_gym.evaluation import lockstep_backend, make_env, run_rollouts, summary_row
 from smc_gym.robustness import (
     METRIC_COLUMNS,
     ROA_GRIDS,
@@ -37,6 +38,7 @@ from smc_gym.robustness import (
     roa_job,
     run_cells,
     sweep_job,
+    sweep_levels_job,
     sweep_seeds,
     worst_corner,
 )
@@ -173,6 +175,50 @@ def test_run_cells_refuses_seeds_it_cannot_pass_to_the_harness():
         run_cells(lqr, "stabilise", [{}], [5000, 5002])
     with pytest.raises(ValueError, match="initial_states"):
         run_cells(lqr, "stabilise", [{}], [5000, 5001], np.zeros((3, 4)))
+
+
+def test_run_cells_batch_gives_the_numbers_of_one_rollout_per_setting():
+    # The old shape of run_cells: one run_rollouts per setting (its own vector env).
+    settings = [{"disturbance": {"kind": "sine", "amplitude": 6.0}}, {"params": CartPoleParams().scaled(L=1.5)},
+                {"disturbance": {"kind": "noise", "bound": 8.0}, "param_noise": 0.3},
+                {"action_delay": 6, "obs_noise": 1.0, "actuator_limit": 10.0}]
+    asmc = build_policy("asmc", "square")
+    seeds = sweep_seeds(3)
+    cells = run_cells(asmc, "square", settings, seeds)
+    for setting, cell in zip(settings, cells):
+        r = run_rollouts(asmc, "square", "nominal", 3, seeds[0], env_kwargs=setting, backend=lockstep_backend,
+                         record_diagnostics=False)
+        expected = r.metrics()
+        assert set(cell.metrics) == set(expected)
+        for name, values in expected.items():
+            assert np.array_equal(cell.metrics[name], values, equal_nan=True), name
+
+
+def test_run_cells_splits_large_batches_without_changing_a_number(monkeypatch):
+    import smc_gym.robustness as robustness
+
+    lqr = build_policy("lqr", "stabilise")
+    settings = [{"disturbance": {"kind": "sine", "amplitude": a}} for a in (0.4, 24.0, 48.0)]
+    whole = run_cells(lqr, "stabilise", settings, sweep_seeds(2))
+    monkeypatch.setattr(robustness, "BATCH_ENV_STEPS", 1)  # one setting per batch
+    assert robustness._cell_batches(3, 2, 2000) == [range(0, 1), range(1, 2), range(2, 3)]
+    split = run_cells(lqr, "stabilise", settings, sweep_seeds(2))
+    for a, b in zip(whole, split):
+        assert np.array_equal(a.in_band, b.in_band)
+        assert all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
+
+
+def test_sweep_levels_job_equals_one_sweep_job_per_level():
+    seeds = sweep_seeds(2)
+    for sweep in ("mass-cart", "mismatch-box-worst"):
+        levels = SWEEPS[sweep].quick_levels
+        rows = sweep_levels_job(sweep, "stabilise", "smc", levels, seeds)
+        assert rows == [sweep_job(sweep, "stabilise", "smc", level, seeds) for level in levels]
+
+
+def test_sensor_and_actuator_sweeps_run_now():
+    for name in ("sensor-noise", "delay", "actuator-limit"):
+        assert SWEEPS[name].available, name
 
 
 def test_roa_job_rows_on_a_coarse_grid():
@@ -340,11 +386,11 @@ def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_p
         assert "'delay' skipped" in first.err and "action_delay" in first.err
     assert "| sine-amplitude [m/s^2] | up |" in first.out
 
+    ran = ["sine-amplitude", "mismatch-box-worst", *(["delay"] if SWEEPS["delay"].available else [])]
     rows = read_csv(tmp_path / "a" / "robustness.csv")
     assert [(r["sweep"], float(r["level"])) for r in rows] == [
-        *(("sine-amplitude", v) for v in SWEEPS["sine-amplitude"].quick_levels),
-        *(("mismatch-box-worst", v) for v in SWEEPS["mismatch-box-worst"].quick_levels)]
-    assert len(rows) == 6
+        (name, v) for name in ran for v in SWEEPS[name].quick_levels]
+    assert len(rows) == 3 * len(ran)
     assert {r["episodes"] for r in rows} == {"2"} and {r["policy"] for r in rows} == {"lqr"}
     for r in rows:
         k = int(r["successes"])
@@ -356,7 +402,7 @@ def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_p
     assert corners[0] == "m_p*1 m_c*1 L*1" and all(c.count("*") == 3 for c in corners)
 
     breaks = read_csv(tmp_path / "a" / "breaking_points.csv")
-    assert [(b["sweep"], b["direction"]) for b in breaks] == [("sine-amplitude", "up"), ("mismatch-box-worst", "up")]
+    assert [(b["sweep"], b["direction"]) for b in breaks] == [(name, "up") for name in ran]
     with np.load(tmp_path / "a" / "roa.npz") as data:
         success = data["roa-theta-theta_dot/lqr"]
         assert success.shape == (9, 9) and success[4, 4]  # the equilibrium is inside
@@ -367,7 +413,7 @@ def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_p
     md = (tmp_path / "a" / "breaking_points.md").read_text()
     assert "## stabilise" in md and "| sine-amplitude [m/s^2] | up |" in md
     pngs = sorted((tmp_path / "a" / "figures").glob("*.png"))
-    assert {p.name for p in pngs} == {"sweep_sine-amplitude.png", "sweep_mismatch-box-worst.png",
+    assert {p.name for p in pngs} == {*(f"sweep_{name}.png" for name in ran),
                                       "roa-theta-theta_dot.png", "roa-theta-x.png"}
     for png in pngs:
         image = imread(png)
