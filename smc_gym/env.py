@@ -168,6 +168,13 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     actually applied). A NaN or infinite action, or one whose shape is not
     ``(1,)``, raises ``ValueError``.
 
+    The actuator (``docs/physics.md``, "Actuator and sensors"): with
+    ``actuator_limit=F`` the applied force is ``clip(max_force * a, -F, F)``
+    (the action keeps its meaning, the actuator weakens); with
+    ``action_delay=k`` the force applied at step ``n`` is the one commanded at
+    step ``n - k``, 0 N during an episode's first ``k`` steps (a reset clears
+    the forces in flight). The reward's control term uses the commanded ``a``.
+
     ## Observation Space
 
     ``Box(-high, high, (4,), float32)``, the tracking errors:
@@ -185,6 +192,15 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     The true float64 state ``[theta, theta_dot, x, x_dot]`` is in ``info["state"]``.
 
+    ``obs_noise`` adds Gaussian sensor noise to the observation (never to
+    ``info["state"]``): ``obs + std * z``, ``z`` standard normal, computed in
+    float64 and rounded to float32 once, drawn from the reset seed's fourth
+    stream. ``obs_noise=s`` gives ``std = s * (0.01 rad, 0.05 rad/s, 0.01 m,
+    0.05 m/s)`` (:data:`smc_gym.config.OBS_NOISE_SCALE`: about a cheap encoder
+    or IMU angle, rates differentiated from such samples at 100 Hz or a
+    gyro, a cart encoder or camera); four numbers are the standard deviations
+    themselves. ``obs_noise=0`` (default) leaves the observation untouched.
+
     ## Rewards
 
     Per step, smooth and in ``[0, 1]``:
@@ -200,10 +216,11 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     (``initial_state_low``/``initial_state_high`` change it), or set exactly by
     ``reset(options={"state": [theta, theta_dot, x, x_dot]})``.
 
-    A reset seed spawns three independent streams: initial state, parameter
-    draw, disturbance realisation. The same seed gives the same episode for any
-    policy; changing the disturbance or the parameter noise leaves the seed's
-    initial state unchanged.
+    A reset seed spawns four independent streams: initial state, parameter
+    draw, disturbance realisation, observation noise. The same seed gives the
+    same episode for any policy; changing the disturbance, the parameter noise
+    or the observation noise leaves the seed's initial state (and the other
+    streams) unchanged.
 
     ## Episode End
 
@@ -231,7 +248,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     |----------------------|----------------|-------------|
     | ``task``             | ``"stabilise"``| ``"stabilise"``, ``"track"``, ``"square"`` or a :class:`~smc_gym.tasks.Task` |
     | ``reference``        | the task's     | ``"constant"``, ``"ramp"``, ``"square"`` or a callable ``t -> (x_d, x_dot_d, x_ddot_d)`` |
-    | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
+    | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a dict ``{"kind": "sine", "amplitude": 2.0, "frequency": 3.0}`` / ``{"kind": "noise", "bound": 2.0, "bandwidth": 5.0}`` (the fields of ``Sine`` / ``BoundedNoise``, as data), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
     | ``dt``               | ``0.01``       | control period, s |
     | ``substeps``         | ``1``          | RK4 steps per control period |
     | ``max_force``        | ``50.0``       | N, force at ``a = 1`` |
@@ -241,6 +258,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     | ``initial_state_low``, ``initial_state_high`` | the box above | initial-state box |
     | ``horizon``          | the task's     | episode length, s |
     | ``render_mode``      | ``None``       | ``"rgb_array"`` or ``"human"`` |
+    | ``obs_noise``        | ``0.0``        | Gaussian sensor noise: a scale ``>= 0`` of ``(0.01 rad, 0.05 rad/s, 0.01 m, 0.05 m/s)``, or four standard deviations |
+    | ``action_delay``     | ``0``          | integer ``k >= 0``: control periods between command and applied force |
+    | ``actuator_limit``   | ``None``       | N, ``> 0``: saturation of the applied force (``None``: ``max_force``) |
 
     The keywords are the fields of :class:`smc_gym.config.EnvConfig`, which
     checks them (``TypeError`` for a wrong type, ``ValueError`` for a wrong
@@ -263,7 +283,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     * v0: Initial version. The same seed gives the same episodes as the first
       release, up to the last bits of the floats (the RK4 was rewritten from a
-      rearranged form to the textbook one).
+      rearranged form to the textbook one). ``obs_noise``, ``action_delay``,
+      ``actuator_limit`` and the disturbance as a dict came later; at their
+      defaults every episode is unchanged, bit for bit.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

@@ -60,7 +60,7 @@ import numpy as np
 from .config import EnvConfig
 from .disturbances import BoundedNoise, Sine
 from .dynamics import CartPoleParams
-from .metrics import DERIVED, METRICS, SETTLE_ANGLE, SETTLE_POSITION, aggregate
+from .metrics import DERIVED, METRICS, SETTLE_ANGLE, SETTLE_POSITION, aggregate, episode_metrics
 from .stats import wilson_interval
 from .tasks import TASKS
 
@@ -576,7 +576,7 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
         final = r.state[rows, r.length]
         error = final[:, 2] - r.reference[rows, r.length, 0]
         in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
-        metrics = r.metrics()
+        metrics = episode_metrics(r)
         for j in range(k):
             part = slice(j * n, (j + 1) * n)
             cells.append(CellEpisodes(metrics={name: values[part] for name, values in metrics.items()},

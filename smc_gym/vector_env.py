@@ -280,7 +280,13 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     tuple of frames, one per env).
 
     ``CartPoleVectorEnv.like(env, n)`` builds ``n`` envs configured as a given
-    single env. ``nominal_params`` holds the nominal parameters (all a
+    single env. ``CartPoleVectorEnv.from_configs([c_0, c_1, ...])`` builds one
+    env per configuration, envs that may differ in plant, disturbance,
+    parameter noise, observation noise, action delay and actuator limit
+    (:data:`smc_gym.batch_settings.PER_ENV_FIELDS`; everything else shared):
+    env ``i`` gives the episodes of ``CartPoleEnv(config=c_i)`` bit for bit
+    (``set_configs`` changes them later; ``configs`` holds them, ``config``
+    is env 0's). ``nominal_params`` holds the nominal parameters (all a
     controller may know); ``params`` the current episodes' true ones, one per
     env; ``state`` and ``time`` the envs' true states and clocks.
     """

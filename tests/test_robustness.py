@@ -21,7 +21,8 @@ import pytest
 
 from smc_gym.controllers import BASELINES
 from smc_gym.dynamics import CartPoleParams
-from smc_gym.evaluation import lockstep_backend, make_env, run_rollouts, summary_row
+from smc_gym.evaluation import lockstep_backend, make_env, run_rollouts
+from smc_gym.metrics import episode_metrics
 from smc_gym.robustness import (
     METRIC_COLUMNS,
     ROA_GRIDS,
@@ -43,6 +44,7 @@ from smc_gym.robustness import (
     worst_corner,
 )
 from smc_gym.stats import wilson_interval
+from smc_gym.tables import summary_row
 
 REPO = Path(__file__).resolve().parent.parent
 SCRIPT = REPO / "baselines" / "robustness.py"
@@ -188,7 +190,7 @@ def test_run_cells_batch_gives_the_numbers_of_one_rollout_per_setting():
     for setting, cell in zip(settings, cells):
         r = run_rollouts(asmc, "square", "nominal", 3, seeds[0], env_kwargs=setting, backend=lockstep_backend,
                          record_diagnostics=False)
-        expected = r.metrics()
+        expected = episode_metrics(r)
         assert set(cell.metrics) == set(expected)
         for name, values in expected.items():
             assert np.array_equal(cell.metrics[name], values, equal_nan=True), name
