@@ -272,21 +272,35 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           # fail at 0.9. The corners' single factors already break them
           # (1.5x L breaks lqr and ppo, 2x m_c every law but asmc-thesis and ppo).
           grid(np.linspace(0.0, 0.9, 10)), 0.0, "up", quick_levels=(0.0, 0.5, 0.9), corners=True),
-    # The three below wait for their env keyword; their ranges are set by
-    # physical limits until they can be measured.
-    Sweep("sensor-noise", "scale of the Gaussian observation noise (1 = the env's per-component default)",
-          _obs_noise, grid(np.linspace(0.0, 5.0, 11)), 0.0, "up", quick_levels=(0.0, 2.5, 5.0),
-          requires=("obs_noise",)),
+    Sweep("sensor-noise", "scale s of the Gaussian observation noise, std = s x (0.01 rad, 0.05 rad/s, 0.01 m, "
+          "0.05 m/s)", _obs_noise,
+          # Quick run (4 seeds each task, levels 0, 1, 2, 4, ..., 256): on the
+          # square task lqr 25 % at 8 and ppo 75 % at 16, asmc 75 % and
+          # asmc-thesis 25 % at 32, smc and smc-sign survive 32; on stabilise
+          # and track lqr and ppo survive 16 and fail at 32, every
+          # sliding-mode law survives 32 (asmc-thesis 50 % at 32 on track);
+          # all fail at 64 on every task (an angle noise of 0.64 rad std).
+          grid(0.0, np.geomspace(1.0, 64.0, 13)), 0.0, "up", quick_levels=(0.0, 16.0, 64.0),
+          requires=("obs_noise",), unit="x default std"),
     Sweep("delay", "delay of the applied force, control periods (0.01 s each)", _action_delay,
-          # Up to 0.24 s: the upright pole's unstable eigenvalue is about
-          # 4 rad/s (time constant 0.25 s); a delay that long leaves any
-          # controller a pole that has doubled its angle before the force acts.
-          grid(np.linspace(0.0, 24.0, 13)), 0.0, "up", quick_levels=(0.0, 12.0, 24.0),
+          # Quick run (8 seeds each task): square: lqr survives 1 and fails at
+          # 2, ppo survives 3, asmc-thesis 4, asmc 6, smc and smc-sign 9, all
+          # fail at 10. Stabilise and track: lqr and ppo survive 4-5 and fail
+          # at 6-7, asmc-thesis 4-5, asmc 6, smc and smc-sign 9 (<= 75 % at
+          # 10); all fail at 11. One-period steps up to 12 resolve that; the
+          # range ends at 0.24 s: the upright pole's unstable eigenvalue is
+          # about 4 rad/s (time constant 0.25 s).
+          grid(np.linspace(0.0, 12.0, 13), 16.0, 24.0), 0.0, "up", quick_levels=(0.0, 6.0, 24.0),
           requires=("action_delay",), unit="periods"),
     Sweep("actuator-limit", "saturation of the applied force, N (the action still means a * 50 N)", _actuator_limit,
-          # Down to 0.5 N: cancelling the nominal 0.4 m/s^2 on the 1.1 kg
-          # cart and pole takes 0.44 N, so below that nothing can hold on.
-          grid(np.geomspace(0.5, MAX_FORCE, 11)), MAX_FORCE, "down", log_scale=True,
+          # Quick run (8 seeds each task): square: lqr survives 39.7 N and
+          # fails at 31.5, ppo 19.9, smc, smc-sign and asmc-thesis 10-12.6,
+          # asmc 7.9; stabilise and track: every law survives 7.9-15.8 N and
+          # is below 90 % at 5 N; every policy is at or below 12 % from 1.26 N
+          # down. The range ends at 0.5 N: cancelling the nominal 0.4 m/s^2
+          # on the 1.1 kg cart and pole takes 0.44 N. Denser steps from 5 N up,
+          # where the breaking points lie.
+          grid(np.geomspace(0.5, 5.0, 6), np.geomspace(5.0, MAX_FORCE, 11)), MAX_FORCE, "down", log_scale=True,
           quick_levels=(0.5, 5.0, MAX_FORCE), requires=("actuator_limit",), unit="N"),
 )}
 
