@@ -18,6 +18,8 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   against the native env's step at the same number of envs;
 * the evaluation harness on 100 seeds, its vector env backend against the
   lockstep loop over single envs;
+* a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
+  with different settings against one run per level;
 * PPO training steps/s with 16 envs: the native SB3 VecEnv against
   ``DummyVecEnv`` of our env, and against PPO on Gymnasium's ``Pendulum-v1``;
   and the rollout collection alone (PPO's part that steps the envs).
@@ -302,6 +304,31 @@ def bench_evaluation(quick: bool, rounds: int) -> Row:
                t_lockstep / t_vector)
 
 
+def bench_sweep_batch(quick: bool, rounds: int) -> Row:
+    """A robustness sweep's cells (8 sine amplitudes x 20 seeds, ASMC, 2 s
+    episodes): ``run_cells`` with every level in one batch of envs that differ
+    in their settings, against one ``run_cells`` call (one vector env) per level."""
+    from smc_gym.robustness import build_policy, run_cells, sweep_seeds
+
+    policy = build_policy("asmc", "stabilise")
+    seeds = sweep_seeds(4 if quick else 20)
+    horizon = 0.05 if quick else 2.0
+    settings = [{"disturbance": {"kind": "sine", "amplitude": a}, "horizon": horizon}
+                for a in np.linspace(0.4, 16.0, 8)]
+
+    def batched() -> int:
+        cells = run_cells(policy, "stabilise", settings, seeds)
+        return sum(int(np.sum(c.metrics["success"] >= 0)) for c in cells)
+
+    def per_level() -> int:
+        return sum(int(np.sum(c.metrics["success"] >= 0)) for s in settings
+                   for c in run_cells(policy, "stabilise", [s], seeds))
+
+    t_batch, t_loop = best_of_passes([batched, per_level], rounds)
+    return Row("robustness sweep one batch vs one run per level", 1 / t_batch, 1 / t_loop, "episodes/s",
+               t_loop / t_batch)
+
+
 # ------------------------------------------------------------------------ PPO
 
 
@@ -525,6 +552,7 @@ def run(quick: bool, rounds: int) -> list[Row]:
         ("compile", lambda: bench_compile(quick)),
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
+        ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("PPO", lambda: bench_ppo(quick, max(1, rounds // 2))),
     ]
     rows: list[Row] = []

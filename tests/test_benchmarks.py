@@ -23,6 +23,7 @@ ROWS = [
     "ASMC predict 1 envs vs native env step",
     "ASMC predict 1024 envs vs native env step",
     "evaluation harness vector vs lockstep backend",
+    "robustness sweep one batch vs one run per level",
     "PPO 16 envs native vs DummyVecEnv",
     "PPO 16 envs native vs PPO on Pendulum-v1",
     "PPO 16 envs rollouts native vs DummyVecEnv",
