@@ -124,11 +124,12 @@ class EpisodeDraws:
         self.noise_std = np.zeros((n, 4)) if std is None else std
         self.noisy = np.any(self.noise_std > 0, axis=1)
         self.any_noisy = bool(self.noisy.any())
-        self._noise = np.zeros((n, self.ahead, 4)) if self.any_noisy else np.zeros((n, 1, 4))
-        self._noise_cursor = np.full(n, self.ahead, dtype=np.int64)
-        if previous is not None and previous.any_noisy and self.any_noisy and previous.ahead == self.ahead:
+        if previous is not None and previous._noise.shape == (n, self.ahead, 4):
             # The same streams go on: keep the normals drawn ahead from them.
             self._noise, self._noise_cursor = previous._noise, previous._noise_cursor
+        else:  # nothing drawn from the noise streams yet: a buffer once some env is noisy
+            self._noise = np.zeros((n, self.ahead, 4)) if self.any_noisy else np.zeros((n, 1, 4))
+            self._noise_cursor = np.full(n, self.ahead, dtype=np.int64)
         self.zero_noise = np.zeros((n, 4))
 
     def noise(self, index: np.ndarray | None) -> np.ndarray:

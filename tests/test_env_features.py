@@ -260,3 +260,21 @@ def test_from_configs_refuses_configs_that_must_be_shared() -> None:
     venv = CartPoleVectorEnv(2)
     with pytest.raises(ValueError, match="one EnvConfig per env"):
         venv.set_configs([EnvConfig()] * 3)
+
+
+def test_set_configs_mid_episode_keeps_the_noise_stream_going() -> None:
+    # Noise on, off, on again: each env's fourth stream goes on where it was,
+    # as a single env's would (it draws only while it is noisy).
+    noisy, quiet = EnvConfig(obs_noise=1.0, horizon=1.0), EnvConfig(horizon=1.0)
+    ours = CartPoleVectorEnv(2, config=noisy)
+    singles = [CartPoleEnv(config=noisy) for _ in range(2)]
+    obs, _ = ours.reset(seed=8)
+    assert np.array_equal(obs, np.array([e.reset(seed=8 + i)[0] for i, e in enumerate(singles)]))
+    for config in (noisy, quiet, noisy):
+        ours.set_config(config)
+        for e in singles:
+            e.config = config
+            e._init_actuator_and_sensors()
+        for _ in range(5):
+            obs = ours.step(np.full((2, 1), 0.1))[0]
+            assert np.array_equal(obs, np.array([e.step(np.array([0.1]))[0] for e in singles]))
