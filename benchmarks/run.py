@@ -412,8 +412,8 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
         env.step(action)
     # The kernel's inputs as the env passes them (a sine disturbance and the
     # reference tabulated on the step grid, read by step index).
-    inputs = (venv.state, venv._steps, actions[0], np.zeros(n, dtype=bool), venv._d_table, True, venv._ref_table,
-              True, venv._m_p, venv._m_t, venv._L, venv._constants)
+    inputs = (venv.state, venv._steps, actions[0], np.zeros(n, dtype=bool), venv._dist.table, True, venv._ref_table,
+              True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator)
 
     def kernel_block(threads: bool) -> Callable[[], int]:
         def block() -> int:
