@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .actuator import delayed_force, saturated_force
 from .config import EnvConfig, check_state, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
 from .dynamics import CartPoleParams, stage_times
@@ -20,9 +21,11 @@ from .tasks import Task
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
-# initial states, say).
-STREAM_INITIAL_STATE, STREAM_PARAMS, STREAM_DISTURBANCE = range(3)
-N_STREAMS = 3
+# initial states, say). SeedSequence.spawn(4)'s first three children are
+# spawn(3)'s, so the observation-noise stream added fourth left every earlier
+# episode as it was.
+STREAM_INITIAL_STATE, STREAM_PARAMS, STREAM_DISTURBANCE, STREAM_OBS_NOISE = range(4)
+N_STREAMS = 4
 
 # Finite observation bounds, beyond what a non-terminated episode reaches with
 # the default plant and force (|theta| <= pi/2, |x - x_d| <= 10 m): the bounds
@@ -33,7 +36,8 @@ OBSERVATION_HIGH = np.array([math.pi, 100.0, 20.0, 100.0], dtype=np.float32)
 
 def episode_streams(seed: int | None) -> list[np.random.Generator]:
     """The independent random streams of one seed: initial state, parameter
-    draw, disturbance realisation (indexed by the ``STREAM_*`` constants)."""
+    draw, disturbance realisation, observation noise (indexed by the
+    ``STREAM_*`` constants)."""
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N_STREAMS)]
 
 
@@ -164,6 +168,13 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     actually applied). A NaN or infinite action, or one whose shape is not
     ``(1,)``, raises ``ValueError``.
 
+    The actuator (``docs/physics.md``, "Actuator and sensors"): with
+    ``actuator_limit=F`` the applied force is ``clip(max_force * a, -F, F)``
+    (the action keeps its meaning, the actuator weakens); with
+    ``action_delay=k`` the force applied at step ``n`` is the one commanded at
+    step ``n - k``, 0 N during an episode's first ``k`` steps (a reset clears
+    the forces in flight). The reward's control term uses the commanded ``a``.
+
     ## Observation Space
 
     ``Box(-high, high, (4,), float32)``, the tracking errors:
@@ -181,6 +192,15 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     The true float64 state ``[theta, theta_dot, x, x_dot]`` is in ``info["state"]``.
 
+    ``obs_noise`` adds Gaussian sensor noise to the observation (never to
+    ``info["state"]``): ``obs + std * z``, ``z`` standard normal, computed in
+    float64 and rounded to float32 once, drawn from the reset seed's fourth
+    stream. ``obs_noise=s`` gives ``std = s * (0.01 rad, 0.05 rad/s, 0.01 m,
+    0.05 m/s)`` (:data:`smc_gym.config.OBS_NOISE_SCALE`: about a cheap encoder
+    or IMU angle, rates differentiated from such samples at 100 Hz or a
+    gyro, a cart encoder or camera); four numbers are the standard deviations
+    themselves. ``obs_noise=0`` (default) leaves the observation untouched.
+
     ## Rewards
 
     Per step, smooth and in ``[0, 1]``:
@@ -196,10 +216,11 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     (``initial_state_low``/``initial_state_high`` change it), or set exactly by
     ``reset(options={"state": [theta, theta_dot, x, x_dot]})``.
 
-    A reset seed spawns three independent streams: initial state, parameter
-    draw, disturbance realisation. The same seed gives the same episode for any
-    policy; changing the disturbance or the parameter noise leaves the seed's
-    initial state unchanged.
+    A reset seed spawns four independent streams: initial state, parameter
+    draw, disturbance realisation, observation noise. The same seed gives the
+    same episode for any policy; changing the disturbance, the parameter noise
+    or the observation noise leaves the seed's initial state (and the other
+    streams) unchanged.
 
     ## Episode End
 
@@ -227,7 +248,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     |----------------------|----------------|-------------|
     | ``task``             | ``"stabilise"``| ``"stabilise"``, ``"track"``, ``"square"`` or a :class:`~smc_gym.tasks.Task` |
     | ``reference``        | the task's     | ``"constant"``, ``"ramp"``, ``"square"`` or a callable ``t -> (x_d, x_dot_d, x_ddot_d)`` |
-    | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
+    | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a dict ``{"kind": "sine", "amplitude": 2.0, "frequency": 3.0}`` / ``{"kind": "noise", "bound": 2.0, "bandwidth": 5.0}`` (the fields of ``Sine`` / ``BoundedNoise``, as data), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
     | ``dt``               | ``0.01``       | control period, s |
     | ``substeps``         | ``1``          | RK4 steps per control period |
     | ``max_force``        | ``50.0``       | N, force at ``a = 1`` |
@@ -237,6 +258,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     | ``initial_state_low``, ``initial_state_high`` | the box above | initial-state box |
     | ``horizon``          | the task's     | episode length, s |
     | ``render_mode``      | ``None``       | ``"rgb_array"`` or ``"human"`` |
+    | ``obs_noise``        | ``0.0``        | Gaussian sensor noise: a scale ``>= 0`` of ``(0.01 rad, 0.05 rad/s, 0.01 m, 0.05 m/s)``, or four standard deviations |
+    | ``action_delay``     | ``0``          | integer ``k >= 0``: control periods between command and applied force |
+    | ``actuator_limit``   | ``None``       | N, ``> 0``: saturation of the applied force (``None``: ``max_force``) |
 
     The keywords are the fields of :class:`smc_gym.config.EnvConfig`, which
     checks them (``TypeError`` for a wrong type, ``ValueError`` for a wrong
@@ -259,7 +283,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     * v0: Initial version. The same seed gives the same episodes as the first
       release, up to the last bits of the floats (the RK4 was rewritten from a
-      rearranged form to the textbook one).
+      rearranged form to the textbook one). ``obs_noise``, ``action_delay``,
+      ``actuator_limit`` and the disturbance as a dict came later; at their
+      defaults every episode is unchanged, bit for bit.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -279,6 +305,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._step = 0
         self._viewer: Any = None
+        self._init_actuator_and_sensors()
 
     # ------------------------------------------------------------------ episode
 
@@ -306,6 +333,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         state = check_state('options["state"]', options["state"]) if "state" in options else drawn
         self._state = tuple(float(v) for v in state)  # type: ignore[assignment]
         self._step = 0
+        self._delay_line[:] = 0.0
         x_d, x_dot_d, _ = self.reference(0.0)
         info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, None)
         if self.render_mode == "human":
@@ -317,7 +345,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             raise RuntimeError("reset() must be called before step() (this env was never reset)")
         a = check_action(action)
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
-        force = self.max_force * a
+        force = self._applied_force(a)
         dt, substeps = self.config.dt, self.config.substeps
         t0 = self._step * dt
         disturbances = tuple(map(self._d, stage_times(t0, dt, substeps)))
@@ -347,7 +375,28 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     def _observation(self, x_d: float, x_dot_d: float) -> np.ndarray:
         theta, theta_dot, x, x_dot = self._state
+        if self._noisy:
+            # One draw per observation, from the seed's fourth stream; the
+            # float64 sum is rounded to float32 once, as in the kernel.
+            n = self._obs_noise_std * self._streams[STREAM_OBS_NOISE].standard_normal(4)  # type: ignore[index]
+            return np.array((theta + n[0], theta_dot + n[1], (x - x_d) + n[2], (x_dot - x_dot_d) + n[3]),
+                            dtype=np.float32)
         return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
+
+    # ------------------------------------------------- actuator and sensors
+
+    def _init_actuator_and_sensors(self) -> None:
+        config = self.config
+        self._obs_noise_std = np.array(config.obs_noise_std, dtype=np.float64)
+        self._noisy = bool(np.any(self._obs_noise_std > 0))
+        self._delay = config.action_delay
+        self._delay_line = np.zeros((1, max(1, self._delay)))
+        self._force_limit = config.force_limit
+
+    def _applied_force(self, a: float) -> float:
+        """The force of the clipped action ``a`` after saturation and delay (:mod:`smc_gym.actuator`)."""
+        force = saturated_force(a, self.config.max_force, self._force_limit)
+        return float(delayed_force(self._delay_line, 0, self._delay, self._step, force))
 
     def _info(self, t: float, x_d: float, x_dot_d: float, d: float, force: float,
               failure: str | None) -> dict[str, Any]:
