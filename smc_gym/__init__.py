@@ -19,7 +19,7 @@ from .disturbances import BoundedNoise, Disturbance, NoDisturbance, Sine
 from .dynamics import CartPoleParams
 from .env import CartPoleEnv
 from .references import Constant, Ramp, Square
-from .tasks import TASKS, Task, env_id
+from .tasks import FAILURE_NAMES, TASKS, Task, env_id
 
 __version__ = "0.1.0"
 
@@ -30,6 +30,6 @@ for _name in TASKS:
               vector_entry_point="smc_gym.vector_env:CartPoleVectorEnv")
 
 __all__ = [
-    "ENV_IDS", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance", "EnvConfig",
+    "ENV_IDS", "FAILURE_NAMES", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance", "EnvConfig",
     "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id",
 ]

@@ -16,7 +16,7 @@ from .config import EnvConfig, check_state, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
 from .dynamics import CartPoleParams, stage_times
 from .references import ReferenceFn
-from .tasks import Task
+from .tasks import NO_FAILURE, Task, failure_code
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
@@ -307,7 +307,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._state = tuple(float(v) for v in state)  # type: ignore[assignment]
         self._step = 0
         x_d, x_dot_d, _ = self.reference(0.0)
-        info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, None)
+        info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, NO_FAILURE)
         if self.render_mode == "human":
             self.render()
         return self._observation(x_d, x_dot_d), info
@@ -328,8 +328,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         x_d, x_dot_d, _ = self.reference(t)
         theta, _, x, _ = self._state
         error = x - x_d
-        failure = self.task.failure(theta, error, all(map(math.isfinite, self._state)))
-        terminated = failure is not None
+        failure = failure_code(theta, error, all(map(math.isfinite, self._state)), self.task.max_angle,
+                               self.task.max_position_error)
+        terminated = failure != NO_FAILURE
         reward = 0.0 if terminated else self.task.reward(theta, error, a)
         truncated = not terminated and self._step >= self.config.max_steps
         if self.render_mode == "human":
@@ -350,9 +351,12 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
 
     def _info(self, t: float, x_d: float, x_dot_d: float, d: float, force: float,
-              failure: str | None) -> dict[str, Any]:
-        return {"time": t, "state": np.array(self._state, dtype=np.float64), "reference": (x_d, x_dot_d),
-                "disturbance": d, "force": force, "failure": failure}
+              failure: int) -> dict[str, Any]:
+        # Numbers and float arrays only, the same keys at every step: vector
+        # clients (torchrl, Gymnasium's vector envs) type each key once.
+        return {"time": t, "state": np.array(self._state, dtype=np.float64),
+                "reference": np.array((x_d, x_dot_d), dtype=np.float64), "disturbance": d, "force": force,
+                "failure": failure}
 
     def disturbance_at(self, t: float) -> float:
         """This episode's disturbance realisation ``d(t)`` (m/s^2) at time ``t`` (s)."""

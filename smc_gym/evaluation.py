@@ -54,7 +54,7 @@ from gymnasium.vector import SyncVectorEnv
 from .env import CartPoleEnv
 from .rollouts import CUSTOM, Rollouts
 from .scenarios import SCENARIOS, Scenario, as_scenario
-from .tasks import TASKS
+from .tasks import FAILURE_NAMES, TASKS
 
 if TYPE_CHECKING:
     from .controllers.base import Policy
@@ -106,6 +106,12 @@ def _rows(value: Any, n: int) -> np.ndarray:
     if array.dtype == object:
         array = np.array(array.tolist(), dtype=np.float64)
     return array.reshape(n, -1) if array.ndim > 1 else array
+
+
+def _failure_names(codes: Any, index: np.ndarray) -> list[str]:
+    """The failure names (``""`` for none) of the envs ``index`` from an info's
+    integer failure codes (:data:`~smc_gym.tasks.FAILURE_NAMES`)."""
+    return [FAILURE_NAMES[code] or "" for code in np.asarray(codes, dtype=np.int64)[index].tolist()]
 
 
 def _label(policy: Any) -> str:
@@ -213,7 +219,7 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
             done[ended] = True
             r.length[ended] = k + 1
             r.terminated[ended] = terminated[ended]
-            r.failure[ended] = [name or "" for name in np.asarray(info["failure"], dtype=object)[ended]]
+            r.failure[ended] = _failure_names(info["failure"], ended)
         obs = np.array(obs)
         if done.any():
             obs[done] = 0.0

@@ -183,18 +183,17 @@ class SmcSB3VecEnv(VecEnv):
 
 
 def _info_list(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
-    """The per-env info dicts, as the single env gives them (floats, a
-    float64 state array, a ``(x_d, x_dot_d)`` tuple, ``None`` or a name)."""
-    states = np.array(infos["state"])  # a fresh C-ordered copy: each env gets its own row
-    columns = (infos["time"].tolist(), list(states), [tuple(r) for r in infos["reference"].tolist()],
-               infos["disturbance"].tolist(), infos["force"].tolist(), infos["failure"].tolist())
+    """The per-env info dicts, as the single env gives them (floats, float64
+    state and reference arrays, an int failure code)."""
+    states = np.array(infos["state"])  # fresh C-ordered copies: each env gets its own rows
+    references = np.array(infos["reference"])
+    columns = (infos["time"].tolist(), list(states), list(references), infos["disturbance"].tolist(),
+               infos["force"].tolist(), infos["failure"].tolist())
     return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e}
             for t, s, r, d, f, e in zip(*columns)]
 
 
 def _info_at(infos: dict[str, Any], i: int) -> dict[str, Any]:
-    state = np.array(infos["state"][i])
-    x_d, x_dot_d = infos["reference"][i].tolist()
-    return {"time": float(infos["time"][i]), "state": state, "reference": (x_d, x_dot_d),
-            "disturbance": float(infos["disturbance"][i]), "force": float(infos["force"][i]),
-            "failure": infos["failure"][i]}
+    return {"time": float(infos["time"][i]), "state": np.array(infos["state"][i]),
+            "reference": np.array(infos["reference"][i]), "disturbance": float(infos["disturbance"][i]),
+            "force": float(infos["force"][i]), "failure": int(infos["failure"][i])}

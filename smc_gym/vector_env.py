@@ -38,7 +38,6 @@ from .env import (
     episode_streams,
 )
 from .references import reference_batch
-from .tasks import FAILURE_NAMES
 from .validation import check_number, is_integer
 
 # The disturbance (when it is one function of time for every env) and the
@@ -59,8 +58,6 @@ DRAWS_AHEAD = 128
 DRAWS_BUFFER = 1 << 22
 
 INFO_KEYS: tuple[str, ...] = ("time", "state", "reference", "disturbance", "force", "failure")
-
-_FAILURE_NAMES = np.array(FAILURE_NAMES, dtype=object)  # failure code -> info["failure"]
 
 
 class EpisodeDraws:
@@ -479,11 +476,9 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     def _infos(self, values: tuple[np.ndarray, ...], index: np.ndarray | None) -> dict[str, Any]:
         # values: (steps, state, reference, d_start, force, failure codes)
         steps, state, reference, d_start, force, failure = values
-        names = np.empty(self.num_envs, dtype=object)  # all None; a take() of every code cost 4x more
-        failed = np.flatnonzero(failure)
-        if failed.size:
-            names[failed] = _FAILURE_NAMES.take(failure[failed])
-        return build_infos((steps * self.dt, state, reference, d_start, force, names), index, self._everyone)
+        # int64 failure codes, as a SyncVectorEnv stacks the single env's ints.
+        return build_infos((steps * self.dt, state, reference, d_start, force, failure.astype(np.int64)), index,
+                           self._everyone)
 
     # -------------------------------------------------------------- attributes
 

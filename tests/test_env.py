@@ -240,16 +240,17 @@ def test_each_termination_case_names_its_failure(state, failure):
     env.reset(seed=0, options={"state": state})
     _, reward, terminated, truncated, info = env.step(np.zeros(1, np.float32))
     assert terminated and not truncated
-    assert info["failure"] == failure
+    assert smc_gym.FAILURE_NAMES[info["failure"]] == failure
+    assert type(info["failure"]) is int and info["failure"] == smc_gym.FAILURE_NAMES.index(failure)
     assert reward == 0.0
 
 
 def test_lost_is_measured_against_the_reference():
     env = gym.make("SmcCartPole-square-v0", disturbance="none")  # x_d = +2 at t = 0
     env.reset(seed=0, options={"state": [0.0, 0.0, 11.0, 0.0]})
-    assert env.step(np.zeros(1, np.float32))[4]["failure"] is None
+    assert env.step(np.zeros(1, np.float32))[4]["failure"] == 0
     env.reset(seed=0, options={"state": [0.0, 0.0, -8.5, -1.0]})
-    assert env.step(np.zeros(1, np.float32))[4]["failure"] == "lost"
+    assert smc_gym.FAILURE_NAMES[env.step(np.zeros(1, np.float32))[4]["failure"]] == "lost"
 
 
 @pytest.mark.parametrize("env_id, steps", [(IDS[0], 2000), (IDS[1], 3000), (IDS[2], 6000)])
@@ -305,8 +306,9 @@ def test_info_at_every_step():
         assert info["reference"] == pytest.approx((k * 0.01, 1.0))
         assert info["disturbance"] == pytest.approx(0.4 * math.sin((k - 1) * 0.01))
         assert info["force"] == pytest.approx(10.0)
-        assert info["failure"] is None
+        assert info["failure"] == 0 and smc_gym.FAILURE_NAMES[0] is None
         assert info["state"].dtype == np.float64
+        assert info["reference"].dtype == np.float64 and info["reference"].shape == (2,)
         s = info["state"]
         expected_obs = [s[0], s[1], s[2] - info["reference"][0], s[3] - info["reference"][1]]
         assert obs.dtype == np.float32
@@ -316,10 +318,10 @@ def test_info_at_every_step():
 def test_reference_kwarg_on_track():
     env = gym.make("SmcCartPole-track-v0", reference="square")
     env.reset(seed=0)
-    assert env.step(np.zeros(1, np.float32))[4]["reference"] == (2.0, 0.0)
+    assert tuple(env.step(np.zeros(1, np.float32))[4]["reference"]) == (2.0, 0.0)
     env = gym.make("SmcCartPole-track-v0", reference=lambda t: (3.0, 0.0, 0.0))
     env.reset(seed=0)
-    assert env.step(np.zeros(1, np.float32))[4]["reference"] == (3.0, 0.0)
+    assert tuple(env.step(np.zeros(1, np.float32))[4]["reference"]) == (3.0, 0.0)
 
 
 def test_thesis_model_gives_a_different_trajectory():

@@ -18,7 +18,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 import smc_gym
 from smc_gym.disturbances import BoundedNoise, FunctionDisturbance, NoDisturbance, Sine
 from smc_gym.references import Square
-from smc_gym.tasks import DIVERGED, TASKS
+from smc_gym.tasks import DIVERGED, FAILURE_NAMES, TASKS
 from smc_gym.vector_env import DRAWS_AHEAD, CartPoleVectorEnv
 
 IDS = smc_gym.ENV_IDS
@@ -33,7 +33,8 @@ def _assert_same_infos(ours: dict, theirs: dict) -> None:
     for key in STEP_KEYS:
         assert np.array_equal(ours[key], theirs[key]), key
         assert np.array_equal(ours["_" + key], theirs["_" + key]), key
-    assert np.array_equal(ours["reference"], np.array([tuple(r) for r in theirs["reference"]]))
+    assert np.array_equal(ours["reference"], theirs["reference"])
+    assert ours["failure"].dtype == theirs["failure"].dtype == np.int64
     assert list(ours["failure"]) == list(theirs["failure"])
 
 
@@ -118,7 +119,7 @@ def test_one_env_reproduces_the_single_env(env_id: str) -> None:
         assert info["time"][0] == info_ref["time"] and info["force"][0] == info_ref["force"]
         assert info["disturbance"][0] == info_ref["disturbance"]
         assert np.array_equal(info["state"][0], info_ref["state"])
-        assert tuple(info["reference"][0]) == info_ref["reference"]
+        assert np.array_equal(info["reference"][0], info_ref["reference"])
         assert info["failure"][0] == info_ref["failure"]
         done = bool(terminated[0] or truncated[0])
     assert episodes >= 5
@@ -341,7 +342,7 @@ def test_divergence_terminates_without_numpy_warnings() -> None:
         warnings.simplefilter("error")
         _, reward, terminated, _, info = env.step(np.zeros((2, 1), np.float32))
         assert terminated.tolist() == [False, True] and reward[1] == 0.0
-        assert info["failure"].tolist() == [None, DIVERGED]
+        assert [FAILURE_NAMES[code] for code in info["failure"].tolist()] == [None, DIVERGED]
         obs, reward, terminated, _, info = env.step(np.zeros((2, 1), np.float32))  # reset, finite again
     assert np.all(np.isfinite(obs)) and not terminated.any() and info["time"][1] == 0.0
 
