@@ -35,6 +35,40 @@ RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
 
 Box = tuple[float, float, float, float]
 
+# RK4's stability region meets the imaginary axis at |h lambda| = 2 sqrt(2):
+# beyond it RK4 amplifies an undamped oscillation at every step (docs/physics.md,
+# "Step size bound").
+RK4_IMAGINARY_AXIS_LIMIT = 2.0 * math.sqrt(2.0)
+# At dt = 0.01 s, 1000 substeps are h = 1e-5 s, where RK4's truncation error is
+# already below float64 rounding: more substeps only add rounding and time.
+MAX_SUBSTEPS = 1000
+
+
+def swing_frequency(params: CartPoleParams, param_noise: float = 0.0) -> float:
+    """rad/s, the fastest mode of the linearised plant over the parameters that
+    ``param_noise`` can draw around ``params``: the pole's small swing about the
+    hanging position, ``omega^2 = m_t g / (L D0)`` with ``D0 = (4/3) m_t - m_p``
+    (the same magnitude as the unstable pole ``sqrt(m_t g / (L D0))`` upright).
+    ``omega^2 = g / (L (4/3 - m_p / m_t))`` grows as ``L`` shrinks and ``m_p / m_t``
+    grows, so the worst corner is ``L (1 - r)``, ``m_p (1 + r)``, ``m_c (1 - r)``."""
+    r = param_noise
+    m_p, m_c = params.m_p * (1.0 + r), params.m_c * (1.0 - r)
+    return math.sqrt(params.g / (params.L * (1.0 - r) * (4.0 / 3.0 - m_p / (m_p + m_c))))
+
+
+def check_step_size(dt: float, substeps: int, params: CartPoleParams, param_noise: float = 0.0) -> None:
+    """``ValueError`` naming ``dt`` if the RK4 step ``dt / substeps`` is beyond
+    RK4's stability limit ``h omega <= 2 sqrt(2)`` for the plant's fastest mode
+    (:func:`swing_frequency`): there the integrator, not the physics, makes the
+    swinging pole's energy grow without bound."""
+    omega = swing_frequency(params, param_noise)
+    h_max = RK4_IMAGINARY_AXIS_LIMIT / omega
+    if dt / substeps > h_max:
+        raise ValueError(
+            f"dt must be at most {h_max * substeps:.6g} s with substeps={substeps} (the RK4 step dt / substeps "
+            f"<= 2 sqrt(2) / omega = {h_max:.6g} s, RK4's stability limit for the plant's fastest mode omega = "
+            f"{omega:.6g} rad/s, param_noise={param_noise:g} included), got dt={dt!r}; raise substeps or lower dt")
+
 
 def check_state(name: str, value: Any) -> Box:
     """Four finite numbers ``[theta, theta_dot, x, x_dot]`` as a tuple of floats
@@ -92,7 +126,7 @@ class EnvConfig:
             "reference": task.reference if self.reference is None else make_reference(self.reference),
             "disturbance": make_disturbance(self.disturbance),
             "dt": check_number("dt", self.dt, low=0.0, low_open=True),
-            "substeps": check_number("substeps", self.substeps, low=1, integer=True),
+            "substeps": check_number("substeps", self.substeps, low=1, high=MAX_SUBSTEPS, integer=True),
             "max_force": check_number("max_force", self.max_force, low=0.0, low_open=True),
             "params": params,
             "param_noise": check_number("param_noise", self.param_noise, low=0.0, high=1.0, high_open=True),
@@ -101,6 +135,7 @@ class EnvConfig:
             "horizon": task.horizon if self.horizon is None
             else check_number("horizon", self.horizon, low=0.0, low_open=True),
         }
+        check_step_size(values["dt"], values["substeps"], params, values["param_noise"])
         for name, value in values.items():
             object.__setattr__(self, name, value)
 

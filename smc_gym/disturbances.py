@@ -103,12 +103,27 @@ class Sine(Disturbance):
         return _sine(self.amplitude, self.frequency, self.phase, np.sin)
 
 
-def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
-    # One formula for a float t (math.sin) and an array of times (np.sin).
-    def d(t: float) -> float:
-        return a * sin(w * t + p)
+class _SineFunction:
+    """``a sin(w t + p)``: one formula for a float ``t`` (``math.sin``) and an
+    array of times (``np.sin``); a class, not a closure, so that envs pickle."""
 
-    return d
+    __slots__ = ("a", "w", "p", "sin")
+
+    def __init__(self, a: float, w: float, p: float, sin: Callable) -> None:
+        self.a, self.w, self.p, self.sin = a, w, p, sin
+
+    def __call__(self, t: Any) -> Any:
+        return self.a * self.sin(self.w * t + self.p)
+
+    def __getstate__(self) -> tuple:
+        return self.a, self.w, self.p, self.sin
+
+    def __setstate__(self, state: tuple) -> None:
+        self.a, self.w, self.p, self.sin = state
+
+
+def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
+    return _SineFunction(a, w, p, sin)
 
 
 @dataclass(frozen=True)
@@ -158,18 +173,36 @@ class BoundedNoise(Disturbance):
         return _NoiseBatch(self, n)
 
 
+class _SumOfSines:
+    """``clip(sum_k a_k sin(w_k t + p_k), -bound, bound)``: one formula for a
+    float ``t`` (terms of floats, ``math.sin``, ``min``, ``max``) and for ``n``
+    envs at once (terms of ``(n,)`` arrays, ``np.sin``, ``np.minimum``,
+    ``np.maximum``). The sum runs over the components in the same order, so
+    both give the same bits. A class, not a closure, so that envs pickle."""
+
+    __slots__ = ("terms", "bound", "sin", "minimum", "maximum")
+
+    def __init__(self, terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
+                 maximum: Callable) -> None:
+        self.terms, self.bound, self.sin, self.minimum, self.maximum = terms, bound, sin, minimum, maximum
+
+    def __call__(self, t: Any) -> Any:
+        total = 0.0
+        sin = self.sin
+        for a, w, p in self.terms:
+            total += a * sin(w * t + p)
+        return self.minimum(self.bound, self.maximum(-self.bound, total))
+
+    def __getstate__(self) -> tuple:
+        return self.terms, self.bound, self.sin, self.minimum, self.maximum
+
+    def __setstate__(self, state: tuple) -> None:
+        self.terms, self.bound, self.sin, self.minimum, self.maximum = state
+
+
 def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
                   maximum: Callable) -> Realisation:
-    # One formula for a float t (terms of floats, math.sin, min, max) and for n
-    # envs at once (terms of (n,) arrays, np.sin, np.minimum, np.maximum): the
-    # sum runs over the components in the same order, so both give the same bits.
-    def d(t: float) -> float:
-        total = 0.0
-        for a, w, p in terms:
-            total += a * sin(w * t + p)
-        return minimum(bound, maximum(-bound, total))
-
-    return d
+    return _SumOfSines(terms, bound, sin, minimum, maximum)
 
 
 @dataclass(frozen=True)
@@ -250,6 +283,16 @@ class _NoiseBatch(BatchRealisation):
         # Rows are views: a redraw writes into them and the function sees it.
         terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
         self._function = _sum_of_sines(terms, disturbance.bound, np.sin, np.minimum, np.maximum)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The function's terms are views of the component arrays: a pickled
+        # view would be a copy, so the function is rebuilt on the copied arrays.
+        return {key: value for key, value in self.__dict__.items() if key != "_function"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
+        self._function = _sum_of_sines(terms, self.disturbance.bound, np.sin, np.minimum, np.maximum)
 
     def redraw(self, index: int, rng: np.random.Generator) -> None:
         amplitudes, frequencies, phases = self.disturbance.sample_components(rng)  # type: ignore[attr-defined]

@@ -358,6 +358,11 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
                 "reference": np.array((x_d, x_dot_d), dtype=np.float64), "disturbance": d, "force": force,
                 "failure": failure}
 
+    def __getstate__(self) -> dict[str, Any]:
+        # A copy (copy.deepcopy, pickle) continues the episode bit for bit; a
+        # render window is not copied (the copy opens its own when it renders).
+        return {**self.__dict__, "_viewer": None}
+
     def disturbance_at(self, t: float) -> float:
         """This episode's disturbance realisation ``d(t)`` (m/s^2) at time ``t`` (s)."""
         return self._d(t)
