@@ -30,6 +30,6 @@ for _name in TASKS:
               vector_entry_point="smc_gym.vector_env:CartPoleVectorEnv")
 
 __all__ = [
-    "ENV_IDS", "FAILURE_NAMES", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance", "EnvConfig",
-    "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id",
+    "ENV_IDS", "FAILURE_NAMES", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance",
+    "EnvConfig", "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id",
 ]

@@ -5,14 +5,17 @@ Physics, conventions and the seed streams: ``docs/physics.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 
-from .config import EnvConfig, check_state, make_config
+from .config import EnvConfig, check_state, check_step_size, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
 from .dynamics import CartPoleParams, stage_times
 from .references import ReferenceFn
@@ -54,11 +57,46 @@ def check_action(action: Any) -> float:
     return a
 
 
+def check_params(name: str, value: Any, base: CartPoleParams) -> CartPoleParams:
+    """A true plant from ``value``: a :class:`~smc_gym.dynamics.CartPoleParams`,
+    or a mapping of some of its fields (``{"m_p": 0.2}``) changed on ``base``."""
+    if isinstance(value, CartPoleParams):
+        return value
+    if isinstance(value, Mapping):
+        fields = {f.name for f in dataclasses.fields(CartPoleParams)}
+        unknown = set(value) - fields
+        if unknown:
+            raise ValueError(f"{name} has unknown fields {sorted(unknown)}; allowed: {sorted(fields)}")
+        return dataclasses.replace(base, **value)
+    raise TypeError(f"{name} must be a CartPoleParams or a mapping of its fields (m_p, m_c, L, g), "
+                    f"got {type(value).__name__} {value!r}")
+
+
+def checked_plant(name: str, params: CartPoleParams, config: EnvConfig, param_noise: float) -> CartPoleParams:
+    """``params`` if RK4 can integrate it at ``config``'s step (see
+    :func:`smc_gym.config.check_step_size`); ``ValueError`` naming ``name`` otherwise."""
+    try:
+        check_step_size(config.dt, config.substeps, params, param_noise)
+    except ValueError as exc:
+        raise ValueError(f"{name} {params!r} is too fast for this env's step: {exc}") from None
+    return params
+
+
+def check_finite_values(name: str, values: tuple[float, ...], times: tuple[float, ...]) -> None:
+    """``ValueError`` naming the callable ``name`` and the time if one of its
+    ``values`` (at ``times``, s) is not finite: a user's disturbance or
+    reference that returns NaN would otherwise make the episode diverge silently."""
+    for value, t in zip(values, times):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} returned {value!r} at t={t:.6g} s; it must return finite numbers")
+
+
 class ConfiguredEnv:
     """The configuration's values as read-only attributes of an env (the
     single and the vector env alike); ``config`` holds them all."""
 
     config: EnvConfig
+    _spec: EnvSpec | None = None
 
     @property
     def task(self) -> Task:
@@ -71,6 +109,14 @@ class ConfiguredEnv:
     @property
     def disturbance(self) -> Disturbance:
         return self.config.disturbance  # type: ignore[return-value]
+
+    @property
+    def disturbance_bound(self) -> float:
+        """m/s^2, the bound ``D`` with ``|d(t)| <= D`` that the disturbance
+        declares (``inf`` for a plain callable): design knowledge a controller
+        may use, as it may use ``nominal_params`` (a sliding-mode gain is
+        designed against it)."""
+        return float(self.disturbance.bound)
 
     @property
     def dt(self) -> float:
@@ -116,6 +162,21 @@ class ConfiguredEnv:
     def max_steps(self) -> int:
         """Steps per episode, ``ceil(horizon / dt)``."""
         return self.config.max_steps
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The env's Gymnasium spec (set by ``gym.make``), with ``max_episode_steps``
+        the env's own truncation step, :attr:`max_steps`, for whatever ``dt``
+        and ``horizon`` it was made with (the registry's is ``None``, so no
+        ``TimeLimit`` can disagree with the env's own truncation)."""
+        spec = self._spec
+        if spec is None or spec.max_episode_steps == self.max_steps:
+            return spec
+        return dataclasses.replace(spec, max_episode_steps=self.max_steps)
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = value
 
 
 # The compiled dynamics.advance, loaded at the first step (numba is imported then, not by import smc_gym).
@@ -272,6 +333,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
 
         self.params: CartPoleParams = self.nominal_params
+        self._true_params: CartPoleParams = self.nominal_params  # set_params: the plant of the next episodes
         self._plant_params: CartPoleParams | None = None  # the params of _plant, see _plant_constants
         self._plant: tuple[float, float, float, float, float] = (0.0,) * 5
         self._streams: list[np.random.Generator] | None = None  # None: never reset
@@ -291,23 +353,31 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             root = seed if seed is not None else int(self.np_random.integers(2**63))
             self._streams = episode_streams(root)
         options = {} if options is None else options
-        unknown = set(options) - {"state"}
+        unknown = set(options) - {"state", "params"}
         if unknown:
-            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['state']")
+            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['params', 'state']")
+        episode_params = self._checked_params('options["params"]', options["params"], 0.0) \
+            if "params" in options else None
 
         # Each stream is drawn from at every reset, whatever the options, so an
         # override of one part of an episode never shifts the next episodes.
         drawn = self._streams[STREAM_INITIAL_STATE].uniform(self.initial_state_low, self.initial_state_high)
         r = self.param_noise
         factors = self._streams[STREAM_PARAMS].uniform(1.0 - r, 1.0 + r, 3)
-        self.params = self.nominal_params.scaled(*(float(f) for f in factors)) if r > 0 else self.nominal_params
+        base = self._true_params
+        self.params = base.scaled(*(float(f) for f in factors)) if r > 0 else base
+        if episode_params is not None:
+            self.params = episode_params
         self._d = self.disturbance.realise(self._streams[STREAM_DISTURBANCE])
 
         state = check_state('options["state"]', options["state"]) if "state" in options else drawn
         self._state = tuple(float(v) for v in state)  # type: ignore[assignment]
         self._step = 0
         x_d, x_dot_d, _ = self.reference(0.0)
-        info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, NO_FAILURE)
+        d = self._d(0.0)
+        check_finite_values("disturbance", (d,), (0.0,))
+        check_finite_values("reference", (x_d, x_dot_d), (0.0, 0.0))
+        info = self._info(0.0, x_d, x_dot_d, d, 0.0, NO_FAILURE)
         if self.render_mode == "human":
             self.render()
         return self._observation(x_d, x_dot_d), info
@@ -320,12 +390,17 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         force = self.max_force * a
         dt, substeps = self.config.dt, self.config.substeps
         t0 = self._step * dt
-        disturbances = tuple(map(self._d, stage_times(t0, dt, substeps)))
+        times = stage_times(t0, dt, substeps)
+        disturbances = tuple(map(self._d, times))
+        if not math.isfinite(sum(disturbances)):  # NaN and inf survive the sum (inf - inf is NaN)
+            check_finite_values("disturbance", disturbances, times)
         advance = _compiled_advance or _load_compiled_advance()
         self._state = advance(self._state, force, disturbances, dt, substeps, *self._plant_constants())
         self._step += 1
         t = self._step * dt
         x_d, x_dot_d, _ = self.reference(t)
+        if not (math.isfinite(x_d) and math.isfinite(x_dot_d)):
+            check_finite_values("reference", (x_d, x_dot_d), (t, t))
         theta, _, x, _ = self._state
         error = x - x_d
         failure = failure_code(theta, error, all(map(math.isfinite, self._state)), self.task.max_angle,
@@ -357,6 +432,28 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         return {"time": t, "state": np.array(self._state, dtype=np.float64),
                 "reference": np.array((x_d, x_dot_d), dtype=np.float64), "disturbance": d, "force": force,
                 "failure": failure}
+
+    # ------------------------------------------------------------ parameters
+
+    def get_params(self) -> CartPoleParams:
+        """The true plant of the current episode (``nominal_params`` scaled by
+        ``param_noise``'s draw, or as :meth:`set_params` / ``options["params"]`` set it)."""
+        return self.params
+
+    def set_params(self, params: CartPoleParams | Mapping[str, float] | None = None, **fields: float) -> None:
+        """Set the true plant from the next reset on, until set again: a
+        :class:`~smc_gym.dynamics.CartPoleParams`, or some of its fields as a
+        mapping or keywords (``set_params(m_p=0.2)``) changed on the plant set
+        so far. With ``param_noise`` the episodes' plants are drawn around it,
+        as they are around ``nominal_params`` otherwise. ``nominal_params`` (what a
+        controller may know) is unchanged; the seeds' draws are too."""
+        if params is not None and fields:
+            raise TypeError("set_params takes a CartPoleParams or mapping, or field keywords, not both")
+        self._true_params = self._checked_params("params", fields if params is None else params,
+                                                 self.param_noise)
+
+    def _checked_params(self, name: str, value: Any, param_noise: float) -> CartPoleParams:
+        return checked_plant(name, check_params(name, value, self._true_params), self.config, param_noise)
 
     def __getstate__(self) -> dict[str, Any]:
         # A copy (copy.deepcopy, pickle) continues the episode bit for bit; a

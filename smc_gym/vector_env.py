@@ -27,6 +27,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .config import EnvConfig, check_state, make_config
+from .disturbances import BoundedNoise, NoDisturbance, Sine
 from .dynamics import CartPoleParams, stage_times
 from .env import (
     OBSERVATION_HIGH,
@@ -35,9 +36,11 @@ from .env import (
     STREAM_PARAMS,
     CartPoleEnv,
     ConfiguredEnv,
+    check_params,
+    checked_plant,
     episode_streams,
 )
-from .references import reference_batch
+from .references import Constant, Ramp, Square, reference_batch
 from .validation import check_number, is_integer
 
 # The disturbance (when it is one function of time for every env) and the
@@ -56,6 +59,12 @@ TABLE_STEPS = 1 << 18
 # most DRAWS_BUFFER floats per stream).
 DRAWS_AHEAD = 128
 DRAWS_BUFFER = 1 << 22
+
+BUILT_IN_DISTURBANCES = (NoDisturbance, Sine, BoundedNoise)
+BUILT_IN_REFERENCES = (Constant, Ramp, Square)
+
+# What call()/get_attr() return one per env (the others are shared by all envs).
+PER_ENV_ATTRIBUTES = frozenset({"get_params", "params", "state", "time"})
 
 INFO_KEYS: tuple[str, ...] = ("time", "state", "reference", "disturbance", "force", "failure")
 
@@ -105,6 +114,16 @@ class EpisodeDraws:
             r = self.param_noise
             self._factors[i] = self.stream(i, STREAM_PARAMS).uniform(1.0 - r, 1.0 + r, (self.ahead, 3))
         self._cursor[i] = 0
+
+
+def check_finite_array(name: str, values: np.ndarray, times: np.ndarray) -> None:
+    """``ValueError`` naming the callable ``name`` and the first time (s) at
+    which one of its ``values`` (``times`` of the same shape) is not finite."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        first = np.argwhere(bad)[0]
+        raise ValueError(f"{name} returned {float(values[tuple(first)])!r} at t={float(times[tuple(first)]):.6g} s; "
+                         f"it must return finite numbers")
 
 
 def check_seeds(seed: Any, n: int) -> list[int | None]:
@@ -246,11 +265,17 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, *, config: EnvConfig | None = None,
-                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any) -> None:
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 max_episode_steps: int | None = None, **kwargs: Any) -> None:
         from . import kernel  # numba is imported here, not by import smc_gym
 
         self._kernel = kernel.step_envs
         self.num_envs = n = check_number("num_envs", num_envs, low=1, integer=True)
+        # gym.make_vec(..., max_episode_steps=N) passes N here; -1 is Gymnasium's "no TimeLimit".
+        self._step_limit = None if max_episode_steps is None or max_episode_steps == -1 \
+            else check_number("max_episode_steps", max_episode_steps, low=1, integer=True)
+        self._true_plants: np.ndarray | None = None  # set_params: (3, n) m_p, m_c, L of the next episodes
+        self._custom_plants = False  # True once a plant was set: params reads the per-env arrays
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -294,7 +319,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         self._m_p, self._m_c, self._L = (np.full(n, getattr(plant, name)) for name in ("m_p", "m_c", "L"))
         self._m_t = self._m_p + self._m_c
         self._constants = (plant.g, config.centrifugal_sign, config.dt, config.substeps, config.max_force,
-                           config.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
+                           self.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
                            float(task.max_angle), float(task.max_position_error))  # type: ignore[union-attr]
         self._dist = config.disturbance.batch(n)  # type: ignore[union-attr]
         common = config.disturbance.common_function()  # type: ignore[union-attr]
@@ -304,6 +329,14 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         self._d_table = np.array([common(t) for t in stage_times(grid, config.dt, config.substeps)]) \
             if tabulate and common is not None else None
         self._ref_table = np.array(reference_batch(config.reference, grid)[:2]) if tabulate else None
+        # A user's disturbance or reference may return NaN: checked once in the
+        # tables, else at each step where it is evaluated (the built-ins are finite).
+        self._check_disturbance = not isinstance(config.disturbance, BUILT_IN_DISTURBANCES)
+        self._check_reference = not isinstance(config.reference, BUILT_IN_REFERENCES)
+        if self._d_table is not None and self._check_disturbance:
+            check_finite_array("disturbance", self._d_table, np.array(stage_times(grid, config.dt, config.substeps)))
+        if self._ref_table is not None and self._check_reference:
+            check_finite_array("reference", self._ref_table, np.broadcast_to(grid, self._ref_table.shape))
 
     @classmethod
     def like(cls, env: Any, num_envs: int, **overrides: Any) -> CartPoleVectorEnv:
@@ -339,16 +372,22 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         if is_integer(seed):
             super().reset(seed=int(seed))  # type: ignore[arg-type]
         options = {} if options is None else dict(options)
-        unknown = set(options) - {"state", "reset_mask"}
+        unknown = set(options) - {"state", "reset_mask", "params"}
         if unknown:
-            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['reset_mask', 'state']")
+            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['params', 'reset_mask', "
+                             f"'state']")
         index = check_reset_mask(options.get("reset_mask"), self.num_envs)
         index = self._all_envs if index is None else index
         states = check_states(options["state"], index, self.num_envs) if "state" in options else None
+        episode_plants = self._checked_plants('options["params"]', options["params"], index, 0.0) \
+            if "params" in options else None
         for i in index.tolist():
             if seeds[i] is not None or not self._draws.seeded(i):
                 self._draws.seed(i, seeds[i] if seeds[i] is not None else int(self.np_random.integers(2**63)))
         drawn = self._new_episodes(index)
+        if episode_plants is not None:  # this episode only: the next ones draw from set_params' plants again
+            self._set_plants(index, *episode_plants)
+            self._custom_plants = True
         self._needs_reset[index] = False
         self._ready = not self._needs_reset.any()
         self._autoreset = self._autoreset.copy()  # it may be the shared read-only mask of no env
@@ -366,20 +405,25 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         """Start new episodes in the envs ``index``: plant, disturbance, clock;
         returns their drawn initial states ``(k, 4)`` (not yet written)."""
         drawn, factors = self._draws.next(index)
-        if factors is not None:
+        if factors is not None or self._true_plants is not None:
             p = self.nominal_params
-            # The products of CartPoleParams.scaled, for k envs at once.
-            m_p = p.m_p * factors[:, 0]
-            m_c = p.m_c * factors[:, 1]
-            self._m_p[index] = m_p
-            self._m_c[index] = m_c
-            self._m_t[index] = m_p + m_c
-            self._L[index] = p.L * factors[:, 2]
+            base_m_p, base_m_c, base_L = (p.m_p, p.m_c, p.L) if self._true_plants is None \
+                else self._true_plants[:, index]
+            if factors is not None:  # the products of CartPoleParams.scaled, for k envs at once
+                base_m_p, base_m_c, base_L = base_m_p * factors[:, 0], base_m_c * factors[:, 1], \
+                    base_L * factors[:, 2]
+            self._set_plants(index, base_m_p, base_m_c, base_L)
         if self._dist.draws:
             for i in index.tolist():
                 self._dist.redraw(i, self._draws.stream(i, STREAM_DISTURBANCE))
         self._steps[index] = 0
         return drawn
+
+    def _set_plants(self, index: np.ndarray, m_p: Any, m_c: Any, L: Any) -> None:
+        self._m_p[index] = m_p
+        self._m_c[index] = m_c
+        self._m_t[index] = m_p + m_c
+        self._L[index] = L
 
     def _restart_observation(self, index: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Write ``states`` into the envs ``index`` (at time 0); every env's
@@ -393,6 +437,10 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             obs[:, 2] = state[:, 2] - x_d
             obs[:, 3] = state[:, 3] - x_dot_d
         d_start = self._d_table[0].take(steps) if self._d_table is not None else self._dist(steps * self.dt)
+        if self._check_disturbance:
+            check_finite_array("disturbance", d_start, steps * self.dt)
+        if self._check_reference:
+            check_finite_array("reference", np.array((x_d, x_dot_d)), np.broadcast_to(steps * self.dt, (2, n)))
         return obs, (steps, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
                      np.zeros(n, np.int8))
 
@@ -443,14 +491,21 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         if self._d_table is not None:
             return self._d_table, True
         times = stage_times(self._steps * self.dt, self.dt, self.substeps)
-        return np.array([self._dist(t) for t in times]), False
+        values = np.array([self._dist(t) for t in times])
+        if self._check_disturbance:
+            check_finite_array("disturbance", values, np.array(times))
+        return values, False
 
     def _references(self, restarted: np.ndarray) -> tuple[np.ndarray, bool]:
         """``(x_d, x_dot_d)`` at each env's time after this step, for the kernel."""
         if self._ref_table is not None:
             return self._ref_table, True
-        x_d, x_dot_d, _ = reference_batch(self.reference, np.where(restarted, 0, self._steps + 1) * self.dt)
-        return np.array((x_d, x_dot_d)), False
+        t = np.where(restarted, 0, self._steps + 1) * self.dt
+        x_d, x_dot_d, _ = reference_batch(self.reference, t)
+        values = np.array((x_d, x_dot_d))
+        if self._check_reference:
+            check_finite_array("reference", values, np.broadcast_to(t, values.shape))
+        return values, False
 
     def _reset_same_step(self, index: np.ndarray, obs: np.ndarray, infos: dict[str, Any]
                          ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -480,7 +535,89 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         return build_infos((steps * self.dt, state, reference, d_start, force, failure.astype(np.int64)), index,
                            self._everyone)
 
+    # -------------------------------------------------------------- parameters
+
+    def get_params(self) -> tuple[CartPoleParams, ...]:
+        """The current episodes' true plants, one per env (:attr:`params`)."""
+        return self.params
+
+    def set_params(self, params: Any, indices: Sequence[int] | None = None) -> None:
+        """Set the true plant of the envs ``indices`` (all by default) from
+        their next reset on, as :meth:`smc_gym.env.CartPoleEnv.set_params`
+        does for one env: ``params`` a :class:`~smc_gym.dynamics.CartPoleParams`
+        or a mapping of its fields for every one of them, or a list of those, one
+        per index. ``g`` is shared by the envs: it must stay ``nominal_params.g``."""
+        index = self._all_envs if indices is None else np.asarray(
+            [check_number("indices", i, low=0, high=self.num_envs - 1, integer=True) for i in indices],
+            dtype=np.int64)
+        plants = self._checked_plants("params", params, index, self.param_noise)
+        if self._true_plants is None:
+            p = self.nominal_params
+            self._true_plants = np.array([np.full(self.num_envs, v) for v in (p.m_p, p.m_c, p.L)])
+        self._true_plants[:, index] = plants
+        self._custom_plants = True
+
+    def _checked_plants(self, name: str, value: Any, index: np.ndarray, param_noise: float) -> np.ndarray:
+        """``(3, len(index))`` m_p, m_c, L of one plant for every env of ``index``
+        or a list of them, one per env (see :meth:`set_params`)."""
+        values = list(value) if isinstance(value, (list, tuple)) else [value] * len(index)
+        if len(values) != len(index):
+            raise ValueError(f"{name} must be one plant or a list of {len(index)} (one per env), "
+                             f"got {len(values)}: {value!r}")
+        plants = []
+        for i, v in zip(index.tolist(), values):
+            base = CartPoleParams(*(float(a) for a in self._true_plants[:, i]), g=self.nominal_params.g) \
+                if self._true_plants is not None else self.nominal_params
+            plant = checked_plant(name, check_params(name, v, base), self.config, param_noise)
+            if plant.g != self.nominal_params.g:
+                raise ValueError(f"{name}: the envs of a vector env share g = {self.nominal_params.g}; got "
+                                 f"g={plant.g} (make the env with params=CartPoleParams(g=...))")
+            plants.append((plant.m_p, plant.m_c, plant.L))
+        return np.array(plants, dtype=np.float64).T.reshape(3, len(index))
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Gymnasium's vector ``call``: the method ``name`` called (or the
+        attribute read) once for all envs; per-env values (``get_params``,
+        ``params``, ``state``, ``time``) come one per env, others repeated."""
+        value = getattr(self, name)
+        result = value(*args, **kwargs) if callable(value) else value
+        if name in PER_ENV_ATTRIBUTES:
+            return tuple(result)
+        return (result,) * self.num_envs
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Gymnasium's vector ``get_attr``: :meth:`call` without arguments."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Gymnasium's vector ``set_attr``: ``"params"`` (one plant, or a list of
+        one per env) sets the current episodes' true plants now, as setting
+        ``params`` on single envs does (:meth:`set_params` sets the next
+        episodes'); a keyword of :class:`~smc_gym.config.EnvConfig` (one
+        value, or a list of equal values: the envs share one configuration)
+        changes the configuration for the episodes to come."""
+        if name == "params":
+            self._set_plants(self._all_envs, *self._checked_plants("params", values, self._all_envs, 0.0))
+            self._custom_plants = True
+            return
+        if name not in self.config.kwargs():
+            raise ValueError(f"set_attr sets 'params' or a keyword of EnvConfig {sorted(self.config.kwargs())}, "
+                             f"got {name!r}")
+        if isinstance(values, (list, tuple)):
+            if len(values) != self.num_envs or any(v != values[0] for v in values):
+                raise ValueError(f"set_attr({name!r}, ...): the envs share one configuration; give one value "
+                                 f"or a list of {self.num_envs} equal ones, got {values!r}")
+            values = values[0]
+        self.set_config(self.config.replace(**{name: values}))
+
     # -------------------------------------------------------------- attributes
+
+    @property
+    def max_steps(self) -> int:
+        """Steps per episode: ``ceil(horizon / dt)``, or ``max_episode_steps``
+        (``gym.make_vec``'s) if that is fewer."""
+        steps = self.config.max_steps
+        return steps if self._step_limit is None else min(steps, self._step_limit)
 
     @property
     def time(self) -> np.ndarray:
@@ -495,7 +632,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     @property
     def params(self) -> tuple[CartPoleParams, ...]:
         """The current episodes' true plants, one per env."""
-        if self.param_noise == 0:
+        if self.param_noise == 0 and not self._custom_plants:
             return (self.nominal_params,) * self.num_envs
         g = self.nominal_params.g
         return tuple(CartPoleParams(m_p=float(mp), m_c=float(mc), L=float(L), g=g)

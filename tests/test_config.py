@@ -53,14 +53,15 @@ def test_max_steps_is_the_ceiling_of_horizon_over_dt() -> None:
 def test_the_keyword_list_exists_once() -> None:
     """The single env, the vector env and the SB3 VecEnv take EnvConfig's
     fields as keywords and nothing else of their own but config (and the
-    vector env's num_envs, autoreset_mode)."""
+    vector env's num_envs, autoreset_mode, max_episode_steps)."""
     fields = {f.name for f in dataclasses.fields(EnvConfig)}
     assert len(fields) == 13
     single = inspect.signature(smc_gym.CartPoleEnv).parameters
     assert set(single) == {"config", "kwargs"}
     from smc_gym.vector_env import CartPoleVectorEnv
 
-    assert set(inspect.signature(CartPoleVectorEnv).parameters) == {"num_envs", "config", "autoreset_mode", "kwargs"}
+    assert set(inspect.signature(CartPoleVectorEnv).parameters) == {"num_envs", "config", "autoreset_mode",
+                                                                  "max_episode_steps", "kwargs"}
     env = smc_gym.CartPoleEnv(config=EnvConfig(task="track"), dt=0.02)
     assert env.config == EnvConfig(task="track", dt=0.02) and env.dt == 0.02
     vec = CartPoleVectorEnv(2, config=env.config)
