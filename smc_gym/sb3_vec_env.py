@@ -160,12 +160,24 @@ class SmcSB3VecEnv(VecEnv):
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
                    **method_kwargs: Any) -> list[Any]:
-        """Only ``"render"`` (the frames of :meth:`get_images`): the envs are
-        rows of arrays, not objects with methods."""
+        """``"render"`` (the frames of :meth:`get_images`), ``"get_params"``
+        (each env's true plant) and ``"set_params"`` (the true plant of the
+        envs ``indices`` from their next reset on, as
+        :meth:`smc_gym.env.CartPoleEnv.set_params`); the envs are rows of
+        arrays, not objects with other methods."""
         index = list(self._get_indices(indices))
         if method_name == "render":
             images = self.get_images()
             return [images[i] for i in index]
+        if method_name == "get_params":
+            params = self.vector_env.get_params()
+            return [params[i] for i in index]
+        if method_name == "set_params":
+            if len(method_args) > 1 or (method_args and method_kwargs):
+                raise TypeError("env_method('set_params', ...) takes one CartPoleParams or mapping, or field "
+                                "keywords")
+            self.vector_env.set_params(method_args[0] if method_args else method_kwargs, indices=index)
+            return [None for _ in index]
         raise NotImplementedError(f"SmcSB3VecEnv has no per-env objects to call {method_name!r} on; use "
                                   f"get_attr/set_attr, or DummyVecEnv of single envs")
 
