@@ -427,11 +427,12 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     def _info(self, t: float, x_d: float, x_dot_d: float, d: float, force: float,
               failure: int) -> dict[str, Any]:
-        # Numbers and float arrays only, the same keys at every step: vector
-        # clients (torchrl, Gymnasium's vector envs) type each key once.
-        return {"time": t, "state": np.array(self._state, dtype=np.float64),
-                "reference": np.array((x_d, x_dot_d), dtype=np.float64), "disturbance": d, "force": force,
-                "failure": failure}
+        # numpy numbers and float arrays only, the same keys at every step:
+        # clients that type infos (torchrl's info reader asks every value for
+        # its dtype, Gymnasium's vector envs stack them) type each key once.
+        return {"time": np.float64(t), "state": np.array(self._state, dtype=np.float64),
+                "reference": np.array((x_d, x_dot_d), dtype=np.float64), "disturbance": np.float64(d),
+                "force": np.float64(force), "failure": np.int64(failure)}
 
     # ------------------------------------------------------------ parameters
 

@@ -97,7 +97,7 @@ def test_sb3_infos_are_the_single_envs() -> None:
         *_, infos = venv.step(np.ones((2, 1)))
         for info in infos:
             _assert_typed(info, None)
-            assert type(info["failure"]) is int
+            assert isinstance(info["failure"], int)
 
 
 def test_the_harness_records_failure_names() -> None:
@@ -114,35 +114,67 @@ def test_the_harness_records_failure_names() -> None:
 def test_torchrl_single_env_passes_check_env_specs_for_every_id() -> None:
     pytest.importorskip("torchrl")
     from torchrl.envs import GymEnv
+    from torchrl.envs.libs.gym import default_info_dict_reader
     from torchrl.envs.utils import check_env_specs
 
     for env_id in IDS:
         env = GymEnv(env_id)
         check_env_specs(env)
+        assert env.rollout(50).batch_size[0] > 0
+        # torchrl's info reader, which types each info value by its dtype and shape.
+        env.set_info_dict_reader(default_info_dict_reader())
+        check_env_specs(env)
         rollout = env.rollout(50)
-        assert rollout.batch_size[0] > 0
-        assert not rollout["failure"][:-1].any()  # 0 until the step that ends the episode
+        assert rollout.batch_size[0] > 0 and rollout["next", "reference"].shape[-1] == 2
+        failure = rollout["next", "failure"]
+        assert not failure.is_floating_point() and not failure[:-1].any()  # 0 until the step that ends it
         env.close()
 
 
-# torchrl's GymEnv(id, num_envs=n) runs n gym.make(id) in an AsyncVectorEnv,
-# in processes started by "spawn" (torchrl's default): a child finds the ids
-# because it re-imports the main script, which imports smc_gym, as a user's
-# script does. torchrl is imported under the main guard so that the children
-# load only smc_gym.
+def test_torchrl_wraps_the_native_vector_env_for_every_id() -> None:
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    for env_id in IDS:
+        # torchrl takes vector envs that reset within the step (SAME_STEP) or never.
+        env = GymWrapper(gym.make_vec(env_id, num_envs=8, autoreset_mode="SameStep"))
+        check_env_specs(env)
+        rollout = env.rollout(50)
+        assert rollout.batch_size[0] == 8 and rollout["next", "reference"].shape == (*rollout.batch_size, 2)
+        assert not rollout["next", "failure"].is_floating_point()
+        env.close()
+
+
+# torchrl's GymEnv(id, num_envs=n) runs n gym.make(id) in an AsyncVectorEnv.
+# Under torchrl's default "spawn" a child finds the ids because it re-imports
+# the main script, which imports smc_gym as a user's script does; that costs
+# each child a fresh interpreter and its own load of the compiled step (about
+# a minute for 3 x 8 children on a 2-core machine), so the test forks them
+# from a script of its own that has loaded it.
 TORCHRL_VECTOR_SCRIPT = textwrap.dedent("""
+    import multiprocessing
+    import sys
+
     import smc_gym
 
     if __name__ == "__main__":
+        multiprocessing.set_start_method(sys.argv[1])
+        import numpy as np
         from torchrl.envs import GymEnv
         from torchrl.envs.utils import check_env_specs
 
-        for env_id in smc_gym.ENV_IDS:
+        warm = smc_gym.CartPoleEnv()  # the forked children inherit the loaded compiled step
+        warm.reset(seed=0)
+        warm.step(np.zeros(1, np.float32))
+
+        for env_id in sys.argv[2:]:
             env = GymEnv(env_id, num_envs=8)
             check_env_specs(env)
             rollout = env.rollout(50)
             assert rollout.batch_size[0] == 8 and rollout.batch_size[1] > 0, rollout.batch_size
-            assert rollout["failure"].dtype.is_floating_point is False
+            failure = rollout["next", "failure"]
+            assert failure.shape[:2] == rollout.batch_size and not failure.is_floating_point()
             env.close()
         print("ok")
 """)
@@ -152,7 +184,7 @@ def test_torchrl_vector_env_passes_check_env_specs_for_every_id(tmp_path: Path) 
     pytest.importorskip("torchrl")
     script = tmp_path / "torchrl_vector.py"
     script.write_text(TORCHRL_VECTOR_SCRIPT)
-    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600,
+    result = subprocess.run([sys.executable, str(script), "fork", *IDS], capture_output=True, text=True, timeout=600,
                             env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
     assert result.returncode == 0 and result.stdout.strip().endswith("ok"), result.stderr[-3000:]
 
