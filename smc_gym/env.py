@@ -264,16 +264,31 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     ## Episode End
 
-    * Termination, ``info["failure"]`` names it: ``|theta| > pi/2`` ("fallen"),
-      ``|x - x_d| > 10`` m ("lost"), a non-finite state ("diverged").
+    * Termination, ``info["failure"]`` gives its code: ``|theta| > pi/2``
+      (1, "fallen"), ``|x - x_d| > 10`` m (2, "lost"), a non-finite state (3,
+      "diverged"); 0 while the episode goes on. ``smc_gym.FAILURE_NAMES[code]``
+      is the name (``None`` for 0).
     * Truncation: at the task's horizon (``ceil(horizon / dt)`` steps), handled
-      inside the env (no ``TimeLimit`` needed, so ``dt`` may change freely).
+      inside the env, so ``dt`` and ``horizon`` may change freely. The env's
+      configuration is the one truth: the registry holds no
+      ``max_episode_steps`` (so ``gym.make`` adds no ``TimeLimit`` that could
+      disagree with a changed ``dt``), and ``env.spec.max_episode_steps`` is
+      the env's own truncation step (2000, 3000, 6000 at the default ``dt``;
+      1000 for stabilise at ``dt=0.02``), which ``TimeAwareObservation`` reads.
+      ``gym.make(id, max_episode_steps=N)`` adds Gymnasium's ``TimeLimit`` at
+      ``N`` steps, ``gym.make_vec(id, num_envs=n, max_episode_steps=N)``
+      truncates the vector env at ``N``; an ``N`` beyond the horizon does not
+      lengthen episodes (``horizon=`` does).
 
-    ``info`` at every step (and at reset): ``"time"`` (s, of the returned
-    state), ``"state"`` (true float64 state), ``"reference"`` (``(x_d,
-    x_dot_d)``), ``"disturbance"`` (``d`` at the step's start, m/s^2),
-    ``"force"`` (N actually applied; 0 at reset), ``"failure"`` (``None`` or the
-    name).
+    ``info`` at every step (and at reset), numpy numbers and float arrays only
+    (the same keys always, so vector clients such as torchrl type them once):
+    ``"time"`` (s, of the returned state), ``"state"`` (true float64 state,
+    ``(4,)``), ``"reference"`` (float64 ``[x_d, x_dot_d]``, ``(2,)``),
+    ``"disturbance"`` (``d`` at the step's start, m/s^2), ``"force"`` (N
+    actually applied; 0 at reset), ``"failure"`` (int64 code above). The name
+    is not in the info (a string is a value that array clients cannot type):
+    ``smc_gym.FAILURE_NAMES`` maps the codes, and the harness's ``Rollouts``
+    record the names.
 
     ## Arguments
 
@@ -305,8 +320,40 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     a ready one, and ``env.unwrapped.config`` is the env's. ``step()`` before
     the first ``reset()`` raises ``RuntimeError``.
 
-    ``env.unwrapped.nominal_params`` holds the nominal parameters (all a
-    controller may know); ``env.unwrapped.params`` the current episode's true ones.
+    ``env.unwrapped.nominal_params`` holds the nominal parameters and
+    ``env.unwrapped.disturbance_bound`` the disturbance's declared bound ``D``
+    (m/s^2, ``|d(t)| <= D``): design knowledge a controller may use (a
+    sliding-mode gain is designed against it). ``env.unwrapped.params`` is the
+    current episode's true plant.
+
+    ``dt`` and ``substeps`` must leave the RK4 step ``dt / substeps`` within
+    RK4's stability limit for the plant's fastest mode (``docs/physics.md``,
+    "Step size bound"; 0.71 s for the default plant): a longer step raises
+    ``ValueError`` naming ``dt`` and the bound. A user's disturbance or
+    reference callable that returns NaN or inf raises ``ValueError`` naming it
+    and the time, at the step that evaluates it.
+
+    ## Parameter API (robustness studies, RRLS style)
+
+    * ``env.unwrapped.get_params()``: the current episode's true plant, a
+      :class:`~smc_gym.dynamics.CartPoleParams`.
+    * ``env.unwrapped.set_params(p)`` (a ``CartPoleParams``, a dict of some of
+      its fields, or ``set_params(m_p=0.2)``): the true plant from the next
+      reset on, until set again; with ``param_noise`` each episode's plant is
+      drawn around it. ``nominal_params`` does not change.
+    * ``reset(options={"params": p})``: the true plant of that episode only,
+      exactly ``p`` (no noise); the next episodes return to the set plant.
+
+    The seeds' draws are made whatever is set, so episodes are bit for bit
+    today's when the API is not used, and a seed's initial state is the same
+    under any plant. Under SB3, ``SmcSB3VecEnv.env_method("set_params", p,
+    indices=...)``; on the native vector env, ``call("set_params", p)`` (or a
+    list of one plant per env) and ``set_attr("params", ...)`` (see
+    :class:`~smc_gym.vector_env.CartPoleVectorEnv`).
+
+    ``copy.deepcopy(env)`` and ``pickle`` copy a running env (any built-in
+    disturbance; a user's callable if it pickles): the copy continues bit for
+    bit as the original would.
 
     ## Rendering
 

@@ -9,8 +9,9 @@ seeded ``seed, seed + 1, ...`` (observations, float32 rewards, dones, infos):
 an env that ends is reset within the same step, its last observation in
 ``info["terminal_observation"]``, ``info["TimeLimit.truncated"]`` set for a
 horizon truncation; the env's own info keys (``time``, ``state``,
-``reference``, ``disturbance``, ``force``, ``failure``) are there as the
-single env gives them. ``tests/test_sb3_vec_env.py`` checks it.
+``reference``, ``disturbance``, ``force``, ``failure``) are there with the
+single env's values (as Python numbers and float arrays; ``failure`` the
+integer code of ``smc_gym.FAILURE_NAMES``). ``tests/test_sb3_vec_env.py`` checks it.
 
 There are no Gymnasium wrappers inside: wrap it in ``VecMonitor`` for episode
 statistics (``rollout/ep_rew_mean``, ``evaluate_policy``), as SB3 does for

@@ -9,11 +9,10 @@ for bit the episodes of ``gym.make(id)`` reset with ``seed + i`` (what
 :class:`gymnasium.vector.SyncVectorEnv` would give), for every disturbance and
 parameter noise; ``tests/test_vector_env.py`` checks it with ``np.array_equal``.
 
-Differences from ``SyncVectorEnv`` of the single env, all in the infos:
-``info["reference"]`` is a float ``(n, 2)`` array ``[x_d, x_dot_d]`` (not an
-object array of tuples), and the ``_key`` masks are all ``True`` for every
-key present (every env reports every key; these all-``True`` masks are one
-read-only array shared by all steps).
+The infos are those of ``SyncVectorEnv`` of the single env (float and int64
+arrays, ``info["reference"]`` float ``(n, 2)``); the one difference is that
+the ``_key`` masks are all ``True`` for every key present (every env reports
+every key; these all-``True`` masks are one read-only array shared by all steps).
 """
 
 from __future__ import annotations
@@ -244,13 +243,35 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     A dict of arrays, each with a boolean ``_key`` mask: ``"time"`` (s,
     ``(n,)``), ``"state"`` (float64 ``(n, 4)``), ``"reference"`` (``(n, 2)``,
     ``[x_d, x_dot_d]``), ``"disturbance"`` (m/s^2 at the step's start),
-    ``"force"`` (N applied; 0 on a reset), ``"failure"`` (object ``(n,)``,
-    ``None`` or the failure name).
+    ``"force"`` (N applied; 0 on a reset), ``"failure"`` (int64 ``(n,)``, the
+    failure code: 0 none, 1 fallen, 2 lost, 3 diverged, named by
+    ``smc_gym.FAILURE_NAMES``).
+
+    ## Time limits and ``gym.make_vec``
+
+    ``gym.make_vec(id, num_envs=n, autoreset_mode="SameStep")``: the autoreset
+    mode is a plain keyword (Gymnasium refuses ``vector_kwargs=`` for a vector
+    entry point). ``max_episode_steps=N`` truncates every env at ``N`` steps
+    (or at the horizon if that is sooner); ``spec.max_episode_steps`` and
+    ``max_steps`` are that step.
+
+    ## Parameters per env
+
+    ``call("set_params", p)`` sets the true plant of every env from its next
+    reset on (``p`` one plant, or a list of ``num_envs``; ``set_params(p,
+    indices=[...])`` for some envs), ``call("get_params")`` /
+    ``get_attr("params")`` give each env's current plant,
+    ``set_attr("params", p)`` (one, or a list per env) sets the current
+    episodes' plants now, as setting ``params`` on single envs does, and
+    ``reset(options={"params": p})`` sets the reset envs' plants for that
+    episode. The envs share ``g`` (the kernel's constant): a plant with
+    another ``g`` raises ``ValueError``.
 
     ## Arguments
 
     ``num_envs`` (``>= 1``), ``autoreset_mode`` (``"NextStep"``, default;
     ``"SameStep"``; ``"Disabled"``; or an :class:`~gymnasium.vector.AutoresetMode`),
+    ``max_episode_steps`` (``None``/``-1``: the horizon's steps; else ``>= 1``),
     ``config`` (an :class:`~smc_gym.config.EnvConfig`) and/or every keyword of
     :class:`smc_gym.env.CartPoleEnv` with its meaning, default and validation,
     except that ``render_mode`` may only be ``None`` or ``"rgb_array"`` (a
@@ -362,7 +383,9 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
                 ``s`` (env ``i`` gets ``s + i``) or a list of ``num_envs`` ints
                 or ``None``.
             options: ``"state"`` (``(4,)`` or ``(num_envs, 4)``: the reset envs'
-                initial states) and ``"reset_mask"`` (boolean ``(num_envs,)``).
+                initial states), ``"params"`` (one plant, or a list of one per
+                reset env: their true plants for this episode) and
+                ``"reset_mask"`` (boolean ``(num_envs,)``).
 
         Returns:
             The observations ``(num_envs, 4)`` (not-reset envs keep their last
