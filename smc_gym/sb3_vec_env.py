@@ -10,8 +10,8 @@ an env that ends is reset within the same step, its last observation in
 ``info["terminal_observation"]``, ``info["TimeLimit.truncated"]`` set for a
 horizon truncation; the env's own info keys (``time``, ``state``,
 ``reference``, ``disturbance``, ``force``, ``failure``) are there with the
-single env's values (as Python numbers and float arrays; ``failure`` the
-integer code of ``smc_gym.FAILURE_NAMES``). ``tests/test_sb3_vec_env.py`` checks it.
+single env's values and types (numpy numbers and float arrays; ``failure``
+the int64 code of ``smc_gym.FAILURE_NAMES``). ``tests/test_sb3_vec_env.py`` checks it.
 
 There are no Gymnasium wrappers inside: wrap it in ``VecMonitor`` for episode
 statistics (``rollout/ep_rew_mean``, ``evaluate_policy``), as SB3 does for
@@ -196,17 +196,17 @@ class SmcSB3VecEnv(VecEnv):
 
 
 def _info_list(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
-    """The per-env info dicts, as the single env gives them (floats, float64
-    state and reference arrays, an int failure code)."""
+    """The per-env info dicts, as the single env gives them (numpy float64
+    numbers, float64 state and reference arrays, an int64 failure code)."""
     states = np.array(infos["state"])  # fresh C-ordered copies: each env gets its own rows
     references = np.array(infos["reference"])
-    columns = (infos["time"].tolist(), list(states), list(references), infos["disturbance"].tolist(),
-               infos["force"].tolist(), infos["failure"].tolist())
+    columns = (list(infos["time"]), list(states), list(references), list(infos["disturbance"]),
+               list(infos["force"]), list(infos["failure"].astype(np.int64, copy=False)))
     return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e}
             for t, s, r, d, f, e in zip(*columns)]
 
 
 def _info_at(infos: dict[str, Any], i: int) -> dict[str, Any]:
-    return {"time": float(infos["time"][i]), "state": np.array(infos["state"][i]),
-            "reference": np.array(infos["reference"][i]), "disturbance": float(infos["disturbance"][i]),
-            "force": float(infos["force"][i]), "failure": int(infos["failure"][i])}
+    return {"time": np.float64(infos["time"][i]), "state": np.array(infos["state"][i]),
+            "reference": np.array(infos["reference"][i]), "disturbance": np.float64(infos["disturbance"][i]),
+            "force": np.float64(infos["force"][i]), "failure": np.int64(infos["failure"][i])}

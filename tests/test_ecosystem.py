@@ -97,7 +97,7 @@ def test_sb3_infos_are_the_single_envs() -> None:
         *_, infos = venv.step(np.ones((2, 1)))
         for info in infos:
             _assert_typed(info, None)
-            assert isinstance(info["failure"], int)
+            assert type(info["failure"]) is np.int64
 
 
 def test_the_harness_records_failure_names() -> None:

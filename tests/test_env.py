@@ -241,7 +241,7 @@ def test_each_termination_case_names_its_failure(state, failure):
     _, reward, terminated, truncated, info = env.step(np.zeros(1, np.float32))
     assert terminated and not truncated
     assert smc_gym.FAILURE_NAMES[info["failure"]] == failure
-    assert type(info["failure"]) is int and info["failure"] == smc_gym.FAILURE_NAMES.index(failure)
+    assert type(info["failure"]) is np.int64 and info["failure"] == smc_gym.FAILURE_NAMES.index(failure)
     assert reward == 0.0
 
 
