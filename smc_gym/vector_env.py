@@ -207,7 +207,105 @@ def single_env_config(env: CartPoleEnv) -> dict[str, Any]:
     return env.config.replace(render_mode=None).kwargs()
 
 
-class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
+class PerEnvPlants:
+    """The parameter API of :class:`CartPoleVectorEnv`: each env's true plant
+    (``_m_p``, ``_m_c``, ``_L``, ``_m_t``), set now or from the next reset on,
+    and Gymnasium's vector ``call``/``get_attr``/``set_attr`` over it."""
+
+    num_envs: int
+    config: EnvConfig
+    nominal_params: CartPoleParams
+    param_noise: float
+    params: tuple[CartPoleParams, ...]
+    _all_envs: np.ndarray
+    _m_p: np.ndarray
+    _m_c: np.ndarray
+    _m_t: np.ndarray
+    _L: np.ndarray
+    _true_plants: np.ndarray | None
+    _custom_plants: bool
+
+    def _set_plants(self, index: np.ndarray, m_p: Any, m_c: Any, L: Any) -> None:
+        self._m_p[index] = m_p
+        self._m_c[index] = m_c
+        self._m_t[index] = m_p + m_c
+        self._L[index] = L
+
+    def get_params(self) -> tuple[CartPoleParams, ...]:
+        """The current episodes' true plants, one per env (:attr:`params`)."""
+        return self.params
+
+    def set_params(self, params: Any, indices: Sequence[int] | None = None) -> None:
+        """Set the true plant of the envs ``indices`` (all by default) from
+        their next reset on, as :meth:`smc_gym.env.CartPoleEnv.set_params`
+        does for one env: ``params`` a :class:`~smc_gym.dynamics.CartPoleParams`
+        or a mapping of its fields for every one of them, or a list of those, one
+        per index. ``g`` is shared by the envs: it must stay ``nominal_params.g``."""
+        index = self._all_envs if indices is None else np.asarray(
+            [check_number("indices", i, low=0, high=self.num_envs - 1, integer=True) for i in indices],
+            dtype=np.int64)
+        plants = self._checked_plants("params", params, index, self.param_noise)
+        if self._true_plants is None:
+            p = self.nominal_params
+            self._true_plants = np.array([np.full(self.num_envs, v) for v in (p.m_p, p.m_c, p.L)])
+        self._true_plants[:, index] = plants
+        self._custom_plants = True
+
+    def _checked_plants(self, name: str, value: Any, index: np.ndarray, param_noise: float) -> np.ndarray:
+        """``(3, len(index))`` m_p, m_c, L of one plant for every env of ``index``
+        or a list of them, one per env (see :meth:`set_params`)."""
+        values = list(value) if isinstance(value, (list, tuple)) else [value] * len(index)
+        if len(values) != len(index):
+            raise ValueError(f"{name} must be one plant or a list of {len(index)} (one per env), "
+                             f"got {len(values)}: {value!r}")
+        plants = []
+        for i, v in zip(index.tolist(), values):
+            base = CartPoleParams(*(float(a) for a in self._true_plants[:, i]), g=self.nominal_params.g) \
+                if self._true_plants is not None else self.nominal_params
+            plant = checked_plant(name, check_params(name, v, base), self.config, param_noise)
+            if plant.g != self.nominal_params.g:
+                raise ValueError(f"{name}: the envs of a vector env share g = {self.nominal_params.g}; got "
+                                 f"g={plant.g} (make the env with params=CartPoleParams(g=...))")
+            plants.append((plant.m_p, plant.m_c, plant.L))
+        return np.array(plants, dtype=np.float64).T.reshape(3, len(index))
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Gymnasium's vector ``call``: the method ``name`` called (or the
+        attribute read) once for all envs; per-env values (``get_params``,
+        ``params``, ``state``, ``time``) come one per env, others repeated."""
+        value = getattr(self, name)
+        result = value(*args, **kwargs) if callable(value) else value
+        if name in PER_ENV_ATTRIBUTES:
+            return tuple(result)
+        return (result,) * self.num_envs
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Gymnasium's vector ``get_attr``: :meth:`call` without arguments."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Gymnasium's vector ``set_attr``: ``"params"`` (one plant, or a list of
+        one per env) sets the current episodes' true plants now, as setting
+        ``params`` on single envs does (:meth:`set_params` sets the next
+        episodes'); a keyword of :class:`~smc_gym.config.EnvConfig` (one
+        value, or a list of equal values: the envs share one configuration)
+        changes the configuration for the episodes to come."""
+        if name == "params":
+            self._set_plants(self._all_envs, *self._checked_plants("params", values, self._all_envs, 0.0))
+            self._custom_plants = True
+            return
+        if name not in self.config.kwargs():
+            raise ValueError(f"set_attr sets 'params' or a keyword of EnvConfig {sorted(self.config.kwargs())}, "
+                             f"got {name!r}")
+        if isinstance(values, (list, tuple)):
+            if len(values) != self.num_envs or any(v != values[0] for v in values):
+                raise ValueError(f"set_attr({name!r}, ...): the envs share one configuration; give one value "
+                                 f"or a list of {self.num_envs} equal ones, got {values!r}")
+            values = values[0]
+        self.set_config(self.config.replace(**{name: values}))
+
+
+class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
     """``num_envs`` cart-pendulum envs stepped together by one compiled kernel.
 
     The same env as :class:`smc_gym.env.CartPoleEnv` (whose docstring is the
@@ -442,12 +540,6 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         self._steps[index] = 0
         return drawn
 
-    def _set_plants(self, index: np.ndarray, m_p: Any, m_c: Any, L: Any) -> None:
-        self._m_p[index] = m_p
-        self._m_c[index] = m_c
-        self._m_t[index] = m_p + m_c
-        self._L[index] = L
-
     def _restart_observation(self, index: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Write ``states`` into the envs ``index`` (at time 0); every env's
         observation and the values of its infos."""
@@ -557,81 +649,6 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         # int64 failure codes, as a SyncVectorEnv stacks the single env's ints.
         return build_infos((steps * self.dt, state, reference, d_start, force, failure.astype(np.int64)), index,
                            self._everyone)
-
-    # -------------------------------------------------------------- parameters
-
-    def get_params(self) -> tuple[CartPoleParams, ...]:
-        """The current episodes' true plants, one per env (:attr:`params`)."""
-        return self.params
-
-    def set_params(self, params: Any, indices: Sequence[int] | None = None) -> None:
-        """Set the true plant of the envs ``indices`` (all by default) from
-        their next reset on, as :meth:`smc_gym.env.CartPoleEnv.set_params`
-        does for one env: ``params`` a :class:`~smc_gym.dynamics.CartPoleParams`
-        or a mapping of its fields for every one of them, or a list of those, one
-        per index. ``g`` is shared by the envs: it must stay ``nominal_params.g``."""
-        index = self._all_envs if indices is None else np.asarray(
-            [check_number("indices", i, low=0, high=self.num_envs - 1, integer=True) for i in indices],
-            dtype=np.int64)
-        plants = self._checked_plants("params", params, index, self.param_noise)
-        if self._true_plants is None:
-            p = self.nominal_params
-            self._true_plants = np.array([np.full(self.num_envs, v) for v in (p.m_p, p.m_c, p.L)])
-        self._true_plants[:, index] = plants
-        self._custom_plants = True
-
-    def _checked_plants(self, name: str, value: Any, index: np.ndarray, param_noise: float) -> np.ndarray:
-        """``(3, len(index))`` m_p, m_c, L of one plant for every env of ``index``
-        or a list of them, one per env (see :meth:`set_params`)."""
-        values = list(value) if isinstance(value, (list, tuple)) else [value] * len(index)
-        if len(values) != len(index):
-            raise ValueError(f"{name} must be one plant or a list of {len(index)} (one per env), "
-                             f"got {len(values)}: {value!r}")
-        plants = []
-        for i, v in zip(index.tolist(), values):
-            base = CartPoleParams(*(float(a) for a in self._true_plants[:, i]), g=self.nominal_params.g) \
-                if self._true_plants is not None else self.nominal_params
-            plant = checked_plant(name, check_params(name, v, base), self.config, param_noise)
-            if plant.g != self.nominal_params.g:
-                raise ValueError(f"{name}: the envs of a vector env share g = {self.nominal_params.g}; got "
-                                 f"g={plant.g} (make the env with params=CartPoleParams(g=...))")
-            plants.append((plant.m_p, plant.m_c, plant.L))
-        return np.array(plants, dtype=np.float64).T.reshape(3, len(index))
-
-    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
-        """Gymnasium's vector ``call``: the method ``name`` called (or the
-        attribute read) once for all envs; per-env values (``get_params``,
-        ``params``, ``state``, ``time``) come one per env, others repeated."""
-        value = getattr(self, name)
-        result = value(*args, **kwargs) if callable(value) else value
-        if name in PER_ENV_ATTRIBUTES:
-            return tuple(result)
-        return (result,) * self.num_envs
-
-    def get_attr(self, name: str) -> tuple[Any, ...]:
-        """Gymnasium's vector ``get_attr``: :meth:`call` without arguments."""
-        return self.call(name)
-
-    def set_attr(self, name: str, values: Any) -> None:
-        """Gymnasium's vector ``set_attr``: ``"params"`` (one plant, or a list of
-        one per env) sets the current episodes' true plants now, as setting
-        ``params`` on single envs does (:meth:`set_params` sets the next
-        episodes'); a keyword of :class:`~smc_gym.config.EnvConfig` (one
-        value, or a list of equal values: the envs share one configuration)
-        changes the configuration for the episodes to come."""
-        if name == "params":
-            self._set_plants(self._all_envs, *self._checked_plants("params", values, self._all_envs, 0.0))
-            self._custom_plants = True
-            return
-        if name not in self.config.kwargs():
-            raise ValueError(f"set_attr sets 'params' or a keyword of EnvConfig {sorted(self.config.kwargs())}, "
-                             f"got {name!r}")
-        if isinstance(values, (list, tuple)):
-            if len(values) != self.num_envs or any(v != values[0] for v in values):
-                raise ValueError(f"set_attr({name!r}, ...): the envs share one configuration; give one value "
-                                 f"or a list of {self.num_envs} equal ones, got {values!r}")
-            values = values[0]
-        self.set_config(self.config.replace(**{name: values}))
 
     # -------------------------------------------------------------- attributes
 
