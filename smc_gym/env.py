@@ -179,6 +179,10 @@ class ConfiguredEnv:
         self._spec = value
 
 
+# info["failure"] values, made once (an np.int64 per step costs more than the lookup).
+_FAILURE_CODES = tuple(np.int64(code) for code in range(4))
+_float64 = np.float64
+
 # The compiled dynamics.advance, loaded at the first step (numba is imported then, not by import smc_gym).
 _compiled_advance: Any = None
 
@@ -477,9 +481,11 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         # numpy numbers and float arrays only, the same keys at every step:
         # clients that type infos (torchrl's info reader asks every value for
         # its dtype, Gymnasium's vector envs stack them) type each key once.
-        return {"time": np.float64(t), "state": np.array(self._state, dtype=np.float64),
-                "reference": np.array((x_d, x_dot_d), dtype=np.float64), "disturbance": np.float64(d),
-                "force": np.float64(force), "failure": np.int64(failure)}
+        # (np.array of Python floats is float64 without the dtype keyword, which costs ~0.5 us a call;
+        # float() because a user's reference may return ints.)
+        return {"time": _float64(t), "state": np.array(self._state),
+                "reference": np.array((float(x_d), float(x_dot_d))),
+                "disturbance": _float64(d), "force": _float64(force), "failure": _FAILURE_CODES[failure]}
 
     # ------------------------------------------------------------ parameters
 
