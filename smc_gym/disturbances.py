@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -103,27 +104,15 @@ class Sine(Disturbance):
         return _sine(self.amplitude, self.frequency, self.phase, np.sin)
 
 
-class _SineFunction:
-    """``a sin(w t + p)``: one formula for a float ``t`` (``math.sin``) and an
-    array of times (``np.sin``); a class, not a closure, so that envs pickle."""
-
-    __slots__ = ("a", "w", "p", "sin")
-
-    def __init__(self, a: float, w: float, p: float, sin: Callable) -> None:
-        self.a, self.w, self.p, self.sin = a, w, p, sin
-
-    def __call__(self, t: Any) -> Any:
-        return self.a * self.sin(self.w * t + self.p)
-
-    def __getstate__(self) -> tuple:
-        return self.a, self.w, self.p, self.sin
-
-    def __setstate__(self, state: tuple) -> None:
-        self.a, self.w, self.p, self.sin = state
+def _sine_value(a: float, w: float, p: float, sin: Callable, t: Any) -> Any:
+    return a * sin(w * t + p)
 
 
 def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
-    return _SineFunction(a, w, p, sin)
+    # One formula for a float t (math.sin) and an array of times (np.sin). A
+    # partial of a module function, not a closure, so that envs pickle (and a
+    # call costs about what a closure's does, less than a class's __call__).
+    return partial(_sine_value, a, w, p, sin)
 
 
 @dataclass(frozen=True)
@@ -173,36 +162,21 @@ class BoundedNoise(Disturbance):
         return _NoiseBatch(self, n)
 
 
-class _SumOfSines:
-    """``clip(sum_k a_k sin(w_k t + p_k), -bound, bound)``: one formula for a
-    float ``t`` (terms of floats, ``math.sin``, ``min``, ``max``) and for ``n``
-    envs at once (terms of ``(n,)`` arrays, ``np.sin``, ``np.minimum``,
-    ``np.maximum``). The sum runs over the components in the same order, so
-    both give the same bits. A class, not a closure, so that envs pickle."""
-
-    __slots__ = ("terms", "bound", "sin", "minimum", "maximum")
-
-    def __init__(self, terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
-                 maximum: Callable) -> None:
-        self.terms, self.bound, self.sin, self.minimum, self.maximum = terms, bound, sin, minimum, maximum
-
-    def __call__(self, t: Any) -> Any:
-        total = 0.0
-        sin = self.sin
-        for a, w, p in self.terms:
-            total += a * sin(w * t + p)
-        return self.minimum(self.bound, self.maximum(-self.bound, total))
-
-    def __getstate__(self) -> tuple:
-        return self.terms, self.bound, self.sin, self.minimum, self.maximum
-
-    def __setstate__(self, state: tuple) -> None:
-        self.terms, self.bound, self.sin, self.minimum, self.maximum = state
+def _sum_of_sines_value(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
+                        maximum: Callable, t: Any) -> Any:
+    total = 0.0
+    for a, w, p in terms:
+        total += a * sin(w * t + p)
+    return minimum(bound, maximum(-bound, total))
 
 
 def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
                   maximum: Callable) -> Realisation:
-    return _SumOfSines(terms, bound, sin, minimum, maximum)
+    # One formula for a float t (terms of floats, math.sin, min, max) and for n
+    # envs at once (terms of (n,) arrays, np.sin, np.minimum, np.maximum): the
+    # sum runs over the components in the same order, so both give the same
+    # bits. A partial of a module function, not a closure, so that envs pickle.
+    return partial(_sum_of_sines_value, terms, bound, sin, minimum, maximum)
 
 
 @dataclass(frozen=True)

@@ -443,19 +443,19 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         t0 = self._step * dt
         times = stage_times(t0, dt, substeps)
         disturbances = tuple(map(self._d, times))
-        if not math.isfinite(sum(disturbances)):  # NaN and inf survive the sum (inf - inf is NaN)
-            check_finite_values("disturbance", disturbances, times)
         advance = _compiled_advance or _load_compiled_advance()
         self._state = advance(self._state, force, disturbances, dt, substeps, *self._plant_constants())
         self._step += 1
         t = self._step * dt
         x_d, x_dot_d, _ = self.reference(t)
-        if not (math.isfinite(x_d) and math.isfinite(x_dot_d)):
+        if not math.isfinite(sum(disturbances) + x_d + x_dot_d):  # NaN and inf survive a sum: one test a step
+            check_finite_values("disturbance", disturbances, times)
             check_finite_values("reference", (x_d, x_dot_d), (t, t))
         theta, _, x, _ = self._state
         error = x - x_d
-        failure = failure_code(theta, error, all(map(math.isfinite, self._state)), self.task.max_angle,
-                               self.task.max_position_error)
+        task = self.task
+        failure = failure_code(theta, error, all(map(math.isfinite, self._state)), task.max_angle,
+                               task.max_position_error)
         terminated = failure != NO_FAILURE
         reward = 0.0 if terminated else self.task.reward(theta, error, a)
         truncated = not terminated and self._step >= self.config.max_steps
