@@ -25,7 +25,8 @@ from smc_gym.dynamics import rk4_step
 from smc_gym.vector_env import CartPoleVectorEnv
 
 IDS = smc_gym.ENV_IDS
-STEPS = {"SmcCartPole-stabilise-v0": 2000, "SmcCartPole-track-v0": 3000, "SmcCartPole-square-v0": 6000}
+# Each id's steps at the default dt = 0.01 s: its horizon / dt (20 s, 30 s, 60 s for the three thesis tasks).
+STEPS = {smc_gym.env_id(name): round(task.horizon / 0.01) for name, task in smc_gym.TASKS.items()}
 INFO_KEYS = {"time", "state", "reference", "disturbance", "force", "failure"}
 REPO = Path(__file__).resolve().parents[1]
 
@@ -246,6 +247,11 @@ def test_a_running_vector_env_and_sb3_vec_env_copy_bit_identically(disturbance) 
 
 
 # ------------------------------------------------------------- time limits
+
+
+def test_steps_per_episode_by_hand() -> None:
+    assert {i: STEPS[i] for i in ("SmcCartPole-stabilise-v0", "SmcCartPole-track-v0", "SmcCartPole-square-v0")} \
+        == {"SmcCartPole-stabilise-v0": 2000, "SmcCartPole-track-v0": 3000, "SmcCartPole-square-v0": 6000}
 
 
 @pytest.mark.parametrize("env_id", IDS)
