@@ -17,6 +17,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -104,12 +105,15 @@ class Sine(Disturbance):
         return _sine(self.amplitude, self.frequency, self.phase, np.sin)
 
 
-def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
-    # One formula for a float t (math.sin) and an array of times (np.sin).
-    def d(t: float) -> float:
-        return a * sin(w * t + p)
+def _sine_value(a: float, w: float, p: float, sin: Callable, t: Any) -> Any:
+    return a * sin(w * t + p)
 
-    return d
+
+def _sine(a: float, w: float, p: float, sin: Callable) -> Realisation:
+    # One formula for a float t (math.sin) and an array of times (np.sin). A
+    # partial of a module function, not a closure, so that envs pickle (and a
+    # call costs about what a closure's does, less than a class's __call__).
+    return partial(_sine_value, a, w, p, sin)
 
 
 @dataclass(frozen=True)
@@ -159,18 +163,21 @@ class BoundedNoise(Disturbance):
         return _NoiseBatch(self, n)
 
 
+def _sum_of_sines_value(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
+                        maximum: Callable, t: Any) -> Any:
+    total = 0.0
+    for a, w, p in terms:
+        total += a * sin(w * t + p)
+    return minimum(bound, maximum(-bound, total))
+
+
 def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
                   maximum: Callable) -> Realisation:
     # One formula for a float t (terms of floats, math.sin, min, max) and for n
     # envs at once (terms of (n,) arrays, np.sin, np.minimum, np.maximum): the
-    # sum runs over the components in the same order, so both give the same bits.
-    def d(t: float) -> float:
-        total = 0.0
-        for a, w, p in terms:
-            total += a * sin(w * t + p)
-        return minimum(bound, maximum(-bound, total))
-
-    return d
+    # sum runs over the components in the same order, so both give the same
+    # bits. A partial of a module function, not a closure, so that envs pickle.
+    return partial(_sum_of_sines_value, terms, bound, sin, minimum, maximum)
 
 
 @dataclass(frozen=True)
@@ -251,6 +258,16 @@ class _NoiseBatch(BatchRealisation):
         # Rows are views: a redraw writes into them and the function sees it.
         terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
         self._function = _sum_of_sines(terms, disturbance.bound, np.sin, np.minimum, np.maximum)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The function's terms are views of the component arrays: a pickled
+        # view would be a copy, so the function is rebuilt on the copied arrays.
+        return {key: value for key, value in self.__dict__.items() if key != "_function"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
+        self._function = _sum_of_sines(terms, self.disturbance.bound, np.sin, np.minimum, np.maximum)
 
     def redraw(self, index: int, rng: np.random.Generator) -> None:
         amplitudes, frequencies, phases = self.disturbance.sample_components(rng)  # type: ignore[attr-defined]

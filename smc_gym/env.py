@@ -5,19 +5,22 @@ Physics, conventions and the seed streams: ``docs/physics.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 
 from .actuator import delayed_force, saturated_force
-from .config import EnvConfig, check_state, make_config
+from .config import EnvConfig, check_state, check_step_size, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
 from .dynamics import CartPoleParams, stage_times
 from .references import ReferenceFn
-from .tasks import Task
+from .tasks import NO_FAILURE, Task, failure_code
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
@@ -58,11 +61,46 @@ def check_action(action: Any) -> float:
     return a
 
 
+def check_params(name: str, value: Any, base: CartPoleParams) -> CartPoleParams:
+    """A true plant from ``value``: a :class:`~smc_gym.dynamics.CartPoleParams`,
+    or a mapping of some of its fields (``{"m_p": 0.2}``) changed on ``base``."""
+    if isinstance(value, CartPoleParams):
+        return value
+    if isinstance(value, Mapping):
+        fields = {f.name for f in dataclasses.fields(CartPoleParams)}
+        unknown = set(value) - fields
+        if unknown:
+            raise ValueError(f"{name} has unknown fields {sorted(unknown)}; allowed: {sorted(fields)}")
+        return dataclasses.replace(base, **value)
+    raise TypeError(f"{name} must be a CartPoleParams or a mapping of its fields (m_p, m_c, L, g), "
+                    f"got {type(value).__name__} {value!r}")
+
+
+def checked_plant(name: str, params: CartPoleParams, config: EnvConfig, param_noise: float) -> CartPoleParams:
+    """``params`` if RK4 can integrate it at ``config``'s step (see
+    :func:`smc_gym.config.check_step_size`); ``ValueError`` naming ``name`` otherwise."""
+    try:
+        check_step_size(config.dt, config.substeps, params, param_noise)
+    except ValueError as exc:
+        raise ValueError(f"{name} {params!r} is too fast for this env's step: {exc}") from None
+    return params
+
+
+def check_finite_values(name: str, values: tuple[float, ...], times: tuple[float, ...]) -> None:
+    """``ValueError`` naming the callable ``name`` and the time if one of its
+    ``values`` (at ``times``, s) is not finite: a user's disturbance or
+    reference that returns NaN would otherwise make the episode diverge silently."""
+    for value, t in zip(values, times):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} returned {value!r} at t={t:.6g} s; it must return finite numbers")
+
+
 class ConfiguredEnv:
     """The configuration's values as read-only attributes of an env (the
     single and the vector env alike); ``config`` holds them all."""
 
     config: EnvConfig
+    _spec: EnvSpec | None = None
 
     @property
     def task(self) -> Task:
@@ -75,6 +113,14 @@ class ConfiguredEnv:
     @property
     def disturbance(self) -> Disturbance:
         return self.config.disturbance  # type: ignore[return-value]
+
+    @property
+    def disturbance_bound(self) -> float:
+        """m/s^2, the bound ``D`` with ``|d(t)| <= D`` that the disturbance
+        declares (``inf`` for a plain callable): design knowledge a controller
+        may use, as it may use ``nominal_params`` (a sliding-mode gain is
+        designed against it)."""
+        return float(self.disturbance.bound)
 
     @property
     def dt(self) -> float:
@@ -121,6 +167,25 @@ class ConfiguredEnv:
         """Steps per episode, ``ceil(horizon / dt)``."""
         return self.config.max_steps
 
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The env's Gymnasium spec (set by ``gym.make``), with ``max_episode_steps``
+        the env's own truncation step, :attr:`max_steps`, for whatever ``dt``
+        and ``horizon`` it was made with (the registry's is ``None``, so no
+        ``TimeLimit`` can disagree with the env's own truncation)."""
+        spec = self._spec
+        if spec is None or spec.max_episode_steps == self.max_steps:
+            return spec
+        return dataclasses.replace(spec, max_episode_steps=self.max_steps)
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = value
+
+
+# info["failure"] values, made once (an np.int64 per step costs more than the lookup).
+_FAILURE_CODES = tuple(np.int64(code) for code in range(4))
+_float64 = np.float64
 
 # The compiled dynamics.advance, loaded at the first step (numba is imported then, not by import smc_gym).
 _compiled_advance: Any = None
@@ -224,16 +289,31 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     ## Episode End
 
-    * Termination, ``info["failure"]`` names it: ``|theta| > pi/2`` ("fallen"),
-      ``|x - x_d| > 10`` m ("lost"), a non-finite state ("diverged").
+    * Termination, ``info["failure"]`` gives its code: ``|theta| > pi/2``
+      (1, "fallen"), ``|x - x_d| > 10`` m (2, "lost"), a non-finite state (3,
+      "diverged"); 0 while the episode goes on. ``smc_gym.FAILURE_NAMES[code]``
+      is the name (``None`` for 0).
     * Truncation: at the task's horizon (``ceil(horizon / dt)`` steps), handled
-      inside the env (no ``TimeLimit`` needed, so ``dt`` may change freely).
+      inside the env, so ``dt`` and ``horizon`` may change freely. The env's
+      configuration is the one truth: the registry holds no
+      ``max_episode_steps`` (so ``gym.make`` adds no ``TimeLimit`` that could
+      disagree with a changed ``dt``), and ``env.spec.max_episode_steps`` is
+      the env's own truncation step (2000, 3000, 6000 at the default ``dt``;
+      1000 for stabilise at ``dt=0.02``), which ``TimeAwareObservation`` reads.
+      ``gym.make(id, max_episode_steps=N)`` adds Gymnasium's ``TimeLimit`` at
+      ``N`` steps, ``gym.make_vec(id, num_envs=n, max_episode_steps=N)``
+      truncates the vector env at ``N``; an ``N`` beyond the horizon does not
+      lengthen episodes (``horizon=`` does).
 
-    ``info`` at every step (and at reset): ``"time"`` (s, of the returned
-    state), ``"state"`` (true float64 state), ``"reference"`` (``(x_d,
-    x_dot_d)``), ``"disturbance"`` (``d`` at the step's start, m/s^2),
-    ``"force"`` (N actually applied; 0 at reset), ``"failure"`` (``None`` or the
-    name).
+    ``info`` at every step (and at reset), numpy numbers and float arrays only
+    (the same keys always, so vector clients such as torchrl type them once):
+    ``"time"`` (s, of the returned state), ``"state"`` (true float64 state,
+    ``(4,)``), ``"reference"`` (float64 ``[x_d, x_dot_d]``, ``(2,)``),
+    ``"disturbance"`` (``d`` at the step's start, m/s^2), ``"force"`` (N
+    actually applied; 0 at reset), ``"failure"`` (int64 code above). The name
+    is not in the info (a string is a value that array clients cannot type):
+    ``smc_gym.FAILURE_NAMES`` maps the codes, and the harness's ``Rollouts``
+    record the names.
 
     ## Arguments
 
@@ -268,8 +348,40 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     a ready one, and ``env.unwrapped.config`` is the env's. ``step()`` before
     the first ``reset()`` raises ``RuntimeError``.
 
-    ``env.unwrapped.nominal_params`` holds the nominal parameters (all a
-    controller may know); ``env.unwrapped.params`` the current episode's true ones.
+    ``env.unwrapped.nominal_params`` holds the nominal parameters and
+    ``env.unwrapped.disturbance_bound`` the disturbance's declared bound ``D``
+    (m/s^2, ``|d(t)| <= D``): design knowledge a controller may use (a
+    sliding-mode gain is designed against it). ``env.unwrapped.params`` is the
+    current episode's true plant.
+
+    ``dt`` and ``substeps`` must leave the RK4 step ``dt / substeps`` within
+    RK4's stability limit for the plant's fastest mode (``docs/physics.md``,
+    "Step size bound"; 0.71 s for the default plant): a longer step raises
+    ``ValueError`` naming ``dt`` and the bound. A user's disturbance or
+    reference callable that returns NaN or inf raises ``ValueError`` naming it
+    and the time, at the step that evaluates it.
+
+    ## Parameter API (robustness studies, RRLS style)
+
+    * ``env.unwrapped.get_params()``: the current episode's true plant, a
+      :class:`~smc_gym.dynamics.CartPoleParams`.
+    * ``env.unwrapped.set_params(p)`` (a ``CartPoleParams``, a dict of some of
+      its fields, or ``set_params(m_p=0.2)``): the true plant from the next
+      reset on, until set again; with ``param_noise`` each episode's plant is
+      drawn around it. ``nominal_params`` does not change.
+    * ``reset(options={"params": p})``: the true plant of that episode only,
+      exactly ``p`` (no noise); the next episodes return to the set plant.
+
+    The seeds' draws are made whatever is set, so episodes are bit for bit
+    today's when the API is not used, and a seed's initial state is the same
+    under any plant. Under SB3, ``SmcSB3VecEnv.env_method("set_params", p,
+    indices=...)``; on the native vector env, ``call("set_params", p)`` (or a
+    list of one plant per env) and ``set_attr("params", ...)`` (see
+    :class:`~smc_gym.vector_env.CartPoleVectorEnv`).
+
+    ``copy.deepcopy(env)`` and ``pickle`` copy a running env (any built-in
+    disturbance; a user's callable if it pickles): the copy continues bit for
+    bit as the original would.
 
     ## Rendering
 
@@ -298,6 +410,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
 
         self.params: CartPoleParams = self.nominal_params
+        self._true_params: CartPoleParams = self.nominal_params  # set_params: the plant of the next episodes
         self._plant_params: CartPoleParams | None = None  # the params of _plant, see _plant_constants
         self._plant: tuple[float, float, float, float, float] = (0.0,) * 5
         self._streams: list[np.random.Generator] | None = None  # None: never reset
@@ -318,16 +431,21 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             root = seed if seed is not None else int(self.np_random.integers(2**63))
             self._streams = episode_streams(root)
         options = {} if options is None else options
-        unknown = set(options) - {"state"}
+        unknown = set(options) - {"state", "params"}
         if unknown:
-            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['state']")
+            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['params', 'state']")
+        episode_params = self._checked_params('options["params"]', options["params"], 0.0) \
+            if "params" in options else None
 
         # Each stream is drawn from at every reset, whatever the options, so an
         # override of one part of an episode never shifts the next episodes.
         drawn = self._streams[STREAM_INITIAL_STATE].uniform(self.initial_state_low, self.initial_state_high)
         r = self.param_noise
         factors = self._streams[STREAM_PARAMS].uniform(1.0 - r, 1.0 + r, 3)
-        self.params = self.nominal_params.scaled(*(float(f) for f in factors)) if r > 0 else self.nominal_params
+        base = self._true_params
+        self.params = base.scaled(*(float(f) for f in factors)) if r > 0 else base
+        if episode_params is not None:
+            self.params = episode_params
         self._d = self.disturbance.realise(self._streams[STREAM_DISTURBANCE])
 
         state = check_state('options["state"]', options["state"]) if "state" in options else drawn
@@ -335,7 +453,10 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._step = 0
         self._delay_line[:] = 0.0
         x_d, x_dot_d, _ = self.reference(0.0)
-        info = self._info(0.0, x_d, x_dot_d, self._d(0.0), 0.0, None)
+        d = self._d(0.0)
+        check_finite_values("disturbance", (d,), (0.0,))
+        check_finite_values("reference", (x_d, x_dot_d), (0.0, 0.0))
+        info = self._info(0.0, x_d, x_dot_d, d, 0.0, NO_FAILURE)
         if self.render_mode == "human":
             self.render()
         return self._observation(x_d, x_dot_d), info
@@ -348,16 +469,22 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         force = self._applied_force(a)
         dt, substeps = self.config.dt, self.config.substeps
         t0 = self._step * dt
-        disturbances = tuple(map(self._d, stage_times(t0, dt, substeps)))
+        times = stage_times(t0, dt, substeps)
+        disturbances = tuple(map(self._d, times))
         advance = _compiled_advance or _load_compiled_advance()
         self._state = advance(self._state, force, disturbances, dt, substeps, *self._plant_constants())
         self._step += 1
         t = self._step * dt
         x_d, x_dot_d, _ = self.reference(t)
+        if not math.isfinite(sum(disturbances) + x_d + x_dot_d):  # NaN and inf survive a sum: one test a step
+            check_finite_values("disturbance", disturbances, times)
+            check_finite_values("reference", (x_d, x_dot_d), (t, t))
         theta, _, x, _ = self._state
         error = x - x_d
-        failure = self.task.failure(theta, error, all(map(math.isfinite, self._state)))
-        terminated = failure is not None
+        task = self.task
+        failure = failure_code(theta, error, all(map(math.isfinite, self._state)), task.max_angle,
+                               task.max_position_error)
+        terminated = failure != NO_FAILURE
         reward = 0.0 if terminated else self.task.reward(theta, error, a)
         truncated = not terminated and self._step >= self.config.max_steps
         if self.render_mode == "human":
@@ -399,9 +526,42 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         return float(delayed_force(self._delay_line, 0, self._delay, self._step, force))
 
     def _info(self, t: float, x_d: float, x_dot_d: float, d: float, force: float,
-              failure: str | None) -> dict[str, Any]:
-        return {"time": t, "state": np.array(self._state, dtype=np.float64), "reference": (x_d, x_dot_d),
-                "disturbance": d, "force": force, "failure": failure}
+              failure: int) -> dict[str, Any]:
+        # numpy numbers and float arrays only, the same keys at every step:
+        # clients that type infos (torchrl's info reader asks every value for
+        # its dtype, Gymnasium's vector envs stack them) type each key once.
+        # (np.array of Python floats is float64 without the dtype keyword, which costs ~0.5 us a call;
+        # float() because a user's reference may return ints.)
+        return {"time": _float64(t), "state": np.array(self._state),
+                "reference": np.array((float(x_d), float(x_dot_d))),
+                "disturbance": _float64(d), "force": _float64(force), "failure": _FAILURE_CODES[failure]}
+
+    # ------------------------------------------------------------ parameters
+
+    def get_params(self) -> CartPoleParams:
+        """The true plant of the current episode (``nominal_params`` scaled by
+        ``param_noise``'s draw, or as :meth:`set_params` / ``options["params"]`` set it)."""
+        return self.params
+
+    def set_params(self, params: CartPoleParams | Mapping[str, float] | None = None, **fields: float) -> None:
+        """Set the true plant from the next reset on, until set again: a
+        :class:`~smc_gym.dynamics.CartPoleParams`, or some of its fields as a
+        mapping or keywords (``set_params(m_p=0.2)``) changed on the plant set
+        so far. With ``param_noise`` the episodes' plants are drawn around it,
+        as they are around ``nominal_params`` otherwise. ``nominal_params`` (what a
+        controller may know) is unchanged; the seeds' draws are too."""
+        if params is not None and fields:
+            raise TypeError("set_params takes a CartPoleParams or mapping, or field keywords, not both")
+        self._true_params = self._checked_params("params", fields if params is None else params,
+                                                 self.param_noise)
+
+    def _checked_params(self, name: str, value: Any, param_noise: float) -> CartPoleParams:
+        return checked_plant(name, check_params(name, value, self._true_params), self.config, param_noise)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A copy (copy.deepcopy, pickle) continues the episode bit for bit; a
+        # render window is not copied (the copy opens its own when it renders).
+        return {**self.__dict__, "_viewer": None}
 
     def disturbance_at(self, t: float) -> float:
         """This episode's disturbance realisation ``d(t)`` (m/s^2) at time ``t`` (s)."""

@@ -9,8 +9,9 @@ seeded ``seed, seed + 1, ...`` (observations, float32 rewards, dones, infos):
 an env that ends is reset within the same step, its last observation in
 ``info["terminal_observation"]``, ``info["TimeLimit.truncated"]`` set for a
 horizon truncation; the env's own info keys (``time``, ``state``,
-``reference``, ``disturbance``, ``force``, ``failure``) are there as the
-single env gives them. ``tests/test_sb3_vec_env.py`` checks it.
+``reference``, ``disturbance``, ``force``, ``failure``) are there with the
+single env's values and types (numpy numbers and float arrays; ``failure``
+the int64 code of ``smc_gym.FAILURE_NAMES``). ``tests/test_sb3_vec_env.py`` checks it.
 
 There are no Gymnasium wrappers inside: wrap it in ``VecMonitor`` for episode
 statistics (``rollout/ep_rew_mean``, ``evaluate_policy``), as SB3 does for
@@ -160,12 +161,24 @@ class SmcSB3VecEnv(VecEnv):
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
                    **method_kwargs: Any) -> list[Any]:
-        """Only ``"render"`` (the frames of :meth:`get_images`): the envs are
-        rows of arrays, not objects with methods."""
+        """``"render"`` (the frames of :meth:`get_images`), ``"get_params"``
+        (each env's true plant) and ``"set_params"`` (the true plant of the
+        envs ``indices`` from their next reset on, as
+        :meth:`smc_gym.env.CartPoleEnv.set_params`); the envs are rows of
+        arrays, not objects with other methods."""
         index = list(self._get_indices(indices))
         if method_name == "render":
             images = self.get_images()
             return [images[i] for i in index]
+        if method_name == "get_params":
+            params = self.vector_env.get_params()
+            return [params[i] for i in index]
+        if method_name == "set_params":
+            if len(method_args) > 1 or (method_args and method_kwargs):
+                raise TypeError("env_method('set_params', ...) takes one CartPoleParams or mapping, or field "
+                                "keywords")
+            self.vector_env.set_params(method_args[0] if method_args else method_kwargs, indices=index)
+            return [None for _ in index]
         raise NotImplementedError(f"SmcSB3VecEnv has no per-env objects to call {method_name!r} on; use "
                                   f"get_attr/set_attr, or DummyVecEnv of single envs")
 
@@ -183,18 +196,17 @@ class SmcSB3VecEnv(VecEnv):
 
 
 def _info_list(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
-    """The per-env info dicts, as the single env gives them (floats, a
-    float64 state array, a ``(x_d, x_dot_d)`` tuple, ``None`` or a name)."""
-    states = np.array(infos["state"])  # a fresh C-ordered copy: each env gets its own row
-    columns = (infos["time"].tolist(), list(states), [tuple(r) for r in infos["reference"].tolist()],
-               infos["disturbance"].tolist(), infos["force"].tolist(), infos["failure"].tolist())
+    """The per-env info dicts, as the single env gives them (numpy float64
+    numbers, float64 state and reference arrays, an int64 failure code)."""
+    states = np.array(infos["state"])  # fresh C-ordered copies: each env gets its own rows
+    references = np.array(infos["reference"])
+    columns = (list(infos["time"]), list(states), list(references), list(infos["disturbance"]),
+               list(infos["force"]), list(infos["failure"].astype(np.int64, copy=False)))
     return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e}
             for t, s, r, d, f, e in zip(*columns)]
 
 
 def _info_at(infos: dict[str, Any], i: int) -> dict[str, Any]:
-    state = np.array(infos["state"][i])
-    x_d, x_dot_d = infos["reference"][i].tolist()
-    return {"time": float(infos["time"][i]), "state": state, "reference": (x_d, x_dot_d),
-            "disturbance": float(infos["disturbance"][i]), "force": float(infos["force"][i]),
-            "failure": infos["failure"][i]}
+    return {"time": np.float64(infos["time"][i]), "state": np.array(infos["state"][i]),
+            "reference": np.array(infos["reference"][i]), "disturbance": np.float64(infos["disturbance"][i]),
+            "force": np.float64(infos["force"][i]), "failure": np.int64(infos["failure"][i])}

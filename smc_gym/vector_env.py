@@ -9,11 +9,10 @@ for bit the episodes of ``gym.make(id)`` reset with ``seed + i`` (what
 :class:`gymnasium.vector.SyncVectorEnv` would give), for every disturbance and
 parameter noise; ``tests/test_vector_env.py`` checks it with ``np.array_equal``.
 
-Differences from ``SyncVectorEnv`` of the single env, all in the infos:
-``info["reference"]`` is a float ``(n, 2)`` array ``[x_d, x_dot_d]`` (not an
-object array of tuples), and the ``_key`` masks are all ``True`` for every
-key present (every env reports every key; these all-``True`` masks are one
-read-only array shared by all steps).
+The infos are those of ``SyncVectorEnv`` of the single env (float and int64
+arrays, ``info["reference"]`` float ``(n, 2)``); the one difference is that
+the ``_key`` masks are all ``True`` for every key present (every env reports
+every key; these all-``True`` masks are one read-only array shared by all steps).
 """
 
 from __future__ import annotations
@@ -29,7 +28,8 @@ from gymnasium.vector.utils import batch_space
 from .actuator import ActuatorAndSensors
 from .batch_settings import DisturbanceGroups, check_batch_configs
 from .config import EnvConfig, check_state, make_config
-from .dynamics import CartPoleParams
+from .disturbances import BoundedNoise, NoDisturbance, Sine
+from .dynamics import CartPoleParams, stage_times
 from .env import (
     OBSERVATION_HIGH,
     STREAM_DISTURBANCE,
@@ -38,10 +38,11 @@ from .env import (
     STREAM_PARAMS,
     CartPoleEnv,
     ConfiguredEnv,
+    check_params,
+    checked_plant,
     episode_streams,
 )
-from .references import reference_batch
-from .tasks import FAILURE_NAMES
+from .references import Constant, Ramp, Square, reference_batch
 from .validation import check_number, is_integer
 
 # The disturbance (when it is one function of time for every env) and the
@@ -61,9 +62,13 @@ TABLE_STEPS = 1 << 18
 DRAWS_AHEAD = 128
 DRAWS_BUFFER = 1 << 22
 
-INFO_KEYS: tuple[str, ...] = ("time", "state", "reference", "disturbance", "force", "failure")
+BUILT_IN_DISTURBANCES = (NoDisturbance, Sine, BoundedNoise)
+BUILT_IN_REFERENCES = (Constant, Ramp, Square)
 
-_FAILURE_NAMES = np.array(FAILURE_NAMES, dtype=object)  # failure code -> info["failure"]
+# What call()/get_attr() return one per env (the others are shared by all envs).
+PER_ENV_ATTRIBUTES = frozenset({"get_params", "params", "state", "time"})
+
+INFO_KEYS: tuple[str, ...] = ("time", "state", "reference", "disturbance", "force", "failure")
 
 
 class EpisodeDraws:
@@ -150,6 +155,16 @@ class EpisodeDraws:
         noise[chosen] = self.noise_std[chosen] * self._noise[chosen, cursor]
         return noise
 
+def check_finite_array(name: str, values: np.ndarray, times: np.ndarray) -> None:
+    """``ValueError`` naming the callable ``name`` and the first time (s) at
+    which one of its ``values`` (``times`` of the same shape) is not finite."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        first = np.argwhere(bad)[0]
+        raise ValueError(f"{name} returned {float(values[tuple(first)])!r} at t={float(times[tuple(first)]):.6g} s; "
+                         f"it must return finite numbers")
+
+
 def check_seeds(seed: Any, n: int) -> list[int | None]:
     """Each env's reset seed from ``reset(seed=...)`` (see :meth:`CartPoleVectorEnv.reset`)."""
     if seed is None:
@@ -232,7 +247,106 @@ def single_env_config(env: CartPoleEnv) -> dict[str, Any]:
     return env.config.replace(render_mode=None).kwargs()
 
 
-class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
+class PerEnvPlants:
+    """The parameter API of :class:`CartPoleVectorEnv`: each env's true plant
+    (``_m_p``, ``_m_c``, ``_L``, ``_m_t``), set now or from the next reset on,
+    and Gymnasium's vector ``call``/``get_attr``/``set_attr`` over it."""
+
+    num_envs: int
+    config: EnvConfig
+    nominal_params: CartPoleParams
+    param_noise: float
+    params: tuple[CartPoleParams, ...]
+    _all_envs: np.ndarray
+    _m_p: np.ndarray
+    _m_c: np.ndarray
+    _m_t: np.ndarray
+    _L: np.ndarray
+    _nominal: tuple[CartPoleParams, ...]  # each env's configured plant
+    _nominal_arrays: tuple[np.ndarray, np.ndarray, np.ndarray]  # their m_p, m_c, L
+    _true_plants: np.ndarray | None
+    _custom_plants: bool
+
+    def _set_plants(self, index: np.ndarray, m_p: Any, m_c: Any, L: Any) -> None:
+        self._m_p[index] = m_p
+        self._m_c[index] = m_c
+        self._m_t[index] = m_p + m_c
+        self._L[index] = L
+
+    def get_params(self) -> tuple[CartPoleParams, ...]:
+        """The current episodes' true plants, one per env (:attr:`params`)."""
+        return self.params
+
+    def set_params(self, params: Any, indices: Sequence[int] | None = None) -> None:
+        """Set the true plant of the envs ``indices`` (all by default) from
+        their next reset on, as :meth:`smc_gym.env.CartPoleEnv.set_params`
+        does for one env: ``params`` a :class:`~smc_gym.dynamics.CartPoleParams`
+        or a mapping of its fields for every one of them, or a list of those, one
+        per index. ``g`` is shared by the envs: it must stay ``nominal_params.g``."""
+        index = self._all_envs if indices is None else np.asarray(
+            [check_number("indices", i, low=0, high=self.num_envs - 1, integer=True) for i in indices],
+            dtype=np.int64)
+        plants = self._checked_plants("params", params, index, self.param_noise)
+        if self._true_plants is None:  # from the configurations' plants (one per env)
+            self._true_plants = np.array(self._nominal_arrays)
+        self._true_plants[:, index] = plants
+        self._custom_plants = True
+
+    def _checked_plants(self, name: str, value: Any, index: np.ndarray, param_noise: float) -> np.ndarray:
+        """``(3, len(index))`` m_p, m_c, L of one plant for every env of ``index``
+        or a list of them, one per env (see :meth:`set_params`)."""
+        values = list(value) if isinstance(value, (list, tuple)) else [value] * len(index)
+        if len(values) != len(index):
+            raise ValueError(f"{name} must be one plant or a list of {len(index)} (one per env), "
+                             f"got {len(values)}: {value!r}")
+        plants = []
+        for i, v in zip(index.tolist(), values):
+            base = CartPoleParams(*(float(a) for a in self._true_plants[:, i]), g=self.nominal_params.g) \
+                if self._true_plants is not None else self._nominal[i]
+            plant = checked_plant(name, check_params(name, v, base), self.config, param_noise)
+            if plant.g != self.nominal_params.g:
+                raise ValueError(f"{name}: the envs of a vector env share g = {self.nominal_params.g}; got "
+                                 f"g={plant.g} (make the env with params=CartPoleParams(g=...))")
+            plants.append((plant.m_p, plant.m_c, plant.L))
+        return np.array(plants, dtype=np.float64).T.reshape(3, len(index))
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Gymnasium's vector ``call``: the method ``name`` called (or the
+        attribute read) once for all envs; per-env values (``get_params``,
+        ``params``, ``state``, ``time``) come one per env, others repeated."""
+        value = getattr(self, name)
+        result = value(*args, **kwargs) if callable(value) else value
+        if name in PER_ENV_ATTRIBUTES:
+            return tuple(result)
+        return (result,) * self.num_envs
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Gymnasium's vector ``get_attr``: :meth:`call` without arguments."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Gymnasium's vector ``set_attr``: ``"params"`` (one plant, or a list of
+        one per env) sets the current episodes' true plants now, as setting
+        ``params`` on single envs does (:meth:`set_params` sets the next
+        episodes'); a keyword of :class:`~smc_gym.config.EnvConfig` (one
+        value, or a list of equal values: the envs share one configuration)
+        changes the configuration for the episodes to come."""
+        if name == "params":
+            self._set_plants(self._all_envs, *self._checked_plants("params", values, self._all_envs, 0.0))
+            self._custom_plants = True
+            return
+        if name not in self.config.kwargs():
+            raise ValueError(f"set_attr sets 'params' or a keyword of EnvConfig {sorted(self.config.kwargs())}, "
+                             f"got {name!r}")
+        if isinstance(values, (list, tuple)):
+            if len(values) != self.num_envs or any(v != values[0] for v in values):
+                raise ValueError(f"set_attr({name!r}, ...): the envs share one configuration; give one value "
+                                 f"or a list of {self.num_envs} equal ones, got {values!r}")
+            values = values[0]
+        self.set_config(self.config.replace(**{name: values}))
+
+
+class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
     """``num_envs`` cart-pendulum envs stepped together by one compiled kernel.
 
     The same env as :class:`smc_gym.env.CartPoleEnv` (whose docstring is the
@@ -268,13 +382,35 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     A dict of arrays, each with a boolean ``_key`` mask: ``"time"`` (s,
     ``(n,)``), ``"state"`` (float64 ``(n, 4)``), ``"reference"`` (``(n, 2)``,
     ``[x_d, x_dot_d]``), ``"disturbance"`` (m/s^2 at the step's start),
-    ``"force"`` (N applied; 0 on a reset), ``"failure"`` (object ``(n,)``,
-    ``None`` or the failure name).
+    ``"force"`` (N applied; 0 on a reset), ``"failure"`` (int64 ``(n,)``, the
+    failure code: 0 none, 1 fallen, 2 lost, 3 diverged, named by
+    ``smc_gym.FAILURE_NAMES``).
+
+    ## Time limits and ``gym.make_vec``
+
+    ``gym.make_vec(id, num_envs=n, autoreset_mode="SameStep")``: the autoreset
+    mode is a plain keyword (Gymnasium refuses ``vector_kwargs=`` for a vector
+    entry point). ``max_episode_steps=N`` truncates every env at ``N`` steps
+    (or at the horizon if that is sooner); ``spec.max_episode_steps`` and
+    ``max_steps`` are that step.
+
+    ## Parameters per env
+
+    ``call("set_params", p)`` sets the true plant of every env from its next
+    reset on (``p`` one plant, or a list of ``num_envs``; ``set_params(p,
+    indices=[...])`` for some envs), ``call("get_params")`` /
+    ``get_attr("params")`` give each env's current plant,
+    ``set_attr("params", p)`` (one, or a list per env) sets the current
+    episodes' plants now, as setting ``params`` on single envs does, and
+    ``reset(options={"params": p})`` sets the reset envs' plants for that
+    episode. The envs share ``g`` (the kernel's constant): a plant with
+    another ``g`` raises ``ValueError``.
 
     ## Arguments
 
     ``num_envs`` (``>= 1``), ``autoreset_mode`` (``"NextStep"``, default;
     ``"SameStep"``; ``"Disabled"``; or an :class:`~gymnasium.vector.AutoresetMode`),
+    ``max_episode_steps`` (``None``/``-1``: the horizon's steps; else ``>= 1``),
     ``config`` (an :class:`~smc_gym.config.EnvConfig`) and/or every keyword of
     :class:`smc_gym.env.CartPoleEnv` with its meaning, default and validation,
     except that ``render_mode`` may only be ``None`` or ``"rgb_array"`` (a
@@ -295,11 +431,17 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, *, config: EnvConfig | None = None,
-                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any) -> None:
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 max_episode_steps: int | None = None, **kwargs: Any) -> None:
         from . import kernel  # numba is imported here, not by import smc_gym
 
         self._kernel = kernel.step_envs
         self.num_envs = n = check_number("num_envs", num_envs, low=1, integer=True)
+        # gym.make_vec(..., max_episode_steps=N) passes N here; -1 is Gymnasium's "no TimeLimit".
+        self._step_limit = None if max_episode_steps is None or max_episode_steps == -1 \
+            else check_number("max_episode_steps", max_episode_steps, low=1, integer=True)
+        self._true_plants: np.ndarray | None = None  # set_params: (3, n) m_p, m_c, L of the next episodes
+        self._custom_plants = False  # True once a plant was set: params reads the per-env arrays
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -357,7 +499,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         self._m_p, self._m_c, self._L = (a.copy() for a in self._nominal_arrays)
         self._m_t = self._m_p + self._m_c
         self._constants = (plant.g, config.centrifugal_sign, config.dt, config.substeps, config.max_force,
-                           config.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
+                           self.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
                            float(task.max_angle), float(task.max_position_error))  # type: ignore[union-attr]
         tabulate = config.max_steps < TABLE_STEPS
         self._dist = DisturbanceGroups([c.disturbance for c in configs], config.max_steps, config.dt,  # type: ignore
@@ -369,6 +511,17 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             force_limit=np.array([c.force_limit for c in configs]), delay=delays,
             delay_line=np.zeros((n, max(1, int(delays.max())))), noise=self._draws.zero_noise,
             noisy=self._draws.noisy, disturbance_offset=self._dist.offset)
+        # A user's disturbance or reference may return NaN: checked once in the
+        # tables, else at each step where it is evaluated (the built-ins are finite).
+        self._check_disturbance = not all(isinstance(c.disturbance, BUILT_IN_DISTURBANCES) for c in configs)
+        self._check_reference = not isinstance(config.reference, BUILT_IN_REFERENCES)
+        if self._check_disturbance:
+            stage_grid = np.array(stage_times(grid, config.dt, config.substeps))
+            for table in self._dist.tables:
+                if table is not None:
+                    check_finite_array("disturbance", table, stage_grid)
+        if self._ref_table is not None and self._check_reference:
+            check_finite_array("reference", self._ref_table, np.broadcast_to(grid, self._ref_table.shape))
 
     @classmethod
     def from_configs(cls, configs: Sequence[EnvConfig],
@@ -416,7 +569,9 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
                 ``s`` (env ``i`` gets ``s + i``) or a list of ``num_envs`` ints
                 or ``None``.
             options: ``"state"`` (``(4,)`` or ``(num_envs, 4)``: the reset envs'
-                initial states) and ``"reset_mask"`` (boolean ``(num_envs,)``).
+                initial states), ``"params"`` (one plant, or a list of one per
+                reset env: their true plants for this episode) and
+                ``"reset_mask"`` (boolean ``(num_envs,)``).
 
         Returns:
             The observations ``(num_envs, 4)`` (not-reset envs keep their last
@@ -426,16 +581,22 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         if is_integer(seed):
             super().reset(seed=int(seed))  # type: ignore[arg-type]
         options = {} if options is None else dict(options)
-        unknown = set(options) - {"state", "reset_mask"}
+        unknown = set(options) - {"state", "reset_mask", "params"}
         if unknown:
-            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['reset_mask', 'state']")
+            raise ValueError(f"options has unknown keys {sorted(unknown)}; allowed: ['params', 'reset_mask', "
+                             f"'state']")
         index = check_reset_mask(options.get("reset_mask"), self.num_envs)
         index = self._all_envs if index is None else index
         states = check_states(options["state"], index, self.num_envs) if "state" in options else None
+        episode_plants = self._checked_plants('options["params"]', options["params"], index, 0.0) \
+            if "params" in options else None
         for i in index.tolist():
             if seeds[i] is not None or not self._draws.seeded(i):
                 self._draws.seed(i, seeds[i] if seeds[i] is not None else int(self.np_random.integers(2**63)))
         drawn = self._new_episodes(index)
+        if episode_plants is not None:  # this episode only: the next ones draw from set_params' plants again
+            self._set_plants(index, *episode_plants)
+            self._custom_plants = True
         self._needs_reset[index] = False
         self._ready = not self._needs_reset.any()
         self._autoreset = self._autoreset.copy()  # it may be the shared read-only mask of no env
@@ -453,16 +614,13 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         """Start new episodes in the envs ``index``: plant, disturbance, clock;
         returns their drawn initial states ``(k, 4)`` (not yet written)."""
         drawn, factors = self._draws.next(index)
-        if factors is not None:
-            nominal_m_p, nominal_m_c, nominal_L = self._nominal_arrays
-            # The products of CartPoleParams.scaled, for k envs at once (a
-            # factor 1.0 where an env has no parameter noise: its nominal plant).
-            m_p = nominal_m_p[index] * factors[:, 0]
-            m_c = nominal_m_c[index] * factors[:, 1]
-            self._m_p[index] = m_p
-            self._m_c[index] = m_c
-            self._m_t[index] = m_p + m_c
-            self._L[index] = nominal_L[index] * factors[:, 2]
+        if factors is not None or self._true_plants is not None:
+            # set_params' plants, else the configurations' (one per env).
+            base = self._nominal_arrays if self._true_plants is None else self._true_plants
+            m_p, m_c, L = (b[index] for b in base)
+            if factors is not None:  # the products of CartPoleParams.scaled, for k envs at once
+                m_p, m_c, L = m_p * factors[:, 0], m_c * factors[:, 1], L * factors[:, 2]
+            self._set_plants(index, m_p, m_c, L)
         if self._dist.draws:
             for i in index.tolist():
                 self._dist.redraw(i, self._draws.stream(i, STREAM_DISTURBANCE))
@@ -484,6 +642,10 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
             if self._draws.any_noisy:
                 obs = self._noisy_observation(index, state, x_d, x_dot_d, obs)
         d_start = self._dist.start_values(steps)
+        if self._check_disturbance:
+            check_finite_array("disturbance", d_start, steps * self.dt)
+        if self._check_reference:
+            check_finite_array("reference", np.array((x_d, x_dot_d)), np.broadcast_to(steps * self.dt, (2, n)))
         return obs, (steps, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
                      np.zeros(n, np.int8))
 
@@ -545,14 +707,22 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
         (by step index), or this step's ``(3 substeps, n)`` values (by env)."""
         if self._dist.table is not None:
             return self._dist.table, True
-        return self._dist.stage_values(self._steps), False
+        values = self._dist.stage_values(self._steps)
+        if self._check_disturbance:
+            check_finite_array("disturbance", values,
+                               np.array(stage_times(self._steps * self.dt, self.dt, self.substeps)))
+        return values, False
 
     def _references(self, restarted: np.ndarray) -> tuple[np.ndarray, bool]:
         """``(x_d, x_dot_d)`` at each env's time after this step, for the kernel."""
         if self._ref_table is not None:
             return self._ref_table, True
-        x_d, x_dot_d, _ = reference_batch(self.reference, np.where(restarted, 0, self._steps + 1) * self.dt)
-        return np.array((x_d, x_dot_d)), False
+        t = np.where(restarted, 0, self._steps + 1) * self.dt
+        x_d, x_dot_d, _ = reference_batch(self.reference, t)
+        values = np.array((x_d, x_dot_d))
+        if self._check_reference:
+            check_finite_array("reference", values, np.broadcast_to(t, values.shape))
+        return values, False
 
     def _reset_same_step(self, index: np.ndarray, obs: np.ndarray, infos: dict[str, Any]
                          ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -578,13 +748,18 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     def _infos(self, values: tuple[np.ndarray, ...], index: np.ndarray | None) -> dict[str, Any]:
         # values: (steps, state, reference, d_start, force, failure codes)
         steps, state, reference, d_start, force, failure = values
-        names = np.empty(self.num_envs, dtype=object)  # all None; a take() of every code cost 4x more
-        failed = np.flatnonzero(failure)
-        if failed.size:
-            names[failed] = _FAILURE_NAMES.take(failure[failed])
-        return build_infos((steps * self.dt, state, reference, d_start, force, names), index, self._everyone)
+        # int64 failure codes, as a SyncVectorEnv stacks the single env's ints.
+        return build_infos((steps * self.dt, state, reference, d_start, force, failure.astype(np.int64)), index,
+                           self._everyone)
 
     # -------------------------------------------------------------- attributes
+
+    @property
+    def max_steps(self) -> int:
+        """Steps per episode: ``ceil(horizon / dt)``, or ``max_episode_steps``
+        (``gym.make_vec``'s) if that is fewer."""
+        steps = self.config.max_steps
+        return steps if self._step_limit is None else min(steps, self._step_limit)
 
     @property
     def time(self) -> np.ndarray:
@@ -599,7 +774,7 @@ class CartPoleVectorEnv(ConfiguredEnv, VectorEnv):
     @property
     def params(self) -> tuple[CartPoleParams, ...]:
         """The current episodes' true plants, one per env."""
-        if not self._draws._any_param_noise:
+        if not self._draws._any_param_noise and not self._custom_plants:
             return self._nominal
         g = self.nominal_params.g
         return tuple(CartPoleParams(m_p=float(mp), m_c=float(mc), L=float(L), g=g)
