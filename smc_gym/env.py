@@ -33,8 +33,21 @@ N_STREAMS = 4
 # Finite observation bounds, beyond what a non-terminated episode reaches with
 # the default plant and force (|theta| <= pi/2, |x - x_d| <= 10 m): the bounds
 # document the scale; only the terminating observation of an extreme plant may
-# leave them.
+# leave them. (Infinite bounds would make Gymnasium's and SB3's checkers warn.)
 OBSERVATION_HIGH = np.array([math.pi, 100.0, 20.0, 100.0], dtype=np.float32)
+# The cart-error bound of a task whose cart is free (balance): 100 s at the
+# observation's 100 m/s bound on the cart's speed.
+FREE_CART_ERROR_BOUND = 1.0e4
+
+
+def observation_high(task: Task) -> np.ndarray:
+    """The observation box's upper bounds for ``task``: :data:`OBSERVATION_HIGH`,
+    with the cart error's bound twice the task's failure distance (or
+    :data:`FREE_CART_ERROR_BOUND` where the cart may go anywhere)."""
+    high = OBSERVATION_HIGH.copy()
+    limit = task.max_position_error
+    high[2] = 2.0 * limit if math.isfinite(limit) else FREE_CART_ERROR_BOUND
+    return high
 
 
 def episode_streams(seed: int | None) -> list[np.random.Generator]:
@@ -407,7 +420,8 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = self.config.render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
+        high = observation_high(self.task)
+        self.observation_space = spaces.Box(-high, high, (4,), np.float32)
 
         self.params: CartPoleParams = self.nominal_params
         self._true_params: CartPoleParams = self.nominal_params  # set_params: the plant of the next episodes

@@ -31,7 +31,6 @@ from .config import EnvConfig, check_state, make_config
 from .disturbances import BoundedNoise, NoDisturbance, Sine
 from .dynamics import CartPoleParams, stage_times
 from .env import (
-    OBSERVATION_HIGH,
     STREAM_DISTURBANCE,
     STREAM_INITIAL_STATE,
     STREAM_OBS_NOISE,
@@ -41,6 +40,7 @@ from .env import (
     check_params,
     checked_plant,
     episode_streams,
+    observation_high,
 )
 from .references import Constant, Ramp, Square, reference_batch
 from .validation import check_number, is_integer
@@ -447,8 +447,10 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         except ValueError:
             raise ValueError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
                              f"got {autoreset_mode!r}") from None
+        first_config = make_config(config, kwargs)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.single_observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, (4,), np.float32)
+        high = observation_high(first_config.task)  # type: ignore[arg-type]
+        self.single_observation_space = spaces.Box(-high, high, (4,), np.float32)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
 
@@ -465,7 +467,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._everyone = np.ones(n, dtype=np.bool_)
         self._nobody = np.zeros(n, dtype=np.bool_)
         self._everyone.flags.writeable = self._nobody.flags.writeable = False
-        self.set_config(make_config(config, kwargs))
+        self.set_config(first_config)
 
     def set_config(self, config: EnvConfig) -> None:
         """Use ``config`` from now on (episodes under way go on with their state,

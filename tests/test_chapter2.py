@@ -17,7 +17,7 @@ import pytest
 
 import smc_gym
 from smc_gym import chapter2
-from smc_gym.tasks import TASKS
+from smc_gym.tasks import FAILURE_NAMES, TASKS
 
 M_POLE, M_CART, HALF_LENGTH = 0.1, 1.0, 0.5
 C, PHI, D_BOUND = 5.0, 0.5, 0.8
@@ -65,11 +65,11 @@ def _one_step(env_id: str, state: list[float], action: float, vector: bool) -> t
         env = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point")
         env.reset(seed=0, options={"state": state})
         _, reward, terminated, _, info = env.step(np.array([[action]], dtype=np.float32))
-        return float(reward[0]), bool(terminated[0]), info["failure"][0], float(info["state"][0, 0])
+        return float(reward[0]), bool(terminated[0]), FAILURE_NAMES[info["failure"][0]], float(info["state"][0, 0])
     env = gym.make(env_id)
     env.reset(seed=0, options={"state": state})
     _, reward, terminated, _, info = env.step(np.array([action], dtype=np.float32))
-    return float(reward), bool(terminated), info["failure"], float(info["state"][0])
+    return float(reward), bool(terminated), FAILURE_NAMES[info["failure"]], float(info["state"][0])
 
 
 @pytest.mark.parametrize("vector", [False, True])
@@ -248,3 +248,17 @@ def test_evaluate_writes_the_chapter2_figures(tmp_path) -> None:
     assert written == {f"thesis_balance_{s}_{key}.png" for s, numbers in EXPECTED_NUMBERS.items() for key in numbers}
     for name in written:
         assert (tmp_path / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_balance_observations_stay_inside_their_space_while_the_cart_drifts(runs) -> None:
+    # The thesis case's cart drifts ~40 m in 20 s: the chapter III tasks' 20 m
+    # bound on x - x_d would put the observations outside the space.
+    env = gym.make("SmcCartPole-balance-v0")
+    space = env.observation_space
+    for r in runs.values():
+        errors = r.state[0, :, 2] - r.reference[0, :, 0]
+        assert np.nanmax(np.abs(errors)) > 20.0
+        assert np.nanmax(np.abs(errors)) < space.high[2]
+    assert gym.make("SmcCartPole-stabilise-v0").observation_space.high[2] == 20.0
+    vec = gym.make_vec("SmcCartPole-balance-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert vec.single_observation_space == space
