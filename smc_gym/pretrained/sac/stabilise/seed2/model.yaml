@@ -1,0 +1,18 @@
+# What this folder holds: the algorithm, and which model of the run model.zip is (config key `keep`) and why; wall time of the training (learn) segments.
+algo: sac
+sb3_class: SAC
+task: stabilise
+env_id: SmcCartPole-stabilise-v0
+seed: 2
+normalized: true
+selected: best
+num_timesteps: 60000
+mean_eval_return: 1969.605224609375
+reason: 'keep: best; the best mean evaluation return of the run''s 6 evaluations (trained
+  to 60000 steps)'
+trained_timesteps: 60000
+wall_seconds: 259.9
+segments:
+- from_steps: 0
+  to_steps: 60000
+  wall_seconds: 259.9
