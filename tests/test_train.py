@@ -208,6 +208,7 @@ def _fake_run(folder: Path, timesteps, results, n_episodes=2, eval_env_kwargs=No
     (folder / "config.yaml").write_text(yaml.safe_dump({
         "env_id": "SmcCartPole-stabilise-v0", "eval": {"n_episodes": n_episodes, "freq": 10},
         "eval_env_kwargs": eval_env_kwargs or {}}))
+    (folder / "model.yaml").write_text("selected: last\n")
 
 
 def test_task_curves_average_the_seeds_at_their_common_steps(tmp_path):
@@ -219,6 +220,9 @@ def test_task_curves_average_the_seeds_at_their_common_steps(tmp_path):
     # Per seed, the mean over its 2 episodes, at the steps both seeds have (30 only seed 0 has).
     np.testing.assert_array_equal(steps, [10, 20])
     np.testing.assert_array_equal(means, [[2.0, 3.0], [3.0, 0.0]])
+    _fake_run(tmp_path / "sac" / "stabilise" / "seed2", [10], [[9, 9]])
+    (tmp_path / "sac" / "stabilise" / "seed2" / "model.yaml").unlink()  # still training: left out
+    assert np.array_equal(seed_curves(tmp_path / "sac" / "stabilise")[1], means)
     _fake_run(tmp_path / "ppo" / "stabilise" / "seed0", [10], [[1, 1]])
     path = plot_task_curves(tmp_path, "stabilise", tmp_path / "fig.png", baselines={"smc": np.array([4.0, 4.0])})
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

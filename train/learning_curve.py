@@ -108,7 +108,7 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
 
 
 def seed_curves(task_dir: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]] | None:
-    """One algorithm's evaluations on one task, over its seed folders ``task_dir/seed<k>/``.
+    """One algorithm's evaluations on one task, over its finished seed folders ``task_dir/seed<k>/``.
 
     Returns:
         ``(steps, per_seed_mean, cfg)``: the evaluation steps every seed has, the
@@ -122,7 +122,8 @@ def seed_curves(task_dir: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]
 
     runs = []
     for folder in sorted(task_dir.glob("seed*")):
-        if (folder / "evaluations.npz").is_file() and (folder / "config.yaml").is_file():
+        # model.yaml is written when a run ends: a run still training is left out.
+        if all((folder / name).is_file() for name in ("evaluations.npz", "config.yaml", "model.yaml")):
             with np.load(folder / "evaluations.npz") as f:
                 runs.append((f["timesteps"], f["results"], yaml.safe_load((folder / "config.yaml").read_text())))
     if not runs:
