@@ -6,6 +6,11 @@ Gymnasium environments, with the thesis's sliding-mode controllers as policies.
     SmcCartPole-stabilise-v0   x_d = 0, 20 s          (thesis III.3.1)
     SmcCartPole-track-v0       ramp x_d = t, 30 s     (thesis III.6.1)
     SmcCartPole-square-v0      square wave +-2 m, 60 s (thesis III.7.1)
+    SmcCartPole-balance-v0     the pendulum alone, the cart free, 20 s (thesis II.9)
+
+``smc_gym.pretrained("square", algo="sac", seed=1)`` loads a shipped
+checkpoint (package data, so it works from an installed wheel) as a policy
+with the SB3 ``predict`` contract.
 
 It stays light: torch, stable-baselines3, matplotlib and numba load only in
 the modules that use them (numba with the first env step). Physics and
@@ -29,7 +34,19 @@ for _name in TASKS:
     _register(id=env_id(_name), entry_point="smc_gym.env:CartPoleEnv", kwargs={"task": _name},
               vector_entry_point="smc_gym.vector_env:CartPoleVectorEnv")
 
+
+
+def __getattr__(name: str):
+    # smc_gym.pretrained, without importing the loader (or torch) at package import.
+    # (The data folder smc_gym/pretrained/ has no __init__.py: it is never imported as a module.)
+    if name == "pretrained":
+        from .controllers.trained import pretrained
+
+        return pretrained
+    raise AttributeError(f"module 'smc_gym' has no attribute {name!r}")
+
+
 __all__ = [
     "ENV_IDS", "FAILURE_NAMES", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance",
-    "EnvConfig", "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id",
+    "EnvConfig", "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id", "pretrained",
 ]

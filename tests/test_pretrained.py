@@ -188,3 +188,12 @@ def test_shipped_checkpoints_lists_the_package_folders():
     assert listed == on_disk and ("ppo", "square", 0) in listed
     assert shipped_checkpoints(algo="ppo", task="track") == [t for t in on_disk if t[:2] == ("ppo", "track")]
     assert shipped_checkpoints(task="no-such-task") == []
+
+
+def test_the_package_one_liner_is_the_loader():
+    import smc_gym
+    from smc_gym.controllers.trained import pretrained
+
+    assert smc_gym.pretrained is pretrained and "pretrained" in smc_gym.__all__
+    with pytest.raises(AttributeError, match="no attribute 'pretrianed'"):
+        smc_gym.pretrianed  # noqa: B018
