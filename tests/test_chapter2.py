@@ -233,13 +233,8 @@ def test_figures_carry_the_thesis_numbers_and_draw_the_data(runs) -> None:
 
 def test_evaluate_writes_the_chapter2_figures(tmp_path) -> None:
     """baselines/evaluate.py with the balance task writes thesis_balance_<sign|sat>_<key>.png."""
-    import importlib.util
-    from pathlib import Path
+    from smc_gym.commands import evaluate as module
 
-    path = Path(__file__).resolve().parent.parent / "baselines" / "evaluate.py"
-    spec = importlib.util.spec_from_file_location("evaluate_script", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
     assert "balance" in module.parse_args([]).tasks  # in the default run
     code = module.main(["--tasks", "balance", "--policies", "pendulum-smc", "--scenarios", "none", "--episodes", "1",
                         "--jobs", "1", "--out", str(tmp_path)])

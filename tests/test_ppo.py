@@ -16,9 +16,9 @@ ROOT = Path(__file__).resolve().parent.parent
 TASK_NAMES = ("stabilise", "track", "square")
 
 
-from train import check_horizon, learning_curve  # noqa: E402
-from train import envs as train_envs  # noqa: E402
-from train import ppo as ppo_script  # noqa: E402
+from smc_gym.training import check_horizon, learning_curve  # noqa: E402
+from smc_gym.training import envs as train_envs  # noqa: E402
+from smc_gym.training import ppo as ppo_script  # noqa: E402
 
 # A few-thousand-step configuration: 4 envs x 256 steps = 1024 samples per update.
 TINY_CONFIG = {

@@ -178,6 +178,38 @@ def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp
                             cwd=tmp_path, env={"PYTHONPATH": f"{tmp_path / 'site'}:{deps}", "PATH": "/usr/bin:/bin"})
     assert result.returncode == 0, result.stderr
     assert result.stdout.split() == ["100", "False"]  # 1 s at dt = 0.01 s, upright to the end
+    _installed_console_script_runs(wheel, tmp_path, deps)
+
+
+def _installed_console_script_runs(wheel: Path, tmp_path: Path, deps: str) -> None:
+    """pip installs the wheel (no dependencies) under a fresh prefix: its `smc-gym` launcher, run with no
+    site-packages processing, lists the commands from the installed package, finds the training configs
+    shipped as package data, and its entry point is in the installed metadata."""
+    import sysconfig
+
+    prefix = tmp_path / "prefix"
+    # --ignore-installed: the build leaves smc_gym.egg-info in the checkout, which pip would take as installed.
+    pip = [sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "--ignore-installed", "--no-compile"]
+    subprocess.run([*pip, "-q", "--prefix", str(prefix), str(wheel)], check=True, capture_output=True, timeout=300)
+    site = sysconfig.get_path("purelib", vars={"base": str(prefix), "platbase": str(prefix)})
+    env = {"PYTHONPATH": f"{site}:{deps}", "PATH": "/usr/bin:/bin"}
+    launcher = prefix / "bin" / "smc-gym"
+    result = subprocess.run([sys.executable, "-S", str(launcher), "--help"], capture_output=True, text=True,
+                            timeout=60, cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stderr
+    assert [c for c in ("evaluate", "robustness", "train", "benchmark", "animate") if f"\n  {c} " in result.stdout] \
+        == ["evaluate", "robustness", "train", "benchmark", "animate"], result.stdout
+    check = textwrap.dedent(f"""
+        import importlib.metadata, smc_gym.cli
+        from smc_gym.training.config import config_path
+        assert smc_gym.cli.__file__.startswith({site!r}), smc_gym.cli.__file__
+        assert config_path("sac", "square").is_file() and str(config_path("sac", "square")).startswith({site!r})
+        (entry,) = importlib.metadata.entry_points(group="console_scripts", name="smc-gym")
+        assert entry.value == "smc_gym.cli:main" and entry.load() is smc_gym.cli.main
+    """)
+    result = subprocess.run([sys.executable, "-S", "-c", check], capture_output=True, text=True, timeout=60,
+                            cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stderr
 
 
 def test_shipped_checkpoints_lists_the_package_folders():

@@ -3,7 +3,7 @@ driver), the error without pygame, Gymnasium's RecordVideo mp4, the
 side-by-side GIF frames and writer, and baselines/animate.py end to end."""
 
 import builtins
-import importlib.util
+import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -200,10 +200,7 @@ def test_animation_frames_have_one_panel_per_policy():
 # ---------------------------------------------------------------- the script
 
 def load_animate():
-    spec = importlib.util.spec_from_file_location("animate_script", ANIMATE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return importlib.import_module("smc_gym.commands.animate")
 
 
 @pytest.mark.parametrize("args, message", [

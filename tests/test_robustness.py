@@ -9,7 +9,7 @@ its --quick setting (flags, exit codes, byte-identical CSVs whatever --jobs).
 """
 
 import csv
-import importlib.util
+import importlib
 import itertools
 import math
 import subprocess
@@ -328,10 +328,7 @@ def run_script(*args):
 
 
 def load_script():
-    spec = importlib.util.spec_from_file_location("robustness_script", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return importlib.import_module("smc_gym.commands.robustness")
 
 
 @pytest.mark.parametrize("args, flag", [

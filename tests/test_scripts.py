@@ -10,7 +10,7 @@ naming it and leaves the earlier results.
 """
 
 import csv
-import importlib.util
+import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -28,10 +28,7 @@ def run_evaluate(*args, cwd=None, env=None):
 
 
 def load_evaluate():
-    spec = importlib.util.spec_from_file_location("evaluate_script", EVALUATE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return importlib.import_module("smc_gym.commands.evaluate")
 
 
 def test_evaluate_end_to_end(tmp_path):

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import yaml
 
-from train import train as train_script  # noqa: E402
-from train.config import ALGORITHMS, algorithm_kwargs, config_path, load_config  # noqa: E402
+from smc_gym.training import train as train_script  # noqa: E402
+from smc_gym.training.config import ALGORITHMS, algorithm_kwargs, config_path, load_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 TASK_NAMES = ("stabilise", "track", "square")
@@ -73,10 +73,10 @@ def test_each_algorithm_trains_through_the_entry_point(algo, tmp_path):
 @pytest.mark.parametrize("algo", list(ALGORITHMS))
 @pytest.mark.parametrize("task", TASK_NAMES)
 def test_every_shipped_config_builds_its_model(algo, task):
-    """Each train/configs/<algo>/<task>.yaml loads, and its section is valid keyword arguments of its SB3 class."""
+    """Each smc_gym/training/configs/<algo>/<task>.yaml loads; its section is valid kwargs of its SB3 class."""
     import stable_baselines3
 
-    from train.envs import make_train_env
+    from smc_gym.training.envs import make_train_env
 
     a = ALGORITHMS[algo]
     cfg = load_config(config_path(algo, task), a)
@@ -141,7 +141,7 @@ def test_seeds_run_one_folder_each(tmp_path):
 def test_bad_output_folder_exits_2_before_any_work(make_out, message, tmp_path):
     out = make_out(tmp_path)
     algo = "nope" if "invalid choice" in message else "sac"
-    code = ("import sys, train.train as t; rc = t.main(sys.argv[1:]); "
+    code = ("import sys, smc_gym.training.train as t; rc = t.main(sys.argv[1:]); "
             "heavy = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; "
             "print(heavy); sys.exit(rc)")
     result = subprocess.run([sys.executable, "-c", code, "--algo", algo, "--task", "stabilise", "--out", str(out)],
@@ -161,12 +161,13 @@ def test_script_runs_by_path_and_ppo_alias_defaults_to_ppo(tmp_path):
 
 
 def test_rlzoo_files_are_the_ones_the_configs_generate():
-    """train/rlzoo/<algo>.yml is generated from train/configs (one source of truth): committed == regenerated."""
-    from train import rlzoo
+    """smc_gym/training/rlzoo/<algo>.yml is generated from smc_gym/training/configs (one source of truth):
+    committed == regenerated."""
+    from smc_gym.training import rlzoo
 
     for algo in ALGORITHMS:
-        committed = yaml.safe_load((ROOT / "train" / "rlzoo" / f"{algo}.yml").read_text())
-        assert (ROOT / "train" / "rlzoo" / f"{algo}.yml").read_text() == rlzoo.render(algo)
+        committed = yaml.safe_load((ROOT / "smc_gym" / "training" / "rlzoo" / f"{algo}.yml").read_text())
+        assert (ROOT / "smc_gym" / "training" / "rlzoo" / f"{algo}.yml").read_text() == rlzoo.render(algo)
         for task in TASK_NAMES:
             cfg = load_config(config_path(algo, task), ALGORITHMS[algo])
             entry = committed[f"SmcCartPole-{task}-v0"]
@@ -184,7 +185,8 @@ def test_rl_zoo_trains_with_the_generated_file(tmp_path):
 
     result = subprocess.run(
         [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SmcCartPole-track-v0", "--gym-packages",
-         "smc_gym", "--conf-file", str(ROOT / "train" / "rlzoo" / "ppo.yml"), "-n", "2048", "--eval-freq", "-1",
+         "smc_gym", "--conf-file", str(ROOT / "smc_gym" / "training" / "rlzoo" / "ppo.yml"), "-n", "2048",
+         "--eval-freq", "-1",
          "--eval-env-kwargs", "horizon:None", "-f", str(tmp_path / "logs"), "--seed", "3", "--log-interval", "-1"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert result.returncode == 0, result.stderr[-2000:]
@@ -211,7 +213,7 @@ def _fake_run(folder: Path, timesteps, results, n_episodes=2, eval_env_kwargs=No
 
 
 def test_task_curves_average_the_seeds_at_their_common_steps(tmp_path):
-    from train.learning_curve import plot_task_curves, seed_curves
+    from smc_gym.training.learning_curve import plot_task_curves, seed_curves
 
     _fake_run(tmp_path / "sac" / "stabilise" / "seed0", [10, 20, 30], [[1, 3], [2, 4], [5, 5]])
     _fake_run(tmp_path / "sac" / "stabilise" / "seed1", [10, 20], [[3, 3], [0, 0]])
@@ -233,7 +235,7 @@ def test_task_curves_average_the_seeds_at_their_common_steps(tmp_path):
 
 def test_ship_queue_order_and_what_it_skips(tmp_path, capsys):
     """SAC first, domain randomisation last; a checked folder is skipped, a trained one only checked."""
-    from train import ship
+    from smc_gym.training import ship
 
     order = ship.jobs(("ppo", "sac", "ppo-dr"))
     assert len(order) == 27 and len(set(order)) == 27

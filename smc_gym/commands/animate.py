@@ -23,7 +23,6 @@ from smc_gym.evaluation import compare
 from smc_gym.rendering import animation_frames, write_gif
 from smc_gym.tasks import TASKS
 
-REPO = Path(__file__).resolve().parent.parent
 PPO = "ppo"
 MODEL_FILE = "model.zip"
 
@@ -35,13 +34,13 @@ def _list(text: str) -> list[str]:
 def checkpoint_candidates(task: str, models: Path | None) -> list[Path]:
     """Folders that may hold the task's PPO ``model.zip``, in order of preference: under
     ``--models`` if given (``<task>/``, ``<task>/seed0/``, ``ppo/<task>/seed0/``), else the
-    package's ``pretrained/ppo/<task>/seed0/`` and then the repository's ``models/<task>/``."""
+    package's ``pretrained/ppo/<task>/seed0/`` and then ``models/<task>/`` of the current folder."""
     if models is not None:
         return [models / task, models / task / "seed0", models / PPO / task / "seed0"]
     import smc_gym
 
     package = Path(smc_gym.__file__).resolve().parent
-    return [package / "pretrained" / PPO / task / "seed0", REPO / "models" / task]
+    return [package / "pretrained" / PPO / task / "seed0", Path("models") / task]
 
 
 def find_checkpoint(task: str, models: Path | None) -> Path:
@@ -84,7 +83,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--panel-width", type=int, default=300, help="pixels per panel (default: 300)")
     parser.add_argument("--models", type=Path, default=None,
                         help="folder of PPO checkpoints: <task>/, <task>/seed0/ or ppo/<task>/seed0/ holding "
-                             "model.zip (default: the package's pretrained/, then the repository's models/)")
+                             "model.zip (default: the package's pretrained/, then models/ of the current folder)")
     args = parser.parse_args(argv)
     try:
         _check(args)
@@ -118,7 +117,7 @@ def _check(args: argparse.Namespace) -> None:
     if args.models is not None and not args.models.is_dir():
         raise ValueError(f"--models {str(args.models)!r} is not a folder")
     if args.out is None:
-        args.out = REPO / "docs" / "figures" / f"{args.task}.gif"
+        args.out = Path("docs") / "figures" / f"{args.task}.gif"
     args.checkpoint = find_checkpoint(args.task, args.models) if PPO in args.policies else None
     check_writable(args.out)  # last: it creates the output folder
 

@@ -52,7 +52,7 @@ from smc_gym.io import atomic_write_text
 
 ENV_ID = "SmcCartPole-stabilise-v0"  # default kwargs: sine disturbance, nominal plant
 
-# PPO with the hyperparameters of train/configs/*.yaml (MLP 64x64, minibatches
+# PPO with the hyperparameters of smc_gym/training/configs/*/*.yaml (MLP 64x64, minibatches
 # of 256, 10 epochs) and 16 envs; 256 steps per env and rollout (the configs
 # take 512) so that one measured block, a rollout and its update, is short and
 # the alternating rounds can be many.

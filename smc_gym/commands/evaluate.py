@@ -53,8 +53,8 @@ from smc_gym.report import (
 from smc_gym.runner import BACKENDS, JobError
 from smc_gym.tables import is_seed_row, summary_text
 
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_MODELS = REPO / "models"
+# Relative to the current folder: the repository root, where the README's commands run.
+DEFAULT_MODELS = Path("models")
 
 
 def _list(text: str) -> list[str]:
@@ -81,7 +81,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--models", type=Path, default=None,
                         help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip (or <task>/model.zip for "
                              "ppo), which must exist; they replace the shipped ones of their algorithms "
-                             "(default: the repository's models/, if present)")
+                             "(default: models/ in the current folder, if present)")
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
     parser.add_argument("--jobs", type=int, default=None,

@@ -57,8 +57,9 @@ from smc_gym.robustness import (
 )
 from smc_gym.tasks import TASKS
 
-REPO = Path(__file__).resolve().parent.parent
-DEFAULT_MODELS = (REPO / "models", REPO / "smc_gym" / "pretrained")
+# models/ of the current folder (the repository root, where the README's commands run) and the
+# checkpoints shipped in the package.
+DEFAULT_MODELS = (Path("models"), Path(__file__).resolve().parents[1] / "pretrained")
 # Region-of-attraction episodes per job: whole grid rows, about this many episodes.
 ROA_EPISODES_PER_JOB = 256
 
@@ -98,7 +99,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("results") / "robustness",
                         help="output folder (default: results/robustness)")
     parser.add_argument("--models", type=Path, default=None,
-                        help="folder of RL checkpoints (default: the repository's models/ and smc_gym/pretrained/)")
+                        help="folder of RL checkpoints "
+                        "(default: models/ in the current folder and the package's pretrained/)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="worker processes (default: min(2, CPUs)); results do not depend on it")
     parser.add_argument("--quick", action="store_true",

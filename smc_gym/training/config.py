@@ -1,4 +1,4 @@
-"""Hyperparameter files: one per algorithm and task, ``train/configs/<algo>/<task>.yaml``.
+"""Hyperparameter files: one per algorithm and task, ``smc_gym/training/configs/<algo>/<task>.yaml``.
 
 A file is RL Zoo-like data, every value commented where it is set. Its keys:
 

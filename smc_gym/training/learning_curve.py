@@ -26,21 +26,17 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
-if __name__ == "__main__" and not __package__:
-    # Started as `python train/learning_curve.py`: sys.path[0] is train/, where `train` is train/train.py.
-    sys.path[0] = str(Path(__file__).resolve().parent.parent)
+import numpy as np
 
-from typing import Any  # noqa: E402
+from smc_gym.io import atomic_write
+from smc_gym.training.envs import EVAL_SEED, evaluation_episode_returns
 
-import numpy as np  # noqa: E402
-
-from smc_gym.io import atomic_write  # noqa: E402
-from train.envs import EVAL_SEED, evaluation_episode_returns  # noqa: E402
-
-ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_ROOT = ROOT / "smc_gym" / "pretrained"
-FIGURES = ROOT / "train" / "figures"
+# The shipped checkpoints, in the package (a checkout's or an installed wheel's).
+DEFAULT_ROOT = Path(__file__).resolve().parent.parent / "pretrained"
+# Relative to the current folder (the repository root, where the README's commands run).
+FIGURES = Path("train") / "figures"
 
 
 def baseline_returns(env_id: str, n_episodes: int, env_kwargs: dict[str, Any]) -> dict[str, np.ndarray]:

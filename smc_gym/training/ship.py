@@ -26,28 +26,24 @@ another seed. Logs: ``--log-dir/<algo>-<task>-seed<k>.log`` and
 
 from __future__ import annotations
 
+import argparse
+import os
+import shlex
+import shutil
+import subprocess
 import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
-if __name__ == "__main__" and not __package__:
-    # Started as `python train/ship.py`: sys.path[0] is train/, where `train` is train/train.py, not the package.
-    sys.path[0] = str(Path(__file__).resolve().parent.parent)
+import yaml
 
-import argparse  # noqa: E402
-import os  # noqa: E402
-import shlex  # noqa: E402
-import shutil  # noqa: E402
-import subprocess  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-from concurrent.futures import ThreadPoolExecutor  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from smc_gym.io import atomic_write_text
 
-import yaml  # noqa: E402
-
-from smc_gym.io import atomic_write_text  # noqa: E402
-
-ROOT = Path(__file__).resolve().parent.parent
+# The folder holding this smc_gym package: the workers import the same code from there.
+PACKAGE_PARENT = Path(__file__).resolve().parents[2]
 PRETRAINED = Path("smc_gym") / "pretrained"
 TASK_ORDER = ("stabilise", "track", "square")
 SEEDS = (0, 1, 2)
@@ -98,12 +94,12 @@ class Log:
 def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> str:
     """Train (unless already trained) and check one job; returns its summary line."""
     folder = into / job.folder
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(PACKAGE_PARENT)}
     with (log_dir / f"{job.name}.log").open("a") as out:
         if not (folder / "model.zip").is_file():
             log(f"start {job.name}: {shlex.join(job.train_command())}")
             start = time.perf_counter()
-            code = subprocess.run([sys.executable, str(ROOT / job.train_command()[1]), *job.train_command()[2:]],
+            code = subprocess.run([sys.executable, "-m", "smc_gym.training.train", *job.train_command()[2:]],
                                   cwd=into, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
             wall = time.perf_counter() - start
             if code != 0:
@@ -117,7 +113,7 @@ def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> s
                                    "load_average_1_5_15_min": [round(x, 2) for x in os.getloadavg()],
                                    "finished": time.strftime("%Y-%m-%d %H:%M:%S")}, sort_keys=False))
             log(f"trained {job.name} in {wall:.0f} s")
-        code = subprocess.run([sys.executable, str(ROOT / job.check_command()[1]), *job.check_command()[2:]],
+        code = subprocess.run([sys.executable, "-m", "smc_gym.training.check_horizon", *job.check_command()[2:]],
                               cwd=into, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
     shutil.rmtree(folder / "checkpoints", ignore_errors=True)
     if code != 0:
@@ -135,9 +131,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--algos", nargs="+", choices=ALGO_ORDER, default=list(ALGO_ORDER))
     p.add_argument("--jobs", type=int, default=2, help="runs side by side (default 2)")
-    p.add_argument("--into", type=Path, default=ROOT, help="checkout that receives smc_gym/pretrained/... "
-                   "(default: this one)")
-    p.add_argument("--log-dir", type=Path, default=ROOT / "runs" / "ship-logs")
+    p.add_argument("--into", type=Path, default=Path("."), help="checkout that receives smc_gym/pretrained/... "
+                   "(default: the current folder)")
+    p.add_argument("--log-dir", type=Path, default=Path("runs") / "ship-logs")
     p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
     args = p.parse_args(argv)
     if args.jobs < 1:

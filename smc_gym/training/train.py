@@ -7,8 +7,8 @@ Usage::
     python train/train.py --algo ppo-dr --task track --out runs/dr   # writes runs/dr/
     python train/train.py --algo ppo --task square --resume          # continue up to --timesteps
 
-Hyperparameters live in ``train/configs/<algo>/<task>.yaml`` (every value
-commented there; ``--config`` takes another file; see :mod:`train.config`).
+Hyperparameters live in ``smc_gym/training/configs/<algo>/<task>.yaml`` (every value
+commented there; ``--config`` takes another file; see :mod:`smc_gym.training.config`).
 ``ppo-dr`` is PPO on perturbed plants and random bounded disturbances: a
 config, not code. A run's folder (default ``models/<algo>/<task>/seed<k>/``;
 ``--out DIR`` for one seed, ``DIR/seed<k>`` for several) receives:
@@ -25,7 +25,7 @@ config, not code. A run's folder (default ``models/<algo>/<task>/seed<k>/``;
 * ``checkpoints/``      periodic checkpoints, ``best/`` and ``last/``; never shipped
 
 Evaluations run every ``eval.freq`` *total* steps, so a resumed run keeps the
-schedule (:mod:`train.callbacks`). Ctrl-C saves the model and exits with
+schedule (:mod:`smc_gym.training.callbacks`). Ctrl-C saves the model and exits with
 status 130. ``--resume`` loads the last model and statistics
 (``checkpoints/last/``, or ``model.zip`` and ``vecnormalize.pkl`` when that
 folder is absent) and trains until the model's step count reaches
@@ -37,24 +37,19 @@ that cannot be written: a one-line message and exit status 2, before any work.
 
 from __future__ import annotations
 
+import argparse
+import shlex
 import sys
+import tempfile
+import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-if __name__ == "__main__" and not __package__:
-    # Started as `python train/train.py`: sys.path[0] is train/, where `train` is this file, not the package.
-    sys.path[0] = str(Path(__file__).resolve().parent.parent)
+import yaml
 
-import argparse  # noqa: E402
-import shlex  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from typing import Any  # noqa: E402
-
-import yaml  # noqa: E402
-
-from smc_gym.io import atomic_write, atomic_write_text  # noqa: E402
-from train.config import (  # noqa: E402
+from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.training.config import (
     ALGORITHMS,
     Algorithm,
     UsageError,
@@ -62,9 +57,8 @@ from train.config import (  # noqa: E402
     config_path,
     load_config,
 )
-from train.envs import DEFAULT_VEC, VEC_CHOICES  # noqa: E402
+from smc_gym.training.envs import DEFAULT_VEC, VEC_CHOICES
 
-ROOT = Path(__file__).resolve().parent.parent
 CHECKPOINTS = "checkpoints"
 # Best model so far by mean evaluation return (model.zip, vecnormalize.pkl, info.yaml).
 BEST_DIR = Path(CHECKPOINTS) / "best"
@@ -119,9 +113,10 @@ def parse_args(argv: list[str] | None, prog: str = "train.py", default_algo: str
     p.add_argument("--timesteps", type=int, default=None,
                    help="total training steps (default: the config's n_timesteps); with --resume the target total")
     p.add_argument("--config", type=Path, default=None,
-                   help="hyperparameter file (default train/configs/<algo>/<task>.yaml)")
+                   help="hyperparameter file (default smc_gym/training/configs/<algo>/<task>.yaml)")
     p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default models/<algo>/<task>/seed<k>; with --seeds: <out>/seed<k>)")
+                   help="output folder (default models/<algo>/<task>/seed<k> under the current folder; "
+                   "with --seeds: <out>/seed<k>)")
     p.add_argument("--vec", choices=VEC_CHOICES, default=DEFAULT_VEC, help="vectorisation of the training envs")
     p.add_argument("--n-envs", type=int, default=None, help="override the config's n_envs")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
@@ -164,7 +159,7 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
         if args.timesteps is not None:
             cfg["n_timesteps"] = args.timesteps
         if args.out is None:
-            out = ROOT / "models" / algo.name / args.task / f"seed{seed}"
+            out = Path("models") / algo.name / args.task / f"seed{seed}"
         else:
             out = args.out / f"seed{seed}" if len(args.seeds) > 1 else args.out
         if args.resume:
@@ -192,7 +187,7 @@ def build(run: Run) -> tuple[Any, Any, Any]:
     import stable_baselines3
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from train.envs import make_train_env
+    from smc_gym.training.envs import make_train_env
 
     cls = getattr(stable_baselines3, run.algo.sb3_class)
     env = make_train_env(run.env_id, int(run.cfg["n_envs"]), run.seed, run.vec, run.cfg["env_kwargs"])
@@ -218,8 +213,8 @@ def callbacks(run: Run) -> tuple[Any, Any, list[Any]]:
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from train.callbacks import SeededEvaluation, read_evaluations
-    from train.envs import make_eval_env
+    from smc_gym.training.callbacks import SeededEvaluation, read_evaluations
+    from smc_gym.training.envs import make_eval_env
 
     n_eval = int(run.cfg["eval"]["n_episodes"])
     eval_env = make_eval_env(run.env_id, n_eval, run.cfg["eval_env_kwargs"])
@@ -252,7 +247,7 @@ def write_metadata(run: Run) -> None:
 
 def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, completed: bool) -> dict[str, Any]:
     """Put the model the config's ``keep`` asks for into ``model.zip``; returns what was chosen and why."""
-    from train.callbacks import BEST_INFO, save_model
+    from smc_gym.training.callbacks import BEST_INFO, save_model
 
     best = run.out / BEST_DIR
     trained = int(model.num_timesteps)
@@ -303,7 +298,7 @@ def train_one(run: Run, threads: int = 1, extra_callbacks: list[Any] | None = No
     """Train one run into its folder; returns 0, or 130 after Ctrl-C (the model is saved either way)."""
     import torch
 
-    from train.callbacks import save_model
+    from smc_gym.training.callbacks import save_model
 
     torch.set_num_threads(threads)
     start = time.perf_counter()
@@ -332,7 +327,7 @@ def train_one(run: Run, threads: int = 1, extra_callbacks: list[Any] | None = No
         eval_env.close()
     print(describe(run, chosen, int(model.num_timesteps), wall))
     if status == 0 and run.plot and (run.out / "evaluations.npz").is_file():
-        from train.learning_curve import plot_learning_curve
+        from smc_gym.training.learning_curve import plot_learning_curve
 
         plot_learning_curve(run.out)
     return status
