@@ -1,0 +1,608 @@
+"""Throughput benchmarks of smc-gym, each a ratio against a peer measured in the same process.
+
+    python benchmarks/run.py            # the full table (about 2 minutes on 2 cores)
+    python benchmarks/run.py --quick    # a short smoke run (the test suite runs it)
+    python benchmarks/run.py --out results.json
+
+Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
+
+* single env ``gym.make`` steps/s against Gymnasium's ``CartPole-v1`` (``gym.make``);
+* the native vector env (``gym.make_vec``) at 1, 16, 64, 1024 and 4096 envs
+  against Gymnasium's ``CartPoleVectorEnv`` (as a user gets both: our kernel
+  on one thread, see ``smc_gym.kernel.PARALLEL_MIN_ENVS``), at 1, 64 and 1024
+  against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with the kernel
+  opted in to numba's threads;
+* the kernel's compile cost: a first run with an empty numba cache against a
+  run that loads the cache (fresh processes; ``--quick``: both cached);
+* ``AdaptiveDecoupledSMC.predict`` cost per env-step at 1 and 1024 envs,
+  against the native env's step at the same number of envs;
+* the evaluation harness on 100 seeds, its vector env backend against the
+  lockstep loop over single envs;
+* a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
+  with different settings against one run per level;
+* PPO training steps/s with 16 envs: the native SB3 VecEnv against
+  ``DummyVecEnv`` of our env, and against PPO on Gymnasium's ``Pendulum-v1``;
+  and the rollout collection alone (PPO's part that steps the envs).
+
+The machine is shared, so timings are noisy: the two sides of a row run in
+alternating short blocks, several rounds, in two separate passes (PPO: one),
+and each side's best block counts (the least-disturbed estimate of its
+speed). Only the ratios are meant to be compared across machines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import smc_gym
+from smc_gym.io import atomic_write_text
+
+ENV_ID = "SmcCartPole-stabilise-v0"  # default kwargs: sine disturbance, nominal plant
+
+# PPO with the hyperparameters of smc_gym/training/configs/*/*.yaml (MLP 64x64, minibatches
+# of 256, 10 epochs) and 16 envs; 256 steps per env and rollout (the configs
+# take 512) so that one measured block, a rollout and its update, is short and
+# the alternating rounds can be many.
+PPO_ENVS = 16
+PPO_KWARGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "n_epochs": 10}
+PPO_QUICK_KWARGS: dict[str, Any] = {"n_steps": 16, "batch_size": 64, "n_epochs": 1}
+
+# Targets (ratio >= target), by row label; PPO's end-to-end ratio is bounded
+# by SB3's update and is reported, not targeted.
+TARGETS: dict[str, float] = {
+    "single env vs CartPole-v1": 1.0,
+    "vector 1024 envs vs CartPoleVectorEnv": 1.0,
+    "vector 4096 envs vs CartPoleVectorEnv": 1.0,
+    "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
+    "PPO 16 envs rollouts native vs DummyVecEnv": 1.5,
+}
+VECTOR_SIZES = (1, 16, 64, 1024, 4096)
+SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
+THREADED_SIZES = (1024, 4096)
+
+
+@dataclass
+class Row:
+    label: str
+    ours: float  # rate (units/s) or cost (us per env-step), see unit
+    peer: float
+    unit: str
+    ratio: float  # ours relative to peer, > 1 = we are faster
+    target: float | None = None
+
+    @property
+    def met(self) -> bool | None:
+        return None if self.target is None else self.ratio >= self.target
+
+
+def best_interleaved(blocks: list[Callable[[], int]], rounds: int) -> list[float]:
+    """Each block's best time per unit (s), the blocks run alternately ``rounds`` times.
+
+    A block runs some work and returns how many units (env-steps) it did.
+    """
+    best = [float("inf")] * len(blocks)
+    for _ in range(rounds):
+        for k, block in enumerate(blocks):
+            start = time.perf_counter()
+            units = block()
+            elapsed = time.perf_counter() - start
+            best[k] = min(best[k], elapsed / units)
+    return best
+
+
+def best_of_passes(blocks: list[Callable[[], int]], rounds: int, passes: int = 2) -> list[float]:
+    """:func:`best_interleaved` in ``passes`` separate passes, each block's best
+    over all: a disturbance that hits one side through a whole pass (a burst of
+    load from another process) cannot decide a ratio alone."""
+    best = [float("inf")] * len(blocks)
+    for _ in range(passes):
+        best = [min(a, b) for a, b in zip(best, best_interleaved(blocks, rounds))]
+    return best
+
+
+# ----------------------------------------------------------------- env blocks
+
+
+def single_env_block(env: gym.Env, actions: list[Any], steps: int) -> Callable[[], int]:
+    env.reset(seed=0)
+    m = len(actions)
+
+    def block() -> int:
+        step, reset = env.step, env.reset
+        for k in range(steps):
+            _, _, terminated, truncated, _ = step(actions[k % m])
+            if terminated or truncated:
+                reset()
+        return steps
+
+    return block
+
+
+def vector_env_block(env: gym.vector.VectorEnv, actions: list[np.ndarray], steps: int) -> Callable[[], int]:
+    env.reset(seed=0)
+    m = len(actions)
+    n = env.num_envs
+
+    def block() -> int:
+        step = env.step
+        for k in range(steps):
+            step(actions[k % m])
+        return steps * n
+
+    return block
+
+
+def continuous_actions(n: int | None, count: int = 64) -> list[np.ndarray]:
+    rng = np.random.default_rng(0)
+    shape = (1,) if n is None else (n, 1)
+    return [rng.uniform(-1, 1, shape).astype(np.float32) for _ in range(count)]
+
+
+def discrete_actions(n: int | None, count: int = 64) -> list[Any]:
+    rng = np.random.default_rng(0)
+    if n is None:
+        return [int(a) for a in rng.integers(0, 2, count)]
+    return [rng.integers(0, 2, n) for _ in range(count)]
+
+
+def _work(quick: bool, n: int) -> int:
+    """Vector steps per block: a few ms of work, so that many rounds fit (quick: a few steps)."""
+    if quick:
+        return 3
+    return {1: 200, 16: 120, 64: 60, 1024: 20, 4096: 6}.get(n, 20)
+
+
+def bench_single(quick: bool, rounds: int) -> Row:
+    ours = gym.make(ENV_ID)
+    peer = gym.make("CartPole-v1")
+    steps = 30 if quick else 2000
+    t_ours, t_peer = best_of_passes([single_env_block(ours, continuous_actions(None), steps),
+                                     single_env_block(peer, discrete_actions(None), steps)], rounds)
+    label = "single env vs CartPole-v1"
+    return Row(label, 1 / t_ours, 1 / t_peer, "steps/s", t_peer / t_ours, TARGETS.get(label))
+
+
+def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
+
+    ours = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
+    cartpole = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
+    steps = _work(quick, n)
+    ours_block = vector_env_block(ours, continuous_actions(n), steps)
+    cartpole_block = vector_env_block(cartpole, discrete_actions(n), steps)
+    peers = [("CartPoleVectorEnv", cartpole_block)]
+    if n in SYNC_SIZES:
+        sync = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="sync")
+        peers.append(("SyncVectorEnv(ours)", vector_env_block(sync, continuous_actions(n),
+                                                              max(1, steps * 4 // n) if not quick else 1)))
+    # Two passes against CartPoleVectorEnv with the SyncVectorEnv pass between
+    # them; our best over all of them.
+    t_ours1, t_cartpole1 = best_interleaved([ours_block, cartpole_block], rounds)
+    t_peers = {"CartPoleVectorEnv": t_cartpole1}
+    t_ours = [t_ours1]
+    if n in SYNC_SIZES:
+        t_ours2, t_peers["SyncVectorEnv(ours)"] = best_of_passes([ours_block, peers[1][1]], rounds)
+        t_ours.append(t_ours2)
+    t_ours3, t_cartpole2 = best_interleaved([ours_block, cartpole_block], rounds)
+    t_ours.append(t_ours3)
+    t_peers["CartPoleVectorEnv"] = min(t_cartpole1, t_cartpole2)
+    best = min(t_ours)
+    rows = []
+    for peer, t_peer in t_peers.items():
+        label = f"vector {n} envs vs {peer}"
+        rows.append(Row(label, 1 / best, 1 / t_peer, "env-steps/s", t_peer / best, TARGETS.get(label)))
+    if n in THREADED_SIZES:
+        from smc_gym import kernel
+
+        default = kernel.PARALLEL_MIN_ENVS
+        kernel.PARALLEL_MIN_ENVS = 1  # opt in: numba's default threads
+        try:
+            t_threads, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
+        finally:
+            kernel.PARALLEL_MIN_ENVS = default
+        rows.append(Row(f"vector {n} envs threaded vs CartPoleVectorEnv", 1 / t_threads,
+                        1 / t_cartpole3, "env-steps/s", t_cartpole3 / t_threads))
+    ours.close()
+    cartpole.close()
+    return rows
+
+
+COMPILE_PROBE = """
+import time
+start = time.perf_counter()
+import gymnasium as gym, numpy as np, smc_gym
+for n in (16, 1024):
+    env = gym.make_vec("{env_id}", num_envs=n, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    env.step(np.zeros((n, 1), np.float32))
+single = gym.make("{env_id}")
+single.reset(seed=0)
+single.step(np.zeros(1, np.float32))
+print(time.perf_counter() - start)
+"""
+
+
+def bench_compile(quick: bool) -> Row:
+    """Seconds from ``import smc_gym`` to the first steps of a 16-env, a 1024-env
+    vector env and a single env, in a fresh process: with an empty numba cache
+    (the first run on a machine compiles the kernels) against a warm one."""
+    import tempfile
+
+    probe = COMPILE_PROBE.format(env_id=ENV_ID)
+
+    def seconds(cache_dir: str | None) -> float:
+        env = {**os.environ, **({"NUMBA_CACHE_DIR": cache_dir} if cache_dir else {})}
+        out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=900,
+                             check=True)
+        return float(out.stdout.strip().splitlines()[-1])
+
+    with tempfile.TemporaryDirectory() as cache:
+        first = seconds(None if quick else cache)  # quick: the default cache, warm after the test suite
+        cached = seconds(None if quick else cache)
+    return Row("kernel first run vs cached run", cached, first, "s to 1st step", first / cached)
+
+
+def bench_predict(n: int, quick: bool, rounds: int) -> Row:
+    """ASMC's batched predict per env-step, against the native env's step per env-step."""
+    from smc_gym.controllers import AdaptiveDecoupledSMC
+
+    env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
+    policy = AdaptiveDecoupledSMC.from_env(env)
+    obs, _ = env.reset(seed=0)
+    observations = []
+    for action in continuous_actions(n, 16):
+        observations.append(obs)
+        obs, *_ = env.step(action)
+    steps = _work(quick, n)
+    episode_start = np.zeros(n, dtype=bool)
+
+    def predict_block() -> int:
+        state = None
+        m = len(observations)
+        for k in range(steps):
+            _, state = policy.predict(observations[k % m], state, episode_start, deterministic=True)
+        return steps * n
+
+    t_predict, t_env = best_of_passes([predict_block, vector_env_block(env, continuous_actions(n), steps)],
+                                      rounds)
+    # Cost per env-step: a ratio > 1 means predict costs less than a step of the env.
+    return Row(f"ASMC predict {n} envs vs native env step", t_predict * 1e6, t_env * 1e6, "us/env-step",
+               t_env / t_predict)
+
+
+def bench_evaluation(quick: bool, rounds: int) -> Row:
+    """The evaluation harness on 100 seeds (2 s episodes, ASMC with its diagnostics recorded): the
+    native vector env backend against lockstep single envs (the harness's default below 16 seeds)."""
+    from smc_gym.controllers import BASELINES
+    from smc_gym.evaluation import lockstep_backend, run_rollouts, vector_backend
+
+    episodes = 16 if quick else 100
+    env_kwargs = {"horizon": 0.05 if quick else 2.0}
+
+    def block(backend: Callable[..., Any]) -> Callable[[], int]:
+        def run() -> int:
+            r = run_rollouts(BASELINES["asmc"], "stabilise", "nominal", episodes, backend=backend,
+                             env_kwargs=env_kwargs)
+            return int(r.length.sum())
+
+        return run
+
+    t_vector, t_lockstep = best_of_passes([block(vector_backend), block(lockstep_backend)], rounds)
+    return Row("evaluation harness vector vs lockstep backend", 1 / t_vector, 1 / t_lockstep, "env-steps/s",
+               t_lockstep / t_vector)
+
+
+def bench_sweep_batch(quick: bool, rounds: int) -> Row:
+    """A robustness sweep's cells (8 sine amplitudes x 20 seeds, ASMC, 2 s
+    episodes): ``run_cells`` with every level in one batch of envs that differ
+    in their settings, against one ``run_cells`` call (one vector env) per level."""
+    from smc_gym.robustness import build_policy, run_cells, sweep_seeds
+
+    policy = build_policy("asmc", "stabilise")
+    seeds = sweep_seeds(4 if quick else 20)
+    horizon = 0.05 if quick else 2.0
+    settings = [{"disturbance": {"kind": "sine", "amplitude": a}, "horizon": horizon}
+                for a in np.linspace(0.4, 16.0, 8)]
+
+    def batched() -> int:
+        cells = run_cells(policy, "stabilise", settings, seeds)
+        return sum(int(np.sum(c.metrics["success"] >= 0)) for c in cells)
+
+    def per_level() -> int:
+        return sum(int(np.sum(c.metrics["success"] >= 0)) for s in settings
+                   for c in run_cells(policy, "stabilise", [s], seeds))
+
+    t_batch, t_loop = best_of_passes([batched, per_level], rounds)
+    return Row("robustness sweep one batch vs one run per level", 1 / t_batch, 1 / t_loop, "episodes/s",
+               t_loop / t_batch)
+
+
+# ------------------------------------------------------------------------ PPO
+
+
+def bench_ppo(quick: bool, rounds: int) -> list[Row]:
+    """PPO ``learn`` steps/s (a rollout and its update per block) and, from
+    the same runs, the rollout-collection steps/s alone (where the env is)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
+    class RolloutTimer(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.seconds = 0.0
+            self._start = 0.0
+
+        def _on_rollout_start(self) -> None:
+            self._start = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.seconds += time.perf_counter() - self._start
+
+        def _on_step(self) -> bool:
+            return True
+
+    torch.set_num_threads(1)  # the same for every side; the machine is shared
+    kwargs = PPO_QUICK_KWARGS if quick else PPO_KWARGS
+    total = PPO_ENVS * kwargs["n_steps"]  # one rollout and one update per block
+    envs = {
+        "native": VecMonitor(SmcSB3VecEnv(ENV_ID, PPO_ENVS, seed=0)),
+        "dummy": make_vec_env(ENV_ID, n_envs=PPO_ENVS, seed=0),  # Monitor-wrapped, as SB3 users get it
+        "pendulum": make_vec_env("Pendulum-v1", n_envs=PPO_ENVS, seed=0),
+    }
+    models = {name: PPO("MlpPolicy", venv, seed=0, device="cpu", **kwargs) for name, venv in envs.items()}
+    rollout_best = {name: float("inf") for name in envs}
+
+    def learn(name: str) -> Callable[[], int]:
+        def block() -> int:
+            timer = RolloutTimer()
+            models[name].learn(total_timesteps=total, callback=timer, reset_num_timesteps=True)
+            rollout_best[name] = min(rollout_best[name], timer.seconds / total)
+            return total
+
+        return block
+
+    t_native, t_dummy, t_pendulum = best_interleaved([learn("native"), learn("dummy"), learn("pendulum")],
+                                                     rounds)
+    rows = []
+    for peer, t_peer in (("DummyVecEnv", t_dummy), ("PPO on Pendulum-v1", t_pendulum)):
+        label = f"PPO {PPO_ENVS} envs native vs {peer}"
+        rows.append(Row(label, 1 / t_native, 1 / t_peer, "steps/s", t_peer / t_native, TARGETS.get(label)))
+    r_native, r_dummy = rollout_best["native"], rollout_best["dummy"]
+    label = f"PPO {PPO_ENVS} envs rollouts native vs DummyVecEnv"
+    rows.append(Row(label, 1 / r_native, 1 / r_dummy, "steps/s", r_dummy / r_native, TARGETS.get(label)))
+    for venv in envs.values():
+        venv.close()
+    return rows
+
+
+# -------------------------------------------------------------------- profile
+
+
+def profile_vector_step(quick: bool, rounds: int) -> list[str]:
+    """Where a native step at 1024 envs goes, against CartPoleVectorEnv's whole step."""
+    import numba
+
+    from smc_gym import kernel
+
+    n = 1024
+    env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
+    cartpole = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
+    venv = env.unwrapped
+    actions = continuous_actions(n, 20)
+    steps = 3 if quick else 20
+    ours_block = vector_env_block(env, actions, steps)
+    for action in actions:  # a typical mix of states, some episodes ended
+        env.step(action)
+    # The kernel's inputs as the env passes them (a sine disturbance and the
+    # reference tabulated on the step grid, read by step index).
+    inputs = (venv.state, venv._steps, actions[0], np.zeros(n, dtype=bool), venv._dist.table, True, venv._ref_table,
+              True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator)
+
+    def kernel_block(threads: bool) -> Callable[[], int]:
+        def block() -> int:
+            default = kernel.PARALLEL_MIN_ENVS
+            kernel.PARALLEL_MIN_ENVS = 1 if threads else None
+            try:
+                for _ in range(steps):
+                    kernel.step_envs(*inputs)
+            finally:
+                kernel.PARALLEL_MIN_ENVS = default
+            return steps * n
+
+        return block
+
+    t_step, t_kernel, t_kernel_threads, t_cartpole = (
+        t * n * 1e6 for t in best_of_passes(
+            [ours_block, kernel_block(False), kernel_block(True),
+             vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
+    return [
+        f"profile: native step at {n} envs {t_step:.0f} us = kernel {t_kernel:.0f} us "
+        f"({100 * t_kernel / t_step:.0f}%, one thread; {t_kernel_threads:.0f} us on {numba.get_num_threads()} "
+        f"threads) + "
+        f"{t_step - t_kernel:.0f} us of glue (action check, autoresets, infos)",
+        f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step: 2 trig calls and ~25 "
+        f"operations per env, no disturbance, no infos); our kernel does one RK4 step (8 trig calls, ~100 "
+        f"operations per env), reward, failure and observation",
+    ]
+
+
+def profile_ppo(quick: bool, rounds: int) -> list[str]:
+    """PPO learn time split: rollouts (and the env steps inside them) and the update."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
+
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
+    class StepTimer(VecEnvWrapper):
+        def __init__(self, venv: Any) -> None:
+            super().__init__(venv)
+            self.seconds = 0.0
+
+        def reset(self) -> Any:
+            return self.venv.reset()
+
+        def step_wait(self) -> Any:
+            start = time.perf_counter()
+            result = self.venv.step_wait()
+            self.seconds += time.perf_counter() - start
+            return result
+
+    class Split(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollout = 0.0
+            self._start = 0.0
+
+        def _on_rollout_start(self) -> None:
+            self._start = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.rollout += time.perf_counter() - self._start
+
+        def _on_step(self) -> bool:
+            return True
+
+    torch.set_num_threads(1)
+    kwargs = PPO_QUICK_KWARGS if quick else PPO_KWARGS
+    total = PPO_ENVS * kwargs["n_steps"]
+    timers = {"native": StepTimer(VecMonitor(SmcSB3VecEnv(ENV_ID, PPO_ENVS, seed=0))),
+              "DummyVecEnv": StepTimer(make_vec_env(ENV_ID, n_envs=PPO_ENVS, seed=0))}
+    models = {name: PPO("MlpPolicy", venv, seed=0, device="cpu", **kwargs) for name, venv in timers.items()}
+    best: dict[str, tuple[float, float, float]] = {}
+    for _ in range(rounds):
+        for name, model in models.items():
+            split, timer = Split(), timers[name]
+            timer.seconds = 0.0
+            start = time.perf_counter()
+            model.learn(total_timesteps=total, callback=split, reset_num_timesteps=True)
+            elapsed = time.perf_counter() - start
+            previous = best.get(name, (float("inf"),) * 3)
+            # Each part's best: the update does the same work on both sides.
+            best[name] = (min(previous[0], timer.seconds), min(previous[1], split.rollout - timer.seconds),
+                          min(previous[2], elapsed - split.rollout))
+    lines = []
+    for name, (env_s, policy_s, update_s) in best.items():
+        whole = env_s + policy_s + update_s
+        lines.append(f"profile: PPO {PPO_ENVS} envs {name}, {total} steps: env steps {1e3 * env_s:.0f} ms "
+                     f"({100 * env_s / whole:.0f}%) + rest of the rollout {1e3 * policy_s:.0f} ms + update "
+                     f"{1e3 * update_s:.0f} ms ({100 * update_s / whole:.0f}%)")
+    env_d, policy_d, update_d = best["DummyVecEnv"]
+    whole_d = env_d + policy_d + update_d
+    lines.append(f"profile: with an env that cost nothing PPO would run at most {whole_d / (whole_d - env_d):.2f}x "
+                 f"the DummyVecEnv rate (the end-to-end ratio is bounded by the update)")
+    return lines
+
+
+# ----------------------------------------------------------------------- main
+
+
+def machine() -> str:
+    model = platform.processor() or "unknown CPU"
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                model = line.split(":", 1)[1].strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    import stable_baselines3
+    import torch
+
+    return (f"{model}, {os.cpu_count()} cores; Python {platform.python_version()}, numpy {np.__version__}, "
+            f"gymnasium {gym.__version__}, stable-baselines3 {stable_baselines3.__version__}, "
+            f"torch {torch.__version__}")
+
+
+def format_row(row: Row, quick: bool = False) -> str:
+    verdict = "(quick run)" if quick else ("met" if row.met else "MISSED")
+    target = "" if row.target is None else f">= {row.target:g}x {verdict}"
+    return (f"{row.label:42s} {row.ours:>13.4g} {row.peer:>13.4g} {row.unit:12s} "
+            f"{row.ratio:>8.3f}x  {target}")
+
+
+HEADER = f"{'benchmark':42s} {'ours':>13s} {'peer':>13s} {'unit':12s} {'ratio':>9s}  target"
+
+
+def run(quick: bool, rounds: int) -> list[Row]:
+    from tqdm import tqdm
+
+    jobs: list[tuple[str, Callable[[], Row | list[Row]]]] = [
+        ("single env", lambda: bench_single(quick, rounds)),
+        *[(f"vector {n}", lambda n=n: bench_vector(n, quick, rounds)) for n in VECTOR_SIZES],
+        ("compile", lambda: bench_compile(quick)),
+        *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
+        ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
+        ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
+        ("PPO", lambda: bench_ppo(quick, max(1, rounds // 2))),
+    ]
+    rows: list[Row] = []
+    print(HEADER, flush=True)
+    with tqdm(jobs, desc="benchmarks", unit="row", file=sys.stderr, disable=quick) as bar:
+        for name, job in bar:
+            bar.set_postfix_str(name)
+            result = job()
+            for row in result if isinstance(result, list) else [result]:
+                rows.append(row)
+                tqdm.write(format_row(row, quick), file=sys.stdout)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="a few steps per row (a smoke run, not a measurement)")
+    parser.add_argument("--rounds", type=int, default=None,
+                        help="alternating measurement rounds per row (default 15, PPO half as many; quick 1)")
+    parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON to this file")
+    parser.add_argument("--profile", action="store_true",
+                        help="also show where the time goes in the 1024-env step and in PPO's learn")
+    args = parser.parse_args(argv)
+    rounds = args.rounds if args.rounds is not None else (1 if args.quick else 15)
+    if rounds < 1:
+        parser.exit(2, f"{parser.prog}: error: --rounds must be >= 1, got {rounds}\n")
+    if args.out is not None and not args.out.parent.is_dir():
+        parser.exit(2, f"{parser.prog}: error: --out directory {args.out.parent} does not exist\n")
+    print(f"smc-gym {smc_gym.__version__} benchmarks ({'quick' if args.quick else 'full'}, "
+          f"{rounds} rounds); {machine()}", flush=True)
+    rows = run(args.quick, rounds)
+    missed = [r.label for r in rows if r.met is False]
+    if args.quick:
+        print("targets: not judged (a quick run is a smoke test, not a measurement)")
+    else:
+        print(f"targets: {sum(r.met is True for r in rows)} met, {len(missed)} missed" +
+              (f" ({'; '.join(missed)})" if missed else ""))
+    profile: list[str] = []
+    if args.profile:
+        for lines in (profile_vector_step(args.quick, rounds), profile_ppo(args.quick, max(1, rounds // 2))):
+            for line in lines:
+                print(line, flush=True)
+            profile.extend(lines)
+    if args.out is not None:
+        payload = {"machine": machine(), "quick": args.quick, "rounds": rounds,
+                   "rows": [{**asdict(r), "met": r.met} for r in rows], "profile": profile}
+        atomic_write_text(args.out, json.dumps(payload, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
