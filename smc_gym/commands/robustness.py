@@ -35,6 +35,7 @@ import numpy as np
 
 from smc_gym.controllers import BASELINES
 from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.report import validate_names
 from smc_gym.robustness import (
     ALL_TASKS,
     CELL_COLUMNS,
@@ -73,15 +74,6 @@ def _list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
-def _names(flag: str, values: Sequence[str], allowed: Sequence[str]) -> list[str]:
-    if not values:
-        raise ValueError(f"{flag} must name at least one of {', '.join(allowed)}")
-    for v in values:
-        if v not in allowed:
-            raise ValueError(f"{flag}: unknown value {v!r}; allowed: {', '.join(allowed)}")
-    return list(dict.fromkeys(values))
-
-
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="robustness.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--sweeps", type=_list, default=list(SWEEP_NAMES),
@@ -108,8 +100,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
     args = parser.parse_args(argv)
     try:
-        args.sweeps = _names("--sweeps", args.sweeps, SWEEP_NAMES)
-        args.tasks = _names("--tasks", args.tasks, ALL_TASKS)
+        args.sweeps = validate_names("--sweeps", args.sweeps, SWEEP_NAMES)
+        args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
         if args.episodes is not None and args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         if args.jobs < 1:
@@ -144,7 +136,7 @@ def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], mode
             for name, path in discover_checkpoints(folder, task).items():
                 found[task].setdefault(name, path)
     known = list(dict.fromkeys([*BASELINES, *(n for f in found.values() for n in f)]))
-    names = known if requested is None else _names("--policies", requested, known)
+    names = known if requested is None else validate_names("--policies", requested, known)
     out: dict[str, dict[str, str | None]] = {}
     for task in tasks:
         out[task] = {}
