@@ -73,6 +73,7 @@ class TrainedPolicy:
         self.epsilon = float(epsilon)
         self.name = str(name)
         self.obs_dim = int(np.prod(model.observation_space.shape))
+        self._forward = _direct_forward(model)
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the model saw it in training (identity without normalisation)."""
@@ -98,11 +99,67 @@ class TrainedPolicy:
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
             raise ValueError(f"observation must have shape ({self.obs_dim},) or (n_envs, {self.obs_dim}), "
                              f"got shape {obs.shape}")
-        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        if deterministic and self._forward is not None:
+            action = self._forward(self.normalize(obs))
+        else:
+            action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
 
     def __repr__(self) -> str:
         return f"TrainedPolicy(name={self.name!r}, normalised={self.obs_mean is not None})"
+
+
+def _direct_forward(model: Any) -> Any:
+    """``obs -> action``, the same numbers as ``model.predict(obs, deterministic=True)``
+    without its per-call wrapper (mode switch, shape checks, and for PPO and SAC
+    a torch distribution object built only to take its mode), which costs more
+    than the network on the batches of an evaluation; ``None`` where the model
+    is not a plain PPO-style or SAC policy (then ``model.predict`` is used).
+
+    The steps are SB3's own: the observation as a tensor of its dtype (the
+    feature extractor's preprocessing casts it to float32), the network in eval
+    mode, the distribution's mode (PPO's Gaussian mean; SAC's squashed
+    Gaussian: tanh of the mean), then SB3's clip to the action space (PPO) or
+    its unscaling from [-1, 1] (SAC, a squashing policy).
+    """
+    policy = getattr(model, "policy", None)
+    if policy is None or not hasattr(model, "predict"):
+        return None
+    from gymnasium import spaces
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    if not isinstance(policy.action_space, spaces.Box) or not isinstance(policy.observation_space, spaces.Box):
+        return None
+    if isinstance(policy, ActorCriticPolicy) and isinstance(policy.action_dist, DiagGaussianDistribution) \
+            and not policy.squash_output:
+        def mean_action(obs: Any) -> Any:
+            features = BasePolicy.extract_features(policy, obs, policy.pi_features_extractor)
+            return policy.action_net(policy.mlp_extractor.forward_actor(features))
+    elif isinstance(policy, SACPolicy) and not policy.actor.use_sde and policy.squash_output:
+        actor = policy.actor
+
+        def mean_action(obs: Any) -> Any:
+            features = actor.extract_features(obs, actor.features_extractor)
+            return actor.mu(actor.latent_pi(features)).tanh()
+    else:
+        return None
+    import torch
+
+    policy.set_training_mode(False)  # once: predict would switch to eval mode at every call
+    shape = policy.observation_space.shape
+    low, high = policy.action_space.low, policy.action_space.high
+
+    def forward(observation: np.ndarray) -> np.ndarray:
+        obs = np.array(observation).reshape((-1, *shape))
+        with torch.no_grad():
+            actions = mean_action(torch.as_tensor(obs, device=policy.device))
+        actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+        actions = policy.unscale_action(actions) if policy.squash_output else np.clip(actions, low, high)
+        return actions if np.ndim(observation) > 1 else actions.squeeze(axis=0)
+
+    return forward
 
 
 # The name of the first version of this class (a PPO model plus its normalisation).

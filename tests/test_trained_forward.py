@@ -1,0 +1,92 @@
+"""TrainedPolicy's direct forward pass gives exactly SB3's ``model.predict(obs, deterministic=True)``.
+
+Checked on every shipped checkpoint (PPO, SAC and, once shipped, PPO-DR), on
+fresh untrained PPO and SAC networks (other weights, other layer sizes), on
+the observations of a real rollout and on wide random ones (so that the
+action clip and SAC's tanh saturate), batched and single.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = sorted((ROOT / "smc_gym" / "pretrained").glob("*/*/seed*/model.zip"))
+
+
+def _observations(task: str) -> np.ndarray:
+    """Observations of a real episode (the LQR baseline on ``task``) and wide random ones."""
+    from smc_gym.controllers import BASELINES
+    from smc_gym.evaluation import run_rollouts
+
+    r = run_rollouts(BASELINES["lqr"], task, n_episodes=6, record_diagnostics=False)
+    visited = r.observation[:, : int(r.length.min()) + 1 : 7].reshape(-1, 4).astype(np.float64)
+    wide = np.random.default_rng(3).normal(scale=(1.0, 5.0, 5.0, 5.0), size=(300, 4))
+    return np.concatenate([visited, wide])
+
+
+def _assert_same_as_sb3(policy, obs: np.ndarray) -> None:
+    assert policy._forward is not None, f"{policy!r}: no direct forward pass"
+    normalised = policy.normalize(obs)
+    expected, _ = policy.model.predict(normalised, deterministic=True)
+    direct = policy._forward(normalised)
+    assert direct.dtype == expected.dtype and direct.shape == expected.shape
+    assert np.array_equal(direct, expected)
+    single_expected, _ = policy.model.predict(normalised[0], deterministic=True)
+    single = policy._forward(normalised[0])
+    assert single.shape == single_expected.shape == (1,)
+    assert np.array_equal(single, single_expected)
+    # And through the public predict, with its [-1, 1] clip.
+    action, state = policy.predict(obs, state="kept")
+    assert state == "kept"
+    assert np.array_equal(action, np.clip(expected.astype(np.float32), -1.0, 1.0))
+
+
+@pytest.mark.parametrize("zip_path", SHIPPED, ids=[str(p.parent.relative_to(ROOT / "smc_gym" / "pretrained"))
+                                                    for p in SHIPPED])
+def test_direct_forward_equals_sb3_predict_on_every_shipped_checkpoint(zip_path):
+    from smc_gym.controllers import load_policy
+
+    policy = load_policy(zip_path.parent)
+    task = zip_path.parent.parent.name
+    _assert_same_as_sb3(policy, _observations(task))
+
+
+def test_every_shipped_algorithm_is_checked():
+    algos = {p.parent.parent.parent.name for p in SHIPPED}
+    assert {"ppo", "sac"} <= algos, algos
+
+
+@pytest.mark.parametrize("algo", ["PPO", "SAC"])
+def test_direct_forward_equals_sb3_predict_on_fresh_networks(algo):
+    import stable_baselines3
+
+    from smc_gym.controllers.trained import TrainedPolicy
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
+    env = SmcSB3VecEnv("SmcCartPole-track-v0", 2, seed=0)
+    model = getattr(stable_baselines3, algo)("MlpPolicy", env, policy_kwargs={"net_arch": [16, 8]}, seed=1,
+                                             device="cpu")
+    obs = _observations("track")
+    _assert_same_as_sb3(TrainedPolicy(model, name=algo), obs)
+    rng = np.random.default_rng(0)
+    normalised = TrainedPolicy(model, rng.normal(size=4), rng.uniform(0.5, 4.0, size=4), clip_obs=5.0, name=algo)
+    _assert_same_as_sb3(normalised, obs)
+
+
+def test_a_policy_without_a_direct_path_falls_back_to_sb3_predict():
+    from stable_baselines3 import PPO
+
+    from smc_gym.controllers.trained import TrainedPolicy
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
+    model = PPO("MlpPolicy", SmcSB3VecEnv("SmcCartPole-track-v0", 2, seed=0), use_sde=True,
+                policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
+    policy = TrainedPolicy(model, name="PPO-gSDE")
+    assert policy._forward is None
+    obs = _observations("track")[:20]
+    expected, _ = model.predict(obs, deterministic=True)
+    assert np.array_equal(policy.predict(obs)[0], np.clip(expected.astype(np.float32), -1.0, 1.0))
