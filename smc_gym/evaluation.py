@@ -112,57 +112,91 @@ def _label(policy: Any) -> str:
     return str(getattr(policy, "name", type(policy).__name__))
 
 
-def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.ndarray, with_diag: bool,
-         r: Rollouts, active: np.ndarray | slice, k: int) -> tuple[np.ndarray, Any]:
-    """One batched policy call at step ``k``: the ``(n, 1)`` action and the
-    new policy state, with the action, the policy's per-env scalar state
-    (``K_hat``) and its diagnostics recorded for the ``active`` rows."""
-    n, steps = r.action.shape
-    if with_diag:
-        action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
-            obs, policy_state, episode_start, deterministic=True)
-        for key, value in diag.items():
+class RecordRollouts:
+    """The loop's default recorder: everything, into a :class:`Rollouts`.
+
+    A recorder is what :func:`rollout` hands each step's arrays to; another
+    one (e.g. :class:`smc_gym.robustness.EpisodeSummaries`) may keep less, from
+    the same loop. Its methods, called in this order:
+
+    * ``begin(n, steps, dt, seeds, policy)`` once; ``wants_diagnostics`` is read after it;
+    * ``reset(obs, info, params)``: the first observations, reset infos and true plants;
+    * per step ``k``: ``act(k, rows, action, policy_state, diagnostics)`` (``diagnostics``
+      None unless wanted), then ``step(k, rows, obs, reward, info)``, then for the
+      episodes that ended at this step ``end(ended, k, terminated, failures)``;
+      ``rows`` are the envs still running (a slice while all are);
+    * ``result()``: what :func:`rollout` returns.
+    """
+
+    wants_diagnostics = True
+
+    def __init__(self, task: str = CUSTOM, scenario: str = CUSTOM) -> None:
+        self.task, self.scenario = task, scenario
+
+    def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:
+        self.r = Rollouts.empty(n, steps, dt, seeds, policy, self.task, self.scenario)
+
+    def reset(self, obs: np.ndarray, info: Mapping[str, Any], params: Sequence[Any]) -> None:
+        r, n = self.r, self.r.n_episodes
+        r.observation[:, 0] = obs
+        r.state[:, 0] = _rows(info["state"], n)
+        r.reference[:, 0] = _rows(info["reference"], n)
+        r.params[:] = [(p.m_p, p.m_c, p.L) for p in params]
+
+    def act(self, k: int, rows: np.ndarray | slice, action: np.ndarray, policy_state: Any,
+            diagnostics: Mapping[str, Any] | None) -> None:
+        r = self.r
+        n, steps = r.action.shape
+        for key, value in (diagnostics or {}).items():
             column = r.diagnostics.get(key)
             if column is None:
                 column = r.diagnostics[key] = np.full((n, steps), math.nan)
-            column[active, k] = np.asarray(value, dtype=np.float64).reshape(n)[active]
+            column[rows, k] = np.asarray(value, dtype=np.float64).reshape(n)[rows]
+        r.action[rows, k] = action[rows, 0]
+        if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
+            if r.policy_state is None:
+                r.policy_state = np.full((n, steps), math.nan)
+            r.policy_state[rows, k] = policy_state[rows]
+
+    def step(self, k: int, rows: np.ndarray | slice, obs: np.ndarray, reward: np.ndarray,
+             info: Mapping[str, Any]) -> None:
+        r, n = self.r, self.r.n_episodes
+        r.observation[rows, k + 1] = obs[rows]
+        r.state[rows, k + 1] = _rows(info["state"], n)[rows]
+        r.reference[rows, k + 1] = _rows(info["reference"], n)[rows]
+        r.force[rows, k] = _rows(info["force"], n)[rows]
+        r.reward[rows, k] = reward[rows]
+        r.disturbance[rows, k] = _rows(info["disturbance"], n)[rows]
+
+    def end(self, ended: np.ndarray, k: int, terminated: np.ndarray, failures: Sequence[str]) -> None:
+        self.r.length[ended] = k + 1
+        self.r.terminated[ended] = terminated
+        self.r.failure[ended] = failures
+
+    def result(self) -> Rollouts:
+        return self.r
+
+
+def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.ndarray, with_diag: bool,
+         recorder: Any, rows: np.ndarray | slice, k: int) -> tuple[np.ndarray, Any]:
+    """One batched policy call at step ``k``: the ``(n, 1)`` action and the
+    new policy state, handed to the recorder with the diagnostics."""
+    n = obs.shape[0]
+    diag = None
+    if with_diag:
+        action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
+            obs, policy_state, episode_start, deterministic=True)
     else:
         action, policy_state = policy.predict(obs, state=policy_state, episode_start=episode_start,
                                               deterministic=True)
     action = np.asarray(action).reshape(n, 1)
-    r.action[active, k] = action[active, 0]
-    if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
-        if r.policy_state is None:
-            r.policy_state = np.full((n, steps), math.nan)
-        r.policy_state[active, k] = policy_state[active]
+    recorder.act(k, rows, action, policy_state, diag)
     return action, policy_state
 
 
-def _record_step(r: Rollouts, k: int, rows: np.ndarray | slice, obs: np.ndarray, reward: np.ndarray,
-                 info: Mapping[str, Any]) -> None:
-    n = r.n_episodes
-    r.observation[rows, k + 1] = obs[rows]
-    r.state[rows, k + 1] = _rows(info["state"], n)[rows]
-    r.reference[rows, k + 1] = _rows(info["reference"], n)[rows]
-    r.force[rows, k] = _rows(info["force"], n)[rows]
-    r.reward[rows, k] = reward[rows]
-    r.disturbance[rows, k] = _rows(info["disturbance"], n)[rows]
-
-
-def _reset(r: Rollouts, venv: gym.vector.VectorEnv, seeds: Sequence[int], options: dict[str, Any] | None
-           ) -> np.ndarray:
-    """Reset every env with its seed, record row 0 and the true plants; the first observations (a copy)."""
-    n = r.n_episodes
-    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
-    r.observation[:, 0] = obs
-    r.state[:, 0] = _rows(info["state"], n)
-    r.reference[:, 0] = _rows(info["reference"], n)
-    r.params[:] = [(p.m_p, p.m_c, p.L) for p in _per_env(venv, "params")]
-    return np.array(obs)
-
-
 def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str, Any] | None = None,
-            record_diagnostics: bool = True, task: str = CUSTOM, scenario: str = CUSTOM) -> Rollouts:
+            record_diagnostics: bool = True, task: str = CUSTOM, scenario: str = CUSTOM,
+            recorder: Any = None) -> Any:
     """Run one episode per env of ``env`` with the reset seeds ``seeds``, the
     policy called once per step on the stacked ``(n, 4)`` observations.
 
@@ -180,6 +214,11 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
         options: ``reset`` options for every env (e.g. ``{"state": [...]}``).
         record_diagnostics: record ``predict_with_diagnostics``'s dict when the policy has it.
         task, scenario: labels stored in the result.
+        recorder: what keeps the episodes (see :class:`RecordRollouts`); ``None``: a
+            :class:`RecordRollouts`, and the result is a :class:`Rollouts`.
+
+    Returns:
+        The recorder's result: by default the :class:`Rollouts`.
 
     Raises:
         TypeError: ``env`` is not an env (see :func:`as_vector_env`).
@@ -190,9 +229,12 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
     if len(seeds) != n:
         raise ValueError(f"seeds must hold one seed per env ({n}), got {len(seeds)}")
     steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
-    r = Rollouts.empty(n, steps, dt, seeds, _label(policy), task, scenario)
-    obs = _reset(r, venv, seeds, options)
-    with_diag = record_diagnostics and hasattr(policy, "predict_with_diagnostics")
+    recorder = RecordRollouts(task, scenario) if recorder is None else recorder
+    recorder.begin(n, steps, dt, seeds, _label(policy))
+    obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
+    recorder.reset(obs, info, _per_env(venv, "params"))
+    obs = np.array(obs)
+    with_diag = record_diagnostics and recorder.wants_diagnostics and hasattr(policy, "predict_with_diagnostics")
     done = np.zeros(n, dtype=bool)
     policy_state: Any = None
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
@@ -201,23 +243,22 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
         if active.size == 0:
             break
         rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
-        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, r, rows, k)
+        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, recorder, rows, k)
         episode_start = not_start
         if active.size < n:
             action = action.copy()
             action[done] = 0.0
         obs, reward, terminated, truncated, info = venv.step(action)
-        _record_step(r, k, rows, obs, reward, info)
+        recorder.step(k, rows, obs, reward, info)
         ended = active[(terminated | truncated)[active]]
         if ended.size:
             done[ended] = True
-            r.length[ended] = k + 1
-            r.terminated[ended] = terminated[ended]
-            r.failure[ended] = [name or "" for name in np.asarray(info["failure"], dtype=object)[ended]]
+            recorder.end(ended, k, terminated[ended],
+                         [name or "" for name in np.asarray(info["failure"], dtype=object)[ended]])
         obs = np.array(obs)
         if done.any():
             obs[done] = 0.0
-    return r
+    return recorder.result()
 
 
 # ---------------------------------------------------------------- backends
@@ -373,7 +414,8 @@ def compare(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | 
 
 
 __all__ = [
-    "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "PolicyOrFactory", "Rollouts", "Scenario",
+    "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "PolicyOrFactory", "RecordRollouts", "Rollouts",
+    "Scenario",
     "as_vector_env",
     "compare", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout", "run_rollouts",
     "sequential_backend", "vector_backend",

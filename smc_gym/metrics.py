@@ -189,29 +189,45 @@ def episode_metrics(rollouts: Rollouts) -> dict[str, np.ndarray]:
         name -> float64 array of shape ``(n_episodes,)``.
     """
     r = rollouts
-    n = r.n_episodes
-    out = {name: np.full(n, math.nan) for name in METRICS}
-    dt = r.dt
-    for i in range(n):
+    out = empty_metrics(r.n_episodes)
+    for i in range(r.n_episodes):
         n_steps = int(r.length[i])
-        theta = r.state[i, : n_steps + 1, 0]
-        error = r.state[i, : n_steps + 1, 2] - r.reference[i, : n_steps + 1, 0]
-        force = r.force[i, :n_steps]
-        out["success"][i] = 0.0 if r.terminated[i] else 1.0
-        out["rmse_x"][i] = rmse(error)
-        out["rmse_theta"][i] = rmse(theta)
-        out["iae_x"][i] = iae(error, dt)
-        out["max_abs_theta"][i] = float(np.max(np.abs(theta)))
-        starts = segment_starts(r.reference[i, : n_steps + 1, 0], r.reference[i, : n_steps + 1, 1], dt)
-        settle = settling_times(r.time[: n_steps + 1], error, theta, starts)
-        out["settling_time"][i] = float(np.nanmax(settle))
-        out["settled"][i] = float(np.all(np.isfinite(settle)))
-        out["control_energy"][i] = control_energy(force, dt)
-        out["chattering"][i] = chattering(force, dt)
-        out["return"][i] = float(np.sum(r.reward[i, :n_steps]))
+        final_k_hat = math.nan
         if r.policy_state is not None and n_steps > 0:
-            out["final_K_hat"][i] = float(r.policy_state[i, n_steps - 1])
+            final_k_hat = float(r.policy_state[i, n_steps - 1])
+        fill_episode_metrics(out, i, theta=r.state[i, : n_steps + 1, 0],
+                             error=r.state[i, : n_steps + 1, 2] - r.reference[i, : n_steps + 1, 0],
+                             x_d=r.reference[i, : n_steps + 1, 0], x_dot_d=r.reference[i, : n_steps + 1, 1],
+                             force=r.force[i, :n_steps], reward=r.reward[i, :n_steps], time=r.time[: n_steps + 1],
+                             dt=r.dt, terminated=bool(r.terminated[i]), final_k_hat=final_k_hat)
     return out
+
+
+def empty_metrics(n_episodes: int) -> dict[str, np.ndarray]:
+    """name -> ``(n_episodes,)`` NaN, for :func:`fill_episode_metrics` to fill."""
+    return {name: np.full(n_episodes, math.nan) for name in METRICS}
+
+
+def fill_episode_metrics(out: Mapping[str, np.ndarray], i: int, *, theta: np.ndarray, error: np.ndarray,
+                         x_d: np.ndarray, x_dot_d: np.ndarray, force: np.ndarray, reward: np.ndarray,
+                         time: np.ndarray, dt: float, terminated: bool, final_k_hat: float) -> None:
+    """Write every metric of episode ``i`` into ``out[name][i]``, from its
+    samples ``k = 0..n`` (``theta``, ``error``, ``x_d``, ``x_dot_d``, ``time``)
+    and steps ``k = 0..n-1`` (``force``, ``reward``). The one place the
+    per-episode metrics are computed: a full record (:func:`episode_metrics`)
+    and a compact one give the same numbers."""
+    out["success"][i] = 0.0 if terminated else 1.0
+    out["rmse_x"][i] = rmse(error)
+    out["rmse_theta"][i] = rmse(theta)
+    out["iae_x"][i] = iae(error, dt)
+    out["max_abs_theta"][i] = float(np.max(np.abs(theta)))
+    settle = settling_times(time, error, theta, segment_starts(x_d, x_dot_d, dt))
+    out["settling_time"][i] = float(np.nanmax(settle))
+    out["settled"][i] = float(np.all(np.isfinite(settle)))
+    out["control_energy"][i] = control_energy(force, dt)
+    out["chattering"][i] = chattering(force, dt)
+    out["return"][i] = float(np.sum(reward))
+    out["final_K_hat"][i] = final_k_hat
 
 
 def worst_decile_mean(values: np.ndarray, higher_is_worse: bool) -> float:
@@ -261,5 +277,6 @@ def aggregate(values: Mapping[str, np.ndarray]) -> dict[str, float]:
 
 __all__ = [
     "DERIVED", "METRICS", "SETTLE_ANGLE", "SETTLE_DWELL", "SETTLE_POSITION", "MetricInfo", "aggregate", "chattering",
-    "control_energy", "episode_metrics", "iae", "rmse", "segment_starts", "settling_times", "worst_decile_mean",
+    "control_energy", "empty_metrics", "episode_metrics", "fill_episode_metrics",
+    "iae", "rmse", "segment_starts", "settling_times", "worst_decile_mean",
 ]

@@ -60,7 +60,16 @@ import numpy as np
 from .config import EnvConfig
 from .disturbances import BoundedNoise, Sine
 from .dynamics import CartPoleParams
-from .metrics import DERIVED, METRICS, SETTLE_ANGLE, SETTLE_POSITION, aggregate, episode_metrics
+from .metrics import (
+    DERIVED,
+    METRICS,
+    SETTLE_ANGLE,
+    SETTLE_POSITION,
+    aggregate,
+    empty_metrics,
+    episode_metrics,
+    fill_episode_metrics,
+)
 from .stats import wilson_interval
 from .tasks import TASKS
 
@@ -527,20 +536,106 @@ class CellEpisodes:
     in_band: np.ndarray
 
 
-BATCH_ENV_STEPS = 3_000_000
+class EpisodeSummaries:
+    """A recorder of :func:`smc_gym.evaluation.rollout` that keeps only what
+    the per-episode metrics and the settling-band test read: per sample the
+    angle, the cart error and the reference, per step the force and the
+    reward, the policy's last per-env scalar state, each episode's length and
+    termination. Six float64 channels instead of the full record's fifteen,
+    written a whole step-major row at a time (rows past an episode's end hold
+    whatever the env gave and are never read), so the record costs a third of
+    the memory and next to no time to fill. Its metrics come from
+    :func:`smc_gym.metrics.fill_episode_metrics` on the same samples as from a
+    full :class:`~smc_gym.rollouts.Rollouts`: the numbers are identical (tested).
+    """
+
+    wants_diagnostics = False
+
+    def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:
+        self.n, self.steps, self.dt = n, steps, dt
+        self.time = np.arange(steps + 1) * dt
+        self.theta, self.error, self.x_d, self.x_dot_d = (np.empty((steps + 1, n)) for _ in range(4))
+        self.force, self.reward = np.empty((steps, n)), np.empty((steps, n))
+        self.last_policy_state: np.ndarray | None = None
+        self.length = np.zeros(n, dtype=np.int64)
+        self.terminated = np.zeros(n, dtype=bool)
+
+    def _samples(self, k: int, info: Mapping[str, Any]) -> None:
+        from .evaluation import _rows
+
+        state, reference = _rows(info["state"], self.n), _rows(info["reference"], self.n)
+        self.theta[k] = state[:, 0]
+        self.error[k] = state[:, 2] - reference[:, 0]
+        self.x_d[k] = reference[:, 0]
+        self.x_dot_d[k] = reference[:, 1]
+
+    def reset(self, obs: np.ndarray, info: Mapping[str, Any], params: Sequence[Any]) -> None:
+        self._samples(0, info)
+
+    def act(self, k: int, rows: np.ndarray | slice, action: np.ndarray, policy_state: Any,
+            diagnostics: Mapping[str, Any] | None) -> None:
+        if isinstance(policy_state, np.ndarray) and policy_state.shape == (self.n,):
+            if self.last_policy_state is None:
+                self.last_policy_state = np.full(self.n, math.nan)
+            self.last_policy_state[rows] = policy_state[rows]  # running envs only: an ended one keeps its last
+
+    def step(self, k: int, rows: np.ndarray | slice, obs: np.ndarray, reward: np.ndarray,
+             info: Mapping[str, Any]) -> None:
+        from .evaluation import _rows
+
+        self._samples(k + 1, info)
+        self.force[k] = _rows(info["force"], self.n)
+        self.reward[k] = reward
+
+    def end(self, ended: np.ndarray, k: int, terminated: np.ndarray, failures: Sequence[str]) -> None:
+        self.length[ended] = k + 1
+        self.terminated[ended] = terminated
+
+    def result(self) -> CellEpisodes:
+        """The episodes' metrics (:func:`smc_gym.metrics.episode_metrics`'s) and their settling-band test."""
+        out = empty_metrics(self.n)
+        for i in range(self.n):
+            m = int(self.length[i])
+            final_k_hat = math.nan
+            if self.last_policy_state is not None and m > 0:
+                final_k_hat = float(self.last_policy_state[i])
+            fill_episode_metrics(out, i, theta=self.theta[: m + 1, i], error=self.error[: m + 1, i],
+                                 x_d=self.x_d[: m + 1, i], x_dot_d=self.x_dot_d[: m + 1, i],
+                                 force=self.force[:m, i], reward=self.reward[:m, i], time=self.time[: m + 1],
+                                 dt=self.dt, terminated=bool(self.terminated[i]), final_k_hat=final_k_hat)
+        final = np.arange(self.n)
+        in_band = (~self.terminated & (np.abs(self.error[self.length, final]) <= SETTLE_POSITION)
+                   & (np.abs(self.theta[self.length, final]) <= SETTLE_ANGLE))
+        return CellEpisodes(metrics=out, in_band=in_band)
+
+
+def _full_record_summary(r: Any) -> CellEpisodes:
+    """:class:`EpisodeSummaries`'s result from a full :class:`~smc_gym.rollouts.Rollouts`."""
+    rows = np.arange(r.n_episodes)
+    final = r.state[rows, r.length]
+    error = final[:, 2] - r.reference[rows, r.length, 0]
+    in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
+    return CellEpisodes(metrics=episode_metrics(r), in_band=in_band)
+
+
+RECORDS = ("summaries", "rollouts")
+BATCH_ENV_STEPS = 6_000_000
 """At most this many env-steps (envs x steps per episode) in one batch of
-:func:`run_cells`: the harness records whole trajectories (~100 bytes per
-env-step), so a batch stays under ~300 MB; more cells run as several batches."""
+:func:`run_cells` with :class:`EpisodeSummaries` (~50 bytes per env-step, so
+a batch stays under ~300 MB); half as many with the full record (~100 bytes
+per env-step). More cells run as several batches."""
 
 
-def _cell_batches(n_cells: int, n_seeds: int, max_steps: int) -> list[range]:
-    """Consecutive cells grouped so that each batch holds at most :data:`BATCH_ENV_STEPS` env-steps."""
-    per_batch = max(1, BATCH_ENV_STEPS // max(1, n_seeds * max_steps))
+def _cell_batches(n_cells: int, n_seeds: int, max_steps: int, record: str = "summaries") -> list[range]:
+    """Consecutive cells grouped so that each batch holds at most :data:`BATCH_ENV_STEPS` env-steps
+    (half as many for the full record)."""
+    budget = BATCH_ENV_STEPS if record == "summaries" else BATCH_ENV_STEPS // 2
+    per_batch = max(1, budget // max(1, n_seeds * max_steps))
     return [range(k, min(n_cells, k + per_batch)) for k in range(0, n_cells, per_batch)]
 
 
 def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], seeds: Sequence[int],
-              initial_states: np.ndarray | None = None) -> list[CellEpisodes]:
+              initial_states: np.ndarray | None = None, record: str = "summaries") -> list[CellEpisodes]:
     """Run cells that share a policy, a task and the reset seeds: ``policy``
     on ``task`` with each of the env ``settings`` (CartPoleEnv keyword
     arguments over the nominal scenario), every one on the same ``seeds``.
@@ -562,6 +657,8 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
         seeds: consecutive reset seeds, one per episode.
         initial_states: ``(len(seeds), 4)`` initial states (the seeds then fix
             only the parameters and the disturbance), or ``None``: each seed's draw.
+        record: ``"summaries"`` (:class:`EpisodeSummaries`, the default) or
+            ``"rollouts"`` (the full record, then its metrics): the same results.
 
     Returns:
         One :class:`CellEpisodes` per setting, in order.
@@ -570,6 +667,8 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     from .evaluation import env_kwargs_of, rollout
     from .vector_env import CartPoleVectorEnv
 
+    if record not in RECORDS:
+        raise ValueError(f"record must be one of {RECORDS}, got {record!r}")
     seeds = [int(s) for s in seeds]
     if not seeds or seeds != list(range(seeds[0], seeds[0] + len(seeds))):
         raise ValueError(f"seeds must be non-empty and consecutive, got {seeds[:5]}...")
@@ -580,23 +679,22 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     configs = [EnvConfig(**env_kwargs_of(task, "nominal", **dict(env_kwargs))) for env_kwargs in settings]
     cells: list[CellEpisodes] = []
     n = len(seeds)
-    for batch in _cell_batches(len(configs), n, configs[0].max_steps if configs else 1):
+    for batch in _cell_batches(len(configs), n, configs[0].max_steps if configs else 1, record):
         k = len(batch)
         venv = CartPoleVectorEnv.from_configs([configs[j] for j in batch for _ in seeds])
         options = None if initial_states is None else {"state": np.tile(initial_states, (k, 1))}
         try:
-            r = rollout(policy, venv, seeds * k, options=options, record_diagnostics=False, task=task)
+            if record == "summaries":
+                episodes = rollout(policy, venv, seeds * k, options=options, task=task, recorder=EpisodeSummaries())
+            else:
+                episodes = _full_record_summary(rollout(policy, venv, seeds * k, options=options,
+                                                        record_diagnostics=False, task=task))
         finally:
             venv.close()
-        rows = np.arange(r.n_episodes)
-        final = r.state[rows, r.length]
-        error = final[:, 2] - r.reference[rows, r.length, 0]
-        in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
-        metrics = episode_metrics(r)
         for j in range(k):
             part = slice(j * n, (j + 1) * n)
-            cells.append(CellEpisodes(metrics={name: values[part] for name, values in metrics.items()},
-                                      in_band=in_band[part]))
+            cells.append(CellEpisodes(metrics={name: values[part] for name, values in episodes.metrics.items()},
+                                      in_band=episodes.in_band[part]))
     return cells
 
 

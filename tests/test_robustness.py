@@ -34,6 +34,7 @@ from smc_gym.robustness import (
     box_corners,
     breaking_point,
     build_policy,
+    cell_row,
     discover_checkpoints,
     roa_area,
     roa_job,
@@ -422,3 +423,43 @@ def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_p
         assert image.ndim == 3 and image.std() > 0.01, png
     assert not (tmp_path / "b" / "figures").exists()
     assert not [p for p in tmp_path.rglob("*") if ".tmp" in p.name]
+
+
+def _same_cells(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert np.array_equal(x.in_band, y.in_band)
+        assert set(x.metrics) == set(y.metrics)
+        for name in x.metrics:
+            assert np.array_equal(x.metrics[name], y.metrics[name], equal_nan=True), name
+        row_x, row_y = cell_row(x), cell_row(y)
+        assert row_x.keys() == row_y.keys()
+        assert all(row_x[k] == row_y[k] or (math.isnan(row_x[k]) and math.isnan(row_y[k])) for k in row_x), row_x
+
+
+def test_episode_summaries_give_the_full_record_numbers_exactly():
+    # Cells where episodes fail at different steps (amplitude 16 and 48 on the
+    # square task), an adaptive gain (final_K_hat), and the settling-band test.
+    seeds = sweep_seeds(4)
+    settings = [{"disturbance": {"kind": "sine", "amplitude": a}} for a in (0.4, 16.0, 48.0)]
+    asmc = build_policy("asmc-thesis", "square")
+    summaries = run_cells(asmc, "square", settings, seeds)
+    _same_cells(summaries, run_cells(asmc, "square", settings, seeds, record="rollouts"))
+    assert 0 < sum(c.metrics["success"].sum() for c in summaries) < 12  # some failed, some did not
+    assert np.isfinite(summaries[0].metrics["final_K_hat"]).all()
+
+
+def test_episode_summaries_on_initial_states_and_an_rl_policy():
+    from smc_gym.controllers.trained import pretrained
+
+    states = ROA_GRIDS["roa-theta-theta_dot"].initial_states(3)
+    seeds = range(SWEEP_SEED, SWEEP_SEED + len(states))
+    for policy in (build_policy("lqr", "stabilise"), pretrained("stabilise")):
+        a = run_cells(policy, "stabilise", [{"disturbance": "none"}], seeds, states)
+        _same_cells(a, run_cells(policy, "stabilise", [{"disturbance": "none"}], seeds, states, record="rollouts"))
+        assert a[0].in_band.any() and not a[0].in_band.all()
+
+
+def test_run_cells_refuses_an_unknown_record():
+    with pytest.raises(ValueError, match="record"):
+        run_cells(build_policy("lqr", "stabilise"), "stabilise", [{}], sweep_seeds(1), record="everything")
