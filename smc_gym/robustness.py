@@ -551,11 +551,27 @@ class EpisodeSummaries:
 
     wants_diagnostics = False
 
+    # The channels live in buffers kept for the process and reused by the next
+    # record: the first write to freshly allocated memory (the kernel's page
+    # faults) cost ten times the writes themselves, a third of a sweep's time.
+    # So a record's arrays are valid until the next record begins: result()
+    # copies out everything it returns.
+    _scratch: dict[str, np.ndarray] = {}
+
+    @classmethod
+    def _buffer(cls, name: str, shape: tuple[int, int]) -> np.ndarray:
+        size = shape[0] * shape[1]
+        flat = cls._scratch.get(name)
+        if flat is None or flat.size < size:
+            flat = cls._scratch[name] = np.empty(size)
+        return flat[:size].reshape(shape)
+
     def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:
         self.n, self.steps, self.dt = n, steps, dt
         self.time = np.arange(steps + 1) * dt
-        self.theta, self.error, self.x_d, self.x_dot_d = (np.empty((steps + 1, n)) for _ in range(4))
-        self.force, self.reward = np.empty((steps, n)), np.empty((steps, n))
+        self.theta, self.error, self.x_d, self.x_dot_d = (self._buffer(name, (steps + 1, n))
+                                                          for name in ("theta", "error", "x_d", "x_dot_d"))
+        self.force, self.reward = self._buffer("force", (steps, n)), self._buffer("reward", (steps, n))
         self.last_policy_state: np.ndarray | None = None
         self.length = np.zeros(n, dtype=np.int64)
         self.terminated = np.zeros(n, dtype=bool)
