@@ -329,6 +329,52 @@ def bench_sweep_batch(quick: bool, rounds: int) -> Row:
                t_loop / t_batch)
 
 
+def bench_sweep_record(quick: bool, rounds: int) -> Row:
+    """A robustness sweep's cells (4 sine amplitudes x 50 seeds, SMC, 10 s of
+    the square task): ``run_cells`` keeping per-episode summaries against the
+    full trajectory record (the same numbers, tested)."""
+    from smc_gym.robustness import build_policy, run_cells, sweep_seeds
+
+    policy = build_policy("smc", "square")
+    seeds = sweep_seeds(4 if quick else 50)
+    horizon = 0.05 if quick else 10.0
+    settings = [{"disturbance": {"kind": "sine", "amplitude": a}, "horizon": horizon} for a in (0.4, 4.0, 8.0, 12.0)]
+
+    def block(record: str) -> Callable[[], int]:
+        def run() -> int:
+            cells = run_cells(policy, "square", settings, seeds, record=record)
+            return sum(int(c.metrics["success"].size) for c in cells)
+        return run
+
+    t_summary, t_full = best_of_passes([block("summaries"), block("rollouts")], rounds)
+    return Row("robustness sweep summaries vs full record", 1 / t_summary, 1 / t_full, "episodes/s",
+               t_full / t_summary)
+
+
+def bench_trained_predict(quick: bool, rounds: int) -> Row:
+    """The shipped PPO (square task) on a batch of 700 observations (a sweep's
+    batch): TrainedPolicy's direct forward pass against SB3's ``model.predict``
+    (the same actions, tested)."""
+    from smc_gym.controllers.trained import pretrained
+
+    policy = pretrained("square")
+    obs = policy.normalize(np.random.default_rng(0).normal(size=(700, 4)))
+    calls = 5 if quick else 200
+
+    def direct() -> int:
+        for _ in range(calls):
+            policy._forward(obs)
+        return calls
+
+    def sb3() -> int:
+        for _ in range(calls):
+            policy.model.predict(obs, deterministic=True)
+        return calls
+
+    t_direct, t_sb3 = best_of_passes([direct, sb3], rounds)
+    return Row("PPO predict 700 obs direct vs SB3 predict", 1 / t_direct, 1 / t_sb3, "calls/s", t_sb3 / t_direct)
+
+
 # ------------------------------------------------------------------------ PPO
 
 
@@ -553,6 +599,8 @@ def run(quick: bool, rounds: int) -> list[Row]:
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
+        ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),
+        ("trained predict", lambda: bench_trained_predict(quick, max(1, rounds // 3))),
         ("PPO", lambda: bench_ppo(quick, max(1, rounds // 2))),
     ]
     rows: list[Row] = []

@@ -24,6 +24,8 @@ ROWS = [
     "ASMC predict 1024 envs vs native env step",
     "evaluation harness vector vs lockstep backend",
     "robustness sweep one batch vs one run per level",
+    "robustness sweep summaries vs full record",
+    "PPO predict 700 obs direct vs SB3 predict",
     "PPO 16 envs native vs DummyVecEnv",
     "PPO 16 envs native vs PPO on Pendulum-v1",
     "PPO 16 envs rollouts native vs DummyVecEnv",
