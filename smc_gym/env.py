@@ -231,13 +231,14 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     (``docs/physics.md``). The step runs :func:`smc_gym.dynamics.advance`
     compiled by numba (:mod:`smc_gym.kernel`, imported at the first step).
 
-    Three registered tasks share this class:
+    Four registered tasks share this class:
 
     | id                         | reference ``x_d(t)``                     | horizon |
     |----------------------------|------------------------------------------|---------|
     | ``SmcCartPole-stabilise-v0`` | ``0``                                  | 20 s    |
     | ``SmcCartPole-track-v0``     | ramp ``t`` (``reference=`` changes it) | 30 s    |
     | ``SmcCartPole-square-v0``    | ``-2`` for ``20 <= t <= 40``, else ``+2`` | 60 s |
+    | ``SmcCartPole-balance-v0``   | ``0``; the cart is free (never "lost", not rewarded) | 20 s |
 
     ## Action Space
 
@@ -400,9 +401,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     ``render_mode="rgb_array"``: a 400 x 600 x 3 uint8 frame (cart, pole true to
     the sign convention, the reference ``x_d`` in green, the time); the camera
-    follows the reference. ``"human"`` shows the same frames in a matplotlib
-    window; on a machine without a display (a non-interactive matplotlib
-    backend) it shows nothing and says so on the ``smc_gym`` logger (INFO).
+    follows the reference. ``"human"`` shows the same frames in a pygame window
+    at ``metadata["render_fps"]`` (pygame: ``pip install "smc-gym[render]"``;
+    without it the first render raises ``gymnasium.error.DependencyNotInstalled``).
 
     ## Version History
 
