@@ -276,6 +276,14 @@ def _check_env_kwargs(env_kwargs: Any) -> dict[str, Any]:
     return dict(env_kwargs)
 
 
+def _rollout_and_close(policy: Policy, venv: gym.vector.VectorEnv, seeds: Sequence[int], **kwargs: Any) -> Rollouts:
+    """:func:`rollout` on ``venv``, which a backend built and so closes (also on an error)."""
+    try:
+        return rollout(policy, venv, seeds, **kwargs)
+    finally:
+        venv.close()
+
+
 def vector_backend(policy: Policy, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
                    options: dict[str, Any] | None = None, record_diagnostics: bool = True,
                    task: str = CUSTOM, scenario: str = CUSTOM) -> Rollouts:
@@ -285,11 +293,8 @@ def vector_backend(policy: Policy, env_kwargs: Mapping[str, Any], seeds: Sequenc
     from .vector_env import CartPoleVectorEnv
 
     venv = CartPoleVectorEnv(num_envs=len(seeds), **_check_env_kwargs(env_kwargs))
-    try:
-        return rollout(policy, venv, seeds, options=options, record_diagnostics=record_diagnostics, task=task,
-                       scenario=scenario)
-    finally:
-        venv.close()
+    return _rollout_and_close(policy, venv, seeds, options=options, record_diagnostics=record_diagnostics,
+                              task=task, scenario=scenario)
 
 
 def lockstep_backend(policy: Policy, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
@@ -298,11 +303,8 @@ def lockstep_backend(policy: Policy, env_kwargs: Mapping[str, Any], seeds: Seque
     """:func:`rollout` on Gymnasium's ``SyncVectorEnv`` of ``len(seeds)``
     single :class:`~smc_gym.env.CartPoleEnv` built from ``env_kwargs``."""
     venv = SyncVectorEnv([partial(CartPoleEnv, **_check_env_kwargs(env_kwargs))] * len(seeds))
-    try:
-        return rollout(policy, venv, seeds, options=options, record_diagnostics=record_diagnostics, task=task,
-                       scenario=scenario)
-    finally:
-        venv.close()
+    return _rollout_and_close(policy, venv, seeds, options=options, record_diagnostics=record_diagnostics,
+                              task=task, scenario=scenario)
 
 
 def sequential_backend(policy: Policy, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
