@@ -20,7 +20,7 @@ from .config import EnvConfig, check_state, check_step_size, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
 from .dynamics import CartPoleParams, stage_times
 from .references import ReferenceFn
-from .tasks import NO_FAILURE, Task, failure_code
+from .tasks import NO_FAILURE, Task
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
@@ -200,16 +200,16 @@ class ConfiguredEnv:
 _FAILURE_CODES = tuple(np.int64(code) for code in range(4))
 _float64 = np.float64
 
-# The compiled dynamics.advance, loaded at the first step (numba is imported then, not by import smc_gym).
-_compiled_advance: Any = None
+# kernel.single_step, loaded at the first step (numba is imported then, not by import smc_gym).
+_compiled_step: Any = None
 
 
-def _load_compiled_advance() -> Any:
-    global _compiled_advance
-    from .kernel import advance
+def _load_compiled_step() -> Any:
+    global _compiled_step
+    from .kernel import single_step
 
-    _compiled_advance = advance
-    return advance
+    _compiled_step = single_step
+    return single_step
 
 
 class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
@@ -228,8 +228,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     **positive when the pole leans towards -x**; ``u > 0`` pushes the cart
     towards +x. Physics runs in float64 with classical RK4 and a zero-order
     hold on the force; the disturbance is evaluated at the RK4 stage times
-    (``docs/physics.md``). The step runs :func:`smc_gym.dynamics.advance`
-    compiled by numba (:mod:`smc_gym.kernel`, imported at the first step).
+    (``docs/physics.md``). The step runs :func:`smc_gym.kernel.single_step`:
+    :func:`smc_gym.dynamics.advance`, the failure check and the reward,
+    compiled by numba (imported at the first step).
 
     Four registered tasks share this class:
 
@@ -454,9 +455,12 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
         # Each stream is drawn from at every reset, whatever the options, so an
         # override of one part of an episode never shifts the next episodes.
-        drawn = self._streams[STREAM_INITIAL_STATE].uniform(self.initial_state_low, self.initial_state_high)
+        low, span, factor_low, factor_span = self._draw_boxes
+        # Generator.uniform(low, high)'s own arithmetic, low + (high - low) * random(),
+        # without its per-call conversion of the bounds (7 us of a 17 us reset).
+        drawn = low + span * self._streams[STREAM_INITIAL_STATE].random(4)
         r = self.param_noise
-        factors = self._streams[STREAM_PARAMS].uniform(1.0 - r, 1.0 + r, 3)
+        factors = factor_low + factor_span * self._streams[STREAM_PARAMS].random(3)
         base = self._true_params
         self.params = base.scaled(*(float(f) for f in factors)) if r > 0 else base
         if episode_params is not None:
@@ -481,27 +485,24 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             raise RuntimeError("reset() must be called before step() (this env was never reset)")
         a = check_action(action)
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
-        force = self._applied_force(a)
-        dt, substeps = self.config.dt, self.config.substeps
+        config = self.config
+        force = self._applied_force(a) if self._actuated else config.max_force * a
+        dt, substeps = config.dt, config.substeps
         t0 = self._step * dt
-        times = stage_times(t0, dt, substeps)
+        # stage_times(t0, dt, 1) written out for the common single RK4 step (0.2 us of a ~6 us step).
+        times = (t0, t0 + 0.5 * dt, t0 + dt) if substeps == 1 else stage_times(t0, dt, substeps)
         disturbances = tuple(map(self._d, times))
-        advance = _compiled_advance or _load_compiled_advance()
-        self._state = advance(self._state, force, disturbances, dt, substeps, *self._plant_constants())
-        self._step += 1
-        t = self._step * dt
+        t = (self._step + 1) * dt
         x_d, x_dot_d, _ = self.reference(t)
         if not math.isfinite(sum(disturbances) + x_d + x_dot_d):  # NaN and inf survive a sum: one test a step
             check_finite_values("disturbance", disturbances, times)
             check_finite_values("reference", (x_d, x_dot_d), (t, t))
-        theta, _, x, _ = self._state
-        error = x - x_d
-        task = self.task
-        failure = failure_code(theta, error, all(map(math.isfinite, self._state)), task.max_angle,
-                               task.max_position_error)
+        step = _compiled_step or _load_compiled_step()
+        self._state, failure, reward = step(self._state, force, disturbances, dt, substeps,
+                                            *self._plant_constants(), x_d, x_dot_d, a, *self._task_constants)
+        self._step += 1
         terminated = failure != NO_FAILURE
-        reward = 0.0 if terminated else self.task.reward(theta, error, a)
-        truncated = not terminated and self._step >= self.config.max_steps
+        truncated = not terminated and self._step >= config.max_steps
         if self.render_mode == "human":
             self.render()
         return (self._observation(x_d, x_dot_d), reward, terminated, truncated,
@@ -534,6 +535,15 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._delay = config.action_delay
         self._delay_line = np.zeros((1, max(1, self._delay)))
         self._force_limit = config.force_limit
+        # Without saturation or delay the force is max_force * a: skipping the
+        # actuator's two calls is 5 % of a step.
+        self._actuated = self._delay > 0 or math.isfinite(self._force_limit)
+        low = np.array(config.initial_state_low, dtype=np.float64)
+        r = config.param_noise
+        self._draw_boxes = (low, np.array(config.initial_state_high, dtype=np.float64) - low, 1.0 - r,
+                            (1.0 + r) - (1.0 - r))
+        task = self.task
+        self._task_constants = (task.max_angle, task.max_position_error, task.position_scale, task.control_weight)
 
     def _applied_force(self, a: float) -> float:
         """The force of the clipped action ``a`` after saturation and delay (:mod:`smc_gym.actuator`)."""

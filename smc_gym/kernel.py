@@ -1,10 +1,11 @@
 """The compiled step: one control period of a batch of envs in one pass.
 
 :func:`step_envs` advances ``n`` envs by one control period: the RK4 stages
-(:func:`smc_gym.dynamics.advance`, the very function the single env runs),
-the reward (:func:`smc_gym.tasks.step_reward`), the failure check
+(:func:`smc_gym.dynamics.advance`'s loop), the reward
+(:func:`smc_gym.tasks.step_reward`), the failure check
 (:func:`smc_gym.tasks.failure_code`) and the observation, env by env, in one
-loop. Those Python functions are compiled by numba as they are (plain float
+loop; :func:`single_step` does the same for the single env, one env given as
+Python floats. Those Python functions are compiled by numba as they are (plain float
 arithmetic, ``math.sin``/``math.cos``): there is no second copy of the
 equations. Without ``fastmath`` numba keeps IEEE semantics (no reassociation,
 no fused multiply-add) and calls the same libm ``sin``/``cos`` as Python's
@@ -123,8 +124,29 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
 
 _serial = numba.njit(cache=True)(_kernel(SOURCE_DIGEST, False))
 _threaded = numba.njit(cache=True, parallel=True)(_kernel(SOURCE_DIGEST, True))
-# The single env's step: dynamics.advance itself, compiled (cached against dynamics.py).
-advance = numba.njit(cache=True)(dynamics.advance)
+
+
+def _single_step(source_digest: str) -> Any:
+    # A closure over the digest, as _kernel is (numba's cache keys on it).
+
+    def single_step(state, force, disturbances, dt, substeps, m_p, m_t, L, g, sign, x_d, x_dot_d, action,
+                    max_angle, max_position_error, position_scale, control_weight):
+        _ = source_digest
+        theta, theta_dot, x, x_dot = state = dynamics.advance(state, force, disturbances, dt, substeps, m_p, m_t,
+                                                              L, g, sign)
+        error = x - x_d
+        finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+        code = tasks.failure_code(theta, error, finite, max_angle, max_position_error)
+        reward = 0.0 if code != 0 else tasks.step_reward(theta, error, action, position_scale, control_weight)
+        return state, code, reward
+
+    return single_step
+
+
+# The single env's step: dynamics.advance, then the failure check and the
+# reward of the kernel's loop, for one env given as Python floats (one call:
+# boxing a (1, 4) array through step_envs costs more than the whole step).
+single_step = numba.njit(cache=True)(_single_step(SOURCE_DIGEST))
 
 
 def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,

@@ -112,16 +112,29 @@ def test_threads_are_opt_in(monkeypatch: pytest.MonkeyPatch) -> None:
             assert np.array_equal(x, y)
 
 
-def test_compiled_advance_is_the_python_advance_bit_for_bit() -> None:
+def test_single_env_step_is_the_python_step_bit_for_bit() -> None:
+    # kernel.single_step (the single env's step) against the Python functions
+    # it compiles: the state, the failure code and the reward, also on states
+    # that fall (|theta| up to 2 rad) or get lost (x up to 12 m).
     rng = np.random.default_rng(4)
+    limits = (TASK.max_angle, TASK.max_position_error, TASK.position_scale, TASK.control_weight)
+    codes = set()
     for substeps in (1, 2):
-        for _ in range(200):
-            state = tuple(rng.uniform(-2, 2, 4).tolist())
-            u = float(rng.uniform(-50, 50))
+        for _ in range(300):
+            state = tuple(rng.uniform([-2, -2, -12, -2], [2, 2, 12, 2]).tolist())
+            u, a = float(rng.uniform(-50, 50)), float(rng.uniform(-1, 1))
             d = tuple(0.4 * math.sin(t) for t in stage_times(float(rng.uniform(0, 10)), 0.01, substeps))
             plant = (0.1 * float(rng.uniform(0.8, 1.2)), 1.1, 0.5, 9.81, -1.0)
-            assert kernel.advance(state, u, d, 0.01, substeps, *plant) == advance(state, u, d, 0.01, substeps,
-                                                                                  *plant)
+            x_d, x_dot_d = float(rng.uniform(-1, 1)), 1.0
+            new, code, reward = kernel.single_step(state, u, d, 0.01, substeps, *plant, x_d, x_dot_d, a, *limits)
+            expected = advance(state, u, d, 0.01, substeps, *plant)
+            assert new == expected
+            finite = all(map(math.isfinite, expected))
+            assert code == failure_code(expected[0], expected[2] - x_d, finite, TASK.max_angle,
+                                        TASK.max_position_error)
+            assert reward == (0.0 if code else TASK.reward(expected[0], expected[2] - x_d, a))
+            codes.add(code)
+    assert codes == {0, 1, 2}  # the cases above reach every finite outcome
 
 
 def test_failure_codes_and_rewards_are_the_task_rules() -> None:
