@@ -18,9 +18,15 @@ the step grid (one column per step index, shared by every env: a sine, a
 square wave) or evaluated for this step (one column per env: a random
 disturbance such as ``BoundedNoise``, or a horizon too long to tabulate).
 
-Batches of at least :data:`PARALLEL_MIN_ENVS` envs (opt-in, see there) run on
-numba's threads (``prange``); each env's arithmetic is independent of the
-others', so the results never depend on the number of threads.
+Batches of at least :data:`PARALLEL_MIN_ENVS` envs run on numba's threads
+(``prange``; see there for when not to); each env's arithmetic is independent
+of the others', so the results never depend on the number of threads.
+
+A new episode (Gymnasium's autoreset) starts inside the kernel too: a
+restarted env takes the next of its initial states drawn ahead
+(:class:`smc_gym.vector_env.EpisodeDraws`), at time 0, with an empty delay
+line; the vector env prepares in Python only what a new episode draws beyond
+that (a plant, a disturbance realisation).
 
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
 for the first time (or a vector env is built). Compiled code is cached on disk
@@ -43,14 +49,22 @@ from numba.extending import register_jitable
 from . import actuator, dynamics, tasks
 from .actuator import ActuatorAndSensors
 
-# The smallest batch that runs on numba's threads (prange); None: never (the
-# default). Threads are opt-in because on a shared machine a worker thread's
-# wake-up waits for the scheduler: measured on the 2-core machine of
-# benchmarks/run.py while other jobs kept it loaded, the threaded kernel at
-# 1024 envs took 81-158 us at best but a median of 16-24 ms, against a steady
-# 81 us on one thread (at 4096: 158 us best, 308 us on one thread). On an idle
-# machine, smc_gym.kernel.PARALLEL_MIN_ENVS = 1024 halves the kernel's time.
-PARALLEL_MIN_ENVS: int | None = None
+# The smallest batch that runs on numba's threads (prange), if numba may use
+# more than one (NUMBA_NUM_THREADS, default: the CPU count); None: never.
+# Measured on the 2-core benchmark machine, idle (benchmarks/run.py --profile):
+# the kernel at 1024 envs takes about 50 us on two threads against 90 us on
+# one, and a smaller batch pays less for the threads' start: below about 512
+# envs one thread is as fast. A machine whose cores are all busy with other
+# work is a different matter: a threaded step then waits for a worker thread
+# the scheduler has not run yet (medians of 16-24 ms measured at 1024 envs at
+# load 6 on 2 cores, against a steady 90 us on one thread). Set
+# NUMBA_NUM_THREADS=1 (or PARALLEL_MIN_ENVS = None) there; the worker
+# processes of smc_gym.runner, which share the cores among themselves, do so.
+PARALLEL_MIN_ENVS: int | None = 512
+
+# Read once: numba.get_num_threads() costs 0.6 us, 5 % of a 16-env step.
+_MAX_THREADS: int = numba.config.NUMBA_NUM_THREADS
+
 
 _COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
              dynamics.advance, tasks.step_reward, tasks.failure_code, actuator.saturated_force,
@@ -70,20 +84,32 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     # variables (not on globals), so the threaded and the serial build, and any
     # edit of the compiled sources, each get their own cache entry.
 
-    def kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-               m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated, failure, force,
-               d_start, x_ref, force_limit, delay, delay_line, noise, noisy, disturbance_offset):
+    def kernel(state, steps, actions, restarted, initial, cursor, disturbance, disturbance_by_step, reference,
+               reference_by_step, m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated,
+               failure, force, d_start, x_ref, clock, force_limit, delay, delay_line, noise, noisy,
+               disturbance_offset):
         _ = (source_digest, threaded)
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
         n = state.shape[0]
+        for i in range(n):  # before anything is written: a bad action leaves every env as it was
+            if not np.isfinite(actions[i, 0]):
+                return i
         # Each env reads and writes only its own rows (prange is range in the serial build).
         for index in numba.prange(n):
             i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
-            step = steps[i]
+            if restarted[i]:  # a new episode at time 0 from the next draw ahead, no force in flight
+                c = cursor[i]
+                cursor[i] = c + 1
+                theta, theta_dot, x, x_dot = initial[i, c, 0], initial[i, c, 1], initial[i, c, 2], initial[i, c, 3]
+                step = np.int64(0)
+                for slot in range(delay_line.shape[1]):
+                    delay_line[i, slot] = 0.0
+            else:
+                theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+                step = steps[i]
             column = disturbance_offset[i] + step if disturbance_by_step else i
             d_start[i] = disturbance[0, column]
-            theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
             a = 0.0 if restarted[i] else min(max(actions[i, 0], -1.0), 1.0)
             if restarted[i]:
                 force[i] = 0.0
@@ -101,6 +127,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
                         sign)
                 step += 1
             new_steps[i] = step
+            clock[i] = step * dt
             column = step if reference_by_step else i
             x_d, x_dot_d = reference[0, column], reference[1, column]
             error = x - x_d
@@ -118,6 +145,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
             else:
                 obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
             x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+        return -1
 
     return kernel
 
@@ -150,18 +178,21 @@ single_step = numba.njit(cache=True)(_single_step(SOURCE_DIGEST))
 
 
 def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
-              disturbance: np.ndarray, disturbance_by_step: bool, reference: np.ndarray, reference_by_step: bool,
-              m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray, constants: tuple,
-              actuator_and_sensors: ActuatorAndSensors | None = None) -> tuple[np.ndarray, ...]:
+              restarts: tuple[np.ndarray, np.ndarray], disturbance: np.ndarray, disturbance_by_step: bool,
+              reference: np.ndarray, reference_by_step: bool, m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray,
+              constants: tuple, actuator_and_sensors: ActuatorAndSensors | None = None) -> tuple[np.ndarray, ...]:
     """Advance ``n`` envs by one control period.
 
     Args:
         state: float64 ``(n, 4)``, each env's ``[theta, theta_dot, x, x_dot]``.
         steps: int64 ``(n,)``, each env's step index (its time is ``steps * dt``).
-        actions: float64 ``(n, 1)``, finite; clipped to ``[-1, 1]`` here.
-        restarted: bool ``(n,)``: envs whose new episode starts at this step
-            (state and step already set by the caller): not integrated, action
-            ignored, reward 0, never terminated.
+        actions: float32 or float64 ``(n, 1)``; clipped to ``[-1, 1]`` here.
+        restarted: bool ``(n,)``: envs whose new episode starts at this step:
+            not integrated, action ignored, reward 0, never terminated; they
+            start at time 0 from ``initial[i, cursor[i]]``, with no force in flight.
+        restarts: ``(initial, cursor)``: float64 ``(n, k, 4)`` initial states
+            drawn ahead and int64 ``(n,)`` each env's next one; a restarted
+            env's cursor is advanced in place.
         disturbance: float64 ``(3 substeps, columns)``, ``d`` at the stage
             times (:func:`smc_gym.dynamics.stage_times`) of a step: column
             ``steps[i]`` if ``disturbance_by_step`` (a table on the step grid),
@@ -179,20 +210,26 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
 
     Returns:
         New arrays ``(state, steps, obs, reward, terminated, truncated,
-        failure, force, d_start, reference)``: the new float64 states, step
-        indices, float32 observations ``(n, 4)``, rewards, termination and
-        truncation flags, int8 failure codes (``smc_gym.tasks.FAILURE_NAMES``),
-        applied forces (N), the disturbance at each step's start and the
-        ``(n, 2)`` reference at the new time.
+        failure, force, d_start, reference, time)``: the new float64 states,
+        step indices, float32 observations ``(n, 4)``, rewards, termination and
+        truncation flags, int64 failure codes (``smc_gym.tasks.FAILURE_NAMES``),
+        applied forces (N), the disturbance at each step's start, the ``(n, 2)``
+        reference at the new time and the new time (s).
+
+    Raises:
+        ValueError: an action is NaN or infinite (nothing is changed then).
     """
     n = state.shape[0]
-    # Allocated here, not in the kernel: numba's boxing of ten returned arrays
+    # Allocated here, not in the kernel: numba's boxing of eleven returned arrays
     # cost more than the kernel's work at 16 envs.
     out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
-           np.empty(n, np.bool_), np.empty(n, np.int8), np.empty(n), np.empty(n), np.empty((n, 2)))
-    kernel = _threaded if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS else _serial
+           np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n))
+    kernel = _threaded if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS and _MAX_THREADS > 1 \
+        else _serial
     extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
-    kernel(state, steps, actions, restarted, disturbance, disturbance_by_step, reference, reference_by_step,
-           m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line, extra.noise, extra.noisy,
-           extra.disturbance_offset)
+    bad = kernel(state, steps, actions, restarted, *restarts, disturbance, disturbance_by_step, reference,
+                 reference_by_step, m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line,
+                 extra.noise, extra.noisy, extra.disturbance_offset)
+    if bad >= 0:
+        raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
     return out

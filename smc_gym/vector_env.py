@@ -80,11 +80,15 @@ class EpisodeDraws:
         self.streams: list[list[np.random.Generator] | None] = [None] * n if previous is None else previous.streams
         self.low, self.high = np.asarray(low), np.asarray(high)
         self.param_noise = np.broadcast_to(np.asarray(param_noise, dtype=np.float64), (n,))  # per env
-        self._any_param_noise = bool(np.any(self.param_noise > 0))
+        self.any_param_noise = bool(np.any(self.param_noise > 0))
         self.ahead = max(1, min(DRAWS_AHEAD, DRAWS_BUFFER // (4 * n)))
         self._states = np.zeros((n, self.ahead, 4))
         self._factors = np.ones((n, self.ahead, 3))
         self._cursor = np.full(n, self.ahead, dtype=np.int64)  # nothing drawn ahead yet
+        # A lower bound on the draws ahead left to any env: the kernel may start
+        # that many more episodes in each env (one per step at most) before
+        # prepare() must refill. 0: unknown, prepare() first.
+        self.restarts_left = 0
         self._init_noise(n, obs_noise_std, previous)
 
     def seeded(self, i: int) -> bool:
@@ -94,6 +98,7 @@ class EpisodeDraws:
         """New streams for env ``i`` from the seed ``root``."""
         self.streams[i] = episode_streams(root)
         self._cursor[i] = self.ahead  # the draws ahead belong to the old streams
+        self.restarts_left = 0
         self._noise_cursor[i] = self.ahead
 
     def stream(self, i: int, which: int) -> np.random.Generator:
@@ -109,8 +114,27 @@ class EpisodeDraws:
                 self._refill(i)
             cursor = self._cursor[index]
         self._cursor[index] = cursor + 1
-        factors = self._factors[index, cursor] if self._any_param_noise else None
+        self.restarts_left = 0
+        factors = self._factors[index, cursor] if self.any_param_noise else None
         return self._states[index, cursor], factors
+
+    @property
+    def ahead_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(states, cursor)``: the initial states drawn ahead ``(n, ahead, 4)``
+        and each env's next one, for the kernel's restarts (which advance the
+        cursor; :meth:`prepare` first if :attr:`restarts_left` is 0)."""
+        return self._states, self._cursor
+
+    def prepare(self, index: np.ndarray) -> np.ndarray | None:
+        """Refill every env whose draws ahead ran out (the next numbers of its
+        streams, as its next reset would draw them), so that each has the next
+        episode's draws at its cursor; the plant factors there of the envs
+        ``index`` (``None`` without parameter noise)."""
+        for i in np.flatnonzero(self._cursor >= self.ahead).tolist():
+            if self.seeded(i):
+                self._refill(i)
+        self.restarts_left = int(self.ahead - self._cursor.max())
+        return self._factors[index, self._cursor[index]] if self.any_param_noise else None
 
     def _refill(self, i: int) -> None:
         # One call per stream for the episodes ahead: the same numbers in the
@@ -202,8 +226,9 @@ def check_states(value: Any, index: np.ndarray, n: int) -> np.ndarray:
 
 
 def check_actions(actions: Any, n: int) -> np.ndarray:
-    """Valid ``(n, 1)`` float actions: as given if float32/float64 and
-    C-contiguous, else converted to float64 (the kernel clips them)."""
+    """``(n, 1)`` float actions: as given if float32/float64 and C-contiguous,
+    else converted to float64. The kernel refuses NaN and inf (before it
+    changes anything) and clips to ``[-1, 1]``."""
     if type(actions) is not np.ndarray or actions.shape != (n, 1) \
             or actions.dtype not in (np.float32, np.float64) or not actions.flags.c_contiguous:
         try:
@@ -213,9 +238,6 @@ def check_actions(actions: Any, n: int) -> np.ndarray:
         if arr.shape != (n, 1):
             raise ValueError(f"actions must have shape ({n}, 1), got shape {arr.shape}: {actions!r}")
         actions = arr
-    if not np.isfinite(actions).all():
-        bad = int(np.flatnonzero(~np.isfinite(actions[:, 0]))[0])
-        raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
     return actions
 
 
@@ -506,6 +528,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         tabulate = config.max_steps < TABLE_STEPS
         self._dist = DisturbanceGroups([c.disturbance for c in configs], config.max_steps, config.dt,  # type: ignore
                                        config.substeps, tabulate)
+        self._restarts_need_python = self._draws.any_param_noise or self._dist.draws or self._dist.table is None
         grid = np.arange(config.max_steps + 1) * config.dt  # t = k dt, as every clock computes it
         self._ref_table = np.array(reference_batch(config.reference, grid)[:2]) if tabulate else None
         delays = np.array([c.action_delay for c in configs], dtype=np.int64)
@@ -616,6 +639,12 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         """Start new episodes in the envs ``index``: plant, disturbance, clock;
         returns their drawn initial states ``(k, 4)`` (not yet written)."""
         drawn, factors = self._draws.next(index)
+        self._start_episodes(index, factors)
+        return drawn
+
+    def _start_episodes(self, index: np.ndarray, factors: np.ndarray | None) -> None:
+        """The envs ``index``' plants (``factors``: their parameter draws),
+        disturbances, delay lines and clocks for a new episode."""
         if factors is not None or self._true_plants is not None:
             # set_params' plants, else the configurations' (one per env).
             base = self._nominal_arrays if self._true_plants is None else self._true_plants
@@ -628,7 +657,6 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
                 self._dist.redraw(i, self._draws.stream(i, STREAM_DISTURBANCE))
         self._actuator.delay_line[index] = 0.0
         self._steps[index] = 0
-        return drawn
 
     def _restart_observation(self, index: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Write ``states`` into the envs ``index`` (at time 0); every env's
@@ -648,8 +676,8 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
             check_finite_array("disturbance", d_start, steps * self.dt)
         if self._check_reference:
             check_finite_array("reference", np.array((x_d, x_dot_d)), np.broadcast_to(steps * self.dt, (2, n)))
-        return obs, (steps, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
-                     np.zeros(n, np.int8))
+        return obs, (steps * self.dt, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
+                     np.zeros(n, np.int64))
 
     def _noisy_observation(self, index: np.ndarray, state: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
                            obs: np.ndarray) -> np.ndarray:
@@ -676,11 +704,13 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         actions = check_actions(actions, self.num_envs)
         restarted = self._restart_ended()
         actuator = self._actuator._replace(noise=self._draws.noise(None)) if self._draws.any_noisy else self._actuator
-        state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference = self._kernel(
-            self._state, self._steps, actions, restarted, *self._stage_disturbances(),
+        state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
+            self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
             *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator)
+        if restarted is not self._nobody:
+            self._draws.restarts_left -= 1
         self._state, self._steps = state, steps
-        infos = self._infos((steps, state, reference, d_start, force, failure), None)
+        infos = build_infos((time, state, reference, d_start, force, failure), None, self._everyone)
         ended = terminated | truncated
         self._any_ended = bool(ended.any())
         if self._any_ended and self.autoreset_mode is AutoresetMode.SAME_STEP:
@@ -691,17 +721,21 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         return obs, reward, terminated, truncated, infos
 
     def _restart_ended(self) -> np.ndarray:
-        """Gymnasium's NEXT_STEP: new episodes for the envs that ended at the
-        last step; the mask of them (the kernel leaves them at time 0)."""
+        """Gymnasium's NEXT_STEP: the mask of the envs that ended at the last
+        step, whose new episodes the kernel starts now from their next initial
+        states drawn ahead. Python prepares them first where a new episode
+        needs more than that: a plant drawn or set per episode, a disturbance
+        drawn per episode or evaluated by step (not tabulated), or a draw
+        ahead that may have run out."""
         if not self._any_ended:
             return self._nobody
         ended = self._autoreset
         if self.autoreset_mode is AutoresetMode.DISABLED:
             raise RuntimeError(f"envs {np.flatnonzero(ended).tolist()} have ended; with autoreset_mode "
                                f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
-        index = np.flatnonzero(ended)
-        self._state = self._state.copy()
-        self._state[index] = self._new_episodes(index)
+        if self._draws.restarts_left < 1 or self._restarts_need_python or self._true_plants is not None:
+            index = np.flatnonzero(ended)
+            self._start_episodes(index, self._draws.prepare(index))
         return ended
 
     def _stage_disturbances(self) -> tuple[np.ndarray, bool]:
@@ -748,11 +782,9 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         return new_obs, new_infos
 
     def _infos(self, values: tuple[np.ndarray, ...], index: np.ndarray | None) -> dict[str, Any]:
-        # values: (steps, state, reference, d_start, force, failure codes)
-        steps, state, reference, d_start, force, failure = values
-        # int64 failure codes, as a SyncVectorEnv stacks the single env's ints.
-        return build_infos((steps * self.dt, state, reference, d_start, force, failure.astype(np.int64)), index,
-                           self._everyone)
+        # values: (time, state, reference, d_start, force, int64 failure codes), as SyncVectorEnv
+        # stacks the single env's
+        return build_infos(values, index, self._everyone)
 
     # -------------------------------------------------------------- attributes
 
@@ -776,7 +808,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
     @property
     def params(self) -> tuple[CartPoleParams, ...]:
         """The current episodes' true plants, one per env."""
-        if not self._draws._any_param_noise and not self._custom_plants:
+        if not self._draws.any_param_noise and not self._custom_plants:
             return self._nominal
         g = self.nominal_params.g
         return tuple(CartPoleParams(m_p=float(mp), m_c=float(mc), L=float(L), g=g)

@@ -26,6 +26,8 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
     steps = rng.integers(0, 50, n)
     actions = rng.uniform(-1.5, 1.5, (n, 1))
     restarted = rng.uniform(size=n) < 0.1
+    initial = rng.uniform(-0.5, 0.5, (n, 3, 4))  # the initial states drawn ahead, for the restarts
+    cursor = rng.integers(0, 3, n)
     disturbance = rng.uniform(-0.4, 0.4, (3 * substeps, n))
     reference = rng.uniform(-2, 2, (2, n))
     m_p = P.m_p * rng.uniform(0.7, 1.3, n)
@@ -33,26 +35,31 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
     L = P.L * rng.uniform(0.7, 1.3, n)
     constants = (P.g, centrifugal_sign("lagrangian"), 0.01, substeps, 50.0, 40, TASK.position_scale,
                  TASK.control_weight, TASK.max_angle, TASK.max_position_error)
-    return state, steps, actions, restarted, disturbance, False, reference, False, m_p, m_p + m_c, L, constants
+    return (state, steps, actions, restarted, (initial, cursor), disturbance, False, reference, False, m_p, m_p + m_c,
+            L, constants)
 
 
 @pytest.mark.parametrize("substeps", [1, 3])
 def test_kernel_step_equals_the_python_functions_bit_for_bit(substeps: int) -> None:
     inputs = _batch(300, substeps=substeps)
-    state, steps, actions, restarted, disturbance, _, reference, _, m_p, m_t, L, constants = inputs
-    new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref = \
+    state, steps, actions, restarted, (initial, cursor), disturbance, _, reference, _, m_p, m_t, L, constants = inputs
+    cursor_before = cursor.copy()
+    new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref, time = \
         kernel.step_envs(*inputs)
     g, sign, dt, _, max_force, max_steps = constants[:6]
+    # A restarted env starts at time 0 from its next initial state drawn ahead, which it uses up.
+    assert np.array_equal(cursor, cursor_before + restarted)
     for i in range(len(state)):
         a = min(max(float(actions[i, 0]), -1.0), 1.0)
         if restarted[i]:
-            expected, step, a, u = tuple(state[i]), steps[i], 0.0, 0.0
+            expected, step, a, u = tuple(initial[i, cursor_before[i]]), 0, 0.0, 0.0
         else:
             u = max_force * a
             expected = advance(tuple(state[i]), u, tuple(disturbance[:, i]), dt, substeps, m_p[i], m_t[i], L[i], g,
                                sign)
             step = steps[i] + 1
         assert tuple(new_state[i]) == expected and new_steps[i] == step and force[i] == u
+        assert time[i] == step * dt  # as the single env's clock: step index times dt
         error = expected[2] - reference[0, i]
         code = 0 if restarted[i] else failure_code(expected[0], error, all(map(math.isfinite, expected)),
                                                    TASK.max_angle, TASK.max_position_error)
@@ -70,46 +77,66 @@ def test_tabulated_columns_are_read_by_step_index() -> None:
     steps = inputs[1]
     table_d = np.random.default_rng(1).uniform(-1, 1, (3, 60))
     table_r = np.random.default_rng(2).uniform(-1, 1, (2, 60))
-    inputs[4:8] = table_d, True, table_r, True
+    start = np.where(inputs[3], 0, steps)  # a restarted env's step is 0
+    cursor = inputs[4][1].copy()
+    inputs[5:9] = table_d, True, table_r, True
     by_step = kernel.step_envs(*inputs)
-    inputs[4:8] = table_d[:, steps], False, table_r[:, by_step[1]], False
+    inputs[4] = (inputs[4][0], cursor)
+    inputs[5:9] = table_d[:, start], False, table_r[:, by_step[1]], False
     by_env = kernel.step_envs(*inputs)
     for a, b in zip(by_step, by_env):
         assert np.array_equal(a, b)
 
 
 def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.MonkeyPatch) -> None:
-    inputs = _batch(2048, seed=3)
-    serial = kernel.step_envs(*inputs)
+    inputs = list(_batch(2048, seed=3))
+    initial, cursor = inputs[4]
+
+    def step() -> tuple[np.ndarray, ...]:
+        inputs[4] = (initial, cursor.copy())  # each call uses up the restarted envs' draws
+        return kernel.step_envs(*inputs)
+
+    monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", None)
+    serial = step()
     monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 1)
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        one = kernel.step_envs(*inputs)
+        one = step()
         numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        two = kernel.step_envs(*inputs)
+        two = step()
     finally:
         numba.set_num_threads(before)
     for a, b, c in zip(one, two, serial):
         assert np.array_equal(a, b) and np.array_equal(a, c)
 
 
-def test_threads_are_opt_in(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("disturbance", ["sine", "noise"])
+def test_large_batches_use_threads_by_default_with_the_same_episodes(monkeypatch: pytest.MonkeyPatch,
+                                                                     disturbance: str) -> None:
     import gymnasium as gym
 
-    assert kernel.PARALLEL_MIN_ENVS is None  # the default: one thread
-    plain = gym.make_vec("SmcCartPole-track-v0", num_envs=64, vectorization_mode="vector_entry_point",
-                         disturbance="noise")
-    monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 32)
-    threaded = gym.make_vec("SmcCartPole-track-v0", num_envs=64, vectorization_mode="vector_entry_point",
-                            disturbance="noise")
-    actions = np.random.default_rng(0).uniform(-1, 1, (64, 1))
+    # The default: threads for batches of PARALLEL_MIN_ENVS envs and more.
+    assert kernel.PARALLEL_MIN_ENVS is not None and kernel.PARALLEL_MIN_ENVS <= 1024
+    n = kernel.PARALLEL_MIN_ENVS
+    threaded = gym.make_vec("SmcCartPole-track-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                            disturbance=disturbance)
+    plain = gym.make_vec("SmcCartPole-track-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                         disturbance=disturbance)
+    actions = np.random.default_rng(0).uniform(-1, 1, (n, 1))  # random forces: many episodes end and restart
     for env in (plain, threaded):
         env.reset(seed=5)
-    for _ in range(30):
-        a, b = plain.step(actions), threaded.step(actions)
+    restarts = 0
+    for _ in range(80):
+        b = threaded.step(actions)
+        with monkeypatch.context() as m:
+            m.setattr(kernel, "PARALLEL_MIN_ENVS", None)
+            a = plain.step(actions)
         for x, y in zip(a[:4], b[:4]):
             assert np.array_equal(x, y)
+        assert np.array_equal(a[4]["state"], b[4]["state"])
+        restarts += int((a[2] | a[3]).sum())
+    assert restarts > 0
 
 
 def test_single_env_step_is_the_python_step_bit_for_bit() -> None:

@@ -126,16 +126,29 @@ def test_one_env_reproduces_the_single_env(env_id: str) -> None:
 
 
 @pytest.mark.parametrize("buffer", [None, 16])
-def test_draws_ahead_run_out_and_refill_identically(buffer: int | None, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("param_noise", [0.0, 0.2])
+def test_draws_ahead_run_out_and_refill_identically(buffer: int | None, param_noise: float,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     # More episodes per env than are drawn ahead: the next block of draws must
     # continue the streams exactly where one-draw-per-reset would be (also with
-    # a small buffer, as for very many envs: 2 episodes ahead here).
+    # a small buffer, as for very many envs: 2 episodes ahead here). Without
+    # parameter noise the kernel starts the new episodes by itself; with it,
+    # Python draws each new episode's plant first.
     if buffer is not None:
         monkeypatch.setattr("smc_gym.vector_env.DRAWS_BUFFER", buffer)
         assert CartPoleVectorEnv(2)._draws.ahead == 2
     counts = _run_against_sync("SmcCartPole-stabilise-v0", 2, (DRAWS_AHEAD + 8) * 4, seed=2,
-                               param_noise=0.2, horizon=0.03)
+                               param_noise=param_noise, horizon=0.03)
     assert counts["truncated"] >= 2 * (DRAWS_AHEAD + 4)
+
+
+def test_restarts_clear_the_forces_in_flight() -> None:
+    # The kernel starts new episodes by itself here (no parameter noise, a
+    # tabulated sine): with a delay, a restarted env must begin with an empty
+    # delay line, as a single env's reset does.
+    counts = _run_against_sync("SmcCartPole-track-v0", 3, 300, seed=4, action_delay=3, actuator_limit=30.0,
+                               horizon=0.4)
+    assert counts["truncated"] + counts["terminated"] >= 6
 
 
 def test_square_wave_jump_and_ramp_reference() -> None:

@@ -9,9 +9,9 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
 * single env ``gym.make`` steps/s against Gymnasium's ``CartPole-v1`` (``gym.make``);
 * the native vector env (``gym.make_vec``) at 1, 16, 64, 1024 and 4096 envs
   against Gymnasium's ``CartPoleVectorEnv`` (as a user gets both: our kernel
-  on one thread, see ``smc_gym.kernel.PARALLEL_MIN_ENVS``), at 1, 64 and 1024
-  against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with the kernel
-  opted in to numba's threads;
+  on numba's threads from ``smc_gym.kernel.PARALLEL_MIN_ENVS`` envs on), at 1,
+  64 and 1024 against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with
+  the kernel on one thread;
 * the kernel's compile cost: a first run with an empty numba cache against a
   run that loads the cache (fresh processes; ``--quick``: both cached);
 * ``AdaptiveDecoupledSMC.predict`` cost per env-step at 1 and 1024 envs,
@@ -207,13 +207,13 @@ def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
         from smc_gym import kernel
 
         default = kernel.PARALLEL_MIN_ENVS
-        kernel.PARALLEL_MIN_ENVS = 1  # opt in: numba's default threads
+        kernel.PARALLEL_MIN_ENVS = None  # one thread
         try:
-            t_threads, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
+            t_serial, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
         finally:
             kernel.PARALLEL_MIN_ENVS = default
-        rows.append(Row(f"vector {n} envs threaded vs CartPoleVectorEnv", 1 / t_threads,
-                        1 / t_cartpole3, "env-steps/s", t_cartpole3 / t_threads))
+        rows.append(Row(f"vector {n} envs one thread vs CartPoleVectorEnv", 1 / t_serial,
+                        1 / t_cartpole3, "env-steps/s", t_cartpole3 / t_serial))
     ours.close()
     cartpole.close()
     return rows
@@ -458,8 +458,9 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
         env.step(action)
     # The kernel's inputs as the env passes them (a sine disturbance and the
     # reference tabulated on the step grid, read by step index).
-    inputs = (venv.state, venv._steps, actions[0], np.zeros(n, dtype=bool), venv._dist.table, True, venv._ref_table,
-              True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator)
+    nobody = np.zeros(n, dtype=bool)
+    inputs = (venv.state, venv._steps, actions[0], nobody, venv._draws.ahead_states, venv._dist.table, True,
+              venv._ref_table, True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator)
 
     def kernel_block(threads: bool) -> Callable[[], int]:
         def block() -> int:
@@ -479,10 +480,9 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
             [ours_block, kernel_block(False), kernel_block(True),
              vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
     return [
-        f"profile: native step at {n} envs {t_step:.0f} us = kernel {t_kernel:.0f} us "
-        f"({100 * t_kernel / t_step:.0f}%, one thread; {t_kernel_threads:.0f} us on {numba.get_num_threads()} "
-        f"threads) + "
-        f"{t_step - t_kernel:.0f} us of glue (action check, autoresets, infos)",
+        f"profile: native step at {n} envs {t_step:.0f} us (default: {numba.get_num_threads()} threads) = kernel "
+        f"{t_kernel_threads:.0f} us ({100 * t_kernel_threads / t_step:.0f}%; {t_kernel:.0f} us on one thread) + "
+        f"{t_step - t_kernel_threads:.0f} us of glue (action conversion, autoresets, infos)",
         f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step: 2 trig calls and ~25 "
         f"operations per env, no disturbance, no infos); our kernel does one RK4 step (8 trig calls, ~100 "
         f"operations per env), reward, failure and observation",
