@@ -13,9 +13,12 @@
 #   disturbance: noise    the bounded smooth noise (|d| <= 0.4, a new random
 #                         sum of sinusoids at every reset) instead of 0.4 sin t,
 #                         so the policy cannot learn one disturbance by heart.
-# Not yet randomised, because the env has no such arguments yet: the noise's
-# amplitude (bound) per episode, sensor noise and sensor delay. They will be
-# added to env_kwargs here when the env has them.
+# Not randomised: the noise's amplitude (bound), sensor noise and action
+# delay. The env has them now (disturbance={"kind": "noise", "bound": ...},
+# obs_noise, action_delay), but as one fixed setting per env, not a draw per
+# episode; the shipped ppo-dr checkpoints were trained without them, so the
+# robustness sweeps of those settings test ppo-dr outside its training
+# conditions, as they do PPO.
 # Evaluation (eval_env_kwargs: {}) is on the nominal task, as for PPO, so the
 # learning curves of ppo and ppo-dr are on the same episodes.
 n_timesteps: 800000        # default --timesteps
