@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import time
 from typing import Any
 
 import numba
@@ -49,21 +50,77 @@ from numba.extending import register_jitable
 from . import actuator, dynamics, tasks
 from .actuator import ActuatorAndSensors
 
-# The smallest batch that runs on numba's threads (prange), if numba may use
-# more than one (NUMBA_NUM_THREADS, default: the CPU count); None: never.
+# The smallest batch that may run on numba's threads (prange), if numba may
+# use more than one (NUMBA_NUM_THREADS, default: the CPU count); None: never.
 # Measured on the 2-core benchmark machine, idle (benchmarks/run.py --profile):
 # the kernel at 1024 envs takes about 50 us on two threads against 90 us on
-# one, and a smaller batch pays less for the threads' start: below about 512
-# envs one thread is as fast. A machine whose cores are all busy with other
-# work is a different matter: a threaded step then waits for a worker thread
-# the scheduler has not run yet (medians of 16-24 ms measured at 1024 envs at
-# load 6 on 2 cores, against a steady 90 us on one thread). Set
-# NUMBA_NUM_THREADS=1 (or PARALLEL_MIN_ENVS = None) there; the worker
-# processes of smc_gym.runner, which share the cores among themselves, do so.
+# one; below about 512 envs the threads' start eats their gain.
 PARALLEL_MIN_ENVS: int | None = 512
 
 # Read once: numba.get_num_threads() costs 0.6 us, 5 % of a 16-env step.
 _MAX_THREADS: int = numba.config.NUMBA_NUM_THREADS
+
+
+class ThreadChoice:
+    """Whether a large batch runs on the threads: where they pay, as measured
+    while the process runs.
+
+    Threads pay on idle cores only. When other processes keep the cores busy,
+    a threaded step waits at its end for a worker thread the scheduler has not
+    run yet: at load 4-6 on the 2 cores of the benchmark machine, 650- and
+    1024-env steps took 6-24 ms on two threads against 50-90 us on one (a
+    robustness sweep ran 5 min instead of 40 s). So the serial cost per env is
+    measured first (one serial step per ``substeps``), and a threaded step
+    slower than it sends the next ``backoff`` steps to one thread, the
+    backoff doubling while the threads keep losing (at most
+    :attr:`MAX_BACKOFF` steps, a few percent of lost time under steady load)
+    and back to :attr:`BASE_BACKOFF` once they win. Either way the results
+    are the same bits.
+
+    ``mode = "always"`` runs every batch of :data:`PARALLEL_MIN_ENVS` envs or
+    more on the threads, ``"never"`` none (as ``PARALLEL_MIN_ENVS = None``).
+    """
+
+    BASE_BACKOFF = 16
+    MAX_BACKOFF = 4096
+    MODES = ("auto", "always", "never")
+
+    def __init__(self, mode: str = "auto") -> None:
+        self.mode = mode
+        self.serial_cost: dict[int, float] = {}  # substeps -> s per env, a moving average
+        self.skip = 0  # steps left on one thread
+        self.backoff = self.BASE_BACKOFF
+
+    def threaded(self, n: int, substeps: int) -> bool:
+        if PARALLEL_MIN_ENVS is None or n < PARALLEL_MIN_ENVS or _MAX_THREADS < 2 or self.mode == "never":
+            return False
+        if self.mode == "always":
+            return True
+        if self.mode != "auto":
+            raise ValueError(f"smc_gym.kernel.THREAD_CHOICE.mode must be one of {list(self.MODES)}, "
+                             f"got {self.mode!r}")
+        if substeps not in self.serial_cost:
+            return False
+        if self.skip > 0:
+            self.skip -= 1
+            return False
+        return True
+
+    def record(self, threaded: bool, n: int, substeps: int, seconds: float) -> None:
+        """The wall time of a step of ``n`` envs (of at least :data:`PARALLEL_MIN_ENVS`)."""
+        per_env = seconds / n
+        if not threaded:
+            old = self.serial_cost.get(substeps)
+            self.serial_cost[substeps] = per_env if old is None else 0.8 * old + 0.2 * per_env
+        elif substeps not in self.serial_cost:  # mode "always": nothing to compare with
+            return
+        elif per_env > self.serial_cost[substeps]:  # the threads lost: a core was busy elsewhere
+            self.skip, self.backoff = self.backoff, min(2 * self.backoff, self.MAX_BACKOFF)
+        else:
+            self.backoff = self.BASE_BACKOFF
+
+
+THREAD_CHOICE = ThreadChoice()
 
 
 _COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
@@ -224,12 +281,16 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
     # cost more than the kernel's work at 16 envs.
     out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
            np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n))
-    kernel = _threaded if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS and _MAX_THREADS > 1 \
-        else _serial
+    substeps = constants[3]
+    threaded = THREAD_CHOICE.threaded(n, substeps)
     extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
-    bad = kernel(state, steps, actions, restarted, *restarts, disturbance, disturbance_by_step, reference,
-                 reference_by_step, m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line,
-                 extra.noise, extra.noisy, extra.disturbance_offset)
+    start = time.perf_counter()
+    bad = (_threaded if threaded else _serial)(
+        state, steps, actions, restarted, *restarts, disturbance, disturbance_by_step, reference, reference_by_step,
+        m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line, extra.noise, extra.noisy,
+        extra.disturbance_offset)
+    if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS:
+        THREAD_CHOICE.record(threaded, n, substeps, time.perf_counter() - start)
     if bad >= 0:
         raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
     return out

@@ -99,6 +99,7 @@ def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.Monk
     monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", None)
     serial = step()
     monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 1)
+    monkeypatch.setattr(kernel.THREAD_CHOICE, "mode", "always")
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
@@ -116,8 +117,11 @@ def test_large_batches_use_threads_by_default_with_the_same_episodes(monkeypatch
                                                                      disturbance: str) -> None:
     import gymnasium as gym
 
-    # The default: threads for batches of PARALLEL_MIN_ENVS envs and more.
+    # The default: threads may run batches of PARALLEL_MIN_ENVS envs and more
+    # ("always" here: whether they pay on this machine now does not matter).
     assert kernel.PARALLEL_MIN_ENVS is not None and kernel.PARALLEL_MIN_ENVS <= 1024
+    assert kernel.THREAD_CHOICE.mode == "auto"
+    monkeypatch.setattr(kernel.THREAD_CHOICE, "mode", "always")
     n = kernel.PARALLEL_MIN_ENVS
     threaded = gym.make_vec("SmcCartPole-track-v0", num_envs=n, vectorization_mode="vector_entry_point",
                             disturbance=disturbance)
@@ -196,3 +200,29 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
     digest = hashlib.sha256("".join(inspect.getsource(f) for f in functions).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
     assert digest in [cell.cell_contents for cell in kernel._serial.py_func.__closure__]
+
+
+def test_threads_give_way_to_one_thread_while_they_lose() -> None:
+    # ThreadChoice on made-up timings (s per step of 1000 envs): serial first,
+    # then threads while they win; a loss sends 16, then 32 steps to one thread.
+    choice = kernel.ThreadChoice()
+    n, substeps = 1000, 1
+    assert not choice.threaded(n, substeps)  # no serial cost measured yet
+    choice.record(False, n, substeps, 90e-6)
+    assert choice.threaded(n, substeps)
+    choice.record(True, n, substeps, 50e-6)  # a win
+    assert choice.threaded(n, substeps)
+    choice.record(True, n, substeps, 6e-3)  # a loss: a busy core
+    assert [choice.threaded(n, substeps) for _ in range(17)] == [False] * 16 + [True]
+    choice.record(True, n, substeps, 6e-3)  # a second loss in a row: twice as long
+    assert [choice.threaded(n, substeps) for _ in range(33)] == [False] * 32 + [True]
+    choice.record(True, n, substeps, 50e-6)  # a win resets the backoff
+    choice.record(True, n, substeps, 6e-3)
+    assert [choice.threaded(n, substeps) for _ in range(17)] == [False] * 16 + [True]
+    assert not choice.threaded(n - 1, substeps) or n - 1 >= kernel.PARALLEL_MIN_ENVS
+    assert not choice.threaded(n, 2)  # another substeps: its own serial cost first
+    choice.mode = "never"
+    assert not choice.threaded(n, substeps)
+    choice.mode = "sometimes"
+    with pytest.raises(ValueError, match="mode must be one of"):
+        choice.threaded(n, substeps)

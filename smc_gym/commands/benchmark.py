@@ -206,12 +206,12 @@ def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
     if n in THREADED_SIZES:
         from smc_gym import kernel
 
-        default = kernel.PARALLEL_MIN_ENVS
-        kernel.PARALLEL_MIN_ENVS = None  # one thread
+        default = kernel.THREAD_CHOICE.mode
+        kernel.THREAD_CHOICE.mode = "never"  # one thread
         try:
             t_serial, t_cartpole3 = best_of_passes([ours_block, cartpole_block], rounds)
         finally:
-            kernel.PARALLEL_MIN_ENVS = default
+            kernel.THREAD_CHOICE.mode = default
         rows.append(Row(f"vector {n} envs one thread vs CartPoleVectorEnv", 1 / t_serial,
                         1 / t_cartpole3, "env-steps/s", t_cartpole3 / t_serial))
     ours.close()
@@ -464,13 +464,13 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
 
     def kernel_block(threads: bool) -> Callable[[], int]:
         def block() -> int:
-            default = kernel.PARALLEL_MIN_ENVS
-            kernel.PARALLEL_MIN_ENVS = 1 if threads else None
+            default = kernel.THREAD_CHOICE.mode
+            kernel.THREAD_CHOICE.mode = "always" if threads else "never"
             try:
                 for _ in range(steps):
                     kernel.step_envs(*inputs)
             finally:
-                kernel.PARALLEL_MIN_ENVS = default
+                kernel.THREAD_CHOICE.mode = default
             return steps * n
 
         return block
