@@ -374,6 +374,39 @@ def _with_torch_threads(train: Callable[..., Any], threads: int, /, **kwargs: An
         torch.set_num_threads(previous)
 
 
+# --- command-line flags ---------------------------------------------------------------------------
+
+
+def add_backend_flags(parser: Any, what: str) -> None:
+    """Add ``--backend`` and ``--address`` to an :class:`argparse.ArgumentParser`, with the
+    same meaning in every script; check them with :func:`check_backend_flags`.
+
+    Args:
+        parser: the parser.
+        what: the script's jobs in words, for the help text (e.g. ``"cells"``, ``"seeds"``).
+    """
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help=f"where the {what} run: local worker processes or a Ray cluster; results do not "
+                             "depend on it (default: local)")
+    parser.add_argument("--address", default=None,
+                        help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
+                             "a Ray runtime started for the run)")
+
+
+def check_backend_flags(backend: str, address: str | None, jobs: int | None) -> None:
+    """Refuse flag values that :func:`run_jobs` would refuse, in the words of the command line.
+
+    Raises:
+        ValueError: one line naming the flag (``--jobs``, ``--address``) and the value.
+    """
+    if jobs is not None and jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {jobs}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"--address needs --backend ray, got --backend {backend}")
+    if address is not None and not address.strip():
+        raise ValueError("--address must name a cluster (auto or host:port), got an empty string")
+
+
 # --- helpers --------------------------------------------------------------------------------------
 
 

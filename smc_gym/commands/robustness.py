@@ -14,7 +14,14 @@ Writes under ``--out`` (default ``results/robustness/``): ``robustness.csv``
 baselines and the RL checkpoints found under ``--models`` (``<task>/model.zip``
 as ``ppo``, ``<algo>/<task>/seed<k>/model.zip`` as ``<algo>-seed<k>``).
 Sweeps whose env keyword does not exist yet are skipped with a message.
-Exit status 2 on a bad argument or a missing path.
+
+Each (sweep, task, policy) and each block of region-of-attraction rows is a job
+(``smc_gym.runner``), run on local worker processes (``--backend local``,
+``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
+not depend on where they ran.
+
+Exit status 2 on a bad argument or a missing path; 1 if a job fails (the
+message names its cell; no file is written, earlier results stay).
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ from smc_gym.robustness import (
     sweep_levels_job,
     sweep_seeds,
 )
+from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, run_jobs
 from smc_gym.tasks import TASKS
 
 # models/ of the current folder (the repository root, where the README's commands run) and the
@@ -93,8 +101,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--models", type=Path, default=None,
                         help="folder of RL checkpoints "
                         "(default: models/ in the current folder and the package's pretrained/)")
-    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
-                        help="worker processes (default: min(2, CPUs)); results do not depend on it")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
+                             "once (default: all); results do not depend on it")
+    add_backend_flags(parser, "jobs")
     parser.add_argument("--quick", action="store_true",
                         help="a few levels per sweep, few episodes, a coarse region-of-attraction grid")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
@@ -104,8 +114,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
         if args.episodes is not None and args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        if args.jobs < 1:
-            raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+        check_backend_flags(args.backend, args.address, args.jobs)
+        if args.jobs is None and args.backend == "local":
+            args.jobs = min(2, os.cpu_count() or 1)
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
         if args.models is not None and not args.models.is_dir():
@@ -155,13 +166,6 @@ def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], mode
 # ------------------------------------------------------------------- plan
 
 
-class Job:
-    """One unit of work for a worker process: a module-level function and its arguments."""
-
-    def __init__(self, kind: str, function: Callable[..., Any], args: tuple[Any, ...], cost: float) -> None:
-        self.kind, self.function, self.args, self.cost = kind, function, args, cost
-
-
 def sweep_levels(name: str, quick: bool) -> tuple[float, ...]:
     sweep = SWEEPS[name]
     return sweep.quick_levels if quick else sweep.levels
@@ -169,8 +173,10 @@ def sweep_levels(name: str, quick: bool) -> tuple[float, ...]:
 
 def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str | None]],
               say: Callable[[str], None]) -> list[Job]:
-    """Every cell as a job, in output order."""
+    """Every cell as a job, in output order; a job's cost (episode steps) only orders the run,
+    the costliest first, so that the workers finish together."""
     seeds = sweep_seeds(args.episodes, args.seed)
+    seed_range = f"seeds={seeds[0]}..{seeds[-1]}"
     jobs: list[Job] = []
     for name in args.sweeps:
         if name == ROA:
@@ -184,8 +190,10 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
             levels = sweep_levels(name, args.quick)
             for policy, checkpoint in policies[task].items():
                 # All levels of a (sweep, task, policy) in one job: one batch, one policy call per step.
-                jobs.append(Job("sweep", sweep_levels_job, (name, task, policy, levels, seeds, checkpoint),
-                                steps * len(levels)))
+                jobs.append(Job(sweep_levels_job, (name, task, policy, levels, seeds, checkpoint),
+                                label=(f"sweep={name} task={task} policy={policy} "
+                                       f"levels={levels[0]:g}..{levels[-1]:g} {seed_range}"),
+                                cost=steps * len(levels)))
     if ROA in args.sweeps:
         for grid in ROA_GRIDS.values():
             if grid.task not in args.tasks:
@@ -196,30 +204,13 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
             for policy, checkpoint in policies[grid.task].items():
                 for first in range(0, points, rows):
                     n_rows = min(rows, points - first)
-                    jobs.append(Job("roa", roa_job, (grid.name, policy, points, first, n_rows, args.seed, checkpoint),
-                                    TASKS[grid.task].horizon * n_rows * points))
+                    first_seed = args.seed + first * points
+                    jobs.append(Job(roa_job, (grid.name, policy, points, first, n_rows, args.seed, checkpoint),
+                                    label=(f"sweep={grid.name} task={grid.task} policy={policy} rows={first}.."
+                                           f"{first + n_rows - 1} of {points} "
+                                           f"seeds={first_seed}..{first_seed + n_rows * points - 1}"),
+                                    cost=TASKS[grid.task].horizon * n_rows * points))
     return jobs
-
-
-def run_jobs(jobs: Sequence[Job], workers: int, progress: Callable[[Job], None]) -> list[Any]:
-    """The results of ``jobs`` in their order, run in ``workers`` processes
-    (the costliest first, so that the workers finish together)."""
-    order = sorted(range(len(jobs)), key=lambda k: -jobs[k].cost)
-    results: list[Any] = [None] * len(jobs)
-    if workers == 1 or len(jobs) <= 1:
-        for k in order:
-            results[k] = jobs[k].function(*jobs[k].args)
-            progress(jobs[k])
-        return results
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-        futures = {pool.submit(jobs[k].function, *jobs[k].args): k for k in order}
-        for future in as_completed(futures):
-            k = futures[future]
-            results[k] = future.result()
-            progress(jobs[k])
-    return results
 
 
 # -------------------------------------------------------------- assemble
@@ -247,7 +238,7 @@ def roa_grids(jobs: Sequence[Job], results: Sequence[Any]) -> dict[tuple[str, st
     """(grid, policy) -> the full success grid, from the row-chunk jobs."""
     parts: dict[tuple[str, str], list[tuple[int, np.ndarray]]] = {}
     for job, result in zip(jobs, results):
-        if job.kind == "roa":
+        if job.fn is roa_job:
             grid, policy, _, first = job.args[:4]
             parts.setdefault((grid, policy), []).append((first, result))
     return {key: np.concatenate([r for _, r in sorted(chunks, key=lambda c: c[0])]) for key, chunks in parts.items()}
@@ -447,12 +438,17 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     with tqdm(total=len(jobs), desc="robustness", unit="cell", file=sys.stderr) as bar:
-        def step(job: Job) -> None:
-            bar.set_postfix_str("/".join(str(a) for a in job.args[:3]), refresh=False)
+        def step(k: int, _: Any) -> None:
+            bar.set_postfix_str("/".join(str(a) for a in jobs[k].args[:3]), refresh=False)
             bar.update()
 
-        results = run_jobs(jobs, args.jobs, step)
-    rows = [row for job, r in zip(jobs, results) if job.kind == "sweep" for row in r]
+        try:
+            results = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address, on_result=step)
+        except JobError as error:  # nothing is written: the files of an earlier run stay as they were
+            bar.close()
+            print(f"robustness.py: error: {error}", file=sys.stderr)
+            return 1
+    rows = [row for job, r in zip(jobs, results) if job.fn is sweep_levels_job for row in r]
     breaks = breaking_rows(rows)
     grids = roa_grids(jobs, results)
     areas = roa_rows(grids)

@@ -1,0 +1,97 @@
+"""baselines/robustness.py on the execution layer (smc_gym.runner): the files do not depend on the
+backend or the worker count, a job that raises exits 1 naming its cell and writes nothing, and
+the backend flags are checked like evaluate.py's.
+
+Ray runs for real, on the session's runtime (``ray_runtime``, in conftest.py), which the script,
+called in this process, uses. A Ray worker killed mid-job is retried by the runner, which every
+script shares (tests/test_runner.py).
+"""
+
+import importlib
+
+import numpy as np
+import pytest
+
+from smc_gym.robustness import SWEEP_SEED, SWEEPS
+
+# One sweep and the region of attraction, one task, two policies, two episodes: a few seconds.
+SMALL = ["--quick", "--sweeps", "sine-amplitude,roa", "--tasks", "stabilise", "--policies", "smc,lqr",
+         "--episodes", "2", "--no-figures"]
+TABLES = ("robustness.csv", "breaking_points.csv", "roa_area.csv")
+
+
+def load_script():
+    return importlib.import_module("smc_gym.commands.robustness")
+
+
+def test_the_files_do_not_depend_on_the_backend_or_the_workers(tmp_path, ray_runtime, capsys):
+    script = load_script()
+    runs = {"local1": ["--backend", "local", "--jobs", "1"], "local2": ["--backend", "local", "--jobs", "2"],
+            "ray": ["--backend", "ray"]}
+    (tmp_path / "no-models").mkdir()
+    for name, extra in runs.items():
+        assert script.main([*SMALL, *extra, "--models", str(tmp_path / "no-models"),
+                            "--out", str(tmp_path / name)]) == 0, name
+    capsys.readouterr()
+    first = tmp_path / "local1"
+    rows = (first / "robustness.csv").read_text().splitlines()
+    # Both policies at every quick level of the sweep: the runs below compare real rows.
+    assert len(rows) == 1 + 2 * len(SWEEPS["sine-amplitude"].quick_levels)
+
+    def tables_of(folder):  # breaking_points.md below its "Regenerate: <command>" line, which names the flags
+        return (folder / "breaking_points.md").read_text().split("\n", 3)[3]
+
+    with np.load(first / "roa.npz") as data:
+        expected = {key: data[key] for key in data.files}
+    assert {"roa-theta-theta_dot/smc", "roa-theta-x/lqr"} <= set(expected)
+    for name in runs:
+        for table in TABLES:
+            assert (tmp_path / name / table).read_bytes() == (first / table).read_bytes(), (name, table)
+        assert tables_of(tmp_path / name) == tables_of(first), name
+        with np.load(tmp_path / name / "roa.npz") as data:  # the zip's timestamps differ, the arrays may not
+            assert set(data.files) == set(expected), name
+            assert all(np.array_equal(data[key], expected[key]) for key in expected), name
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--backend", "dask"], "argument --backend: invalid choice: 'dask'"),
+    (["--address", "auto"], "--address needs --backend ray, got --backend local"),
+    (["--backend", "local", "--address", "10.0.0.1:6379"], "--address needs --backend ray"),
+    (["--backend", "ray", "--address", ""], "--address must name a cluster"),
+    (["--backend", "ray", "--jobs", "0"], "--jobs must be >= 1, got 0"),
+])
+def test_bad_backend_flags_exit_2_naming_the_flag(args, message, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        load_script().parse_args(args)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "robustness.py: error:" in err
+
+
+def test_jobs_default_to_two_local_workers_and_to_the_whole_ray_runtime():
+    script = load_script()
+    local = script.parse_args([])
+    assert (local.backend, local.address) == ("local", None) and local.jobs >= 1
+    ray = script.parse_args(["--backend", "ray", "--address", "auto"])
+    assert (ray.backend, ray.address, ray.jobs) == ("ray", "auto", None)
+
+
+@pytest.mark.parametrize("backend", [["--backend", "local", "--jobs", "1"], ["--backend", "ray"]])
+def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, tmp_path, ray_runtime, capsys):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "robustness.csv").write_text("earlier,results\n")
+    broken = tmp_path / "models" / "ppo" / "stabilise" / "seed0"
+    broken.mkdir(parents=True)
+    (broken / "model.zip").write_bytes(b"not a zip file")
+    code = load_script().main(["--quick", "--sweeps", "sine-amplitude", "--tasks", "stabilise", "--policies",
+                               "smc,ppo-seed0", "--episodes", "2", "--models", str(tmp_path / "models"),
+                               "--out", str(out), *backend])
+    assert code == 1
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    levels = SWEEPS["sine-amplitude"].quick_levels
+    cell = (f"sweep=sine-amplitude task=stabilise policy=ppo-seed0 levels={levels[0]:g}..{levels[-1]:g} "
+            f"seeds={SWEEP_SEED}..{SWEEP_SEED + 1}")
+    assert last.startswith(f"robustness.py: error: job [{cell}] failed: "), last
+    assert sorted(p.name for p in out.iterdir()) == ["robustness.csv"]
+    assert (out / "robustness.csv").read_text() == "earlier,results\n"
