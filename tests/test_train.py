@@ -1,10 +1,14 @@
-"""The training entry point train/train.py: every algorithm, every shipped config, resume, bad output folders."""
+"""The training entry point train/train.py: every algorithm, every shipped config, resume, bad output folders,
+several seeds on the local and Ray backends (the same folders)."""
 
 from __future__ import annotations
 
 import os
+import pickle
+import re
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -121,10 +125,20 @@ def test_resume_keeps_the_evaluation_schedule_and_names_the_model_in_model_zip(t
     assert (out / "command.txt").read_text().count("\n") == 2
 
 
-def test_seeds_run_one_folder_each(tmp_path):
-    out = tmp_path / "runs"
+def _model_entries(folder: Path) -> dict[str, bytes]:
+    """The entries of model.zip that hold what the model computes: the weights, the optimiser state,
+    the torch variables. (Its ``data`` entry also holds wall-clock fields, e.g. ``start_time``.)"""
+    with zipfile.ZipFile(folder / "model.zip") as z:
+        return {name: z.read(name) for name in z.namelist() if name.endswith(".pth")}
+
+
+def test_seeds_run_one_folder_each_and_ray_trains_the_same_folders(tmp_path, ray_runtime):
+    """--seeds 4 5 here, one after the other (--backend local --jobs 1), then as two Ray jobs (one torch
+    thread each): byte-identical weights, optimiser state, evaluations and settings per seed."""
+    out, on_ray = tmp_path / "runs", tmp_path / "ray"
     config = tiny_config(tmp_path, "ppo", n_timesteps=1024, eval={"n_episodes": 1, "freq": 1024})
-    assert train_script.train(tiny_args("ppo", out, config, "--seeds", "4", "5")) == 0
+    assert train_script.train(tiny_args("ppo", out, config, "--seeds", "4", "5", "--backend", "local",
+                                        "--jobs", "1")) == 0
     for seed in (4, 5):
         assert yaml.safe_load((out / f"seed{seed}" / "config.yaml").read_text())["seed"] == seed
     # Different seeds, different training: the two models differ.
@@ -132,10 +146,59 @@ def test_seeds_run_one_folder_each(tmp_path):
     assert (out / "seed4" / "model.zip").read_bytes() != (out / "seed5" / "model.zip").read_bytes()
     assert a.shape == b.shape == (1, 1)
 
+    assert train_script.train(tiny_args("ppo", on_ray, config, "--seeds", "4", "5", "--backend", "ray")) == 0
+    for seed in (4, 5):
+        here, there = out / f"seed{seed}", on_ray / f"seed{seed}"
+        entries = _model_entries(here)
+        assert {"policy.pth", "policy.optimizer.pth"} <= set(entries)
+        assert _model_entries(there) == entries, seed
+        for name in ("evaluations.npz", "config.yaml"):
+            assert (there / name).read_bytes() == (here / name).read_bytes(), (seed, name)
+        with open(here / "vecnormalize.pkl", "rb") as f, open(there / "vecnormalize.pkl", "rb") as g:
+            mine, theirs = pickle.load(f), pickle.load(g)
+        for stats in ("obs_rms", "ret_rms"):
+            x, y = getattr(mine, stats), getattr(theirs, stats)
+            assert np.array_equal(x.mean, y.mean) and np.array_equal(x.var, y.var) and x.count == y.count
+        info = yaml.safe_load((there / "model.yaml").read_text())
+        assert (info["seed"], info["num_timesteps"]) == (seed, 1024)
+    assert _model_entries(on_ray / "seed4") != _model_entries(on_ray / "seed5")
+
+
+def test_a_seed_that_raises_on_ray_exits_1_naming_it(tmp_path, ray_runtime, capsys):
+    config = tiny_config(tmp_path, "ppo", env_kwargs={"horizon": -2.0})  # refused by the env, in the worker
+    argv = tiny_args("ppo", tmp_path / "runs", config, "--seeds", "4", "5", "--backend", "ray")
+    assert train_script.main(argv) == 1
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert re.fullmatch(r"train\.py: error: job \[algo=ppo task=stabilise seed=[45]\] failed: ValueError: "
+                        r"horizon must be a finite number > 0, got -2\.0", last), last
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--backend", "dask"], "argument --backend: invalid choice: 'dask'"),
+    (["--address", "auto"], "--address needs --backend ray, got --backend local"),
+    (["--backend", "local", "--address", "10.0.0.1:6379"], "--address needs --backend ray"),
+    (["--backend", "ray", "--address", ""], "--address must name a cluster"),
+    (["--jobs", "0"], "--jobs must be >= 1, got 0"),
+    (["--jobs", "two"], "argument --jobs: invalid int value: 'two'"),
+])
+def test_bad_backend_flags_exit_2_naming_the_flag(extra, message, capsys):
+    assert train_script.main(["--algo", "ppo", "--task", "stabilise", *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("train.py: error: ") and message in err[0], err
+
+
+def test_backend_flags_parse_and_default_to_one_run_at_a_time_here():
+    base = ["--algo", "ppo", "--task", "stabilise", "--seeds", "0", "1", "2"]
+    local = train_script.parse_args(base)
+    assert (local.backend, local.address, local.jobs, local.seeds) == ("local", None, 1, [0, 1, 2])
+    assert train_script.parse_args([*base, "--jobs", "2"]).jobs == 2
+    ray = train_script.parse_args([*base, "--backend", "ray", "--address", "auto", "--threads", "2"])
+    assert (ray.backend, ray.address, ray.jobs, ray.threads) == ("ray", "auto", None, 2)
+
 
 @pytest.mark.parametrize("make_out, message", [
-    (lambda tmp: Path("/proc/smc-gym-test/out"), "--out /proc/smc-gym-test/out: cannot create or write there"),
-    (lambda tmp: (tmp / "a-file").touch() or tmp / "a-file", "cannot create or write there"),
+    (lambda tmp: Path("/proc/smc-gym-test/out"), "--out /proc/smc-gym-test/out cannot be written to"),
+    (lambda tmp: (tmp / "a-file").touch() or tmp / "a-file", "a-file is a file, not a folder"),
     (lambda tmp: tmp, "--algo: invalid choice"),
 ])
 def test_bad_output_folder_exits_2_before_any_work(make_out, message, tmp_path):

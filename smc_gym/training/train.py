@@ -4,6 +4,8 @@ Usage::
 
     python train/train.py --algo ppo --task stabilise --seed 0
     python train/train.py --algo sac --task square --seeds 0 1 2     # three runs, one after the other
+    python train/train.py --algo sac --task square --seeds 0 1 --jobs 2            # two at once, here
+    python train/train.py --algo sac --task square --seeds 0 1 2 --backend ray     # on Ray (--address)
     python train/train.py --algo ppo-dr --task track --out runs/dr   # writes runs/dr/
     python train/train.py --algo ppo --task square --resume          # continue up to --timesteps
 
@@ -31,8 +33,20 @@ status 130. ``--resume`` loads the last model and statistics
 folder is absent) and trains until the model's step count reaches
 ``--timesteps`` (the count and the learning-rate schedule go on). Torch runs
 on ``--threads`` threads (default 1: the nets are small, and several runs
-share the machine's cores). Bad arguments, missing files or an output folder
-that cannot be written: a one-line message and exit status 2, before any work.
+share the machine's cores).
+
+Several seeds: each is its own job (``smc_gym.runner.training_jobs``) with
+its own folder and ``--threads`` torch threads. ``--backend local`` (the
+default) with ``--jobs 1`` (the default) trains them one after the other in
+this process; ``--jobs N`` up to N at once, each in its own worker process;
+``--backend ray`` as Ray tasks asking for ``--threads`` CPUs each
+(``--address``; ``--jobs`` caps how many run at once). What a seed's folder
+holds does not depend on where it trained. Several at once: SB3's progress bar
+gives way to one over the seeds; a run that raises stops the command with
+exit status 1 and a message naming its seed.
+
+Bad arguments, missing files or an output folder that cannot be written: a
+one-line message and exit status 2, before any work.
 """
 
 from __future__ import annotations
@@ -40,15 +54,16 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-import tempfile
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.io import atomic_write, atomic_write_text, prepare_output_dir
+from smc_gym.runner import JobError, add_backend_flags, check_backend_flags, run_jobs, training_jobs
 from smc_gym.training.config import (
     ALGORITHMS,
     Algorithm,
@@ -119,7 +134,12 @@ def parse_args(argv: list[str] | None, prog: str = "train.py", default_algo: str
                    "with --seeds: <out>/seed<k>)")
     p.add_argument("--vec", choices=VEC_CHOICES, default=DEFAULT_VEC, help="vectorisation of the training envs")
     p.add_argument("--n-envs", type=int, default=None, help="override the config's n_envs")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads per run (default 1)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="local: seeds trained at once, each in its own process (default 1: one after the other, "
+                        "in this process); ray: at most this many seeds at once (default: all); the folders do "
+                        "not depend on it")
+    add_backend_flags(p, "seeds")
     p.add_argument("--resume", action="store_true", help="continue the model in the output folder")
     p.add_argument("--tensorboard", action="store_true", help="write TensorBoard logs to <out>/tensorboard")
     p.add_argument("--no-progress", action="store_true", help="hide SB3's progress bar")
@@ -129,22 +149,18 @@ def parse_args(argv: list[str] | None, prog: str = "train.py", default_algo: str
         value = getattr(args, name)
         if value is not None and value < 1:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    try:
+        check_backend_flags(args.backend, args.address, args.jobs)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if args.jobs is None and args.backend == "local":
+        args.jobs = 1
     args.seeds = args.seeds if args.seeds is not None else [0 if args.seed is None else args.seed]
     if min(args.seeds) < 0:
         raise UsageError(f"seeds must be >= 0, got {args.seeds}")
     if len(set(args.seeds)) != len(args.seeds):
         raise UsageError(f"--seeds must be distinct, got {args.seeds}")
     return args
-
-
-def check_writable(folder: Path) -> None:
-    """Create ``folder`` and write a file in it, or raise ``UsageError`` saying why not."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-    except OSError as e:
-        raise UsageError(f"--out {folder}: cannot create or write there ({e.strerror or e})") from None
 
 
 def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list[Run]:
@@ -170,7 +186,10 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
         runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
                         not args.no_progress, not args.no_plot, shlex.join(["python", script, *argv])))
     for run in runs:
-        check_writable(run.out)
+        try:
+            prepare_output_dir(run.out, "--out")
+        except ValueError as e:
+            raise UsageError(str(e)) from None
     return runs
 
 
@@ -294,13 +313,16 @@ def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps
                       + yaml.safe_dump(info, sort_keys=False))
 
 
-def train_one(run: Run, threads: int = 1, extra_callbacks: list[Any] | None = None) -> int:
-    """Train one run into its folder; returns 0, or 130 after Ctrl-C (the model is saved either way)."""
+def train_one(run: Run, threads: int | None = 1, extra_callbacks: list[Any] | None = None) -> int:
+    """Train one run into its folder; returns 0, or 130 after Ctrl-C (the model is saved either way).
+
+    ``threads``: torch threads; ``None`` keeps torch's setting (a runner job has set it)."""
     import torch
 
     from smc_gym.training.callbacks import save_model
 
-    torch.set_num_threads(threads)
+    if threads is not None:
+        torch.set_num_threads(threads)
     start = time.perf_counter()
     env, vec_normalize, model = build(run)
     write_metadata(run)
@@ -356,11 +378,33 @@ def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = Non
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parse_args(argv, prog=Path(script).name, default_algo=default_algo)
     runs = resolve_runs(args, argv, script)
-    for run in runs:
-        status = train_one(run, threads=args.threads, extra_callbacks=extra_callbacks)
-        if status != 0:
-            return status
-    return 0
+    if args.backend == "local" and args.jobs == 1:
+        for run in runs:  # here, one after the other: what a single run has always done
+            status = train_one(run, threads=args.threads, extra_callbacks=extra_callbacks)
+            if status != 0:
+                return status
+        return 0
+    # Several at once: one progress bar over the seeds instead of a bar per run fighting over the terminal.
+    runs = [replace(run, progress=False) for run in runs]
+    jobs = training_jobs(train_seed, [run.seed for run in runs], threads=args.threads,
+                         label=f"algo={args.algo} task={args.task}", runs={run.seed: run for run in runs},
+                         extra_callbacks=extra_callbacks)
+    try:
+        statuses = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address, progress=True,
+                            desc="seeds")
+    except JobError as e:  # the other seeds' folders hold what they trained; this one is named
+        print(f"{Path(script).name}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return next((status for status in statuses if status != 0), 0)
+
+
+def train_seed(seed: int, runs: Mapping[int, Run], extra_callbacks: list[Any] | None = None) -> int:
+    """One job of a multi-seed command: :func:`train_one` on the run of ``seed``, with the torch
+    threads the job has set (a module-level function, so that worker processes and Ray import it
+    by reference)."""
+    return train_one(runs[seed], threads=None, extra_callbacks=extra_callbacks)
 
 
 def main(argv: list[str] | None = None, script: str = "train/train.py", default_algo: str | None = None) -> int:
