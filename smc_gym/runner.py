@@ -333,14 +333,14 @@ def training_jobs(train: Callable[..., Any], seeds: Iterable[int], threads: int 
     Each job calls ``torch.set_num_threads(threads)`` itself, in its worker, before training,
     and declares ``cpus=threads``; so on a 2-core machine ``threads=1`` runs two seeds side by
     side without oversubscribing the cores (torch would otherwise start one thread per core in
-    each run). The training script uses it like this (``train_one`` a module-level function
-    that trains one seed into its own output folder and returns a small summary, e.g. the
-    path of the saved model)::
+    each run). The training script (:mod:`smc_gym.training.train`) uses it like this
+    (``train_seed`` a module-level function that trains one seed into its own output folder
+    and returns its exit status)::
 
-        jobs = training_jobs(train_one, args.seeds, threads=args.threads, label=f"algo={args.algo}",
-                             config=config, out_dir=args.out)
-        summaries = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address,
-                             progress=True, desc="seeds")
+        jobs = training_jobs(train_seed, args.seeds, threads=args.threads,
+                             label=f"algo={args.algo} task={args.task}", runs=runs_by_seed)
+        statuses = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address,
+                            progress=True, desc="seeds")
 
     Args:
         train: a module-level function taking ``seed=`` and ``kwargs``.
