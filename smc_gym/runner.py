@@ -333,14 +333,14 @@ def training_jobs(train: Callable[..., Any], seeds: Iterable[int], threads: int 
     Each job calls ``torch.set_num_threads(threads)`` itself, in its worker, before training,
     and declares ``cpus=threads``; so on a 2-core machine ``threads=1`` runs two seeds side by
     side without oversubscribing the cores (torch would otherwise start one thread per core in
-    each run). The training script uses it like this (``train_one`` a module-level function
-    that trains one seed into its own output folder and returns a small summary, e.g. the
-    path of the saved model)::
+    each run). The training script (:mod:`smc_gym.training.train`) uses it like this
+    (``train_seed`` a module-level function that trains one seed into its own output folder
+    and returns its exit status)::
 
-        jobs = training_jobs(train_one, args.seeds, threads=args.threads, label=f"algo={args.algo}",
-                             config=config, out_dir=args.out)
-        summaries = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address,
-                             progress=True, desc="seeds")
+        jobs = training_jobs(train_seed, args.seeds, threads=args.threads,
+                             label=f"algo={args.algo} task={args.task}", runs=runs_by_seed)
+        statuses = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address,
+                            progress=True, desc="seeds")
 
     Args:
         train: a module-level function taking ``seed=`` and ``kwargs``.
@@ -372,6 +372,39 @@ def _with_torch_threads(train: Callable[..., Any], threads: int, /, **kwargs: An
         return train(**kwargs)
     finally:
         torch.set_num_threads(previous)
+
+
+# --- command-line flags ---------------------------------------------------------------------------
+
+
+def add_backend_flags(parser: Any, what: str) -> None:
+    """Add ``--backend`` and ``--address`` to an :class:`argparse.ArgumentParser`, with the
+    same meaning in every script; check them with :func:`check_backend_flags`.
+
+    Args:
+        parser: the parser.
+        what: the script's jobs in words, for the help text (e.g. ``"cells"``, ``"seeds"``).
+    """
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help=f"where the {what} run: local worker processes or a Ray cluster; results do not "
+                             "depend on it (default: local)")
+    parser.add_argument("--address", default=None,
+                        help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
+                             "a Ray runtime started for the run)")
+
+
+def check_backend_flags(backend: str, address: str | None, jobs: int | None) -> None:
+    """Refuse flag values that :func:`run_jobs` would refuse, in the words of the command line.
+
+    Raises:
+        ValueError: one line naming the flag (``--jobs``, ``--address``) and the value.
+    """
+    if jobs is not None and jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {jobs}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"--address needs --backend ray, got --backend {backend}")
+    if address is not None and not address.strip():
+        raise ValueError("--address must name a cluster (auto or host:port), got an empty string")
 
 
 # --- helpers --------------------------------------------------------------------------------------
