@@ -75,7 +75,9 @@ class ThreadChoice:
     backoff doubling while the threads keep losing (at most
     :attr:`MAX_BACKOFF` steps, a few percent of lost time under steady load)
     and back to :attr:`BASE_BACKOFF` once they win. Either way the results
-    are the same bits.
+    are the same bits. (The worker processes of :mod:`smc_gym.runner`, which
+    share the cores among themselves, run their kernels on ``job.cpus``
+    threads: one, unless a job asks for more.)
 
     ``mode = "always"`` runs every batch of :data:`PARALLEL_MIN_ENVS` envs or
     more on the threads, ``"never"`` none (as ``PARALLEL_MIN_ENVS = None``).

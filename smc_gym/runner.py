@@ -225,19 +225,33 @@ def _run_here(job: Job) -> Any:
     # change the caller's, and a job that does not pickle fails here too, not only with more workers.
     job_bytes = _pickle_job(job)
     try:
-        return pickle.loads(_run_pickled(job_bytes))
+        return pickle.loads(_run_pickled(job_bytes, in_worker=False))
     except Exception as exc:
         raise JobError(job.label, type(exc).__name__, str(exc)) from exc
 
 
-def _run_pickled(job_bytes: bytes) -> bytes:
+def _run_pickled(job_bytes: bytes, in_worker: bool = True) -> bytes:
     """What every backend runs: one job in, its result out, both as plain pickles.
 
     Module level, so that worker processes and Ray import it by reference. Ray's own serialiser
     would hand numpy arrays over as read-only views of its shared-memory store (in the job's
     arguments and in its result, the latter unsafe after ``ray.shutdown()``); plain pickle on
-    every backend gives a job the same objects wherever it runs."""
-    return pickle.dumps(pickle.loads(job_bytes).run(), protocol=pickle.HIGHEST_PROTOCOL)
+    every backend gives a job the same objects wherever it runs. In a worker (``in_worker``),
+    the job's compiled env kernel uses at most ``job.cpus`` threads."""
+    job = pickle.loads(job_bytes)
+    if in_worker:
+        _limit_kernel_threads(job.cpus)
+    return pickle.dumps(job.run(), protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _limit_kernel_threads(threads: int) -> None:
+    # Workers share the machine's cores: a worker whose kernel ran on every core would make
+    # the workers wait for each other's threads (smc_gym.kernel.ThreadChoice). Set for the
+    # thread that runs the job (numba's setting is per thread) and for every job anew: Ray
+    # reuses a worker for jobs of different widths.
+    import numba
+
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
 
 # --- ray backend ----------------------------------------------------------------------------------

@@ -53,6 +53,19 @@ def threads_and_seed(seed, offset):
     return torch.get_num_threads(), seed + offset
 
 
+def kernel_threads_with_a_large_batch(_):
+    """How many threads the compiled env kernel may use here (numba's count, after a step)."""
+    import numba
+    import numpy as np
+
+    from smc_gym.vector_env import CartPoleVectorEnv
+
+    env = CartPoleVectorEnv(600)
+    env.reset(seed=0)
+    env.step(np.zeros((600, 1)))
+    return numba.get_num_threads()
+
+
 def _grid(n_jobs=6):
     return [Job(noisy_statistics, (1000 + k, 50), label=f"task=square seeds={1000 + k}", cost=k % 3)
             for k in range(n_jobs)]
@@ -276,3 +289,18 @@ def test_a_run_joins_the_cluster_named_by_ray_address_else_starts_and_stops_its_
     assert still_connected is False and still_running is False
     # The cluster outlived the run that joined it.
     assert run_jobs(_grid(1), backend="ray")[0]["mean"] == noisy_statistics(1000, 50)["mean"]
+
+
+def test_workers_share_the_cores_their_kernels_use_one_thread_each(ray_runtime):
+    # Two workers on two cores: a kernel on every core in each would wait for the
+    # other's threads. A job of cpus=k may use k threads; the caller's own kernel is left alone.
+    import numba
+
+    before = numba.get_num_threads()
+    jobs = [Job(kernel_threads_with_a_large_batch, (k,), label=f"job={k}") for k in range(2)]
+    assert run_jobs(jobs, workers=2) == [1, 1]
+    assert run_jobs(jobs, backend="ray") == [1, 1]
+    wide = [Job(kernel_threads_with_a_large_batch, (0,), label="wide", cpus=2)]
+    assert run_jobs(wide, backend="ray") == [min(2, numba.config.NUMBA_NUM_THREADS)]
+    assert run_jobs(jobs, workers=1) == [before, before]  # in this process
+    assert numba.get_num_threads() == before
