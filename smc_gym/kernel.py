@@ -70,7 +70,8 @@ class ThreadChoice:
     run yet: at load 4-6 on the 2 cores of the benchmark machine, 650- and
     1024-env steps took 6-24 ms on two threads against 50-90 us on one (a
     robustness sweep ran 5 min instead of 40 s). So the serial cost per env is
-    measured first (one serial step per ``substeps``), and a threaded step
+    measured first (two serial steps per ``substeps``, the first of which
+    loads the compiled code and is not counted), and a threaded step
     slower than it sends the next ``backoff`` steps to one thread, the
     backoff doubling while the threads keep losing (at most
     :attr:`MAX_BACKOFF` steps, a few percent of lost time under steady load)
@@ -90,6 +91,7 @@ class ThreadChoice:
     def __init__(self, mode: str = "auto") -> None:
         self.mode = mode
         self.serial_cost: dict[int, float] = {}  # substeps -> s per env, a moving average
+        self._warmed_up: set[int] = set()  # substeps whose first serial step (with numba's load) is done
         self.skip = 0  # steps left on one thread
         self.backoff = self.BASE_BACKOFF
 
@@ -111,7 +113,9 @@ class ThreadChoice:
     def record(self, threaded: bool, n: int, substeps: int, seconds: float) -> None:
         """The wall time of a step of ``n`` envs (of at least :data:`PARALLEL_MIN_ENVS`)."""
         per_env = seconds / n
-        if not threaded:
+        if not threaded and substeps not in self._warmed_up:  # the first call loads the compiled code
+            self._warmed_up.add(substeps)
+        elif not threaded:
             old = self.serial_cost.get(substeps)
             self.serial_cost[substeps] = per_env if old is None else 0.8 * old + 0.2 * per_env
         elif substeps not in self.serial_cost:  # mode "always": nothing to compare with

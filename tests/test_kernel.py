@@ -208,6 +208,8 @@ def test_threads_give_way_to_one_thread_while_they_lose() -> None:
     choice = kernel.ThreadChoice()
     n, substeps = 1000, 1
     assert not choice.threaded(n, substeps)  # no serial cost measured yet
+    choice.record(False, n, substeps, 0.2)  # the first call loads the compiled code: not a cost
+    assert not choice.threaded(n, substeps)
     choice.record(False, n, substeps, 90e-6)
     assert choice.threaded(n, substeps)
     choice.record(True, n, substeps, 50e-6)  # a win
