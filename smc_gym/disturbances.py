@@ -173,10 +173,9 @@ def _sum_of_sines_value(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin
 
 def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Callable, minimum: Callable,
                   maximum: Callable) -> Realisation:
-    # One formula for a float t (terms of floats, math.sin, min, max) and for n
-    # envs at once (terms of (n,) arrays, np.sin, np.minimum, np.maximum): the
-    # sum runs over the components in the same order, so both give the same
-    # bits. A partial of a module function, not a closure, so that envs pickle.
+    # The single env's formula (terms of floats, math.sin, min, max); _NoiseBatch
+    # evaluates the same sum for n envs in the same order (the same bits). A
+    # partial of a module function, not a closure, so that envs pickle.
     return partial(_sum_of_sines_value, terms, bound, sin, minimum, maximum)
 
 
@@ -247,7 +246,15 @@ class _DeterministicBatch(BatchRealisation):
 
 
 class _NoiseBatch(BatchRealisation):
-    """:class:`BoundedNoise` for ``n`` envs: component arrays of shape ``(n_components, n)``."""
+    """:class:`BoundedNoise` for ``n`` envs: component arrays of shape ``(n_components, n)``.
+
+    A call evaluates all components in one array operation each (sine of a
+    ``(n_components, n)`` array), then sums them with ``np.add.accumulate``
+    over a leading row of zeros: ``((0 + term_0) + term_1) + ...``, the single
+    env's sum in the single env's order (an accumulation is sequential by
+    definition, unlike ``np.sum``'s pairwise summation), so the same bits as
+    :func:`_sum_of_sines_value` component by component, at a third of the calls.
+    """
 
     def __init__(self, disturbance: BoundedNoise, n: int) -> None:
         super().__init__(disturbance, n)
@@ -255,19 +262,7 @@ class _NoiseBatch(BatchRealisation):
         self._amplitudes = np.zeros((k, n))
         self._frequencies = np.zeros((k, n))
         self._phases = np.zeros((k, n))
-        # Rows are views: a redraw writes into them and the function sees it.
-        terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
-        self._function = _sum_of_sines(terms, disturbance.bound, np.sin, np.minimum, np.maximum)
-
-    def __getstate__(self) -> dict[str, Any]:
-        # The function's terms are views of the component arrays: a pickled
-        # view would be a copy, so the function is rebuilt on the copied arrays.
-        return {key: value for key, value in self.__dict__.items() if key != "_function"}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        terms = tuple(zip(self._amplitudes, self._frequencies, self._phases))
-        self._function = _sum_of_sines(terms, self.disturbance.bound, np.sin, np.minimum, np.maximum)
+        self._bound = float(disturbance.bound)
 
     def redraw(self, index: int, rng: np.random.Generator) -> None:
         amplitudes, frequencies, phases = self.disturbance.sample_components(rng)  # type: ignore[attr-defined]
@@ -276,7 +271,15 @@ class _NoiseBatch(BatchRealisation):
         self._phases[:, index] = phases
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
-        return self._function(t)
+        terms = np.empty((self._amplitudes.shape[0] + 1, self.n))
+        terms[0] = 0.0
+        components = terms[1:]
+        np.multiply(self._frequencies, t, out=components)
+        components += self._phases
+        np.sin(components, out=components)
+        components *= self._amplitudes
+        total = np.add.accumulate(terms, axis=0)[-1]
+        return np.minimum(self._bound, np.maximum(-self._bound, total))
 
 
 # The disturbance=... names of the env, each a factory of its specification.

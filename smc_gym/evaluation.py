@@ -231,39 +231,126 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
         ValueError: as many seeds as envs are needed, and envs of one ``dt`` and horizon.
     """
     venv = as_vector_env(env)
-    n = venv.num_envs
-    if len(seeds) != n:
-        raise ValueError(f"seeds must hold one seed per env ({n}), got {len(seeds)}")
-    steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
+    if len(seeds) != venv.num_envs:
+        raise ValueError(f"seeds must hold one seed per env ({venv.num_envs}), got {len(seeds)}")
     recorder = RecordRollouts(task, scenario) if recorder is None else recorder
-    recorder.begin(n, steps, dt, seeds, _label(policy))
+    return _rollout_groups([policy], venv, seeds, [recorder], options, record_diagnostics)[0]
+
+
+def rollout_together(policies: Sequence[Policy], env: Any, seeds: Sequence[int], *,
+                     options: dict[str, Any] | None = None, record_diagnostics: bool = True, task: str = CUSTOM,
+                     scenario: str = CUSTOM) -> list[Rollouts]:
+    """:func:`rollout` of every policy on the same seeds, all in one vector env:
+    policy ``g`` drives the envs ``g * n .. (g + 1) * n - 1`` (``n = len(seeds)``),
+    whose reset seeds are ``seeds``. Each env's episode depends only on its
+    seed and its actions, and each policy sees exactly the observations of its
+    own run, so the records are :func:`rollout`'s of each policy alone (tested);
+    the env is stepped once per step for all of them, not once per policy.
+
+    Args:
+        policies: the policies (SB3 ``predict`` contract).
+        env: a vector env of ``len(policies) * len(seeds)`` envs (as in :func:`rollout`). Not closed here.
+        seeds, options, record_diagnostics, task, scenario: as in :func:`rollout`, for every policy.
+
+    Returns:
+        One :class:`Rollouts` per policy, in order.
+
+    Raises:
+        ValueError: no policy, or not ``len(policies) * len(seeds)`` envs.
+    """
+    venv = as_vector_env(env)
+    if not policies:
+        raise ValueError("policies must hold at least one policy, got none")
+    if len(policies) * len(seeds) != venv.num_envs:
+        raise ValueError(f"env must have one env per policy and seed ({len(policies)} x {len(seeds)}), "
+                         f"got {venv.num_envs}")
+    recorders = [RecordRollouts(task, scenario) for _ in policies]
+    return _rollout_groups(list(policies), venv, list(seeds) * len(policies), recorders, options, record_diagnostics)
+
+
+class _InfoSlice(Mapping):
+    """An info dict seen by one group of envs: its array entries sliced (views), on access."""
+
+    def __init__(self, info: Mapping[str, Any], rows: slice) -> None:
+        self._info, self._rows = info, rows
+
+    def __getitem__(self, key: str) -> Any:
+        value = self._info[key]
+        return value[self._rows] if isinstance(value, np.ndarray) else value
+
+    def __iter__(self) -> Any:
+        return iter(self._info)
+
+    def __len__(self) -> int:
+        return len(self._info)
+
+
+def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: Sequence[int], recorders: list[Any],
+                    options: dict[str, Any] | None, record_diagnostics: bool) -> list[Any]:
+    """The loop of :func:`rollout` and :func:`rollout_together`: policy ``g`` drives
+    the ``g``-th of ``len(policies)`` equal blocks of envs and feeds ``recorders[g]``."""
+    n_groups = len(policies)
+    n_all = venv.num_envs
+    n = n_all // n_groups
+    steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
+    blocks = [slice(g * n, (g + 1) * n) for g in range(n_groups)] if n_groups > 1 else [slice(None)]
+
+    def part(value: Any, g: int) -> Any:  # the block of group g (the whole thing for one group)
+        return value if n_groups == 1 else value[blocks[g]]
+
+    def part_info(info: Mapping[str, Any], g: int) -> Mapping[str, Any]:
+        return info if n_groups == 1 else _InfoSlice(info, blocks[g])
+
+    for policy, recorder, block in zip(policies, recorders, blocks):
+        recorder.begin(n, steps, dt, seeds[block], _label(policy))
     obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
-    recorder.reset(obs, info, _per_env(venv, "params"))
+    params = _per_env(venv, "params")
+    for g, recorder in enumerate(recorders):
+        recorder.reset(part(obs, g), part_info(info, g), params[blocks[g]])
     obs = np.array(obs)
-    with_diag = record_diagnostics and recorder.wants_diagnostics and hasattr(policy, "predict_with_diagnostics")
-    done = np.zeros(n, dtype=bool)
-    policy_state: Any = None
+    with_diag = [record_diagnostics and r.wants_diagnostics and hasattr(p, "predict_with_diagnostics")
+                 for p, r in zip(policies, recorders)]
+    done = np.zeros(n_all, dtype=bool)
+    group_done = done.reshape(n_groups, n)  # a view: row g is group g's envs
+    policy_states: list[Any] = [None] * n_groups
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
+    idle = np.zeros((n, 1), dtype=np.float32)  # the action of a group whose episodes have all ended
     for k in range(steps):
-        active = np.flatnonzero(~done)
-        if active.size == 0:
+        running: list[Any] = []  # per group: its active envs (local indices), None once all ended
+        actions = []
+        for g, policy in enumerate(policies):
+            active = np.flatnonzero(~group_done[g])
+            if active.size == 0:
+                running.append(None)
+                actions.append(idle)
+                continue
+            rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
+            action, policy_states[g] = _act(policy, part(obs, g), policy_states[g], episode_start, with_diag[g],
+                                            recorders[g], rows, k)
+            if active.size < n:
+                action = action.copy()
+                action[group_done[g]] = 0.0
+            running.append((active, rows))
+            actions.append(action)
+        if all(r is None for r in running):
             break
-        rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
-        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, recorder, rows, k)
         episode_start = not_start
-        if active.size < n:
-            action = action.copy()
-            action[done] = 0.0
-        obs, reward, terminated, truncated, info = venv.step(action)
-        recorder.step(k, rows, obs, reward, info)
-        ended = active[(terminated | truncated)[active]]
-        if ended.size:
-            done[ended] = True
-            recorder.end(ended, k, terminated[ended], _failure_names(info["failure"], ended))
+        obs, reward, terminated, truncated, info = venv.step(actions[0] if n_groups == 1 else np.concatenate(actions))
+        ended_now = terminated | truncated
+        for g, group in enumerate(running):
+            if group is None:
+                continue
+            active, rows = group
+            group_info = part_info(info, g)
+            recorders[g].step(k, rows, part(obs, g), part(reward, g), group_info)
+            ended = active[part(ended_now, g)[active]]
+            if ended.size:
+                group_done[g, ended] = True
+                recorders[g].end(ended, k, part(terminated, g)[ended], _failure_names(group_info["failure"], ended))
         obs = np.array(obs)
         if done.any():
             obs[done] = 0.0
-    return recorder.result()
+    return [recorder.result() for recorder in recorders]
 
 
 # ---------------------------------------------------------------- backends
@@ -420,10 +507,42 @@ def compare(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | 
             for label, p in policies.items()}
 
 
+def compare_together(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | Scenario = "nominal",
+                     n_episodes: int = 20, seed: int = DEFAULT_SEED, *, env_kwargs: Mapping[str, Any] | None = None,
+                     record_diagnostics: bool = True) -> dict[str, Rollouts]:
+    """:func:`compare`'s records (label -> :class:`Rollouts`), all policies run in
+    one native vector env of ``len(policies) * n_episodes`` envs
+    (:func:`rollout_together`): the env steps once per step for all of them,
+    which is what a comparison of many policies on few seeds spends its time
+    on. Same numbers as :func:`compare` (tested). Arguments as there.
+
+    Raises:
+        ValueError: no policy; an unknown task or scenario.
+    """
+    if not policies:
+        raise ValueError("policies must hold at least one label -> policy, got none")
+    seeds = episode_seeds(n_episodes, seed)
+    chosen = as_scenario(scenario)
+    kwargs = env_kwargs_of(task, chosen, **dict(env_kwargs or {}))
+    built = {label: _as_policy(p, CartPoleEnv(**kwargs)) for label, p in policies.items()}
+    from .vector_env import CartPoleVectorEnv
+
+    venv = CartPoleVectorEnv(num_envs=len(seeds) * len(built), **kwargs)
+    try:
+        runs = rollout_together(list(built.values()), venv, seeds, record_diagnostics=record_diagnostics, task=task,
+                                scenario=chosen.name)
+    finally:
+        venv.close()
+    for label, r in zip(built, runs):
+        r.policy = label
+    return dict(zip(built, runs))
+
+
 __all__ = [
     "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "PolicyOrFactory", "RecordRollouts", "Rollouts",
     "Scenario",
     "as_vector_env",
-    "compare", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout", "run_rollouts",
+    "compare", "compare_together", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout",
+    "rollout_together", "run_rollouts",
     "sequential_backend", "vector_backend",
 ]

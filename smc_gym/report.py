@@ -9,16 +9,17 @@ the policy (or the scenario), never by luck of the draw.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import chapter2
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, compare_together, make_env, run_rollouts
 from .io import atomic_write_text
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
@@ -268,38 +269,52 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
 
 def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
               keep: bool) -> tuple[list[dict[str, Any]], dict[str, Rollouts]]:
-    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode."""
+    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode.
+
+    Every policy and training seed of the cell runs in one vector env
+    (:func:`~smc_gym.evaluation.compare_together`, the numbers of one run each).
+    """
     env = make_env(task)
+    runnable: dict[str, Any] = {}  # run label -> policy, in row order
+    for label, entry in named.items():
+        if isinstance(entry, TrainedSeeds):
+            runnable.update({seed_label(label, k): _load_checkpoint(folder) for k, folder in entry.folders})
+        else:
+            runnable[label] = entry(env)
+    if len(runnable) != sum(len(e.folders) if isinstance(e, TrainedSeeds) else 1 for e in named.values()):
+        raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
+    with _one_torch_thread(any(isinstance(e, TrainedSeeds) for e in named.values())):
+        runs = compare_together(runnable, task, scenario, n_episodes, seed, record_diagnostics=keep)
     rows, kept = [], {}
     for label, entry in named.items():
         if isinstance(entry, TrainedSeeds):
-            runs, seed_rows = _run_trained(entry, label, task, scenario, n_episodes, seed, keep)
-            rows.append(pooled_row(runs, entry.seeds, label))
-            rows.extend(seed_rows)
+            seed_runs = [runs[seed_label(label, k)] for k in entry.seeds]
+            rows.append(pooled_row(seed_runs, entry.seeds, label))
+            rows.extend(summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, seed_runs))
         else:
-            runs = [run_rollouts(entry(env), task, scenario, n_episodes, seed, label=label, record_diagnostics=keep)]
-            rows.append(summary_row(runs[0]))
+            seed_runs = [runs[label]]
+            rows.append(summary_row(seed_runs[0]))
         if keep:
-            kept[label] = runs[0].select([0])
+            kept[label] = seed_runs[0].select([0])
             kept[label].policy = label
     return rows, kept
 
 
-def _run_trained(entry: TrainedSeeds, label: str, task: str, scenario: str, n_episodes: int, seed: int,
-                 keep: bool) -> tuple[list[Rollouts], list[dict[str, Any]]]:
-    """Every training seed of ``entry`` on the same episodes: the records and the per-seed rows."""
+@contextlib.contextmanager
+def _one_torch_thread(needed: bool) -> Iterator[None]:
+    """One torch thread while trained policies run, wherever the cell runs: the cells are the
+    parallelism, and a fixed thread count keeps the numbers independent of the machine."""
+    if not needed:
+        yield
+        return
     import torch
 
-    # One torch thread wherever the cell runs: the cells are the parallelism, and a fixed
-    # thread count keeps the numbers independent of the machine.
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        runs = [run_rollouts(_load_checkpoint(folder), task, scenario, n_episodes, seed,
-                             label=seed_label(label, k), record_diagnostics=keep) for k, folder in entry.folders]
+        yield
     finally:
         torch.set_num_threads(threads)
-    return runs, [summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, runs)]
 
 
 def thesis_labels(task: str, available: Iterable[str]) -> list[str]:

@@ -106,3 +106,23 @@ def test_bad_sine_parameters_are_refused():
         Sine(amplitude=-0.1)
     with pytest.raises(ValueError, match="Sine.frequency"):
         Sine(frequency=float("inf"))
+
+
+@pytest.mark.parametrize("n", [1, 20])
+def test_noise_batch_equals_each_envs_scalar_realisation_bit_for_bit_and_pickles(n):
+    import pickle
+
+    noise = BoundedNoise()  # the evaluation's 'noise' scenario: 8 components
+    batch = noise.batch(n)
+    seeds = np.random.SeedSequence(7).spawn(n)
+    scalar = [noise.realise(np.random.default_rng(s)) for s in seeds]
+    for i, s in enumerate(seeds):
+        batch.redraw(i, np.random.default_rng(s))
+    copy = pickle.loads(pickle.dumps(batch))
+    for t in np.random.default_rng(1).uniform(0.0, 120.0, (40, n)):
+        expected = [f(ti) for f, ti in zip(scalar, t.tolist())]
+        assert np.array_equal(batch(t), expected)
+        assert np.array_equal(copy(t), expected)
+    copy.redraw(0, np.random.default_rng(99))  # the copy owns its components
+    t = np.full(n, 3.0)
+    assert batch(t)[0] == scalar[0](3.0) != copy(t)[0]

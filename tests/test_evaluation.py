@@ -341,3 +341,29 @@ def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
         run_rollouts(STABILISING, "stabilise", "windy", 1)
     with pytest.raises(TypeError, match="scenario must be"):
         run_rollouts(STABILISING, "stabilise", {"disturbance": "noise"}, 1)
+
+
+@pytest.mark.parametrize("task, scenario", [("track", "noise"), ("square", "mismatch"), ("stabilise", "none")])
+def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -> None:
+    """All policies in one vector env: each record is that policy's run alone, bit for bit (diagnostics,
+    adaptive gains, episodes that fail at different steps, a trained PPO and SAC among them)."""
+    from smc_gym.controllers.trained import pretrained
+    from smc_gym.evaluation import compare_together
+
+    policies = {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
+    kwargs = dict(n_episodes=4, seed=1000, env_kwargs={"horizon": 6.0})
+    together = compare_together(policies, task, scenario, **kwargs)
+    assert list(together) == list(policies)
+    ended_early = False
+    for label, policy in policies.items():
+        alone = run_rollouts(policy, task, scenario, label=label, **kwargs)
+        assert together[label].policy == label and together[label].scenario == scenario
+        _assert_same_rollouts(together[label], alone)
+        ended_early |= bool(alone.terminated.any())
+    assert ended_early == (task == "track")  # pendulum-smc's cart runs away on track
+    without = compare_together({"asmc": BASELINES["asmc"], "lqr": BASELINES["lqr"]}, task, scenario,
+                               record_diagnostics=False, **kwargs)
+    assert without["asmc"].diagnostics == {}
+    _assert_same_rollouts(without["lqr"], together["lqr"])
+    with pytest.raises(ValueError, match="policies"):
+        compare_together({}, task, scenario)

@@ -1,6 +1,6 @@
 """TrainedPolicy's direct forward pass gives exactly SB3's ``model.predict(obs, deterministic=True)``.
 
-Checked on every shipped checkpoint (PPO, SAC and, once shipped, PPO-DR), on
+Checked on every shipped checkpoint (PPO, SAC, PPO-DR), on
 fresh untrained PPO and SAC networks (other weights, other layer sizes), on
 the observations of a real rollout and on wide random ones (so that the
 action clip and SAC's tanh saturate), batched and single.
@@ -28,11 +28,24 @@ def _observations(task: str) -> np.ndarray:
     return np.concatenate([visited, wide])
 
 
-def _assert_same_as_sb3(policy, obs: np.ndarray) -> None:
+def _module_calls(policy, call) -> tuple[object, int]:
+    """``call()``'s result and how many ``nn.Module`` calls of the policy's network it made."""
+    calls = []
+    hooks = [m.register_forward_pre_hook(lambda *_: calls.append(1)) for m in policy.model.policy.modules()]
+    try:
+        return call(), len(calls)
+    finally:
+        for hook in hooks:
+            hook.remove()
+
+
+def _assert_same_as_sb3(policy, obs: np.ndarray, functional: bool = True) -> None:
+    """``functional``: the direct pass must run the layers as functions (no module call)."""
     assert policy._forward is not None, f"{policy!r}: no direct forward pass"
     normalised = policy.normalize(obs)
     expected, _ = policy.model.predict(normalised, deterministic=True)
-    direct = policy._forward(normalised)
+    direct, module_calls = _module_calls(policy, lambda: policy._forward(normalised))
+    assert (module_calls == 0) == functional, f"{policy!r}: {module_calls} module calls"
     assert direct.dtype == expected.dtype and direct.shape == expected.shape
     assert np.array_equal(direct, expected)
     single_expected, _ = policy.model.predict(normalised[0], deterministic=True)
@@ -42,6 +55,7 @@ def _assert_same_as_sb3(policy, obs: np.ndarray) -> None:
     # And through the public predict, with its [-1, 1] clip.
     action, state = policy.predict(obs, state="kept")
     assert state == "kept"
+    assert action.dtype == np.float32
     assert np.array_equal(action, np.clip(expected.astype(np.float32), -1.0, 1.0))
 
 
@@ -56,8 +70,10 @@ def test_direct_forward_equals_sb3_predict_on_every_shipped_checkpoint(zip_path)
 
 
 def test_every_shipped_algorithm_is_checked():
+    from smc_gym.controllers.trained import SHIPPED_ALGORITHMS
+
     algos = {p.parent.parent.parent.name for p in SHIPPED}
-    assert {"ppo", "sac"} <= algos, algos
+    assert algos == set(SHIPPED_ALGORITHMS), algos
 
 
 @pytest.mark.parametrize("algo", ["PPO", "SAC"])
@@ -75,6 +91,20 @@ def test_direct_forward_equals_sb3_predict_on_fresh_networks(algo):
     rng = np.random.default_rng(0)
     normalised = TrainedPolicy(model, rng.normal(size=4), rng.uniform(0.5, 4.0, size=4), clip_obs=5.0, name=algo)
     _assert_same_as_sb3(normalised, obs)
+
+
+@pytest.mark.parametrize("algo", ["PPO", "SAC"])
+def test_an_actor_with_another_activation_runs_its_modules_with_the_same_numbers(algo):
+    import stable_baselines3
+    from torch import nn
+
+    from smc_gym.controllers.trained import TrainedPolicy
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
+    env = SmcSB3VecEnv("SmcCartPole-track-v0", 2, seed=0)
+    model = getattr(stable_baselines3, algo)("MlpPolicy", env, seed=2, device="cpu",
+                                             policy_kwargs={"net_arch": [16], "activation_fn": nn.ELU})
+    _assert_same_as_sb3(TrainedPolicy(model, name=algo), _observations("track"), functional=False)
 
 
 def test_a_policy_without_a_direct_path_falls_back_to_sb3_predict():

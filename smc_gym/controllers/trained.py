@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from .base import clip
+
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 MODEL_INFO_FILE = "model.yaml"
@@ -80,7 +82,7 @@ class TrainedPolicy:
         obs = np.asarray(observation)
         if self.obs_mean is None:
             return obs
-        return np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs)
+        return clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs)
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -103,7 +105,7 @@ class TrainedPolicy:
             action = self._forward(self.normalize(obs))
         else:
             action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
-        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
+        return clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
 
     def __repr__(self) -> str:
         return f"TrainedPolicy(name={self.name!r}, normalised={self.obs_mean is not None})"
@@ -116,11 +118,15 @@ def _direct_forward(model: Any) -> Any:
     than the network on the batches of an evaluation; ``None`` where the model
     is not a plain PPO-style or SAC policy (then ``model.predict`` is used).
 
-    The steps are SB3's own: the observation as a tensor of its dtype (the
-    feature extractor's preprocessing casts it to float32), the network in eval
-    mode, the distribution's mode (PPO's Gaussian mean; SAC's squashed
-    Gaussian: tanh of the mean), then SB3's clip to the action space (PPO) or
-    its unscaling from [-1, 1] (SAC, a squashing policy).
+    The steps are SB3's own: the observation as float32 (SB3's preprocessing
+    casts it so), the actor network, the distribution's mode (PPO's Gaussian
+    mean; SAC's squashed Gaussian: tanh of the mean), then SB3's clip to the
+    action space (PPO) or its unscaling from [-1, 1] (SAC, a squashing policy).
+    Where the actor is a plain MLP (a flatten extractor, then linear layers and
+    tanh/ReLU), its layers run as ``torch.nn.functional`` calls on the module's
+    own weight tensors (:func:`_plain_mlp`): the ATen kernels ``nn.Linear`` and
+    ``nn.Tanh`` call, so the same bits, without ``nn.Module.__call__``'s hooks
+    and attribute look-ups, which cost more than the arithmetic at these sizes.
     """
     policy = getattr(model, "policy", None)
     if policy is None or not hasattr(model, "predict"):
@@ -134,11 +140,18 @@ def _direct_forward(model: Any) -> Any:
         return None
     if isinstance(policy, ActorCriticPolicy) and isinstance(policy.action_dist, DiagGaussianDistribution) \
             and not policy.squash_output:
+        layers = _plain_mlp(policy.pi_features_extractor, [*policy.mlp_extractor.policy_net, policy.action_net])
+
         def mean_action(obs: Any) -> Any:
             features = BasePolicy.extract_features(policy, obs, policy.pi_features_extractor)
             return policy.action_net(policy.mlp_extractor.forward_actor(features))
     elif isinstance(policy, SACPolicy) and not policy.actor.use_sde and policy.squash_output:
         actor = policy.actor
+        layers = _plain_mlp(actor.features_extractor, [*actor.latent_pi, actor.mu])
+        if layers is not None:
+            import torch
+
+            layers.append(torch.tanh)
 
         def mean_action(obs: Any) -> Any:
             features = actor.extract_features(obs, actor.features_extractor)
@@ -149,17 +162,54 @@ def _direct_forward(model: Any) -> Any:
 
     policy.set_training_mode(False)  # once: predict would switch to eval mode at every call
     shape = policy.observation_space.shape
+    action_shape = policy.action_space.shape
     low, high = policy.action_space.low, policy.action_space.high
+    on_cpu = policy.device.type == "cpu"
+    if layers is not None and len(shape) == 1 and on_cpu:
+        def network(obs: np.ndarray) -> np.ndarray:
+            # float32 in numpy is the same rounding as SB3's tensor .float(); from_numpy shares the memory.
+            x = torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
+            with torch.inference_mode():
+                for layer in layers:
+                    x = layer(x)
+            return x.numpy()
+    else:
+        def network(obs: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                actions = mean_action(torch.as_tensor(obs, device=policy.device))
+            return actions.cpu().numpy()
 
     def forward(observation: np.ndarray) -> np.ndarray:
-        obs = np.array(observation).reshape((-1, *shape))
-        with torch.no_grad():
-            actions = mean_action(torch.as_tensor(obs, device=policy.device))
-        actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+        actions = network(np.asarray(observation).reshape((-1, *shape))).reshape((-1, *action_shape))
         actions = policy.unscale_action(actions) if policy.squash_output else np.clip(actions, low, high)
         return actions if np.ndim(observation) > 1 else actions.squeeze(axis=0)
 
     return forward
+
+
+def _plain_mlp(extractor: Any, modules: list[Any]) -> list[Any] | None:
+    """The functional form of ``extractor`` then ``modules``, each ``tensor -> tensor``, when the
+    extractor flattens (a no-op on ``(n, d)`` observations) and every module is a ``Linear``, ``Tanh``
+    or ``ReLU`` (exact types: a subclass may change ``forward``); ``None`` otherwise."""
+    import torch
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+    from torch import nn
+    from torch.nn import functional
+
+    if type(extractor) is not FlattenExtractor:
+        return None
+    layers: list[Any] = []
+    for module in modules:
+        if type(module) is nn.Linear:
+            weight, bias = module.weight.detach(), None if module.bias is None else module.bias.detach()
+            layers.append(lambda x, weight=weight, bias=bias: functional.linear(x, weight, bias))
+        elif type(module) is nn.Tanh:
+            layers.append(torch.tanh)
+        elif type(module) is nn.ReLU:
+            layers.append(torch.relu)
+        else:
+            return None
+    return layers
 
 
 # The name of the first version of this class (a PPO model plus its normalisation).
