@@ -234,7 +234,8 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
     if len(seeds) != venv.num_envs:
         raise ValueError(f"seeds must hold one seed per env ({venv.num_envs}), got {len(seeds)}")
     recorder = RecordRollouts(task, scenario) if recorder is None else recorder
-    return _rollout_groups([policy], venv, seeds, [recorder], options, record_diagnostics)[0]
+    _rollout_groups([policy], venv, seeds, recorder, [recorder], options, record_diagnostics)
+    return recorder.result()
 
 
 def rollout_together(policies: Sequence[Policy], env: Any, seeds: Sequence[int], *,
@@ -264,93 +265,79 @@ def rollout_together(policies: Sequence[Policy], env: Any, seeds: Sequence[int],
     if len(policies) * len(seeds) != venv.num_envs:
         raise ValueError(f"env must have one env per policy and seed ({len(policies)} x {len(seeds)}), "
                          f"got {venv.num_envs}")
-    recorders = [RecordRollouts(task, scenario) for _ in policies]
-    return _rollout_groups(list(policies), venv, list(seeds) * len(policies), recorders, options, record_diagnostics)
+    n = len(seeds)
+    everyone = RecordRollouts(task, scenario)  # what the env gives, for all envs at once
+    own = [RecordRollouts(task, scenario) for _ in policies]  # what each policy does
+    _rollout_groups(list(policies), venv, list(seeds) * len(policies), everyone, own, options, record_diagnostics)
+    together = everyone.result()
+    runs = []
+    for g, recorder in enumerate(own):
+        r = recorder.result()
+        for name in _ENV_FIELDS:  # its block of envs (views)
+            setattr(r, name, getattr(together, name)[g * n:(g + 1) * n])
+        runs.append(r)
+    return runs
 
 
-class _InfoSlice(Mapping):
-    """An info dict seen by one group of envs: its array entries sliced (views), on access."""
-
-    def __init__(self, info: Mapping[str, Any], rows: slice) -> None:
-        self._info, self._rows = info, rows
-
-    def __getitem__(self, key: str) -> Any:
-        value = self._info[key]
-        return value[self._rows] if isinstance(value, np.ndarray) else value
-
-    def __iter__(self) -> Any:
-        return iter(self._info)
-
-    def __len__(self) -> int:
-        return len(self._info)
+# The fields of a record written by RecordRollouts.reset/step/end (the env's side); act writes the others.
+_ENV_FIELDS = ("state", "observation", "reference", "force", "reward", "disturbance", "length", "terminated",
+               "failure", "params")
 
 
-def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: Sequence[int], recorders: list[Any],
-                    options: dict[str, Any] | None, record_diagnostics: bool) -> list[Any]:
+def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: Sequence[int], recorder: Any,
+                    act_recorders: list[Any], options: dict[str, Any] | None, record_diagnostics: bool) -> None:
     """The loop of :func:`rollout` and :func:`rollout_together`: policy ``g`` drives
-    the ``g``-th of ``len(policies)`` equal blocks of envs and feeds ``recorders[g]``."""
-    n_groups = len(policies)
-    n_all = venv.num_envs
+    the ``g``-th of ``len(policies)`` equal blocks of envs, handing its actions to
+    ``act_recorders[g]`` (block rows); ``recorder`` gets the env's side of every
+    env (reset, step, end). One policy: one recorder in both roles."""
+    n_groups, n_all = len(policies), venv.num_envs
     n = n_all // n_groups
     steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
-    blocks = [slice(g * n, (g + 1) * n) for g in range(n_groups)] if n_groups > 1 else [slice(None)]
-
-    def part(value: Any, g: int) -> Any:  # the block of group g (the whole thing for one group)
-        return value if n_groups == 1 else value[blocks[g]]
-
-    def part_info(info: Mapping[str, Any], g: int) -> Mapping[str, Any]:
-        return info if n_groups == 1 else _InfoSlice(info, blocks[g])
-
-    for policy, recorder, block in zip(policies, recorders, blocks):
-        recorder.begin(n, steps, dt, seeds[block], _label(policy))
+    recorder.begin(n_all, steps, dt, seeds, _label(policies[0]))
+    blocks = [slice(g * n, (g + 1) * n) for g in range(n_groups)]
+    if n_groups > 1:
+        for policy, act_recorder, block in zip(policies, act_recorders, blocks):
+            act_recorder.begin(n, steps, dt, seeds[block], _label(policy))
     obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
-    params = _per_env(venv, "params")
-    for g, recorder in enumerate(recorders):
-        recorder.reset(part(obs, g), part_info(info, g), params[blocks[g]])
+    recorder.reset(obs, info, _per_env(venv, "params"))
     obs = np.array(obs)
     with_diag = [record_diagnostics and r.wants_diagnostics and hasattr(p, "predict_with_diagnostics")
-                 for p, r in zip(policies, recorders)]
+                 for p, r in zip(policies, act_recorders)]
     done = np.zeros(n_all, dtype=bool)
     group_done = done.reshape(n_groups, n)  # a view: row g is group g's envs
+    actives = [np.arange(n)] * n_groups  # each group's running envs (block indices), updated when one ends
     policy_states: list[Any] = [None] * n_groups
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
     idle = np.zeros((n, 1), dtype=np.float32)  # the action of a group whose episodes have all ended
     for k in range(steps):
-        running: list[Any] = []  # per group: its active envs (local indices), None once all ended
+        active = np.flatnonzero(~done)
+        if active.size == 0:
+            break
         actions = []
         for g, policy in enumerate(policies):
-            active = np.flatnonzero(~group_done[g])
-            if active.size == 0:
-                running.append(None)
+            running = active if n_groups == 1 else actives[g]
+            if running.size == 0:
                 actions.append(idle)
                 continue
-            rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
-            action, policy_states[g] = _act(policy, part(obs, g), policy_states[g], episode_start, with_diag[g],
-                                            recorders[g], rows, k)
-            if active.size < n:
+            rows = running if running.size < n else slice(None)  # a slice while every episode runs (cheaper)
+            action, policy_states[g] = _act(policy, obs if n_groups == 1 else obs[blocks[g]], policy_states[g],
+                                            episode_start, with_diag[g], act_recorders[g], rows, k)
+            if running.size < n:
                 action = action.copy()
                 action[group_done[g]] = 0.0
-            running.append((active, rows))
             actions.append(action)
-        if all(r is None for r in running):
-            break
         episode_start = not_start
         obs, reward, terminated, truncated, info = venv.step(actions[0] if n_groups == 1 else np.concatenate(actions))
-        ended_now = terminated | truncated
-        for g, group in enumerate(running):
-            if group is None:
-                continue
-            active, rows = group
-            group_info = part_info(info, g)
-            recorders[g].step(k, rows, part(obs, g), part(reward, g), group_info)
-            ended = active[part(ended_now, g)[active]]
-            if ended.size:
-                group_done[g, ended] = True
-                recorders[g].end(ended, k, part(terminated, g)[ended], _failure_names(group_info["failure"], ended))
+        recorder.step(k, active if active.size < n_all else slice(None), obs, reward, info)
+        ended = active[(terminated | truncated)[active]]
+        if ended.size:
+            done[ended] = True
+            recorder.end(ended, k, terminated[ended], _failure_names(info["failure"], ended))
+            for g in np.unique(ended // n).tolist():
+                actives[g] = np.flatnonzero(~group_done[g])
         obs = np.array(obs)
         if done.any():
             obs[done] = 0.0
-    return [recorder.result() for recorder in recorders]
 
 
 # ---------------------------------------------------------------- backends

@@ -168,10 +168,11 @@ def _direct_forward(model: Any) -> Any:
     if layers is not None and len(shape) == 1 and on_cpu:
         def network(obs: np.ndarray) -> np.ndarray:
             # float32 in numpy is the same rounding as SB3's tensor .float(); from_numpy shares the memory.
+            # No grad-mode switch is needed: neither the input nor the detached weights require grad,
+            # so autograd records nothing (a no_grad block would cost more than a layer).
             x = torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))
-            with torch.inference_mode():
-                for layer in layers:
-                    x = layer(x)
+            for layer in layers:
+                x = layer(x)
             return x.numpy()
     else:
         def network(obs: np.ndarray) -> np.ndarray:
@@ -181,7 +182,7 @@ def _direct_forward(model: Any) -> Any:
 
     def forward(observation: np.ndarray) -> np.ndarray:
         actions = network(np.asarray(observation).reshape((-1, *shape))).reshape((-1, *action_shape))
-        actions = policy.unscale_action(actions) if policy.squash_output else np.clip(actions, low, high)
+        actions = policy.unscale_action(actions) if policy.squash_output else clip(actions, low, high)
         return actions if np.ndim(observation) > 1 else actions.squeeze(axis=0)
 
     return forward
