@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -510,13 +511,14 @@ def chapter2_figure_makers(r: Rollouts, switching: str, i: int = 0, c: float = 5
     if numbers is None:
         raise ValueError(f"switching must be one of {tuple(THESIS_II_FIGURES)}, got {switching!r}")
     one = {key: ", ".join(n) for key, n in numbers.items()}
+    # Partials of module functions, not closures: they pickle, so worker processes can draw them.
     return {
-        "states": lambda: plot_pendulum_states(r, i, figure=one["states"]),
-        "control": lambda: plot_control(r, i, figure=one["control"]),
-        "errors": lambda: plot_pendulum_errors(r, i, figures=numbers["errors"]),
-        "phase": lambda: plot_pendulum_phase(r, i, c=c, figure=one["phase"]),
-        "surface": lambda: plot_pendulum_surface(r, i, figure=one["surface"]),
-        "gain": lambda: plot_gain(r, i, figure=one["gain"]),
+        "states": partial(plot_pendulum_states, r, i, figure=one["states"]),
+        "control": partial(plot_control, r, i, figure=one["control"]),
+        "errors": partial(plot_pendulum_errors, r, i, figures=numbers["errors"]),
+        "phase": partial(plot_pendulum_phase, r, i, c=c, figure=one["phase"]),
+        "surface": partial(plot_pendulum_surface, r, i, figure=one["surface"]),
+        "gain": partial(plot_gain, r, i, figure=one["gain"]),
     }
 
 

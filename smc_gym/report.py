@@ -231,28 +231,41 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
                 cost=TASKS[task].horizon * _n_rollouts(policies[task]))  # the longest cells first
             for task, scenario in cells]
 
-    def report(_: int, out: tuple[list[dict[str, Any]], dict[str, Rollouts]]) -> None:
-        for row in out[0]:
-            progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
+    # The single-episode runs of the thesis's figures are jobs too (the cheapest, so they run last and
+    # fill the workers' gaps); the controllers they run are kept here for the figures' parameters.
+    controllers: dict[tuple[str, str], Any] = {}
+    for task, named in policies.items():
+        env = make_env(task)
+        for label in thesis_labels(task, named) if thesis_runs else []:
+            controllers[(task, label)] = named[label](env)  # type: ignore[operator]
+            work.append(Job(_thesis_run, (controllers[(task, label)], task, label, seed),
+                            label=f"thesis run task={task} policy={label}", cost=TASKS[task].horizon / 2))
+    chapter2_run = thesis_runs and chapter2.TASK in policies  # chapter II's case: its own controllers and state
+    if chapter2_run:
+        work.append(Job(chapter2.thesis_runs, (seed,), label=f"thesis runs task={chapter2.TASK}",
+                        cost=TASKS[chapter2.TASK].horizon))
+
+    def report(k: int, out: Any) -> None:
+        if k < len(cells):
+            for row in out[0]:
+                progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
 
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
-    result = GridResult()
+    result = GridResult(controllers=controllers)
     for (task, scenario), (rows, kept) in zip(cells, outs):
         result.rows.extend(rows)
         if kept:
             result.kept[(task, scenario)] = kept
-    for task, named in policies.items():
-        env = make_env(task)
-        labels = thesis_labels(task, named) if thesis_runs else []
-        built = {label: named[label](env) for label in labels}  # type: ignore[operator]
-        result.controllers.update({(task, label): p for label, p in built.items()})
-        for label, policy in built.items():
-            result.thesis[(task, label)] = run_rollouts(policy, task, "nominal", 1, seed, label=label,
-                                                        initial_state=THESIS_INITIAL_STATE)
-    if thesis_runs and chapter2.TASK in policies:  # chapter II's case: its own controllers, state and disturbance
-        result.thesis.update({(chapter2.TASK, label): r for label, r in chapter2.thesis_runs(seed).items()})
+    result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
+    if chapter2_run:
+        result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
     return result
+
+
+def _thesis_run(policy: Any, task: str, label: str, seed: int) -> Rollouts:
+    """One episode of ``task`` from the thesis's initial state (nominal scenario), for its figures."""
+    return run_rollouts(policy, task, "nominal", 1, seed, label=label, initial_state=THESIS_INITIAL_STATE)
 
 
 def _n_rollouts(named: Mapping[str, PolicyEntry]) -> int:
@@ -350,22 +363,24 @@ def figure_jobs(result: GridResult) -> list[tuple[str, Callable[[], Any]]]:
     adaptive = [r for (task, label), r in result.thesis.items() if task == "square" and label in ADAPTIVE_GAIN]
     if fixed and adaptive:
         jobs.append(("thesis_square_fixed_vs_adaptive.png",
-                     lambda: plotting.plot_fixed_vs_adaptive(fixed[0], adaptive[0])))
+                     functools.partial(plotting.plot_fixed_vs_adaptive, fixed[0], adaptive[0])))
     for (task, scenario), runs in result.kept.items():
-        jobs.append((f"overlay_{task}_{scenario}.png", lambda runs=runs: plotting.plot_overlay(runs)))
+        jobs.append((f"overlay_{task}_{scenario}.png", functools.partial(plotting.plot_overlay, runs)))
     pooled = [row for row in result.rows if not is_seed_row(row)]
     for task in dict.fromkeys(row["task"] for row in pooled):
+        task_rows = [row for row in pooled if row["task"] == task]  # what the chart of the task reads
         jobs.append((f"metrics_{task}.png",
-                     lambda task=task: plotting.plot_metric_bars(pooled, CHART_METRICS, task=task)))
+                     functools.partial(plotting.plot_metric_bars, task_rows, CHART_METRICS, task=task)))
     return jobs
 
 
 def _single(plotting: Any, key: str, r: Rollouts, c1: float, c2: float) -> Callable[[], Any]:
+    # Partials of module functions, not closures: a figure job pickles into a worker process.
     if key == "phase":
-        return lambda: plotting.plot_phase(r, 0, c1=c1, c2=c2)
+        return functools.partial(plotting.plot_phase, r, 0, c1=c1, c2=c2)
     maker = {"states": plotting.plot_states, "errors": plotting.plot_errors, "surfaces": plotting.plot_surfaces,
              "control": plotting.plot_control, "theta_z": plotting.plot_theta_z, "gain": plotting.plot_gain}[key]
-    return lambda: maker(r, 0)
+    return functools.partial(maker, r, 0)
 
 
 def report_preamble(n_episodes: int, seed: int, command: str) -> str:
@@ -395,22 +410,34 @@ def report_preamble(n_episodes: int, seed: int, command: str) -> str:
 
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
-                 figures: bool = True, progress: Callable[[str], None] | None = None) -> list[Path]:
+                 figures: bool = True, progress: Callable[[str], None] | None = None,
+                 jobs: int | None = 1) -> list[Path]:
     """Write ``summary.csv``, ``summary.md`` and (``figures``) the PNGs under
-    ``out_dir/figures``, each atomically. Returns the written paths."""
+    ``out_dir/figures``, each atomically. Returns the written paths.
+
+    ``jobs``: worker processes drawing the figures (1: here, one after the other;
+    ``None``: the runner's default); the files do not depend on it."""
     out = Path(out_dir)
     paths = [write_summary_csv(result.rows, out / "summary.csv"),
              atomic_write_text(out / "summary.md", report_preamble(n_episodes, seed, command)
                                + "## Overview\n\n" + overview_markdown(result.rows)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
     if figures:
-        from .plotting import save_figure
-
-        for name, make in figure_jobs(result):
-            paths.append(save_figure(make(), out / "figures" / name))
-            if progress is not None:
-                progress(name)
+        drawings = figure_jobs(result)
+        work = [Job(_save_figure, (make, out / "figures" / name), label=f"figure {name}",
+                    cost=2.0 if name.startswith("metrics_") else 1.0)  # the bar charts take about twice as long
+                for name, make in drawings]
+        done = run_jobs(work, workers=jobs, on_result=None if progress is None else
+                        lambda k, _: progress(drawings[k][0]))  # type: ignore[misc]
+        paths.extend(done)
     return paths
+
+
+def _save_figure(make: Callable[[], Any], path: Path) -> Path:
+    """Draw one figure and write it (a job: the figures are drawn in worker processes)."""
+    from .plotting import save_figure
+
+    return save_figure(make(), path)
 
 
 def validate_names(kind: str, values: Sequence[str], allowed: Sequence[str]) -> list[str]:

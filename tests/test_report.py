@@ -17,6 +17,7 @@ from smc_gym.metrics import METRICS, episode_metrics
 from smc_gym.report import (
     RL_ALGORITHMS,
     THESIS_INITIAL_STATE,
+    GridResult,
     TrainedSeeds,
     factories,
     figure_jobs,
@@ -26,6 +27,7 @@ from smc_gym.report import (
     validate_names,
     write_report,
 )
+from smc_gym.rollouts import Rollouts
 from smc_gym.runner import JobError
 from smc_gym.tables import read_summary_csv
 
@@ -158,6 +160,38 @@ def test_the_csv_is_byte_identical_for_one_and_two_workers(grids, tmp_path):
     a = write_report(one, tmp_path / "a", 2, 3, "cmd", figures=False)[0]
     b = write_report(two, tmp_path / "b", 2, 3, "cmd", figures=False)[0]
     assert a.read_bytes() == b.read_bytes()
+
+
+def _assert_same_rollouts(a, b):
+    for name in Rollouts.ARRAYS:
+        assert np.array_equal(getattr(a, name), getattr(b, name), equal_nan=getattr(a, name).dtype.kind == "f"), name
+    assert a.diagnostics.keys() == b.diagnostics.keys()
+    for key in a.diagnostics:
+        assert np.array_equal(a.diagnostics[key], b.diagnostics[key], equal_nan=True), key
+
+
+def test_thesis_runs_and_kept_episodes_do_not_depend_on_jobs(grids):
+    one, two = grids
+    assert list(one.thesis) == list(two.thesis) and list(one.controllers) == list(two.controllers)
+    for key in one.thesis:
+        _assert_same_rollouts(one.thesis[key], two.thesis[key])
+    for cell in one.kept:
+        for label in one.kept[cell]:
+            _assert_same_rollouts(one.kept[cell][label], two.kept[cell][label])
+
+
+def test_figures_drawn_by_two_workers_are_the_same_files(grids, tmp_path):
+    one, _ = grids
+    task = "stabilise"
+    part = GridResult(rows=[r for r in one.rows if r["task"] == task],
+                      kept={cell: runs for cell, runs in one.kept.items() if cell[0] == task})
+    here = write_report(part, tmp_path / "here", 2, 3, "cmd", jobs=1)
+    there = write_report(part, tmp_path / "there", 2, 3, "cmd", jobs=2)
+    pngs = [p.name for p in here if p.suffix == ".png"]
+    assert pngs == ["overlay_stabilise_nominal.png", "metrics_stabilise.png"]
+    assert [p.name for p in there] == [p.name for p in here]
+    for a, b in zip(here, there):
+        assert a.read_bytes() == b.read_bytes(), a.name
 
 
 def test_ray_gives_the_same_rows(grids, ray_runtime):

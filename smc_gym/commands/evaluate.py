@@ -163,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     n_figures = 0 if args.no_figures else len(figure_jobs(result))
     with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as bar:
         paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
-                             progress=lambda _: bar.update())
+                             progress=lambda _: bar.update(), jobs=args.jobs if args.backend == "local" else 1)
 
     for task in args.tasks:
         rows = [row for row in result.rows if row["task"] == task and not is_seed_row(row)]
