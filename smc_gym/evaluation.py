@@ -153,11 +153,15 @@ class RecordRollouts:
             diagnostics: Mapping[str, Any] | None) -> None:
         r = self.r
         n, steps = r.action.shape
+        every = isinstance(rows, slice) and rows == slice(None)  # every episode runs: whole columns (cheaper)
         for key, value in (diagnostics or {}).items():
             column = r.diagnostics.get(key)
             if column is None:
                 column = r.diagnostics[key] = np.full((n, steps), math.nan)
-            column[rows, k] = np.asarray(value, dtype=np.float64).reshape(n)[rows]
+            if every and type(value) is np.ndarray and value.shape == (n,):
+                column[:, k] = value  # the assignment casts to float64 as asarray would
+            else:
+                column[rows, k] = np.asarray(value, dtype=np.float64).reshape(n)[rows]
         r.action[rows, k] = action[rows, 0]
         if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
             if r.policy_state is None:
