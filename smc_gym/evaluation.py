@@ -27,6 +27,12 @@ numbers (tested):
   ``SyncVectorEnv`` of single :class:`~smc_gym.env.CartPoleEnv`;
 * :func:`sequential_backend`: one one-env run per seed (a reference for tests).
 
+:func:`compare_together` (what the baseline evaluation runs per task and
+scenario) gives :func:`compare`'s records with every policy in one native
+vector env (:func:`rollout_together`, the same loop over blocks of envs, one
+block per policy): the env steps once per step for all the policies, not once
+per policy, with the same numbers (tested).
+
 Example::
 
     from smc_gym.controllers import BASELINES
@@ -299,8 +305,8 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
     steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
     recorder.begin(n_all, steps, dt, seeds, _label(policies[0]))
     blocks = [slice(g * n, (g + 1) * n) for g in range(n_groups)]
-    if n_groups > 1:
-        for policy, act_recorder, block in zip(policies, act_recorders, blocks):
+    for policy, act_recorder, block in zip(policies, act_recorders, blocks):
+        if act_recorder is not recorder:
             act_recorder.begin(n, steps, dt, seeds[block], _label(policy))
     obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
     recorder.reset(obs, info, _per_env(venv, "params"))

@@ -231,19 +231,9 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
                 cost=TASKS[task].horizon * _n_rollouts(policies[task]))  # the longest cells first
             for task, scenario in cells]
 
-    # The single-episode runs of the thesis's figures are jobs too (the cheapest, so they run last and
-    # fill the workers' gaps); the controllers they run are kept here for the figures' parameters.
-    controllers: dict[tuple[str, str], Any] = {}
-    for task, named in policies.items():
-        env = make_env(task)
-        for label in thesis_labels(task, named) if thesis_runs else []:
-            controllers[(task, label)] = named[label](env)  # type: ignore[operator]
-            work.append(Job(_thesis_run, (controllers[(task, label)], task, label, seed),
-                            label=f"thesis run task={task} policy={label}", cost=TASKS[task].horizon / 2))
-    chapter2_run = thesis_runs and chapter2.TASK in policies  # chapter II's case: its own controllers and state
-    if chapter2_run:
-        work.append(Job(chapter2.thesis_runs, (seed,), label=f"thesis runs task={chapter2.TASK}",
-                        cost=TASKS[chapter2.TASK].horizon))
+    controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
+    work += thesis_work
+    chapter2_run = len(thesis_work) > len(controllers)
 
     def report(k: int, out: Any) -> None:
         if k < len(cells):
@@ -261,6 +251,25 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     if chapter2_run:
         result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
     return result
+
+
+def _thesis_jobs(policies: Mapping[str, Mapping[str, PolicyEntry]], seed: int
+                 ) -> tuple[dict[tuple[str, str], Any], list[Job]]:
+    """The single-episode runs of the thesis's figures as jobs (the cheapest, so they run last and fill
+    the workers' gaps), and the controllers they run, kept for the figures' parameters: one job per
+    controller, then, if chapter II's task is in ``policies``, one job of its runs (its own controllers)."""
+    controllers: dict[tuple[str, str], Any] = {}
+    work = []
+    for task, named in policies.items():
+        env = make_env(task)
+        for label in thesis_labels(task, named):
+            controllers[(task, label)] = named[label](env)  # type: ignore[operator]
+            work.append(Job(_thesis_run, (controllers[(task, label)], task, label, seed),
+                            label=f"thesis run task={task} policy={label}", cost=TASKS[task].horizon / 2))
+    if chapter2.TASK in policies:
+        work.append(Job(chapter2.thesis_runs, (seed,), label=f"thesis runs task={chapter2.TASK}",
+                        cost=TASKS[chapter2.TASK].horizon))
+    return controllers, work
 
 
 def _thesis_run(policy: Any, task: str, label: str, seed: int) -> Rollouts:

@@ -365,5 +365,7 @@ def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -
                                record_diagnostics=False, **kwargs)
     assert without["asmc"].diagnostics == {}
     _assert_same_rollouts(without["lqr"], together["lqr"])
+    alone = compare_together({"smc": BASELINES["smc"]}, task, scenario, **kwargs)  # one policy: one block
+    _assert_same_rollouts(alone["smc"], together["smc"])
     with pytest.raises(ValueError, match="policies"):
         compare_together({}, task, scenario)
