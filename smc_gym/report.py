@@ -431,14 +431,20 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
              atomic_write_text(out / "summary.md", report_preamble(n_episodes, seed, command)
                                + "## Overview\n\n" + overview_markdown(result.rows)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
-    if figures:
-        drawings = figure_jobs(result)
-        work = [Job(_save_figure, (make, out / "figures" / name), label=f"figure {name}",
-                    cost=2.0 if name.startswith("metrics_") else 1.0)  # the bar charts take about twice as long
-                for name, make in drawings]
-        done = run_jobs(work, workers=jobs, on_result=None if progress is None else
-                        lambda k, _: progress(drawings[k][0]))  # type: ignore[misc]
-        paths.extend(done)
+    if not figures:
+        return paths
+    drawings = figure_jobs(result)
+    if jobs == 1:  # here, one after the other (an error is the plotting's own)
+        for name, make in drawings:
+            paths.append(_save_figure(make, out / "figures" / name))
+            if progress is not None:
+                progress(name)
+        return paths
+    work = [Job(_save_figure, (make, out / "figures" / name), label=f"figure {name}",
+                cost=2.0 if name.startswith("metrics_") else 1.0)  # the bar charts take about twice as long
+            for name, make in drawings]
+    paths.extend(run_jobs(work, workers=jobs, on_result=None if progress is None else
+                          lambda k, _: progress(drawings[k][0])))  # type: ignore[misc]
     return paths
 
 

@@ -120,3 +120,25 @@ def test_a_policy_without_a_direct_path_falls_back_to_sb3_predict():
     obs = _observations("track")[:20]
     expected, _ = model.predict(obs, deterministic=True)
     assert np.array_equal(policy.predict(obs)[0], np.clip(expected.astype(np.float32), -1.0, 1.0))
+
+
+@pytest.mark.parametrize("algo", ["ppo", "ppo-dr", "sac"])
+def test_a_loaded_model_is_the_one_sb3_loads(algo):
+    """load_policy skips PPO's orthogonal initialisation (the loaded weights overwrite it): the model's
+    weights, policy_kwargs and saved constructor parameters are those of SB3's own load."""
+    import stable_baselines3
+    import torch
+
+    from smc_gym.controllers import load_policy
+    from smc_gym.controllers.trained import SHIPPED_ALGORITHMS
+
+    folder = ROOT / "smc_gym" / "pretrained" / algo / "track" / "seed1"
+    ours = load_policy(folder).model
+    theirs = getattr(stable_baselines3, SHIPPED_ALGORITHMS[algo]).load(folder / "model.zip", device="cpu")
+    assert type(ours) is type(theirs) and ours.policy_kwargs == theirs.policy_kwargs
+    saved = [{k: v for k, v in m.policy._get_constructor_parameters().items() if k != "lr_schedule"}
+             for m in (ours, theirs)]  # lr_schedule: a bound method of each policy
+    assert saved[0] == saved[1]
+    mine, sb3 = ours.policy.state_dict(), theirs.policy.state_dict()
+    assert mine.keys() == sb3.keys()
+    assert all(torch.equal(mine[k], sb3[k]) for k in mine)

@@ -292,7 +292,7 @@ def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
     zip_path = _model_zip(path, "load_policy")
     sb3_class = sb3_class_of(zip_path)
     info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
-    model = getattr(stable_baselines3, sb3_class).load(zip_path, device=device)
+    model = _load_sb3_model(getattr(stable_baselines3, sb3_class), zip_path, device)
     label = _label(info, sb3_class)
     stats_path = _statistics_beside(zip_path)
     if stats_path is None:
@@ -304,6 +304,26 @@ def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
     rms = vec_normalize.obs_rms
     return TrainedPolicy(model, rms.mean, rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon,
                          name=label)
+
+
+def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
+    """``cls.load(zip_path, device=device)``, for an actor-critic (PPO, A2C) without the
+    orthogonal initialisation of weights that the load overwrites at once (QR decompositions,
+    three quarters of a PPO load): built with ``ortho_init=False``, then the stored
+    ``policy_kwargs`` are put back, so the model is the one SB3 loads (same weights, tested)."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+    from stable_baselines3.common.save_util import json_to_data
+
+    if not issubclass(cls, OnPolicyAlgorithm):
+        return cls.load(zip_path, device=device)
+    with zipfile.ZipFile(zip_path) as z:
+        stored = json_to_data(z.read("data").decode()).get("policy_kwargs") or {}
+    if not stored.get("ortho_init", True):
+        return cls.load(zip_path, device=device)
+    model = cls.load(zip_path, device=device, custom_objects={"policy_kwargs": {**stored, "ortho_init": False}})
+    model.policy_kwargs = stored
+    model.policy.ortho_init = True
+    return model
 
 
 def load_ppo(path: str | Path, device: str = "cpu") -> TrainedPolicy:
