@@ -200,7 +200,9 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
 
     The task x scenario cells are independent jobs (:mod:`smc_gym.runner`): on
     ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
-    as Ray tasks. The factories must be picklable, as :func:`factories`' are.
+    as Ray tasks; a cell runs all its policies in one vector env
+    (:func:`~smc_gym.evaluation.compare_together`), and the thesis runs are
+    jobs beside the cells. The factories must be picklable, as :func:`factories`' are.
     The result does not depend on the backend or the number of workers.
 
     Args:
