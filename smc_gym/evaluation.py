@@ -27,6 +27,12 @@ numbers (tested):
   ``SyncVectorEnv`` of single :class:`~smc_gym.env.CartPoleEnv`;
 * :func:`sequential_backend`: one one-env run per seed (a reference for tests).
 
+:func:`compare_together` (what the baseline evaluation runs per task and
+scenario) gives :func:`compare`'s records with every policy in one native
+vector env (:func:`rollout_together`, the same loop over blocks of envs, one
+block per policy): the env steps once per step for all the policies, not once
+per policy, with the same numbers (tested).
+
 Example::
 
     from smc_gym.controllers import BASELINES
@@ -153,11 +159,15 @@ class RecordRollouts:
             diagnostics: Mapping[str, Any] | None) -> None:
         r = self.r
         n, steps = r.action.shape
+        every = isinstance(rows, slice) and rows == slice(None)  # every episode runs: whole columns (cheaper)
         for key, value in (diagnostics or {}).items():
             column = r.diagnostics.get(key)
             if column is None:
                 column = r.diagnostics[key] = np.full((n, steps), math.nan)
-            column[rows, k] = np.asarray(value, dtype=np.float64).reshape(n)[rows]
+            if every and type(value) is np.ndarray and value.shape == (n,):
+                column[:, k] = value  # the assignment casts to float64 as asarray would
+            else:
+                column[rows, k] = np.asarray(value, dtype=np.float64).reshape(n)[rows]
         r.action[rows, k] = action[rows, 0]
         if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
             if r.policy_state is None:
@@ -231,39 +241,113 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
         ValueError: as many seeds as envs are needed, and envs of one ``dt`` and horizon.
     """
     venv = as_vector_env(env)
-    n = venv.num_envs
-    if len(seeds) != n:
-        raise ValueError(f"seeds must hold one seed per env ({n}), got {len(seeds)}")
-    steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
+    if len(seeds) != venv.num_envs:
+        raise ValueError(f"seeds must hold one seed per env ({venv.num_envs}), got {len(seeds)}")
     recorder = RecordRollouts(task, scenario) if recorder is None else recorder
-    recorder.begin(n, steps, dt, seeds, _label(policy))
+    _rollout_groups([policy], venv, seeds, recorder, [recorder], options, record_diagnostics)
+    return recorder.result()
+
+
+def rollout_together(policies: Sequence[Policy], env: Any, seeds: Sequence[int], *,
+                     options: dict[str, Any] | None = None, record_diagnostics: bool = True, task: str = CUSTOM,
+                     scenario: str = CUSTOM) -> list[Rollouts]:
+    """:func:`rollout` of every policy on the same seeds, all in one vector env:
+    policy ``g`` drives the envs ``g * n .. (g + 1) * n - 1`` (``n = len(seeds)``),
+    whose reset seeds are ``seeds``. Each env's episode depends only on its
+    seed and its actions, and each policy sees exactly the observations of its
+    own run, so the records are :func:`rollout`'s of each policy alone (tested);
+    the env is stepped once per step for all of them, not once per policy.
+
+    Args:
+        policies: the policies (SB3 ``predict`` contract).
+        env: a vector env of ``len(policies) * len(seeds)`` envs (as in :func:`rollout`). Not closed here.
+        seeds, options, record_diagnostics, task, scenario: as in :func:`rollout`, for every policy.
+
+    Returns:
+        One :class:`Rollouts` per policy, in order.
+
+    Raises:
+        ValueError: no policy, or not ``len(policies) * len(seeds)`` envs.
+    """
+    venv = as_vector_env(env)
+    if not policies:
+        raise ValueError("policies must hold at least one policy, got none")
+    if len(policies) * len(seeds) != venv.num_envs:
+        raise ValueError(f"env must have one env per policy and seed ({len(policies)} x {len(seeds)}), "
+                         f"got {venv.num_envs}")
+    n = len(seeds)
+    everyone = RecordRollouts(task, scenario)  # what the env gives, for all envs at once
+    own = [RecordRollouts(task, scenario) for _ in policies]  # what each policy does
+    _rollout_groups(list(policies), venv, list(seeds) * len(policies), everyone, own, options, record_diagnostics)
+    together = everyone.result()
+    runs = []
+    for g, recorder in enumerate(own):
+        r = recorder.result()
+        for name in _ENV_FIELDS:  # its block of envs (views)
+            setattr(r, name, getattr(together, name)[g * n:(g + 1) * n])
+        runs.append(r)
+    return runs
+
+
+# The fields of a record written by RecordRollouts.reset/step/end (the env's side); act writes the others.
+_ENV_FIELDS = ("state", "observation", "reference", "force", "reward", "disturbance", "length", "terminated",
+               "failure", "params")
+
+
+def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: Sequence[int], recorder: Any,
+                    act_recorders: list[Any], options: dict[str, Any] | None, record_diagnostics: bool) -> None:
+    """The loop of :func:`rollout` and :func:`rollout_together`: policy ``g`` drives
+    the ``g``-th of ``len(policies)`` equal blocks of envs, handing its actions to
+    ``act_recorders[g]`` (block rows); ``recorder`` gets the env's side of every
+    env (reset, step, end). One policy: one recorder in both roles."""
+    n_groups, n_all = len(policies), venv.num_envs
+    n = n_all // n_groups
+    steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
+    recorder.begin(n_all, steps, dt, seeds, _label(policies[0]))
+    blocks = [slice(g * n, (g + 1) * n) for g in range(n_groups)]
+    for policy, act_recorder, block in zip(policies, act_recorders, blocks):
+        if act_recorder is not recorder:
+            act_recorder.begin(n, steps, dt, seeds[block], _label(policy))
     obs, info = venv.reset(seed=[int(s) for s in seeds], options=options)
     recorder.reset(obs, info, _per_env(venv, "params"))
     obs = np.array(obs)
-    with_diag = record_diagnostics and recorder.wants_diagnostics and hasattr(policy, "predict_with_diagnostics")
-    done = np.zeros(n, dtype=bool)
-    policy_state: Any = None
+    with_diag = [record_diagnostics and r.wants_diagnostics and hasattr(p, "predict_with_diagnostics")
+                 for p, r in zip(policies, act_recorders)]
+    done = np.zeros(n_all, dtype=bool)
+    group_done = done.reshape(n_groups, n)  # a view: row g is group g's envs
+    actives = [np.arange(n)] * n_groups  # each group's running envs (block indices), updated when one ends
+    policy_states: list[Any] = [None] * n_groups
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
+    idle = np.zeros((n, 1), dtype=np.float32)  # the action of a group whose episodes have all ended
     for k in range(steps):
         active = np.flatnonzero(~done)
         if active.size == 0:
             break
-        rows = active if active.size < n else slice(None)  # a slice while every episode runs (cheaper)
-        action, policy_state = _act(policy, obs, policy_state, episode_start, with_diag, recorder, rows, k)
+        actions = []
+        for g, policy in enumerate(policies):
+            running = active if n_groups == 1 else actives[g]
+            if running.size == 0:
+                actions.append(idle)
+                continue
+            rows = running if running.size < n else slice(None)  # a slice while every episode runs (cheaper)
+            action, policy_states[g] = _act(policy, obs if n_groups == 1 else obs[blocks[g]], policy_states[g],
+                                            episode_start, with_diag[g], act_recorders[g], rows, k)
+            if running.size < n:
+                action = action.copy()
+                action[group_done[g]] = 0.0
+            actions.append(action)
         episode_start = not_start
-        if active.size < n:
-            action = action.copy()
-            action[done] = 0.0
-        obs, reward, terminated, truncated, info = venv.step(action)
-        recorder.step(k, rows, obs, reward, info)
+        obs, reward, terminated, truncated, info = venv.step(actions[0] if n_groups == 1 else np.concatenate(actions))
+        recorder.step(k, active if active.size < n_all else slice(None), obs, reward, info)
         ended = active[(terminated | truncated)[active]]
         if ended.size:
             done[ended] = True
             recorder.end(ended, k, terminated[ended], _failure_names(info["failure"], ended))
+            for g in np.unique(ended // n).tolist():
+                actives[g] = np.flatnonzero(~group_done[g])
         obs = np.array(obs)
         if done.any():
             obs[done] = 0.0
-    return recorder.result()
 
 
 # ---------------------------------------------------------------- backends
@@ -420,10 +504,42 @@ def compare(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | 
             for label, p in policies.items()}
 
 
+def compare_together(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | Scenario = "nominal",
+                     n_episodes: int = 20, seed: int = DEFAULT_SEED, *, env_kwargs: Mapping[str, Any] | None = None,
+                     record_diagnostics: bool = True) -> dict[str, Rollouts]:
+    """:func:`compare`'s records (label -> :class:`Rollouts`), all policies run in
+    one native vector env of ``len(policies) * n_episodes`` envs
+    (:func:`rollout_together`): the env steps once per step for all of them,
+    which is what a comparison of many policies on few seeds spends its time
+    on. Same numbers as :func:`compare` (tested). Arguments as there.
+
+    Raises:
+        ValueError: no policy; an unknown task or scenario.
+    """
+    if not policies:
+        raise ValueError("policies must hold at least one label -> policy, got none")
+    seeds = episode_seeds(n_episodes, seed)
+    chosen = as_scenario(scenario)
+    kwargs = env_kwargs_of(task, chosen, **dict(env_kwargs or {}))
+    built = {label: _as_policy(p, CartPoleEnv(**kwargs)) for label, p in policies.items()}
+    from .vector_env import CartPoleVectorEnv
+
+    venv = CartPoleVectorEnv(num_envs=len(seeds) * len(built), **kwargs)
+    try:
+        runs = rollout_together(list(built.values()), venv, seeds, record_diagnostics=record_diagnostics, task=task,
+                                scenario=chosen.name)
+    finally:
+        venv.close()
+    for label, r in zip(built, runs):
+        r.policy = label
+    return dict(zip(built, runs))
+
+
 __all__ = [
     "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "PolicyOrFactory", "RecordRollouts", "Rollouts",
     "Scenario",
     "as_vector_env",
-    "compare", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout", "run_rollouts",
+    "compare", "compare_together", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout",
+    "rollout_together", "run_rollouts",
     "sequential_backend", "vector_backend",
 ]

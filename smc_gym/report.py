@@ -9,16 +9,17 @@ the policy (or the scenario), never by luck of the draw.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import chapter2
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, compare_together, make_env, run_rollouts
 from .io import atomic_write_text
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
@@ -199,7 +200,9 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
 
     The task x scenario cells are independent jobs (:mod:`smc_gym.runner`): on
     ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
-    as Ray tasks. The factories must be picklable, as :func:`factories`' are.
+    as Ray tasks; a cell runs all its policies in one vector env
+    (:func:`~smc_gym.evaluation.compare_together`), and the thesis runs are
+    jobs beside the cells. The factories must be picklable, as :func:`factories`' are.
     The result does not depend on the backend or the number of workers.
 
     Args:
@@ -230,28 +233,50 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
                 cost=TASKS[task].horizon * _n_rollouts(policies[task]))  # the longest cells first
             for task, scenario in cells]
 
-    def report(_: int, out: tuple[list[dict[str, Any]], dict[str, Rollouts]]) -> None:
-        for row in out[0]:
-            progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
+    controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
+    work += thesis_work
+    chapter2_run = len(thesis_work) > len(controllers)
+
+    def report(k: int, out: Any) -> None:
+        if k < len(cells):
+            for row in out[0]:
+                progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
 
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
-    result = GridResult()
+    result = GridResult(controllers=controllers)
     for (task, scenario), (rows, kept) in zip(cells, outs):
         result.rows.extend(rows)
         if kept:
             result.kept[(task, scenario)] = kept
+    result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
+    if chapter2_run:
+        result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
+    return result
+
+
+def _thesis_jobs(policies: Mapping[str, Mapping[str, PolicyEntry]], seed: int
+                 ) -> tuple[dict[tuple[str, str], Any], list[Job]]:
+    """The single-episode runs of the thesis's figures as jobs (the cheapest, so they run last and fill
+    the workers' gaps), and the controllers they run, kept for the figures' parameters: one job per
+    controller, then, if chapter II's task is in ``policies``, one job of its runs (its own controllers)."""
+    controllers: dict[tuple[str, str], Any] = {}
+    work = []
     for task, named in policies.items():
         env = make_env(task)
-        labels = thesis_labels(task, named) if thesis_runs else []
-        built = {label: named[label](env) for label in labels}  # type: ignore[operator]
-        result.controllers.update({(task, label): p for label, p in built.items()})
-        for label, policy in built.items():
-            result.thesis[(task, label)] = run_rollouts(policy, task, "nominal", 1, seed, label=label,
-                                                        initial_state=THESIS_INITIAL_STATE)
-    if thesis_runs and chapter2.TASK in policies:  # chapter II's case: its own controllers, state and disturbance
-        result.thesis.update({(chapter2.TASK, label): r for label, r in chapter2.thesis_runs(seed).items()})
-    return result
+        for label in thesis_labels(task, named):
+            controllers[(task, label)] = named[label](env)  # type: ignore[operator]
+            work.append(Job(_thesis_run, (controllers[(task, label)], task, label, seed),
+                            label=f"thesis run task={task} policy={label}", cost=TASKS[task].horizon / 2))
+    if chapter2.TASK in policies:
+        work.append(Job(chapter2.thesis_runs, (seed,), label=f"thesis runs task={chapter2.TASK}",
+                        cost=TASKS[chapter2.TASK].horizon))
+    return controllers, work
+
+
+def _thesis_run(policy: Any, task: str, label: str, seed: int) -> Rollouts:
+    """One episode of ``task`` from the thesis's initial state (nominal scenario), for its figures."""
+    return run_rollouts(policy, task, "nominal", 1, seed, label=label, initial_state=THESIS_INITIAL_STATE)
 
 
 def _n_rollouts(named: Mapping[str, PolicyEntry]) -> int:
@@ -268,38 +293,52 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
 
 def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
               keep: bool) -> tuple[list[dict[str, Any]], dict[str, Rollouts]]:
-    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode."""
+    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode.
+
+    Every policy and training seed of the cell runs in one vector env
+    (:func:`~smc_gym.evaluation.compare_together`, the numbers of one run each).
+    """
     env = make_env(task)
+    runnable: dict[str, Any] = {}  # run label -> policy, in row order
+    for label, entry in named.items():
+        if isinstance(entry, TrainedSeeds):
+            runnable.update({seed_label(label, k): _load_checkpoint(folder) for k, folder in entry.folders})
+        else:
+            runnable[label] = entry(env)
+    if len(runnable) != sum(len(e.folders) if isinstance(e, TrainedSeeds) else 1 for e in named.values()):
+        raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
+    with _one_torch_thread(any(isinstance(e, TrainedSeeds) for e in named.values())):
+        runs = compare_together(runnable, task, scenario, n_episodes, seed, record_diagnostics=keep)
     rows, kept = [], {}
     for label, entry in named.items():
         if isinstance(entry, TrainedSeeds):
-            runs, seed_rows = _run_trained(entry, label, task, scenario, n_episodes, seed, keep)
-            rows.append(pooled_row(runs, entry.seeds, label))
-            rows.extend(seed_rows)
+            seed_runs = [runs[seed_label(label, k)] for k in entry.seeds]
+            rows.append(pooled_row(seed_runs, entry.seeds, label))
+            rows.extend(summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, seed_runs))
         else:
-            runs = [run_rollouts(entry(env), task, scenario, n_episodes, seed, label=label, record_diagnostics=keep)]
-            rows.append(summary_row(runs[0]))
+            seed_runs = [runs[label]]
+            rows.append(summary_row(seed_runs[0]))
         if keep:
-            kept[label] = runs[0].select([0])
+            kept[label] = seed_runs[0].select([0])
             kept[label].policy = label
     return rows, kept
 
 
-def _run_trained(entry: TrainedSeeds, label: str, task: str, scenario: str, n_episodes: int, seed: int,
-                 keep: bool) -> tuple[list[Rollouts], list[dict[str, Any]]]:
-    """Every training seed of ``entry`` on the same episodes: the records and the per-seed rows."""
+@contextlib.contextmanager
+def _one_torch_thread(needed: bool) -> Iterator[None]:
+    """One torch thread while trained policies run, wherever the cell runs: the cells are the
+    parallelism, and a fixed thread count keeps the numbers independent of the machine."""
+    if not needed:
+        yield
+        return
     import torch
 
-    # One torch thread wherever the cell runs: the cells are the parallelism, and a fixed
-    # thread count keeps the numbers independent of the machine.
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        runs = [run_rollouts(_load_checkpoint(folder), task, scenario, n_episodes, seed,
-                             label=seed_label(label, k), record_diagnostics=keep) for k, folder in entry.folders]
+        yield
     finally:
         torch.set_num_threads(threads)
-    return runs, [summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, runs)]
 
 
 def thesis_labels(task: str, available: Iterable[str]) -> list[str]:
@@ -335,22 +374,24 @@ def figure_jobs(result: GridResult) -> list[tuple[str, Callable[[], Any]]]:
     adaptive = [r for (task, label), r in result.thesis.items() if task == "square" and label in ADAPTIVE_GAIN]
     if fixed and adaptive:
         jobs.append(("thesis_square_fixed_vs_adaptive.png",
-                     lambda: plotting.plot_fixed_vs_adaptive(fixed[0], adaptive[0])))
+                     functools.partial(plotting.plot_fixed_vs_adaptive, fixed[0], adaptive[0])))
     for (task, scenario), runs in result.kept.items():
-        jobs.append((f"overlay_{task}_{scenario}.png", lambda runs=runs: plotting.plot_overlay(runs)))
+        jobs.append((f"overlay_{task}_{scenario}.png", functools.partial(plotting.plot_overlay, runs)))
     pooled = [row for row in result.rows if not is_seed_row(row)]
     for task in dict.fromkeys(row["task"] for row in pooled):
+        task_rows = [row for row in pooled if row["task"] == task]  # what the chart of the task reads
         jobs.append((f"metrics_{task}.png",
-                     lambda task=task: plotting.plot_metric_bars(pooled, CHART_METRICS, task=task)))
+                     functools.partial(plotting.plot_metric_bars, task_rows, CHART_METRICS, task=task)))
     return jobs
 
 
 def _single(plotting: Any, key: str, r: Rollouts, c1: float, c2: float) -> Callable[[], Any]:
+    # Partials of module functions, not closures: a figure job pickles into a worker process.
     if key == "phase":
-        return lambda: plotting.plot_phase(r, 0, c1=c1, c2=c2)
+        return functools.partial(plotting.plot_phase, r, 0, c1=c1, c2=c2)
     maker = {"states": plotting.plot_states, "errors": plotting.plot_errors, "surfaces": plotting.plot_surfaces,
              "control": plotting.plot_control, "theta_z": plotting.plot_theta_z, "gain": plotting.plot_gain}[key]
-    return lambda: maker(r, 0)
+    return functools.partial(maker, r, 0)
 
 
 def report_preamble(n_episodes: int, seed: int, command: str) -> str:
@@ -380,22 +421,40 @@ def report_preamble(n_episodes: int, seed: int, command: str) -> str:
 
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
-                 figures: bool = True, progress: Callable[[str], None] | None = None) -> list[Path]:
+                 figures: bool = True, progress: Callable[[str], None] | None = None,
+                 jobs: int | None = 1) -> list[Path]:
     """Write ``summary.csv``, ``summary.md`` and (``figures``) the PNGs under
-    ``out_dir/figures``, each atomically. Returns the written paths."""
+    ``out_dir/figures``, each atomically. Returns the written paths.
+
+    ``jobs``: worker processes drawing the figures (1: here, one after the other;
+    ``None``: the runner's default); the files do not depend on it."""
     out = Path(out_dir)
     paths = [write_summary_csv(result.rows, out / "summary.csv"),
              atomic_write_text(out / "summary.md", report_preamble(n_episodes, seed, command)
                                + "## Overview\n\n" + overview_markdown(result.rows)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
-    if figures:
-        from .plotting import save_figure
-
-        for name, make in figure_jobs(result):
-            paths.append(save_figure(make(), out / "figures" / name))
+    if not figures:
+        return paths
+    drawings = figure_jobs(result)
+    if jobs == 1:  # here, one after the other (an error is the plotting's own)
+        for name, make in drawings:
+            paths.append(_save_figure(make, out / "figures" / name))
             if progress is not None:
                 progress(name)
+        return paths
+    work = [Job(_save_figure, (make, out / "figures" / name), label=f"figure {name}",
+                cost=2.0 if name.startswith("metrics_") else 1.0)  # the bar charts take about twice as long
+            for name, make in drawings]
+    paths.extend(run_jobs(work, workers=jobs, on_result=None if progress is None else
+                          lambda k, _: progress(drawings[k][0])))  # type: ignore[misc]
     return paths
+
+
+def _save_figure(make: Callable[[], Any], path: Path) -> Path:
+    """Draw one figure and write it (a job: the figures are drawn in worker processes)."""
+    from .plotting import save_figure
+
+    return save_figure(make(), path)
 
 
 def validate_names(kind: str, values: Sequence[str], allowed: Sequence[str]) -> list[str]:
