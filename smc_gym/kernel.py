@@ -71,9 +71,11 @@ class ThreadChoice:
     1024-env steps took 6-24 ms on two threads against 50-90 us on one (a
     robustness sweep ran 5 min instead of 40 s). So the serial cost per env is
     measured first (two serial steps per ``substeps``, the first of which
-    loads the compiled code and is not counted), and a threaded step
-    slower than it sends the next ``backoff`` steps to one thread, the
-    backoff doubling while the threads keep losing (at most
+    loads the compiled code and is not counted), and :attr:`LOSSES` threaded
+    steps in a row slower than it send the next ``backoff`` steps to one
+    thread (two, because the first threaded step after a serial stretch also
+    wakes the threads, which costs tens of microseconds even on idle cores),
+    the backoff doubling while the threads keep losing (at most
     :attr:`MAX_BACKOFF` steps, a few percent of lost time under steady load)
     and back to :attr:`BASE_BACKOFF` once they win. Either way the results
     are the same bits. (The worker processes of :mod:`smc_gym.runner`, which
@@ -86,6 +88,7 @@ class ThreadChoice:
 
     BASE_BACKOFF = 16
     MAX_BACKOFF = 4096
+    LOSSES = 2
     MODES = ("auto", "always", "never")
 
     def __init__(self, mode: str = "auto") -> None:
@@ -93,6 +96,7 @@ class ThreadChoice:
         self.serial_cost: dict[int, float] = {}  # substeps -> s per env, a moving average
         self._warmed_up: set[int] = set()  # substeps whose first serial step (with numba's load) is done
         self.skip = 0  # steps left on one thread
+        self.losses = 0  # threaded steps in a row slower than one thread
         self.backoff = self.BASE_BACKOFF
 
     def threaded(self, n: int, substeps: int) -> bool:
@@ -121,9 +125,12 @@ class ThreadChoice:
         elif substeps not in self.serial_cost:  # mode "always": nothing to compare with
             return
         elif per_env > self.serial_cost[substeps]:  # the threads lost: a core was busy elsewhere
-            self.skip, self.backoff = self.backoff, min(2 * self.backoff, self.MAX_BACKOFF)
+            self.losses += 1
+            if self.losses >= self.LOSSES:
+                self.skip, self.backoff = self.backoff, min(2 * self.backoff, self.MAX_BACKOFF)
+                self.losses = 0
         else:
-            self.backoff = self.BASE_BACKOFF
+            self.backoff, self.losses = self.BASE_BACKOFF, 0
 
 
 THREAD_CHOICE = ThreadChoice()

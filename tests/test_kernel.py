@@ -204,24 +204,30 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
 
 def test_threads_give_way_to_one_thread_while_they_lose() -> None:
     # ThreadChoice on made-up timings (s per step of 1000 envs): serial first,
-    # then threads while they win; a loss sends 16, then 32 steps to one thread.
+    # then threads while they win; two losses in a row send 16, then 32 steps
+    # to one thread; a single loss (the threads' wake-up) does not.
     choice = kernel.ThreadChoice()
     n, substeps = 1000, 1
+    win, loss = 50e-6, 6e-3
     assert not choice.threaded(n, substeps)  # no serial cost measured yet
     choice.record(False, n, substeps, 0.2)  # the first call loads the compiled code: not a cost
     assert not choice.threaded(n, substeps)
     choice.record(False, n, substeps, 90e-6)
     assert choice.threaded(n, substeps)
-    choice.record(True, n, substeps, 50e-6)  # a win
+    choice.record(True, n, substeps, loss)  # one loss: the threads woke up
     assert choice.threaded(n, substeps)
-    choice.record(True, n, substeps, 6e-3)  # a loss: a busy core
+    choice.record(True, n, substeps, win)
+    choice.record(True, n, substeps, loss)
+    assert choice.threaded(n, substeps)  # the win in between: still one loss in a row
+    choice.record(True, n, substeps, loss)  # two in a row: a busy core
     assert [choice.threaded(n, substeps) for _ in range(17)] == [False] * 16 + [True]
-    choice.record(True, n, substeps, 6e-3)  # a second loss in a row: twice as long
+    choice.record(True, n, substeps, loss)
+    choice.record(True, n, substeps, loss)  # losing again: twice as long
     assert [choice.threaded(n, substeps) for _ in range(33)] == [False] * 32 + [True]
-    choice.record(True, n, substeps, 50e-6)  # a win resets the backoff
-    choice.record(True, n, substeps, 6e-3)
+    choice.record(True, n, substeps, win)  # a win resets the backoff
+    choice.record(True, n, substeps, loss)
+    choice.record(True, n, substeps, loss)
     assert [choice.threaded(n, substeps) for _ in range(17)] == [False] * 16 + [True]
-    assert not choice.threaded(n - 1, substeps) or n - 1 >= kernel.PARALLEL_MIN_ENVS
     assert not choice.threaded(n, 2)  # another substeps: its own serial cost first
     choice.mode = "never"
     assert not choice.threaded(n, substeps)
