@@ -31,7 +31,7 @@ that (a plant, a disturbance realisation).
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
 for the first time (or a vector env is built). Compiled code is cached on disk
 (``cache=True``, in ``__pycache__`` beside this file): the first run after an
-edit compiles (about 10 s to the first steps of a single and two vector envs
+edit compiles (about 15 s to the first steps of a single and two vector envs
 on the 2-core benchmark machine, 25 s under load; ``benchmarks/run.py``, row
 "kernel first run vs cached run"), later runs load it in about 1 s.
 """

@@ -95,3 +95,15 @@ def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, t
     assert last.startswith(f"robustness.py: error: job [{cell}] failed: "), last
     assert sorted(p.name for p in out.iterdir()) == ["robustness.csv"]
     assert (out / "robustness.csv").read_text() == "earlier,results\n"
+
+
+def test_figure_styles_keep_fifteen_policies_apart() -> None:
+    # One colour per controller or algorithm, a line style per seed: no two policies look alike.
+    from smc_gym.commands.robustness import policy_styles
+
+    policies = ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr",
+                *(f"{algo}-seed{k}" for algo in ("ppo", "ppo-dr", "sac") for k in range(3))]
+    styles = policy_styles(policies)
+    assert len({(s["color"], s["linestyle"]) for s in styles.values()}) == len(policies)
+    assert len({styles[f"sac-seed{k}"]["color"] for k in range(3)}) == 1
+    assert styles["ppo-seed0"]["color"] != styles["ppo-dr-seed0"]["color"]

@@ -56,6 +56,7 @@ from smc_gym.robustness import (
     SWEEP_SEED,
     SWEEPS,
     breaking_point,
+    checkpoint_algo,
     discover_checkpoints,
     loadable,
     roa_area,
@@ -345,6 +346,19 @@ def write_roa_npz(path: Path, grids: Mapping[tuple[str, str], np.ndarray]) -> Pa
 # --------------------------------------------------------------- figures
 
 
+def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, str]]:
+    """One colour per controller or RL algorithm, one line style per training
+    seed: fifteen policies stay apart on ten colours."""
+    families = list(dict.fromkeys(checkpoint_algo(p) for p in policies))
+    seen: dict[str, int] = {}
+    styles = {}
+    for policy in policies:
+        family = checkpoint_algo(policy)
+        k = seen[family] = seen.get(family, -1) + 1
+        styles[policy] = {"color": f"C{families.index(family) % 10}", "linestyle": ("-", "--", ":", "-.")[k % 4]}
+    return styles
+
+
 def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
     """Success rate against level, one panel per task, every policy on each
     panel with its Wilson interval as a band."""
@@ -352,14 +366,15 @@ def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
 
     sweep = SWEEPS[name]
     tasks = list(dict.fromkeys(r["task"] for r in rows))
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 3.8), squeeze=False, sharey=True)
+    styles = policy_styles(list(dict.fromkeys(r["policy"] for r in rows)))
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks) + 1.5, 3.8), squeeze=False, sharey=True)
     for ax, task in zip(axes[0], tasks):
         for policy in dict.fromkeys(r["policy"] for r in rows if r["task"] == task):
             cells = sorted((r for r in rows if r["task"] == task and r["policy"] == policy), key=lambda r: r["level"])
             x = [c["level"] for c in cells]
-            (line,) = ax.plot(x, [c["success"] for c in cells], marker="o", ms=3, label=policy)
+            ax.plot(x, [c["success"] for c in cells], marker="o", ms=3, label=policy, **styles[policy])
             ax.fill_between(x, [c["success_lo"] for c in cells], [c["success_hi"] for c in cells],
-                            color=line.get_color(), alpha=0.15, lw=0)
+                            color=styles[policy]["color"], alpha=0.12, lw=0)
         ax.axhline(SURVIVAL_RATE, color="grey", lw=0.8, ls=":")
         ax.axvline(sweep.nominal, color="grey", lw=0.8, ls="--")
         if sweep.log_scale:
@@ -368,7 +383,8 @@ def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
         ax.set_xlabel(f"{name} [{sweep.unit}]" if sweep.unit else name)
         ax.set_ylim(-0.03, 1.03)
     axes[0][0].set_ylabel("success rate (Wilson 95 %)")
-    axes[0][-1].legend(fontsize=7, loc="best")
+    # Beside the panels, not over the curves.
+    axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     fig.suptitle(f"{name}: {sweep.description}", fontsize=10)
     fig.tight_layout()
     return fig
