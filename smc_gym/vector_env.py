@@ -241,6 +241,14 @@ def check_actions(actions: Any, n: int) -> np.ndarray:
     return actions
 
 
+def check_finite_actions(actions: np.ndarray) -> None:
+    """``ValueError`` naming the first env whose action is NaN or infinite
+    (the kernel's own check, for when Python changes envs before it runs)."""
+    if not np.isfinite(actions).all():
+        bad = int(np.flatnonzero(~np.isfinite(actions[:, 0]))[0])
+        raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
+
+
 def build_infos(values: tuple[np.ndarray, ...], index: np.ndarray | None, everyone: np.ndarray) -> dict[str, Any]:
     """The infos dict of the :data:`INFO_KEYS` ``values`` (each ``(n, ...)``),
     for every env (``index`` ``None``; masks ``everyone``) or only the envs
@@ -702,7 +710,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         if not self._ready:
             raise RuntimeError("reset() must be called before step() (some envs were never reset)")
         actions = check_actions(actions, self.num_envs)
-        restarted = self._restart_ended()
+        restarted = self._restart_ended(actions)
         actuator = self._actuator._replace(noise=self._draws.noise(None)) if self._draws.any_noisy else self._actuator
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
             self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
@@ -720,13 +728,14 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._obs = obs
         return obs, reward, terminated, truncated, infos
 
-    def _restart_ended(self) -> np.ndarray:
+    def _restart_ended(self, actions: np.ndarray) -> np.ndarray:
         """Gymnasium's NEXT_STEP: the mask of the envs that ended at the last
         step, whose new episodes the kernel starts now from their next initial
         states drawn ahead. Python prepares them first where a new episode
         needs more than that: a plant drawn or set per episode, a disturbance
         drawn per episode or evaluated by step (not tabulated), or a draw
-        ahead that may have run out."""
+        ahead that may have run out; then it checks ``actions`` first, so
+        that a bad one leaves every env as it was."""
         if not self._any_ended:
             return self._nobody
         ended = self._autoreset
@@ -734,6 +743,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
             raise RuntimeError(f"envs {np.flatnonzero(ended).tolist()} have ended; with autoreset_mode "
                                f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
         if self._draws.restarts_left < 1 or self._restarts_need_python or self._true_plants is not None:
+            check_finite_actions(actions)
             index = np.flatnonzero(ended)
             self._start_episodes(index, self._draws.prepare(index))
         return ended

@@ -415,3 +415,30 @@ def test_like_copies_a_single_envs_configuration() -> None:
     assert np.array_equal(obs[0], single.reset(seed=4)[0])
     with pytest.raises(TypeError, match="CartPoleEnv"):
         CartPoleVectorEnv.like(gym.make("CartPole-v1"), 2)
+
+
+@pytest.mark.parametrize("param_noise", [0.0, 0.3])
+def test_a_bad_action_leaves_every_env_as_it_was(param_noise: float) -> None:
+    # Also at a step that restarts envs (with parameter noise Python prepares
+    # their new episodes, then the kernel starts them): after the refused step,
+    # the env goes on exactly as one that never saw it.
+    kwargs = dict(param_noise=param_noise, disturbance="noise", horizon=0.2)
+    ours = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=4, **kwargs)
+    twin = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=4, **kwargs)
+    ours.reset(seed=3)
+    twin.reset(seed=3)
+    rng = np.random.default_rng(0)
+    refused = 0
+    for _ in range(120):
+        action = rng.uniform(-1, 1, (4, 1))
+        if ours.unwrapped._any_ended:  # envs restart at this step: try a NaN first
+            bad = action.copy()
+            bad[2, 0] = np.nan
+            with pytest.raises(ValueError, match="actions must be finite, got nan for env 2"):
+                ours.step(bad)
+            refused += 1
+        a, b = ours.step(action), twin.step(action)
+        for x, y in zip(a[:4], b[:4]):
+            assert np.array_equal(x, y)
+        assert np.array_equal(a[4]["state"], b[4]["state"])
+    assert refused >= 3
