@@ -69,7 +69,8 @@ class ThreadChoice:
     a threaded step waits at its end for a worker thread the scheduler has not
     run yet: at load 4-6 on the 2 cores of the benchmark machine, 650- and
     1024-env steps took 6-24 ms on two threads against 50-90 us on one (a
-    robustness sweep ran 5 min 20 s instead of 45 s). So the serial cost per env is
+    one-sweep robustness run spent 267 s in the threaded kernel, where the
+    whole run takes 45 s on one thread). So the serial cost per env is
     measured first (two serial steps per ``substeps``, the first of which
     loads the compiled code and is not counted), and :attr:`LOSSES` threaded
     steps in a row slower than it send the next ``backoff`` steps to one
