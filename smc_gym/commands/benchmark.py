@@ -378,16 +378,10 @@ def bench_trained_predict(quick: bool, rounds: int) -> Row:
 # ------------------------------------------------------------------------ PPO
 
 
-def bench_ppo(quick: bool, rounds: int) -> list[Row]:
-    """PPO ``learn`` steps/s (a rollout and its update per block) and, from
-    the same runs, the rollout-collection steps/s alone (where the env is)."""
-    import torch
-    from stable_baselines3 import PPO
+def rollout_timer() -> Any:
+    """An SB3 callback whose ``seconds`` add up the time spent collecting rollouts
+    (SB3 is imported here, when a PPO row runs)."""
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecMonitor
-
-    from smc_gym.sb3_vec_env import SmcSB3VecEnv
 
     class RolloutTimer(BaseCallback):
         def __init__(self) -> None:
@@ -404,6 +398,19 @@ def bench_ppo(quick: bool, rounds: int) -> list[Row]:
         def _on_step(self) -> bool:
             return True
 
+    return RolloutTimer()
+
+
+def bench_ppo(quick: bool, rounds: int) -> list[Row]:
+    """PPO ``learn`` steps/s (a rollout and its update per block) and, from
+    the same runs, the rollout-collection steps/s alone (where the env is)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+
     torch.set_num_threads(1)  # the same for every side; the machine is shared
     kwargs = PPO_QUICK_KWARGS if quick else PPO_KWARGS
     total = PPO_ENVS * kwargs["n_steps"]  # one rollout and one update per block
@@ -417,7 +424,7 @@ def bench_ppo(quick: bool, rounds: int) -> list[Row]:
 
     def learn(name: str) -> Callable[[], int]:
         def block() -> int:
-            timer = RolloutTimer()
+            timer = rollout_timer()
             models[name].learn(total_timesteps=total, callback=timer, reset_num_timesteps=True)
             rollout_best[name] = min(rollout_best[name], timer.seconds / total)
             return total
@@ -493,7 +500,6 @@ def profile_ppo(quick: bool, rounds: int) -> list[str]:
     """PPO learn time split: rollouts (and the env steps inside them) and the update."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
@@ -513,21 +519,6 @@ def profile_ppo(quick: bool, rounds: int) -> list[str]:
             self.seconds += time.perf_counter() - start
             return result
 
-    class Split(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.rollout = 0.0
-            self._start = 0.0
-
-        def _on_rollout_start(self) -> None:
-            self._start = time.perf_counter()
-
-        def _on_rollout_end(self) -> None:
-            self.rollout += time.perf_counter() - self._start
-
-        def _on_step(self) -> bool:
-            return True
-
     torch.set_num_threads(1)
     kwargs = PPO_QUICK_KWARGS if quick else PPO_KWARGS
     total = PPO_ENVS * kwargs["n_steps"]
@@ -537,15 +528,15 @@ def profile_ppo(quick: bool, rounds: int) -> list[str]:
     best: dict[str, tuple[float, float, float]] = {}
     for _ in range(rounds):
         for name, model in models.items():
-            split, timer = Split(), timers[name]
+            split, timer = rollout_timer(), timers[name]
             timer.seconds = 0.0
             start = time.perf_counter()
             model.learn(total_timesteps=total, callback=split, reset_num_timesteps=True)
             elapsed = time.perf_counter() - start
             previous = best.get(name, (float("inf"),) * 3)
             # Each part's best: the update does the same work on both sides.
-            best[name] = (min(previous[0], timer.seconds), min(previous[1], split.rollout - timer.seconds),
-                          min(previous[2], elapsed - split.rollout))
+            best[name] = (min(previous[0], timer.seconds), min(previous[1], split.seconds - timer.seconds),
+                          min(previous[2], elapsed - split.seconds))
     lines = []
     for name, (env_s, policy_s, update_s) in best.items():
         whole = env_s + policy_s + update_s
