@@ -434,7 +434,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._step = 0
         self._viewer: Any = None
-        self._init_actuator_and_sensors()
+        self._read_config()
 
     # ------------------------------------------------------------------ episode
 
@@ -528,7 +528,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     # ------------------------------------------------- actuator and sensors
 
-    def _init_actuator_and_sensors(self) -> None:
+    def _read_config(self) -> None:
+        # What reset() and step() take from self.config, worked out once: the
+        # sensors and the actuator, the draw boxes and the task's limits.
         config = self.config
         self._obs_noise_std = np.array(config.obs_noise_std, dtype=np.float64)
         self._noisy = bool(np.any(self._obs_noise_std > 0))

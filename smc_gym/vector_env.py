@@ -715,8 +715,6 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
             self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
             *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator)
-        if restarted is not self._nobody:
-            self._draws.restarts_left -= 1
         self._state, self._steps = state, steps
         infos = build_infos((time, state, reference, d_start, force, failure), None, self._everyone)
         ended = terminated | truncated
@@ -746,6 +744,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
             check_finite_actions(actions)
             index = np.flatnonzero(ended)
             self._start_episodes(index, self._draws.prepare(index))
+        self._draws.restarts_left -= 1  # this step uses up at most one draw per env
         return ended
 
     def _stage_disturbances(self) -> tuple[np.ndarray, bool]:

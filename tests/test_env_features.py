@@ -274,7 +274,7 @@ def test_set_configs_mid_episode_keeps_the_noise_stream_going() -> None:
         ours.set_config(config)
         for e in singles:
             e.config = config
-            e._init_actuator_and_sensors()
+            e._read_config()
         for _ in range(5):
             obs = ours.step(np.full((2, 1), 0.1))[0]
             assert np.array_equal(obs, np.array([e.step(np.array([0.1]))[0] for e in singles]))
