@@ -193,21 +193,62 @@ class RecordRollouts:
         return self.r
 
 
+def _takes_rows(policy_state: Any, n: int) -> bool:
+    """Whether a policy state can be cut to some envs' rows and put back: none, or one entry per env."""
+    return policy_state is None or (isinstance(policy_state, np.ndarray) and policy_state.shape[:1] == (n,))
+
+
 def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.ndarray, with_diag: bool,
-         recorder: Any, rows: np.ndarray | slice, k: int) -> tuple[np.ndarray, Any]:
-    """One batched policy call at step ``k``: the ``(n, 1)`` action and the
-    new policy state, handed to the recorder with the diagnostics."""
+         recorder: Any, running: np.ndarray, k: int) -> tuple[np.ndarray, Any]:
+    """One batched policy call at step ``k`` for a block of ``n`` envs of which
+    ``running`` (indices) still run: the ``(n, 1)`` action (0 for the ended
+    envs) and the new policy state, handed to the recorder with the diagnostics.
+
+    The policy sees the running envs' rows only, so an ended episode costs
+    nothing (a sweep's failed episodes are a third of its env-steps); an
+    ended env keeps its last policy state. A state that is not one entry per
+    env (a user's recurrent policy) cannot be cut: the policy then gets the
+    whole block, the ended envs' observations zero.
+    """
     n = obs.shape[0]
+    every = running.size == n
+    cut = not every and _takes_rows(policy_state, n)
+    if cut:
+        obs, episode_start = obs[running], episode_start[running]
+        given = None if policy_state is None else policy_state[running]
+    else:
+        given = policy_state
     diag = None
     if with_diag:
-        action, policy_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
-            obs, policy_state, episode_start, deterministic=True)
+        action, new_state, diag = policy.predict_with_diagnostics(  # type: ignore[attr-defined]
+            obs, given, episode_start, deterministic=True)
     else:
-        action, policy_state = policy.predict(obs, state=policy_state, episode_start=episode_start,
-                                              deterministic=True)
-    action = np.asarray(action).reshape(n, 1)
-    recorder.act(k, rows, action, policy_state, diag)
-    return action, policy_state
+        action, new_state = policy.predict(obs, state=given, episode_start=episode_start, deterministic=True)
+    action = np.asarray(action).reshape(obs.shape[0], 1)
+    if cut:
+        action = _put_rows(action, running, n, 0.0)
+        if new_state is not None:
+            new_state = _put_rows(new_state, running, n, math.nan, into=policy_state)
+        if diag is not None:
+            diag = {key: _put_rows(np.asarray(value, dtype=np.float64).reshape(-1), running, n, math.nan)
+                    for key, value in diag.items()}
+    elif not every:
+        action = action.copy()
+        action[np.setdiff1d(np.arange(n), running)] = 0.0
+    recorder.act(k, slice(None) if every else running, action, new_state, diag)
+    return action, new_state
+
+
+def _put_rows(values: np.ndarray, running: np.ndarray, n: int, fill: float, into: Any = None) -> np.ndarray:
+    """``values`` of the running rows back in an ``n``-row array: a copy of ``into`` (the rows not
+    running keep theirs), else ``fill`` there."""
+    values = np.asarray(values)
+    if isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:]:
+        out = into.astype(np.result_type(into, values), copy=True)
+    else:
+        out = np.full((n, *values.shape[1:]), fill, dtype=np.result_type(values, np.float32))
+    out[running] = values
+    return out
 
 
 def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str, Any] | None = None,
@@ -217,8 +258,8 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, options: dict[str
     policy called once per step on the stacked ``(n, 4)`` observations.
 
     An env whose episode ended stays done: its later record rows stay NaN,
-    the policy sees zeros in its row and its action is replaced by 0 (a vector
-    env with autoreset restarts it, which is ignored). ``episode_start`` is
+    the policy is called on the other envs' rows only and the ended env's
+    action is 0 (a vector env with autoreset restarts it, which is ignored). ``episode_start`` is
     True for every env at the first call only.
 
     Args:
@@ -329,12 +370,8 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
             if running.size == 0:
                 actions.append(idle)
                 continue
-            rows = running if running.size < n else slice(None)  # a slice while every episode runs (cheaper)
             action, policy_states[g] = _act(policy, obs if n_groups == 1 else obs[blocks[g]], policy_states[g],
-                                            episode_start, with_diag[g], act_recorders[g], rows, k)
-            if running.size < n:
-                action = action.copy()
-                action[group_done[g]] = 0.0
+                                            episode_start, with_diag[g], act_recorders[g], running, k)
             actions.append(action)
         episode_start = not_start
         obs, reward, terminated, truncated, info = venv.step(actions[0] if n_groups == 1 else np.concatenate(actions))

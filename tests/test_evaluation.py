@@ -276,6 +276,60 @@ def test_evaluation_vector_backend_gives_the_one_env_loop_numbers(policy: str, t
         assert set(ours.failure.tolist()) <= {"", "lost", "fallen"}
 
 
+class _BatchSizes:
+    """A policy wrapper that notes the batch size of every call."""
+
+    def __init__(self, policy) -> None:
+        self.policy, self.sizes = policy, []
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.sizes.append(np.shape(observation)[0])
+        return self.policy.predict(observation, state, episode_start, deterministic)
+
+
+def test_an_ended_episode_leaves_the_batch_and_the_rest_run_as_alone() -> None:
+    """The adaptive law (a per-env gain as its state) under a weak actuator: episodes fall at
+    different steps; from then on the policy sees only the running envs' rows, and every
+    episode, its gain included, is the one it gives alone in a single env."""
+    kwargs = dict(n_episodes=8, seed=1000, env_kwargs={"horizon": 4.0, "actuator_limit": 4.0})
+    spy = _BatchSizes(BASELINES["asmc"](make_env("stabilise")))
+    ours = run_rollouts(spy, "stabilise", "nominal", backend=vector_backend, record_diagnostics=False, **kwargs)
+    alone = run_rollouts(BASELINES["asmc"], "stabilise", "nominal", backend=sequential_backend,
+                         record_diagnostics=False, **kwargs)
+    _assert_same_rollouts(ours, alone)
+    lengths = sorted(ours.length.tolist())
+    assert ours.terminated.any() and lengths[0] < lengths[-1] == 400
+    running = [int((ours.length > k).sum()) for k in range(400)]
+    assert spy.sizes == running  # one call a step, on the running envs only
+    final_gain = ours.policy_state[np.arange(8), ours.length - 1]
+    assert np.isfinite(final_gain).all()  # each episode's last gain kept after it ended
+
+
+class _Recurrent(Linear):
+    """The stabilising gain with a state that is not one entry per env (as a user's recurrent policy
+    may have): a step counter."""
+
+    def __init__(self) -> None:
+        super().__init__([106.9, 28.2, -10.0, -17.2], name="RECURRENT")
+        self.seen = []
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.seen.append(np.array(observation))
+        action, _ = super().predict(observation)
+        return action, (0 if state is None else state[0] + 1,)
+
+
+def test_a_state_that_cannot_be_cut_gets_the_whole_batch_with_zeros_for_ended_envs() -> None:
+    policy = _Recurrent()
+    env_kwargs = {"horizon": 3.0, "actuator_limit": 3.0}
+    r = run_rollouts(policy, "stabilise", "nominal", 6, 1000, env_kwargs=env_kwargs, backend=vector_backend)
+    assert r.terminated.any() and not r.terminated.all()
+    assert {obs.shape[0] for obs in policy.seen} == {6}
+    ended_first = int(np.argmin(r.length))
+    later = policy.seen[int(r.length[ended_first]) + 1]
+    assert (later[ended_first] == 0.0).all() and (later[r.length > r.length[ended_first]] != 0.0).any()
+
+
 def test_evaluation_uses_the_vector_backend_for_many_seeds(monkeypatch: pytest.MonkeyPatch) -> None:
     import smc_gym.evaluation as evaluation
 
