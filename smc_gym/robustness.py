@@ -557,6 +557,8 @@ class EpisodeSummaries:
     # So a record's arrays are valid until the next record begins: result()
     # copies out everything it returns.
     _scratch: dict[str, np.ndarray] = {}
+    # Steps per block of _by_episode's copy: 128 steps of 650 envs are 0.7 MB, within a core's L2 cache.
+    TRANSPOSE_BLOCK = 128
 
     @classmethod
     def _buffer(cls, name: str, shape: tuple[int, int]) -> np.ndarray:
@@ -607,18 +609,34 @@ class EpisodeSummaries:
         self.length[ended] = k + 1
         self.terminated[ended] = terminated
 
+    def _by_episode(self, name: str, samples: int) -> np.ndarray:
+        """The first ``samples`` rows of channel ``name``, episode-major: ``(n, samples)``. The
+        metrics read each episode's samples several times, and from the step-major record every
+        read of a sample is a cache miss (a column of a 6000 x 650 record costs ten times a
+        contiguous row). Copied in blocks of steps that fit the cache, into a buffer kept as the
+        record's are (a fresh one costs page faults)."""
+        step_major = getattr(self, name)[:samples]
+        out = self._buffer(f"{name}_by_episode", step_major.shape[::-1])
+        for first in range(0, step_major.shape[0], self.TRANSPOSE_BLOCK):
+            block = slice(first, first + self.TRANSPOSE_BLOCK)
+            out[:, block] = step_major[block].T
+        return out
+
     def result(self) -> CellEpisodes:
         """The episodes' metrics (:func:`smc_gym.metrics.episode_metrics`'s) and their settling-band test."""
         out = empty_metrics(self.n)
+        last = int(self.length.max(initial=0))  # no episode reads a sample past the longest one's end
+        theta, error, x_d, x_dot_d = (self._by_episode(name, last + 1) for name in ("theta", "error", "x_d", "x_dot_d"))
+        force, reward = self._by_episode("force", last), self._by_episode("reward", last)
         for i in range(self.n):
             m = int(self.length[i])
             final_k_hat = math.nan
             if self.last_policy_state is not None and m > 0:
                 final_k_hat = float(self.last_policy_state[i])
-            fill_episode_metrics(out, i, theta=self.theta[: m + 1, i], error=self.error[: m + 1, i],
-                                 x_d=self.x_d[: m + 1, i], x_dot_d=self.x_dot_d[: m + 1, i],
-                                 force=self.force[:m, i], reward=self.reward[:m, i], time=self.time[: m + 1],
-                                 dt=self.dt, terminated=bool(self.terminated[i]), final_k_hat=final_k_hat)
+            fill_episode_metrics(out, i, theta=theta[i, : m + 1], error=error[i, : m + 1], x_d=x_d[i, : m + 1],
+                                 x_dot_d=x_dot_d[i, : m + 1], force=force[i, :m], reward=reward[i, :m],
+                                 time=self.time[: m + 1], dt=self.dt, terminated=bool(self.terminated[i]),
+                                 final_k_hat=final_k_hat)
         final = np.arange(self.n)
         in_band = (~self.terminated & (np.abs(self.error[self.length, final]) <= SETTLE_POSITION)
                    & (np.abs(self.theta[self.length, final]) <= SETTLE_ANGLE))
