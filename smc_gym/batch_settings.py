@@ -114,15 +114,15 @@ class DisturbanceGroups:
 
     def stage_values(self, steps: np.ndarray) -> np.ndarray:
         """``d`` at the stage times of the step starting at each env's step index: ``(3 substeps, n)``."""
-        times = stage_times(steps * self.dt, self.dt, self.substeps)
+        times = np.array(stage_times(steps * self.dt, self.dt, self.substeps))
         if self.single and self.tables[0] is None:
-            return np.array([self.batches[0](t) for t in times])
+            return self.batches[0].at_times(times)
         values = np.empty((len(times), self.n))
         for index, batch, table in zip(self.members, self.batches, self.tables):
             if table is not None:
                 values[:, index] = table[:, steps[index]]
             else:
-                values[:, index] = [batch(t[index]) for t in times]
+                values[:, index] = batch.at_times(times[:, index])
         return values
 
     def start_values(self, steps: np.ndarray) -> np.ndarray:

@@ -228,6 +228,11 @@ class BatchRealisation:
     def __call__(self, t: np.ndarray) -> np.ndarray:
         return np.array([f(ti) for f, ti in zip(self._functions, t.tolist())], dtype=np.float64)
 
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        """The ``(m, n)`` values at ``m`` times per env, ``times`` of shape ``(m, n)`` (e.g. a
+        step's stage times): row ``j`` is ``self(times[j])``."""
+        return np.array([self(t) for t in times])
+
 
 class _DeterministicBatch(BatchRealisation):
     """A disturbance that draws nothing: one array function serves every env."""
@@ -271,13 +276,19 @@ class _NoiseBatch(BatchRealisation):
         self._phases[:, index] = phases
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
-        terms = np.empty((self._amplitudes.shape[0] + 1, self.n))
+        return self.at_times(np.asarray(t, dtype=np.float64)[None])[0]
+
+    def at_times(self, times: np.ndarray) -> np.ndarray:
+        # All m times in one pass of each operation over a (components, m, n) array: the noise
+        # is evaluated at a step's three stage times, and three passes cost three times the calls.
+        k, m = self._amplitudes.shape[0], times.shape[0]
+        terms = np.empty((k + 1, m, self.n))
         terms[0] = 0.0
         components = terms[1:]
-        np.multiply(self._frequencies, t, out=components)
-        components += self._phases
+        np.multiply(self._frequencies[:, None, :], times[None], out=components)
+        components += self._phases[:, None, :]
         np.sin(components, out=components)
-        components *= self._amplitudes
+        components *= self._amplitudes[:, None, :]
         total = np.add.accumulate(terms, axis=0)[-1]
         return np.minimum(self._bound, np.maximum(-self._bound, total))
 
