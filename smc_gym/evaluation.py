@@ -243,10 +243,13 @@ def _put_rows(values: np.ndarray, running: np.ndarray, n: int, fill: float, into
     """``values`` of the running rows back in an ``n``-row array: a copy of ``into`` (the rows not
     running keep theirs), else ``fill`` there."""
     values = np.asarray(values)
-    if isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:]:
-        out = into.astype(np.result_type(into, values), copy=True)
+    if isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:] and into.dtype == values.dtype:
+        out = into.copy()
+    elif isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:]:
+        out = into.astype(np.result_type(into, values))
     else:
-        out = np.full((n, *values.shape[1:]), fill, dtype=np.result_type(values, np.float32))
+        out = np.empty((n, *values.shape[1:]), dtype=values.dtype if values.dtype.kind == "f" else np.float64)
+        out.fill(fill)
     out[running] = values
     return out
 
@@ -360,10 +363,9 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
     policy_states: list[Any] = [None] * n_groups
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
     idle = np.zeros((n, 1), dtype=np.float32)  # the action of a group whose episodes have all ended
+    active = np.arange(n_all)  # the envs still running, updated when one ends
+    zeroed = False  # whether a policy may see ended envs' rows (a state that cannot be cut), which must be zero
     for k in range(steps):
-        active = np.flatnonzero(~done)
-        if active.size == 0:
-            break
         actions = []
         for g, policy in enumerate(policies):
             running = active if n_groups == 1 else actives[g]
@@ -372,6 +374,7 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
                 continue
             action, policy_states[g] = _act(policy, obs if n_groups == 1 else obs[blocks[g]], policy_states[g],
                                             episode_start, with_diag[g], act_recorders[g], running, k)
+            zeroed = zeroed or (running.size < n and not _takes_rows(policy_states[g], n))
             actions.append(action)
         episode_start = not_start
         obs, reward, terminated, truncated, info = venv.step(actions[0] if n_groups == 1 else np.concatenate(actions))
@@ -382,8 +385,11 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
             recorder.end(ended, k, terminated[ended], _failure_names(info["failure"], ended))
             for g in np.unique(ended // n).tolist():
                 actives[g] = np.flatnonzero(~group_done[g])
+            active = np.flatnonzero(~done)
+            if active.size == 0:
+                break
         obs = np.array(obs)
-        if done.any():
+        if zeroed or ended.size:
             obs[done] = 0.0
 
 
