@@ -792,10 +792,12 @@ def loadable(name: str) -> bool:
     return checkpoint_algo(name) == PPO_ALGO or _any_algorithm_loader() is not None
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=64)
 def _load_checkpoint(path: str) -> Any:
     # One load per worker process and checkpoint: a policy is pure (its state
     # travels in predict's state argument), so sharing it between cells is safe.
+    # Room for every shipped checkpoint (27) and a user's: with 16, the jobs'
+    # order (longest first) evicted them, and a worker loaded each four times.
     # One torch thread per worker: the workers are the parallelism, and a
     # batch of a few hundred observations gains nothing from more threads.
     import torch
