@@ -34,6 +34,7 @@ setting its own number of torch threads in the worker.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import pickle
@@ -182,20 +183,20 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
         for k in order:
             yield k, _run_here(jobs[k])
         return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
     from concurrent.futures.process import BrokenProcessPool
 
-    # spawn, not fork: forking a process that runs threads (Ray's, torch's OpenMP pool, tqdm's)
-    # can deadlock the child, and spawn behaves the same on Linux, macOS and Windows.
-    context = multiprocessing.get_context("spawn")
     pending, deaths = order, 0
     while pending:
         # A dead worker breaks the whole pool: every unfinished job fails with BrokenProcessPool and
         # the pool cannot say which job's process died. Rerun the unfinished ones in a new pool.
         broken: list[int] = []
         reason = ""
-        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context) as pool:
-            futures = {pool.submit(_run_pickled, _pickle_job(jobs[k])): k for k in pending}
+        with _pool(workers, len(pending)) as pool:
+            try:
+                futures = {pool.submit(_run_pickled, _pickle_job(jobs[k])): k for k in pending}
+            except BrokenProcessPool as exc:  # a kept pool whose worker died before these jobs came
+                futures, broken, reason = {}, list(pending), str(exc)
             for future in as_completed(futures):
                 k = futures[future]
                 try:
@@ -206,9 +207,12 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
                     continue
                 except Exception as exc:
                     # The jobs already running finish (the pool joins its workers); no new one starts.
-                    pool.shutdown(wait=False, cancel_futures=True)
+                    for other in futures:
+                        other.cancel()
                     raise JobError(jobs[k].label, type(exc).__name__, str(exc)) from exc
                 yield k, result
+            if broken:
+                _renew_if_kept(pool)
         if broken:
             deaths += 1
             if deaths > max_retries:
@@ -218,6 +222,77 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
                                f"these {len(broken)} unfinished jobs was running ({reason})")
         retry = set(broken)
         pending = [k for k in order if k in retry]
+
+
+# What local_workers keeps: its number of workers -> (the pool, its warm-up); at most one entry.
+_KEPT_POOLS: dict[int, tuple[Any, Callable[[], Any] | None]] = {}
+
+
+def _new_pool(workers: int, warm_up: Callable[[], Any] | None = None) -> Any:
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn, not fork: forking a process that runs threads (Ray's, torch's OpenMP pool, tqdm's)
+    # can deadlock the child, and spawn behaves the same on Linux, macOS and Windows.
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=None if warm_up is None else _warm_up_worker,
+                               initargs=() if warm_up is None else (warm_up,))
+
+
+def _warm_up_worker(warm_up: Callable[[], Any]) -> None:
+    # An error here would break the pool and read as a dead worker; the jobs make the same imports
+    # and raise it themselves, under their own labels.
+    with contextlib.suppress(Exception):
+        warm_up()
+
+
+@contextlib.contextmanager
+def _pool(workers: int, n_jobs: int) -> Iterator[Any]:
+    """The pool :func:`local_workers` keeps for ``workers`` processes, else one of its own for these
+    ``n_jobs`` jobs, shut down after them."""
+    if workers in _KEPT_POOLS:
+        yield _KEPT_POOLS[workers][0]
+        return
+    with _new_pool(min(workers, n_jobs)) as pool:
+        yield pool
+
+
+def _renew_if_kept(pool: Any) -> None:
+    """A dead worker broke ``pool`` for good: if :func:`local_workers` keeps it, it keeps a new one instead."""
+    for workers, (kept, warm_up) in _KEPT_POOLS.items():
+        if kept is pool:
+            kept.shutdown(wait=False, cancel_futures=True)
+            _KEPT_POOLS[workers] = (_new_pool(workers, warm_up), warm_up)
+
+
+@contextlib.contextmanager
+def local_workers(workers: int, warm_up: Callable[[], Any] | None = None) -> Iterator[None]:
+    """Keep ``workers`` local worker processes for every :func:`run_jobs` call inside the block that runs on
+    them (``backend="local"``, the same ``workers``), instead of a new pool for each call.
+
+    The processes start at once and only once: a second batch of jobs (e.g. the figures after the
+    rollouts) finds them with their modules imported and their caches (loaded checkpoints) filled.
+    ``warm_up``, a picklable function of no argument (e.g. one that imports what the jobs need), runs
+    first in each worker, so that their start-up overlaps what the caller does before its first
+    :func:`run_jobs`; an error in it is left to the jobs to raise under their own labels. Results never
+    depend on this: jobs are pure functions of their arguments. ``workers=1`` keeps nothing (such runs
+    stay in this process). The block's end waits for the jobs still running (e.g. the rest of a failed run).
+    """
+    _check_count("workers", workers)
+    if warm_up is not None and not callable(warm_up):
+        raise TypeError(f"warm_up must be callable or None, got {warm_up!r}")
+    if _KEPT_POOLS:
+        raise RuntimeError("local_workers blocks do not nest: a pool is already kept")
+    if workers == 1:
+        yield
+        return
+    pool = _new_pool(workers, warm_up)
+    _KEPT_POOLS[workers] = (pool, warm_up)
+    for _ in range(workers):  # the pool starts a process per submission until it has `workers`
+        pool.submit(int)
+    try:
+        yield
+    finally:
+        _KEPT_POOLS.pop(workers)[0].shutdown(wait=True, cancel_futures=True)
 
 
 def _run_here(job: Job) -> Any:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from smc_gym.runner import Job, JobError, run_jobs, schedule_order, training_jobs
+from smc_gym.runner import Job, JobError, local_workers, run_jobs, schedule_order, training_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,6 +45,19 @@ def die_first_time(marker, value):
 
 def die_always():
     os._exit(17)
+
+
+def process_id(_):
+    return os.getpid()
+
+
+def imports_yaml():
+    """A worker's warm-up: an import that a fresh interpreter has not made."""
+    import yaml  # noqa: F401
+
+
+def has_yaml(_):
+    return "yaml" in sys.modules
 
 
 def threads_and_seed(seed, offset):
@@ -167,6 +180,42 @@ def test_local_pool_reports_a_worker_that_keeps_dying():
     assert err.cause_type == "WorkerDied"
     assert "task=square policy=smc seeds=3" in err.label
     assert "died 2 times" in err.cause_message
+
+
+def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp_path):
+    outside = run_jobs(_grid(), workers=2)
+    pids = [Job(process_id, (k,), label=f"pid {k}") for k in range(6)]
+    with local_workers(2, warm_up=imports_yaml):
+        first = set(run_jobs(pids, workers=2))
+        _assert_same(run_jobs(_grid(), workers=2), outside)
+        second = set(run_jobs(pids, workers=2))
+        warmed = run_jobs([Job(has_yaml, (k,), label=f"yaml {k}") for k in range(4)], workers=2)
+        # a failing job fails its run, not the block: the next run finds the same workers
+        with pytest.raises(JobError, match="x=3 is the bad value"):
+            run_jobs([Job(fail_on, (k, 3), label=f"cell {k}") for k in range(5)], workers=2)
+        after_failure = set(run_jobs(pids, workers=2))
+        # a worker that dies breaks the kept pool: its jobs rerun on new workers, which the block then keeps
+        died = [Job(die_first_time, (str(tmp_path / "marker"), k), label=f"cell {k}") for k in range(4)]
+        assert run_jobs(died, workers=2) == [0, 1, 4, 9]
+        renewed = set(run_jobs(pids, workers=2)) | set(run_jobs(pids, workers=2))
+    before = first | second | after_failure
+    assert os.getpid() not in before and len(before) <= 2
+    assert warmed == [True] * 4  # every worker ran the warm-up
+    assert len(renewed) <= 2 and not renewed & before
+    assert set(run_jobs(pids, workers=2)).isdisjoint(before | renewed)  # the block's end let its workers go
+
+
+def test_kept_workers_refuse_bad_arguments_and_nesting():
+    with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
+        with local_workers(0):
+            pass
+    with pytest.raises(TypeError, match="warm_up must be callable"):
+        with local_workers(2, warm_up="yaml"):
+            pass
+    with local_workers(2):
+        with pytest.raises(RuntimeError, match="do not nest"):
+            with local_workers(2):
+                pass
 
 
 # --- training seeds -------------------------------------------------------------------------------

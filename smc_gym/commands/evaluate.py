@@ -27,6 +27,7 @@ is written, earlier results stay).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shlex
 import sys
@@ -50,7 +51,7 @@ from smc_gym.report import (
     validate_names,
     write_report,
 )
-from smc_gym.runner import BACKENDS, JobError
+from smc_gym.runner import BACKENDS, JobError, local_workers
 from smc_gym.tables import is_seed_row, summary_text
 
 # Relative to the current folder: the repository root, where the README's commands run.
@@ -123,7 +124,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    start = time.perf_counter()
+    start, imported = time.perf_counter(), time.process_time()  # this process's CPU so far: its imports
     args = parse_args(argv)
     shipped = not args.no_shipped
     models = args.models if args.models.is_dir() else None
@@ -143,27 +144,34 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
-    total = n_runs(policies, args.scenarios)
-    with tqdm(total=total, desc="rollouts", unit="row", file=sys.stderr) as bar:
-        def step(what: str) -> None:
-            bar.set_postfix_str(what, refresh=False)
-            bar.update()
+    # One pool of local workers for the rollouts and the figures: the figures find the workers
+    # started, with their modules imported.
+    workers = local_workers(args.jobs) if args.backend == "local" and args.jobs > 1 else contextlib.nullcontext()
+    with workers:
+        started = time.perf_counter()
+        total = n_runs(policies, args.scenarios)
+        with tqdm(total=total, desc="rollouts", unit="row", file=sys.stderr) as bar:
+            def step(what: str) -> None:
+                bar.set_postfix_str(what, refresh=False)
+                bar.update()
 
-        try:
-            result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
-                              backend=args.backend, address=args.address)
-        except (JobError, FileNotFoundError) as error:  # a cell failed or a checkpoint vanished: nothing written
-            bar.close()
-            print(f"evaluate.py: error: {error}", file=sys.stderr)
-            missing = isinstance(error, FileNotFoundError) or isinstance(error.__cause__, FileNotFoundError)
-            return 2 if missing else 1
+            try:
+                result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
+                                  backend=args.backend, address=args.address)
+            except (JobError, FileNotFoundError) as error:  # a cell failed or a checkpoint vanished: nothing written
+                bar.close()
+                print(f"evaluate.py: error: {error}", file=sys.stderr)
+                missing = isinstance(error, FileNotFoundError) or isinstance(error.__cause__, FileNotFoundError)
+                return 2 if missing else 1
+        rolled_out = time.perf_counter()
 
-    given = sys.argv[1:] if argv is None else argv
-    command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
-    n_figures = 0 if args.no_figures else len(figure_jobs(result))
-    with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as bar:
-        paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
-                             progress=lambda _: bar.update(), jobs=args.jobs if args.backend == "local" else 1)
+        given = sys.argv[1:] if argv is None else argv
+        command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
+        n_figures = 0 if args.no_figures else len(figure_jobs(result))
+        with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as bar:
+            paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
+                                 progress=lambda _: bar.update(), jobs=args.jobs if args.backend == "local" else 1)
+        reported = time.perf_counter()
 
     for task in args.tasks:
         rows = [row for row in result.rows if row["task"] == task and not is_seed_row(row)]
@@ -175,7 +183,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.out / 'figures'}")
     episodes = int(np.sum([row["episodes"] for row in result.rows if not is_seed_row(row)]))
     print(f"{len(result.rows)} rows, {episodes} episodes; elapsed {time.perf_counter() - start:.1f} s "
-          f"(backend {args.backend})")
+          f"(backend {args.backend}): imports {imported:.1f} s of CPU before, then arguments {started - start:.1f} s, "
+          f"rollouts (with the workers' start) {rolled_out - started:.1f} s, tables and figures "
+          f"{reported - rolled_out:.1f} s")
     return 0
 
 

@@ -233,19 +233,23 @@ def read_model_info(folder: Path) -> dict[str, Any]:
     path = folder / MODEL_INFO_FILE
     if not path.is_file():
         return {}
-    info = yaml.safe_load(path.read_text())
+    # libyaml's parser where PyYAML has it (the same documents, ten times faster than the pure-Python one)
+    info = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     if not isinstance(info, Mapping):
         raise ValueError(f"{path} must hold a mapping, got {type(info).__name__}")
     return dict(info)
 
 
-def sb3_class_of(zip_path: Path) -> str:
+def sb3_class_of(zip_path: Path, info: Mapping[str, Any] | None = None) -> str:
     """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy class in the zip.
+    ``info``: that ``model.yaml`` if the caller has read it already (:func:`read_model_info`).
 
     Raises:
         ValueError: neither says (an unknown policy module or a bad ``sb3_class``).
     """
-    name = read_model_info(zip_path.parent).get("sb3_class") if zip_path.name == MODEL_FILE else None
+    if info is None:
+        info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
+    name = info.get("sb3_class")
     if name is None:
         with zipfile.ZipFile(zip_path) as z:
             module = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
@@ -290,8 +294,8 @@ def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
     import stable_baselines3
 
     zip_path = _model_zip(path, "load_policy")
-    sb3_class = sb3_class_of(zip_path)
     info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
+    sb3_class = sb3_class_of(zip_path, info)
     model = _load_sb3_model(getattr(stable_baselines3, sb3_class), zip_path, device)
     label = _label(info, sb3_class)
     stats_path = _statistics_beside(zip_path)
