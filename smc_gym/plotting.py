@@ -355,12 +355,10 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
     cols = min(4, len(metrics))
     n_rows = math.ceil(len(metrics) / cols)
     fig, ax = _figure(n_rows, cols, height=2.6, width=3.3 * cols)
-    for a, m in zip(ax, metrics):
-        _metric_panel(a, m, known[m], policies, scenarios, table, m in log)
+    handles = [_metric_panel(a, m, known[m], policies, scenarios, table, m in log) for a, m in zip(ax, metrics)]
     for a in ax[len(metrics):]:
         a.set_visible(False)
-    handles, labels = ax[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(policies), 7), fontsize="small")
+    fig.legend(handles[0], policies, loc="outside lower center", ncol=min(len(policies), 7), fontsize="small")
     episodes = rows[0].get("episodes", "?")
     fig.suptitle(title or f"Metrics per policy, task {rows[0]['task'] if task is None else task}: "
                           f"mean and std over {episodes} seeds")
@@ -368,28 +366,35 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
 
 
 def _metric_panel(a: Any, m: str, info: Any, policies: Sequence[str], scenarios: Sequence[str],
-                  table: Mapping[tuple[str, str], Mapping[str, Any]], log: bool) -> None:
-    """One panel of :func:`plot_metric_bars`: metric ``m``'s bars per policy, grouped by scenario."""
+                  table: Mapping[tuple[str, str], Mapping[str, Any]], log: bool) -> list[Any]:
+    """One panel of :func:`plot_metric_bars`: metric ``m``'s bars per policy, grouped by scenario.
+    Returns a legend handle per policy (its first bar).
+
+    All the panel's bars are one ``bar`` call and their error bars one ``errorbar`` call (each
+    call costs more than the drawing of its few bars); the bars keep policy-major order."""
     width = 0.8 / len(policies)
     x = np.arange(len(scenarios))
-    top = 0.0
     fraction = m in ("success", "settled")
-    infinite = []
-    for k, p in enumerate(policies):
-        mean = np.array([table.get((p, s), {}).get(f"{m}_mean", math.nan) for s in scenarios], dtype=float)
-        std = np.array([table.get((p, s), {}).get(f"{m}_std", math.nan) for s in scenarios], dtype=float)
-        finite = np.isfinite(mean)
-        shown = np.where(finite, mean, np.nan)
-        err = np.where(np.isfinite(std) & finite & (not fraction), std, 0.0)
-        lower = np.minimum(err, 0.9 * np.abs(np.nan_to_num(shown))) if log else err
-        pos = x - 0.4 + width * (k + 0.5)
-        a.bar(pos, shown, width, yerr=None if fraction else np.vstack([lower, err]), capsize=2, label=p,
-              color=f"C{k % 10}", error_kw={"elinewidth": 0.8})
-        if finite.any():
-            top = max(top, float(np.nanmax(shown + err)))
-        infinite += [(xi, k) for xi in pos[np.isposinf(mean)]]
+    means = np.array([[table.get((p, s), {}).get(f"{m}_mean", math.nan) for s in scenarios] for p in policies],
+                     dtype=float)
+    stds = np.array([[table.get((p, s), {}).get(f"{m}_std", math.nan) for s in scenarios] for p in policies],
+                    dtype=float)
+    finite = np.isfinite(means)
+    shown = np.where(finite, means, np.nan)
+    err = np.where(np.isfinite(stds) & finite & (not fraction), stds, 0.0)
+    lower = np.minimum(err, 0.9 * np.abs(np.nan_to_num(shown))) if log else err
+    pos = x[None, :] - 0.4 + width * (np.arange(len(policies))[:, None] + 0.5)
+    colors = [f"C{k % 10}" for k in range(len(policies)) for _ in scenarios]
+    bars = a.bar(pos.ravel(), shown.ravel(), width, color=colors)
+    if not fraction:
+        a.errorbar(pos.ravel(), shown.ravel(), yerr=np.vstack([lower.ravel(), err.ravel()]), fmt="none",
+                   ecolor="k", capsize=2, elinewidth=0.8, label="_nolegend_")
+    handles = [bars.patches[k * len(scenarios)] for k in range(len(policies))]
+    top = float(np.nanmax(np.where(finite, shown + err, np.nan))) if finite.any() else 0.0
+    top = max(top, 0.0)
     if log and top > 0:
         a.set_yscale("log")
+    infinite = [(xi, k) for k in range(len(policies)) for xi in pos[k][np.isposinf(means[k])]]
     if infinite:
         height = top * 1.05 if top > 0 else 1.0
         for xi, k in infinite:
@@ -398,6 +403,7 @@ def _metric_panel(a: Any, m: str, info: Any, policies: Sequence[str], scenarios:
     a.set_xticks(x, scenarios, fontsize="small")
     a.set_title(f"{info.label}" + (f" [{info.unit}]" if info.unit else ""), fontsize="medium")
     a.grid(alpha=0.3, axis="y")
+    return handles
 
 
 def thesis_figures(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5) -> dict[str, Figure]:
