@@ -224,25 +224,16 @@ def _run_local(jobs: list[Job], workers: int | None, max_retries: int) -> Iterat
         pending = [k for k in order if k in retry]
 
 
-# What local_workers keeps: its number of workers -> (the pool, its warm-up); at most one entry.
-_KEPT_POOLS: dict[int, tuple[Any, Callable[[], Any] | None]] = {}
+# The pool that local_workers keeps: its number of workers -> the pool (at most one entry).
+_KEPT_POOLS: dict[int, Any] = {}
 
 
-def _new_pool(workers: int, warm_up: Callable[[], Any] | None = None) -> Any:
+def _new_pool(workers: int) -> Any:
     from concurrent.futures import ProcessPoolExecutor
 
     # spawn, not fork: forking a process that runs threads (Ray's, torch's OpenMP pool, tqdm's)
     # can deadlock the child, and spawn behaves the same on Linux, macOS and Windows.
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=None if warm_up is None else _warm_up_worker,
-                               initargs=() if warm_up is None else (warm_up,))
-
-
-def _warm_up_worker(warm_up: Callable[[], Any]) -> None:
-    # An error here would break the pool and read as a dead worker; the jobs make the same imports
-    # and raise it themselves, under their own labels.
-    with contextlib.suppress(Exception):
-        warm_up()
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
 
 @contextlib.contextmanager
@@ -250,7 +241,7 @@ def _pool(workers: int, n_jobs: int) -> Iterator[Any]:
     """The pool :func:`local_workers` keeps for ``workers`` processes, else one of its own for these
     ``n_jobs`` jobs, shut down after them."""
     if workers in _KEPT_POOLS:
-        yield _KEPT_POOLS[workers][0]
+        yield _KEPT_POOLS[workers]
         return
     with _new_pool(min(workers, n_jobs)) as pool:
         yield pool
@@ -258,41 +249,34 @@ def _pool(workers: int, n_jobs: int) -> Iterator[Any]:
 
 def _renew_if_kept(pool: Any) -> None:
     """A dead worker broke ``pool`` for good: if :func:`local_workers` keeps it, it keeps a new one instead."""
-    for workers, (kept, warm_up) in _KEPT_POOLS.items():
+    for workers, kept in _KEPT_POOLS.items():
         if kept is pool:
             kept.shutdown(wait=False, cancel_futures=True)
-            _KEPT_POOLS[workers] = (_new_pool(workers, warm_up), warm_up)
+            _KEPT_POOLS[workers] = _new_pool(workers)
 
 
 @contextlib.contextmanager
-def local_workers(workers: int, warm_up: Callable[[], Any] | None = None) -> Iterator[None]:
+def local_workers(workers: int) -> Iterator[None]:
     """Keep ``workers`` local worker processes for every :func:`run_jobs` call inside the block that runs on
     them (``backend="local"``, the same ``workers``), instead of a new pool for each call.
 
-    The processes start at once and only once: a second batch of jobs (e.g. the figures after the
-    rollouts) finds them with their modules imported and their caches (loaded checkpoints) filled.
-    ``warm_up``, a picklable function of no argument (e.g. one that imports what the jobs need), runs
-    first in each worker, so that their start-up overlaps what the caller does before its first
-    :func:`run_jobs`; an error in it is left to the jobs to raise under their own labels. Results never
-    depend on this: jobs are pure functions of their arguments. ``workers=1`` keeps nothing (such runs
-    stay in this process). The block's end waits for the jobs still running (e.g. the rest of a failed run).
+    The processes start once: a second batch of jobs (e.g. the figures after the rollouts) finds them
+    with their modules imported and their caches (loaded checkpoints) filled, instead of spawning and
+    importing anew. Results never depend on this: jobs are pure functions of their arguments.
+    ``workers=1`` keeps nothing (such runs stay in this process). The block's end waits for the jobs
+    still running (e.g. the rest of a failed run).
     """
     _check_count("workers", workers)
-    if warm_up is not None and not callable(warm_up):
-        raise TypeError(f"warm_up must be callable or None, got {warm_up!r}")
     if _KEPT_POOLS:
         raise RuntimeError("local_workers blocks do not nest: a pool is already kept")
     if workers == 1:
         yield
         return
-    pool = _new_pool(workers, warm_up)
-    _KEPT_POOLS[workers] = (pool, warm_up)
-    for _ in range(workers):  # the pool starts a process per submission until it has `workers`
-        pool.submit(int)
+    _KEPT_POOLS[workers] = _new_pool(workers)
     try:
         yield
     finally:
-        _KEPT_POOLS.pop(workers)[0].shutdown(wait=True, cancel_futures=True)
+        _KEPT_POOLS.pop(workers).shutdown(wait=True, cancel_futures=True)
 
 
 def _run_here(job: Job) -> Any:

@@ -9,6 +9,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -51,13 +52,13 @@ def process_id(_):
     return os.getpid()
 
 
-def imports_yaml():
-    """A worker's warm-up: an import that a fresh interpreter has not made."""
+def imports_yaml(_):
+    """Imports a module that a fresh interpreter has not imported: (this process, imported before?)."""
+    before = "yaml" in sys.modules
     import yaml  # noqa: F401
 
-
-def has_yaml(_):
-    return "yaml" in sys.modules
+    time.sleep(0.05)  # long enough for both workers to take some of the jobs
+    return os.getpid(), before
 
 
 def threads_and_seed(seed, offset):
@@ -185,11 +186,13 @@ def test_local_pool_reports_a_worker_that_keeps_dying():
 def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp_path):
     outside = run_jobs(_grid(), workers=2)
     pids = [Job(process_id, (k,), label=f"pid {k}") for k in range(6)]
-    with local_workers(2, warm_up=imports_yaml):
+    yaml_jobs = [Job(imports_yaml, (k,), label=f"yaml {k}") for k in range(8)]
+    with local_workers(2):
         first = set(run_jobs(pids, workers=2))
         _assert_same(run_jobs(_grid(), workers=2), outside)
+        imported = {pid for pid, _ in run_jobs(yaml_jobs, workers=2)}
         second = set(run_jobs(pids, workers=2))
-        warmed = run_jobs([Job(has_yaml, (k,), label=f"yaml {k}") for k in range(4)], workers=2)
+        again = [before for pid, before in run_jobs(yaml_jobs, workers=2) if pid in imported]
         # a failing job fails its run, not the block: the next run finds the same workers
         with pytest.raises(JobError, match="x=3 is the bad value"):
             run_jobs([Job(fail_on, (k, 3), label=f"cell {k}") for k in range(5)], workers=2)
@@ -200,7 +203,7 @@ def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp
         renewed = set(run_jobs(pids, workers=2)) | set(run_jobs(pids, workers=2))
     before = first | second | after_failure
     assert os.getpid() not in before and len(before) <= 2
-    assert warmed == [True] * 4  # every worker ran the warm-up
+    assert again and all(again)  # a worker keeps what an earlier run imported
     assert len(renewed) <= 2 and not renewed & before
     assert set(run_jobs(pids, workers=2)).isdisjoint(before | renewed)  # the block's end let its workers go
 
@@ -208,9 +211,6 @@ def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp
 def test_kept_workers_refuse_bad_arguments_and_nesting():
     with pytest.raises(ValueError, match="workers must be >= 1, got 0"):
         with local_workers(0):
-            pass
-    with pytest.raises(TypeError, match="warm_up must be callable"):
-        with local_workers(2, warm_up="yaml"):
             pass
     with local_workers(2):
         with pytest.raises(RuntimeError, match="do not nest"):

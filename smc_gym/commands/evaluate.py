@@ -33,6 +33,7 @@ import shlex
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -123,9 +124,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def main(argv: list[str] | None = None) -> int:
-    start, imported = time.perf_counter(), time.process_time()  # this process's CPU so far: its imports
-    args = parse_args(argv)
+def _policies(args: argparse.Namespace) -> dict[str, Any] | int:
+    """task -> its policies (:func:`smc_gym.report.factories`), or the exit status 2 after a one-line
+    error: a requested checkpoint is missing, or ``--out`` cannot be written (checked before any work)."""
     shipped = not args.no_shipped
     models = args.models if args.models.is_dir() else None
     requested = args.policies is not None and any(p in RL_ALGORITHMS for p in args.policies)
@@ -133,14 +134,30 @@ def main(argv: list[str] | None = None) -> int:
     try:
         policies = {task: factories(names, task, models, require_trained=requested, shipped=shipped)
                     for task in args.tasks}
-    except FileNotFoundError as error:
-        print(f"evaluate.py: error: {error}", file=sys.stderr)
-        return 2
-    try:  # before any work: an output folder that cannot be written fails now, not after the runs
         prepare_output_dir(args.out, "--out")
-    except ValueError as error:
+    except (FileNotFoundError, ValueError) as error:
         print(f"evaluate.py: error: {error}", file=sys.stderr)
         return 2
+    return policies
+
+
+def _print_tables(args: argparse.Namespace, result: Any, paths: list[Path]) -> None:
+    for task in args.tasks:
+        rows = [row for row in result.rows if row["task"] == task and not is_seed_row(row)]
+        print(f"\n== {task} (mean over {args.episodes} episodes x training seeds [95 % interval]; "
+              "per-seed rows in summary.csv) ==")
+        print(summary_text(rows), end="")
+    n_png = sum(p.suffix == ".png" for p in paths)
+    print(f"\nwrote {args.out / 'summary.csv'}, {args.out / 'summary.md'} and {n_png} figures under "
+          f"{args.out / 'figures'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    start, imported = time.perf_counter(), time.process_time()  # this process's CPU so far: its imports
+    args = parse_args(argv)
+    policies = _policies(args)
+    if isinstance(policies, int):
+        return policies
 
     from tqdm import tqdm
 
@@ -173,14 +190,7 @@ def main(argv: list[str] | None = None) -> int:
                                  progress=lambda _: bar.update(), jobs=args.jobs if args.backend == "local" else 1)
         reported = time.perf_counter()
 
-    for task in args.tasks:
-        rows = [row for row in result.rows if row["task"] == task and not is_seed_row(row)]
-        print(f"\n== {task} (mean over {args.episodes} episodes x training seeds [95 % interval]; "
-              "per-seed rows in summary.csv) ==")
-        print(summary_text(rows), end="")
-    n_png = sum(p.suffix == ".png" for p in paths)
-    print(f"\nwrote {args.out / 'summary.csv'}, {args.out / 'summary.md'} and {n_png} figures under "
-          f"{args.out / 'figures'}")
+    _print_tables(args, result, paths)
     episodes = int(np.sum([row["episodes"] for row in result.rows if not is_seed_row(row)]))
     print(f"{len(result.rows)} rows, {episodes} episodes; elapsed {time.perf_counter() - start:.1f} s "
           f"(backend {args.backend}): imports {imported:.1f} s of CPU before, then arguments {started - start:.1f} s, "
