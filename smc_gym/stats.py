@@ -30,10 +30,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats as _scipy_stats
 
-# z for a two-sided 95 % interval: the 0.975 quantile of the standard normal.
-Z95 = float(_scipy_stats.norm.ppf(0.975))
+# z for a two-sided 95 % interval: the 0.975 quantile of the standard normal (scipy.stats.norm.ppf(0.975),
+# tested). Written out, so that importing this module does not import scipy.stats (~0.4 s): a process
+# that only writes the tables (the evaluation's parent) never needs it.
+Z95 = 1.959963984540054
 
 # Bootstrap resamples: enough that the percentile end points move by well
 # under the tables' printed precision between seeds of the resampling.
@@ -62,7 +63,12 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         raise ValueError(f"successes must be in [0, n] = [0, {n}], got {successes!r}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    z = Z95 if confidence == 0.95 else float(_scipy_stats.norm.ppf(0.5 + confidence / 2))
+    if confidence == 0.95:
+        z = Z95
+    else:
+        from scipy import stats as scipy_stats
+
+        z = float(scipy_stats.norm.ppf(0.5 + confidence / 2))
     p = successes / n
     z2n = z * z / n
     center = (p + z2n / 2) / (1 + z2n)
@@ -76,7 +82,9 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
 
 def iqm(values: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """The interquartile mean: the mean of the middle 50 % of ``values``."""
-    return _scipy_stats.trim_mean(values, 0.25, axis=axis)
+    from scipy import stats as scipy_stats
+
+    return scipy_stats.trim_mean(values, 0.25, axis=axis)
 
 
 def _mean(values: np.ndarray, axis: int = -1) -> np.ndarray | float:
@@ -148,7 +156,9 @@ def stratified_bootstrap(strata: Sequence[Sequence[float]], statistic: str = "me
             resampled = (*resampled, np.broadcast_to(fixed, shape))
         return reduce(np.concatenate(resampled, axis=axis), axis=axis)
 
-    result = _scipy_stats.bootstrap(varying, pooled_statistic, n_resamples=int(n_resamples),
+    from scipy import stats as scipy_stats
+
+    result = scipy_stats.bootstrap(varying, pooled_statistic, n_resamples=int(n_resamples),
                                     paired=False, vectorized=True, confidence_level=confidence,
                                     method="percentile", rng=np.random.default_rng(seed))
     low, high = result.confidence_interval

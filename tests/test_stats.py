@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats as scipy_stats
 
-from smc_gym.stats import iqm, stratified_bootstrap, wilson_interval
+from smc_gym.stats import Z95, iqm, stratified_bootstrap, wilson_interval
 
 
 def test_wilson_hand_worked_cases():
@@ -102,3 +102,7 @@ def test_a_stratum_of_one_episode_is_held_fixed():
     # Strata that are all single values are constant: the interval is the point.
     assert stratified_bootstrap([[1.0], [3.0]]) == stratified_bootstrap([[1.0], [3.0]], n_resamples=5)
     assert stratified_bootstrap([[1.0], [3.0]]).low == 2.0
+
+
+def test_z95_is_the_normal_quantile():
+    assert Z95 == float(scipy_stats.norm.ppf(0.975))
