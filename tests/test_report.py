@@ -28,7 +28,7 @@ from smc_gym.report import (
     write_report,
 )
 from smc_gym.rollouts import Rollouts
-from smc_gym.runner import JobError
+from smc_gym.runner import JobError, local_workers
 from smc_gym.tables import read_summary_csv
 
 
@@ -187,11 +187,15 @@ def test_figures_drawn_by_two_workers_are_the_same_files(grids, tmp_path):
                       kept={cell: runs for cell, runs in one.kept.items() if cell[0] == task})
     here = write_report(part, tmp_path / "here", 2, 3, "cmd", jobs=1)
     there = write_report(part, tmp_path / "there", 2, 3, "cmd", jobs=2)
+    with local_workers(2):  # as evaluate.py draws them: on the workers that ran the rollouts
+        run_grid({task: factories(["smc"], task, shipped=False)}, ["none"], n_episodes=1, jobs=2)
+        kept = write_report(part, tmp_path / "kept", 2, 3, "cmd", jobs=2)
     pngs = [p.name for p in here if p.suffix == ".png"]
     assert pngs == ["overlay_stabilise_nominal.png", "metrics_stabilise.png"]
-    assert [p.name for p in there] == [p.name for p in here]
-    for a, b in zip(here, there):
-        assert a.read_bytes() == b.read_bytes(), a.name
+    for other in (there, kept):
+        assert [p.name for p in other] == [p.name for p in here]
+        for a, b in zip(here, other):
+            assert a.read_bytes() == b.read_bytes(), a.name
 
 
 def test_ray_gives_the_same_rows(grids, ray_runtime):
