@@ -1,10 +1,11 @@
 """Cart with an inverted pendulum: parameters, equations of motion, RK4.
 
-The equations are written once, in :func:`accelerations`, as plain float
-arithmetic with ``math.sin``/``math.cos``. The single env calls them through
-:func:`advance`; :mod:`smc_gym.kernel` compiles these very functions with
-numba for a batch of envs (and for the single env's step), so there is no
-second copy of the equations anywhere. Derivation, sign conventions and the
+The equations are written once, in :func:`accelerations_from_trig`, as plain
+float arithmetic on the sine and cosine of the pole's angle, which
+:func:`accelerations` computes with ``math.sin``/``math.cos``. The single env
+calls them through :func:`advance`; :mod:`smc_gym.kernel` compiles these very
+functions with numba for a batch of envs (and for the single env's step), so
+there is no second copy of the equations anywhere. Derivation, sign conventions and the
 integrator: ``docs/physics.md``.
 
 State ``s = (theta, theta_dot, x, x_dot)`` in rad, rad/s, m, m/s. ``theta`` is
@@ -100,7 +101,7 @@ def pendulum_terms(theta: Any, theta_dot: Any, m_p: Any, m_t: Any, L: Any, g: An
 def accelerations(theta: float, theta_dot: float, force: float, disturbance: float,
                   m_p: float, m_t: float, L: float, g: float, sign: float) -> tuple[float, float]:
     """``(theta_ddot, x_ddot)`` in rad/s^2 and m/s^2: the equations of motion
-    (module docstring), the only place they are written.
+    (module docstring, written out in :func:`accelerations_from_trig`).
 
     Args:
         theta, theta_dot: the pole's angle (rad) and rate (rad/s).
@@ -108,8 +109,22 @@ def accelerations(theta: float, theta_dot: float, force: float, disturbance: flo
         m_p, m_t: pole and total mass (kg). L: half pole length (m). g: m/s^2.
         sign: :func:`centrifugal_sign` of the model.
     """
-    sin = math.sin(theta)
-    cos = math.cos(theta)
+    return accelerations_from_trig(math.sin(theta), math.cos(theta), theta_dot, force, disturbance, m_p, m_t, L, g,
+                                   sign)
+
+
+def accelerations_from_trig(sin: float, cos: float, theta_dot: float, force: float, disturbance: float,
+                            m_p: float, m_t: float, L: float, g: float, sign: float) -> tuple[float, float]:
+    """:func:`accelerations` given ``sin`` and ``cos`` of the pole's angle:
+    the only place the equations are written.
+
+    The angle enters the equations only through its sine and cosine, so a
+    caller that has them already passes them in rather than computing the same
+    libm values again (the same floats, so the same bits): the compiled vector
+    kernel (:mod:`smc_gym.kernel`) keeps them from the end of each env's step,
+    where the reward needs the cosine, for the first RK4 stage of its next
+    step, which saves one of the nine sine or cosine calls of a step.
+    """
     D = (4.0 / 3.0) * m_t - m_p * cos * cos
     spin = theta_dot * theta_dot
     theta_ddot = (m_t * g * sin - m_p * L * sin * cos * spin + cos * force) / (L * D) + disturbance
@@ -139,7 +154,16 @@ def rk4_step(state: State, force: float, d_start: float, d_mid: float, d_end: fl
     and ``d_end`` are the disturbance at the step's start, middle (stages 2
     and 3) and end (see :func:`stage_times`).
     """
-    k1 = derivatives(state, force, d_start, m_p, m_t, L, g, sign)
+    return rk4_step_from_trig(state, math.sin(state[0]), math.cos(state[0]), force, d_start, d_mid, d_end, h,
+                              m_p, m_t, L, g, sign)
+
+
+def rk4_step_from_trig(state: State, sin: float, cos: float, force: float, d_start: float, d_mid: float,
+                       d_end: float, h: float, m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
+    """:func:`rk4_step` given ``sin`` and ``cos`` of ``state``'s angle, which
+    its first stage needs (see :func:`accelerations_from_trig` for why)."""
+    theta_ddot, x_ddot = accelerations_from_trig(sin, cos, state[1], force, d_start, m_p, m_t, L, g, sign)
+    k1 = (state[1], theta_ddot, state[3], x_ddot)  # derivatives(state, force, d_start, ...)
     k2 = derivatives(euler_shift(state, k1, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
     k3 = derivatives(euler_shift(state, k2, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
     k4 = derivatives(euler_shift(state, k3, h), force, d_end, m_p, m_t, L, g, sign)

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import math
 import time
 from typing import Any
 
@@ -137,9 +138,9 @@ class ThreadChoice:
 THREAD_CHOICE = ThreadChoice()
 
 
-_COMPILED = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
-             dynamics.advance, tasks.step_reward, tasks.failure_code, actuator.saturated_force,
-             actuator.delayed_force)
+_COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives, dynamics.euler_shift,
+             dynamics.rk4_step, dynamics.rk4_step_from_trig, dynamics.advance, tasks.step_reward,
+             tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
 for _function in _COMPILED:
     # Inlined into the kernel (numba IR), where LLVM optimises across them.
     register_jitable(inline="always")(_function)
@@ -158,7 +159,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     def kernel(state, steps, actions, restarted, initial, cursor, disturbance, disturbance_by_step, reference,
                reference_by_step, m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated,
                failure, force, d_start, x_ref, clock, force_limit, delay, delay_line, noise, noisy,
-               disturbance_offset):
+               disturbance_offset, pole_trig):
         _ = (source_digest, threaded)
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
@@ -188,15 +189,28 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
                 force[i] = actuator.delayed_force(delay_line, i, delay[i], step,
                                                   actuator.saturated_force(a, max_force, force_limit[i]))
             if not restarted[i]:  # a restarted env's new episode starts here, its action ignored (NEXT_STEP)
-                # dynamics.advance's loop, with the stage disturbances read as scalars:
-                # an array view per env made the kernel 30% slower.
+                # The sine and cosine of the angle the step starts from: those the env's
+                # last step left, where they are this angle's (see step_envs), else new.
+                # (Equal floats have equal bits, except 0.0 and -0.0, whose sines differ.)
+                if pole_trig[i, 0] == theta and theta != 0.0:
+                    sin_theta, cos_theta = pole_trig[i, 1], pole_trig[i, 2]
+                else:
+                    sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+                # dynamics.advance's loop, with the stage disturbances read as scalars
+                # (an array view per env made the kernel 30% slower).
                 h = dt / substeps
                 for k in range(substeps):
-                    theta, theta_dot, x, x_dot = dynamics.rk4_step(
-                        (theta, theta_dot, x, x_dot), force[i], disturbance[3 * k, column],
+                    if k > 0:  # the angle the last RK4 step ended at
+                        sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+                    theta, theta_dot, x, x_dot = dynamics.rk4_step_from_trig(
+                        (theta, theta_dot, x, x_dot), sin_theta, cos_theta, force[i], disturbance[3 * k, column],
                         disturbance[3 * k + 1, column], disturbance[3 * k + 2, column], h, m_p[i], m_t[i], L[i], g,
                         sign)
                 step += 1
+            # Kept for the next step. The reward's math.cos(theta) below is this
+            # cos_theta: LLVM calls libm once for both (they are in one block).
+            sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+            pole_trig[i, 0], pole_trig[i, 1], pole_trig[i, 2] = theta, sin_theta, cos_theta
             new_steps[i] = step
             clock[i] = step * dt
             column = step if reference_by_step else i
@@ -221,8 +235,18 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     return kernel
 
 
-_serial = numba.njit(cache=True)(_kernel(SOURCE_DIGEST, False))
-_threaded = numba.njit(cache=True, parallel=True)(_kernel(SOURCE_DIGEST, True))
+# numba's parallel build compiles the loop body with numpy's error model
+# whatever it is asked, and so do the others: no divisor of these equations can
+# be zero (L > 0; D = (4/3) m_t - m_p cos^2 >= m_p / 3 > 0; position_scale > 0;
+# 1 + e^2 >= 1; the delay's modulus is taken only when it is not 0), so Python's
+# ZeroDivisionError checks are dead branches, which split each RK4 stage into
+# several blocks and cost the serial kernel 7% (benchmark machine, 4096 envs).
+# With them gone, LLVM turns the sine and the cosine of one angle into one libm
+# sincos call, as it always did in the parallel build; its bits are those of
+# sin and cos (tests/test_kernel.py checks libm's on a million angles).
+_ERROR_MODEL = "numpy"
+_serial = numba.njit(cache=True, error_model=_ERROR_MODEL)(_kernel(SOURCE_DIGEST, False))
+_threaded = numba.njit(cache=True, parallel=True, error_model=_ERROR_MODEL)(_kernel(SOURCE_DIGEST, True))
 
 
 def _single_step(source_digest: str) -> Any:
@@ -245,13 +269,14 @@ def _single_step(source_digest: str) -> Any:
 # The single env's step: dynamics.advance, then the failure check and the
 # reward of the kernel's loop, for one env given as Python floats (one call:
 # boxing a (1, 4) array through step_envs costs more than the whole step).
-single_step = numba.njit(cache=True)(_single_step(SOURCE_DIGEST))
+single_step = numba.njit(cache=True, error_model=_ERROR_MODEL)(_single_step(SOURCE_DIGEST))
 
 
 def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
               restarts: tuple[np.ndarray, np.ndarray], disturbance: np.ndarray, disturbance_by_step: bool,
               reference: np.ndarray, reference_by_step: bool, m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray,
-              constants: tuple, actuator_and_sensors: ActuatorAndSensors | None = None) -> tuple[np.ndarray, ...]:
+              constants: tuple, actuator_and_sensors: ActuatorAndSensors | None = None,
+              pole_trig: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Advance ``n`` envs by one control period.
 
     Args:
@@ -278,6 +303,13 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
         actuator_and_sensors: each env's force limit, delay line, observation
             noise and disturbance-table offset (:class:`ActuatorAndSensors`);
             ``None``: none of them (no limit, no delay, no noise, offset 0).
+        pole_trig: float64 ``(n, 3)``, each env's pole angle with its sine and
+            cosine, which its next step's first RK4 stage needs (and the
+            reward the cosine of): the kernel writes the new state's there and
+            reads them at the next step where they are the angle of ``state``
+            (a state written elsewhere, e.g. by a reset, gets its own), so the
+            caller keeps this array between steps and never has to clear it.
+            ``None``: a new one (nothing kept).
 
     Returns:
         New arrays ``(state, steps, obs, reward, terminated, truncated,
@@ -298,11 +330,12 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
     substeps = constants[3]
     threaded = THREAD_CHOICE.threaded(n, substeps)
     extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
+    trig = pole_trig if pole_trig is not None else np.zeros((n, 3))
     start = time.perf_counter()
     bad = (_threaded if threaded else _serial)(
         state, steps, actions, restarted, *restarts, disturbance, disturbance_by_step, reference, reference_by_step,
         m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line, extra.noise, extra.noisy,
-        extra.disturbance_offset)
+        extra.disturbance_offset, trig)
     if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS:
         THREAD_CHOICE.record(threaded, n, substeps, time.perf_counter() - start)
     if bad >= 0:

@@ -485,6 +485,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
 
         self._state = np.zeros((n, 4))
+        self._pole_trig = np.zeros((n, 3))  # the kernel's: each env's angle with its sine and cosine
         self._steps = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, 4), dtype=np.float32)
         self._needs_reset = np.ones(n, dtype=np.bool_)  # never reset yet
@@ -714,7 +715,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         actuator = self._actuator._replace(noise=self._draws.noise(None)) if self._draws.any_noisy else self._actuator
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
             self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
-            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator)
+            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator, self._pole_trig)
         self._state, self._steps = state, steps
         infos = build_infos((time, state, reference, d_start, force, failure), None, self._everyone)
         ended = terminated | truncated

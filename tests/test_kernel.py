@@ -194,9 +194,9 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
 
     from smc_gym import actuator, dynamics, tasks
 
-    functions = (dynamics.accelerations, dynamics.derivatives, dynamics.euler_shift, dynamics.rk4_step,
-                 dynamics.advance, tasks.step_reward, tasks.failure_code, actuator.saturated_force,
-                 actuator.delayed_force)
+    functions = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives,
+                 dynamics.euler_shift, dynamics.rk4_step, dynamics.rk4_step_from_trig, dynamics.advance,
+                 tasks.step_reward, tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
     digest = hashlib.sha256("".join(inspect.getsource(f) for f in functions).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
     assert digest in [cell.cell_contents for cell in kernel._serial.py_func.__closure__]
