@@ -234,3 +234,63 @@ def test_threads_give_way_to_one_thread_while_they_lose() -> None:
     choice.mode = "sometimes"
     with pytest.raises(ValueError, match="mode must be one of"):
         choice.threaded(n, substeps)
+
+
+def test_libm_sincos_gives_the_bits_of_sin_and_cos() -> None:
+    # LLVM compiles a sine and a cosine of one float into one sincos call
+    # (kernel._ERROR_MODEL): the compiled step has Python's bits only if libm's
+    # sincos gives sin's and cos's, checked here on angles of every range the
+    # kernel meets (small, near pi/2 where glibc changes method, large).
+    import ctypes
+    import ctypes.util
+
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    if not hasattr(libm, "sincos"):
+        pytest.skip("this libm has no sincos: LLVM cannot call it")
+    double = ctypes.c_double
+    libm.sincos.argtypes = (double, ctypes.POINTER(double), ctypes.POINTER(double))
+    libm.sincos.restype = None
+
+    @numba.njit(error_model="numpy")
+    def compiled_pair(x):
+        return math.sin(x), math.cos(x)
+
+    rng = np.random.default_rng(7)
+    angles = np.concatenate([rng.uniform(-0.9, 0.9, 4000), rng.uniform(-2.5, 2.5, 4000), rng.uniform(-40, 40, 2000),
+                             rng.uniform(-1e6, 1e6, 500), [0.0, -0.0, 1e-300, 0.855469, 2.426265, math.pi / 2]])
+    s, c = double(), double()
+    for x in angles.tolist():
+        libm.sincos(x, ctypes.byref(s), ctypes.byref(c))
+        expected = (math.sin(x), math.cos(x))
+        assert (s.value, c.value) == expected and compiled_pair(x) == expected
+        assert math.copysign(1.0, s.value) == math.copysign(1.0, expected[0])  # -0.0 stays -0.0
+
+
+def test_the_kept_sine_and_cosine_change_no_bit() -> None:
+    # step_envs keeps each env's angle with its sine and cosine (pole_trig) for
+    # its next step; a kept pair is used only for the angle it belongs to. Three
+    # steps with the pairs kept, with a fresh array each time, and with wrong
+    # pairs for other angles (as after a reset; among them 0.0's for angles of
+    # -0.0, which the kernel never takes, sin(-0.0) being -0.0) give the same bits.
+    inputs = list(_batch(400, seed=5))
+    initial, cursor = inputs[4]
+    state0 = inputs[0].copy()
+    state0[:5, 0] = -0.0
+    inputs[0] = state0
+
+    def run(trig: np.ndarray | None) -> list[bytes]:
+        inputs[0], inputs[4], steps = state0, (initial, cursor.copy()), inputs[1]
+        results = []
+        for _ in range(3):
+            out = kernel.step_envs(*inputs[:13], None, None if trig is None else trig)
+            results += [a.tobytes() for a in out]
+            inputs[0], inputs[1] = out[0], out[1]
+        inputs[1] = steps
+        return results
+
+    kept = np.zeros((400, 3))
+    stale = np.column_stack([state0[:, 0] + 1e-3, np.ones(400), np.zeros(400)])
+    stale[:5] = (0.0, 0.0, 1.0)  # the pair of +0.0 where the angle is -0.0
+    fresh = run(None)
+    assert run(kept) == fresh and run(stale) == fresh
+    assert np.array_equal(kept[:, 1], np.sin(kept[:, 0])) and np.array_equal(kept[:, 2], np.cos(kept[:, 0]))
