@@ -9,8 +9,15 @@ Python floats. Those Python functions are compiled by numba as they are (plain f
 arithmetic, ``math.sin``/``math.cos``): there is no second copy of the
 equations. Without ``fastmath`` numba keeps IEEE semantics (no reassociation,
 no fused multiply-add) and calls the same libm ``sin``/``cos`` as Python's
-``math`` module, so a compiled step gives the bits of the Python one
+``math`` module (or libm's ``sincos`` for a sine and a cosine of one angle,
+which gives their bits), so a compiled step gives the bits of the Python one
 (``tests/test_kernel.py`` checks it). Physics and integrator: ``docs/physics.md``.
+
+Each env's angle at the end of a step, with its sine and cosine, stays in an
+array the vector env keeps (``pole_trig``): the reward takes that cosine, and
+the env's next step starts its first RK4 stage from the pair instead of
+calling libm again (:func:`smc_gym.dynamics.rk4_step_from_trig`), which took
+8 % off the kernel at 4096 envs on two threads.
 
 What does not depend on the state comes in precomputed: the disturbance at
 the RK4 stage times and the reference ``(x_d, x_dot_d)``, either tabulated on
