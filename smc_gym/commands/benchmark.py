@@ -467,7 +467,7 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
     # reference tabulated on the step grid, read by step index).
     nobody = np.zeros(n, dtype=bool)
     inputs = (venv.state, venv._steps, actions[0], nobody, venv._draws.ahead_states, venv._dist.table, True,
-              venv._ref_table, True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator)
+              venv._ref_table, True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator, venv._pole_trig)
 
     def kernel_block(threads: bool) -> Callable[[], int]:
         def block() -> int:
@@ -491,8 +491,9 @@ def profile_vector_step(quick: bool, rounds: int) -> list[str]:
         f"{t_kernel_threads:.0f} us ({100 * t_kernel_threads / t_step:.0f}%; {t_kernel:.0f} us on one thread) + "
         f"{t_step - t_kernel_threads:.0f} us of glue (action conversion, autoresets, infos)",
         f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step: 2 trig calls and ~25 "
-        f"operations per env, no disturbance, no infos); our kernel does one RK4 step (8 trig calls, ~100 "
-        f"operations per env), reward, failure and observation",
+        f"operations per env, no disturbance, no infos); our kernel does one RK4 step (3 sine-cosine "
+        f"pairs: the first stage's is kept from the last step; ~100 operations per env), reward, failure and "
+        f"observation",
     ]
 
 
