@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from . import chapter2
+from .config import EnvConfig
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, compare_together, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, compare_metrics, make_env, run_rollouts
 from .io import atomic_write_text
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
@@ -27,11 +28,11 @@ from .scenarios import SCENARIOS
 from .tables import (
     SEED_LABEL_KEYS,
     is_seed_row,
+    metrics_row,
     overview_markdown,
-    pooled_row,
+    pooled_metrics_row,
     seed_label,
     summary_markdown,
-    summary_row,
     write_summary_csv,
 )
 from .tasks import TASKS
@@ -226,12 +227,14 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         smc_gym.runner.JobError: a cell failed (the message names it); nothing is returned.
     """
     _check_grid(scenarios, jobs)
-    cells = [(task, scenario) for task in policies for scenario in scenarios]
-    work = [Job(_run_cell, (task, scenario, dict(policies[task]), n_episodes, seed, scenario in keep_scenarios),
-                label=(f"task={task} scenario={scenario} policies={','.join(policies[task])} "
-                       f"seeds={seed}..{seed + n_episodes - 1}"),
-                cost=TASKS[task].horizon * _n_rollouts(policies[task]))  # the longest cells first
-            for task, scenario in cells]
+    cells = [(task, group) for task in policies
+             for group in scenario_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
+    work = [Job(_run_cell, (task, group, dict(policies[task]), n_episodes, seed,
+                            tuple(s for s in group if s in keep_scenarios)),
+                label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
+                       f"policies={','.join(policies[task])} seeds={seed}..{seed + n_episodes - 1}"),
+                cost=_cell_cost(_max_steps(task), _n_rollouts(policies[task]), len(group) * n_episodes))
+            for task, group in cells]
 
     controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
     work += thesis_work
@@ -245,14 +248,46 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
     result = GridResult(controllers=controllers)
-    for (task, scenario), (rows, kept) in zip(cells, outs):
+    for (task, _), (rows, kept) in zip(cells, outs):
         result.rows.extend(rows)
-        if kept:
-            result.kept[(task, scenario)] = kept
+        result.kept.update({(task, scenario): runs for scenario, runs in kept.items()})
     result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
     if chapter2_run:
         result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
     return result
+
+
+MAX_CELL_ENV_STEPS = 8_000_000
+"""At most this many env-steps (envs x steps per episode) in one job of :func:`run_grid`
+(:func:`scenario_groups`): its record of the per-episode metrics takes ~50 bytes per
+env-step, so a job stays under ~400 MB. The default evaluation's largest task, square
+(15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is one job."""
+
+POLICY_CALL_ENV_STEPS = 150
+"""How many env-steps cost about as much as one policy call (~50 us against ~0.3 us per env
+and step in the vector env with its record, measured on a 2-core Xeon): the weight of a
+job's policy calls in its scheduling cost (:func:`_cell_cost`)."""
+
+
+def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
+                    n_episodes: int) -> list[tuple[str, ...]]:
+    """A task's scenarios as the jobs of :func:`run_grid`, consecutive ones together: as many as
+    fit into :data:`MAX_CELL_ENV_STEPS` env-steps per job. All of a task's scenarios in one job
+    call each policy once per step for all of them, rather than once per scenario."""
+    per_scenario = _n_rollouts(named) * n_episodes * max_steps
+    size = max(1, min(len(scenarios), MAX_CELL_ENV_STEPS // max(1, per_scenario)))
+    n_jobs = -(-len(scenarios) // size)
+    size = -(-len(scenarios) // n_jobs)  # as even as the count allows: 4 scenarios in 2 jobs, not 3 + 1
+    return [tuple(scenarios[k:k + size]) for k in range(0, len(scenarios), size)]
+
+
+def _max_steps(task: str) -> int:
+    return EnvConfig(task=task).max_steps
+
+
+def _cell_cost(max_steps: int, n_policies: int, envs_per_policy: int) -> float:
+    """A job's relative running time: per step, each policy's call and its envs' steps."""
+    return float(max_steps * n_policies * (POLICY_CALL_ENV_STEPS + envs_per_policy))
 
 
 def _thesis_jobs(policies: Mapping[str, Mapping[str, PolicyEntry]], seed: int
@@ -291,12 +326,14 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
         raise ValueError(f"jobs must be None or an integer >= 1, got {jobs!r}")
 
 
-def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
-              keep: bool) -> tuple[list[dict[str, Any]], dict[str, Rollouts]]:
-    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode.
+def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
+              keep: Sequence[str]) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]]]:
+    """One task in some scenarios: the summary row(s) of each scenario and policy, and for the
+    scenarios in ``keep`` each policy's first episode (label -> record, with diagnostics).
 
-    Every policy and training seed of the cell runs in one vector env
-    (:func:`~smc_gym.evaluation.compare_together`, the numbers of one run each).
+    Every policy, training seed and scenario runs in one vector env
+    (:func:`~smc_gym.evaluation.compare_metrics`, the numbers of one run each),
+    which keeps the episodes' metrics, not their records.
     """
     env = make_env(task)
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
@@ -305,22 +342,28 @@ def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_epis
             runnable.update({seed_label(label, k): _load_checkpoint(folder) for k, folder in entry.folders})
         else:
             runnable[label] = entry(env)
-    if len(runnable) != sum(len(e.folders) if isinstance(e, TrainedSeeds) else 1 for e in named.values()):
+    if len(runnable) != _n_rollouts(named):
         raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
     with _one_torch_thread(any(isinstance(e, TrainedSeeds) for e in named.values())):
-        runs = compare_together(runnable, task, scenario, n_episodes, seed, record_diagnostics=keep)
-    rows, kept = [], {}
-    for label, entry in named.items():
-        if isinstance(entry, TrainedSeeds):
-            seed_runs = [runs[seed_label(label, k)] for k in entry.seeds]
-            rows.append(pooled_row(seed_runs, entry.seeds, label))
-            rows.extend(summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, seed_runs))
-        else:
-            seed_runs = [runs[label]]
-            rows.append(summary_row(seed_runs[0]))
-        if keep:
-            kept[label] = seed_runs[0].select([0])
-            kept[label].policy = label
+        runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep})
+    labels = {"task": task, "seed": runs.seeds[0]}
+    rows: list[dict[str, Any]] = []
+    kept: dict[str, dict[str, Rollouts]] = {}
+    for scenario in scenarios:
+        metrics = runs.metrics[scenario]
+        for label, entry in named.items():
+            if isinstance(entry, TrainedSeeds):
+                per_seed = [metrics[seed_label(label, k)] for k in entry.seeds]
+                rows.append(pooled_metrics_row(per_seed, entry.seeds, policy=label, scenario=scenario, **labels))
+                rows.extend(metrics_row(values, policy=seed_label(label, k), scenario=scenario,
+                                        training_seeds=str(k), **labels) for k, values in zip(entry.seeds, per_seed))
+                first = seed_label(label, entry.seeds[0])
+            else:
+                rows.append(metrics_row(metrics[label], policy=label, scenario=scenario, **labels))
+                first = label
+            if scenario in keep:
+                kept.setdefault(scenario, {})[label] = runs.kept[scenario][first]
+                kept[scenario][label].policy = label
     return rows, kept
 
 

@@ -135,6 +135,18 @@ class Rollouts:
                         diagnostics={k: v[idx].copy() for k, v in self.diagnostics.items()},
                         policy_state=None if self.policy_state is None else self.policy_state[idx].copy(), **kwargs)
 
+    def block(self, start: int, stop: int) -> Rollouts:
+        """The consecutive episodes ``start .. stop - 1`` as views into this record (no copy: a
+        write to one shows in the other; :meth:`select` copies)."""
+        n = self.n_episodes
+        if not 0 <= start <= stop <= n:
+            raise ValueError(f"block must satisfy 0 <= start <= stop <= {n}, got start={start}, stop={stop}")
+        part = slice(start, stop)
+        kwargs = {name: getattr(self, name)[part] for name in self.ARRAYS if name != "time"}
+        return Rollouts(policy=self.policy, task=self.task, scenario=self.scenario, dt=self.dt, time=self.time,
+                        diagnostics={k: v[part] for k, v in self.diagnostics.items()},
+                        policy_state=None if self.policy_state is None else self.policy_state[part], **kwargs)
+
     @classmethod
     def concatenate(cls, parts: Sequence[Rollouts]) -> Rollouts:
         """Episodes of several records of the same policy, task and scenario, in order."""

@@ -110,10 +110,16 @@ def summary_row(rollouts: Rollouts, seed: int | None = None, training_seeds: str
     """One table row: the labels, :func:`smc_gym.metrics.aggregate` of the
     episodes' metrics and their intervals (one stratum)."""
     r = rollouts
-    row: dict[str, Any] = {"policy": r.policy, "task": r.task, "scenario": r.scenario,
-                           "episodes": r.n_episodes, "seed": int(r.seeds[0]) if seed is None else seed,
-                           "training_seeds": training_seeds}
-    values = episode_metrics(r)
+    return metrics_row(episode_metrics(r), policy=r.policy, task=r.task, scenario=r.scenario,
+                       seed=int(r.seeds[0]) if seed is None else seed, training_seeds=training_seeds)
+
+
+def metrics_row(values: Mapping[str, np.ndarray], *, policy: str, task: str, scenario: str, seed: int,
+                training_seeds: str = "") -> dict[str, Any]:
+    """:func:`summary_row`'s row from the episodes' metrics (name -> per-episode values,
+    :func:`smc_gym.metrics.episode_metrics`'s) and the labels, where no full record is kept."""
+    row: dict[str, Any] = {"policy": policy, "task": task, "scenario": scenario,
+                           "episodes": int(len(values["success"])), "seed": seed, "training_seeds": training_seeds}
     row.update(aggregate(values))
     row.update(interval_estimates([_with_settled(values)]))
     return row
@@ -134,10 +140,23 @@ def pooled_row(strata: Sequence[Rollouts], training_seeds: Sequence[int], policy
     if len(cells) != 1:
         raise ValueError(f"strata must share one task and scenario, got {sorted(cells)}")
     first = strata[0]
-    per_seed = [episode_metrics(r) for r in strata]
+    return pooled_metrics_row([episode_metrics(r) for r in strata], training_seeds, policy=policy, task=first.task,
+                              scenario=first.scenario, seed=int(first.seeds[0]))
+
+
+def pooled_metrics_row(per_seed: Sequence[Mapping[str, np.ndarray]], training_seeds: Sequence[int], *, policy: str,
+                       task: str, scenario: str, seed: int) -> dict[str, Any]:
+    """:func:`pooled_row`'s row from each training seed's episode metrics and the labels.
+
+    Raises:
+        ValueError: no seed's metrics, or a seed count that does not match.
+    """
+    if not per_seed or len(per_seed) != len(training_seeds):
+        raise ValueError(f"per_seed must be the metrics of each training seed, got {len(per_seed)} for "
+                         f"training_seeds {list(training_seeds)}")
     pooled = {m: np.concatenate([values[m] for values in per_seed]) for m in METRICS}
-    row: dict[str, Any] = {"policy": policy, "task": first.task, "scenario": first.scenario,
-                           "episodes": int(sum(r.n_episodes for r in strata)), "seed": int(first.seeds[0]),
+    row: dict[str, Any] = {"policy": policy, "task": task, "scenario": scenario,
+                           "episodes": int(sum(len(values["success"]) for values in per_seed)), "seed": seed,
                            "training_seeds": ",".join(str(int(k)) for k in training_seeds)}
     row.update(aggregate(pooled))
     row.update(interval_estimates([_with_settled(values) for values in per_seed]))
@@ -326,7 +345,7 @@ def overview_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
 __all__ = [
     "BOOTSTRAP_SEED", "COMPACT_METRICS", "INTERVAL_METRICS", "INTERVAL_SUFFIXES", "KEY_INTERVALS", "LABEL_KEYS",
     "SEED_LABEL_KEYS", "SUMMARY_KEYS", "TABLE_METRICS", "compact_markdown", "interval_estimates", "is_seed_row",
-    "overview_markdown", "pooled_row", "read_summary_csv", "scenario_markdown", "seed_label", "summarise",
-    "summary_columns", "summary_markdown", "summary_row", "summary_text", "table_cells", "table_header",
-    "write_summary_csv", "write_summary_markdown",
+    "metrics_row", "overview_markdown", "pooled_metrics_row", "pooled_row", "read_summary_csv", "scenario_markdown",
+    "seed_label", "summarise", "summary_columns", "summary_markdown", "summary_row", "summary_text", "table_cells",
+    "table_header", "write_summary_csv", "write_summary_markdown",
 ]
