@@ -530,7 +530,11 @@ def compare_together(policies: Mapping[str, PolicyOrFactory], task: str, scenari
 # (seed ``seed + i``) of scenario s for policy g, so each policy drives one block of S * n envs
 # and is called once per step on S * n rows instead of S times on n rows. Each env's episode
 # depends only on its settings, its seed and its actions, so the numbers are those of one
-# scenario at a time (tested).
+# scenario at a time (tested), as far as a policy gives a row the same action in a batch of
+# S * n rows as of n: the controllers do (numpy, row by row); a trained network's float32
+# matrix products may round a row differently in a batch of another size (on x86 with MKL
+# rows in whole blocks of 4 round alike, so 20 episodes per scenario give the same bits, and
+# 3 episodes differ in the last bits of the actions).
 
 
 def _scenario_configs(task: str, scenarios: Sequence[str | Scenario], env_kwargs: Mapping[str, Any] | None
@@ -571,7 +575,9 @@ def compare_scenarios(policies: Mapping[str, PolicyOrFactory], task: str, scenar
     all its scenarios. The scenarios may differ only in what the envs of one
     vector env may (disturbance, parameter noise, true plant, sensors, actuator;
     every built-in scenario qualifies); a factory is built once, on the env of
-    the first scenario. Same numbers as one scenario at a time (tested).
+    the first scenario. Same numbers as one scenario at a time (tested; a
+    trained network's actions may differ in their last float32 bits, see the
+    comment above).
 
     The full record of every episode is kept (~100 bytes per env-step, more with
     diagnostics); :func:`compare_metrics` keeps the per-episode metrics only.

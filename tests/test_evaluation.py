@@ -369,3 +369,127 @@ def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -
     _assert_same_rollouts(alone["smc"], together["smc"])
     with pytest.raises(ValueError, match="policies"):
         compare_together({}, task, scenario)
+
+
+def _policies_with_trained(task: str) -> dict:
+    from smc_gym.controllers.trained import pretrained
+
+    return {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
+
+
+def _rows_round_alike(policy, n_rows: int, n_block: int) -> bool:
+    """Whether ``policy`` gives each of ``n_rows`` observations the same bits in one call as in calls
+    of ``n_block`` rows. A trained network's float32 matrix products need not: the BLAS kernel a row
+    goes through can depend on the batch's size and the row's place in it (on x86 with MKL, rows in
+    whole blocks of 4 round alike, a batch's remainder rows differently)."""
+    obs = np.random.default_rng(0).normal(scale=0.3, size=(n_rows, 4)).astype(np.float32)
+    whole = policy.predict(obs)[0]
+    parts = np.concatenate([policy.predict(obs[k:k + n_block])[0] for k in range(0, n_rows, n_block)])
+    return bool(np.array_equal(whole, parts))
+
+
+def _assert_close_rollouts(a, b) -> None:
+    """Two runs of a trained network whose actions round differently in the last float32 bits."""
+    np.testing.assert_array_equal(a.length, b.length)
+    for name in ("state", "action", "force", "reward"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-3, atol=1e-3, err_msg=name)
+
+
+@pytest.mark.parametrize("task, n_episodes", [("track", 4), ("square", 3)])
+def test_compare_scenarios_gives_each_scenarios_own_comparison(task: str, n_episodes: int) -> None:
+    """Every scenario in one vector env (envs differing in disturbance and parameter noise, a policy
+    called on all its scenarios' rows at once): each record is compare_together's of that scenario
+    alone, bit for bit for the controllers, episodes that fail at different steps too. A trained
+    network is bit for bit where it rounds a row alike in a batch of one scenario's rows and of all
+    of them (4 episodes on x86: whole blocks of 4 rows, as the evaluation's 20), else to the last
+    float32 bits of its actions (3 episodes)."""
+    from smc_gym.evaluation import compare_scenarios, compare_together
+
+    policies = _policies_with_trained(task)
+    kwargs = dict(n_episodes=n_episodes, seed=1000, env_kwargs={"horizon": 6.0})
+    scenarios = ["nominal", "none", "noise", "mismatch"]
+    together = compare_scenarios(policies, task, scenarios, **kwargs)
+    assert list(together) == scenarios
+    exact = {label: label in BASELINES or _rows_round_alike(p, len(scenarios) * n_episodes, n_episodes)
+             for label, p in policies.items()}
+    ended_early = False
+    for scenario in scenarios:
+        alone = compare_together(policies, task, scenario, **kwargs)
+        assert list(together[scenario]) == list(policies)
+        for label in policies:
+            r = together[scenario][label]
+            assert (r.policy, r.task, r.scenario) == (label, task, scenario)
+            (_assert_same_rollouts if exact[label] else _assert_close_rollouts)(r, alone[label])
+            ended_early |= bool(r.terminated.any())
+    assert ended_early == (task == "track")  # pendulum-smc's cart runs away on track
+    # the scenarios' own settings took effect: no disturbance, and a true plant per episode under mismatch
+    assert np.all(together["none"]["lqr"].disturbance[:, 0] == 0.0)
+    assert len({tuple(p) for p in together["mismatch"]["lqr"].params}) == n_episodes
+
+
+def test_compare_scenarios_refuses_what_one_vector_env_cannot_hold() -> None:
+    from smc_gym.evaluation import compare_scenarios
+
+    lqr = {"lqr": BASELINES["lqr"]}
+    with pytest.raises(ValueError, match="distinct names"):
+        compare_scenarios(lqr, "stabilise", ["none", "none"], 1)
+    with pytest.raises(ValueError, match="at least one scenario"):
+        compare_scenarios(lqr, "stabilise", [], 1)
+    with pytest.raises(TypeError, match="scenarios must be a sequence"):
+        compare_scenarios(lqr, "stabilise", "none", 1)
+    with pytest.raises(ValueError, match="share"):  # the horizon is every env's
+        compare_scenarios(lqr, "stabilise", ["none", Scenario("short", {"horizon": 1.0})], 1)
+    with pytest.raises(ValueError, match="policies"):
+        compare_scenarios({}, "stabilise", ["none"], 1)
+
+
+@pytest.mark.parametrize("task", ["track", "stabilise"])
+def test_compare_metrics_gives_the_full_records_metrics_and_kept_episodes(task: str) -> None:
+    """Only the metrics and a few full records, from the same loop: the metrics are episode_metrics
+    of compare_scenarios' full records (the final adaptive gain included), the kept episodes are
+    those records' episodes with their diagnostics."""
+    from smc_gym.evaluation import compare_metrics, compare_scenarios
+
+    policies = _policies_with_trained(task)
+    kwargs = dict(n_episodes=3, seed=1000, env_kwargs={"horizon": 6.0})
+    scenarios = ["nominal", "none", "noise", "mismatch"]
+    full = compare_scenarios(policies, task, scenarios, **kwargs)
+    keep = {"nominal": [0], "mismatch": [1, 0]}  # in any order: the records keep the episodes' order
+    ours = compare_metrics(policies, task, scenarios, keep=keep, **kwargs)
+    assert ours.task == task and ours.seeds == [1000, 1001, 1002]
+    assert list(ours.metrics) == scenarios and list(ours.kept) == ["nominal", "mismatch"]
+    for scenario in scenarios:
+        assert list(ours.metrics[scenario]) == list(policies)
+        for label in policies:
+            expected = episode_metrics(full[scenario][label])
+            got = ours.metrics[scenario][label]
+            assert set(got) == set(expected)
+            for name in expected:
+                np.testing.assert_array_equal(got[name], expected[name], err_msg=f"{scenario} {label} {name}")
+    assert np.all(np.isfinite(ours.metrics["nominal"]["asmc"]["final_K_hat"]))
+    for scenario, episodes in (("nominal", [0]), ("mismatch", [0, 1])):
+        for label in policies:
+            kept = ours.kept[scenario][label]
+            assert (kept.policy, kept.task, kept.scenario) == (label, task, scenario)
+            _assert_same_rollouts(kept, full[scenario][label].select(episodes))
+    assert "S1" in ours.kept["nominal"]["asmc"].diagnostics
+    if task == "track":  # a kept episode that ended early (pendulum-smc's): NaN past its end, as recorded
+        r = ours.kept["mismatch"]["pendulum-smc"]
+        assert r.seeds.tolist() == [1000, 1001] and r.terminated.tolist() == [False, True]
+        assert np.isnan(r.action[1, r.length[1]:]).all() and np.isnan(r.state[1, r.length[1] + 1:]).all()
+    none_kept = compare_metrics({"lqr": BASELINES["lqr"]}, task, ["none"], n_episodes=1, env_kwargs={"horizon": 1.0})
+    assert none_kept.kept == {}
+    with pytest.raises(ValueError, match="not run"):
+        compare_metrics(policies, task, ["none"], 1, keep={"nominal": [0]})
+    with pytest.raises(ValueError, match=r"keep\['none'\] must hold episode indices 0..0"):
+        compare_metrics(policies, task, ["none"], 1, keep={"none": [1]})
+
+
+def test_a_block_of_a_record_is_a_view_of_its_episodes() -> None:
+    r = run_rollouts(BASELINES["asmc"], "stabilise", "nominal", 4, env_kwargs={"horizon": 0.5})
+    part = r.block(1, 3)
+    _assert_same_rollouts(part, r.select([1, 2]))
+    part.action[0, 0] = 7.0  # a view: the write shows in the record
+    assert r.action[1, 0] == 7.0
+    with pytest.raises(ValueError, match="0 <= start <= stop <= 4"):
+        r.block(2, 5)

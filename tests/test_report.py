@@ -232,3 +232,48 @@ def test_a_failing_cell_is_named_and_returns_nothing(tmp_path):
     policies = {"stabilise": factories(["smc", "sac"], "stabilise", tmp_path, shipped=False)}
     with pytest.raises(JobError, match=r"task=stabilise scenario=none policies=smc,sac seeds=5\.\.6"):
         run_grid(policies, ["none"], n_episodes=2, seed=5, thesis_runs=False)
+
+
+def test_a_tasks_scenarios_share_a_job_as_far_as_its_record_fits():
+    from smc_gym import report
+
+    fifteen = {f"p{k}": BASELINES["lqr"] for k in range(15)}
+    scenarios = ["nominal", "none", "noise", "mismatch"]
+    # The default evaluation's largest task, square: 15 x 4 x 20 x 6000 = 7.2 million env-steps, one job.
+    assert report.scenario_groups(fifteen, 6000, scenarios, 20) == [tuple(scenarios)]
+    # Twice as many policies: 3.6 million per scenario, two fit into a job.
+    thirty = {**fifteen, **{f"q{k}": BASELINES["lqr"] for k in range(15)}}
+    assert report.scenario_groups(thirty, 6000, scenarios, 20) == [("nominal", "none"), ("noise", "mismatch")]
+    # Five scenarios, two per job at most: as even as the count allows.
+    assert [len(g) for g in report.scenario_groups(thirty, 6000, [*scenarios, "none2"], 20)] == [2, 2, 1]
+    # A scenario larger than a job alone still runs, as one job.
+    assert report.scenario_groups(thirty, 6000, scenarios, 100) == [(s,) for s in scenarios]
+    trained = TrainedSeeds("ppo", ((0, "a"), (1, "b"), (2, "c")))  # a trained algorithm runs each seed
+    assert report.scenario_groups({"ppo": trained}, 1_000_000, scenarios, 1) == [("nominal", "none"),
+                                                                               ("noise", "mismatch")]
+
+
+def test_rows_and_kept_episodes_do_not_depend_on_how_the_scenarios_are_grouped(grids, monkeypatch):
+    """One job per task (the default here) or one per scenario: the same rows, the same kept records,
+    and both the rows of one record per cell (tables.summary_row of compare_together's run)."""
+    from smc_gym import report
+    from smc_gym.evaluation import compare_together
+    from smc_gym.tables import summary_row
+
+    one, _ = grids
+    policies = {task: factories(["smc", "asmc", "lqr"], task, shipped=False) for task in ("stabilise", "square")}
+    monkeypatch.setattr(report, "MAX_CELL_ENV_STEPS", 1)
+    apart = run_grid(policies, ["none", "nominal"], n_episodes=2, seed=3, jobs=1, thesis_runs=False)
+    _same_rows(one.rows, apart.rows)
+    assert list(apart.kept) == list(one.kept)
+    for cell in one.kept:
+        assert list(apart.kept[cell]) == list(one.kept[cell])
+        for label in one.kept[cell]:
+            _assert_same_rollouts(apart.kept[cell][label], one.kept[cell][label])
+            assert apart.kept[cell][label].policy == label
+    runs = compare_together({"smc": BASELINES["smc"], "asmc": BASELINES["asmc"]}, "square", "none", 2, 3)
+    by_key = {(r["task"], r["scenario"], r["policy"]): r for r in one.rows}
+    _same_rows([summary_row(runs["smc"]), summary_row(runs["asmc"])],
+               [by_key[("square", "none", "smc")], by_key[("square", "none", "asmc")]])
+    _assert_same_rollouts(one.kept[("square", "nominal")]["asmc"],
+                          compare_together({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"].select([0]))
