@@ -680,7 +680,7 @@ def _kept_records(env_side: Rollouts, acts: Sequence[_BlockActs], labels: Sequen
     out: dict[str, dict[str, Rollouts]] = {}
     scenario_of = [row // n_episodes for row in kept_rows]  # ascending: the rows are scenario-major
     for g, (label, act) in enumerate(zip(labels, acts)):
-        r = act.record.result()
+        r = act.record
         for name in _ENV_FIELDS:
             setattr(r, name, getattr(env_side, name)[g * k:(g + 1) * k])
         _clear_past_end(r)
@@ -772,33 +772,51 @@ class _BlockActs:
     """The act side of one policy's block in :func:`compare_metrics`: the last
     policy state of each env while it runs (what the metrics read, as
     :class:`smc_gym.robustness.EpisodeSummaries` keeps it) and, in ``record``,
-    the full act record (action, policy state, diagnostics) of the block rows
-    ``kept`` at every step (blanked past each episode's end afterwards)."""
+    the act fields (action, policy state, diagnostics) of the block rows
+    ``kept`` at every step (blanked past each episode's end afterwards), as
+    :class:`RecordRollouts` would record them. It runs at every step of every
+    policy, so a single kept row (the evaluation's case) is written by scalar
+    indexing, cheaper than picking rows by an index array."""
 
     def __init__(self, kept: Sequence[int]) -> None:
         self.kept = np.asarray(kept, dtype=np.int64)
+        self.one = int(self.kept[0]) if self.kept.size == 1 else None
         self.wants_diagnostics = bool(self.kept.size)
-        self.record = RecordRollouts()
         self.last: np.ndarray | None = None
 
     def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:
         self.n = n
-        self.record.begin(self.kept.size, steps, dt, [seeds[i] for i in self.kept.tolist()], policy)
+        self.record = Rollouts.empty(self.kept.size, steps, dt, [seeds[i] for i in self.kept.tolist()], policy)
+
+    def _write(self, column: np.ndarray, k: int, values: np.ndarray) -> None:
+        if self.one is not None:
+            column[0, k] = values[self.one]
+        else:
+            column[:, k] = values[self.kept]
 
     def act(self, k: int, rows: np.ndarray | slice, action: np.ndarray, policy_state: Any,
             diagnostics: Mapping[str, Any] | None) -> None:
-        per_env = isinstance(policy_state, np.ndarray) and policy_state.shape == (self.n,)
+        n = self.n
+        per_env = isinstance(policy_state, np.ndarray) and policy_state.shape == (n,)
         if per_env:
             if self.last is None:
-                self.last = np.full(self.n, math.nan)
+                self.last = np.full(n, math.nan)
             self.last[rows] = policy_state[rows]  # running envs only: an ended one keeps its last
         if not self.kept.size:
             return
-        kept = self.kept
-        diag = {key: (value if type(value) is np.ndarray and value.shape == (self.n,)
-                      else np.asarray(value, dtype=np.float64).reshape(self.n))[kept]
-                for key, value in (diagnostics or {}).items()}
-        self.record.act(k, slice(None), action[kept], policy_state[kept] if per_env else None, diag)
+        r = self.record
+        for key, value in (diagnostics or {}).items():
+            column = r.diagnostics.get(key)
+            if column is None:
+                column = r.diagnostics[key] = np.full(r.action.shape, math.nan)
+            if type(value) is not np.ndarray or value.shape != (n,):
+                value = np.asarray(value, dtype=np.float64).reshape(n)
+            self._write(column, k, value)
+        self._write(r.action, k, action[:, 0])
+        if per_env:
+            if r.policy_state is None:
+                r.policy_state = np.full(r.action.shape, math.nan)
+            self._write(r.policy_state, k, policy_state)
 
 
 def _clear_past_end(r: Rollouts) -> None:
