@@ -344,7 +344,7 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
             runnable[label] = entry(env)
     if len(runnable) != _n_rollouts(named):
         raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
-    with _one_torch_thread(any(isinstance(e, TrainedSeeds) for e in named.values())):
+    with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) for e in named.values())):
         runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep})
     labels = {"task": task, "seed": runs.seeds[0]}
     rows: list[dict[str, Any]] = []
@@ -368,20 +368,30 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
 
 
 @contextlib.contextmanager
-def _one_torch_thread(needed: bool) -> Iterator[None]:
-    """One torch thread while trained policies run, wherever the cell runs: the cells are the
-    parallelism, and a fixed thread count keeps the numbers independent of the machine."""
-    if not needed:
-        yield
-        return
-    import torch
+def _one_thread(torch_too: bool) -> Iterator[None]:
+    """One thread for the env kernel and (``torch_too``, where trained policies run) for torch while
+    a cell runs, wherever it runs: the cells are the parallelism, as in the runner's worker
+    processes, and a fixed torch thread count keeps the numbers independent of the machine. A cell
+    of a task's scenarios has batches large enough for the kernel's threads (1200 envs), and run
+    here (``jobs=1``) beside torch those stalled the default evaluation: stopped after 650 s and
+    297 s of CPU with no cell done, against 75 s and 39 s of CPU on one kernel thread (measured on
+    the 2-core machine under load)."""
+    import numba
 
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
+    kernel_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    torch = None
+    if torch_too:
+        import torch
+
+        torch_threads = torch.get_num_threads()
+        torch.set_num_threads(1)
     try:
         yield
     finally:
-        torch.set_num_threads(threads)
+        numba.set_num_threads(kernel_threads)
+        if torch is not None:
+            torch.set_num_threads(torch_threads)
 
 
 def thesis_labels(task: str, available: Iterable[str]) -> list[str]:
