@@ -27,11 +27,14 @@ numbers (tested):
   ``SyncVectorEnv`` of single :class:`~smc_gym.env.CartPoleEnv`;
 * :func:`sequential_backend`: one one-env run per seed (a reference for tests).
 
-:func:`compare_together` (what the baseline evaluation runs per task and
-scenario) gives :func:`compare`'s records with every policy in one native
-vector env (:func:`rollout_together`, the same loop over blocks of envs, one
-block per policy): the env steps once per step for all the policies, not once
-per policy, with the same numbers (tested).
+:func:`compare_together` gives :func:`compare`'s records with every policy
+in one native vector env (:func:`rollout_together`, the same loop over blocks
+of envs, one block per policy): the env steps once per step for all the
+policies, not once per policy, with the same numbers (tested).
+:func:`compare_scenarios` does so for several scenarios at once, each policy
+called once per step for all of them, and :func:`compare_metrics` (what the
+baseline evaluation runs per task) keeps only the episodes' metrics and the
+full record of the episodes it is asked for.
 
 Example::
 

@@ -199,12 +199,16 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
              address: str | None = None) -> GridResult:
     """Run every task's policies in every scenario on the seeds ``seed ..``.
 
-    The task x scenario cells are independent jobs (:mod:`smc_gym.runner`): on
+    The cells are independent jobs (:mod:`smc_gym.runner`): on
     ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
-    as Ray tasks; a cell runs all its policies in one vector env
-    (:func:`~smc_gym.evaluation.compare_together`), and the thesis runs are
-    jobs beside the cells. The factories must be picklable, as :func:`factories`' are.
-    The result does not depend on the backend or the number of workers.
+    as Ray tasks. A cell is a task in some of the scenarios (all of them
+    unless its record would pass :data:`MAX_CELL_ENV_STEPS`,
+    :func:`scenario_groups`) and runs all its policies and scenarios in one
+    vector env (:func:`~smc_gym.evaluation.compare_metrics`), each policy
+    called once per step for all its scenarios and episodes; the thesis runs
+    are jobs beside the cells. The factories must be picklable, as
+    :func:`factories`' are. The result does not depend on the backend, the
+    number of workers or how the scenarios are grouped (tested).
 
     Args:
         policies: task -> (label -> factory or :class:`TrainedSeeds`), as from :func:`factories`.
@@ -216,7 +220,7 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         keep_scenarios: scenarios whose first episode is kept (with diagnostics) for the figures.
         thesis_runs: also run one episode from the thesis's initial state (nominal scenario)
             for the controllers the thesis's figures show.
-        progress: called with a short description after each row's run.
+        progress: called with a short description of each row, as its cell finishes.
         jobs: ``local``: worker processes (``None``: the runner's default); ``ray``: at most
             this many cells at once.
         backend: ``"local"`` or ``"ray"``.
@@ -264,9 +268,9 @@ env-step, so a job stays under ~400 MB. The default evaluation's largest task, s
 (15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is one job."""
 
 POLICY_CALL_ENV_STEPS = 150
-"""How many env-steps cost about as much as one policy call (~50 us against ~0.3 us per env
-and step in the vector env with its record, measured on a 2-core Xeon): the weight of a
-job's policy calls in its scheduling cost (:func:`_cell_cost`)."""
+"""How many env-steps cost about as much as one policy call: the weight of a job's policy calls
+in its scheduling cost (:func:`_cell_cost`). Profiled on the 2-core machine (the square task's
+cell, 15 policies x 80 envs): a policy call ~140 us, an env-step with its record ~1 us."""
 
 
 def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
@@ -532,8 +536,9 @@ def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequenc
 
 
 __all__ = [
-    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MODEL_FILE", "PPO",
+    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "MODEL_FILE",
+    "PPO",
     "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "PolicyEntry",
     "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "n_runs", "policy_names", "report_preamble",
-    "run_grid", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
+    "run_grid", "scenario_groups", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
 ]
