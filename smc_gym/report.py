@@ -20,8 +20,9 @@ from typing import Any
 from . import chapter2
 from .config import EnvConfig
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, compare_metrics, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, make_env, run_rollouts
 from .io import atomic_write_text
+from .metric_runs import compare_metrics
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
 from .scenarios import SCENARIOS
@@ -204,7 +205,7 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     as Ray tasks. A cell is a task in some of the scenarios (all of them
     unless its record would pass :data:`MAX_CELL_ENV_STEPS`,
     :func:`scenario_groups`) and runs all its policies and scenarios in one
-    vector env (:func:`~smc_gym.evaluation.compare_metrics`), each policy
+    vector env (:func:`~smc_gym.metric_runs.compare_metrics`), each policy
     called once per step for all its scenarios and episodes; the thesis runs
     are jobs beside the cells. The factories must be picklable, as
     :func:`factories`' are. The result does not depend on the backend, the
@@ -336,7 +337,7 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     scenarios in ``keep`` each policy's first episode (label -> record, with diagnostics).
 
     Every policy, training seed and scenario runs in one vector env
-    (:func:`~smc_gym.evaluation.compare_metrics`, the numbers of one run each),
+    (:func:`~smc_gym.metric_runs.compare_metrics`, the numbers of one run each),
     which keeps the episodes' metrics, not their records.
     """
     env = make_env(task)

@@ -448,7 +448,8 @@ def test_compare_metrics_gives_the_full_records_metrics_and_kept_episodes(task: 
     """Only the metrics and a few full records, from the same loop: the metrics are episode_metrics
     of compare_scenarios' full records (the final adaptive gain included), the kept episodes are
     those records' episodes with their diagnostics."""
-    from smc_gym.evaluation import compare_metrics, compare_scenarios
+    from smc_gym.evaluation import compare_scenarios
+    from smc_gym.metric_runs import compare_metrics
 
     policies = _policies_with_trained(task)
     kwargs = dict(n_episodes=3, seed=1000, env_kwargs={"horizon": 6.0})
