@@ -27,11 +27,14 @@ numbers (tested):
   ``SyncVectorEnv`` of single :class:`~smc_gym.env.CartPoleEnv`;
 * :func:`sequential_backend`: one one-env run per seed (a reference for tests).
 
-:func:`compare_together` (what the baseline evaluation runs per task and
-scenario) gives :func:`compare`'s records with every policy in one native
-vector env (:func:`rollout_together`, the same loop over blocks of envs, one
-block per policy): the env steps once per step for all the policies, not once
-per policy, with the same numbers (tested).
+:func:`compare_together` gives :func:`compare`'s records with every policy
+in one native vector env (:func:`rollout_together`, the same loop over blocks
+of envs, one block per policy): the env steps once per step for all the
+policies, not once per policy, with the same numbers (tested).
+:func:`compare_scenarios` does so for several scenarios at once, each policy
+called once per step for all of them; :func:`smc_gym.metric_runs.compare_metrics`
+(what the baseline evaluation runs per task) keeps only the episodes' metrics
+and the full record of the episodes it is asked for.
 
 Example::
 
@@ -554,35 +557,106 @@ def compare_together(policies: Mapping[str, PolicyOrFactory], task: str, scenari
     one native vector env of ``len(policies) * n_episodes`` envs
     (:func:`rollout_together`): the env steps once per step for all of them,
     which is what a comparison of many policies on few seeds spends its time
-    on. Same numbers as :func:`compare` (tested). Arguments as there.
+    on. Same numbers as :func:`compare` (tested). Arguments as there; the
+    one-scenario case of :func:`compare_scenarios`.
 
     Raises:
         ValueError: no policy; an unknown task or scenario.
     """
+    chosen = as_scenario(scenario)
+    return compare_scenarios(policies, task, [chosen], n_episodes, seed, env_kwargs=env_kwargs,
+                             record_diagnostics=record_diagnostics)[chosen.name]
+
+
+# ------------------------------------------------------ several scenarios at once
+#
+# A comparison over several scenarios runs them in one vector env too, whose envs differ in
+# their settings (CartPoleVectorEnv.from_configs): env g * S * n + s * n + i is episode i
+# (seed ``seed + i``) of scenario s for policy g, so each policy drives one block of S * n envs
+# and is called once per step on S * n rows instead of S times on n rows. Each env's episode
+# depends only on its settings, its seed and its actions, so the numbers are those of one
+# scenario at a time (tested), as far as a policy gives a row the same action in a batch of
+# S * n rows as of n: the controllers do (numpy, row by row); a trained network's float32
+# matrix products may round a row differently in a batch of another size (on x86 with MKL
+# rows in whole blocks of 4 round alike, so 20 episodes per scenario give the same bits, and
+# 3 episodes differ in the last bits of the actions).
+
+
+def _scenario_configs(task: str, scenarios: Sequence[str | Scenario], env_kwargs: Mapping[str, Any] | None
+                      ) -> tuple[list[Scenario], list[Any]]:
+    """The scenarios, checked, and the env configuration of each (``env_kwargs`` override theirs)."""
+    from .config import EnvConfig
+
+    if isinstance(scenarios, (str, Scenario)) or not isinstance(scenarios, Sequence):
+        raise TypeError(f"scenarios must be a sequence of scenario names or Scenarios, got {scenarios!r}")
+    chosen = [as_scenario(s) for s in scenarios]
+    names = [s.name for s in chosen]
+    if not chosen or len(set(names)) != len(names):
+        raise ValueError(f"scenarios must be at least one scenario, with distinct names, got {names}")
+    return chosen, [EnvConfig(**env_kwargs_of(task, s, **dict(env_kwargs or {}))) for s in chosen]
+
+
+def _build_policies(policies: Mapping[str, PolicyOrFactory], config: Any) -> dict[str, Policy]:
+    """label -> policy, a factory built on one env of ``config`` (a controller reads only the nominal
+    model, dt and max force, which every scenario of a vector env shares)."""
     if not policies:
         raise ValueError("policies must hold at least one label -> policy, got none")
-    seeds = episode_seeds(n_episodes, seed)
-    chosen = as_scenario(scenario)
-    kwargs = env_kwargs_of(task, chosen, **dict(env_kwargs or {}))
-    built = {label: _as_policy(p, CartPoleEnv(**kwargs)) for label, p in policies.items()}
+    return {label: _as_policy(p, CartPoleEnv(config=config)) for label, p in policies.items()}
+
+
+def _scenario_venv(configs: Sequence[Any], n_policies: int, n_episodes: int) -> gym.vector.VectorEnv:
+    """The native vector env of the layout above."""
     from .vector_env import CartPoleVectorEnv
 
-    venv = CartPoleVectorEnv(num_envs=len(seeds) * len(built), **kwargs)
+    return CartPoleVectorEnv.from_configs([c for _ in range(n_policies) for c in configs for _ in range(n_episodes)])
+
+
+def compare_scenarios(policies: Mapping[str, PolicyOrFactory], task: str, scenarios: Sequence[str | Scenario],
+                      n_episodes: int = 20, seed: int = DEFAULT_SEED, *, env_kwargs: Mapping[str, Any] | None = None,
+                      record_diagnostics: bool = True) -> dict[str, dict[str, Rollouts]]:
+    """:func:`compare_together` of every scenario (scenario name -> label ->
+    :class:`Rollouts`), all scenarios in one vector env of ``len(scenarios) *
+    len(policies) * n_episodes`` envs: each policy is called once per step for
+    all its scenarios. The scenarios may differ only in what the envs of one
+    vector env may (disturbance, parameter noise, true plant, sensors, actuator;
+    every built-in scenario qualifies); a factory is built once, on the env of
+    the first scenario. Same numbers as one scenario at a time (tested; a
+    trained network's actions may differ in their last float32 bits, see the
+    comment above).
+
+    The full record of every episode is kept (~100 bytes per env-step, more with
+    diagnostics); :func:`smc_gym.metric_runs.compare_metrics` keeps the per-episode metrics only.
+
+    Raises:
+        ValueError: no policy, no scenario, two scenarios of one name, scenarios that
+            differ in a setting the envs of one vector env share, an unknown task or scenario.
+        TypeError: ``scenarios`` is not a sequence.
+    """
+    seeds = episode_seeds(n_episodes, seed)
+    chosen, configs = _scenario_configs(task, scenarios, env_kwargs)
+    built = _build_policies(policies, configs[0])
+    n = len(seeds)
+    venv = _scenario_venv(configs, len(built), n)
     try:
-        runs = rollout_together(list(built.values()), venv, seeds, record_diagnostics=record_diagnostics, task=task,
-                                scenario=chosen.name)
+        runs = rollout_together(list(built.values()), venv, seeds * len(chosen), record_diagnostics=record_diagnostics,
+                                task=task)
     finally:
         venv.close()
-    for label, r in zip(built, runs):
-        r.policy = label
-    return dict(zip(built, runs))
+    out: dict[str, dict[str, Rollouts]] = {}
+    for s, scenario in enumerate(chosen):
+        out[scenario.name] = {}
+        for label, r in zip(built, runs):
+            part = r if len(chosen) == 1 else r.block(s * n, (s + 1) * n)
+            part.policy, part.scenario = label, scenario.name
+            out[scenario.name][label] = part
+    return out
 
 
 __all__ = [
     "DEFAULT_SEED", "SCENARIOS", "VECTOR_MIN_EPISODES", "Backend", "PolicyOrFactory", "RecordRollouts", "Rollouts",
     "Scenario",
     "as_vector_env",
-    "compare", "compare_together", "env_kwargs_of", "episode_seeds", "lockstep_backend", "make_env", "rollout",
-    "rollout_together", "run_rollouts",
+    "compare", "compare_scenarios", "compare_together", "env_kwargs_of", "episode_seeds",
+    "lockstep_backend", "make_env", "rollout", "rollout_together", "run_rollouts",
     "sequential_backend", "vector_backend",
 ]

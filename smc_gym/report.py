@@ -18,20 +18,22 @@ from pathlib import Path
 from typing import Any
 
 from . import chapter2
+from .config import EnvConfig
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, compare_together, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, make_env, run_rollouts
 from .io import atomic_write_text
+from .metric_runs import compare_metrics
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
 from .scenarios import SCENARIOS
 from .tables import (
     SEED_LABEL_KEYS,
     is_seed_row,
+    metrics_row,
     overview_markdown,
-    pooled_row,
+    pooled_metrics_row,
     seed_label,
     summary_markdown,
-    summary_row,
     write_summary_csv,
 )
 from .tasks import TASKS
@@ -198,12 +200,16 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
              address: str | None = None) -> GridResult:
     """Run every task's policies in every scenario on the seeds ``seed ..``.
 
-    The task x scenario cells are independent jobs (:mod:`smc_gym.runner`): on
+    The cells are independent jobs (:mod:`smc_gym.runner`): on
     ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
-    as Ray tasks; a cell runs all its policies in one vector env
-    (:func:`~smc_gym.evaluation.compare_together`), and the thesis runs are
-    jobs beside the cells. The factories must be picklable, as :func:`factories`' are.
-    The result does not depend on the backend or the number of workers.
+    as Ray tasks. A cell is a task in some of the scenarios (all of them
+    unless its record would pass :data:`MAX_CELL_ENV_STEPS`,
+    :func:`scenario_groups`) and runs all its policies and scenarios in one
+    vector env (:func:`~smc_gym.metric_runs.compare_metrics`), each policy
+    called once per step for all its scenarios and episodes; the thesis runs
+    are jobs beside the cells. The factories must be picklable, as
+    :func:`factories`' are. The result does not depend on the backend, the
+    number of workers or how the scenarios are grouped (tested).
 
     Args:
         policies: task -> (label -> factory or :class:`TrainedSeeds`), as from :func:`factories`.
@@ -215,7 +221,7 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         keep_scenarios: scenarios whose first episode is kept (with diagnostics) for the figures.
         thesis_runs: also run one episode from the thesis's initial state (nominal scenario)
             for the controllers the thesis's figures show.
-        progress: called with a short description after each row's run.
+        progress: called with a short description of each row, as its cell finishes.
         jobs: ``local``: worker processes (``None``: the runner's default); ``ray``: at most
             this many cells at once.
         backend: ``"local"`` or ``"ray"``.
@@ -226,12 +232,14 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         smc_gym.runner.JobError: a cell failed (the message names it); nothing is returned.
     """
     _check_grid(scenarios, jobs)
-    cells = [(task, scenario) for task in policies for scenario in scenarios]
-    work = [Job(_run_cell, (task, scenario, dict(policies[task]), n_episodes, seed, scenario in keep_scenarios),
-                label=(f"task={task} scenario={scenario} policies={','.join(policies[task])} "
-                       f"seeds={seed}..{seed + n_episodes - 1}"),
-                cost=TASKS[task].horizon * _n_rollouts(policies[task]))  # the longest cells first
-            for task, scenario in cells]
+    cells = [(task, group) for task in policies
+             for group in scenario_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
+    work = [Job(_run_cell, (task, group, dict(policies[task]), n_episodes, seed,
+                            tuple(s for s in group if s in keep_scenarios)),
+                label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
+                       f"policies={','.join(policies[task])} seeds={seed}..{seed + n_episodes - 1}"),
+                cost=_cell_cost(_max_steps(task), _n_rollouts(policies[task]), len(group) * n_episodes))
+            for task, group in cells]
 
     controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
     work += thesis_work
@@ -245,14 +253,46 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
     result = GridResult(controllers=controllers)
-    for (task, scenario), (rows, kept) in zip(cells, outs):
+    for (task, _), (rows, kept) in zip(cells, outs):
         result.rows.extend(rows)
-        if kept:
-            result.kept[(task, scenario)] = kept
+        result.kept.update({(task, scenario): runs for scenario, runs in kept.items()})
     result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
     if chapter2_run:
         result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
     return result
+
+
+MAX_CELL_ENV_STEPS = 8_000_000
+"""At most this many env-steps (envs x steps per episode) in one job of :func:`run_grid`
+(:func:`scenario_groups`): its record of the per-episode metrics takes ~50 bytes per
+env-step, so a job stays under ~400 MB. The default evaluation's largest task, square
+(15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is one job."""
+
+POLICY_CALL_ENV_STEPS = 150
+"""How many env-steps cost about as much as one policy call: the weight of a job's policy calls
+in its scheduling cost (:func:`_cell_cost`). Profiled on the 2-core machine (the square task's
+cell, 15 policies x 80 envs): a policy call ~140 us, an env-step with its record ~1 us."""
+
+
+def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
+                    n_episodes: int) -> list[tuple[str, ...]]:
+    """A task's scenarios as the jobs of :func:`run_grid`, consecutive ones together: as many as
+    fit into :data:`MAX_CELL_ENV_STEPS` env-steps per job. All of a task's scenarios in one job
+    call each policy once per step for all of them, rather than once per scenario."""
+    per_scenario = _n_rollouts(named) * n_episodes * max_steps
+    size = max(1, min(len(scenarios), MAX_CELL_ENV_STEPS // max(1, per_scenario)))
+    n_jobs = -(-len(scenarios) // size)
+    size = -(-len(scenarios) // n_jobs)  # as even as the count allows: 4 scenarios in 2 jobs, not 3 + 1
+    return [tuple(scenarios[k:k + size]) for k in range(0, len(scenarios), size)]
+
+
+def _max_steps(task: str) -> int:
+    return EnvConfig(task=task).max_steps
+
+
+def _cell_cost(max_steps: int, n_policies: int, envs_per_policy: int) -> float:
+    """A job's relative running time: per step, each policy's call and its envs' steps."""
+    return float(max_steps * n_policies * (POLICY_CALL_ENV_STEPS + envs_per_policy))
 
 
 def _thesis_jobs(policies: Mapping[str, Mapping[str, PolicyEntry]], seed: int
@@ -291,12 +331,14 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
         raise ValueError(f"jobs must be None or an integer >= 1, got {jobs!r}")
 
 
-def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
-              keep: bool) -> tuple[list[dict[str, Any]], dict[str, Rollouts]]:
-    """One task x scenario: the summary row(s) of each policy and, if ``keep``, its first episode.
+def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
+              keep: Sequence[str]) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]]]:
+    """One task in some scenarios: the summary row(s) of each scenario and policy, and for the
+    scenarios in ``keep`` each policy's first episode (label -> record, with diagnostics).
 
-    Every policy and training seed of the cell runs in one vector env
-    (:func:`~smc_gym.evaluation.compare_together`, the numbers of one run each).
+    Every policy, training seed and scenario runs in one vector env
+    (:func:`~smc_gym.metric_runs.compare_metrics`, the numbers of one run each),
+    which keeps the episodes' metrics, not their records.
     """
     env = make_env(task)
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
@@ -305,40 +347,56 @@ def _run_cell(task: str, scenario: str, named: Mapping[str, PolicyEntry], n_epis
             runnable.update({seed_label(label, k): _load_checkpoint(folder) for k, folder in entry.folders})
         else:
             runnable[label] = entry(env)
-    if len(runnable) != sum(len(e.folders) if isinstance(e, TrainedSeeds) else 1 for e in named.values()):
+    if len(runnable) != _n_rollouts(named):
         raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
-    with _one_torch_thread(any(isinstance(e, TrainedSeeds) for e in named.values())):
-        runs = compare_together(runnable, task, scenario, n_episodes, seed, record_diagnostics=keep)
-    rows, kept = [], {}
-    for label, entry in named.items():
-        if isinstance(entry, TrainedSeeds):
-            seed_runs = [runs[seed_label(label, k)] for k in entry.seeds]
-            rows.append(pooled_row(seed_runs, entry.seeds, label))
-            rows.extend(summary_row(r, training_seeds=str(k)) for k, r in zip(entry.seeds, seed_runs))
-        else:
-            seed_runs = [runs[label]]
-            rows.append(summary_row(seed_runs[0]))
-        if keep:
-            kept[label] = seed_runs[0].select([0])
-            kept[label].policy = label
+    with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) for e in named.values())):
+        runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep})
+    labels = {"task": task, "seed": runs.seeds[0]}
+    rows: list[dict[str, Any]] = []
+    kept: dict[str, dict[str, Rollouts]] = {}
+    for scenario in scenarios:
+        metrics = runs.metrics[scenario]
+        for label, entry in named.items():
+            if isinstance(entry, TrainedSeeds):
+                per_seed = [metrics[seed_label(label, k)] for k in entry.seeds]
+                rows.append(pooled_metrics_row(per_seed, entry.seeds, policy=label, scenario=scenario, **labels))
+                rows.extend(metrics_row(values, policy=seed_label(label, k), scenario=scenario,
+                                        training_seeds=str(k), **labels) for k, values in zip(entry.seeds, per_seed))
+                first = seed_label(label, entry.seeds[0])
+            else:
+                rows.append(metrics_row(metrics[label], policy=label, scenario=scenario, **labels))
+                first = label
+            if scenario in keep:
+                kept.setdefault(scenario, {})[label] = runs.kept[scenario][first]
+                kept[scenario][label].policy = label
     return rows, kept
 
 
 @contextlib.contextmanager
-def _one_torch_thread(needed: bool) -> Iterator[None]:
-    """One torch thread while trained policies run, wherever the cell runs: the cells are the
-    parallelism, and a fixed thread count keeps the numbers independent of the machine."""
-    if not needed:
-        yield
-        return
-    import torch
+def _one_thread(torch_too: bool) -> Iterator[None]:
+    """One thread for the env kernel and (``torch_too``, where trained policies run) for torch while
+    a cell runs, wherever it runs: the cells are the parallelism, as in the runner's worker
+    processes, and a fixed torch thread count keeps the numbers independent of the machine. A cell
+    of a task's scenarios has batches large enough for the kernel's threads (1200 envs), and run
+    here (``jobs=1``) beside torch those stalled the default evaluation: stopped after 650 s and
+    297 s of CPU with no cell done, against 75 s and 39 s of CPU on one kernel thread (measured on
+    the 2-core machine under load)."""
+    import numba
 
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
+    kernel_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    torch = None
+    if torch_too:
+        import torch
+
+        torch_threads = torch.get_num_threads()
+        torch.set_num_threads(1)
     try:
         yield
     finally:
-        torch.set_num_threads(threads)
+        numba.set_num_threads(kernel_threads)
+        if torch is not None:
+            torch.set_num_threads(torch_threads)
 
 
 def thesis_labels(task: str, available: Iterable[str]) -> list[str]:
@@ -479,8 +537,9 @@ def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequenc
 
 
 __all__ = [
-    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MODEL_FILE", "PPO",
+    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "MODEL_FILE",
+    "PPO",
     "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "PolicyEntry",
     "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "n_runs", "policy_names", "report_preamble",
-    "run_grid", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
+    "run_grid", "scenario_groups", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
 ]
