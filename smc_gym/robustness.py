@@ -655,9 +655,10 @@ def _full_record_summary(r: Any) -> CellEpisodes:
 RECORDS = ("summaries", "rollouts")
 BATCH_ENV_STEPS = 6_000_000
 """At most this many env-steps (envs x steps per episode) in one batch of
-:func:`run_cells` with :class:`EpisodeSummaries` (~50 bytes per env-step, so
-a batch stays under ~300 MB); half as many with the full record (~100 bytes
-per env-step). More cells run as several batches."""
+:func:`run_cells` with :class:`EpisodeSummaries` (~50 bytes per env-step, and
+as much again for the episode-major copy its metrics read, so a batch stays
+under ~600 MB); half as many with the full record (~100 bytes per env-step).
+More cells run as several batches."""
 
 
 def _cell_batches(n_cells: int, n_seeds: int, max_steps: int, record: str = "summaries") -> list[range]:
