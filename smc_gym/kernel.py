@@ -149,8 +149,11 @@ _COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.
              dynamics.rk4_step, dynamics.rk4_step_from_trig, dynamics.advance, tasks.step_reward,
              tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
 for _function in _COMPILED:
-    # Inlined into the kernel (numba IR), where LLVM optimises across them.
-    register_jitable(inline="always")(_function)
+    # Compiled as functions the kernels call, which LLVM inlines and optimises
+    # across. numba's own IR inlining (inline="always") gave the same speed
+    # but 14 times the first compile (33 s against 2.4 s to the first steps,
+    # benchmarks/run.py): it grows with the depth of nested calls.
+    register_jitable(inline="never")(_function)
 
 # numba's cache is keyed on the file of the compiled function only; the
 # kernels below capture this digest of the functions they compile from other
