@@ -208,10 +208,10 @@ def _act(policy: Policy, obs: np.ndarray, policy_state: Any, episode_start: np.n
     envs) and the new policy state, handed to the recorder with the diagnostics.
 
     The policy sees the running envs' rows only, so an ended episode costs
-    nothing (a sweep's failed episodes are a third of its env-steps); an
-    ended env keeps its last policy state. A state that is not one entry per
-    env (a user's recurrent policy) cannot be cut: the policy then gets the
-    whole block, the ended envs' observations zero.
+    nothing (a sweep's failed episodes are a third to two thirds of its
+    env-steps); an ended env keeps its last policy state. A state that is not
+    one entry per env (a user's recurrent policy) cannot be cut: the policy
+    then gets the whole block, the ended envs' observations zero.
     """
     n = obs.shape[0]
     every = running.size == n
@@ -246,10 +246,8 @@ def _put_rows(values: np.ndarray, running: np.ndarray, n: int, fill: float, into
     """``values`` of the running rows back in an ``n``-row array: a copy of ``into`` (the rows not
     running keep theirs), else ``fill`` there."""
     values = np.asarray(values)
-    if isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:] and into.dtype == values.dtype:
-        out = into.copy()
-    elif isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:]:
-        out = into.astype(np.result_type(into, values))
+    if isinstance(into, np.ndarray) and into.shape[1:] == values.shape[1:]:
+        out = into.astype(np.result_type(into, values))  # a copy
     else:
         out = np.empty((n, *values.shape[1:]), dtype=values.dtype if values.dtype.kind == "f" else np.float64)
         out.fill(fill)
