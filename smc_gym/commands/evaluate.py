@@ -14,9 +14,11 @@ included on each task where it has checkpoints. An algorithm's row pools all
 its seeds, with 95 % intervals, and its per-seed rows follow
 (``smc_gym.tables``).
 
-The task x scenario cells run as jobs (``smc_gym.runner``) on local worker
-processes (``--backend local``, ``--jobs`` of them) or on Ray (``--backend ray``,
-``--address``); the files do not depend on where they ran.
+Each task runs as one job, all its scenarios and policies in one vector env
+(``smc_gym.report.run_grid``; its scenarios split over several jobs where one
+record would be too large), on local worker processes (``--backend local``,
+``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
+not depend on where they ran.
 
 Exit status 2, before any work, on a bad argument, a ``--models`` folder that
 does not exist, an ``--out`` folder that cannot be written, or a requested
@@ -87,10 +89,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
     parser.add_argument("--jobs", type=int, default=None,
-                        help="local: worker processes (default: min(2, CPUs)); ray: at most this many cells at "
+                        help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
                              "once (default: all); results do not depend on it")
     parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="where the cells run: local worker processes or a Ray cluster; results do not "
+                        help="where the jobs run: local worker processes or a Ray cluster; results do not "
                              "depend on it (default: local)")
     parser.add_argument("--address", default=None,
                         help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
