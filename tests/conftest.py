@@ -1,4 +1,5 @@
-"""Shared test fixtures: independent references for the physics tests, one Ray runtime per session."""
+"""Shared test fixtures: independent references for the physics tests, one Ray runtime per session,
+a checkpoint that cannot be loaded."""
 
 from __future__ import annotations
 
@@ -50,3 +51,17 @@ def ray_runtime():
     ray.init(address="local", num_cpus=2, include_dashboard=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
     yield ray
     ray.shutdown()
+
+
+@pytest.fixture
+def broken_checkpoint(tmp_path: Path) -> Callable[[str], Path]:
+    """``make(algo)`` writes ``<tmp_path>/models/<algo>/stabilise/seed0/model.zip`` that is not a
+    zip file (found as a checkpoint, failing when loaded: a cell's job then raises) and returns
+    the ``models`` folder."""
+    def make(algo: str) -> Path:
+        folder = tmp_path / "models" / algo / "stabilise" / "seed0"
+        folder.mkdir(parents=True)
+        (folder / "model.zip").write_bytes(b"not a zip file")
+        return tmp_path / "models"
+
+    return make

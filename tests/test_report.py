@@ -229,11 +229,9 @@ def test_a_trained_algorithm_pools_its_seeds_and_keeps_its_seed_rows():
     assert pooled["rmse_x_n"] == 4 and list(result.kept) == []
 
 
-def test_a_failing_cell_is_named_and_returns_nothing(tmp_path):
-    broken = tmp_path / "sac" / "stabilise" / "seed0"
-    broken.mkdir(parents=True)
-    (broken / "model.zip").write_bytes(b"not a zip file")
-    policies = {"stabilise": factories(["smc", "sac"], "stabilise", tmp_path, shipped=False)}
+def test_a_failing_cell_is_named_and_returns_nothing(broken_checkpoint):
+    policies = {"stabilise": factories(["smc", "sac"], "stabilise", broken_checkpoint("sac"),
+                                       shipped=False)}
     with pytest.raises(JobError, match=r"task=stabilise scenario=none policies=smc,sac seeds=5\.\.6"):
         run_grid(policies, ["none"], n_episodes=2, seed=5, thesis_runs=False)
 

@@ -77,15 +77,14 @@ def test_jobs_default_to_two_local_workers_and_to_the_whole_ray_runtime():
 
 
 @pytest.mark.parametrize("backend", [["--backend", "local", "--jobs", "1"], ["--backend", "ray"]])
-def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, tmp_path, ray_runtime, capsys):
+def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, tmp_path, broken_checkpoint, ray_runtime,
+                                                                      capsys):
     out = tmp_path / "res"
     out.mkdir()
     (out / "robustness.csv").write_text("earlier,results\n")
-    broken = tmp_path / "models" / "ppo" / "stabilise" / "seed0"
-    broken.mkdir(parents=True)
-    (broken / "model.zip").write_bytes(b"not a zip file")
+    models = broken_checkpoint("ppo")
     code = load_script().main(["--quick", "--sweeps", "sine-amplitude", "--tasks", "stabilise", "--policies",
-                               "smc,ppo-seed0", "--episodes", "2", "--models", str(tmp_path / "models"),
+                               "smc,ppo-seed0", "--episodes", "2", "--models", str(models),
                                "--out", str(out), *backend])
     assert code == 1
     last = capsys.readouterr().err.strip().splitlines()[-1]

@@ -230,15 +230,13 @@ def test_the_csv_does_not_depend_on_the_backend_or_the_workers(tmp_path, ray_run
         assert float(r["success_mean_low"]) <= float(r["success_mean"]) <= float(r["success_mean_high"])
 
 
-def test_a_failing_cell_exits_1_naming_it_and_keeps_earlier_results(tmp_path):
+def test_a_failing_cell_exits_1_naming_it_and_keeps_earlier_results(tmp_path, broken_checkpoint):
     out = tmp_path / "res"
     out.mkdir()
     (out / "summary.csv").write_text("earlier,results\n")
-    broken = tmp_path / "models" / "sac" / "stabilise" / "seed0"
-    broken.mkdir(parents=True)
-    (broken / "model.zip").write_bytes(b"not a zip file")
+    models = broken_checkpoint("sac")
     result = run_evaluate("--tasks", "stabilise", "--policies", "smc,sac", "--scenarios", "none", "--episodes", "1",
-                          "--models", str(tmp_path / "models"), "--out", str(out), "--jobs", "1")
+                          "--models", str(models), "--out", str(out), "--jobs", "1")
     assert result.returncode == 1
     last = result.stderr.strip().splitlines()[-1]
     assert last.startswith("evaluate.py: error: job [task=stabilise scenario=none policies=smc,sac seeds=1000..1000]")
