@@ -253,7 +253,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
 # several blocks and cost the serial kernel 7% (benchmark machine, 4096 envs).
 # With them gone, LLVM turns the sine and the cosine of one angle into one libm
 # sincos call, as it always did in the parallel build; its bits are those of
-# sin and cos (tests/test_kernel.py checks libm's on a million angles).
+# sin and cos (tests/test_kernel.py checks libm's on ~10,000 angles of every range).
 _ERROR_MODEL = "numpy"
 _serial = numba.njit(cache=True, error_model=_ERROR_MODEL)(_kernel(SOURCE_DIGEST, False))
 _threaded = numba.njit(cache=True, parallel=True, error_model=_ERROR_MODEL)(_kernel(SOURCE_DIGEST, True))
