@@ -34,6 +34,8 @@ SETTLE_ANGLE = 0.02
 # this long (s): the horizon ends the record, not the motion, and an error that
 # oscillates about the band edge would otherwise "settle" at its last crossing.
 SETTLE_DWELL = 2.0
+# m: the smallest jump of x_d that starts a reference segment (segment_starts).
+SEGMENT_JUMP_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -70,14 +72,23 @@ DERIVED: dict[str, MetricInfo] = {
 }
 
 
+def _sum(values: np.ndarray) -> float:
+    """``values[0] + values[1] + ...`` left to right (0 if empty). Every sum of the metrics runs in
+    the order of the samples: a recorder that accumulates them while the episode runs
+    (:class:`smc_gym.summaries.EpisodeSummaries`) then gets the same bits. ``np.sum``'s pairwise
+    order differs in the last bits; for the few thousand samples of an episode, both are within
+    ~1e-13 of the exact sum, far below the tables' printed digits."""
+    return float(np.add.accumulate(values)[-1]) if values.size else 0.0
+
+
 def rmse(signal: np.ndarray) -> float:
     """Root mean square ``sqrt(1/N sum_k s_k^2)`` of the samples ``s`` (any unit).
 
     Args:
         signal: 1-D array of ``N >= 1`` samples.
     """
-    s = np.asarray(signal, dtype=np.float64)
-    return float(np.sqrt(np.mean(s * s)))
+    s = np.asarray(signal, dtype=np.float64).ravel()
+    return math.sqrt(_sum(s * s) / s.size) if s.size else math.nan
 
 
 def iae(signal: np.ndarray, dt: float) -> float:
@@ -91,7 +102,7 @@ def iae(signal: np.ndarray, dt: float) -> float:
     a = np.abs(np.asarray(signal, dtype=np.float64))
     if a.size < 2:
         return 0.0
-    return float(dt * (a.sum() - 0.5 * (a[0] + a[-1])))
+    return float(dt * (_sum(a) - 0.5 * (a[0] + a[-1])))
 
 
 def control_energy(force: np.ndarray, dt: float) -> float:
@@ -102,8 +113,8 @@ def control_energy(force: np.ndarray, dt: float) -> float:
         force: 1-D array of the forces ``u_k`` in N, ``k = 0..n-1``.
         dt: control period in s.
     """
-    u = np.asarray(force, dtype=np.float64)
-    return float(dt * np.sum(u * u))
+    u = np.asarray(force, dtype=np.float64).ravel()
+    return float(dt * _sum(u * u))
 
 
 def chattering(force: np.ndarray, dt: float) -> float:
@@ -118,10 +129,10 @@ def chattering(force: np.ndarray, dt: float) -> float:
     u = np.asarray(force, dtype=np.float64)
     if u.size == 0:
         return math.nan
-    return float(np.sum(np.abs(np.diff(u))) / (u.size * dt))
+    return float(_sum(np.abs(np.diff(u))) / (u.size * dt))
 
 
-def segment_starts(x_d: np.ndarray, x_dot_d: np.ndarray, dt: float, tol: float = 1e-6) -> np.ndarray:
+def segment_starts(x_d: np.ndarray, x_dot_d: np.ndarray, dt: float, tol: float = SEGMENT_JUMP_TOL) -> np.ndarray:
     """Sample indices where a reference segment starts: ``0`` and every ``k``
     where ``x_d`` jumps, i.e. ``|x_d[k] - x_d[k-1] - dt (x_dot_d[k-1] + x_dot_d[k]) / 2| > tol``
     (a ramp's regular increase is not a jump).
@@ -226,7 +237,7 @@ def fill_episode_metrics(out: Mapping[str, np.ndarray], i: int, *, theta: np.nda
     out["settled"][i] = float(np.all(np.isfinite(settle)))
     out["control_energy"][i] = control_energy(force, dt)
     out["chattering"][i] = chattering(force, dt)
-    out["return"][i] = float(np.sum(reward))
+    out["return"][i] = _sum(np.asarray(reward, dtype=np.float64).ravel())
     out["final_K_hat"][i] = final_k_hat
 
 
@@ -276,7 +287,8 @@ def aggregate(values: Mapping[str, np.ndarray]) -> dict[str, float]:
 
 
 __all__ = [
-    "DERIVED", "METRICS", "SETTLE_ANGLE", "SETTLE_DWELL", "SETTLE_POSITION", "MetricInfo", "aggregate", "chattering",
+    "DERIVED", "METRICS", "SEGMENT_JUMP_TOL",
+    "SETTLE_ANGLE", "SETTLE_DWELL", "SETTLE_POSITION", "MetricInfo", "aggregate", "chattering",
     "control_energy", "empty_metrics", "episode_metrics", "fill_episode_metrics",
     "iae", "rmse", "segment_starts", "settling_times", "worst_decile_mean",
 ]

@@ -66,11 +66,10 @@ from .metrics import (
     SETTLE_ANGLE,
     SETTLE_POSITION,
     aggregate,
-    empty_metrics,
     episode_metrics,
-    fill_episode_metrics,
 )
 from .stats import wilson_interval
+from .summaries import CellEpisodes, EpisodeSummaries
 from .tasks import TASKS
 
 SWEEP_SEED = 5000
@@ -522,127 +521,6 @@ def corner_label(corner: tuple[float, float, float]) -> str:
 # ------------------------------------------------------------ the harness
 
 
-@dataclass(frozen=True)
-class CellEpisodes:
-    """The per-episode results of one cell.
-
-    Attributes:
-        metrics: the harness's per-episode metrics, name -> ``(n,)``.
-        in_band: ``(n,)`` True where the episode succeeded and its final state
-            is inside the settling band (the region-of-attraction criterion).
-    """
-
-    metrics: dict[str, np.ndarray]
-    in_band: np.ndarray
-
-
-class EpisodeSummaries:
-    """A recorder of :func:`smc_gym.evaluation.rollout` that keeps only what
-    the per-episode metrics and the settling-band test read: per sample the
-    angle, the cart error and the reference, per step the force and the
-    reward, the policy's last per-env scalar state, each episode's length and
-    termination. Six float64 channels instead of the full record's fifteen,
-    written a whole step-major row at a time (rows past an episode's end hold
-    whatever the env gave and are never read), so the record costs a third of
-    the memory and next to no time to fill. Its metrics come from
-    :func:`smc_gym.metrics.fill_episode_metrics` on the same samples as from a
-    full :class:`~smc_gym.rollouts.Rollouts`: the numbers are identical (tested).
-    """
-
-    wants_diagnostics = False
-
-    # The channels live in buffers kept for the process and reused by the next
-    # record: the first write to freshly allocated memory (the kernel's page
-    # faults) cost ten times the writes themselves, a third of a sweep's time.
-    # So a record's arrays are valid until the next record begins: result()
-    # copies out everything it returns.
-    _scratch: dict[str, np.ndarray] = {}
-    # Steps per block of _by_episode's copy: 128 steps of 650 envs are 0.7 MB, within a core's L2 cache.
-    TRANSPOSE_BLOCK = 128
-
-    @classmethod
-    def _buffer(cls, name: str, shape: tuple[int, int]) -> np.ndarray:
-        size = shape[0] * shape[1]
-        flat = cls._scratch.get(name)
-        if flat is None or flat.size < size:
-            flat = cls._scratch[name] = np.empty(size)
-        return flat[:size].reshape(shape)
-
-    def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:
-        self.n, self.steps, self.dt = n, steps, dt
-        self.time = np.arange(steps + 1) * dt
-        self.theta, self.error, self.x_d, self.x_dot_d = (self._buffer(name, (steps + 1, n))
-                                                          for name in ("theta", "error", "x_d", "x_dot_d"))
-        self.force, self.reward = self._buffer("force", (steps, n)), self._buffer("reward", (steps, n))
-        self.last_policy_state: np.ndarray | None = None
-        self.length = np.zeros(n, dtype=np.int64)
-        self.terminated = np.zeros(n, dtype=bool)
-
-    def _samples(self, k: int, info: Mapping[str, Any]) -> None:
-        from .evaluation import _rows
-
-        state, reference = _rows(info["state"], self.n), _rows(info["reference"], self.n)
-        self.theta[k] = state[:, 0]
-        self.error[k] = state[:, 2] - reference[:, 0]
-        self.x_d[k] = reference[:, 0]
-        self.x_dot_d[k] = reference[:, 1]
-
-    def reset(self, obs: np.ndarray, info: Mapping[str, Any], params: Sequence[Any]) -> None:
-        self._samples(0, info)
-
-    def act(self, k: int, rows: np.ndarray | slice, action: np.ndarray, policy_state: Any,
-            diagnostics: Mapping[str, Any] | None) -> None:
-        if isinstance(policy_state, np.ndarray) and policy_state.shape == (self.n,):
-            if self.last_policy_state is None:
-                self.last_policy_state = np.full(self.n, math.nan)
-            self.last_policy_state[rows] = policy_state[rows]  # running envs only: an ended one keeps its last
-
-    def step(self, k: int, rows: np.ndarray | slice, obs: np.ndarray, reward: np.ndarray,
-             info: Mapping[str, Any]) -> None:
-        from .evaluation import _rows
-
-        self._samples(k + 1, info)
-        self.force[k] = _rows(info["force"], self.n)
-        self.reward[k] = reward
-
-    def end(self, ended: np.ndarray, k: int, terminated: np.ndarray, failures: Sequence[str]) -> None:
-        self.length[ended] = k + 1
-        self.terminated[ended] = terminated
-
-    def _by_episode(self, name: str, samples: int) -> np.ndarray:
-        """The first ``samples`` rows of channel ``name``, episode-major: ``(n, samples)``. The
-        metrics read each episode's samples several times, and from the step-major record every
-        read of a sample is a cache miss (a column of a 6000 x 650 record costs ten times a
-        contiguous row). Copied in blocks of steps that fit the cache, into a buffer kept as the
-        record's are (a fresh one costs page faults)."""
-        step_major = getattr(self, name)[:samples]
-        out = self._buffer(f"{name}_by_episode", step_major.shape[::-1])
-        for first in range(0, step_major.shape[0], self.TRANSPOSE_BLOCK):
-            block = slice(first, first + self.TRANSPOSE_BLOCK)
-            out[:, block] = step_major[block].T
-        return out
-
-    def result(self) -> CellEpisodes:
-        """The episodes' metrics (:func:`smc_gym.metrics.episode_metrics`'s) and their settling-band test."""
-        out = empty_metrics(self.n)
-        last = int(self.length.max(initial=0))  # no episode reads a sample past the longest one's end
-        theta, error, x_d, x_dot_d = (self._by_episode(name, last + 1) for name in ("theta", "error", "x_d", "x_dot_d"))
-        force, reward = self._by_episode("force", last), self._by_episode("reward", last)
-        for i in range(self.n):
-            m = int(self.length[i])
-            final_k_hat = math.nan
-            if self.last_policy_state is not None and m > 0:
-                final_k_hat = float(self.last_policy_state[i])
-            fill_episode_metrics(out, i, theta=theta[i, : m + 1], error=error[i, : m + 1], x_d=x_d[i, : m + 1],
-                                 x_dot_d=x_dot_d[i, : m + 1], force=force[i, :m], reward=reward[i, :m],
-                                 time=self.time[: m + 1], dt=self.dt, terminated=bool(self.terminated[i]),
-                                 final_k_hat=final_k_hat)
-        final = np.arange(self.n)
-        in_band = (~self.terminated & (np.abs(self.error[self.length, final]) <= SETTLE_POSITION)
-                   & (np.abs(self.theta[self.length, final]) <= SETTLE_ANGLE))
-        return CellEpisodes(metrics=out, in_band=in_band)
-
-
 def _full_record_summary(r: Any) -> CellEpisodes:
     """:class:`EpisodeSummaries`'s result from a full :class:`~smc_gym.rollouts.Rollouts`."""
     rows = np.arange(r.n_episodes)
@@ -653,19 +531,25 @@ def _full_record_summary(r: Any) -> CellEpisodes:
 
 
 RECORDS = ("summaries", "rollouts")
-BATCH_ENV_STEPS = 6_000_000
+MAX_BATCH_ENVS = 4096
+"""At most this many envs in one batch of :func:`run_cells` with
+:class:`EpisodeSummaries` (~150 bytes per env whatever the horizon): past a few
+thousand envs a step's fixed cost (the policy call, the loop) is already a
+small share, measured on the square task's 4000-episode corner sweep: 1000
+envs per batch took 25 % more CPU than 4000. More cells run as several batches."""
+BATCH_ENV_STEPS = 3_000_000
 """At most this many env-steps (envs x steps per episode) in one batch of
-:func:`run_cells` with :class:`EpisodeSummaries` (~50 bytes per env-step, and
-as much again for the episode-major copy its metrics read, so a batch stays
-under ~600 MB); half as many with the full record (~100 bytes per env-step).
-More cells run as several batches."""
+:func:`run_cells` with the full record (~100 bytes per env-step, so a batch
+stays under ~300 MB)."""
 
 
 def _cell_batches(n_cells: int, n_seeds: int, max_steps: int, record: str = "summaries") -> list[range]:
-    """Consecutive cells grouped so that each batch holds at most :data:`BATCH_ENV_STEPS` env-steps
-    (half as many for the full record)."""
-    budget = BATCH_ENV_STEPS if record == "summaries" else BATCH_ENV_STEPS // 2
-    per_batch = max(1, budget // max(1, n_seeds * max_steps))
+    """Consecutive cells grouped so that each batch holds at most :data:`MAX_BATCH_ENVS` envs
+    (the full record: at most :data:`BATCH_ENV_STEPS` env-steps)."""
+    if record == "summaries":
+        per_batch = max(1, MAX_BATCH_ENVS // max(1, n_seeds))
+    else:
+        per_batch = max(1, BATCH_ENV_STEPS // max(1, n_seeds * max_steps))
     return [range(k, min(n_cells, k + per_batch)) for k in range(0, n_cells, per_batch)]
 
 
@@ -683,7 +567,9 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     of a single env with its setting, so the numbers are those of one
     rollout per setting. Settings may therefore differ only in what a vector
     env's envs may (plant, disturbance, parameter noise, sensors, actuator);
-    more than :data:`BATCH_ENV_STEPS` env-steps run as several batches.
+    more than :data:`MAX_BATCH_ENVS` envs run as several batches. Settings
+    whose configurations are equal (the nominal level of several sweeps, say)
+    run once: the same configuration and seeds give the same episodes.
 
     Args:
         policy: a built policy (``predict``), already made from the nominal model.
@@ -711,7 +597,8 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
         initial_states = np.asarray(initial_states, dtype=np.float64)
         if initial_states.shape != (len(seeds), 4):
             raise ValueError(f"initial_states must have shape ({len(seeds)}, 4), got {initial_states.shape}")
-    configs = [EnvConfig(**env_kwargs_of(task, "nominal", **dict(env_kwargs))) for env_kwargs in settings]
+    wanted = [EnvConfig(**env_kwargs_of(task, "nominal", **dict(env_kwargs))) for env_kwargs in settings]
+    configs = list(dict.fromkeys(wanted))
     cells: list[CellEpisodes] = []
     n = len(seeds)
     for batch in _cell_batches(len(configs), n, configs[0].max_steps if configs else 1, record):
@@ -730,7 +617,8 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
             part = slice(j * n, (j + 1) * n)
             cells.append(CellEpisodes(metrics={name: values[part] for name, values in episodes.metrics.items()},
                                       in_band=episodes.in_band[part]))
-    return cells
+    by_config = dict(zip(configs, cells))
+    return [by_config[config] for config in wanted]
 
 
 # The metric columns of a cell (success has its own columns).
@@ -849,25 +737,39 @@ def sweep_job(sweep: str, task: str, policy: str, level: float, seeds: tuple[int
 
 def sweep_levels_job(sweep: str, task: str, policy: str, levels: Sequence[float], seeds: tuple[int, ...],
                      checkpoint: str | None = None) -> list[dict[str, Any]]:
-    """The rows of :func:`sweep_job` for several levels of one sweep, all
-    their episodes (every corner of every level, for a corner sweep) run as
-    one batch by :func:`run_cells`: the same rows as one :func:`sweep_job`
-    per level, in the order of ``levels``. A pure function of its arguments."""
-    s = SWEEPS[sweep]
+    """The rows of :func:`sweep_job` for several levels of one sweep, in the
+    order of ``levels``: :func:`sweeps_job` with this one sweep."""
+    return sweeps_job(task, policy, ((sweep, tuple(levels)),), seeds, checkpoint)
+
+
+def sweeps_job(task: str, policy: str, sweeps: Sequence[tuple[str, Sequence[float]]], seeds: tuple[int, ...],
+               checkpoint: str | None = None) -> list[dict[str, Any]]:
+    """The rows of :func:`sweep_job` for the levels of several sweeps
+    (``(sweep, levels)`` pairs) on one task and policy, in that order: every
+    episode of every level (every corner of every level, for a corner sweep)
+    runs in the batches of one :func:`run_cells` call, which runs a
+    configuration that several sweeps share (the nominal plant) once. The same
+    rows as one :func:`sweep_job` per level. A pure function of its arguments."""
     built = build_policy(policy, task, checkpoint)
-    if s.corners:
-        corners = [box_corners(level) for level in levels]
-        cells = iter(run_cells(built, task, [s.env_kwargs(c) for level in corners for c in level], seeds))
-        rows = []
-        for level, level_corners in zip(levels, corners):
-            by_corner = {c: cell_row(next(cells)) for c in level_corners}
+    # Per sweep and level: the settings of its cells (a corner sweep: its corners').
+    plan = []
+    for sweep, levels in sweeps:
+        s = SWEEPS[sweep]
+        for level in levels:
+            corners = box_corners(level) if s.corners else None
+            plan.append((sweep, level, corners, [s.env_kwargs(c) for c in corners] if s.corners
+                         else [s.env_kwargs(level)]))
+    cells = iter(run_cells(built, task, [kwargs for *_, settings in plan for kwargs in settings], seeds))
+    rows = []
+    for sweep, level, corners, _ in plan:
+        if corners is None:
+            detail, row = "", cell_row(next(cells))
+        else:
+            by_corner = {c: cell_row(next(cells)) for c in corners}
             corner, row = worst_corner(level, by_corner.__getitem__)
-            rows.append((level, corner_label(corner), row))
-    else:
-        cells = run_cells(built, task, [s.env_kwargs(level) for level in levels], seeds)
-        rows = [(level, "", cell_row(cell)) for level, cell in zip(levels, cells)]
-    return [{"sweep": sweep, "task": task, "policy": policy, "level": float(level), "detail": detail, **row}
-            for level, detail, row in rows]
+            detail = corner_label(corner)
+        rows.append({"sweep": sweep, "task": task, "policy": policy, "level": float(level), "detail": detail, **row})
+    return rows
 
 
 def roa_job(grid_name: str, policy: str, points: int, first_row: int, n_rows: int, seed: int,

@@ -32,6 +32,22 @@ def test_rmse_of_known_signals():
     assert rmse(np.array([3.0, 4.0])) == pytest.approx(math.sqrt(12.5))
 
 
+def test_sums_run_in_sample_order_and_stay_close_to_the_exact_sum():
+    # The metrics sum left to right (so that a recorder accumulating them while the episode runs gets the same
+    # bits): the running sum of float64 additions in order, and within 1e-13 of the exactly rounded sum
+    # (math.fsum) over an episode's 6000 samples of mixed magnitude.
+    x = np.random.default_rng(3).normal(size=6001) * np.geomspace(1e-3, 10.0, 6001)
+    in_order = 0.0
+    for v in (x * x).tolist():
+        in_order += v
+    assert rmse(x) == math.sqrt(in_order / x.size)
+    assert rmse(x) == pytest.approx(math.sqrt(math.fsum((x * x).tolist()) / x.size), rel=1e-13)
+    u = x[:-1]
+    assert control_energy(u, DT) == pytest.approx(DT * math.fsum((u * u).tolist()), rel=1e-13)
+    assert chattering(u, DT) == pytest.approx(math.fsum(np.abs(np.diff(u)).tolist()) / (u.size * DT), rel=1e-13)
+    assert math.isnan(rmse(np.zeros(0)))
+
+
 def test_iae_of_known_signals():
     # Trapezoidal rule is exact for a piecewise-linear |e|: |t - 1| on [0, 3] has area 0.5 + 2 = 2.5.
     t = np.arange(301) * DT

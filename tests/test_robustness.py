@@ -42,6 +42,7 @@ from smc_gym.robustness import (
     sweep_job,
     sweep_levels_job,
     sweep_seeds,
+    sweeps_job,
     worst_corner,
 )
 from smc_gym.stats import wilson_interval
@@ -203,12 +204,38 @@ def test_run_cells_splits_large_batches_without_changing_a_number(monkeypatch):
     lqr = build_policy("lqr", "stabilise")
     settings = [{"disturbance": {"kind": "sine", "amplitude": a}} for a in (0.4, 24.0, 48.0)]
     whole = run_cells(lqr, "stabilise", settings, sweep_seeds(2))
-    monkeypatch.setattr(robustness, "BATCH_ENV_STEPS", 1)  # one setting per batch
+    monkeypatch.setattr(robustness, "MAX_BATCH_ENVS", 2)  # one setting (2 seeds) per batch
+    monkeypatch.setattr(robustness, "BATCH_ENV_STEPS", 1)
     assert robustness._cell_batches(3, 2, 2000) == [range(0, 1), range(1, 2), range(2, 3)]
-    split = run_cells(lqr, "stabilise", settings, sweep_seeds(2))
-    for a, b in zip(whole, split):
-        assert np.array_equal(a.in_band, b.in_band)
-        assert all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
+    assert robustness._cell_batches(3, 2, 2000, "rollouts") == [range(0, 1), range(1, 2), range(2, 3)]
+    for record in robustness.RECORDS:
+        split = run_cells(lqr, "stabilise", settings, sweep_seeds(2), record=record)
+        for a, b in zip(whole, split):
+            assert np.array_equal(a.in_band, b.in_band)
+            assert all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
+
+
+def test_run_cells_runs_a_configuration_once_however_many_settings_name_it(monkeypatch):
+    from smc_gym.vector_env import CartPoleVectorEnv
+
+    built = []
+    from_configs = CartPoleVectorEnv.from_configs.__func__
+
+    def counted(cls, configs, **kwargs):
+        built.append(len(configs))
+        return from_configs(cls, configs, **kwargs)
+
+    monkeypatch.setattr(CartPoleVectorEnv, "from_configs", classmethod(counted))
+    lqr = build_policy("lqr", "stabilise")
+    # The nominal plant three ways (the sine-amplitude, mass-pole and delay sweeps' nominal levels), and a heavier pole.
+    settings = [SWEEPS["sine-amplitude"].env_kwargs(0.4), SWEEPS["mass-pole"].env_kwargs(1.0),
+                SWEEPS["delay"].env_kwargs(0.0), SWEEPS["mass-pole"].env_kwargs(10.0)]
+    cells = run_cells(lqr, "stabilise", settings, sweep_seeds(3))
+    assert built == [2 * 3]  # two configurations of three episodes each
+    alone = run_cells(lqr, "stabilise", [settings[0]], sweep_seeds(3))[0]
+    for cell in cells[:3]:
+        assert all(np.array_equal(cell.metrics[k], alone.metrics[k], equal_nan=True) for k in alone.metrics)
+    assert not np.array_equal(cells[3].metrics["rmse_theta"], alone.metrics["rmse_theta"])
 
 
 def test_sweep_levels_job_equals_one_sweep_job_per_level():
@@ -217,6 +244,16 @@ def test_sweep_levels_job_equals_one_sweep_job_per_level():
         levels = SWEEPS[sweep].quick_levels
         rows = sweep_levels_job(sweep, "stabilise", "smc", levels, seeds)
         assert rows == [sweep_job(sweep, "stabilise", "smc", level, seeds) for level in levels]
+
+
+def test_sweeps_job_equals_one_job_per_sweep():
+    # Several sweeps in one batch (a corner sweep among them, sharing the nominal plant): the rows of
+    # one sweep_levels_job per sweep, in order.
+    seeds = sweep_seeds(2)
+    sweeps = tuple((name, SWEEPS[name].quick_levels) for name in ("mass-cart", "mismatch-box-worst", "delay"))
+    rows = sweeps_job("stabilise", "asmc", sweeps, seeds)
+    assert rows == [row for name, levels in sweeps for row in sweep_levels_job(name, "stabilise", "asmc", levels,
+                                                                                seeds)]
 
 
 def test_sensor_and_actuator_sweeps_run_now():

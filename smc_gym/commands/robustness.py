@@ -15,7 +15,7 @@ baselines and the RL checkpoints found under ``--models`` (``<task>/model.zip``
 as ``ppo``, ``<algo>/<task>/seed<k>/model.zip`` as ``<algo>-seed<k>``).
 Sweeps whose env keyword does not exist yet are skipped with a message.
 
-Each (sweep, task, policy) and each block of region-of-attraction rows is a job
+Each (task, policy), with all its sweeps, and each block of region-of-attraction rows is a job
 (``smc_gym.runner``), run on local worker processes (``--backend local``,
 ``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
 not depend on where they ran.
@@ -61,8 +61,8 @@ from smc_gym.robustness import (
     loadable,
     roa_area,
     roa_job,
-    sweep_levels_job,
     sweep_seeds,
+    sweeps_job,
 )
 from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, run_jobs
 from smc_gym.tasks import TASKS
@@ -179,6 +179,7 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
     seeds = sweep_seeds(args.episodes, args.seed)
     seed_range = f"seeds={seeds[0]}..{seeds[-1]}"
     jobs: list[Job] = []
+    swept: list[str] = []
     for name in args.sweeps:
         if name == ROA:
             continue
@@ -186,15 +187,20 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
         if not sweep.available:
             say(f"sweep {name!r} skipped: CartPoleEnv has no keyword {', '.join(sweep.missing_keywords())} yet")
             continue
-        for task in (t for t in args.tasks if t in sweep.tasks):
-            steps = TASKS[task].horizon * len(seeds) * (8 if sweep.corners else 1)
-            levels = sweep_levels(name, args.quick)
-            for policy, checkpoint in policies[task].items():
-                # All levels of a (sweep, task, policy) in one job: one batch, one policy call per step.
-                jobs.append(Job(sweep_levels_job, (name, task, policy, levels, seeds, checkpoint),
-                                label=(f"sweep={name} task={task} policy={policy} "
-                                       f"levels={levels[0]:g}..{levels[-1]:g} {seed_range}"),
-                                cost=steps * len(levels)))
+        swept.append(name)
+    for task in args.tasks:
+        names = [name for name in swept if task in SWEEPS[name].tasks]
+        if not names:
+            continue
+        sweeps = tuple((name, sweep_levels(name, args.quick)) for name in names)
+        cells = sum(len(levels) * (8 if SWEEPS[name].corners else 1) for name, levels in sweeps)
+        ranges = ",".join(f"{name}[{levels[0]:g}..{levels[-1]:g}]" for name, levels in sweeps)
+        for policy, checkpoint in policies[task].items():
+            # Every sweep of a (task, policy) in one job: large batches, one policy call per step for
+            # all of them, and the configurations they share (the nominal plant) run once.
+            jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, checkpoint),
+                            label=f"task={task} policy={policy} sweeps={ranges} {seed_range}",
+                            cost=TASKS[task].horizon * len(seeds) * cells))
     if ROA in args.sweeps:
         for grid in ROA_GRIDS.values():
             if grid.task not in args.tasks:
@@ -215,6 +221,16 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
 
 
 # -------------------------------------------------------------- assemble
+
+
+def output_order(rows: Sequence[Mapping[str, Any]], args: argparse.Namespace,
+                 policies: Mapping[str, Mapping[str, str | None]]) -> list[Mapping[str, Any]]:
+    """The cell rows by sweep (in ``--sweeps`` order), then task, then policy, each sweep's
+    levels in increasing order: the tables' order, whichever job ran a row."""
+    rank = {name: k for k, name in enumerate(args.sweeps)}
+    tasks = {task: k for k, task in enumerate(args.tasks)}
+    order = {task: {p: k for k, p in enumerate(names)} for task, names in policies.items()}
+    return sorted(rows, key=lambda r: (rank[r["sweep"]], tasks[r["task"]], order[r["task"]][r["policy"]], r["level"]))
 
 
 def breaking_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -455,7 +471,7 @@ def main(argv: list[str] | None = None) -> int:
 
     with tqdm(total=len(jobs), desc="robustness", unit="cell", file=sys.stderr) as bar:
         def step(k: int, _: Any) -> None:
-            bar.set_postfix_str("/".join(str(a) for a in jobs[k].args[:3]), refresh=False)
+            bar.set_postfix_str("/".join(str(a) for a in jobs[k].args[:2]), refresh=False)
             bar.update()
 
         try:
@@ -464,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
             bar.close()
             print(f"robustness.py: error: {error}", file=sys.stderr)
             return 1
-    rows = [row for job, r in zip(jobs, results) if job.fn is sweep_levels_job for row in r]
+    rows = output_order([row for job, r in zip(jobs, results) if job.fn is sweeps_job for row in r], args, policies)
     breaks = breaking_rows(rows)
     grids = roa_grids(jobs, results)
     areas = roa_rows(grids)
