@@ -365,6 +365,8 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
     episode_start, not_start = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
     idle = np.zeros((n, 1), dtype=np.float32)  # the action of a group whose episodes have all ended
     active = np.arange(n_all)  # the envs still running, updated when one ends
+    # The native vector env stops stepping the ended envs (hold), and steps them again at the end.
+    hold, release = getattr(venv, "hold", None), getattr(venv, "release", None)
     zeroed = False  # whether a policy may see ended envs' rows (a state that cannot be cut), which must be zero
     for k in range(steps):
         actions = []
@@ -384,6 +386,8 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
         if ended.size:
             done[ended] = True
             recorder.end(ended, k, terminated[ended], _failure_names(info["failure"], ended))
+            if hold is not None:
+                hold(ended)
             for g in np.unique(ended // n).tolist():
                 actives[g] = np.flatnonzero(~group_done[g])
             active = np.flatnonzero(~done)
@@ -392,6 +396,8 @@ def _rollout_groups(policies: list[Policy], venv: gym.vector.VectorEnv, seeds: S
         obs = np.array(obs)
         if zeroed or ended.size:
             obs[done] = 0.0
+    if release is not None:
+        release(np.flatnonzero(done))
 
 
 # ---------------------------------------------------------------- backends

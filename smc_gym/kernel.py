@@ -166,7 +166,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     # variables (not on globals), so the threaded and the serial build, and any
     # edit of the compiled sources, each get their own cache entry.
 
-    def kernel(state, steps, actions, restarted, initial, cursor, disturbance, disturbance_by_step, reference,
+    def kernel(state, steps, actions, restarted, held, initial, cursor, disturbance, disturbance_by_step, reference,
                reference_by_step, m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated,
                failure, force, d_start, x_ref, clock, force_limit, delay, delay_line, noise, noisy,
                disturbance_offset, pole_trig):
@@ -175,11 +175,21 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
             max_position_error = constants
         n = state.shape[0]
         for i in range(n):  # before anything is written: a bad action leaves every env as it was
-            if not np.isfinite(actions[i, 0]):
+            if not held[i] and not np.isfinite(actions[i, 0]):
                 return i
         # Each env reads and writes only its own rows (prange is range in the serial build).
         for index in numba.prange(n):
             i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
+            if held[i]:  # stays where it is, quiet: no step, no reward, no termination
+                new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = \
+                    state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+                new_steps[i] = steps[i]
+                clock[i] = steps[i] * dt
+                obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = 0.0, 0.0, 0.0, 0.0
+                reward[i], terminated[i], truncated[i], failure[i] = 0.0, False, False, 0
+                force[i], d_start[i] = 0.0, 0.0
+                x_ref[i, 0], x_ref[i, 1] = 0.0, 0.0
+                continue
             if restarted[i]:  # a new episode at time 0 from the next draw ahead, no force in flight
                 c = cursor[i]
                 cursor[i] = c + 1
@@ -286,7 +296,7 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
               restarts: tuple[np.ndarray, np.ndarray], disturbance: np.ndarray, disturbance_by_step: bool,
               reference: np.ndarray, reference_by_step: bool, m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray,
               constants: tuple, actuator_and_sensors: ActuatorAndSensors | None = None,
-              pole_trig: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+              pole_trig: np.ndarray | None = None, held: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Advance ``n`` envs by one control period.
 
     Args:
@@ -320,6 +330,10 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
             (a state written elsewhere, e.g. by a reset, gets its own), so the
             caller keeps this array between steps and never has to clear it.
             ``None``: a new one (nothing kept).
+        held: bool ``(n,)``: envs that stay as they are (a harness's ended
+            episodes): state and step index unchanged, observation 0, reward
+            0, never terminated or truncated, action not read, costing next
+            to nothing; ``None``: none.
 
     Returns:
         New arrays ``(state, steps, obs, reward, terminated, truncated,
@@ -341,11 +355,12 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
     threaded = THREAD_CHOICE.threaded(n, substeps)
     extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
     trig = pole_trig if pole_trig is not None else np.zeros((n, 3))
+    held = held if held is not None else np.zeros(n, np.bool_)
     start = time.perf_counter()
     bad = (_threaded if threaded else _serial)(
-        state, steps, actions, restarted, *restarts, disturbance, disturbance_by_step, reference, reference_by_step,
-        m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line, extra.noise, extra.noisy,
-        extra.disturbance_offset, trig)
+        state, steps, actions, restarted, held, *restarts, disturbance, disturbance_by_step, reference,
+        reference_by_step, m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line,
+        extra.noise, extra.noisy, extra.disturbance_offset, trig)
     if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS:
         THREAD_CHOICE.record(threaded, n, substeps, time.perf_counter() - start)
     if bad >= 0:

@@ -241,11 +241,14 @@ def check_actions(actions: Any, n: int) -> np.ndarray:
     return actions
 
 
-def check_finite_actions(actions: np.ndarray) -> None:
-    """``ValueError`` naming the first env whose action is NaN or infinite
-    (the kernel's own check, for when Python changes envs before it runs)."""
+def check_finite_actions(actions: np.ndarray, held: np.ndarray) -> None:
+    """``ValueError`` naming the first env not ``held`` whose action is NaN or
+    infinite (the kernel's own check, for when Python changes envs before it runs)."""
     if not np.isfinite(actions).all():
-        bad = int(np.flatnonzero(~np.isfinite(actions[:, 0]))[0])
+        bad_envs = np.flatnonzero(~np.isfinite(actions[:, 0]) & ~held)
+        if not bad_envs.size:
+            return
+        bad = int(bad_envs[0])
         raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
 
 
@@ -492,6 +495,8 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._ready = False
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._any_ended = False
+        self._held = np.zeros(n, dtype=np.bool_)  # hold(): envs not stepped until released or reset
+        self._held_autoreset = np.zeros(n, dtype=np.bool_)  # whether a held env's autoreset was pending
         self._all_envs = np.arange(n)
         # Read-only masks shared by all steps: every env reports every info key;
         # no env restarts in a step after none ended.
@@ -636,6 +641,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._autoreset = self._autoreset.copy()  # it may be the shared read-only mask of no env
         self._autoreset[index] = False
         self._any_ended = bool(self._autoreset.any())
+        self._held[index] = False
         obs, infos = self._restart_observation(index, drawn if states is None else states)
         if len(index) < self.num_envs:  # not-reset envs keep their last observation
             kept = self._obs.copy()  # the last one was handed out: never write into it
@@ -715,7 +721,8 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         actuator = self._actuator._replace(noise=self._draws.noise(None)) if self._draws.any_noisy else self._actuator
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
             self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
-            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator, self._pole_trig)
+            *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator, self._pole_trig,
+            self._held)
         self._state, self._steps = state, steps
         infos = build_infos((time, state, reference, d_start, force, failure), None, self._everyone)
         ended = terminated | truncated
@@ -726,6 +733,46 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._autoreset = ended
         self._obs = obs
         return obs, reward, terminated, truncated, infos
+
+    def hold(self, envs: Sequence[int] | np.ndarray) -> None:
+        """Hold the envs ``envs`` (indices) where they are until :meth:`release`
+        or their next :meth:`reset`: their steps leave state and clock
+        unchanged and report observation 0, reward 0 and no termination, their
+        actions are not read, and a pending autoreset waits. An extension of
+        Gymnasium's vector API for a harness that runs each env's episode once:
+        it holds the envs whose episodes have ended, so that the rest of the
+        batch does not pay for them (:func:`smc_gym.evaluation.rollout` does,
+        and releases them at its end). The other envs' episodes do not change:
+        the envs are independent."""
+        index = self._env_indices(envs)
+        fresh = index[~self._held[index]]
+        self._held[fresh] = True
+        self._held_autoreset[fresh] = self._autoreset[fresh]
+        if self._any_ended:
+            self._autoreset = self._autoreset & ~self._held
+            self._any_ended = bool(self._autoreset.any())
+
+    def release(self, envs: Sequence[int] | np.ndarray) -> None:
+        """Step the held envs ``envs`` again, as they were when held: an env whose
+        episode had ended starts its next one at its next step (autoreset)."""
+        index = self._env_indices(envs)
+        index = index[self._held[index]]
+        self._held[index] = False
+        if self._held_autoreset[index].any():
+            self._autoreset = self._autoreset | self._mask(index[self._held_autoreset[index]])
+            self._any_ended = True
+
+    def _env_indices(self, envs: Any) -> np.ndarray:
+        index = np.asarray(envs)
+        if index.ndim != 1 or (index.size and (index.dtype.kind not in "iu" or index.min() < 0
+                                               or index.max() >= self.num_envs)):
+            raise ValueError(f"envs must be a sequence of env indices in [0, {self.num_envs}), got {envs!r}")
+        return index.astype(np.int64)
+
+    def _mask(self, index: np.ndarray) -> np.ndarray:
+        mask = np.zeros(self.num_envs, dtype=np.bool_)
+        mask[index] = True
+        return mask
 
     def _restart_ended(self, actions: np.ndarray) -> np.ndarray:
         """Gymnasium's NEXT_STEP: the mask of the envs that ended at the last
@@ -742,7 +789,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
             raise RuntimeError(f"envs {np.flatnonzero(ended).tolist()} have ended; with autoreset_mode "
                                f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
         if self._draws.restarts_left < 1 or self._restarts_need_python or self._true_plants is not None:
-            check_finite_actions(actions)
+            check_finite_actions(actions, self._held)
             index = np.flatnonzero(ended)
             self._start_episodes(index, self._draws.prepare(index))
         self._draws.restarts_left -= 1  # this step uses up at most one draw per env

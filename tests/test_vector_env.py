@@ -442,3 +442,70 @@ def test_a_bad_action_leaves_every_env_as_it_was(param_noise: float) -> None:
             assert np.array_equal(x, y)
         assert np.array_equal(a[4]["state"], b[4]["state"])
     assert refused >= 3
+
+
+# ------------------------------------------------------------------ hold / release
+
+
+def _failing_envs(n: int) -> CartPoleVectorEnv:
+    # Stabilise with a strong disturbance and no control: every pole falls within a second or two.
+    return CartPoleVectorEnv(n, task="stabilise", disturbance=Sine(amplitude=8.0))
+
+
+def test_held_envs_stay_put_quietly_and_the_others_do_not_change():
+    n, held = 6, np.array([1, 4])
+    free, ours = _failing_envs(n), _failing_envs(n)
+    free.reset(seed=7)
+    ours.reset(seed=7)
+    actions = np.random.default_rng(0).uniform(-1, 1, (60, n, 1)).astype(np.float32)
+    for k in range(60):
+        if k == 10:
+            ours.hold(held)
+            frozen_state, frozen_time = ours.state[held].copy(), ours.time[held].copy()
+        a = actions[k].copy()
+        if k >= 10:
+            a[held] = np.nan  # a held env's action is not read
+        o1, r1, t1, u1, i1 = free.step(actions[k])
+        o2, r2, t2, u2, i2 = ours.step(a)
+        going = np.setdiff1d(np.arange(n), held) if k >= 10 else np.arange(n)
+        for x, y in ((o1, o2), (r1, r2), (t1, t2), (u1, u2), (i1["state"], i2["state"]), (i1["time"], i2["time"])):
+            assert np.array_equal(x[going], y[going])
+        if k >= 10:
+            assert np.array_equal(ours.state[held], frozen_state) and np.array_equal(ours.time[held], frozen_time)
+            assert not o2[held].any() and not r2[held].any() and not t2[held].any() and not u2[held].any()
+    assert t1.any() or free.time.min() < free.time.max()  # episodes ended and restarted meanwhile
+
+
+def test_release_restores_a_pending_autoreset_and_reset_clears_the_hold():
+    env = _failing_envs(2)
+    env.reset(seed=3)
+    zero = np.zeros((2, 1), np.float32)
+    while True:
+        _, _, terminated, _, _ = env.step(zero)
+        if terminated[0]:
+            break
+    env.hold([0])  # ended: its autoreset waits while it is held
+    for _ in range(3):
+        _, _, _, _, info = env.step(zero)
+        assert info["time"][0] > 0  # not restarted
+    env.release([0])
+    _, _, _, _, info = env.step(zero)
+    assert info["time"][0] == 0.0  # the step after release starts its next episode
+    env.hold(np.array([0, 1]))
+    env.reset(seed=3)
+    _, _, _, _, info = env.step(zero)
+    assert np.allclose(info["time"], env.dt)  # both step again after the reset
+    for bad in ([2], [-1], [[0]], [0.5]):
+        with pytest.raises(ValueError, match="envs"):
+            env.hold(bad)
+
+
+def test_a_rollout_leaves_no_env_held():
+    from smc_gym.controllers import BASELINES
+    from smc_gym.evaluation import rollout
+
+    env = CartPoleVectorEnv(3, task="stabilise", disturbance=Sine(amplitude=48.0))  # past what LQR holds
+    r = rollout(BASELINES["lqr"](smc_gym.CartPoleEnv(task="stabilise")), env, [1, 2, 3])
+    assert r.terminated.any()
+    _, _, _, _, info = env.step(np.zeros((3, 1), np.float32))
+    assert np.all(info["time"] == 0.0)  # every ended episode autoresets at the next step, as without holding
