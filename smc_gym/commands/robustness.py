@@ -27,6 +27,7 @@ message names its cell; no file is written, earlier results stay).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import io
 import math
@@ -64,7 +65,7 @@ from smc_gym.robustness import (
     sweep_seeds,
     sweeps_job,
 )
-from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, run_jobs
+from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, local_workers, run_jobs
 from smc_gym.tasks import TASKS
 
 # models/ of the current folder (the repository root, where the README's commands run) and the
@@ -432,18 +433,31 @@ def roa_figure(name: str, grids: Mapping[str, np.ndarray]) -> Any:
     return fig
 
 
-def write_figures(out: Path, rows: Sequence[Mapping[str, Any]], grids: Mapping[tuple[str, str], np.ndarray]
-                  ) -> list[Path]:
+def figure_job(kind: str, name: str, data: Any, path: str) -> str:
+    """Draw and write one figure: ``kind`` ``"sweep"`` (``data``: the cell rows of sweep ``name``) or
+    ``"roa"`` (``data``: policy -> success grid of grid ``name``). A job of :mod:`smc_gym.runner`."""
+    import matplotlib.pyplot as plt
+
     from smc_gym.plotting import save_figure
 
-    paths = []
-    for name in dict.fromkeys(r["sweep"] for r in rows):
-        paths.append(save_figure(sweep_figure(name, [r for r in rows if r["sweep"] == name]),
-                                 out / "figures" / f"sweep_{name}.png"))
-    for name in dict.fromkeys(g for g, _ in grids):
-        paths.append(save_figure(roa_figure(name, {p: s for (g, p), s in grids.items() if g == name}),
-                                 out / "figures" / f"{name}.png"))
-    return paths
+    fig = sweep_figure(name, data) if kind == "sweep" else roa_figure(name, data)
+    try:
+        return str(save_figure(fig, path))
+    finally:
+        plt.close(fig)
+
+
+def write_figures(out: Path, rows: Sequence[Mapping[str, Any]], grids: Mapping[tuple[str, str], np.ndarray],
+                  workers: int = 1) -> list[Path]:
+    """Every sweep's and region-of-attraction figure under ``out/figures``, on ``workers`` local processes
+    (always here, never on Ray's: the files belong on this machine)."""
+    jobs = [Job(figure_job, ("sweep", name, [r for r in rows if r["sweep"] == name],
+                             str(out / "figures" / f"sweep_{name}.png")), label=f"figure sweep_{name}")
+            for name in dict.fromkeys(r["sweep"] for r in rows)]
+    jobs += [Job(figure_job, ("roa", name, {p: s for (g, p), s in grids.items() if g == name},
+                              str(out / "figures" / f"{name}.png")), label=f"figure {name}")
+             for name in dict.fromkeys(g for g, _ in grids)]
+    return [Path(p) for p in run_jobs(jobs, backend="local", workers=min(workers, max(1, len(jobs))))]
 
 
 # ------------------------------------------------------------------ main
@@ -467,9 +481,18 @@ def main(argv: list[str] | None = None) -> int:
         say("nothing to run (every requested sweep is skipped)")
         return 0
 
+    # One pool of local workers for the sweeps and the figures (started once).
+    local = args.backend == "local" and args.jobs > 1
+    with local_workers(args.jobs) if local else contextlib.nullcontext():
+        return run_and_write(args, jobs, policies, start, argv)
+
+
+def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mapping[str, Mapping[str, str | None]],
+                  start: float, argv: list[str] | None) -> int:
+    """Run the jobs, then write the tables and figures; the exit status."""
     from tqdm import tqdm
 
-    with tqdm(total=len(jobs), desc="robustness", unit="cell", file=sys.stderr) as bar:
+    with tqdm(total=len(jobs), desc="robustness", unit="job", file=sys.stderr) as bar:
         def step(k: int, _: Any) -> None:
             bar.set_postfix_str("/".join(str(a) for a in jobs[k].args[:2]), refresh=False)
             bar.update()
@@ -493,7 +516,7 @@ def main(argv: list[str] | None = None) -> int:
     if grids:
         paths += [write_csv(out / "roa_area.csv", ROA_COLUMNS, areas), write_roa_npz(out / "roa.npz", grids)]
     if not args.no_figures:
-        paths += write_figures(out, rows, grids)
+        paths += write_figures(out, rows, grids, workers=args.jobs if args.backend == "local" else 1)
     print(breaking_markdown(breaks, areas, ""), end="")
     print(f"wrote {len(paths)} files under {out}; {len(rows)} cells, elapsed {time.perf_counter() - start:.1f} s")
     return 0
