@@ -131,7 +131,7 @@ class RecordRollouts:
     """The loop's default recorder: everything, into a :class:`Rollouts`.
 
     A recorder is what :func:`rollout` hands each step's arrays to; another
-    one (e.g. :class:`smc_gym.robustness.EpisodeSummaries`) may keep less, from
+    one (e.g. :class:`smc_gym.summaries.EpisodeSummaries`) may keep less, from
     the same loop. Its methods, called in this order:
 
     * ``begin(n, steps, dt, seeds, policy)`` once; ``wants_diagnostics`` is read after it;

@@ -1,14 +1,15 @@
 """Comparisons that keep the episodes' metrics, not their records:
 :func:`compare_metrics` runs :func:`smc_gym.evaluation.compare_scenarios`'
 episodes (every policy and scenario of a task in one vector env, each policy
-called once per step for all of them) and keeps of each episode its metrics
-(:class:`smc_gym.robustness.EpisodeSummaries`'s six channels, ~50 bytes per
-env-step instead of the full record's ~100 and more with diagnostics) and the
-full record of a few episodes only (the figures' first episodes). The
-baseline evaluation (:mod:`smc_gym.report`) runs a task's cell with it.
+called once per step for all of them) and keeps of each episode its metrics,
+accumulated while it runs (:class:`smc_gym.summaries.EpisodeSummaries`, ~150
+bytes per env instead of the full record's ~100 per env-step and more with
+diagnostics), and the full record of a few episodes only (the figures' first
+episodes). The baseline evaluation (:mod:`smc_gym.report`) runs a task's cell
+with it.
 
 It sits above :mod:`smc_gym.evaluation` (its loop and layout) and
-:mod:`smc_gym.robustness` (the compact recorder), which imports the harness.
+:mod:`smc_gym.summaries` (the compact recorder).
 """
 
 from __future__ import annotations
@@ -32,9 +33,9 @@ from .evaluation import (
     _scenario_venv,
     episode_seeds,
 )
-from .robustness import EpisodeSummaries
 from .rollouts import Rollouts
 from .scenarios import Scenario
+from .summaries import EpisodeSummaries
 
 
 @dataclass
@@ -62,8 +63,8 @@ def compare_metrics(policies: Mapping[str, PolicyOrFactory], task: str, scenario
     """:func:`compare_scenarios`' runs, keeping of each episode only its
     metrics, and the full record (with diagnostics) only of the episodes
     ``keep`` names: scenario name -> episode indices (``0 .. n_episodes - 1``).
-    The metrics come from six channels per env-step
-    (:class:`smc_gym.robustness.EpisodeSummaries`, ~50 bytes) instead of the
+    The metrics are accumulated while the episodes run
+    (:class:`smc_gym.summaries.EpisodeSummaries`) instead of taken from the
     full record, and are the same numbers (tested), as are the kept records.
     Arguments and errors as :func:`compare_scenarios`'s, and:
 
@@ -199,7 +200,7 @@ class _KeptEnvs:
 class _BlockActs:
     """The act side of one policy's block in :func:`compare_metrics`: the last
     policy state of each env while it runs (what the metrics read, as
-    :class:`smc_gym.robustness.EpisodeSummaries` keeps it) and, in ``record``,
+    :class:`smc_gym.summaries.EpisodeSummaries` keeps it) and, in ``record``,
     the act fields (action, policy state, diagnostics) of the block rows
     ``kept`` at every step (blanked past each episode's end afterwards), as
     :class:`RecordRollouts` would record them. It runs at every step of every

@@ -264,11 +264,11 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
 
 MAX_CELL_ENV_STEPS = 8_000_000
 """At most this many env-steps (envs x steps per episode) in one job of :func:`run_grid`
-(:func:`scenario_groups`): its record of the per-episode metrics takes ~50 bytes per
-env-step, and as much again for the episode-major copy the metrics are computed from
-(:class:`~smc_gym.robustness.EpisodeSummaries`), so a job stays under ~800 MB. The default
-evaluation's largest task, square (15 policies x 4 scenarios x 20 episodes x 6000 steps =
-7.2 million), is one job."""
+(:func:`scenario_groups`): a larger grid (more policies, scenarios or episodes) splits into
+jobs the workers share, instead of one that the others wait for. (Memory does not bound it:
+the metrics are accumulated per env while the episodes run,
+:class:`~smc_gym.summaries.EpisodeSummaries`.) The default evaluation's largest task,
+square (15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is one job."""
 
 POLICY_CALL_ENV_STEPS = 150
 """How many env-steps cost about as much as one policy call: the weight of a job's policy calls
