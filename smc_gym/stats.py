@@ -12,10 +12,13 @@ sampling scheme calls for:
   *within* each training seed and pools them, as rliable does (Agarwal et al.
   2021). Each seed keeps its number of episodes in every resample, so the
   interval never pretends that episodes of one seed are independent runs.
-  The resampling is :func:`scipy.stats.bootstrap` with one sample per seed
-  (``paired=False`` resamples each sample on its own, which is exactly the
-  stratification), percentile intervals as in rliable. A deterministic
-  controller is the one-stratum case: a plain bootstrap over its episodes.
+  The resampling is that of :func:`scipy.stats.bootstrap` with one sample per
+  seed (``paired=False`` resamples each sample on its own, which is exactly the
+  stratification), percentile intervals as in rliable, written out in numpy to
+  the bit (tested against scipy) so that the metrics of a table row, which
+  share their resamples, are resampled together
+  (:func:`stratified_bootstraps`). A deterministic controller is the
+  one-stratum case: a plain bootstrap over its episodes.
 
 The point estimates are the mean and the interquartile mean (IQM: the mean of
 the middle 50 % of the pooled values, ``scipy.stats.trim_mean(x, 0.25)``),
@@ -25,9 +28,11 @@ median.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -80,11 +85,32 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     return low, high
 
 
-def iqm(values: np.ndarray, axis: int = -1) -> np.ndarray | float:
-    """The interquartile mean: the mean of the middle 50 % of ``values``."""
-    from scipy import stats as scipy_stats
+def iqm(values: np.ndarray, axis: int = -1, overwrite_input: bool = False) -> np.ndarray | float:
+    """The interquartile mean: the mean of the middle 50 % of ``values``.
 
-    return scipy_stats.trim_mean(values, 0.25, axis=axis)
+    The same numbers as ``scipy.stats.trim_mean(values, 0.25, axis=axis)``, bit for bit (tested): the same
+    partition around the two cuts, then the mean of what lies between them, in the order the partition
+    left it (the order of a sum decides its last bits). Written out, so that the bootstrap, which calls it
+    on a few thousand resamples at once, skips scipy's per-call input handling. ``overwrite_input``:
+    partition ``values`` (an ndarray) in place instead of a copy.
+    """
+    a = np.asarray(values)
+    if a.size == 0:
+        return np.nan
+    n = a.shape[axis]
+    low_cut = int(0.25 * n)
+    high_cut = n - low_cut
+    if overwrite_input:
+        a.partition((low_cut, high_cut - 1), axis)
+        parted = a
+    else:
+        parted = np.partition(a, (low_cut, high_cut - 1), axis)
+    middle = [slice(None)] * parted.ndim
+    middle[axis] = slice(low_cut, high_cut)
+    trimmed = parted[tuple(middle)]
+    if not np.issubdtype(trimmed.dtype, np.floating):
+        trimmed = trimmed.astype(np.float64)
+    return np.mean(trimmed, axis=axis)
 
 
 def _mean(values: np.ndarray, axis: int = -1) -> np.ndarray | float:
@@ -92,6 +118,12 @@ def _mean(values: np.ndarray, axis: int = -1) -> np.ndarray | float:
 
 
 STATISTICS: dict[str, Callable[..., np.ndarray | float]] = {"mean": _mean, "iqm": iqm}
+
+# Resampled values held at once (8 bytes each): metrics that share their resample indices are resampled
+# together in groups of at most this many values.
+_MAX_RESAMPLED_VALUES = 1 << 22
+# Resample indices kept for reuse (up to 16 layouts) only up to this many (8 bytes each).
+_MAX_KEPT_INDICES = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -101,6 +133,105 @@ class Estimate:
     value: float
     low: float
     high: float
+
+
+@dataclass(frozen=True)
+class _Pool:
+    """One set of strata, ready to resample.
+
+    ``pooled`` is the strata's values in their order (the point estimates). ``resampled_order`` is the
+    order of a resampled pool: the strata of two or more values in their order, then the strata of one
+    value (the constants), as scipy's bootstrap pooled them; ``None`` if every resample is the same pool
+    (all values equal, or no stratum of two or more). ``layout`` (the sizes of the resampled strata, the
+    number of constants) decides the resample indices, so pools of one layout share them.
+    """
+
+    pooled: np.ndarray
+    resampled_order: np.ndarray | None
+    layout: tuple[tuple[int, ...], int]
+
+
+def _pool(strata: Sequence[Sequence[float]]) -> _Pool:
+    samples = [np.asarray(s, dtype=np.float64).ravel() for s in strata]
+    if not samples or any(s.size == 0 for s in samples):
+        raise ValueError(f"strata must be one or more non-empty sequences, got sizes {[s.size for s in samples]}")
+    pooled = np.concatenate(samples)
+    if not np.isfinite(pooled).all():
+        raise ValueError("strata must hold finite values only (summarise an undefined metric where it is defined)")
+    varying = [s for s in samples if s.size > 1]
+    fixed = [s for s in samples if s.size == 1]
+    layout = (tuple(s.size for s in varying), len(fixed))
+    if not varying or np.ptp(pooled) == 0.0:
+        return _Pool(pooled, None, layout)
+    return _Pool(pooled, np.concatenate(varying + fixed), layout)
+
+
+def _resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, seed: Any) -> np.ndarray:
+    """``(n_resamples, pool size)`` indices into a pool of ``layout``: row ``b`` picks resample ``b``.
+
+    The draws are scipy's bootstrap's with ``rng=np.random.default_rng(seed)``: for each resampled
+    stratum in order, ``rng.integers(0, size, (n_resamples, size))``; here offset to the stratum's
+    place in the pool, so that one gather builds the whole resampled pool. A table's rows mostly share
+    a few layouts (the same episodes per seed), so the indices of small ones are kept (read-only).
+    """
+    if isinstance(seed, (int, np.integer)) and n_resamples * (sum(layout[0]) + layout[1]) <= _MAX_KEPT_INDICES:
+        return _kept_resample_indices(layout, n_resamples, int(seed))
+    return _draw_resample_indices(layout, n_resamples, seed)
+
+
+@functools.lru_cache(maxsize=16)
+def _kept_resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, seed: int) -> np.ndarray:
+    indices = _draw_resample_indices(layout, n_resamples, seed)
+    indices.flags.writeable = False
+    return indices
+
+
+def _draw_resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, seed: Any) -> np.ndarray:
+    sizes, n_fixed = layout
+    rng = np.random.default_rng(seed)
+    indices = np.empty((n_resamples, sum(sizes) + n_fixed), dtype=np.int64)
+    start = 0
+    for size in sizes:
+        block = indices[:, start:start + size]
+        block[...] = rng.integers(0, size, (n_resamples, size), dtype=np.int64)
+        block += start
+        start += size
+    indices[:, start:] = np.arange(start, start + n_fixed)
+    return indices
+
+
+def _percentile_interval(theta: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    """The percentile interval of each row of ``theta`` (resampled statistics, resamples last).
+
+    ``scipy.stats.quantile(theta, [alpha, 1 - alpha], axis=-1)`` with its default ``method="linear"``,
+    written out operation for operation (the same bits): the sorted values ``y``, ``j + g = p (n - 1)``
+    as scipy computes it (``p n + (1 - p)``, 1-based), ``(1 - g) y[j] + g y[j + 1]``; a row holding a NaN
+    gives NaN.
+    """
+    alpha = np.asarray((1 - confidence) / 2, dtype=np.float64)
+    p = np.stack([alpha, 1 - alpha])
+    n = np.float64(theta.shape[-1])
+    position = p * n + (1 - p)
+    upper = position // 1
+    lower = upper - 1
+    g = position % 1
+    g[lower < 0] = 0
+    lower = np.clip(lower, 0.0, n - 1).astype(np.int64)
+    upper = np.clip(upper, 0.0, n - 1).astype(np.int64)
+    ordered = np.sort(theta, axis=-1)
+    ends = (1 - g) * ordered[..., lower] + g * ordered[..., upper]
+    ends[np.isnan(theta).any(axis=-1)] = np.nan
+    return ends[..., 0], ends[..., 1]
+
+
+def _check_options(statistics: Sequence[str], confidence: float, n_resamples: int) -> None:
+    for statistic in statistics:
+        if statistic not in STATISTICS:
+            raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    if isinstance(n_resamples, bool) or not isinstance(n_resamples, (int, np.integer)) or n_resamples < 1:
+        raise ValueError(f"n_resamples must be an integer >= 1, got {n_resamples!r}")
 
 
 def stratified_bootstrap(strata: Sequence[Sequence[float]], statistic: str = "mean",
@@ -123,46 +254,60 @@ def stratified_bootstrap(strata: Sequence[Sequence[float]], statistic: str = "me
         metric that is undefined for some episodes (a settling time of an
         episode that never settled) must be summarised by the caller over the
         episodes where it is defined.
+
+    The numbers are those of ``scipy.stats.bootstrap`` with one sample per stratum of two or more values
+    (``paired=False``, ``vectorized=True``, ``method="percentile"``,
+    ``rng=np.random.default_rng(seed)``), the constants joining each resampled pool, to the bit (tested);
+    :func:`stratified_bootstraps` computes several at once.
     """
-    if statistic not in STATISTICS:
-        raise ValueError(f"statistic must be one of {sorted(STATISTICS)}, got {statistic!r}")
-    if not 0.0 < confidence < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
-    if isinstance(n_resamples, bool) or not isinstance(n_resamples, (int, np.integer)) or n_resamples < 1:
-        raise ValueError(f"n_resamples must be an integer >= 1, got {n_resamples!r}")
-    samples = [np.asarray(s, dtype=np.float64).ravel() for s in strata]
-    if not samples or any(s.size == 0 for s in samples):
-        raise ValueError(f"strata must be one or more non-empty sequences, got sizes {[s.size for s in samples]}")
-    pooled = np.concatenate(samples)
-    if not np.isfinite(pooled).all():
-        raise ValueError("strata must hold finite values only (summarise an undefined metric where it is defined)")
-    reduce = STATISTICS[statistic]
-    value = float(reduce(pooled))
-    if np.ptp(pooled) == 0.0:
-        # Every resample is the same number: the interval is that point
-        # (scipy warns and returns NaN on a degenerate distribution).
-        return Estimate(value, value, value)
-
-    # A stratum of one episode is that episode in every resample (scipy refuses samples of one
-    # value): it joins each resampled pool as a constant.
-    varying = tuple(s for s in samples if s.size > 1)
-    fixed = np.concatenate([s for s in samples if s.size == 1] or [np.empty(0)])
-    if not varying:
-        return Estimate(value, value, value)
-
-    def pooled_statistic(*resampled: np.ndarray, axis: int = -1) -> np.ndarray:
-        if fixed.size:
-            shape = (*resampled[0].shape[:-1], fixed.size)
-            resampled = (*resampled, np.broadcast_to(fixed, shape))
-        return reduce(np.concatenate(resampled, axis=axis), axis=axis)
-
-    from scipy import stats as scipy_stats
-
-    result = scipy_stats.bootstrap(varying, pooled_statistic, n_resamples=int(n_resamples),
-                                    paired=False, vectorized=True, confidence_level=confidence,
-                                    method="percentile", rng=np.random.default_rng(seed))
-    low, high = result.confidence_interval
-    return Estimate(value, float(low), float(high))
+    _check_options((statistic,), confidence, n_resamples)
+    return stratified_bootstraps([strata], (statistic,), confidence, n_resamples, seed)[0][statistic]
 
 
-__all__ = ["N_RESAMPLES", "STATISTICS", "Z95", "Estimate", "iqm", "stratified_bootstrap", "wilson_interval"]
+def stratified_bootstraps(strata_sets: Sequence[Sequence[Sequence[float]]],
+                          statistics: Sequence[str] = ("mean", "iqm"), confidence: float = 0.95,
+                          n_resamples: int = N_RESAMPLES, seed: int = 0) -> list[dict[str, Estimate]]:
+    """:func:`stratified_bootstrap` of every set of strata (a table row's metrics, say) and statistic,
+    computed together: ``out[k][s] == stratified_bootstrap(strata_sets[k], s, confidence, n_resamples,
+    seed)``, the same numbers to the bit (tested).
+
+    With one seed, strata of the same sizes get the same resample indices, whatever their values and
+    statistic: the indices are drawn once per layout of sizes, the resamples of all the sets of that
+    layout gathered at once, and each statistic reduces them all in one call (row by row, the same
+    arithmetic as one set alone).
+
+    Raises:
+        TypeError: ``statistics`` is a single string, not a sequence of names.
+        ValueError: as :func:`stratified_bootstrap`, for any set or statistic.
+    """
+    if isinstance(statistics, str):
+        raise TypeError(f"statistics must be a sequence of names such as ('mean', 'iqm'), got {statistics!r}")
+    statistics = tuple(dict.fromkeys(statistics))
+    _check_options(statistics, confidence, n_resamples)
+    pools = [_pool(strata) for strata in strata_sets]
+    out: list[dict[str, Estimate]] = []
+    by_layout: dict[tuple[tuple[int, ...], int], list[int]] = {}
+    for k, pool in enumerate(pools):
+        values = {s: float(STATISTICS[s](pool.pooled)) for s in statistics}
+        out.append({s: Estimate(v, v, v) for s, v in values.items()})
+        if pool.resampled_order is not None:
+            by_layout.setdefault(pool.layout, []).append(k)
+    for layout, members in by_layout.items():
+        indices = _resample_indices(layout, int(n_resamples), seed)
+        per_group = max(1, _MAX_RESAMPLED_VALUES // indices.size)
+        for first in range(0, len(members), per_group):
+            group = members[first:first + per_group]
+            # np.take, not fancy indexing, which would lay the result out metric-fastest: the reductions
+            # must run along contiguous rows, as on scipy's concatenated resamples, to add in its order.
+            resampled = np.take(np.stack([pools[k].resampled_order for k in group]), indices, axis=1)
+            # The iqm partitions the resamples in place (no copy of them): after the statistics that read them.
+            for s in sorted(statistics, key=lambda s: s == "iqm"):
+                theta = iqm(resampled, overwrite_input=True) if s == "iqm" else STATISTICS[s](resampled, axis=-1)
+                lows, highs = _percentile_interval(theta, confidence)
+                for k, low, high in zip(group, lows.tolist(), highs.tolist()):
+                    out[k][s] = Estimate(out[k][s].value, low, high)
+    return out
+
+
+__all__ = ["N_RESAMPLES", "STATISTICS", "Z95", "Estimate", "iqm", "stratified_bootstrap", "stratified_bootstraps",
+           "wilson_interval"]

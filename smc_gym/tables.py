@@ -51,7 +51,7 @@ import numpy as np
 from .io import atomic_write, atomic_write_text
 from .metrics import DERIVED, METRICS, aggregate, episode_metrics
 from .rollouts import Rollouts
-from .stats import stratified_bootstrap, wilson_interval
+from .stats import stratified_bootstraps, wilson_interval
 
 SUMMARY_KEYS = ("policy", "task", "scenario", "episodes", "seed", "training_seeds")
 
@@ -85,22 +85,30 @@ def interval_estimates(strata: Sequence[Mapping[str, np.ndarray]]) -> dict[str, 
     """The interval columns (``<metric>_n``, ``_mean_low``, ``_mean_high``, ``_iqm``, ``_iqm_low``,
     ``_iqm_high``) of :data:`INTERVAL_METRICS`, from per-episode values, one mapping per stratum
     (training seed). Each metric is summarised over its finite values; a stratum without any
-    drops out; no finite value at all gives ``n = 0`` and NaN."""
-    out: dict[str, float | int] = {}
+    drops out; no finite value at all gives ``n = 0`` and NaN.
+
+    The bootstraps of all the metrics run in one :func:`smc_gym.stats.stratified_bootstraps` call: the
+    numbers of one :func:`smc_gym.stats.stratified_bootstrap` per metric and statistic, for a fraction
+    of the work (metrics defined on the same episodes share their resamples)."""
+    defined_by_metric: dict[str, list[np.ndarray]] = {}
     for m in INTERVAL_METRICS:
         per_seed = [np.asarray(v[m], dtype=np.float64) for v in strata]
         defined = [v[np.isfinite(v)] for v in per_seed]
-        defined = [v for v in defined if v.size]
+        defined_by_metric[m] = [v for v in defined if v.size]
+    summarised = [m for m, defined in defined_by_metric.items() if defined]
+    estimates = dict(zip(summarised, stratified_bootstraps([defined_by_metric[m] for m in summarised],
+                                                           ("mean", "iqm"), seed=BOOTSTRAP_SEED)))
+    out: dict[str, float | int] = {}
+    for m, defined in defined_by_metric.items():
         n = int(sum(v.size for v in defined))
         out[f"{m}_n"] = n
         if n == 0:
             out.update({f"{m}_{s}": math.nan for s in INTERVAL_SUFFIXES[1:]})
             continue
-        mean = stratified_bootstrap(defined, "mean", seed=BOOTSTRAP_SEED)
+        mean, iqm = estimates[m]["mean"], estimates[m]["iqm"]
         low, high = mean.low, mean.high
         if m == "success":
             low, high = wilson_interval(int(round(sum(float(v.sum()) for v in defined))), n)
-        iqm = stratified_bootstrap(defined, "iqm", seed=BOOTSTRAP_SEED)
         out.update({f"{m}_mean_low": low, f"{m}_mean_high": high, f"{m}_iqm": iqm.value,
                     f"{m}_iqm_low": iqm.low, f"{m}_iqm_high": iqm.high})
     return out

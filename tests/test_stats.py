@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+import warnings
 
 import numpy as np
 import pytest
 from scipy import stats as scipy_stats
 
-from smc_gym.stats import Z95, iqm, stratified_bootstrap, wilson_interval
+from smc_gym import stats
+from smc_gym.stats import Z95, iqm, stratified_bootstrap, stratified_bootstraps, wilson_interval
 
 
 def test_wilson_hand_worked_cases():
@@ -106,3 +110,182 @@ def test_a_stratum_of_one_episode_is_held_fixed():
 
 def test_z95_is_the_normal_quantile():
     assert Z95 == float(scipy_stats.norm.ppf(0.975))
+
+
+# ---- The resampling is scipy's, to the bit ----------------------------------------------------------------
+
+
+def _scipy_reference(strata, statistic, confidence=0.95, n_resamples=2000, seed=0):
+    """The tables' intervals as scipy computes them: ``scipy.stats.bootstrap`` with one sample per
+    stratum of two or more values, the strata of one value joining every resampled pool as constants,
+    the statistic ``np.mean`` or ``scipy.stats.trim_mean(., 0.25)`` of the pool."""
+    samples = [np.asarray(s, dtype=np.float64) for s in strata]
+    pooled = np.concatenate(samples)
+    reduce = (lambda x, axis=-1: np.mean(x, axis=axis)) if statistic == "mean" else \
+        (lambda x, axis=-1: scipy_stats.trim_mean(x, 0.25, axis=axis))
+    value = float(reduce(pooled))
+    varying = tuple(s for s in samples if s.size > 1)
+    fixed = np.concatenate([s for s in samples if s.size == 1] or [np.empty(0)])
+    if not varying or np.ptp(pooled) == 0.0:
+        return value, value, value
+
+    def pooled_statistic(*resampled, axis=-1):
+        if fixed.size:
+            resampled = (*resampled, np.broadcast_to(fixed, (*resampled[0].shape[:-1], fixed.size)))
+        return reduce(np.concatenate(resampled, axis=axis), axis=axis)
+
+    # scipy warns about its standard error (of one resample; of huge values), which is not used here.
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        result = scipy_stats.bootstrap(varying, pooled_statistic, n_resamples=n_resamples, paired=False,
+                                       vectorized=True, confidence_level=confidence, method="percentile",
+                                       rng=np.random.default_rng(seed))
+    return value, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def _random_strata(rng, kind):
+    sizes = rng.integers(1, 41, rng.integers(1, 7))
+    if kind == "normal":
+        return [rng.normal(rng.normal(0, 3), rng.exponential(2), n) for n in sizes]
+    if kind == "ties":  # few distinct values, as a success flag or a rounded metric has
+        return [rng.integers(0, 4, n).astype(np.float64) for n in sizes]
+    if kind == "rounded":
+        return [np.round(rng.normal(5, 2, n), 1) for n in sizes]
+    return [rng.lognormal(0, 2, n) * 10.0 ** rng.integers(-3, 4) for n in sizes]  # skewed, many magnitudes
+
+
+def _as_tuple(estimate):
+    return estimate.value, estimate.low, estimate.high
+
+
+@pytest.mark.parametrize("kind", ["normal", "ties", "rounded", "skewed"])
+def test_bootstrap_equals_scipy_bootstrap_exactly(kind):
+    rng = np.random.default_rng({"normal": 10, "ties": 11, "rounded": 12, "skewed": 13}[kind])
+    for case in range(30):
+        strata = _random_strata(rng, kind)
+        confidence = (0.95, 0.9, 0.99, 0.5, 0.8)[case % 5]
+        n_resamples = (2000, 2000, 333, 2, 1)[case % 5] if case < 25 else 2000
+        seed = int(rng.integers(0, 1000))
+        for statistic in ("mean", "iqm"):
+            expected = _scipy_reference(strata, statistic, confidence, n_resamples, seed)
+            got = stratified_bootstrap(strata, statistic, confidence, n_resamples, seed)
+            assert _as_tuple(got) == expected, (kind, case, statistic, [len(s) for s in strata])
+
+
+def test_bootstrap_equals_scipy_bootstrap_in_the_edge_layouts():
+    rng = np.random.default_rng(20)
+    cases = [
+        [[5.0], [0.0, 1.0]],                       # a constant joins the resampled pool
+        [[2.0], rng.normal(0, 1, 7), [3.0], rng.normal(0, 1, 2), [-1.0]],  # constants between the strata
+        [rng.normal(0, 1, 40)] * 6,                 # the largest layout of the tables' kind
+        [[0.0, 0.0, 1.0], [1.0, 1.0], [0.0, 1.0]],  # 0/1 values
+        [[-0.0, 0.0, 1.0]],                         # zeros of both signs
+        [[1e300, -1e300, 3.0, 4.0]],                # sums that cancel
+    ]
+    for strata in cases:
+        for statistic in ("mean", "iqm"):
+            for seed in (0, 1, 12345):
+                expected = _scipy_reference(strata, statistic, 0.95, 2000, seed)
+                assert _as_tuple(stratified_bootstrap(strata, statistic, seed=seed)) == expected
+    # A seed that is not an integer (not kept with the resample indices) draws the same numbers.
+    strata = [rng.normal(0, 1, 9), rng.normal(1, 1, 5)]
+    seq = np.random.SeedSequence(7)
+    got = stratified_bootstrap(strata, "iqm", seed=np.random.SeedSequence(7))
+    assert _as_tuple(got) == _scipy_reference(strata, "iqm", seed=seq)
+
+
+def test_batched_bootstraps_equal_one_call_each():
+    # A table row's metrics: most share a layout (the same episodes), some do not (a metric defined on
+    # fewer episodes), some are constant, some have a stratum of one value.
+    rng = np.random.default_rng(30)
+    sets = []
+    for _ in range(12):
+        sets.append([rng.normal(0, 1, 20), rng.exponential(1, 17), rng.normal(3, 1, 20)])
+    sets += [[rng.normal(0, 1, 20), rng.normal(0, 1, 3)], [[4.0] * 20, [4.0] * 17, [4.0] * 20],
+             [[1.0], rng.normal(0, 1, 16)], [[2.0], [3.0]], [rng.integers(0, 2, 20).astype(float)] * 3]
+    for statistics in (("mean", "iqm"), ("iqm", "mean"), ("iqm",), ("mean", "mean", "iqm", "iqm")):
+        for confidence, seed in ((0.95, 0), (0.9, 3)):
+            batched = stratified_bootstraps(sets, statistics, confidence, seed=seed)
+            assert len(batched) == len(sets)
+            for strata, estimates in zip(sets, batched):
+                assert list(estimates) == list(dict.fromkeys(statistics))
+                for statistic, estimate in estimates.items():
+                    assert estimate == stratified_bootstrap(strata, statistic, confidence, seed=seed)
+    assert stratified_bootstraps([], ("mean",)) == []
+
+
+def test_batched_bootstraps_in_groups_equal_one_group(monkeypatch):
+    # Sets of one layout are resampled together in groups that bound the memory: the group size must
+    # not change a bit (each row reduces alone).
+    rng = np.random.default_rng(31)
+    sets = [[rng.normal(0, 1, 25), rng.normal(0, 1, 11)] for _ in range(7)]
+    together = stratified_bootstraps(sets)
+    monkeypatch.setattr(stats, "_MAX_RESAMPLED_VALUES", 3 * 2000 * 36)  # groups of 3, 3 and 1
+    assert stratified_bootstraps(sets) == together
+    monkeypatch.setattr(stats, "_MAX_RESAMPLED_VALUES", 1)  # one set at a time
+    assert stratified_bootstraps(sets) == together
+
+
+def test_kept_resample_indices_are_the_drawn_ones_and_read_only():
+    layout = ((20, 3), 2)
+    kept = stats._resample_indices(layout, 2000, 0)
+    assert np.array_equal(kept, stats._draw_resample_indices(layout, 2000, 0))
+    assert not kept.flags.writeable
+    # Each stratum's columns index its own place in the pool; the constants are the last two columns.
+    assert kept[:, :20].min() == 0 and kept[:, :20].max() == 19
+    assert kept[:, 20:23].min() == 20 and kept[:, 20:23].max() == 22
+    assert (kept[:, 23:] == [23, 24]).all()
+
+
+def test_iqm_equals_scipy_trim_mean_exactly():
+    rng = np.random.default_rng(40)
+    for n in (1, 2, 3, 4, 5, 8, 13, 20, 39, 40, 101):
+        x = rng.normal(0, 1, (300, n)) * 10.0 ** rng.integers(-3, 4, (300, 1))
+        ties = rng.integers(0, 3, (300, n)).astype(np.float64) / 3
+        for a in (x, ties):
+            assert np.array_equal(iqm(a), scipy_stats.trim_mean(a, 0.25, axis=-1))
+            assert np.array_equal(iqm(a.T, axis=0), scipy_stats.trim_mean(a.T, 0.25, axis=0))
+            assert iqm(a[0]) == scipy_stats.trim_mean(a[0], 0.25)
+            # Stacked rows reduce as each row alone (the batched bootstrap relies on it).
+            stacked = np.stack([a, a[::-1], a * 3])
+            assert np.array_equal(iqm(stacked)[1], iqm(a[::-1]))
+            assert np.array_equal(iqm(stacked.copy(), overwrite_input=True), iqm(stacked))
+    ints = rng.integers(0, 100, (50, 17))
+    assert np.array_equal(iqm(ints), scipy_stats.trim_mean(ints, 0.25, axis=-1))
+
+
+def test_percentile_interval_equals_scipy_quantile_exactly():
+    rng = np.random.default_rng(50)
+    for n in (1, 2, 3, 10, 999, 2000):
+        theta = np.round(rng.normal(0, 1, (5, n)), int(rng.integers(1, 6)))  # ties too
+        for confidence in (0.95, 0.9, 0.5, 0.999, 0.01):
+            low, high = stats._percentile_interval(theta, confidence)
+            alpha = np.asarray((1 - confidence) / 2)
+            expected = scipy_stats.quantile(theta, np.stack([alpha, 1 - alpha]), axis=-1)
+            assert np.array_equal(low, expected[:, 0]) and np.array_equal(high, expected[:, 1])
+    with_nan = np.array([[1.0, np.nan, 3.0], [1.0, 2.0, 3.0]])
+    low, high = stats._percentile_interval(with_nan, 0.95)
+    # Linear interpolation of 1, 2, 3 at p = 0.025 and 0.975: 1 + 2 p = 1.05 and 3 - 2 (1 - p) = 2.95.
+    assert np.isnan(low[0]) and np.isnan(high[0])
+    assert (low[1], high[1]) == pytest.approx((1.05, 2.95), abs=1e-12)
+
+
+def test_batched_bootstraps_refuse_bad_input():
+    with pytest.raises(TypeError, match="statistics must be a sequence"):
+        stratified_bootstraps([[[1.0, 2.0]]], "mean")
+    with pytest.raises(ValueError, match="statistic must be one of"):
+        stratified_bootstraps([[[1.0, 2.0]]], ("mean", "median"))
+    with pytest.raises(ValueError, match="confidence"):
+        stratified_bootstraps([[[1.0, 2.0]]], confidence=1.0)
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="n_resamples"):
+            stratified_bootstraps([[[1.0, 2.0]]], n_resamples=bad)
+    with pytest.raises(ValueError, match="finite"):
+        stratified_bootstraps([[[1.0, 2.0]], [[1.0, math.inf]]])
+    with pytest.raises(ValueError, match="non-empty"):
+        stratified_bootstraps([[[1.0, 2.0]], []])
+
+
+def test_importing_the_tables_does_not_import_scipy_stats():
+    code = "import sys, smc_gym.stats, smc_gym.tables; sys.exit('scipy.stats' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -11,10 +11,14 @@ import numpy as np
 import pytest
 
 from smc_gym.rollouts import Rollouts
+from smc_gym.stats import stratified_bootstrap, wilson_interval
 from smc_gym.tables import (
+    BOOTSTRAP_SEED,
     COMPACT_METRICS,
+    INTERVAL_METRICS,
     SEED_LABEL_KEYS,
     compact_markdown,
+    interval_estimates,
     is_seed_row,
     overview_markdown,
     pooled_row,
@@ -189,3 +193,49 @@ def test_interval_columns_and_their_csv_round_trip(tmp_path) -> None:
     assert back["training_seeds"] == "0,2" and back["rmse_x_n"] == 4 and isinstance(back["rmse_x_n"], int)
     assert back["rmse_x_iqm"] == pytest.approx(0.2)
     assert write_summary_csv([row], tmp_path / "t.csv").read_bytes() == path.read_bytes()
+
+
+def _one_bootstrap_per_column(strata):
+    """The interval columns the plain way: one :func:`stratified_bootstrap` per metric and statistic over
+    the metric's finite values (a stratum without any left out), the Wilson interval for ``success``."""
+    out = {}
+    for m in INTERVAL_METRICS:
+        defined = [v[np.isfinite(v)] for v in (np.asarray(s[m], dtype=np.float64) for s in strata)]
+        defined = [v for v in defined if v.size]
+        out[f"{m}_n"] = sum(v.size for v in defined)
+        if not defined:
+            out.update({f"{m}_{c}": math.nan for c in ("mean_low", "mean_high", "iqm", "iqm_low", "iqm_high")})
+            continue
+        mean = stratified_bootstrap(defined, "mean", seed=BOOTSTRAP_SEED)
+        iqm = stratified_bootstrap(defined, "iqm", seed=BOOTSTRAP_SEED)
+        low, high = mean.low, mean.high
+        if m == "success":
+            low, high = wilson_interval(int(sum(v.sum() for v in defined)), out[f"{m}_n"])
+        out.update({f"{m}_mean_low": low, f"{m}_mean_high": high, f"{m}_iqm": iqm.value,
+                    f"{m}_iqm_low": iqm.low, f"{m}_iqm_high": iqm.high})
+    return out
+
+
+def test_interval_estimates_equal_one_bootstrap_per_column_exactly() -> None:
+    # Three training seeds of 20, 20 and 13 episodes: the metrics defined everywhere share their
+    # resamples; a settling time defined on some episodes only (one seed: on one episode), a gain
+    # defined nowhere, a metric constant within each seed, 0/1 flags.
+    rng = np.random.default_rng(60)
+    strata = []
+    for k, n in enumerate((20, 20, 13)):
+        values = {m: rng.lognormal(0, 1, n) for m in INTERVAL_METRICS}
+        values["success"] = (rng.random(n) < 0.8).astype(np.float64)
+        values["settled"] = (rng.random(n) < 0.5).astype(np.float64)
+        settling = np.where(rng.random(n) < 0.6, rng.uniform(0, 10, n), np.nan)
+        if k == 2:
+            settling[1:] = np.nan
+        values["settling_time_settled"] = settling
+        values["final_K_hat"] = np.full(n, np.nan)
+        values["control_energy"] = np.full(n, 10.0 * (k + 1))
+        strata.append(values)
+    for rows in (strata, strata[:1], [strata[2]]):
+        got, expected = interval_estimates(rows), _one_bootstrap_per_column(rows)
+        assert list(got) == list(expected)
+        assert str(got) == str(expected)  # every number to the last digit (NaN != NaN: compare the spelling)
+    assert interval_estimates(strata)["final_K_hat_n"] == 0
+    assert interval_estimates(strata)["settling_time_settled_n"] < 53
