@@ -172,7 +172,8 @@ def _resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, see
     The draws are scipy's bootstrap's with ``rng=np.random.default_rng(seed)``: for each resampled
     stratum in order, ``rng.integers(0, size, (n_resamples, size))``; here offset to the stratum's
     place in the pool, so that one gather builds the whole resampled pool. A table's rows mostly share
-    a few layouts (the same episodes per seed), so the indices of small ones are kept (read-only).
+    a few layouts (the same episodes per seed), so the indices of small ones are kept: shared, never to
+    be written (not flagged read-only, which makes ``np.take`` copy them on every call, 7x its time).
     """
     if isinstance(seed, (int, np.integer)) and n_resamples * (sum(layout[0]) + layout[1]) <= _MAX_KEPT_INDICES:
         return _kept_resample_indices(layout, n_resamples, int(seed))
@@ -181,9 +182,7 @@ def _resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, see
 
 @functools.lru_cache(maxsize=16)
 def _kept_resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, seed: int) -> np.ndarray:
-    indices = _draw_resample_indices(layout, n_resamples, seed)
-    indices.flags.writeable = False
-    return indices
+    return _draw_resample_indices(layout, n_resamples, seed)
 
 
 def _draw_resample_indices(layout: tuple[tuple[int, ...], int], n_resamples: int, seed: Any) -> np.ndarray:

@@ -226,11 +226,13 @@ def test_batched_bootstraps_in_groups_equal_one_group(monkeypatch):
     assert stratified_bootstraps(sets) == together
 
 
-def test_kept_resample_indices_are_the_drawn_ones_and_read_only():
+def test_kept_resample_indices_are_the_drawn_ones_and_stay_so():
     layout = ((20, 3), 2)
     kept = stats._resample_indices(layout, 2000, 0)
     assert np.array_equal(kept, stats._draw_resample_indices(layout, 2000, 0))
-    assert not kept.flags.writeable
+    stratified_bootstraps([[np.arange(20.0), [1.0, 2.0, 3.0], [4.0], [5.0]]] * 3)  # uses the kept ones
+    assert stats._resample_indices(layout, 2000, 0) is kept
+    assert np.array_equal(kept, stats._draw_resample_indices(layout, 2000, 0))
     # Each stratum's columns index its own place in the pool; the constants are the last two columns.
     assert kept[:, :20].min() == 0 and kept[:, :20].max() == 19
     assert kept[:, 20:23].min() == 20 and kept[:, 20:23].max() == 22
