@@ -29,7 +29,7 @@ randomised ``env.unwrapped.params``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -274,13 +274,16 @@ class Controller:
             raise ValueError(f"{where}; got memory {out.memory if out.memory is None else np.shape(out.memory)}")
         return out
 
-    def _run(self, observation: Any, state: Any, episode_start: Any
+    def _run(self, observation: Any, state: Any, episode_start: Any,
+             step: Callable[[np.ndarray, np.ndarray | None], ControlStep] | None = None
              ) -> tuple[np.ndarray, Any, Mapping[str, np.ndarray]]:
+        # step: the law on the checked batch, _checked_step (the subclass's compute_action) unless given
+        # (the sliding-mode controllers' compiled predict passes theirs).
         obs, single = as_observation_batch(observation)
         n = obs.shape[0]
         starts = as_episode_start(episode_start, n)
         memory = self._prepare_state(state, starts, n)
-        action, new_memory, diagnostics = self._checked_step(obs, memory)
+        action, new_memory, diagnostics = (step or self._checked_step)(obs, memory)
         action = np.asarray(action).astype(np.float32).reshape(n, 1)
         if single:
             action = action[0]

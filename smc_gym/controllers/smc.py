@@ -63,7 +63,7 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_nonnegative, check_positive
-from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip
+from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip, sat
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
 
@@ -137,9 +137,8 @@ class _SlidingMode(DiagnosticController):
     def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
         """The law on a checked ``(n, 4)`` batch (module docstring); the diagnostics as
         :meth:`predict_with_diagnostics` lists them."""
-        # Plain numpy, no numba: at the harness's batch of 20 envs this costs about as much as a step of the
-        # native vector env (profile of baselines/evaluate.py), and a compiled law could not promise numpy's
-        # last bits of sin/cos, which the byte-identical results of the harness rely on.
+        # The readable form, and the one with diagnostics: predict runs the compiled copy of these lines
+        # (smc_gym.controllers.compiled), which gives their bits, where this method is the library's own.
         e1, e2, e3, e4 = clip(obs, -STATE_CLIP, STATE_CLIP).T
         p = self.params
         f1, g1 = pendulum_terms(e1, e2, p.m_p, p.m_t, p.L, p.g, sin=np.sin, cos=np.cos)
@@ -156,6 +155,45 @@ class _SlidingMode(DiagnosticController):
                        "phi_1": np.full(obs.shape[0], self.phi_1), "u_switch": u_switch,
                        "force_unsat": force_unsat, "force": self.max_force * action.astype(np.float64)}
         return ControlStep(action, new_memory, diagnostics)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """:meth:`Controller.predict <smc_gym.controllers.base.Controller.predict>`: the same arguments,
+        checks and results.
+
+        The library's own law with ``"sat"`` or ``"sign"`` switching runs as one compiled call
+        (:mod:`smc_gym.controllers.compiled`, numba, loaded at the first call), which gives the numpy
+        law's actions and ``K_hat`` bit for bit; ``"tanh"`` switching and a subclass that overrides
+        the law (``compute_action``, ``_surface`` or ``_adapt``) run :meth:`compute_action`.
+        """
+        constants = self._law_constants()
+        if constants is None:
+            return super().predict(observation, state, episode_start, deterministic)
+        action, state, _ = self._run(observation, state, episode_start,
+                                     lambda obs, memory: ControlStep(*_compiled().sliding_mode_step(obs, memory,
+                                                                                                    constants)))
+        return action, state
+
+    def _law_constants(self) -> tuple[float, ...] | None:
+        """The constants of the compiled law at this call (``sliding_mode_step``), or ``None`` where
+        :meth:`compute_action` must run: a subclass's own law, or ``"tanh"`` switching (numpy's
+        ``np.tanh`` and libm's ``tanh``, which compiled code calls, differ in the last bit for about
+        a quarter of arguments, so a compiled tanh law could not give the numpy law's bits)."""
+        surface = _compiled_surface(type(self))
+        switching = _COMPILED_SWITCHINGS.get(self._sw)  # the function compute_action calls
+        if surface is None or switching is None:
+            return None
+        codes = _compiled()
+        decoupled = surface == "decoupled"
+        c1, c2, z_U, phi_z = (self.c1, self.c2, self.z_U, self.phi_z) if decoupled else (self._c, 1.0, 1.0, 1.0)
+        p = self.params
+        return (codes.SURFACE_DECOUPLED if decoupled else codes.SURFACE_PENDULUM, self._c, c1, c2, z_U, phi_z,
+                self.K, self.phi_1, codes.SWITCHING_SAT if switching == "sat" else codes.SWITCHING_SIGN,
+                self.max_force, p.m_p, p.m_t, p.L, p.g,
+                {None: codes.ADAPTATION_NONE, "thesis": codes.ADAPTATION_THESIS}.get(
+                    self.adaptation, codes.ADAPTATION_BOUNDED),
+                # the products compute_action's Python evaluates first (self.dt * self.eta * s_abs)
+                self.dt * self.eta, self.dt * self.sigma, self.K_min, self.K_max, STATE_CLIP, G1_FLOOR)
 
     def predict_with_diagnostics(self, observation: Any, state: Any = None, episode_start: Any = None,
                                  deterministic: bool = True) -> tuple[np.ndarray, Any, dict[str, np.ndarray]]:
@@ -344,3 +382,32 @@ class PendulumSMC(_SlidingMode):
     def _surface(self, e1: np.ndarray, e2: np.ndarray, e3: np.ndarray, e4: np.ndarray
                  ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         return self.c * e1 + e2, {}
+
+
+# The switching functions the compiled law has (by identity: the function an instance's law calls).
+_COMPILED_SWITCHINGS: dict[Any, str] = {sat: "sat", np.sign: "sign"}
+# Which surface a class's law is the library's, by class (None: the class changes the law).
+_COMPILED_SURFACE: dict[type, str | None] = {}
+_COMPILED_MODULE: Any = None
+
+
+def _compiled_surface(cls: type) -> str | None:
+    """``"decoupled"`` or ``"pendulum"`` where ``cls`` keeps the library's law, else ``None``."""
+    try:
+        return _COMPILED_SURFACE[cls]
+    except KeyError:
+        pass
+    own = cls.compute_action is _SlidingMode.compute_action and cls._adapt is _SlidingMode._adapt
+    surface = {DecoupledSMC._surface: "decoupled", PendulumSMC._surface: "pendulum"}.get(cls._surface) if own else None
+    _COMPILED_SURFACE[cls] = surface
+    return surface
+
+
+def _compiled() -> Any:
+    """:mod:`smc_gym.controllers.compiled`, imported (with numba) at the first compiled call."""
+    global _COMPILED_MODULE
+    if _COMPILED_MODULE is None:
+        from . import compiled
+
+        _COMPILED_MODULE = compiled
+    return _COMPILED_MODULE
