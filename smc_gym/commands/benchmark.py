@@ -16,6 +16,9 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   run that loads the cache (fresh processes; ``--quick``: both cached);
 * ``AdaptiveDecoupledSMC.predict`` cost per env-step at 1 and 1024 envs,
   against the native env's step at the same number of envs;
+* ``AdaptiveDecoupledSMC.predict`` (the compiled law) per env-step at 80 and
+  1000 envs, against the numpy law it copies (``Controller.predict``, which
+  runs ``compute_action``) on the same observations;
 * the evaluation harness on 100 seeds, its vector env backend against the
   lockstep loop over single envs;
 * a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
@@ -41,6 +44,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +76,7 @@ TARGETS: dict[str, float] = {
 VECTOR_SIZES = (1, 16, 64, 1024, 4096)
 SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
 THREADED_SIZES = (1024, 4096)
+COMPILED_LAW_SIZES = (80, 1000)  # the evaluation's and a robustness sweep's batches of a policy
 
 
 @dataclass
@@ -162,7 +167,7 @@ def _work(quick: bool, n: int) -> int:
     """Vector steps per block: a few ms of work, so that many rounds fit (quick: a few steps)."""
     if quick:
         return 3
-    return {1: 200, 16: 120, 64: 60, 1024: 20, 4096: 6}.get(n, 20)
+    return {1: 200, 16: 120, 64: 60, 80: 60, 1024: 20, 4096: 6}.get(n, 20)
 
 
 def bench_single(quick: bool, rounds: int) -> Row:
@@ -280,6 +285,36 @@ def bench_predict(n: int, quick: bool, rounds: int) -> Row:
     # Cost per env-step: a ratio > 1 means predict costs less than a step of the env.
     return Row(f"ASMC predict {n} envs vs native env step", t_predict * 1e6, t_env * 1e6, "us/env-step",
                t_env / t_predict)
+
+
+def bench_compiled_law(n: int, quick: bool, rounds: int) -> Row:
+    """ASMC's ``predict`` (the compiled law) against the numpy law through the same checks
+    (``Controller.predict``, which runs ``compute_action``), on the same observations."""
+    from smc_gym.controllers import AdaptiveDecoupledSMC, Controller
+
+    env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
+    policy = AdaptiveDecoupledSMC.from_env(env)
+    obs, _ = env.reset(seed=0)
+    observations = []
+    for action in continuous_actions(n, 16):
+        observations.append(obs)
+        obs, *_ = env.step(action)
+    env.close()
+    steps = _work(quick, n)
+    episode_start = np.zeros(n, dtype=bool)
+
+    def block(predict: Callable[..., tuple[np.ndarray, Any]]) -> Callable[[], int]:
+        def run() -> int:
+            state = None
+            for k in range(steps):
+                _, state = predict(observations[k % len(observations)], state, episode_start, True)
+            return steps * n
+        return run
+
+    policy.predict(observations[0])  # numba's load (or compile) is not timed
+    t_compiled, t_numpy = best_of_passes([block(policy.predict), block(partial(Controller.predict, policy))], rounds)
+    return Row(f"ASMC compiled law {n} envs vs numpy law", t_compiled * 1e6, t_numpy * 1e6, "us/env-step",
+               t_numpy / t_compiled)
 
 
 def bench_evaluation(quick: bool, rounds: int) -> Row:
@@ -589,6 +624,7 @@ def run(quick: bool, rounds: int) -> list[Row]:
         *[(f"vector {n}", lambda n=n: bench_vector(n, quick, rounds)) for n in VECTOR_SIZES],
         ("compile", lambda: bench_compile(quick)),
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
+        *[(f"compiled law {n}", lambda n=n: bench_compiled_law(n, quick, rounds)) for n in COMPILED_LAW_SIZES],
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),

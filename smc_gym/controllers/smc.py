@@ -31,7 +31,9 @@ Chapter II's single-input SMC (:class:`PendulumSMC`), (II.30)-(II.37), (II.49)::
 
 In every case the force sent to the plant is ``clip(u, -max_force, max_force)``
 and the action ``u_sat / max_force``. The law is written once, vectorised over
-``n_envs``; a ``(4,)`` observation is the ``n = 1`` case.
+``n_envs`` (:meth:`_SlidingMode.compute_action`); a ``(4,)`` observation is the
+``n = 1`` case. ``predict`` runs a compiled copy of it that gives the same bits
+(:mod:`smc_gym.controllers.compiled`, "The compiled law" in ``docs/controllers.md``).
 
 Choices the thesis leaves open (checked in ``tests/test_controllers.py``; the
 measurements behind them are collected in ``docs/controllers.md``):
