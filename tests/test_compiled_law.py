@@ -110,6 +110,9 @@ def test_compiled_predict_is_the_numpy_law_bit_for_bit(name: str, n: int) -> Non
     # float32 observations (what an env returns) go through the same conversion
     obs32 = np.clip(obs, -1e30, 1e30).astype(np.float32)
     _assert_same_bits(policy.predict(obs32, states[0]), _numpy_predict(policy, obs32, states[1]), (name, n, "f32"))
+    # and so does a batch that is not C-contiguous (another compiled specialisation)
+    columns = np.asfortranarray(obs)
+    _assert_same_bits(policy.predict(columns, states[0]), _numpy_predict(policy, columns, states[1]), (name, n, "F"))
     if n >= 80:
         assert near_phi > 0, "the batches must reach the boundary of the layer |S1 g1| = phi_1"
 
