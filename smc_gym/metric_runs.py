@@ -59,14 +59,17 @@ class ScenarioMetrics:
 
 def compare_metrics(policies: Mapping[str, PolicyOrFactory], task: str, scenarios: Sequence[str | Scenario],
                     n_episodes: int = 20, seed: int = DEFAULT_SEED, *, env_kwargs: Mapping[str, Any] | None = None,
-                    keep: Mapping[str, Sequence[int]] | None = None) -> ScenarioMetrics:
+                    keep: Mapping[str, Sequence[int]] | None = None, diagnostics: bool = True) -> ScenarioMetrics:
     """:func:`compare_scenarios`' runs, keeping of each episode only its
     metrics, and the full record (with diagnostics) only of the episodes
     ``keep`` names: scenario name -> episode indices (``0 .. n_episodes - 1``).
     The metrics are accumulated while the episodes run
     (:class:`smc_gym.summaries.EpisodeSummaries`) instead of taken from the
     full record, and are the same numbers (tested), as are the kept records.
-    Arguments and errors as :func:`compare_scenarios`'s, and:
+    Arguments and errors as :func:`compare_scenarios`'s, and ``diagnostics``:
+    whether the kept records hold the policies' diagnostics
+    (``predict_with_diagnostics``); without them a sliding-mode law takes its
+    compiled ``predict`` at every step, which is most of its cost.
 
     Raises:
         ValueError: ``keep`` names a scenario not in ``scenarios`` or an episode out of range.
@@ -78,7 +81,7 @@ def compare_metrics(policies: Mapping[str, PolicyOrFactory], task: str, scenario
     n_block, n_groups = len(chosen) * len(seeds), len(built)
     summaries = EpisodeSummaries()
     kept_envs = _KeptEnvs(RecordRollouts(task), [g * n_block + j for g in range(n_groups) for j in kept_rows])
-    acts = [_BlockActs(kept_rows) for _ in built]
+    acts = [_BlockActs(kept_rows, diagnostics) for _ in built]
     venv = _scenario_venv(configs, n_groups, len(seeds))
     try:
         env_side = _Fanout([summaries, kept_envs] if kept_rows else [summaries])
@@ -207,10 +210,10 @@ class _BlockActs:
     policy, so a single kept row (the evaluation's case) is written by scalar
     indexing, cheaper than picking rows by an index array."""
 
-    def __init__(self, kept: Sequence[int]) -> None:
+    def __init__(self, kept: Sequence[int], diagnostics: bool = True) -> None:
         self.kept = np.asarray(kept, dtype=np.int64)
         self.one = int(self.kept[0]) if self.kept.size == 1 else None
-        self.wants_diagnostics = bool(self.kept.size)
+        self.wants_diagnostics = bool(self.kept.size) and diagnostics
         self.last: np.ndarray | None = None
 
     def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:

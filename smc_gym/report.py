@@ -218,7 +218,8 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         scenarios: scenario names.
         n_episodes: episodes (seeds) per task x scenario x policy (x training seed).
         seed: base seed.
-        keep_scenarios: scenarios whose first episode is kept (with diagnostics) for the figures.
+        keep_scenarios: scenarios whose first episode is kept for the figures (the record
+            without the policies' diagnostics; the thesis runs have theirs).
         thesis_runs: also run one episode from the thesis's initial state (nominal scenario)
             for the controllers the thesis's figures show.
         progress: called with a short description of each row, as its cell finishes.
@@ -336,7 +337,7 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
 def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
               keep: Sequence[str]) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]]]:
     """One task in some scenarios: the summary row(s) of each scenario and policy, and for the
-    scenarios in ``keep`` each policy's first episode (label -> record, with diagnostics).
+    scenarios in ``keep`` each policy's first episode (label -> record, without the policies' diagnostics).
 
     Every policy, training seed and scenario runs in one vector env
     (:func:`~smc_gym.metric_runs.compare_metrics`, the numbers of one run each),
@@ -352,7 +353,10 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     if len(runnable) != _n_rollouts(named):
         raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
     with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) for e in named.values())):
-        runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep})
+        # The overlay figures read the kept episodes' states and forces, not the policies' diagnostics:
+        # without them each sliding-mode law runs its compiled predict.
+        runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep},
+                               diagnostics=False)
     labels = {"task": task, "seed": runs.seeds[0]}
     rows: list[dict[str, Any]] = []
     kept: dict[str, dict[str, Rollouts]] = {}

@@ -528,6 +528,17 @@ def test_compare_metrics_gives_the_full_records_metrics_and_kept_episodes(task: 
             assert (kept.policy, kept.task, kept.scenario) == (label, task, scenario)
             _assert_same_rollouts(kept, full[scenario][label].select(episodes))
     assert "S1" in ours.kept["nominal"]["asmc"].diagnostics
+    # Without diagnostics (the sliding-mode laws' compiled predict): the same metrics and records, bar those.
+    bare = compare_metrics(policies, task, scenarios, keep=keep, diagnostics=False, **kwargs)
+    for scenario in scenarios:
+        for label in policies:
+            for name, values in ours.metrics[scenario][label].items():
+                np.testing.assert_array_equal(bare.metrics[scenario][label][name], values)
+    for scenario in ours.kept:
+        for label, kept in ours.kept[scenario].items():
+            assert bare.kept[scenario][label].diagnostics == {}
+            kept.diagnostics = {}
+            _assert_same_rollouts(bare.kept[scenario][label], kept)
     if task == "track":  # a kept episode that ended early (pendulum-smc's): NaN past its end, as recorded
         r = ours.kept["mismatch"]["pendulum-smc"]
         assert r.seeds.tolist() == [1000, 1001] and r.terminated.tolist() == [False, True]

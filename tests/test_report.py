@@ -114,7 +114,9 @@ def test_kept_and_thesis_runs(grids):
     one, _ = grids
     assert set(one.kept) == {("stabilise", "nominal"), ("square", "nominal")}
     kept = one.kept[("square", "nominal")]
-    assert list(kept) == ["smc", "asmc", "lqr"] and kept["smc"].n_episodes == 1 and "S1" in kept["smc"].diagnostics
+    assert list(kept) == ["smc", "asmc", "lqr"] and kept["smc"].n_episodes == 1
+    # What the overlay figures read, and no diagnostics (nothing reads them: the laws run compiled).
+    assert np.isfinite(kept["smc"].force[0]).all() and kept["smc"].diagnostics == {}
     assert set(one.thesis) == {("stabilise", "asmc"), ("square", "smc"), ("square", "asmc")}
     for r in one.thesis.values():
         assert tuple(r.state[0, 0]) == THESIS_INITIAL_STATE and r.scenario == "nominal"
@@ -277,5 +279,6 @@ def test_rows_and_kept_episodes_do_not_depend_on_how_the_scenarios_are_grouped(g
     by_key = {(r["task"], r["scenario"], r["policy"]): r for r in one.rows}
     _same_rows([summary_row(runs["smc"]), summary_row(runs["asmc"])],
                [by_key[("square", "none", "smc")], by_key[("square", "none", "asmc")]])
-    _assert_same_rollouts(one.kept[("square", "nominal")]["asmc"],
-                          compare_together({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"].select([0]))
+    alone = compare_together({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"].select([0])
+    alone.diagnostics = {}  # the grid keeps none (the overlay figures do not read them)
+    _assert_same_rollouts(one.kept[("square", "nominal")]["asmc"], alone)
