@@ -71,8 +71,9 @@ from smc_gym.tasks import TASKS
 # models/ of the current folder (the repository root, where the README's commands run) and the
 # checkpoints shipped in the package.
 DEFAULT_MODELS = (Path("models"), Path(__file__).resolve().parents[1] / "pretrained")
-# Region-of-attraction episodes per job: whole grid rows, about this many episodes.
-ROA_EPISODES_PER_JOB = 256
+# Region-of-attraction episodes per job: whole grid rows, about this many episodes (a 41 x 41
+# grid in two jobs; measured: 0.29 ms of CPU per episode at 24 rows, 0.43 ms at 6).
+ROA_EPISODES_PER_JOB = 1024
 
 ROW_COLUMNS = ("sweep", "task", "policy", "level", "detail", *CELL_COLUMNS)
 BREAK_COLUMNS = ("sweep", "task", "policy", "direction", "breaking_point", "success", "success_lo", "success_hi",
