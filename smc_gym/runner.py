@@ -12,9 +12,11 @@ Backends:
 
 - ``"local"`` (the default, no extra dependency): worker processes through
   :mod:`concurrent.futures`; one worker runs the jobs here, in this process.
-  The workers are *spawned* (fresh interpreters, as on macOS and Windows), so a
-  script that runs jobs with several workers keeps its top level under
-  ``if __name__ == "__main__":``.
+  On Linux the workers are forked from a server process that imported the
+  package's heavy modules once (:func:`worker_context`); elsewhere they are
+  spawned (fresh interpreters). Either way they import the script's main
+  module, so a script that runs jobs with several workers keeps its top level
+  under ``if __name__ == "__main__":``.
 - ``"ray"`` (``pip install -e ".[ray]"``): each job is a Ray task. Ray is
   imported only when this backend runs, and the job function is decorated with
   ``ray.remote`` here, at the call site, so nothing else in the package knows
@@ -34,10 +36,13 @@ setting its own number of torch threads in the worker.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import multiprocessing
 import os
 import pickle
+import signal
+import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -231,9 +236,62 @@ _KEPT_POOLS: dict[int, Any] = {}
 def _new_pool(workers: int) -> Any:
     from concurrent.futures import ProcessPoolExecutor
 
-    # spawn, not fork: forking a process that runs threads (Ray's, torch's OpenMP pool, tqdm's)
-    # can deadlock the child, and spawn behaves the same on Linux, macOS and Windows.
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=worker_context())
+
+
+# Imported once by the forkserver that forks the local workers: the script's main module (which spawn
+# imports in every worker) and what the package's jobs import (smc_gym.worker_preload).
+WORKER_PRELOAD: tuple[str, ...] = ("__main__", "smc_gym.worker_preload")
+
+
+def worker_context() -> Any:
+    """The :mod:`multiprocessing` context the local workers start from.
+
+    Never a fork of this process: forking a process that runs threads (Ray's, torch's OpenMP
+    pool, tqdm's) can deadlock the child. On Linux, ``forkserver``: a fresh interpreter,
+    started by the first pool and kept until this process exits, imports
+    :data:`WORKER_PRELOAD` once and forks every worker from there, so that a worker starts
+    with torch, the env kernel and the plotting loaded instead of importing them itself
+    (:mod:`smc_gym.worker_preload`, about 3 s of CPU per worker). Elsewhere (macOS, where
+    forking system frameworks is unsafe, and Windows), ``spawn``: each worker a fresh
+    interpreter. Jobs compute the same either way.
+
+    The forkserver keeps the environment variables of the moment it started (a worker gets
+    this process's working folder and ``sys.path`` at its own start, as with spawn); a
+    forkserver that this process had started before, with other preloads, is used as it is.
+    """
+    if not sys.platform.startswith("linux") or "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(list(WORKER_PRELOAD))
+    global _STOP_REGISTERED
+    if not _STOP_REGISTERED:
+        atexit.register(_stop_forkserver)
+        _STOP_REGISTERED = True
+    return context
+
+
+_STOP_REGISTERED = False
+
+
+def _stop_forkserver() -> None:
+    # At exit, once the pools have let their workers go (the forkserver has reaped them): this
+    # process waits for the forkserver, so that the CPU time of the server and of the workers it
+    # forked counts in this process's (getrusage, /usr/bin/time), as spawned workers' did. Left
+    # alone, the server would exit a moment later, unwaited for, its CPU time counted nowhere.
+    # Killed rather than asked to stop: its interpreter's teardown (torch's) took 1-2 s of CPU
+    # for nothing; it has no work of its own, nor anything to flush. The stop itself (closing the
+    # pipe, reaping, forgetting the address) is CPython's, used by its own tests.
+    from multiprocessing import forkserver
+
+    server = forkserver._forkserver
+    pid = getattr(server, "_forkserver_pid", None)
+    stop = getattr(server, "_stop", None)
+    if pid is None or stop is None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(pid, signal.SIGKILL)
+    stop()
 
 
 @contextlib.contextmanager
@@ -261,7 +319,7 @@ def local_workers(workers: int) -> Iterator[None]:
     them (``backend="local"``, the same ``workers``), instead of a new pool for each call.
 
     The processes start once: a second batch of jobs (e.g. the figures after the rollouts) finds them
-    with their modules imported and their caches (loaded checkpoints) filled, instead of spawning and
+    with their modules imported and their caches (loaded checkpoints) filled, instead of starting and
     importing anew. Results never depend on this: jobs are pure functions of their arguments.
     ``workers=1`` keeps nothing (such runs stay in this process). The block's end waits for the jobs
     still running (e.g. the rest of a failed run).

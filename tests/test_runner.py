@@ -80,6 +80,39 @@ def kernel_threads_with_a_large_batch(_):
     return numba.get_num_threads()
 
 
+def what_the_worker_started_with(_):
+    """What this worker process had loaded before its job imported anything, its parent process,
+    then torch sized to one thread by the job (as the evaluation's jobs do) and used."""
+    loaded = {name: name in sys.modules for name in ("torch", "torch._dynamo", "stable_baselines3", "smc_gym.report",
+                                                      "smc_gym.kernel", "matplotlib.figure")}
+    import torch
+
+    torch.set_num_threads(1)
+    product = float((torch.ones(64, 64) @ torch.ones(64, 64))[0, 0])
+    time.sleep(0.05)  # long enough for both workers to take some of the jobs
+    return os.getpid(), os.getppid(), loaded, torch.get_num_threads(), product
+
+
+def threaded_kernel_equals_the_serial_one(n_envs):
+    """A batch stepped on two of numba's threads and on one: (threads used, the same states?)."""
+    import numba
+
+    from smc_gym import kernel
+    from smc_gym.vector_env import CartPoleVectorEnv
+
+    states = []
+    for mode in ("always", "never"):
+        kernel.THREAD_CHOICE.mode = mode
+        env = CartPoleVectorEnv(n_envs)
+        env.reset(seed=3)
+        actions = np.random.default_rng(4).uniform(-1, 1, (20, n_envs, 1))
+        for a in actions:
+            obs, *_ = env.step(a)
+        states.append(obs)
+    kernel.THREAD_CHOICE.mode = "auto"
+    return numba.get_num_threads(), bool(np.array_equal(states[0], states[1]))
+
+
 def _grid(n_jobs=6):
     return [Job(noisy_statistics, (1000 + k, 50), label=f"task=square seeds={1000 + k}", cost=k % 3)
             for k in range(n_jobs)]
@@ -206,6 +239,50 @@ def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp
     assert again and all(again)  # a worker keeps what an earlier run imported
     assert len(renewed) <= 2 and not renewed & before
     assert set(run_jobs(pids, workers=2)).isdisjoint(before | renewed)  # the block's end let its workers go
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the forkserver is Linux's; elsewhere workers spawn")
+def test_workers_are_forked_from_a_server_that_loaded_torch_the_kernel_and_the_plotting():
+    from smc_gym.runner import worker_context
+
+    assert worker_context().get_start_method() == "forkserver"
+    started = run_jobs([Job(what_the_worker_started_with, (k,), label=f"job {k}") for k in range(6)], workers=2)
+    pids, parents = {pid for pid, *_ in started}, {parent for _, parent, *_ in started}
+    assert os.getpid() not in pids and len(pids) == 2
+    assert len(parents) == 1 and os.getpid() not in parents  # both forked by one server, not by this process
+    for _, _, loaded, torch_threads, product in started:
+        assert all(loaded.values()), loaded
+        assert torch_threads == 1 and product == 64.0  # torch's thread pool is the job's to size, and works
+    # numba's threading layer starts in the worker (the server must not have started it): two
+    # threads there step a batch to the bits of one thread.
+    assert run_jobs([Job(threaded_kernel_equals_the_serial_one, (600,), label="threads", cpus=2)] * 2,
+                    workers=2) == [(min(2, os.cpu_count() or 1), True)] * 2
+
+
+def test_workers_spawn_where_the_forkserver_is_not_the_platform_s(monkeypatch):
+    from smc_gym.runner import worker_context
+
+    for platform in ("darwin", "win32"):
+        monkeypatch.setattr(sys, "platform", platform)
+        assert worker_context().get_start_method() == "spawn"
+
+
+def test_a_script_s_cpu_time_counts_its_workers(tmp_path):
+    # The workers are the forkserver's children: unless the script waits for the server at its
+    # exit, their CPU time is counted nowhere (not by /usr/bin/time, not by getrusage).
+    resource = pytest.importorskip("resource")
+    script = tmp_path / "burn.py"
+    script.write_text("import time\nfrom smc_gym.runner import Job, run_jobs\n\n"
+                      "def burn(seconds):\n    start = time.process_time()\n"
+                      "    while time.process_time() - start < seconds:\n        pass\n\n"
+                      "if __name__ == '__main__':\n    run_jobs([Job(burn, (0.5,))] * 4, workers=2)\n")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    assert out.returncode == 0, out.stderr
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    assert cpu >= 4 * 0.5
 
 
 def test_kept_workers_refuse_bad_arguments_and_nesting():
