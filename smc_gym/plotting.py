@@ -3,7 +3,9 @@
 Headless-safe: figures are :class:`matplotlib.figure.Figure` objects made
 without pyplot (no global state, no GUI backend; PNGs are rendered by Agg),
 and matplotlib is imported only by this module, which ``import smc_gym`` does
-not load.
+not load. Each figure's margins are fitted to its texts once, when it is made,
+without a layout engine (which measured them again at every draw); a caller
+that adds texts to a figure can give it ``set_layout_engine("constrained")``.
 
 One rollout (episode ``i`` of a record), figures of chapter III of the thesis
 (stabilisation: III.2-III.8; trajectory tracking: III.9-III.20):
@@ -81,11 +83,82 @@ _REF_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.0}
 
 
 def _figure(rows: int, cols: int = 1, height: float = 2.2, width: float = 8.0) -> tuple[Figure, np.ndarray]:
+    """A figure of ``rows`` x ``cols`` panels, on an Agg canvas (so that :func:`_fit_layout` can
+    measure its texts), without a layout engine: each ``plot_*`` function fits its margins once."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, 0.6 + height * rows), layout="constrained")
+    fig = Figure(figsize=(width, 0.6 + height * rows), layout="none")
+    FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
     return fig, axes
+
+
+# Inches between a text and the figure's edge, or between the texts of two neighbouring panels.
+_PAD = 0.06
+
+
+def _fit_layout(fig: Figure) -> Figure:
+    """Fix ``fig``'s margins and the gaps between its panels to the texts around them, measured
+    once, and return it: the suptitle at the top, the figure legends (placed at its bottom) below
+    the panels, and each panel's tick labels, axis labels and title.
+
+    matplotlib's constrained layout measured them anew at every draw, and a saved PNG draws
+    twice with it (once to lay out, once to render): the default evaluation's 34 figures took
+    9.4 s of CPU with it, 6.3 s with this (the 2-core benchmark machine, loaded). Measured here
+    twice, as constrained layout does: the second pass sees the ticks of the panels' final
+    sizes. A caller that adds texts afterwards can call ``fig.set_layout_engine("constrained")``.
+    """
+    renderer = fig.canvas.get_renderer()
+    width, height = fig.get_size_inches()
+    dpi = fig.dpi
+    panels = [a for a in fig.axes if a.get_visible()]
+    n_rows, n_cols = panels[0].get_subplotspec().get_gridspec().get_geometry()
+    top = _PAD
+    if fig._suptitle is not None:
+        fig._suptitle.set_y(1.0 - _PAD / height)  # its top _PAD below the figure's (va="top")
+        top = height - fig._suptitle.get_window_extent(renderer).y0 / dpi
+    bottom = max((legend.get_window_extent(renderer).y1 / dpi for legend in fig.legends), default=0.0)
+    for _ in range(2):
+        left, right, below, above = _overhangs(panels, renderer, n_rows, n_cols)
+        margin_left, margin_right = left[0] + _PAD, right[-1] + _PAD
+        margin_top, margin_bottom = top + above[0] + _PAD, bottom + below[-1] + _PAD
+        gap_x = max((right[c] + left[c + 1] + _PAD for c in range(n_cols - 1)), default=0.0)
+        gap_y = max((below[r] + above[r + 1] + _PAD for r in range(n_rows - 1)), default=0.0)
+        panel_width = (width - margin_left - margin_right - (n_cols - 1) * gap_x) / n_cols
+        panel_height = (height - margin_top - margin_bottom - (n_rows - 1) * gap_y) / n_rows
+        if panel_width <= 0 or panel_height <= 0:
+            raise ValueError(f"a {width:g} x {height:g} in figure has no room for its panels beside their texts")
+        fig.subplots_adjust(left=margin_left / width, right=1.0 - margin_right / width,
+                            bottom=margin_bottom / height, top=1.0 - margin_top / height,
+                            wspace=gap_x / panel_width, hspace=gap_y / panel_height)
+    return fig
+
+
+def _overhangs(panels: Sequence[Any], renderer: Any, n_rows: int, n_cols: int
+               ) -> tuple[list[float], list[float], list[float], list[float]]:
+    """How far (inches) the texts of the panels reach past their edges, the most in each column
+    (left, right) and row (below, above)."""
+    from matplotlib.transforms import Bbox
+
+    left, right, below, above = [0.0] * n_cols, [0.0] * n_cols, [0.0] * n_rows, [0.0] * n_rows
+    for a in panels:
+        boxes = [a.xaxis.get_tightbbox(renderer), a.yaxis.get_tightbbox(renderer)]
+        if a.title.get_text():
+            boxes.append(a.title.get_window_extent(renderer))
+        boxes = [b for b in boxes if b is not None and np.isfinite(b.extents).all()]
+        if not boxes:  # no tick labels, axis labels or title
+            continue
+        texts = Bbox.union(boxes)
+        edge = a.get_window_extent(renderer)
+        dpi = a.figure.dpi
+        spec = a.get_subplotspec()
+        row, col = spec.rowspan.start, spec.colspan.start
+        left[col] = max(left[col], (edge.x0 - texts.x0) / dpi)
+        right[col] = max(right[col], (texts.x1 - edge.x1) / dpi)
+        below[row] = max(below[row], (edge.y0 - texts.y0) / dpi)
+        above[row] = max(above[row], (texts.y1 - edge.y1) / dpi)
+    return left, right, below, above
 
 
 def _title(figure: str | None, text: str) -> str:
@@ -140,7 +213,7 @@ def plot_states(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     ax[0].legend(loc="upper right")
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(_title(_figure_number(r, "states", figure), "states and their references") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_errors(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -155,7 +228,7 @@ def plot_errors(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
         a.grid(alpha=0.3)
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(_title(_figure_number(r, "errors", figure), "tracking errors") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_control(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -173,7 +246,7 @@ def plot_control(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     a.set_ylabel("u [N]")
     a.grid(alpha=0.3)
     fig.suptitle(_title(_figure_number(r, "control", figure), "control") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_surfaces(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -188,7 +261,7 @@ def plot_surfaces(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
         a.grid(alpha=0.3)
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(_title(_figure_number(r, "surfaces", figure), "sliding surfaces S1 and S2") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_theta_z(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -203,7 +276,7 @@ def plot_theta_z(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     a.legend(loc="upper right")
     a.grid(alpha=0.3)
     fig.suptitle(_title(_figure_number(r, "theta_z", figure), "pole angle and z") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_gain(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -216,7 +289,7 @@ def plot_gain(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     a.set_ylabel(r"$\hat K$ [N]")
     a.grid(alpha=0.3)
     fig.suptitle(_title(_figure_number(r, "gain", figure), "adaptive gain") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_phase(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5, figure: str | None = None) -> Figure:
@@ -247,7 +320,7 @@ def plot_phase(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5, figure
         a.legend(loc="best", fontsize="small")
     fig.suptitle(_title(_figure_number(r, "phase", figure), "phase planes and sliding lines of S1 and S2") + "\n"
                  + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_fixed_vs_adaptive(fixed: Rollouts, adaptive: Rollouts, i: int = 0) -> Figure:
@@ -278,7 +351,7 @@ def plot_fixed_vs_adaptive(fixed: Rollouts, adaptive: Rollouts, i: int = 0) -> F
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(f"Thesis Fig. III.21-III.23: fixed against adaptive gain\ntask {fixed.task}, scenario "
                  f"{fixed.scenario}, seed {int(fixed.seeds[i])}")
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_overlay(runs: Mapping[str, Rollouts], i: int = 0, title: str | None = None) -> Figure:
@@ -317,14 +390,14 @@ def plot_overlay(runs: Mapping[str, Rollouts], i: int = 0, title: str | None = N
     ax[0].set_ylabel(r"$\theta$ [rad]")
     ax[1].set_ylabel("$x - x_d$ [m]" if moving else "x [m]")
     ax[2].set_ylabel("u [N]")
-    fig.legend(*ax[0].get_legend_handles_labels(), loc="outside lower center", ncol=min(len(records), 7),
+    fig.legend(*ax[0].get_legend_handles_labels(), loc="lower center", ncol=min(len(records), 7),
                fontsize="small")
     for a in ax:
         a.grid(alpha=0.3)
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(title or f"All policies on one episode: task {first.task}, scenario {first.scenario}, "
                           f"seed {int(first.seeds[i])}")
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], task: str | None = None,
@@ -358,11 +431,11 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
     handles = [_metric_panel(a, m, known[m], policies, scenarios, table, m in log) for a, m in zip(ax, metrics)]
     for a in ax[len(metrics):]:
         a.set_visible(False)
-    fig.legend(handles[0], policies, loc="outside lower center", ncol=min(len(policies), 7), fontsize="small")
+    fig.legend(handles[0], policies, loc="lower center", ncol=min(len(policies), 7), fontsize="small")
     episodes = rows[0].get("episodes", "?")
     fig.suptitle(title or f"Metrics per policy, task {rows[0]['task'] if task is None else task}: "
                           f"mean and std over {episodes} seeds")
-    return fig
+    return _fit_layout(fig)
 
 
 def _metric_panel(a: Any, m: str, info: Any, policies: Sequence[str], scenarios: Sequence[str],
@@ -431,7 +504,7 @@ def plot_pendulum_states(r: Rollouts, i: int = 0, figure: str | None = None) -> 
     ax[0].legend(loc="upper right")
     ax[-1].set_xlabel("t [s]")
     fig.suptitle(_title(figure, "pendulum position and speed, real and set-point") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_pendulum_errors(r: Rollouts, i: int = 0, figures: Sequence[str] = ()) -> Figure:
@@ -456,7 +529,7 @@ def plot_pendulum_errors(r: Rollouts, i: int = 0, figures: Sequence[str] = ()) -
     ax[-1].set_xlabel("t [s]")
     number = ", ".join(figures) or None
     fig.suptitle(_title(number, "pendulum position and speed errors") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_pendulum_phase(r: Rollouts, i: int = 0, c: float = 5.0, figure: str | None = None,
@@ -488,7 +561,7 @@ def plot_pendulum_phase(r: Rollouts, i: int = 0, c: float = 5.0, figure: str | N
         a.grid(alpha=0.3)
         a.legend(loc="best", fontsize="small")
     fig.suptitle(_title(figure, "phase plane and sliding line") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def plot_pendulum_surface(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -501,7 +574,7 @@ def plot_pendulum_surface(r: Rollouts, i: int = 0, figure: str | None = None) ->
     ax[0].set_ylabel("S [rad/s]")
     ax[0].grid(alpha=0.3)
     fig.suptitle(_title(figure, "sliding surface S") + "\n" + _caption(r, i))
-    return fig
+    return _fit_layout(fig)
 
 
 def chapter2_figures(r: Rollouts, switching: str, i: int = 0, c: float = 5.0) -> dict[str, Figure]:

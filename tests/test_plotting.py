@@ -154,3 +154,59 @@ def test_bad_arguments(stabilise):
         plotting.plot_surfaces(lqr)
     with pytest.raises(ValueError, match="single-rollout figures for tasks"):
         plotting.thesis_figures(run_rollouts(BASELINES["asmc"], "square", "none", 1, env_kwargs={"horizon": 0.2}))
+
+
+def _drawn_texts(a, renderer):
+    """A panel's drawn tick labels, axis labels, offset texts and title, as boxes (pixels)."""
+    boxes = [a.xaxis.get_tightbbox(renderer), a.yaxis.get_tightbbox(renderer)]
+    if a.title.get_text():
+        boxes.append(a.title.get_window_extent(renderer))
+    return [b for b in boxes if b is not None]
+
+
+def _overlap(a, b, tolerance=1.0):
+    return (min(a.x1, b.x1) - max(a.x0, b.x0) > tolerance) and (min(a.y1, b.y1) - max(a.y0, b.y0) > tolerance)
+
+
+def _assert_laid_out(fig):
+    """Nothing clipped by the figure's edge, no text over another panel or its texts, the suptitle and
+    the figure legends over no panel: what a layout must give, checked on matplotlib's own measures
+    of what it draws."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    edge = fig.bbox
+    panels = [a for a in fig.axes if a.get_visible()]
+    texts = {k: _drawn_texts(a, renderer) for k, a in enumerate(panels)}
+    extra = [fig._suptitle.get_window_extent(renderer)] if fig._suptitle is not None else []
+    extra += [legend.get_window_extent(renderer) for legend in fig.legends]
+    for box in [b for boxes in texts.values() for b in boxes] + extra:
+        assert edge.x0 - 1 <= box.x0 and box.x1 <= edge.x1 + 1 and edge.y0 - 1 <= box.y0 and box.y1 <= edge.y1 + 1, \
+            f"{box} leaves the figure {edge}"
+    for k, a in enumerate(panels):
+        for j, b in enumerate(panels):
+            if j != k:
+                area = b.get_window_extent(renderer)
+                assert not any(_overlap(box, area) for box in texts[k]), f"panel {k}'s texts over panel {j}"
+                assert not any(_overlap(p, q) for p in texts[k] for q in texts[j]), f"panels {k} and {j}'s texts"
+        area = a.get_window_extent(renderer)
+        assert not any(_overlap(box, area) or any(_overlap(box, t) for t in texts[k]) for box in extra), \
+            f"the suptitle or a figure legend over panel {k}"
+
+
+def test_every_figure_fits_its_texts_without_clipping_or_overlap(stabilise, square):
+    rows = summarise(square)
+    figures = {**plotting.thesis_figures(stabilise, 0), "errors": plotting.plot_errors(stabilise),
+               "fixed_vs_adaptive": plotting.plot_fixed_vs_adaptive(square["smc"], square["asmc"]),
+               "overlay": plotting.plot_overlay(square),
+               "bars": plotting.plot_metric_bars(rows, ["success", "rmse_x", "rmse_theta", "max_abs_theta", "settled",
+                                                        "settling_time_settled", "control_energy", "chattering"]),
+               "bars_hidden_panel": plotting.plot_metric_bars(rows, ["rmse_x", "settled", "control_energy",
+                                                                     "chattering", "success"])}
+    figures.update({f"chapter2_{key}": fig for key, fig in plotting.chapter2_figures(stabilise, "sat").items()})
+    assert len(figures) == 17
+    for name, fig in figures.items():
+        assert fig.get_layout_engine() is None, name  # fitted once, not at every draw
+        try:
+            _assert_laid_out(fig)
+        except AssertionError as error:
+            raise AssertionError(f"{name}: {error}") from error
