@@ -52,10 +52,11 @@ def process_id(_):
     return os.getpid()
 
 
-def imports_yaml(_):
-    """Imports a module that a fresh interpreter has not imported: (this process, imported before?)."""
-    before = "yaml" in sys.modules
-    import yaml  # noqa: F401
+def imports_wave(_):
+    """Imports a module that a new worker has not imported (not even the forkserver's preloads):
+    (this process, imported before?)."""
+    before = "wave" in sys.modules
+    import wave  # noqa: F401
 
     time.sleep(0.05)  # long enough for both workers to take some of the jobs
     return os.getpid(), before
@@ -219,13 +220,14 @@ def test_local_pool_reports_a_worker_that_keeps_dying():
 def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp_path):
     outside = run_jobs(_grid(), workers=2)
     pids = [Job(process_id, (k,), label=f"pid {k}") for k in range(6)]
-    yaml_jobs = [Job(imports_yaml, (k,), label=f"yaml {k}") for k in range(8)]
+    wave_jobs = [Job(imports_wave, (k,), label=f"wave {k}") for k in range(8)]
     with local_workers(2):
         first = set(run_jobs(pids, workers=2))
         _assert_same(run_jobs(_grid(), workers=2), outside)
-        imported = {pid for pid, _ in run_jobs(yaml_jobs, workers=2)}
+        first_wave = run_jobs(wave_jobs, workers=2)
+        imported = {pid for pid, _ in first_wave}
         second = set(run_jobs(pids, workers=2))
-        again = [before for pid, before in run_jobs(yaml_jobs, workers=2) if pid in imported]
+        again = [before for pid, before in run_jobs(wave_jobs, workers=2) if pid in imported]
         # a failing job fails its run, not the block: the next run finds the same workers
         with pytest.raises(JobError, match="x=3 is the bad value"):
             run_jobs([Job(fail_on, (k, 3), label=f"cell {k}") for k in range(5)], workers=2)
@@ -236,6 +238,7 @@ def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp
         renewed = set(run_jobs(pids, workers=2)) | set(run_jobs(pids, workers=2))
     before = first | second | after_failure
     assert os.getpid() not in before and len(before) <= 2
+    assert not all(before for _, before in first_wave)  # the workers started without it
     assert again and all(again)  # a worker keeps what an earlier run imported
     assert len(renewed) <= 2 and not renewed & before
     assert set(run_jobs(pids, workers=2)).isdisjoint(before | renewed)  # the block's end let its workers go
