@@ -175,12 +175,13 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
             max_position_error = constants
         n = state.shape[0]
         for i in range(n):  # before anything is written: a bad action leaves every env as it was
-            if not held[i] and not np.isfinite(actions[i, 0]):
+            if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
                 return i
         # Each env reads and writes only its own rows (prange is range in the serial build).
         for index in numba.prange(n):
             i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
-            if held[i]:  # stays where it is, quiet: no step, no reward, no termination
+            # held is None (numba then compiles the check away) unless some env is held.
+            if held is not None and held[i]:  # stays where it is, quiet: no step, no reward, no termination
                 new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = \
                     state[i, 0], state[i, 1], state[i, 2], state[i, 3]
                 new_steps[i] = steps[i]
@@ -333,7 +334,8 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
         held: bool ``(n,)``: envs that stay as they are (a harness's ended
             episodes): state and step index unchanged, observation 0, reward
             0, never terminated or truncated, action not read, costing next
-            to nothing; ``None``: none.
+            to nothing; ``None``: none (a build of the kernel without the
+            check, which costs 2 % at 4096 envs on one thread).
 
     Returns:
         New arrays ``(state, steps, obs, reward, terminated, truncated,
@@ -355,7 +357,6 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
     threaded = THREAD_CHOICE.threaded(n, substeps)
     extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
     trig = pole_trig if pole_trig is not None else np.zeros((n, 3))
-    held = held if held is not None else np.zeros(n, np.bool_)
     start = time.perf_counter()
     bad = (_threaded if threaded else _serial)(
         state, steps, actions, restarted, held, *restarts, disturbance, disturbance_by_step, reference,

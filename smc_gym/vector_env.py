@@ -496,6 +496,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._autoreset = np.zeros(n, dtype=np.bool_)
         self._any_ended = False
         self._held = np.zeros(n, dtype=np.bool_)  # hold(): envs not stepped until released or reset
+        self._any_held = False
         self._held_autoreset = np.zeros(n, dtype=np.bool_)  # whether a held env's autoreset was pending
         self._all_envs = np.arange(n)
         # Read-only masks shared by all steps: every env reports every info key;
@@ -642,6 +643,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._autoreset[index] = False
         self._any_ended = bool(self._autoreset.any())
         self._held[index] = False
+        self._any_held = bool(self._held.any())
         obs, infos = self._restart_observation(index, drawn if states is None else states)
         if len(index) < self.num_envs:  # not-reset envs keep their last observation
             kept = self._obs.copy()  # the last one was handed out: never write into it
@@ -722,7 +724,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
             self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
             *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator, self._pole_trig,
-            self._held)
+            self._held if self._any_held else None)
         self._state, self._steps = state, steps
         infos = build_infos((time, state, reference, d_start, force, failure), None, self._everyone)
         ended = terminated | truncated
@@ -747,6 +749,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         index = self._env_indices(envs)
         fresh = index[~self._held[index]]
         self._held[fresh] = True
+        self._any_held = bool(self._held.any())
         self._held_autoreset[fresh] = self._autoreset[fresh]
         if self._any_ended:
             self._autoreset = self._autoreset & ~self._held
@@ -758,6 +761,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         index = self._env_indices(envs)
         index = index[self._held[index]]
         self._held[index] = False
+        self._any_held = bool(self._held.any())
         if self._held_autoreset[index].any():
             self._autoreset = self._autoreset | self._mask(index[self._held_autoreset[index]])
             self._any_ended = True
