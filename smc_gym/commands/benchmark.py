@@ -259,8 +259,8 @@ def bench_compile(quick: bool) -> Row:
     return Row("kernel first run vs cached run", cached, first, "s to 1st step", first / cached)
 
 
-def bench_predict(n: int, quick: bool, rounds: int) -> Row:
-    """ASMC's batched predict per env-step, against the native env's step per env-step."""
+def _asmc_observations(n: int) -> tuple[Any, Any, list[np.ndarray]]:
+    """A native vector env of ``n`` envs, ASMC built from it, and 16 steps' observations under random forces."""
     from smc_gym.controllers import AdaptiveDecoupledSMC
 
     env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
@@ -270,6 +270,12 @@ def bench_predict(n: int, quick: bool, rounds: int) -> Row:
     for action in continuous_actions(n, 16):
         observations.append(obs)
         obs, *_ = env.step(action)
+    return env, policy, observations
+
+
+def bench_predict(n: int, quick: bool, rounds: int) -> Row:
+    """ASMC's batched predict per env-step, against the native env's step per env-step."""
+    env, policy, observations = _asmc_observations(n)
     steps = _work(quick, n)
     episode_start = np.zeros(n, dtype=bool)
 
@@ -290,15 +296,9 @@ def bench_predict(n: int, quick: bool, rounds: int) -> Row:
 def bench_compiled_law(n: int, quick: bool, rounds: int) -> Row:
     """ASMC's ``predict`` (the compiled law) against the numpy law through the same checks
     (``Controller.predict``, which runs ``compute_action``), on the same observations."""
-    from smc_gym.controllers import AdaptiveDecoupledSMC, Controller
+    from smc_gym.controllers import Controller
 
-    env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
-    policy = AdaptiveDecoupledSMC.from_env(env)
-    obs, _ = env.reset(seed=0)
-    observations = []
-    for action in continuous_actions(n, 16):
-        observations.append(obs)
-        obs, *_ = env.step(action)
+    env, policy, observations = _asmc_observations(n)
     env.close()
     steps = _work(quick, n)
     episode_start = np.zeros(n, dtype=bool)
