@@ -71,7 +71,7 @@ class EpisodeSummaries:
         self._kernel.add_samples(index, np.ascontiguousarray(as_rows(info["state"], self.n), dtype=np.float64),
                                  np.ascontiguousarray(as_rows(info["reference"], self.n), dtype=np.float64),
                                  force, reward, with_step, self.dt, 0.5 * self.dt, SEGMENT_JUMP_TOL,
-                                 SETTLE_POSITION, SETTLE_ANGLE, SETTLE_DWELL - 1e-9, self._acc, self._counts)
+                                 SETTLE_POSITION, SETTLE_ANGLE, _DWELL_LIMIT, self._acc, self._counts)
 
     def reset(self, obs: np.ndarray, info: Mapping[str, Any], params: Sequence[Any]) -> None:
         self._add(self._everyone, info, None)
@@ -91,14 +91,14 @@ class EpisodeSummaries:
         ended = np.asarray(ended, dtype=np.int64)
         self.terminated[ended] = terminated
         self._ended[ended] = True
-        self._kernel.close_episodes(ended, self.dt, SETTLE_DWELL - 1e-9, self._acc, self._counts)
+        self._kernel.close_episodes(ended, self.dt, _DWELL_LIMIT, self._acc, self._counts)
 
     def result(self) -> CellEpisodes:
         """The episodes' metrics (:func:`smc_gym.metrics.episode_metrics`'s) and their settling-band test."""
         k = self._kernel
         still_running = np.flatnonzero(~self._ended)
         acc, counts = self._acc.copy(), self._counts.copy()
-        k.close_episodes(still_running, self.dt, SETTLE_DWELL - 1e-9, acc, counts)
+        k.close_episodes(still_running, self.dt, _DWELL_LIMIT, acc, counts)
         samples, steps, dt = counts[:, k.SAMPLES], counts[:, k.STEPS], self.dt
         out = empty_metrics(self.n)
         out["success"][:] = np.where(self.terminated, 0.0, 1.0)
@@ -122,3 +122,4 @@ class EpisodeSummaries:
 
 
 _NO_VALUES = np.zeros(0)  # the force and reward of a reset (no step): never read
+_DWELL_LIMIT = SETTLE_DWELL - 1e-9  # settling_times' test of a final stretch in the band: min_dwell - 1e-9
