@@ -176,8 +176,10 @@ def sweep_levels(name: str, quick: bool) -> tuple[float, ...]:
 
 def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str | None]],
               say: Callable[[str], None]) -> list[Job]:
-    """Every cell as a job, in output order; a job's cost (episode steps) only orders the run,
-    the costliest first, so that the workers finish together."""
+    """The jobs: one per (task, policy) with every sweep of that task, then the
+    region-of-attraction row blocks. A job's cost (episode steps) only orders the run, the
+    costliest first, so that the workers finish together; :func:`output_order` puts the rows
+    in the tables' order."""
     seeds = sweep_seeds(args.episodes, args.seed)
     seed_range = f"seeds={seeds[0]}..{seeds[-1]}"
     jobs: list[Job] = []
