@@ -259,7 +259,6 @@ def stratified_bootstrap(strata: Sequence[Sequence[float]], statistic: str = "me
     ``rng=np.random.default_rng(seed)``), the constants joining each resampled pool, to the bit (tested);
     :func:`stratified_bootstraps` computes several at once.
     """
-    _check_options((statistic,), confidence, n_resamples)
     return stratified_bootstraps([strata], (statistic,), confidence, n_resamples, seed)[0][statistic]
 
 
