@@ -56,7 +56,7 @@ class EpisodeSummaries:
         from .evaluation import _rows
 
         self._kernel, self._rows = summary_kernel, _rows
-        self.n, self.steps, self.dt = n, steps, dt
+        self.n, self.dt = n, dt
         self._everyone = np.arange(n)
         self._acc, self._counts = summary_kernel.new_accumulators(n)
         self.last_policy_state: np.ndarray | None = None
