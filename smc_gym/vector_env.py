@@ -762,8 +762,10 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         index = index[self._held[index]]
         self._held[index] = False
         self._any_held = bool(self._held.any())
-        if self._held_autoreset[index].any():
-            self._autoreset = self._autoreset | self._mask(index[self._held_autoreset[index]])
+        pending = index[self._held_autoreset[index]]
+        if pending.size:
+            self._autoreset = self._autoreset.copy()  # it may be the shared read-only mask of no env
+            self._autoreset[pending] = True
             self._any_ended = True
 
     def _env_indices(self, envs: Any) -> np.ndarray:
@@ -772,11 +774,6 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
                                                or index.max() >= self.num_envs)):
             raise ValueError(f"envs must be a sequence of env indices in [0, {self.num_envs}), got {envs!r}")
         return index.astype(np.int64)
-
-    def _mask(self, index: np.ndarray) -> np.ndarray:
-        mask = np.zeros(self.num_envs, dtype=np.bool_)
-        mask[index] = True
-        return mask
 
     def _restart_ended(self, actions: np.ndarray) -> np.ndarray:
         """Gymnasium's NEXT_STEP: the mask of the envs that ended at the last
