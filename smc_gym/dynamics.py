@@ -136,9 +136,15 @@ def accelerations_from_trig(sin: float, cos: float, theta_dot: float, force: flo
 def derivatives(state: State, force: float, disturbance: float, m_p: float, m_t: float, L: float, g: float,
                 sign: float) -> State:
     """The time derivative ``ds/dt`` of ``state`` (see :func:`accelerations`)."""
-    theta, theta_dot, _, x_dot = state
-    theta_ddot, x_ddot = accelerations(theta, theta_dot, force, disturbance, m_p, m_t, L, g, sign)
-    return theta_dot, theta_ddot, x_dot, x_ddot
+    return derivatives_from_trig(state, math.sin(state[0]), math.cos(state[0]), force, disturbance, m_p, m_t, L, g,
+                                 sign)
+
+
+def derivatives_from_trig(state: State, sin: float, cos: float, force: float, disturbance: float, m_p: float,
+                          m_t: float, L: float, g: float, sign: float) -> State:
+    """:func:`derivatives` given ``sin`` and ``cos`` of ``state``'s angle."""
+    theta_ddot, x_ddot = accelerations_from_trig(sin, cos, state[1], force, disturbance, m_p, m_t, L, g, sign)
+    return state[1], theta_ddot, state[3], x_ddot
 
 
 def euler_shift(state: State, rate: State, h: float) -> State:
@@ -162,11 +168,16 @@ def rk4_step_from_trig(state: State, sin: float, cos: float, force: float, d_sta
                        d_end: float, h: float, m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
     """:func:`rk4_step` given ``sin`` and ``cos`` of ``state``'s angle, which
     its first stage needs (see :func:`accelerations_from_trig` for why)."""
-    theta_ddot, x_ddot = accelerations_from_trig(sin, cos, state[1], force, d_start, m_p, m_t, L, g, sign)
-    k1 = (state[1], theta_ddot, state[3], x_ddot)  # derivatives(state, force, d_start, ...)
+    k1 = derivatives_from_trig(state, sin, cos, force, d_start, m_p, m_t, L, g, sign)
     k2 = derivatives(euler_shift(state, k1, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
     k3 = derivatives(euler_shift(state, k2, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
     k4 = derivatives(euler_shift(state, k3, h), force, d_end, m_p, m_t, L, g, sign)
+    return rk4_combine(state, k1, k2, k3, k4, h)
+
+
+def rk4_combine(state: State, k1: State, k2: State, k3: State, k4: State, h: float) -> State:
+    """The end of an RK4 step of length ``h`` from ``state`` with stage rates ``k1`` to ``k4``:
+    ``state + h/6 (k1 + 2 k2 + 2 k3 + k4)``, summed left to right."""
     h6 = h / 6.0
     return (state[0] + h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
             state[1] + h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),

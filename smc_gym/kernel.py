@@ -1,10 +1,14 @@
-"""The compiled step: one control period of a batch of envs in one pass.
+"""The compiled step: one control period of a batch of envs in one call.
 
 :func:`step_envs` advances ``n`` envs by one control period: the RK4 stages
 (:func:`smc_gym.dynamics.advance`'s loop), the reward
 (:func:`smc_gym.tasks.step_reward`), the failure check
-(:func:`smc_gym.tasks.failure_code`) and the observation, env by env, in one
-loop; :func:`single_step` does the same for the single env, one env given as
+(:func:`smc_gym.tasks.failure_code`) and the observation. It takes the envs
+in blocks of :data:`BLOCK`, each in three passes: each env's start (delay
+line, force, the kept sine and cosine, below) gathered into a scratch; the
+RK4 stages one stage at a time over the block (:func:`_rk4_substep`, whose
+loops LLVM vectorises); the reward, failure and observation env by env.
+:func:`single_step` does the same for the single env, one env given as
 Python floats. Those Python functions are compiled by numba as they are (plain float
 arithmetic, ``math.sin``/``math.cos``): there is no second copy of the
 equations. Without ``fastmath`` numba keeps IEEE semantics (no reassociation,
@@ -145,8 +149,9 @@ class ThreadChoice:
 THREAD_CHOICE = ThreadChoice()
 
 
-_COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives, dynamics.euler_shift,
-             dynamics.rk4_step, dynamics.rk4_step_from_trig, dynamics.advance, tasks.step_reward,
+_COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives,
+             dynamics.derivatives_from_trig, dynamics.euler_shift, dynamics.rk4_step, dynamics.rk4_step_from_trig,
+             dynamics.rk4_combine, dynamics.advance, tasks.step_reward, tasks.step_reward_from_cos,
              tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
 for _function in _COMPILED:
     # Compiled as functions the kernels call, which LLVM inlines and optimises
@@ -161,6 +166,118 @@ for _function in _COMPILED:
 SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in _COMPILED).encode()).hexdigest()
 
 
+# Envs per block: the kernel gathers a block's integrated envs into scratch
+# rows (about 30 floats each) that stay in the L1 cache while its RK4 stages
+# pass over them.
+BLOCK = 128
+
+
+# glibc's sin, cos and sincos branch on the range of |x|: a Taylor polynomial
+# below 0.126, a table below 0.855, then the same two on pi/2 - |x| (a
+# Taylor polynomial again above pi/2 - 0.126). Envs in random order across
+# these ranges mispredict those branches: 10.7 ns a sincos call against 6.5 ns
+# for angles of one range (4096 angles spread over +-1.5 rad, as random actions
+# leave them). So the kernel keeps a block's envs grouped by the range of their
+# angle, which a step changes rarely: it orders them, it does not change them.
+ANGLE_RANGE_EDGES = (0.126, 0.85546875, math.pi / 2 - 0.126)
+
+
+@register_jitable(inline="never")
+def _angle_range(theta: float) -> int:
+    """The range of ``|theta|`` among :data:`ANGLE_RANGE_EDGES` (0 to 3; 0 for NaN), without a branch."""
+    a = abs(theta)
+    low, middle, high = ANGLE_RANGE_EDGES
+    return np.int64(a >= low) + np.int64(a >= middle) + np.int64(a >= high)
+
+
+@register_jitable(inline="never")
+def _order_by_angle_range(lo: int, hi: int, state: np.ndarray, restarted: np.ndarray, held: Any,
+                          slot_of: np.ndarray, next_slot: np.ndarray) -> int:
+    """The scratch columns of envs ``lo`` to ``hi - 1`` that the step integrates
+    (``slot_of[i - lo]``; negative for a held or restarted env), grouped by the
+    range of their angle: ``0..m-1`` for the ``m`` returned, range by range and
+    in env order within a range (a counting sort; ``next_slot``: 5 ints of
+    scratch)."""
+    next_slot[:] = 0
+    for i in range(lo, hi):
+        skip = restarted[i]
+        if held is not None:
+            skip = skip | held[i]
+        code = 4 if skip else _angle_range(state[i, 0])  # 4: not integrated
+        slot_of[i - lo] = code
+        next_slot[code] += 1
+    integrated = next_slot[0] + next_slot[1] + next_slot[2] + next_slot[3]
+    next_slot[3] = next_slot[0] + next_slot[1] + next_slot[2]  # where each range starts
+    next_slot[2] = next_slot[0] + next_slot[1]
+    next_slot[1] = next_slot[0]
+    next_slot[0] = 0
+    next_slot[4] = -(hi - lo)
+    for k in range(hi - lo):
+        code = slot_of[k]
+        slot_of[k] = next_slot[code]
+        next_slot[code] += 1
+    return integrated
+
+
+@register_jitable(inline="never")
+def _trig_pass(m: int, angle: np.ndarray, trig: np.ndarray) -> None:
+    """``trig[:, j] = sin, cos of angle[j]`` for the first ``m`` envs of a block
+    (libm: one sincos call per env; a loop of its own, so that the stages'
+    arithmetic around it has no call in its loops)."""
+    for j in range(m):
+        trig[0, j], trig[1, j] = math.sin(angle[j]), math.cos(angle[j])
+
+
+@register_jitable(inline="never")
+def _rk4_substep(m: int, k: int, h: float, g: float, sign: float, start: np.ndarray, rates: np.ndarray,
+                 angle: np.ndarray, trig: np.ndarray, plant: np.ndarray, dist: np.ndarray) -> None:
+    """One RK4 step of length ``h`` (the ``k``-th of a control period) for the
+    first ``m`` envs of a block, in place: ``dynamics.rk4_step_from_trig``
+    stage by stage over the envs instead of env by env. Each stage's loop is
+    call-free arithmetic on contiguous rows, which LLVM vectorises (4 envs per
+    instruction on AVX2; without fastmath each lane does the scalar IEEE
+    operations, so the bits are the scalar step's), and the sines and cosines
+    the next stage needs come from a libm pass between them. (Env by env, a
+    step is one long dependent chain per env that the CPU cannot overlap:
+    this took the kernel at 4096 envs from 305 to 240 us on one thread.)
+
+    Scratch rows, column ``j`` an env: ``start`` (4) the state, ``rates`` (12)
+    the stage rates k1, k2, k3, ``angle`` the next stage's angle, ``trig`` (2)
+    its sine and cosine (on entry: of ``start``'s angle; on exit: of the new
+    state's), ``plant`` (4) force, m_p, m_t, L, ``dist`` (3 substeps) the
+    stage disturbances."""
+    half = 0.5 * h
+    d_start, d_mid, d_end = 3 * k, 3 * k + 1, 3 * k + 2
+    for j in range(m):
+        s = (start[0, j], start[1, j], start[2, j], start[3, j])
+        r = dynamics.derivatives_from_trig(s, trig[0, j], trig[1, j], plant[0, j], dist[d_start, j], plant[1, j],
+                                           plant[2, j], plant[3, j], g, sign)
+        rates[0, j], rates[1, j], rates[2, j], rates[3, j] = r
+        angle[j] = dynamics.euler_shift(s, r, half)[0]
+    _trig_pass(m, angle, trig)
+    for stage in range(1, 3):  # k2 from k1's shift, k3 from k2's: both at the middle, k3 shifted a whole step
+        row, shift = 4 * stage, (half if stage == 1 else h)
+        for j in range(m):
+            s = (start[0, j], start[1, j], start[2, j], start[3, j])
+            p = dynamics.euler_shift(s, (rates[row - 4, j], rates[row - 3, j], rates[row - 2, j], rates[row - 1, j]),
+                                     half)
+            r = dynamics.derivatives_from_trig(p, trig[0, j], trig[1, j], plant[0, j], dist[d_mid, j], plant[1, j],
+                                               plant[2, j], plant[3, j], g, sign)
+            rates[row, j], rates[row + 1, j], rates[row + 2, j], rates[row + 3, j] = r
+            angle[j] = dynamics.euler_shift(s, r, shift)[0]
+        _trig_pass(m, angle, trig)
+    for j in range(m):
+        s = (start[0, j], start[1, j], start[2, j], start[3, j])
+        k1 = (rates[0, j], rates[1, j], rates[2, j], rates[3, j])
+        k2 = (rates[4, j], rates[5, j], rates[6, j], rates[7, j])
+        k3 = (rates[8, j], rates[9, j], rates[10, j], rates[11, j])
+        k4 = dynamics.derivatives_from_trig(dynamics.euler_shift(s, k3, h), trig[0, j], trig[1, j], plant[0, j],
+                                            dist[d_end, j], plant[1, j], plant[2, j], plant[3, j], g, sign)
+        start[0, j], start[1, j], start[2, j], start[3, j] = dynamics.rk4_combine(s, k1, k2, k3, k4, h)
+        angle[j] = start[0, j]
+    _trig_pass(m, angle, trig)
+
+
 def _kernel(source_digest: str, threaded: bool) -> Any:
     # A closure over the digest and the flag: numba keys its cache on closure
     # variables (not on globals), so the threaded and the serial build, and any
@@ -169,7 +286,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     def kernel(state, steps, actions, restarted, held, initial, cursor, disturbance, disturbance_by_step, reference,
                reference_by_step, m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated,
                failure, force, d_start, x_ref, clock, force_limit, delay, delay_line, noise, noisy,
-               disturbance_offset, pole_trig):
+               disturbance_offset, pole_trig, chunks, scratch, scratch_slots):
         _ = (source_digest, threaded)
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
@@ -177,80 +294,103 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
         for i in range(n):  # before anything is written: a bad action leaves every env as it was
             if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
                 return i
-        # Each env reads and writes only its own rows (prange is range in the serial build).
-        for index in numba.prange(n):
-            i = np.int64(index)  # prange's index is unsigned; int64 and uint64 would unify to float64 below
-            # held is None (numba then compiles the check away) unless some env is held.
-            if held is not None and held[i]:  # stays where it is, quiet: no step, no reward, no termination
-                new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = \
-                    state[i, 0], state[i, 1], state[i, 2], state[i, 3]
-                new_steps[i] = steps[i]
-                clock[i] = steps[i] * dt
-                obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = 0.0, 0.0, 0.0, 0.0
-                reward[i], terminated[i], truncated[i], failure[i] = 0.0, False, False, 0
-                force[i], d_start[i] = 0.0, 0.0
-                x_ref[i, 0], x_ref[i, 1] = 0.0, 0.0
-                continue
-            if restarted[i]:  # a new episode at time 0 from the next draw ahead, no force in flight
-                c = cursor[i]
-                cursor[i] = c + 1
-                theta, theta_dot, x, x_dot = initial[i, c, 0], initial[i, c, 1], initial[i, c, 2], initial[i, c, 3]
-                step = np.int64(0)
-                for slot in range(delay_line.shape[1]):
-                    delay_line[i, slot] = 0.0
-            else:
-                theta, theta_dot, x, x_dot = state[i, 0], state[i, 1], state[i, 2], state[i, 3]
-                step = steps[i]
-            column = disturbance_offset[i] + step if disturbance_by_step else i
-            d_start[i] = disturbance[0, column]
-            a = 0.0 if restarted[i] else min(max(actions[i, 0], -1.0), 1.0)
-            if restarted[i]:
-                force[i] = 0.0
-            else:
-                force[i] = actuator.delayed_force(delay_line, i, delay[i], step,
-                                                  actuator.saturated_force(a, max_force, force_limit[i]))
-            if not restarted[i]:  # a restarted env's new episode starts here, its action ignored (NEXT_STEP)
-                # The sine and cosine of the angle the step starts from: those the env's
-                # last step left, where they are this angle's (see step_envs), else new.
-                # (Equal floats have equal bits, except 0.0 and -0.0, whose sines differ.)
-                if pole_trig[i, 0] == theta and theta != 0.0:
-                    sin_theta, cos_theta = pole_trig[i, 1], pole_trig[i, 2]
-                else:
-                    sin_theta, cos_theta = math.sin(theta), math.cos(theta)
-                # dynamics.advance's loop, with the stage disturbances read as scalars
-                # (an array view per env made the kernel 30% slower).
-                h = dt / substeps
+        h = dt / substeps
+        # One chunk of envs per thread (prange is range in the serial build), with its own
+        # scratch; each env reads and writes only its own rows.
+        for chunk in numba.prange(chunks):
+            c = np.int64(chunk)  # unsigned, as prange's index is
+            first, last = n * c // chunks, n * (c + 1) // chunks
+            work, slots = scratch[c], scratch_slots[c]  # rows as new_scratch lays them out
+            start, rates, angle, trig = work[0:4], work[4:16], work[16], work[17:19]
+            plant, applied, dist = work[19:23], work[23], work[24:]  # applied: each env's clipped action
+            slot_of, next_slot = slots[:BLOCK], slots[BLOCK:]  # an integrated env's column; the sort's counts
+            for lo in range(first, last, BLOCK):
+                hi = min(lo + BLOCK, last)
+                # 1. Each env's start; the integrated ones gathered into the scratch, grouped by
+                # the range of their angle (see _angle_range) and in env order within a range.
+                m = _order_by_angle_range(lo, hi, state, restarted, held, slot_of, next_slot)
+                for i in range(lo, hi):
+                    # held is None (numba then compiles the check away) unless some env is held.
+                    if held is not None and held[i]:  # stays where it is, quiet: no step, no reward, no termination
+                        new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = \
+                            state[i, 0], state[i, 1], state[i, 2], state[i, 3]
+                        new_steps[i] = steps[i]
+                        clock[i] = steps[i] * dt
+                        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = 0.0, 0.0, 0.0, 0.0
+                        reward[i], terminated[i], truncated[i], failure[i] = 0.0, False, False, 0
+                        force[i], d_start[i] = 0.0, 0.0
+                        x_ref[i, 0], x_ref[i, 1] = 0.0, 0.0
+                    elif restarted[i]:  # a new episode at time 0 from the next draw ahead, no force in flight
+                        c = cursor[i]
+                        cursor[i] = c + 1
+                        for q in range(4):
+                            new_state[i, q] = initial[i, c, q]
+                        new_steps[i] = 0
+                        for slot in range(delay_line.shape[1]):
+                            delay_line[i, slot] = 0.0
+                        d_start[i] = disturbance[0, disturbance_offset[i] if disturbance_by_step else i]
+                        force[i] = 0.0
+                    else:
+                        j = slot_of[i - lo]
+                        theta = state[i, 0]
+                        step = steps[i]
+                        column = disturbance_offset[i] + step if disturbance_by_step else i
+                        d_start[i] = disturbance[0, column]
+                        a = min(max(actions[i, 0], -1.0), 1.0)
+                        force[i] = actuator.delayed_force(delay_line, i, delay[i], step,
+                                                          actuator.saturated_force(a, max_force, force_limit[i]))
+                        for q in range(4):
+                            start[q, j] = state[i, q]
+                        # The sine and cosine of the angle the step starts from: those the env's
+                        # last step left, where they are this angle's, else new. (Equal floats
+                        # have equal bits, except 0.0 and -0.0, whose sines differ.)
+                        if pole_trig[i, 0] == theta and theta != 0.0:
+                            trig[0, j], trig[1, j] = pole_trig[i, 1], pole_trig[i, 2]
+                        else:
+                            trig[0, j], trig[1, j] = math.sin(theta), math.cos(theta)
+                        plant[0, j], plant[1, j], plant[2, j], plant[3, j] = force[i], m_p[i], m_t[i], L[i]
+                        for row in range(3 * substeps):
+                            dist[row, j] = disturbance[row, column]
+                        applied[j] = a
+                        new_steps[i] = step + 1
+                # 2. The integrated envs' control period, stage by stage over them.
                 for k in range(substeps):
-                    if k > 0:  # the angle the last RK4 step ended at
+                    _rk4_substep(m, k, h, g, sign, start, rates, angle, trig, plant, dist)
+                # 3. Reward, failure and observation of each env that is not held.
+                for i in range(lo, hi):
+                    if held is not None and held[i]:
+                        continue
+                    if restarted[i]:
+                        theta, theta_dot, x, x_dot = new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3]
                         sin_theta, cos_theta = math.sin(theta), math.cos(theta)
-                    theta, theta_dot, x, x_dot = dynamics.rk4_step_from_trig(
-                        (theta, theta_dot, x, x_dot), sin_theta, cos_theta, force[i], disturbance[3 * k, column],
-                        disturbance[3 * k + 1, column], disturbance[3 * k + 2, column], h, m_p[i], m_t[i], L[i], g,
-                        sign)
-                step += 1
-            # Kept for the next step. The reward's math.cos(theta) below is this
-            # cos_theta: LLVM calls libm once for both (they are in one block).
-            sin_theta, cos_theta = math.sin(theta), math.cos(theta)
-            pole_trig[i, 0], pole_trig[i, 1], pole_trig[i, 2] = theta, sin_theta, cos_theta
-            new_steps[i] = step
-            clock[i] = step * dt
-            column = step if reference_by_step else i
-            x_d, x_dot_d = reference[0, column], reference[1, column]
-            error = x - x_d
-            finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
-            code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle, max_position_error)
-            failure[i] = code
-            terminated[i] = code != 0
-            truncated[i] = code == 0 and step >= max_steps
-            reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward(theta, error, a, position_scale,
-                                                                                 control_weight)
-            new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
-            if noisy[i]:
-                obs[i, 0], obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
-                obs[i, 2], obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
-            else:
-                obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
-            x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+                        a = 0.0
+                    else:
+                        j = slot_of[i - lo]
+                        theta, theta_dot, x, x_dot = start[0, j], start[1, j], start[2, j], start[3, j]
+                        sin_theta, cos_theta = trig[0, j], trig[1, j]
+                        a = applied[j]
+                    # Kept for the env's next step, whose first RK4 stage needs them.
+                    pole_trig[i, 0], pole_trig[i, 1], pole_trig[i, 2] = theta, sin_theta, cos_theta
+                    step = new_steps[i]
+                    clock[i] = step * dt
+                    column = step if reference_by_step else i
+                    x_d, x_dot_d = reference[0, column], reference[1, column]
+                    error = x - x_d
+                    finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+                    code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle,
+                                                                     max_position_error)
+                    failure[i] = code
+                    terminated[i] = code != 0
+                    truncated[i] = code == 0 and step >= max_steps
+                    reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward_from_cos(
+                        cos_theta, error, a, position_scale, control_weight)
+                    new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
+                    if noisy[i]:
+                        obs[i, 0], obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
+                        obs[i, 2], obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
+                    else:
+                        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+                    x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
         return -1
 
     return kernel
@@ -293,11 +433,25 @@ def _single_step(source_digest: str) -> Any:
 single_step = numba.njit(cache=True, error_model=_ERROR_MODEL)(_single_step(SOURCE_DIGEST))
 
 
+# A block's float rows in the kernel's scratch, beyond the 3 substeps of
+# stage disturbances: the state 4, the stage rates k1 to k3 12, the next
+# stage's angle 1 with its sine and cosine 2, force and plant 4, the action 1.
+SCRATCH_ROWS = 24
+
+
+def new_scratch(substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Working memory for :func:`step_envs` with ``substeps``: a block's rows
+    (:data:`SCRATCH_ROWS`) and the sort's integers, for each of numba's threads."""
+    return (np.empty((_MAX_THREADS, SCRATCH_ROWS + 3 * substeps, BLOCK)),
+            np.empty((_MAX_THREADS, BLOCK + 5), np.int64))
+
+
 def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
               restarts: tuple[np.ndarray, np.ndarray], disturbance: np.ndarray, disturbance_by_step: bool,
               reference: np.ndarray, reference_by_step: bool, m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray,
               constants: tuple, actuator_and_sensors: ActuatorAndSensors | None = None,
-              pole_trig: np.ndarray | None = None, held: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+              pole_trig: np.ndarray | None = None, held: np.ndarray | None = None,
+              scratch: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, ...]:
     """Advance ``n`` envs by one control period.
 
     Args:
@@ -336,6 +490,9 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
             0, never terminated or truncated, action not read, costing next
             to nothing; ``None``: none (a build of the kernel without the
             check, which costs 2 % at 4096 envs on one thread).
+        scratch: the kernel's working memory, :func:`new_scratch` for these
+            ``substeps``, which a caller that steps often keeps (allocating it
+            costs 2 % of a 16-env step); ``None``: a new one.
 
     Returns:
         New arrays ``(state, steps, obs, reward, terminated, truncated,
@@ -357,11 +514,15 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
     threaded = THREAD_CHOICE.threaded(n, substeps)
     extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
     trig = pole_trig if pole_trig is not None else np.zeros((n, 3))
+    if scratch is None:
+        scratch = new_scratch(substeps)
+    elif scratch[0].shape != (_MAX_THREADS, SCRATCH_ROWS + 3 * substeps, BLOCK):  # the kernel checks no bounds
+        raise ValueError(f"scratch must be new_scratch({substeps}), got float rows of shape {scratch[0].shape}")
     start = time.perf_counter()
     bad = (_threaded if threaded else _serial)(
         state, steps, actions, restarted, held, *restarts, disturbance, disturbance_by_step, reference,
         reference_by_step, m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line,
-        extra.noise, extra.noisy, extra.disturbance_offset, trig)
+        extra.noise, extra.noisy, extra.disturbance_offset, trig, numba.get_num_threads() if threaded else 1, *scratch)
     if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS:
         THREAD_CHOICE.record(threaded, n, substeps, time.perf_counter() - start)
     if bad >= 0:

@@ -46,8 +46,15 @@ def step_reward(theta: float, position_error: float, action: float, position_sca
                 control_weight: float) -> float:
     """The per-step reward of a non-terminating step (formula in the module
     docstring); plain float arithmetic, which the compiled kernel shares."""
+    return step_reward_from_cos(math.cos(theta), position_error, action, position_scale, control_weight)
+
+
+def step_reward_from_cos(cos_theta: float, position_error: float, action: float, position_scale: float,
+                         control_weight: float) -> float:
+    """:func:`step_reward` given the cosine of the pole's angle (which the
+    compiled kernel has already, for the env's next step)."""
     e = position_error / position_scale
-    return 0.5 * (1.0 + math.cos(theta)) / (1.0 + e * e) * (1.0 - control_weight * action * action)
+    return 0.5 * (1.0 + cos_theta) / (1.0 + e * e) * (1.0 - control_weight * action * action)
 
 
 def failure_code(theta: float, position_error: float, finite: bool, max_angle: float,

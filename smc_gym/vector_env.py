@@ -468,7 +468,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
                  max_episode_steps: int | None = None, **kwargs: Any) -> None:
         from . import kernel  # numba is imported here, not by import smc_gym
 
-        self._kernel = kernel.step_envs
+        self._kernel, self._new_scratch = kernel.step_envs, kernel.new_scratch
         self.num_envs = n = check_number("num_envs", num_envs, low=1, integer=True)
         # gym.make_vec(..., max_episode_steps=N) passes N here; -1 is Gymnasium's "no TimeLimit".
         self._step_limit = None if max_episode_steps is None or max_episode_steps == -1 \
@@ -540,6 +540,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._constants = (plant.g, config.centrifugal_sign, config.dt, config.substeps, config.max_force,
                            self.max_steps, float(task.position_scale), float(task.control_weight),  # type: ignore
                            float(task.max_angle), float(task.max_position_error))  # type: ignore[union-attr]
+        self._scratch = self._new_scratch(config.substeps)  # the kernel's working memory
         tabulate = config.max_steps < TABLE_STEPS
         self._dist = DisturbanceGroups([c.disturbance for c in configs], config.max_steps, config.dt,  # type: ignore
                                        config.substeps, tabulate)
@@ -724,7 +725,7 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         state, steps, obs, reward, terminated, truncated, failure, force, d_start, reference, time = self._kernel(
             self._state, self._steps, actions, restarted, self._draws.ahead_states, *self._stage_disturbances(),
             *self._references(restarted), self._m_p, self._m_t, self._L, self._constants, actuator, self._pole_trig,
-            self._held if self._any_held else None)
+            self._held if self._any_held else None, self._scratch)
         self._state, self._steps = state, steps
         infos = build_infos((time, state, reference, d_start, force, failure), None, self._everyone)
         ended = terminated | truncated

@@ -21,7 +21,8 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
     """Random kernel inputs for n envs: states, steps, actions, per-env plants,
     per-env disturbances and references (column i for env i)."""
     rng = np.random.default_rng(seed)
-    state = np.column_stack([rng.uniform(-1.4, 1.4, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
+    # Angles in every range the kernel sorts by (kernel.ANGLE_RANGE_EDGES), some past the fall.
+    state = np.column_stack([rng.uniform(-1.6, 1.6, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
                              rng.uniform(-2, 2, n)])
     steps = rng.integers(0, 50, n)
     actions = rng.uniform(-1.5, 1.5, (n, 1))
@@ -39,18 +40,28 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
             L, constants)
 
 
-@pytest.mark.parametrize("substeps", [1, 3])
-def test_kernel_step_equals_the_python_functions_bit_for_bit(substeps: int) -> None:
-    inputs = _batch(300, substeps=substeps)
+@pytest.mark.parametrize(("n", "substeps", "with_held"), [(300, 1, False), (300, 3, True), (7, 1, True),
+                                                         (kernel.BLOCK + 1, 2, False)])
+def test_kernel_step_equals_the_python_functions_bit_for_bit(n: int, substeps: int, with_held: bool) -> None:
+    # Several blocks of the kernel's scratch, a last one part full, and a batch smaller than a block.
+    inputs = _batch(n, substeps=substeps)
     state, steps, actions, restarted, (initial, cursor), disturbance, _, reference, _, m_p, m_t, L, constants = inputs
+    held = np.random.default_rng(9).uniform(size=n) < (0.2 if with_held else 0.0)
+    held[0], restarted[1] = with_held, True
+    actions[held] = np.nan  # a held env's action is not read
     cursor_before = cursor.copy()
     new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref, time = \
-        kernel.step_envs(*inputs)
+        kernel.step_envs(*inputs, held=held if with_held else None)
     g, sign, dt, _, max_force, max_steps = constants[:6]
     # A restarted env starts at time 0 from its next initial state drawn ahead, which it uses up.
-    assert np.array_equal(cursor, cursor_before + restarted)
+    assert np.array_equal(cursor, cursor_before + (restarted & ~held))
     for i in range(len(state)):
         a = min(max(float(actions[i, 0]), -1.0), 1.0)
+        if held[i]:  # stays where it is, quiet
+            assert tuple(new_state[i]) == tuple(state[i]) and new_steps[i] == steps[i] and time[i] == steps[i] * dt
+            assert not obs[i].any() and reward[i] == 0.0 and not terminated[i] and not truncated[i]
+            assert failure[i] == 0 and force[i] == 0.0 and d_start[i] == 0.0 and not x_ref[i].any()
+            continue
         if restarted[i]:
             expected, step, a, u = tuple(initial[i, cursor_before[i]]), 0, 0.0, 0.0
         else:
@@ -69,7 +80,30 @@ def test_kernel_step_equals_the_python_functions_bit_for_bit(substeps: int) -> N
         assert obs[i].tolist() == np.array([expected[0], expected[1], error, expected[3] - reference[1, i]],
                                            np.float32).tolist()
         assert d_start[i] == disturbance[0, i] and tuple(x_ref[i]) == tuple(reference[:, i])
-    assert terminated.any() and (~terminated).any() and restarted.any()
+    assert (restarted & ~held).any() and (~terminated[~held]).any()
+    if n > 100:  # the sort had every range to sort
+        assert terminated.any() and set(map(_angle_range, state[~restarted & ~held, 0])) == {0, 1, 2, 3}
+
+
+def _angle_range(theta: float) -> int:
+    return int(np.searchsorted(kernel.ANGLE_RANGE_EDGES, abs(theta), side="right"))
+
+
+def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
+    rng = np.random.default_rng(4)
+    n = 100
+    state = np.zeros((n, 4))
+    state[:, 0] = rng.choice([0.0, -0.05, 0.126, 0.3, -0.85546875, 1.0, 1.5, -3.0, np.nan], n)
+    restarted, held = rng.uniform(size=n) < 0.1, rng.uniform(size=n) < 0.1
+    slot_of, next_slot = np.empty(kernel.BLOCK, np.int64), np.empty(5, np.int64)
+    lo, hi = 10, 90
+    m = numba.njit(kernel._order_by_angle_range)(lo, hi, state, restarted, held, slot_of, next_slot)  # compiled
+    integrated = [i for i in range(lo, hi) if not (restarted[i] or held[i])]
+    assert m == len(integrated)
+    assert all(slot_of[i - lo] < 0 for i in range(lo, hi) if i not in integrated)
+    # Range by range (NaN with the smallest), in env order within a range.
+    expected = sorted(integrated, key=lambda i: (0 if np.isnan(state[i, 0]) else _angle_range(state[i, 0]), i))
+    assert [slot_of[i - lo] for i in expected] == list(range(m))
 
 
 def test_tabulated_columns_are_read_by_step_index() -> None:
@@ -191,13 +225,26 @@ def test_failure_codes_and_rewards_are_the_task_rules() -> None:
 def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
     import hashlib
     import inspect
+    import re
 
     from smc_gym import actuator, dynamics, tasks
 
-    functions = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives,
-                 dynamics.euler_shift, dynamics.rk4_step, dynamics.rk4_step_from_trig, dynamics.advance,
-                 tasks.step_reward, tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
-    digest = hashlib.sha256("".join(inspect.getsource(f) for f in functions).encode()).hexdigest()
+    # Every function of another module that the kernels call, and those they call in turn.
+    modules = {"dynamics": dynamics, "tasks": tasks, "actuator": actuator}
+    pending = [(modules[module], name)
+               for module, name in re.findall(r"\b(dynamics|tasks|actuator)\.(\w+)\(", inspect.getsource(kernel))]
+    functions: set = set()
+    while pending:
+        module, name = pending.pop()
+        function = getattr(module, name)
+        if function not in functions:
+            functions.add(function)
+            pending += [(module, callee) for callee in re.findall(r"(?<![.\w])(\w+)\(", inspect.getsource(function))
+                        if inspect.isfunction(getattr(module, callee, None)) and callee != name]
+    assert {dynamics.rk4_combine, dynamics.derivatives_from_trig, tasks.step_reward_from_cos,
+            dynamics.accelerations_from_trig} <= functions
+    assert functions <= set(kernel._COMPILED)
+    digest = hashlib.sha256("".join(inspect.getsource(f) for f in kernel._COMPILED).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
     assert digest in [cell.cell_contents for cell in kernel._serial.py_func.__closure__]
 
