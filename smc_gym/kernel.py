@@ -291,9 +291,15 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
         g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
             max_position_error = constants
         n = state.shape[0]
-        for i in range(n):  # before anything is written: a bad action leaves every env as it was
-            if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
-                return i
+        # Before anything is written, so that a bad action leaves every env as it was
+        # (a count first, which LLVM vectorises: this runs on one thread).
+        bad = 0
+        for i in range(n):
+            bad += np.int64(not np.isfinite(actions[i, 0]))
+        if bad > 0:
+            for i in range(n):
+                if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
+                    return i
         h = dt / substeps
         # One chunk of envs per thread (prange is range in the serial build), with its own
         # scratch; each env reads and writes only its own rows.
