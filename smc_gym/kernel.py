@@ -42,9 +42,9 @@ that (a plant, a disturbance realisation).
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
 for the first time (or a vector env is built). Compiled code is cached on disk
 (``cache=True``, in ``__pycache__`` beside this file): the first run after an
-edit compiles (about 15 s to the first steps of a single and two vector envs
-on the 2-core benchmark machine, 25 s under load; ``benchmarks/run.py``, row
-"kernel first run vs cached run"), later runs load it in about 1 s.
+edit compiles (about 3.5-3.8 s to the first steps of a single and two vector
+envs on the 2-core benchmark machine; ``benchmarks/run.py``, row "kernel first
+run vs cached run"), later runs load it in about 0.6 s.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ from .actuator import ActuatorAndSensors
 # The smallest batch that may run on numba's threads (prange), if numba may
 # use more than one (NUMBA_NUM_THREADS, default: the CPU count); None: never.
 # Measured on the 2-core benchmark machine, idle (benchmarks/run.py --profile):
-# the kernel at 1024 envs takes about 50 us on two threads against 90 us on
+# the kernel at 1024 envs takes about 46 us on two threads against 74 us on
 # one; below about 512 envs the threads' start eats their gain.
 PARALLEL_MIN_ENVS: int | None = 512
 
@@ -239,7 +239,8 @@ def _rk4_substep(m: int, k: int, h: float, g: float, sign: float, start: np.ndar
     operations, so the bits are the scalar step's), and the sines and cosines
     the next stage needs come from a libm pass between them. (Env by env, a
     step is one long dependent chain per env that the CPU cannot overlap:
-    this took the kernel at 4096 envs from 305 to 240 us on one thread.)
+    stage by stage took the kernel at 4096 envs from 307 to 287 us on one
+    thread, in the env, and the sort by angle range to 264 us.)
 
     Scratch rows, column ``j`` an env: ``start`` (4) the state, ``rates`` (12)
     the stage rates k1, k2, k3, ``angle`` the next stage's angle, ``trig`` (2)

@@ -483,46 +483,54 @@ def bench_ppo(quick: bool, rounds: int) -> list[Row]:
 # -------------------------------------------------------------------- profile
 
 
-def profile_vector_step(quick: bool, rounds: int) -> list[str]:
-    """Where a native step at 1024 envs goes, against CartPoleVectorEnv's whole step."""
+def profile_vector_step(quick: bool, rounds: int, n: int) -> list[str]:
+    """Where a native step at ``n`` envs goes, against CartPoleVectorEnv's whole step."""
     import numba
 
     from smc_gym import kernel
 
-    n = 1024
     env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
     cartpole = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
     venv = env.unwrapped
-    actions = continuous_actions(n, 20)
-    steps = 3 if quick else 20
-    ours_block = vector_env_block(env, actions, steps)
-    for action in actions:  # a typical mix of states, some episodes ended
-        env.step(action)
-    # The kernel's inputs as the env passes them (a sine disturbance and the
-    # reference tabulated on the step grid, read by step index).
-    nobody = np.zeros(n, dtype=bool)
-    inputs = (venv.state, venv._steps, actions[0], nobody, venv._draws.ahead_states, venv._dist.table, True,
-              venv._ref_table, True, venv._m_p, venv._m_t, venv._L, venv._constants, venv._actuator, venv._pole_trig)
+    steps = _work(quick, n)
+    ours_block = vector_env_block(env, continuous_actions(n, 20), steps)
+    # The kernel timed inside the env's own steps (its inputs are the env's
+    # states, with their kept sines and cosines, and its autoresets).
+    kernel_seconds = [0.0]
+    step_envs = venv._kernel
 
-    def kernel_block(threads: bool) -> Callable[[], int]:
-        def block() -> int:
+    def timed_kernel(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        result = step_envs(*args, **kwargs)
+        kernel_seconds[0] += time.perf_counter() - start
+        return result
+
+    venv._kernel = timed_kernel
+
+    best_kernel = {"never": float("inf"), "always": float("inf")}  # s per env-step
+
+    def block(mode: str) -> Callable[[], int]:
+        def run() -> int:
             default = kernel.THREAD_CHOICE.mode
-            kernel.THREAD_CHOICE.mode = "always" if threads else "never"
+            kernel.THREAD_CHOICE.mode = mode
+            kernel_seconds[0] = 0.0
             try:
-                for _ in range(steps):
-                    kernel.step_envs(*inputs)
+                units = ours_block()
             finally:
                 kernel.THREAD_CHOICE.mode = default
-            return steps * n
+            best_kernel[mode] = min(best_kernel[mode], kernel_seconds[0] / units)
+            return units
 
-        return block
+        return run
 
-    t_step, t_kernel, t_kernel_threads, t_cartpole = (
-        t * n * 1e6 for t in best_of_passes(
-            [ours_block, kernel_block(False), kernel_block(True),
-             vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
+    t_step, _, t_cartpole = (t * n * 1e6 for t in best_of_passes(
+        [block("always"), block("never"), vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
+    t_kernel_threads, t_kernel = best_kernel["always"] * n * 1e6, best_kernel["never"] * n * 1e6
+    venv._kernel = step_envs
+    env.close()
+    cartpole.close()
     return [
-        f"profile: native step at {n} envs {t_step:.0f} us (default: {numba.get_num_threads()} threads) = kernel "
+        f"profile: native step at {n} envs on {numba.get_num_threads()} threads {t_step:.0f} us = kernel "
         f"{t_kernel_threads:.0f} us ({100 * t_kernel_threads / t_step:.0f}%; {t_kernel:.0f} us on one thread) + "
         f"{t_step - t_kernel_threads:.0f} us of glue (action conversion, autoresets, infos)",
         f"profile: CartPoleVectorEnv step at {n} envs {t_cartpole:.0f} us (one Euler step: 2 trig calls and ~25 "
@@ -669,7 +677,8 @@ def main(argv: list[str] | None = None) -> int:
               (f" ({'; '.join(missed)})" if missed else ""))
     profile: list[str] = []
     if args.profile:
-        for lines in (profile_vector_step(args.quick, rounds), profile_ppo(args.quick, max(1, rounds // 2))):
+        for lines in (*(profile_vector_step(args.quick, rounds, n) for n in THREADED_SIZES),
+                      profile_ppo(args.quick, max(1, rounds // 2))):
             for line in lines:
                 print(line, flush=True)
             profile.extend(lines)
