@@ -93,7 +93,9 @@ class ThreadChoice:
     and back to :attr:`BASE_BACKOFF` once they win. Either way the results
     are the same bits. (The worker processes of :mod:`smc_gym.runner`, which
     share the cores among themselves, run their kernels on ``job.cpus``
-    threads: one, unless a job asks for more.)
+    threads: one, unless a job asks for more; a process whose numba threads
+    are set to one runs the serial build, never the threaded one on one
+    thread, whatever the mode.)
 
     ``mode = "always"`` runs every batch of :data:`PARALLEL_MIN_ENVS` envs or
     more on the threads, ``"never"`` none (as ``PARALLEL_MIN_ENVS = None``).
@@ -114,6 +116,10 @@ class ThreadChoice:
 
     def threaded(self, n: int, substeps: int) -> bool:
         if PARALLEL_MIN_ENVS is None or n < PARALLEL_MIN_ENVS or _MAX_THREADS < 2 or self.mode == "never":
+            return False
+        # A process limited to one thread (smc_gym.runner's workers) takes the serial
+        # build: the threaded one on one thread only adds its launch, and its compile.
+        if numba.get_num_threads() < 2:
             return False
         if self.mode == "always":
             return True

@@ -276,6 +276,15 @@ def test_threads_give_way_to_one_thread_while_they_lose() -> None:
     choice.record(True, n, substeps, loss)
     assert [choice.threaded(n, substeps) for _ in range(17)] == [False] * 16 + [True]
     assert not choice.threaded(n, 2)  # another substeps: its own serial cost first
+    if numba.config.NUMBA_NUM_THREADS >= 2:  # a process set to one thread takes the serial build
+        before = numba.get_num_threads()
+        try:
+            numba.set_num_threads(1)
+            choice.mode = "always"
+            assert not choice.threaded(n, substeps)
+        finally:
+            numba.set_num_threads(before)
+        assert choice.threaded(n, substeps)
     choice.mode = "never"
     assert not choice.threaded(n, substeps)
     choice.mode = "sometimes"
