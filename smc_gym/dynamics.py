@@ -136,8 +136,9 @@ def accelerations_from_trig(sin: float, cos: float, theta_dot: float, force: flo
 def derivatives(state: State, force: float, disturbance: float, m_p: float, m_t: float, L: float, g: float,
                 sign: float) -> State:
     """The time derivative ``ds/dt`` of ``state`` (see :func:`accelerations`)."""
-    return derivatives_from_trig(state, math.sin(state[0]), math.cos(state[0]), force, disturbance, m_p, m_t, L, g,
-                                 sign)
+    theta, theta_dot, _, x_dot = state
+    theta_ddot, x_ddot = accelerations(theta, theta_dot, force, disturbance, m_p, m_t, L, g, sign)
+    return theta_dot, theta_ddot, x_dot, x_ddot
 
 
 def derivatives_from_trig(state: State, sin: float, cos: float, force: float, disturbance: float, m_p: float,
