@@ -177,6 +177,11 @@ SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in _COMPILED).
 # pass over them.
 BLOCK = 128
 
+# A block's float rows in the kernel's scratch, beyond the 3 substeps of
+# stage disturbances: the state 4, the stage rates k1 to k3 12, the next
+# stage's angle 1 with its sine and cosine 2, force and plant 4, the action 1.
+SCRATCH_ROWS = 24
+
 
 # glibc's sin, cos and sincos branch on the range of |x|: a Taylor polynomial
 # below 0.126, a table below 0.855, then the same two on pi/2 - |x| (a
@@ -311,11 +316,11 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
         # One chunk of envs per thread (prange is range in the serial build), with its own
         # scratch; each env reads and writes only its own rows.
         for chunk in numba.prange(chunks):
-            c = np.int64(chunk)  # unsigned, as prange's index is
-            first, last = n * c // chunks, n * (c + 1) // chunks
-            work, slots = scratch[c], scratch_slots[c]  # rows as new_scratch lays them out
+            part = np.int64(chunk)  # unsigned, as prange's index is
+            first, last = n * part // chunks, n * (part + 1) // chunks
+            work, slots = scratch[part], scratch_slots[part]  # rows as new_scratch lays them out
             start, rates, angle, trig = work[0:4], work[4:16], work[16], work[17:19]
-            plant, applied, dist = work[19:23], work[23], work[24:]  # applied: each env's clipped action
+            plant, applied, dist = work[19:23], work[23], work[SCRATCH_ROWS:]  # applied: each env's clipped action
             slot_of, next_slot = slots[:BLOCK], slots[BLOCK:]  # an integrated env's column; the sort's counts
             for lo in range(first, last, BLOCK):
                 hi = min(lo + BLOCK, last)
@@ -444,12 +449,6 @@ def _single_step(source_digest: str) -> Any:
 # reward of the kernel's loop, for one env given as Python floats (one call:
 # boxing a (1, 4) array through step_envs costs more than the whole step).
 single_step = numba.njit(cache=True, error_model=_ERROR_MODEL)(_single_step(SOURCE_DIGEST))
-
-
-# A block's float rows in the kernel's scratch, beyond the 3 substeps of
-# stage disturbances: the state 4, the stage rates k1 to k3 12, the next
-# stage's angle 1 with its sine and cosine 2, force and plant 4, the action 1.
-SCRATCH_ROWS = 24
 
 
 def new_scratch(substeps: int) -> tuple[np.ndarray, np.ndarray]:
