@@ -102,7 +102,7 @@ class SmcSB3VecEnv(VecEnv):
         else:
             venv_options = None
         obs, infos = self.vector_env.reset(seed=list(self._seeds), options=venv_options)
-        self.reset_infos = _info_list(infos, self.num_envs)
+        self.reset_infos = _info_list(infos)
         self._reset_seeds()
         self._reset_options()
         return np.ascontiguousarray(obs)
@@ -118,10 +118,9 @@ class SmcSB3VecEnv(VecEnv):
             actions = actions.reshape(self.num_envs, 1)  # SB3 squeezes nothing, but users may
         obs, rewards, terminated, truncated, infos = self.vector_env.step(actions)
         self._actions = None
-        n = self.num_envs
         dones = terminated | truncated
         step_infos = infos.get("final_info", infos)
-        info_list = _info_list(step_infos, n)
+        info_list = _info_list(step_infos)
         for info, value in zip(info_list, (truncated & ~terminated).tolist()):
             info["TimeLimit.truncated"] = value
         if "final_obs" in infos:
@@ -195,15 +194,16 @@ class SmcSB3VecEnv(VecEnv):
         return list(frames) if frames is not None else [None for _ in range(self.num_envs)]
 
 
-def _info_list(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
+def _info_list(infos: dict[str, Any]) -> list[dict[str, Any]]:
     """The per-env info dicts, as the single env gives them (numpy float64
     numbers, float64 state and reference arrays, an int64 failure code)."""
     states = np.array(infos["state"])  # fresh C-ordered copies: each env gets its own rows
     references = np.array(infos["reference"])
-    columns = (list(infos["time"]), list(states), list(references), list(infos["disturbance"]),
-               list(infos["force"]), list(infos["failure"].astype(np.int64, copy=False)))
+    failures = infos["failure"].astype(np.int64, copy=False)
+    # Iterating an array yields its numpy scalars (or row views), as list() does, with one call fewer.
     return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e}
-            for t, s, r, d, f, e in zip(*columns)]
+            for t, s, r, d, f, e in zip(infos["time"], states, references, infos["disturbance"],
+                                        infos["force"], failures)]
 
 
 def _info_at(infos: dict[str, Any], i: int) -> dict[str, Any]:

@@ -253,9 +253,10 @@ def check_finite_actions(actions: np.ndarray, held: np.ndarray) -> None:
 
 
 def build_infos(values: tuple[np.ndarray, ...], index: np.ndarray | None, everyone: np.ndarray) -> dict[str, Any]:
-    """The infos dict of the :data:`INFO_KEYS` ``values`` (each ``(n, ...)``),
-    for every env (``index`` ``None``; masks ``everyone``) or only the envs
-    ``index`` (the others' entries zero or ``None``, masked out)."""
+    """The infos dict of the :data:`INFO_KEYS` ``values``: every env's
+    (``index`` ``None``, or every env in order; masks ``everyone``) or the
+    rows of the envs ``index`` alone (each ``(len(index), ...)``; the other
+    envs' entries zero or ``None``, masked out)."""
     n = len(everyone)
     infos: dict[str, Any] = {}
     if index is None or len(index) == n:
@@ -266,8 +267,8 @@ def build_infos(values: tuple[np.ndarray, ...], index: np.ndarray | None, everyo
     mask = np.zeros(n, dtype=np.bool_)
     mask[index] = True
     for key, value in zip(INFO_KEYS, values):
-        only = np.empty(n, dtype=object) if value.dtype == object else np.zeros_like(value)
-        only[index] = value[index]
+        only = np.empty(n, dtype=object) if value.dtype == object else np.zeros((n,) + value.shape[1:], value.dtype)
+        only[index] = value
         infos[key] = only
         infos["_" + key] = mask.copy()
     return infos
@@ -645,13 +646,13 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._any_ended = bool(self._autoreset.any())
         self._held[index] = False
         self._any_held = bool(self._held.any())
-        obs, infos = self._restart_observation(index, drawn if states is None else states)
+        obs, values = self._restart_rows(index, drawn if states is None else states)
         if len(index) < self.num_envs:  # not-reset envs keep their last observation
             kept = self._obs.copy()  # the last one was handed out: never write into it
-            kept[index] = obs[index]
+            kept[index] = obs
             obs = kept
         self._obs = obs
-        return obs, self._infos(infos, index)
+        return obs, build_infos(values, index, self._everyone)
 
     def _new_episodes(self, index: np.ndarray) -> np.ndarray:
         """Start new episodes in the envs ``index``: plant, disturbance, clock;
@@ -676,37 +677,33 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
         self._actuator.delay_line[index] = 0.0
         self._steps[index] = 0
 
-    def _restart_observation(self, index: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, tuple]:
-        """Write ``states`` into the envs ``index`` (at time 0); every env's
-        observation and the values of its infos."""
+    def _restart_rows(self, index: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """Write ``states`` into the envs ``index``, whose episodes have just
+        started (time 0); their observations ``(k, 4)`` and the rows of their
+        infos' values. Only their rows: an autoreset restarts one or two envs
+        of a batch at a time, and an SB3 rollout pays for every array call."""
         self._state = self._state.copy()  # the last one was handed out in an info
         self._state[index] = states
-        steps, state, n = self._steps, self._state, self.num_envs
-        x_d, x_dot_d, _ = reference_batch(self.reference, steps * self.dt)
+        k = len(index)
+        t = np.zeros(k)
+        if self._ref_table is not None:  # the reference at t = 0, tabulated (and checked) once
+            reference = np.empty((k, 2))
+            reference[:] = self._ref_table[:, 0]
+        else:
+            reference = np.stack(reference_batch(self.reference, t)[:2], axis=1)
+            if self._check_reference:
+                check_finite_array("reference", reference, np.zeros((k, 2)))
         with np.errstate(over="ignore"):  # a huge user state overflows float32 to inf, as in the kernel
-            obs = state.astype(np.float32)
-            obs[:, 2] = state[:, 2] - x_d
-            obs[:, 3] = state[:, 3] - x_dot_d
-            if self._draws.any_noisy:
-                obs = self._noisy_observation(index, state, x_d, x_dot_d, obs)
-        d_start = self._dist.start_values(steps)
+            errors = np.array(states, dtype=np.float64)
+            errors[:, 2:] -= reference
+            if self._draws.any_noisy:  # the float64 sum rounded to float32 once, as in the kernel
+                noisy = self._draws.noisy[index]
+                errors[noisy] += self._draws.noise(index)[index[noisy]]
+            obs = errors.astype(np.float32)
+        d_start = self._dist.start_values(self._steps)[index]
         if self._check_disturbance:
-            check_finite_array("disturbance", d_start, steps * self.dt)
-        if self._check_reference:
-            check_finite_array("reference", np.array((x_d, x_dot_d)), np.broadcast_to(steps * self.dt, (2, n)))
-        return obs, (steps * self.dt, state.copy(), np.stack((x_d, x_dot_d), axis=1), d_start, np.zeros(n),
-                     np.zeros(n, np.int64))
-
-    def _noisy_observation(self, index: np.ndarray, state: np.ndarray, x_d: np.ndarray, x_dot_d: np.ndarray,
-                           obs: np.ndarray) -> np.ndarray:
-        """``obs`` with the noise of one observation added to the noisy envs
-        among ``index`` (the float64 sum rounded to float32 once, as in the kernel)."""
-        noisy = index[self._draws.noisy[index]]
-        noise = self._draws.noise(index)[noisy]
-        errors = np.stack((state[noisy, 0], state[noisy, 1], state[noisy, 2] - x_d[noisy],
-                           state[noisy, 3] - x_dot_d[noisy]), axis=1)
-        obs[noisy] = (errors + noise).astype(np.float32)
-        return obs
+            check_finite_array("disturbance", d_start, t)
+        return obs, (t, self._state[index], reference, d_start, np.zeros(k), np.zeros(k, np.int64))
 
     # -------------------------------------------------------------------- step
 
@@ -822,28 +819,26 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
     def _reset_same_step(self, index: np.ndarray, obs: np.ndarray, infos: dict[str, Any]
                          ) -> tuple[np.ndarray, dict[str, Any]]:
         """Gymnasium's SAME_STEP: reset the ended envs ``index`` now; their
-        final observation and info go to ``final_obs`` and ``final_info``."""
+        final observation and info go to ``final_obs`` and ``final_info``.
+        ``obs`` and the values of ``infos`` are this step's fresh arrays: the
+        observations are overwritten in place, the infos (kept as
+        ``final_info``) are copied."""
         n = self.num_envs
         final_obs = np.empty(n, dtype=object)
         for i in index.tolist():
             final_obs[i] = obs[i].copy()
-        new_obs, values = self._restart_observation(index, self._new_episodes(index))
-        new_infos = self._infos(values, None)
-        going_on = np.ones(n, dtype=np.bool_)
-        going_on[index] = False
-        new_obs[going_on] = obs[going_on]
-        # Envs that go on keep their step info; the reset ones get the reset info.
-        for key in INFO_KEYS:
-            new_infos[key][going_on] = infos[key][going_on]
-        ended = ~going_on
+        obs_rows, values = self._restart_rows(index, self._new_episodes(index))
+        obs[index] = obs_rows
+        new_infos: dict[str, Any] = {}
+        for key, rows in zip(INFO_KEYS, values):  # the envs that go on keep their step info
+            merged = infos[key].copy()
+            merged[index] = rows
+            new_infos[key], new_infos["_" + key] = merged, self._everyone
+        ended = np.zeros(n, dtype=np.bool_)
+        ended[index] = True
         new_infos["final_obs"], new_infos["_final_obs"] = final_obs, ended
         new_infos["final_info"], new_infos["_final_info"] = infos, ended
-        return new_obs, new_infos
-
-    def _infos(self, values: tuple[np.ndarray, ...], index: np.ndarray | None) -> dict[str, Any]:
-        # values: (time, state, reference, d_start, force, int64 failure codes), as SyncVectorEnv
-        # stacks the single env's
-        return build_infos(values, index, self._everyone)
+        return obs, new_infos
 
     # -------------------------------------------------------------- attributes
 

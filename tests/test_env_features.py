@@ -47,7 +47,7 @@ def _compare_vector_with_sync(ours: gym.vector.VectorEnv, theirs: SyncVectorEnv,
         got, want = ours.step(action), theirs.step(action)
         for a, b in zip(got[:4], want[:4]):
             assert np.array_equal(a, b)
-        for key in ("state", "force", "disturbance", "time"):
+        for key in ("state", "force", "disturbance", "time", "reference", "failure"):
             assert np.array_equal(got[4][key], want[4][key]), key
         ended += int((got[2] | got[3]).sum())
     return ended

@@ -222,8 +222,17 @@ def test_next_step_autoreset_ignores_the_action_and_restarts_the_episode() -> No
     assert np.all(reward > 0)
 
 
-def test_same_step_autoreset_matches_sync_vector_env_same_step() -> None:
-    kwargs = dict(task="track", horizon=0.3, disturbance="noise", param_noise=0.2)
+def _slow_ramp(t: float) -> tuple[float, float, float]:
+    return 0.5 * t, 0.5, 0.0
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(task="track", horizon=0.3, disturbance="noise", param_noise=0.2),
+    dict(task="square", horizon=0.3, obs_noise=0.7, action_delay=2, actuator_limit=12.0, param_noise=0.3),
+    # A user's reference over a horizon too long to tabulate: evaluated at each restart.
+    dict(task="track", horizon=3000.0, reference=_slow_ramp, disturbance="sine"),
+], ids=["noise", "sensors", "untabulated-reference"])
+def test_same_step_autoreset_matches_sync_vector_env_same_step(kwargs: dict) -> None:
     ours = CartPoleVectorEnv(3, autoreset_mode="SameStep", **kwargs)
     theirs = SyncVectorEnv([lambda: gym.make("SmcCartPole-track-v0", **kwargs) for _ in range(3)],
                            autoreset_mode=AutoresetMode.SAME_STEP)
@@ -243,7 +252,7 @@ def test_same_step_autoreset_matches_sync_vector_env_same_step() -> None:
             assert np.array_equal(result[4]["_final_obs"], mask)
             for i in np.flatnonzero(mask):
                 assert np.array_equal(result[4]["final_obs"][i], expected[4]["final_obs"][i])
-                for key in STEP_KEYS:
+                for key in (*STEP_KEYS, "reference"):
                     assert np.array_equal(result[4]["final_info"][key][i], expected[4]["final_info"][key][i])
                 assert result[4]["final_info"]["failure"][i] == expected[4]["final_info"]["failure"][i]
         else:
@@ -300,6 +309,10 @@ def test_per_env_seeds_streams_and_partial_resets() -> None:
     assert np.array_equal(env.state[~mask], before[~mask])
     assert np.array_equal(obs[1], smc_gym.CartPoleEnv(**kwargs).reset(seed=42)[0])
     assert info["_time"].tolist() == mask.tolist() and info["_state"].tolist() == mask.tolist()
+    single_info = smc_gym.CartPoleEnv(**kwargs).reset(seed=42)[1]
+    for key in ("time", "state", "reference", "disturbance", "force", "failure"):
+        assert np.array_equal(info[key][1], single_info[key]), key
+        assert not np.any(info[key][~mask]), key  # the envs not reset report nothing
 
 
 def test_reset_options_state_and_errors() -> None:
