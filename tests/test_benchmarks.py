@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numba
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "run.py"
 
@@ -19,6 +21,7 @@ ROWS = [
     "vector 1024 envs vs CartPoleVectorEnv", "vector 1024 envs vs SyncVectorEnv(ours)",
     "vector 1024 envs one thread vs CartPoleVectorEnv",
     "vector 4096 envs vs CartPoleVectorEnv", "vector 4096 envs one thread vs CartPoleVectorEnv",
+    f"numba {numba.config.NUMBA_NUM_THREADS} threads vs one thread, libm loop",
     "kernel first run vs cached run",
     "ASMC predict 1 envs vs native env step",
     "ASMC predict 1024 envs vs native env step",

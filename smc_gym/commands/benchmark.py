@@ -12,6 +12,9 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   on numba's threads from ``smc_gym.kernel.PARALLEL_MIN_ENVS`` envs on), at 1,
   64 and 1024 against ``SyncVectorEnv`` of our env, and at 1024 and 4096 with
   the kernel on one thread;
+* what numba's threads give on the machine at the time: a compute loop (a
+  libm sine per element) on all of numba's threads against one thread (what
+  the 1024- and 4096-env rows can gain from threads at most);
 * the kernel's compile cost: a first run with an empty numba cache against a
   run that loads the cache (fresh processes; ``--quick``: both cached);
 * ``AdaptiveDecoupledSMC.predict`` cost per env-step at 1 and 1024 envs,
@@ -37,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import subprocess
@@ -222,6 +226,56 @@ def bench_vector(n: int, quick: bool, rounds: int) -> list[Row]:
     ours.close()
     cartpole.close()
     return rows
+
+
+def _libm_loop() -> Callable[..., None]:
+    import numba
+
+    @numba.njit(parallel=True, cache=True)
+    def libm_loop(values: np.ndarray, out: np.ndarray, repeats: int, chunks: int) -> None:
+        # Per element a libm sine and a few flops, as the kernel's mix is; one
+        # chunk of the array per thread.
+        n = values.shape[0]
+        for chunk in numba.prange(chunks):
+            part = np.int64(chunk)
+            for _ in range(repeats):
+                for i in range(n * part // chunks, n * (part + 1) // chunks):
+                    out[i] = math.sin(values[i]) + 0.5 * out[i]
+
+    return libm_loop
+
+
+def bench_threads(quick: bool, rounds: int) -> Row:
+    """What numba's threads give on this machine at the time: one compute loop
+    (a libm sine per element, 4096 elements) run on all of numba's threads
+    against the same loop on one thread. The vector rows at 1024 and 4096 envs
+    can gain from threads only what this row shows; a shared host whose cores
+    are busy elsewhere (or are two hyperthreads of one core) shows well under
+    ``numba.get_num_threads()`` here."""
+    import numba
+
+    loop = _libm_loop()
+    values = np.random.default_rng(0).uniform(-1.5, 1.5, 4096)
+    out = np.zeros_like(values)
+    threads = numba.get_num_threads()
+    repeats = 1 if quick else 20
+
+    def on(count: int) -> Callable[[], int]:
+        def block() -> int:
+            numba.set_num_threads(count)
+            try:
+                loop(values, out, repeats, threads)
+            finally:
+                numba.set_num_threads(threads)
+            return repeats * len(values)
+
+        return block
+
+    on(1)()  # compiles or loads the loop
+    on(threads)()  # starts numba's thread pool
+    t_all, t_one = best_of_passes([on(threads), on(1)], rounds)
+    return Row(f"numba {threads} threads vs one thread, libm loop", 1 / t_all, 1 / t_one, "sines/s",
+               t_one / t_all)
 
 
 COMPILE_PROBE = """
@@ -630,6 +684,7 @@ def run(quick: bool, rounds: int) -> list[Row]:
     jobs: list[tuple[str, Callable[[], Row | list[Row]]]] = [
         ("single env", lambda: bench_single(quick, rounds)),
         *[(f"vector {n}", lambda n=n: bench_vector(n, quick, rounds)) for n in VECTOR_SIZES],
+        ("threads", lambda: bench_threads(quick, rounds)),
         ("compile", lambda: bench_compile(quick)),
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         *[(f"compiled law {n}", lambda n=n: bench_compiled_law(n, quick, rounds)) for n in COMPILED_LAW_SIZES],
