@@ -119,15 +119,17 @@ class SmcSB3VecEnv(VecEnv):
         obs, rewards, terminated, truncated, infos = self.vector_env.step(actions)
         self._actions = None
         dones = terminated | truncated
-        step_infos = infos.get("final_info", infos)
-        info_list = _info_list(step_infos)
+        # The envs that go on: their step info; the ended ones: their reset info, which
+        # becomes their reset_infos entry, their step info being in final_info.
+        info_list = _info_list(infos)
+        if "final_obs" in infos:
+            final_obs, final_info = infos["final_obs"], infos["final_info"]
+            for i in np.flatnonzero(dones).tolist():
+                self.reset_infos[i] = info_list[i]
+                info_list[i] = _info_at(final_info, i)
+                info_list[i]["terminal_observation"] = final_obs[i]
         for info, value in zip(info_list, (truncated & ~terminated).tolist()):
             info["TimeLimit.truncated"] = value
-        if "final_obs" in infos:
-            final_obs = infos["final_obs"]
-            for i in np.flatnonzero(dones).tolist():
-                info_list[i]["terminal_observation"] = final_obs[i]
-                self.reset_infos[i] = _info_at(infos, i)
         return np.ascontiguousarray(obs), rewards.astype(np.float32), dones, info_list
 
     def close(self) -> None:

@@ -819,26 +819,24 @@ class CartPoleVectorEnv(PerEnvPlants, ConfiguredEnv, VectorEnv):
     def _reset_same_step(self, index: np.ndarray, obs: np.ndarray, infos: dict[str, Any]
                          ) -> tuple[np.ndarray, dict[str, Any]]:
         """Gymnasium's SAME_STEP: reset the ended envs ``index`` now; their
-        final observation and info go to ``final_obs`` and ``final_info``.
-        ``obs`` and the values of ``infos`` are this step's fresh arrays: the
-        observations are overwritten in place, the infos (kept as
-        ``final_info``) are copied."""
+        final observation and info go to ``final_obs`` and ``final_info``
+        (the ended envs' entries only, masked, as ``SyncVectorEnv`` gives
+        them). ``obs`` and the values of ``infos`` are this step's fresh
+        arrays: the reset envs' rows are written into them in place."""
         n = self.num_envs
         final_obs = np.empty(n, dtype=object)
         for i in index.tolist():
             final_obs[i] = obs[i].copy()
+        final_info = build_infos(tuple(infos[key][index] for key in INFO_KEYS), index, self._everyone)
         obs_rows, values = self._restart_rows(index, self._new_episodes(index))
         obs[index] = obs_rows
-        new_infos: dict[str, Any] = {}
         for key, rows in zip(INFO_KEYS, values):  # the envs that go on keep their step info
-            merged = infos[key].copy()
-            merged[index] = rows
-            new_infos[key], new_infos["_" + key] = merged, self._everyone
+            infos[key][index] = rows
         ended = np.zeros(n, dtype=np.bool_)
         ended[index] = True
-        new_infos["final_obs"], new_infos["_final_obs"] = final_obs, ended
-        new_infos["final_info"], new_infos["_final_info"] = infos, ended
-        return obs, new_infos
+        infos["final_obs"], infos["_final_obs"] = final_obs, ended
+        infos["final_info"], infos["_final_info"] = final_info, ended.copy()
+        return obs, infos
 
     # -------------------------------------------------------------- attributes
 

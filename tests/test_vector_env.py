@@ -250,11 +250,12 @@ def test_same_step_autoreset_matches_sync_vector_env_same_step(kwargs: dict) -> 
             finals += 1
             mask = expected[4]["_final_obs"]
             assert np.array_equal(result[4]["_final_obs"], mask)
+            assert np.array_equal(result[4]["_final_info"], mask)
             for i in np.flatnonzero(mask):
                 assert np.array_equal(result[4]["final_obs"][i], expected[4]["final_obs"][i])
-                for key in (*STEP_KEYS, "reference"):
-                    assert np.array_equal(result[4]["final_info"][key][i], expected[4]["final_info"][key][i])
-                assert result[4]["final_info"]["failure"][i] == expected[4]["final_info"]["failure"][i]
+            # The ended envs' final infos only, the others zero and masked out, as SyncVectorEnv's.
+            _assert_same_infos(result[4]["final_info"], expected[4]["final_info"])
+            assert np.array_equal(result[4]["final_info"]["_reference"], mask)
         else:
             assert "final_obs" not in result[4]
     assert finals > 5
