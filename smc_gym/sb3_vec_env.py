@@ -121,15 +121,17 @@ class SmcSB3VecEnv(VecEnv):
         dones = terminated | truncated
         # The envs that go on: their step info; the ended ones: their reset info, which
         # becomes their reset_infos entry, their step info being in final_info.
-        info_list = _info_list(infos)
+        time_limit = (truncated & ~terminated).tolist()
+        info_list = _info_list(infos, time_limit)
         if "final_obs" in infos:
             final_obs, final_info = infos["final_obs"], infos["final_info"]
             for i in np.flatnonzero(dones).tolist():
-                self.reset_infos[i] = info_list[i]
+                reset_info = info_list[i]
+                del reset_info["TimeLimit.truncated"]
+                self.reset_infos[i] = reset_info
                 info_list[i] = _info_at(final_info, i)
                 info_list[i]["terminal_observation"] = final_obs[i]
-        for info, value in zip(info_list, (truncated & ~terminated).tolist()):
-            info["TimeLimit.truncated"] = value
+                info_list[i]["TimeLimit.truncated"] = time_limit[i]
         return np.ascontiguousarray(obs), rewards.astype(np.float32), dones, info_list
 
     def close(self) -> None:
@@ -196,16 +198,20 @@ class SmcSB3VecEnv(VecEnv):
         return list(frames) if frames is not None else [None for _ in range(self.num_envs)]
 
 
-def _info_list(infos: dict[str, Any]) -> list[dict[str, Any]]:
+def _info_list(infos: dict[str, Any], time_limit: list[bool] | None = None) -> list[dict[str, Any]]:
     """The per-env info dicts, as the single env gives them (numpy float64
-    numbers, float64 state and reference arrays, an int64 failure code)."""
-    states = np.array(infos["state"])  # fresh C-ordered copies: each env gets its own rows
-    references = np.array(infos["reference"])
-    failures = infos["failure"].astype(np.int64, copy=False)
+    numbers, float64 state and reference arrays, an int64 failure code), with
+    ``"TimeLimit.truncated"`` from ``time_limit`` if given. Each env's state
+    and reference are its rows of the vector env's arrays, which are new at
+    every step and never written after they are handed out."""
+    columns = (infos["time"], infos["state"], infos["reference"], infos["disturbance"], infos["force"],
+               infos["failure"].astype(np.int64, copy=False))
     # Iterating an array yields its numpy scalars (or row views), as list() does, with one call fewer.
-    return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e}
-            for t, s, r, d, f, e in zip(infos["time"], states, references, infos["disturbance"],
-                                        infos["force"], failures)]
+    if time_limit is None:
+        return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e}
+                for t, s, r, d, f, e in zip(*columns)]
+    return [{"time": t, "state": s, "reference": r, "disturbance": d, "force": f, "failure": e,
+             "TimeLimit.truncated": c} for t, s, r, d, f, e, c in zip(*columns, time_limit)]
 
 
 def _info_at(infos: dict[str, Any], i: int) -> dict[str, Any]:
