@@ -692,7 +692,9 @@ def run(quick: bool, rounds: int) -> list[Row]:
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),
         ("trained predict", lambda: bench_trained_predict(quick, max(1, rounds // 3))),
-        ("PPO", lambda: bench_ppo(quick, max(1, rounds // 2))),
+        # As many rounds as the other rows: a PPO block is long, but its rollouts' times spread
+        # the widest (74-135 ms for one side within one run), so its best needs the samples.
+        ("PPO", lambda: bench_ppo(quick, rounds)),
     ]
     rows: list[Row] = []
     print(HEADER, flush=True)
@@ -711,7 +713,7 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a few steps per row (a smoke run, not a measurement)")
     parser.add_argument("--rounds", type=int, default=None,
-                        help="alternating measurement rounds per row (default 15, PPO half as many; quick 1)")
+                        help="alternating measurement rounds per row (default 15; quick 1)")
     parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON to this file")
     parser.add_argument("--profile", action="store_true",
                         help="also show where the time goes in the 1024-env step and in PPO's learn")
