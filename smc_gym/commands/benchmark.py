@@ -716,7 +716,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="alternating measurement rounds per row (default 15; quick 1)")
     parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON to this file")
     parser.add_argument("--profile", action="store_true",
-                        help="also show where the time goes in the 1024-env step and in PPO's learn")
+                        help="also show where the time goes in the 1024- and 4096-env steps and in PPO's learn")
     args = parser.parse_args(argv)
     rounds = args.rounds if args.rounds is not None else (1 if args.quick else 15)
     if rounds < 1:
