@@ -90,6 +90,7 @@ class EnvConfig:
     Raises (at construction):
         TypeError: an argument of the wrong type, or an unknown keyword.
         ValueError: an argument of the right type but a bad value.
+
     Each message names the argument, the value and what is allowed.
     """
 

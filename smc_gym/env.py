@@ -284,16 +284,21 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     ## Rewards
 
     Per step, smooth and in ``[0, 1]``:
-    ``r = (1 + cos theta)/2 * 1/(1 + ((x - x_d)/1 m)^2) * (1 - 0.1 a^2)``,
+    ``r = (1 + cos theta)/2 * 1/(1 + ((x - x_d)/position_scale)^2) * (1 - control_weight a^2)``,
     highest (1) upright on the reference with no force, and ``0`` on the
     terminating step, so surviving always pays more than falling
-    (see :mod:`smc_gym.tasks`).
+    (see :mod:`smc_gym.tasks`). ``position_scale = 1`` m and
+    ``control_weight = 0.1`` on stabilise, track and square; on balance the
+    cart and the action are not rewarded (``position_scale = inf``,
+    ``control_weight = 0``): ``r = (1 + cos theta)/2``.
 
     ## Starting State
 
-    Drawn uniformly from the box ``theta ~ U(-0.5, 0.5)``,
+    Drawn uniformly from the task's box: ``theta ~ U(-0.5, 0.5)``,
     ``theta_dot ~ U(-0.2, 0.2)``, ``x ~ U(-1, 1)``, ``x_dot ~ U(-0.2, 0.2)``
-    (``initial_state_low``/``initial_state_high`` change it), or set exactly by
+    on stabilise, track and square; ``theta, theta_dot ~ U(-0.5, 0.5)`` with
+    the cart at rest at 0 on balance (``initial_state_low``/``initial_state_high``
+    change it), or set exactly by
     ``reset(options={"state": [theta, theta_dot, x, x_dot]})``.
 
     A reset seed spawns four independent streams: initial state, parameter
@@ -305,16 +310,18 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     * Termination, ``info["failure"]`` gives its code: ``|theta| > pi/2``
-      (1, "fallen"), ``|x - x_d| > 10`` m (2, "lost"), a non-finite state (3,
-      "diverged"); 0 while the episode goes on. ``smc_gym.FAILURE_NAMES[code]``
+      (1, "fallen"), ``|x - x_d| > 10`` m (2, "lost"; never on balance, whose
+      cart is free), a non-finite state (3, "diverged"); 0 while the episode
+      goes on. ``smc_gym.FAILURE_NAMES[code]``
       is the name (``None`` for 0).
     * Truncation: at the task's horizon (``ceil(horizon / dt)`` steps), handled
       inside the env, so ``dt`` and ``horizon`` may change freely. The env's
       configuration is the one truth: the registry holds no
       ``max_episode_steps`` (so ``gym.make`` adds no ``TimeLimit`` that could
       disagree with a changed ``dt``), and ``env.spec.max_episode_steps`` is
-      the env's own truncation step (2000, 3000, 6000 at the default ``dt``;
-      1000 for stabilise at ``dt=0.02``), which ``TimeAwareObservation`` reads.
+      the env's own truncation step (2000 for stabilise and balance, 3000 for
+      track, 6000 for square at the default ``dt``; 1000 for stabilise at
+      ``dt=0.02``), which ``TimeAwareObservation`` reads.
       ``gym.make(id, max_episode_steps=N)`` adds Gymnasium's ``TimeLimit`` at
       ``N`` steps, ``gym.make_vec(id, num_envs=n, max_episode_steps=N)``
       truncates the vector env at ``N``; an ``N`` beyond the horizon does not
@@ -341,7 +348,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     | Parameter            | Default        | Description |
     |----------------------|----------------|-------------|
-    | ``task``             | ``"stabilise"``| ``"stabilise"``, ``"track"``, ``"square"`` or a :class:`~smc_gym.tasks.Task` |
+    | ``task``             | ``"stabilise"``| ``"stabilise"``, ``"track"``, ``"square"``, ``"balance"`` or a :class:`~smc_gym.tasks.Task` |
     | ``reference``        | the task's     | ``"constant"``, ``"ramp"``, ``"square"`` or a callable ``t -> (x_d, x_dot_d, x_ddot_d)`` |
     | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a dict ``{"kind": "sine", "amplitude": 2.0, "frequency": 3.0}`` / ``{"kind": "noise", "bound": 2.0, "bandwidth": 5.0}`` (the fields of ``Sine`` / ``BoundedNoise``, as data), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
     | ``dt``               | ``0.01``       | control period, s |
@@ -408,11 +415,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    * v0: Initial version. The same seed gives the same episodes as the first
-      release, up to the last bits of the floats (the RK4 was rewritten from a
-      rearranged form to the textbook one). ``obs_noise``, ``action_delay``,
-      ``actuator_limit`` and the disturbance as a dict came later; at their
-      defaults every episode is unchanged, bit for bit.
+    * v0: the initial version. At their defaults, ``obs_noise``,
+      ``action_delay``, ``actuator_limit`` and a disturbance given as data
+      leave every episode of a seed bit for bit the same as without them.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

@@ -38,7 +38,8 @@ function                        sign (II.48)  sat (II.49)
 :func:`plot_pendulum_surface`   II.16         II.23
 :func:`plot_gain`               II.17         II.24
 ==============================  ============  ============
- Comparisons: :func:`plot_metric_bars` (a metric per policy,
+
+Comparisons: :func:`plot_metric_bars` (a metric per policy,
 mean and standard deviation over seeds) and :func:`plot_overlay` (every
 policy's trajectory on one seed).
 """

@@ -4,6 +4,31 @@ A task knows nothing of integrators: it says what the cart should follow, for
 how long, where episodes start, what is rewarded and when an episode has
 failed. Registering an env id is one line that points at a task here.
 
+The tasks (``TASKS``; each env page of the documentation opens with its
+task's entry below, then the rest of its page is made from the task's data and
+the :class:`~smc_gym.env.CartPoleEnv` docstring):
+
+``stabilise``
+    Thesis section III.3.1: bring the cart to rest at ``x_d = 0`` and hold
+    the pole upright from a start up to 0.5 rad off upright and 1 m off the
+    origin, under the disturbance.
+
+``track``
+    Thesis section III.6.1: the cart follows the ramp ``x_d = t`` (1 m/s)
+    with the pole upright; ``reference=`` swaps in another reference (a
+    constant, the square wave or any callable).
+
+``square``
+    Thesis section III.7.1: the cart follows a square wave that jumps 4 m
+    twice, from ``+2`` m to ``-2`` m at ``t = 20`` s and back after
+    ``t = 40`` s, with the pole upright; each jump is, for the controller, a
+    start 4 m off the reference.
+
+``balance``
+    Thesis section II.9 (chapter II, the pendulum alone): keep the pole
+    upright from ``theta, theta_dot ~ U(-0.5, 0.5)``; the cart is free (never
+    "lost", not in the reward).
+
 Reward (per step, in ``[0, 1]``, smooth; dm_control-style bounded factors)::
 
     r = upright * centred * gentle

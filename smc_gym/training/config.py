@@ -2,21 +2,21 @@
 
 A file is RL Zoo-like data, every value commented where it is set. Its keys:
 
-=================  ==========================================================
-``n_timesteps``    total training steps (``--timesteps`` overrides)
-``n_envs``         training envs, env ``i`` seeded ``seed + i``
-``policy``         SB3 policy name (``MlpPolicy``)
-``policy_kwargs``  SB3 ``policy_kwargs`` (``net_arch``, ``log_std_init``, ...)
-``ppo`` / ``sac``  keyword arguments of ``stable_baselines3.PPO`` / ``SAC``
-                   (the section named after the algorithm's SB3 class);
-                   ``learning_rate`` and ``clip_range`` may be ``lin_<value>``
-``normalize``      ``VecNormalize`` keyword arguments, or ``null``
-``env_kwargs``     training envs: ``gym.make(env_id, **env_kwargs)``
-``eval_env_kwargs`` evaluation envs (the nominal task: ``{}``)
-``eval``           ``n_episodes`` per evaluation, ``freq`` in total steps
-``checkpoint_freq`` total steps between periodic checkpoints
-``keep``           ``last`` (final model) or ``best`` (best mean evaluation return)
-=================  ==========================================================
+===================  ==========================================================
+``n_timesteps``      total training steps (``--timesteps`` overrides)
+``n_envs``           training envs, env ``i`` seeded ``seed + i``
+``policy``           SB3 policy name (``MlpPolicy``)
+``policy_kwargs``    SB3 ``policy_kwargs`` (``net_arch``, ``log_std_init``, ...)
+``ppo`` / ``sac``    keyword arguments of ``stable_baselines3.PPO`` / ``SAC``
+                     (the section named after the algorithm's SB3 class);
+                     ``learning_rate`` and ``clip_range`` may be ``lin_<value>``
+``normalize``        ``VecNormalize`` keyword arguments, or ``null``
+``env_kwargs``       training envs: ``gym.make(env_id, **env_kwargs)``
+``eval_env_kwargs``  evaluation envs (the nominal task: ``{}``)
+``eval``             ``n_episodes`` per evaluation, ``freq`` in total steps
+``checkpoint_freq``  total steps between periodic checkpoints
+``keep``             ``last`` (final model) or ``best`` (best mean evaluation return)
+===================  ==========================================================
 """
 
 from __future__ import annotations
