@@ -12,9 +12,13 @@ Gymnasium environments, with the thesis's sliding-mode controllers as policies.
 checkpoint (package data, so it works from an installed wheel) as a policy
 with the SB3 ``predict`` contract.
 
-It stays light: torch, stable-baselines3, matplotlib and numba load only in
-the modules that use them (numba with the first env step). Physics and
-conventions: ``docs/physics.md``.
+It stays light: ``pip install smc-gym`` gives the environments and the
+classical controllers (gymnasium, numpy, numba, scipy), and ``import smc_gym``
+imports none of torch, Stable-Baselines3, matplotlib, Ray or numba (numba
+loads at the first env step); the trained agents, the studies, Ray and the
+renderers are extras (``rl``, ``study``, ``ray``, ``render``). The
+documentation: ``docs/`` (``docs/index.md``; the physics and conventions in
+``docs/physics.md``).
 """
 
 from gymnasium.envs.registration import register as _register

@@ -263,7 +263,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     |-----|-----------------------|-------|----------|
     | 0   | ``theta``             | rad   | pi       |
     | 1   | ``theta_dot``         | rad/s | 100      |
-    | 2   | ``x - x_d``           | m     | 20       |
+    | 2   | ``x - x_d``           | m     | 20 (balance, whose cart is free: 1e4) |
     | 3   | ``x_dot - x_dot_d``   | m/s   | 100      |
 
     A non-terminated episode stays well inside (``|theta| <= pi/2``,

@@ -67,6 +67,14 @@ def _interval(low: float, high: float) -> str:
     return f"{low:g}" if low == high else f"U({low:g}, {high:g})"
 
 
+def _box(space) -> str:
+    """A Box as Gymnasium's pages show it, its bounds written out when they are symmetric."""
+    if (space.low == -space.high).all():
+        high = ", ".join(f"{v:.4g}" for v in space.high)
+        return f"`Box(-high, high, {space.shape}, {space.dtype})`, `high = [{high}]`"
+    return f"`{space}`"
+
+
 def task_lines(task, dt: float) -> dict[str, str]:
     """What the task adds to each section, from its data."""
     names = ("theta", "theta_dot", "x", "x_dot")
@@ -114,7 +122,7 @@ def env_page(env_id: str) -> str:
                       f"`docs/figures/{gif.name}`.)", ""]
         lines += ["| | |", "|---|---|",
                   f"| Action Space | `{env.action_space}` |",
-                  f"| Observation Space | `{env.observation_space}` |",
+                  f"| Observation Space | {_box(env.observation_space)} |",
                   f"| Reference | `{task.reference!r}` |",
                   f"| Horizon | {task.horizon:g} s |",
                   f"| Thesis section | {task.thesis_section} |",
