@@ -57,11 +57,17 @@ gen_env_pages.write_pages()
 
 def _env_docstring(app, what, name, obj, options, lines):
     """The environment class's docstring is Markdown (Gymnasium's sections), rendered on the
-    environment pages; the API reference points there instead of parsing it as reStructuredText."""
+    environment pages; the API reference points there instead of parsing it as reStructuredText.
+    Elsewhere (the vector env's docstring, written the same way) a ``## Title`` line becomes a rubric."""
     if what == "class" and any(line.strip() == "## Description" for line in lines):
         lines[:] = [f"A Gymnasium environment; its full reference (Gymnasium's sections: "
                     f"{', '.join(gen_env_pages.SECTIONS)}) is on the environment pages, "
                     f":doc:`/environments/index`.", ""]
+        return
+    for i, line in enumerate(lines):
+        stripped = line.lstrip()
+        if stripped.startswith("## "):
+            lines[i] = f"{line[:len(line) - len(stripped)]}.. rubric:: {stripped[3:].strip()}"
 
 
 def setup(app):

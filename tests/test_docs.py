@@ -117,6 +117,15 @@ def test_readme_is_a_front_page():
         assert step in ci, step
 
 
+def test_readme_links_and_images_exist():
+    """The README is read on GitHub and PyPI, outside the Sphinx build that checks the pages' links."""
+    targets = re.findall(r"\]\(([^)#\s]+)[^)]*\)", (ROOT / "README.md").read_text())
+    local = [t for t in targets if "://" not in t]
+    assert local, "the README links into the documentation"
+    for target in local:
+        assert (ROOT / target).exists(), target
+
+
 class _Headings(HTMLParser):
     def __init__(self):
         super().__init__()
