@@ -16,6 +16,7 @@ ROOT = DOCS.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(DOCS / "_scripts"))
 
+import gen_api_page  # noqa: E402
 import gen_env_pages  # noqa: E402
 
 import smc_gym  # noqa: E402
@@ -51,8 +52,9 @@ napoleon_use_ivar = True
 html_theme = "furo"
 html_title = f"smc-gym {release}"
 
-# One page per environment, written from the docstrings before Sphinx reads the sources.
+# One page per environment and the API reference, written from the package before Sphinx reads the sources.
 gen_env_pages.write_pages()
+gen_api_page.write_page()
 
 
 def _env_docstring(app, what, name, obj, options, lines):

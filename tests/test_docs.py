@@ -24,9 +24,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 
-_spec = importlib.util.spec_from_file_location("gen_env_pages", DOCS / "_scripts" / "gen_env_pages.py")
-gen_env_pages = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(gen_env_pages)
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, DOCS / "_scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+gen_env_pages = _script("gen_env_pages")
+gen_api_page = _script("gen_api_page")
 
 # The hand-written pages (the generated environment pages are checked below, not run).
 PAGES = sorted([ROOT / "README.md", *DOCS.glob("*.md"), DOCS / "environments" / "index.md"])
@@ -104,6 +112,17 @@ def test_generator_refuses_a_docstring_without_a_section():
     doc = "\n".join(f"## {s}\n\ntext\n" for s in gen_env_pages.SECTIONS if s != "Rewards")
     with pytest.raises(ValueError, match="Rewards"):
         gen_env_pages.docstring_sections(doc)
+
+
+def test_api_page_covers_every_public_module():
+    """The reference is made from the package's own module list, so none is left out or stale."""
+    text = gen_api_page.page()
+    modules = gen_api_page.public_modules()
+    assert {"dynamics", "env", "controllers.smc", "training.train", "commands.evaluate"} <= set(modules)
+    documented = re.findall(r"^\.\. automodule:: smc_gym\.(\S+)$", text, flags=re.MULTILINE)
+    assert sorted(documented) == modules
+    # In the architecture's order: the core before the policies before the study.
+    assert text.index("smc_gym.dynamics`") < text.index("smc_gym.controllers.smc`") < text.index("smc_gym.stats`")
 
 
 def test_readme_is_a_front_page():
