@@ -109,6 +109,8 @@ class Task:
         control_weight: weight of the action penalty, in ``[0, 1)``.
         max_angle: rad, ``|theta|`` beyond it ends the episode ("fallen").
         max_position_error: m, ``|x - x_d|`` beyond it ends the episode ("lost").
+        thesis_section: the thesis's section that the task reproduces (e.g. ``"III.3.1"``);
+            not part of the task's identity (``==`` ignores it).
     """
 
     name: str
