@@ -7,10 +7,10 @@ value it got and what is allowed, e.g.
 
 * :func:`check_number` -- a real number (never a bool), finite, optionally an
   integer and within bounds;
-* :func:`lookup` -- a name in a registry (task, model, disturbance, reference);
-* :func:`check_positive`, :func:`check_nonnegative` -- the controllers' older
-  checks, which raise ``ValueError`` for every bad input (kept so that code
-  and tests written against them keep working).
+* :func:`lookup` -- a name in a registry (task, model, disturbance, reference).
+
+A positive gain is ``check_number("K", K, low=0, low_open=True)``, a
+non-negative one ``check_number("sigma", sigma, low=0)``.
 """
 
 from __future__ import annotations
@@ -101,18 +101,3 @@ def lookup(name: str, value: Any, registry: Mapping[str, T], alternatives: str =
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return registry[value]
 
-
-def check_positive(name: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number > 0, else ``ValueError``
-    naming ``name`` (for a wrong type too: see the module docstring)."""
-    if not is_number(value) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-def check_nonnegative(name: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number >= 0, else ``ValueError``
-    naming ``name`` (for a wrong type too: see the module docstring)."""
-    if not is_number(value) or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)

@@ -448,12 +448,15 @@ def test_bad_state_and_episode_start_raise() -> None:
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"switching": "sigmoid"}, "switching"), ({"phi_1": 0.0}, "phi_1"), ({"phi_z": -1.0}, "phi_z"),
-    ({"z_U": 1.0}, "z_U"), ({"K": float("nan")}, "K"), ({"c1": "5"}, "c1"), ({"dt": 0}, "dt"),
+    ({"z_U": 1.0}, "z_U"), ({"K": float("nan")}, "K"), ({"dt": 0}, "dt"),
     ({"max_force": -50.0}, "max_force"), ({"params": (0.1, 1.0)}, "params"),
 ])
 def test_bad_constructor_arguments(kwargs, match) -> None:
     with pytest.raises(ValueError, match=match):
         DecoupledSMC(**kwargs)
+    # A wrong type is a TypeError (smc_gym.validation's convention), with the same message form.
+    with pytest.raises(TypeError, match=r"^c1 must be a finite number > 0, got str '5'$"):
+        DecoupledSMC(c1="5")
 
 
 def test_bad_adaptive_arguments() -> None:

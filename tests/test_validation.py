@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from smc_gym.validation import check_nonnegative, check_number, check_positive, is_integer, is_number, lookup
+from smc_gym.validation import check_number, is_integer, is_number, lookup
 
 
 def test_numbers_of_python_and_numpy_but_never_bools() -> None:
@@ -61,11 +61,15 @@ def test_lookup_one_message_form() -> None:
         lookup("kind", 3, registry)
 
 
-def test_the_controllers_older_checks_keep_raising_value_errors() -> None:
-    assert check_positive("K", 2) == 2.0 and check_nonnegative("K_min", 0) == 0.0
-    for bad in (0.0, -1.0, math.nan, "5", True):
-        with pytest.raises(ValueError, match="K must be a finite number > 0"):
-            check_positive("K", bad)
-    for bad in (-1e-9, math.inf, None):
-        with pytest.raises(ValueError, match="sigma must be a finite number >= 0"):
-            check_nonnegative("sigma", bad)
+def test_positive_and_non_negative_gains_name_the_argument_value_and_bound() -> None:
+    assert check_number("K", 2, low=0, low_open=True) == 2.0 and check_number("K_min", 0, low=0) == 0.0
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError, match=rf"^K must be a finite number > 0, got {bad!r}$"):
+            check_number("K", bad, low=0, low_open=True)
+    for bad in ("5", True, None):
+        with pytest.raises(TypeError, match=r"^K must be a finite number > 0, got \w+ "):
+            check_number("K", bad, low=0, low_open=True)
+    with pytest.raises(ValueError, match=r"^sigma must be a finite number >= 0, got -1e-09$"):
+        check_number("sigma", -1e-9, low=0)
+    with pytest.raises(ValueError, match=r"^sigma must be a finite number >= 0, got inf$"):
+        check_number("sigma", math.inf, low=0)

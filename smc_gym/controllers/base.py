@@ -35,7 +35,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from ..dynamics import CartPoleParams
-from ..validation import check_positive
+from ..validation import check_number
 
 OBS_DIM = 4
 
@@ -196,8 +196,8 @@ class Controller:
         if not isinstance(params, CartPoleParams):
             raise ValueError(f"params must be a CartPoleParams, got {params!r}")
         self.params = params
-        self.dt = check_positive("dt", dt)
-        self.max_force = check_positive("max_force", max_force)
+        self.dt = check_number("dt", dt, low=0, low_open=True)
+        self.max_force = check_number("max_force", max_force, low=0, low_open=True)
         if name is not None:
             if not isinstance(name, str) or not name:
                 raise ValueError(f"name must be a non-empty string, got {name!r}")

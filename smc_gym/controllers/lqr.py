@@ -29,7 +29,7 @@ import numpy as np
 import scipy.linalg
 
 from ..dynamics import CartPoleParams
-from ..validation import check_positive
+from ..validation import check_number
 from .base import STATE_CLIP, Controller, ControlStep, clip
 
 # Bryson-style default weights: errors of about 0.3 rad, 1 rad/s, 0.3 m and
@@ -83,7 +83,7 @@ class LQR(Controller):
             raise ValueError(f"Q must be a finite symmetric positive semi-definite (4, 4) matrix or 4 "
                              f"non-negative diagonal entries, got {Q!r}")
         self.Q = Q
-        self.R = check_positive("R", R)
+        self.R = check_number("R", R, low=0, low_open=True)
         self.A, self.B = linearise(self.params)
         self.P = scipy.linalg.solve_continuous_are(self.A, self.B, self.Q, np.array([[self.R]]))
         self.K = (self.B.T @ self.P / self.R).ravel()

@@ -64,7 +64,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
-from ..validation import check_nonnegative, check_positive
+from ..validation import check_number
 from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip, sat
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
@@ -95,19 +95,19 @@ class _SlidingMode(DiagnosticController):
                  eta: float, K_hat0: float, K_min: float, K_max: float | None, sigma: float,
                  params: CartPoleParams | None, dt: float, max_force: float, name: str | None) -> None:
         super().__init__(params=params, dt=dt, max_force=max_force, name=name)
-        self.K = check_positive("K", K)
-        self.phi_1 = check_positive("phi_1", phi_1)
+        self.K = check_number("K", K, low=0, low_open=True)
+        self.phi_1 = check_number("phi_1", phi_1, low=0, low_open=True)
         self.switching = _check_switching(switching)
         self._sw = SWITCHING[self.switching]
         if adaptation is not None and adaptation not in ADAPTATIONS:
             raise ValueError(f"adaptation must be one of {ADAPTATIONS} (or None for a fixed gain), got {adaptation!r}")
         self.adaptation = adaptation
         self.stateful = adaptation is not None
-        self.eta = check_positive("eta", eta)
-        self.K_hat0 = check_positive("K_hat0", K_hat0)
-        self.K_min = check_nonnegative("K_min", K_min)
-        self.K_max = self.max_force if K_max is None else check_positive("K_max", K_max)
-        self.sigma = check_nonnegative("sigma", sigma)
+        self.eta = check_number("eta", eta, low=0, low_open=True)
+        self.K_hat0 = check_number("K_hat0", K_hat0, low=0, low_open=True)
+        self.K_min = check_number("K_min", K_min, low=0)
+        self.K_max = self.max_force if K_max is None else check_number("K_max", K_max, low=0, low_open=True)
+        self.sigma = check_number("sigma", sigma, low=0)
         if adaptation == "bounded":
             if not self.K_min <= self.K_hat0 <= self.K_max:
                 raise ValueError(f"K_hat0 must lie in [K_min, K_max] = [{self.K_min}, {self.K_max}], "
@@ -259,13 +259,13 @@ class DecoupledSMC(_SlidingMode):
                               max_force=max_force, name=name or self._default_name(None, switching))
 
     def _init_surfaces(self, c1: float, c2: float, z_U: float, phi_z: float) -> None:
-        self.c1 = check_positive("c1", c1)
-        self.c2 = check_positive("c2", c2)
-        z_U = check_positive("z_U", z_U)
+        self.c1 = check_number("c1", c1, low=0, low_open=True)
+        self.c2 = check_number("c2", c2, low=0, low_open=True)
+        z_U = check_number("z_U", z_U, low=0, low_open=True)
         if not z_U < 1.0:
             raise ValueError(f"z_U must be in (0, 1) (III.29), got {z_U!r}")
         self.z_U = z_U
-        self.phi_z = check_positive("phi_z", phi_z)
+        self.phi_z = check_number("phi_z", phi_z, low=0, low_open=True)
         self._c = self.c1
 
     @staticmethod
@@ -372,7 +372,7 @@ class PendulumSMC(_SlidingMode):
                  adaptation: str | None = None, eta: float = 2.0, K_hat0: float = 5.0, K_min: float = 2.0,
                  K_max: float | None = None, sigma: float = 0.5, *, params: CartPoleParams | None = None,
                  dt: float = 0.01, max_force: float = 50.0, name: str | None = None) -> None:
-        self.c = check_positive("c", c)
+        self.c = check_number("c", c, low=0, low_open=True)
         self._c = self.c
         if name is None:
             name = {None: "PendulumSMC", "bounded": "PendulumASMC"}.get(adaptation, "PendulumASMC-thesis")
