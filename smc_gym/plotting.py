@@ -54,6 +54,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .extras import require
 from .io import atomic_write
 from .metrics import DERIVED, METRICS
 
@@ -85,8 +86,9 @@ _REF_STYLE = {"color": "k", "linestyle": "--", "linewidth": 1.0}
 def _figure(rows: int, cols: int = 1, height: float = 2.2, width: float = 8.0) -> tuple[Figure, np.ndarray]:
     """A figure of ``rows`` x ``cols`` panels, on an Agg canvas (so that :func:`_fit_layout` can
     measure its texts), without a layout engine: each ``plot_*`` function fits its margins once."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    with require("study", "the figures (smc_gym.plotting)"):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
     fig = Figure(figsize=(width, 0.6 + height * rows), layout="none")
     FigureCanvasAgg(fig)

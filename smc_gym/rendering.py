@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from .extras import require
+
 WIDTH, HEIGHT = 600, 400
 VIEW_WIDTH_M = 6.0  # metres of track across the frame
 SCALE = WIDTH / VIEW_WIDTH_M  # pixels per metre
@@ -232,7 +234,8 @@ def rollout_frames(rollouts: Any, steps: Iterable[int], episode: int = 0,
 
 
 def _title_font(size: int) -> Any:
-    from PIL import ImageFont
+    with require("render", "the animations' titles (Pillow)"):
+        from PIL import ImageFont
 
     try:
         return ImageFont.load_default(size=size)
@@ -249,7 +252,8 @@ def side_by_side(frames: Sequence[np.ndarray], titles: Sequence[str], panel_widt
         ValueError: no frames, a title count that differs from the frame count, frames
             of different sizes, or a ``panel_width`` below 16.
     """
-    from PIL import Image, ImageDraw
+    with require("render", "side_by_side (Pillow)"):
+        from PIL import Image, ImageDraw
 
     if len(frames) == 0:
         raise ValueError("frames must hold at least one frame")
@@ -322,7 +326,8 @@ def write_gif(path: str | Path, frames: Iterable[np.ndarray], fps: float, colour
     Raises:
         ValueError: ``fps`` not positive, no frames, or frames of different sizes.
     """
-    from PIL import Image
+    with require("render", "write_gif (Pillow)"):
+        from PIL import Image
 
     from .io import atomic_write
 

@@ -47,6 +47,8 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from .extras import require
+
 BACKENDS = ("local", "ray")
 
 # Ray's own default for tasks; the local backend uses the same number.
@@ -376,10 +378,8 @@ def _limit_kernel_threads(threads: int) -> None:
 
 def _run_ray(jobs: list[Job], workers: int | None, address: str | None,
              max_retries: int) -> Iterator[tuple[int, Any]]:
-    try:
+    with require("ray", 'backend="ray"'):
         import ray
-    except ImportError as exc:
-        raise ImportError('backend="ray" needs Ray: pip install -e ".[ray]"') from exc
     address = address if address is not None else os.environ.get("RAY_ADDRESS") or None
     started_here = not ray.is_initialized()
     if not started_here and address is not None:
@@ -494,7 +494,8 @@ def training_jobs(train: Callable[..., Any], seeds: Iterable[int], threads: int 
 
 
 def _with_torch_threads(train: Callable[..., Any], threads: int, /, **kwargs: Any) -> Any:
-    import torch
+    with require("rl", "training jobs"):
+        import torch
 
     # Restored after, for the in-process case (one local worker) where this is the caller's torch.
     previous = torch.get_num_threads()
@@ -558,7 +559,8 @@ class _progress_bar:
     def __enter__(self) -> Callable[[], None]:
         if not self.show:
             return lambda: None
-        from tqdm.auto import tqdm
+        with require("study", "the runner's progress bar"):
+            from tqdm.auto import tqdm
 
         self.bar = tqdm(total=self.total, desc=self.desc, unit="job")
         return lambda: self.bar.update(1)

@@ -29,11 +29,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from .config import EnvConfig
+from .extras import require
 from .validation import is_integer
 from .vector_env import CartPoleVectorEnv
+
+with require("rl", "smc_gym.sb3_vec_env (SmcSB3VecEnv)"):
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 VECTOR_ENTRY_POINT = "smc_gym.vector_env:CartPoleVectorEnv"
 

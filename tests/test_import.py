@@ -4,7 +4,8 @@ import sys
 
 def test_import_smc_gym_stays_light():
     code = ("import sys, smc_gym, smc_gym.env, smc_gym.dynamics; "
-            "heavy = [m for m in ('torch', 'stable_baselines3', 'matplotlib') if m in sys.modules]; "
+            "heavy = [m for m in ('torch', 'stable_baselines3', 'matplotlib', 'ray', 'numba', 'tqdm', 'yaml') "
+            "if m in sys.modules]; "
             "print(heavy); sys.exit(1 if heavy else 0)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from smc_gym.controllers import BASELINES, load_ppo
 from smc_gym.evaluation import compare
+from smc_gym.extras import require
 from smc_gym.rendering import animation_frames, write_gif
 from smc_gym.tasks import TASKS
 
@@ -124,7 +125,8 @@ def _check(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    from tqdm import tqdm
+    with require("study", "smc-gym animate's progress bar"):
+        from tqdm import tqdm
 
     policies = {name: (load_ppo(args.checkpoint) if name == PPO else BASELINES[name]) for name in args.policies}
     rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)

@@ -41,6 +41,7 @@ import numpy as np
 
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
+from smc_gym.extras import require
 from smc_gym.io import prepare_output_dir
 from smc_gym.report import (
     ALL_SCENARIOS,
@@ -161,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     if isinstance(policies, int):
         return policies
 
-    from tqdm import tqdm
+    with require("study", "smc-gym evaluate's progress bar"):
+        from tqdm import tqdm
 
     # One pool of local workers for the rollouts and the figures: the figures find the workers
     # started, with their modules imported.

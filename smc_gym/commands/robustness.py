@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from smc_gym.controllers import BASELINES
+from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
 from smc_gym.report import validate_names
 from smc_gym.robustness import (
@@ -382,7 +383,8 @@ def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, str]]:
 def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
     """Success rate against level, one panel per task, every policy on each
     panel with its Wilson interval as a band."""
-    import matplotlib.pyplot as plt
+    with require("study", "smc-gym robustness's figures"):
+        import matplotlib.pyplot as plt
 
     sweep = SWEEPS[name]
     tasks = list(dict.fromkeys(r["task"] for r in rows))
@@ -412,7 +414,8 @@ def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
 
 def roa_figure(name: str, grids: Mapping[str, np.ndarray]) -> Any:
     """The region of attraction of each policy, one panel per policy."""
-    import matplotlib.pyplot as plt
+    with require("study", "smc-gym robustness's figures"):
+        import matplotlib.pyplot as plt
 
     grid = ROA_GRIDS[name]
     n = len(grids)
@@ -439,7 +442,8 @@ def roa_figure(name: str, grids: Mapping[str, np.ndarray]) -> Any:
 def figure_job(kind: str, name: str, data: Any, path: str) -> str:
     """Draw and write one figure: ``kind`` ``"sweep"`` (``data``: the cell rows of sweep ``name``) or
     ``"roa"`` (``data``: policy -> success grid of grid ``name``). A job of :mod:`smc_gym.runner`."""
-    import matplotlib.pyplot as plt
+    with require("study", "smc-gym robustness's figures"):
+        import matplotlib.pyplot as plt
 
     from smc_gym.plotting import save_figure
 
@@ -493,7 +497,8 @@ def main(argv: list[str] | None = None) -> int:
 def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mapping[str, Mapping[str, str | None]],
                   start: float, argv: list[str] | None) -> int:
     """Run the jobs, then write the tables and figures; the exit status."""
-    from tqdm import tqdm
+    with require("study", "smc-gym robustness's progress bar"):
+        from tqdm import tqdm
 
     with tqdm(total=len(jobs), desc="robustness", unit="job", file=sys.stderr) as bar:
         def step(k: int, _: Any) -> None:

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..extras import require
 from .base import clip
 
 MODEL_FILE = "model.zip"
@@ -228,7 +229,8 @@ def _model_zip(path: str | Path, caller: str) -> Path:
 
 def read_model_info(folder: Path) -> dict[str, Any]:
     """The folder's ``model.yaml`` as a dict (``{}`` when absent)."""
-    import yaml
+    with require("rl", "reading a checkpoint's model.yaml"):
+        import yaml
 
     path = folder / MODEL_INFO_FILE
     if not path.is_file():
@@ -291,7 +293,8 @@ def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
         FileNotFoundError: no model at ``path``.
         ValueError: the algorithm cannot be told (see :func:`sb3_class_of`).
     """
-    import stable_baselines3
+    with require("rl", "loading a trained agent"):
+        import stable_baselines3
 
     zip_path = _model_zip(path, "load_policy")
     info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}

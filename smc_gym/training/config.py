@@ -25,7 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
+from smc_gym.extras import require
+
+with require("rl", "smc_gym.training"):
+    import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 

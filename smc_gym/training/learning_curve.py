@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from smc_gym.extras import require
 from smc_gym.io import atomic_write
 from smc_gym.training.envs import EVAL_SEED, evaluation_episode_returns
 
@@ -63,7 +64,8 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
     Returns:
         The path of the written figure.
     """
-    import matplotlib
+    with require("study", "the learning-curve figures"):
+        import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -149,7 +151,8 @@ def plot_task_curves(root: str | Path, task: str, out: str | Path,
         FileNotFoundError: no run of ``task`` under ``root`` has evaluations.
         ValueError: the algorithms were evaluated on different episodes.
     """
-    import matplotlib
+    with require("study", "the learning-curve figures"):
+        import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

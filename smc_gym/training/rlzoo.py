@@ -29,7 +29,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
+from smc_gym.extras import require
+
+with require("rl", "smc_gym.training.rlzoo"):
+    import yaml
 
 from smc_gym.io import atomic_write_text
 from smc_gym.tasks import TASKS, env_id

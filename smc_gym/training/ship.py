@@ -38,7 +38,10 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
+from smc_gym.extras import require
+
+with require("rl", "smc_gym.training.ship"):
+    import yaml
 
 from smc_gym.io import atomic_write_text
 

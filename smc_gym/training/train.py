@@ -60,7 +60,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
+from smc_gym.extras import require
+
+with require("rl", "smc-gym train"):
+    import yaml
 
 from smc_gym.io import atomic_write, atomic_write_text, prepare_output_dir
 from smc_gym.runner import JobError, add_backend_flags, check_backend_flags, run_jobs, training_jobs
@@ -203,8 +206,9 @@ def resume_source(out: Path) -> Path:
 
 def build(run: Run) -> tuple[Any, Any, Any]:
     """The training env, its ``VecNormalize`` (or ``None``) and the model: new, or loaded for ``--resume``."""
-    import stable_baselines3
-    from stable_baselines3.common.vec_env import VecNormalize
+    with require("rl", "smc-gym train"):
+        import stable_baselines3
+        from stable_baselines3.common.vec_env import VecNormalize
 
     from smc_gym.training.envs import make_train_env
 
