@@ -4,20 +4,20 @@
 controllers need (gymnasium, numpy, numba, scipy). Every other feature needs
 an *extra*, the name in ``pip install "smc-gym[<extra>]"``:
 
-=========  ==========================================================================
-extra      what it adds
-=========  ==========================================================================
-``rl``     torch, Stable-Baselines3, PyYAML (and tqdm, rich: SB3's progress bar): trained
-           agents (``smc_gym.pretrained``, the checkpoints), ``SmcSB3VecEnv``, training
-``study``  matplotlib, tqdm and ``rl``: ``baselines/evaluate.py``,
-           ``baselines/robustness.py``, the figures and progress bars
-``ray``    Ray: the ``backend="ray"`` of :mod:`smc_gym.runner`
-``render`` pygame, moviepy, Pillow: ``render_mode="human"``, ``RecordVideo``,
-           the side-by-side GIFs
-``docs``   Sphinx, myst-parser, furo: the documentation site
-``test``   the test suite's tools and every other extra
-``all``    ``rl``, ``study``, ``ray``, ``render`` and ``docs``
-=========  ==========================================================================
+==========  ==========================================================================
+extra       what it adds
+==========  ==========================================================================
+``rl``      torch, Stable-Baselines3, PyYAML (and tqdm, rich: SB3's progress bar): trained
+            agents (``smc_gym.pretrained``, the checkpoints), ``SmcSB3VecEnv``, training
+``study``   matplotlib, tqdm and ``rl``: ``baselines/evaluate.py``,
+            ``baselines/robustness.py``, the figures and progress bars
+``ray``     Ray: the ``backend="ray"`` of :mod:`smc_gym.runner`
+``render``  pygame, moviepy, Pillow: ``render_mode="human"``, ``RecordVideo``,
+            the side-by-side GIFs
+``docs``    Sphinx, myst-parser, furo: the documentation site
+``test``    the test suite's tools and every other extra
+``all``     ``rl``, ``study``, ``ray``, ``render`` and ``docs``
+==========  ==========================================================================
 
 A feature imports its optional dependencies inside :func:`require`; when one
 is missing, the feature raises :class:`MissingExtraError` (an ``ImportError``)
