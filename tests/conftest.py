@@ -1,10 +1,12 @@
 """Shared test fixtures: independent references for the physics tests, one Ray runtime per session,
-a checkpoint that cannot be loaded."""
+a checkpoint that cannot be loaded, the wheel built once per session."""
 
 from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -65,3 +67,16 @@ def broken_checkpoint(tmp_path: Path) -> Callable[[str], Path]:
         return tmp_path / "models"
 
     return make
+
+
+@pytest.fixture(scope="session")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """This checkout's wheel, built once per session by ``pip wheel`` with the installed setuptools
+    (no build isolation: nothing is downloaded)."""
+    pytest.importorskip("setuptools")
+    dist = tmp_path_factory.mktemp("dist")
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
+                    str(root)], check=True, capture_output=True, timeout=300)
+    (path,) = dist.glob("*.whl")
+    return path

@@ -140,14 +140,10 @@ def test_loader_module_imports_no_torch():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp_path):
-    """Build the wheel, unpack it outside the repository and, with no site-packages .pth processing (so no
+@pytest.mark.slow
+def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp_path, wheel):
+    """Unpack the wheel outside the repository and, with no site-packages .pth processing (so no
     editable install of the checkout), load a shipped checkpoint by pretrained() and play an episode."""
-    pytest.importorskip("setuptools")  # the build backend, used in place (no isolated download)
-    dist = tmp_path / "dist"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
-                    str(ROOT)], check=True, capture_output=True, timeout=300)
-    (wheel,) = dist.glob("*.whl")
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
         z.extractall(tmp_path / "site")
