@@ -39,6 +39,19 @@ def lagrangian() -> Callable[[float, float, float, CartPoleParams], tuple[float,
     return lagrangian_accelerations
 
 
+# Fixtures whose tests are slow by nature: a real Ray runtime (seconds to start, then whole
+# scripts on it), the wheel (a build, then installs). Their tests leave `pytest -m "not slow"`.
+SLOW_FIXTURES = ("ray_runtime", "wheel")
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects by mark
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark ``slow`` every test that uses one of :data:`SLOW_FIXTURES`."""
+    for item in items:
+        if any(name in getattr(item, "fixturenames", ()) for name in SLOW_FIXTURES):
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope="session")
 def ray_runtime():
     """One local Ray runtime for the session (Ray takes seconds to start). The test folder and

@@ -9,6 +9,9 @@ import sys
 from pathlib import Path
 
 import numba
+import pytest
+
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "run.py"

@@ -211,6 +211,7 @@ EXPECTED_NUMBERS = {
 }
 
 
+@pytest.mark.slow
 def test_figures_carry_the_thesis_numbers_and_draw_the_data(runs) -> None:
     for switching, numbers in EXPECTED_NUMBERS.items():
         r = runs[chapter2.LABELS[switching]]
@@ -231,6 +232,7 @@ def test_figures_carry_the_thesis_numbers_and_draw_the_data(runs) -> None:
         plotting.chapter2_figures(runs[chapter2.LABELS["sat"]], "tanh")
 
 
+@pytest.mark.slow
 def test_evaluate_writes_the_chapter2_figures(tmp_path) -> None:
     """baselines/evaluate.py with the balance task writes thesis_balance_<sign|sat>_<key>.png."""
     from smc_gym.commands import evaluate as module

@@ -54,6 +54,7 @@ def test_help_lists_every_command_and_loads_no_heavy_module():
         assert f"python {script}" in "\n".join(text), command
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", list(SCRIPTS))
 def test_each_command_help_shows_the_scripts_own_flags(command, capsys, tmp_path):
     script, own_flag = SCRIPTS[command]

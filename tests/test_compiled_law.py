@@ -224,6 +224,7 @@ def test_compiled_predict_raises_what_the_numpy_path_raises(name: str) -> None:
         assert str(compiled.value) == str(numpy.value) and str(compiled.value)
 
 
+@pytest.mark.slow
 def test_numba_loads_at_the_first_compiled_predict() -> None:
     code = ("import sys, numpy as np, smc_gym, smc_gym.controllers as c; "
             "p = c.AdaptiveDecoupledSMC(switching='tanh'); p.predict(np.zeros(4)); c.DecoupledSMC(); "

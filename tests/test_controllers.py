@@ -146,6 +146,7 @@ def test_phi_z_choice() -> None:
     assert swings[5.0] < 0.2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SMC_FAMILY)
 def test_ramp_tracking(name: str) -> None:
     """III.6.1: x_d = t; over the last 10 s the cart is within 0.1 m of it."""
@@ -154,6 +155,7 @@ def test_ramp_tracking(name: str) -> None:
     assert np.max(np.abs(run["obs"][_last(run, 10.0), 0, 2])) < 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SMC_FAMILY)
 def test_square_tracking(name: str) -> None:
     """III.7.1: within 15 s after each switch (t = 0, 20, 40) |x - x_d| < 0.1 m until the next."""
@@ -170,6 +172,7 @@ def test_square_tracking(name: str) -> None:
 # -------------------------------------------------------------- many seeds
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", SEED_CASES)
 @pytest.mark.parametrize("name", SMC_FAMILY)
 def test_never_terminates_on_50_seeds(case: str, name: str) -> None:
@@ -179,6 +182,7 @@ def test_never_terminates_on_50_seeds(case: str, name: str) -> None:
     assert np.all(run["steps"] == len(run["t"]) - 1)
 
 
+@pytest.mark.slow
 def test_lqr_record_on_50_seeds(capsys: pytest.CaptureFixture[str]) -> None:
     """LQR's record on the same seeds, reported whatever it is."""
     lines = []
@@ -213,6 +217,7 @@ def test_pendulum_smc_loses_the_cart(adaptation: str | None) -> None:
 # ------------------------------------------------------------ chattering, drift
 
 
+@pytest.mark.slow
 def test_chattering_sign_vs_sat() -> None:
     """The thesis's chattering argument, measured: total variation of the force."""
     tv = {}
@@ -226,6 +231,7 @@ def test_chattering_sign_vs_sat() -> None:
     assert np.sum(np.abs(np.diff(thin["force"][:, 0]))) >= 50.0 * tv["sat"]
 
 
+@pytest.mark.slow
 def test_gain_drift_thesis_law_vs_bounded() -> None:
     """Thesis law + sign on the square task: K_hat still rising at the end and
     above the bounded law's; the bounded law stays in [K_min, K_max]; both track."""
@@ -672,6 +678,7 @@ def test_wrong_compute_action_returns_name_the_method_and_the_contract() -> None
         Controller().predict(obs)
 
 
+@pytest.mark.slow
 def test_the_example_of_docs_controllers_runs_as_written() -> None:
     """The custom-controller example of docs/controllers.md, executed: its PD row and the ASMC row
     come out of the tables, and the scenario example labels its run with its own name."""

@@ -67,6 +67,7 @@ def _assert_typed(info: dict, batch: int | None) -> None:
     assert np.asarray(info["failure"]).dtype.kind == "i"
 
 
+@pytest.mark.slow
 def test_infos_are_numeric_and_present_at_reset_and_every_step() -> None:
     env = gym.make("SmcCartPole-stabilise-v0")
     vec = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=3)
@@ -102,6 +103,7 @@ def test_sb3_infos_are_the_single_envs() -> None:
             assert type(info["failure"]) is np.int64
 
 
+@pytest.mark.slow
 def test_the_harness_records_failure_names() -> None:
     from smc_gym.evaluation import rollout
 
@@ -113,6 +115,7 @@ def test_the_harness_records_failure_names() -> None:
     assert r.failure.tolist() == ["fallen", "fallen"] and r.terminated.all()
 
 
+@pytest.mark.slow
 def test_torchrl_single_env_passes_check_env_specs_for_every_id() -> None:
     pytest.importorskip("torchrl")
     from torchrl.envs import GymEnv
@@ -133,6 +136,7 @@ def test_torchrl_single_env_passes_check_env_specs_for_every_id() -> None:
         env.close()
 
 
+@pytest.mark.slow
 def test_torchrl_wraps_the_native_vector_env_for_every_id() -> None:
     pytest.importorskip("torchrl")
     from torchrl.envs import GymWrapper
@@ -182,6 +186,7 @@ TORCHRL_VECTOR_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_torchrl_vector_env_passes_check_env_specs_for_every_id(tmp_path: Path) -> None:
     pytest.importorskip("torchrl")
     script = tmp_path / "torchrl_vector.py"
@@ -209,6 +214,7 @@ def _copies(env):
     return [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("disturbance", DISTURBANCES, ids=lambda d: getattr(d, "__name__", repr(d)))
 @pytest.mark.parametrize("keywords", [{}, ALL_KEYWORDS], ids=["defaults", "all-keywords"])
 def test_a_running_single_env_copies_and_continues_bit_identically(disturbance, keywords) -> None:

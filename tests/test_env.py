@@ -17,6 +17,7 @@ IDS = smc_gym.ENV_IDS
 
 # ---------------------------------------------------------------- env checkers
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_env_checker_passes_without_warnings(env_id):
     from gymnasium.utils.env_checker import check_env

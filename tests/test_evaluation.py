@@ -69,6 +69,7 @@ STABILISING = Linear([106.9, 28.2, -10.0, -17.2])  # an LQR gain of the nominal 
 ZERO = Linear([0.0, 0.0, 0.0, 0.0], name="ZERO")  # the pole falls
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", list(SCENARIOS))
 def test_every_policy_gets_the_same_episodes(scenario):
     task = "track"
@@ -264,6 +265,7 @@ def _assert_same_rollouts(a, b) -> None:
         assert np.array_equal(a.policy_state, b.policy_state, equal_nan=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy, task, scenario", [("asmc", "square", "noise"), ("pendulum-smc", "track", "mismatch"),
                                                     ("lqr", "stabilise", "nominal")])
 def test_evaluation_vector_backend_gives_the_one_env_loop_numbers(policy: str, task: str, scenario: str) -> None:
@@ -397,6 +399,7 @@ def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
         run_rollouts(STABILISING, "stabilise", {"disturbance": "noise"}, 1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task, scenario", [("track", "noise"), ("square", "mismatch"), ("stabilise", "none")])
 def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -> None:
     """All policies in one vector env: each record is that policy's run alone, bit for bit (diagnostics,
@@ -449,6 +452,7 @@ def _assert_close_rollouts(a, b) -> None:
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-3, atol=1e-3, err_msg=name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task, n_episodes", [("track", 4), ("square", 3)])
 def test_compare_scenarios_gives_each_scenarios_own_comparison(task: str, n_episodes: int) -> None:
     """Every scenario in one vector env (envs differing in disturbance and parameter noise, a policy
@@ -497,6 +501,7 @@ def test_compare_scenarios_refuses_what_one_vector_env_cannot_hold() -> None:
         compare_scenarios({}, "stabilise", ["none"], 1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["track", "stabilise"])
 def test_compare_metrics_gives_the_full_records_metrics_and_kept_episodes(task: str) -> None:
     """Only the metrics and a few full records, from the same loop: the metrics are episode_metrics

@@ -56,7 +56,8 @@ else:
 @pytest.mark.parametrize("blocked, call, extra, module", [
     (("torch",), "import smc_gym; smc_gym.pretrained('square')", "rl", "torch"),
     (("stable_baselines3",), "import smc_gym; smc_gym.pretrained('track', algo='sac')", "rl", "stable_baselines3"),
-    (("yaml",), "import smc_gym; smc_gym.pretrained('square')", "rl", "yaml"),
+    # Stable-Baselines3, and so torch, load before the checkpoint's model.yaml is read: the slow case.
+    pytest.param(("yaml",), "import smc_gym; smc_gym.pretrained('square')", "rl", "yaml", marks=pytest.mark.slow),
     (("stable_baselines3",), "from smc_gym.sb3_vec_env import SmcSB3VecEnv", "rl", "stable_baselines3"),
     (("matplotlib",), "from smc_gym.plotting import plot_metric_bars; "
                       "plot_metric_bars([{'task': 'track', 'policy': 'asmc', 'scenario': 'none'}], ['success'])",

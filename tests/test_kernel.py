@@ -40,6 +40,7 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
             L, constants)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("n", "substeps", "with_held"), [(300, 1, False), (300, 3, True), (7, 1, True),
                                                          (kernel.BLOCK + 1, 2, False)])
 def test_kernel_step_equals_the_python_functions_bit_for_bit(n: int, substeps: int, with_held: bool) -> None:
@@ -89,6 +90,7 @@ def _angle_range(theta: float) -> int:
     return int(np.searchsorted(kernel.ANGLE_RANGE_EDGES, abs(theta), side="right"))
 
 
+@pytest.mark.slow
 def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
     rng = np.random.default_rng(4)
     n = 100
@@ -106,6 +108,7 @@ def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
     assert [slot_of[i - lo] for i in expected] == list(range(m))
 
 
+@pytest.mark.slow
 def test_tabulated_columns_are_read_by_step_index() -> None:
     inputs = list(_batch(50))
     steps = inputs[1]
@@ -122,6 +125,7 @@ def test_tabulated_columns_are_read_by_step_index() -> None:
         assert np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.MonkeyPatch) -> None:
     inputs = list(_batch(2048, seed=3))
     initial, cursor = inputs[4]
@@ -146,6 +150,7 @@ def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.Monk
         assert np.array_equal(a, b) and np.array_equal(a, c)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("disturbance", ["sine", "noise"])
 def test_large_batches_use_threads_by_default_with_the_same_episodes(monkeypatch: pytest.MonkeyPatch,
                                                                      disturbance: str) -> None:
@@ -202,6 +207,7 @@ def test_single_env_step_is_the_python_step_bit_for_bit() -> None:
     assert codes == {0, 1, 2}  # the cases above reach every finite outcome
 
 
+@pytest.mark.slow
 def test_failure_codes_and_rewards_are_the_task_rules() -> None:
     rng = np.random.default_rng(0)
     theta = np.concatenate([rng.uniform(-2, 2, 200), [math.pi / 2, -math.pi / 2, np.nan, 0.0, np.inf]])

@@ -34,6 +34,7 @@ def suptitle(fig):
     return fig._suptitle.get_text()
 
 
+@pytest.mark.slow
 def test_states_figure_draws_the_states_and_references(stabilise):
     fig = plotting.plot_states(stabilise, 1)
     assert suptitle(fig).startswith("Thesis Fig. III.2, III.3")
@@ -46,6 +47,7 @@ def test_states_figure_draws_the_states_and_references(stabilise):
     assert "seed 1001" in suptitle(fig)
 
 
+@pytest.mark.slow
 def test_thesis_figure_numbers_per_task(stabilise):
     figs = plotting.thesis_figures(stabilise, 0)
     numbers = {key: suptitle(f).split(":")[0] for key, f in figs.items()}
@@ -58,6 +60,7 @@ def test_thesis_figure_numbers_per_task(stabilise):
         assert any(t.startswith(f"Thesis Fig. {number}:") for t in titles), number
 
 
+@pytest.mark.slow
 def test_surfaces_z_gain_and_control_draw_the_diagnostics(stabilise):
     r = stabilise
     fig = plotting.plot_surfaces(r)
@@ -86,6 +89,7 @@ def test_phase_plane_sliding_lines_have_the_controllers_slopes(stabilise):
         assert y[0] == pytest.approx(slope * x[0])  # through the origin (z = 0)
 
 
+@pytest.mark.slow
 def test_fixed_against_adaptive_gain(square):
     fig = plotting.plot_fixed_vs_adaptive(square["smc"], square["asmc"])
     titles = [a.get_title() for a in fig.axes]
@@ -98,6 +102,7 @@ def test_fixed_against_adaptive_gain(square):
         plotting.plot_fixed_vs_adaptive(square["lqr"], square["asmc"])
 
 
+@pytest.mark.slow
 def test_overlay_has_every_policy_on_the_same_seed(square):
     fig = plotting.plot_overlay(square)
     labels = [line.get_label() for line in fig.axes[0].lines]
@@ -109,6 +114,7 @@ def test_overlay_has_every_policy_on_the_same_seed(square):
         plotting.plot_overlay({"a": square["smc"], "b": other})
 
 
+@pytest.mark.slow
 def test_metric_bars_are_the_means_with_std_error_bars(square):
     rows = summarise(square)
     fig = plotting.plot_metric_bars(rows, ["rmse_x", "settled", "control_energy"])
@@ -124,6 +130,7 @@ def test_metric_bars_are_the_means_with_std_error_bars(square):
     assert any(t.get_text() == "inf" for t in fig.axes[0].texts)
 
 
+@pytest.mark.slow
 def test_saved_png_loads_as_an_image(stabilise, tmp_path):
     from matplotlib.image import imread
 
@@ -135,6 +142,7 @@ def test_saved_png_loads_as_an_image(stabilise, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["f.png"]
 
 
+@pytest.mark.slow
 def test_figures_need_no_pyplot_and_no_display():
     code = ("import sys, smc_gym.plotting as p; from smc_gym.evaluation import run_rollouts; "
             "from smc_gym.controllers import BASELINES; "
@@ -193,6 +201,7 @@ def _assert_laid_out(fig):
             f"the suptitle or a figure legend over panel {k}"
 
 
+@pytest.mark.slow
 def test_every_figure_fits_its_texts_without_clipping_or_overlap(stabilise, square):
     rows = summarise(square)
     figures = {**plotting.thesis_figures(stabilise, 0), "errors": plotting.plot_errors(stabilise),

@@ -20,6 +20,8 @@ from smc_gym.training import check_horizon, learning_curve  # noqa: E402
 from smc_gym.training import envs as train_envs  # noqa: E402
 from smc_gym.training import ppo as ppo_script  # noqa: E402
 
+pytestmark = pytest.mark.slow
+
 # A few-thousand-step configuration: 4 envs x 256 steps = 1024 samples per update.
 TINY_CONFIG = {
     "n_timesteps": 4096,

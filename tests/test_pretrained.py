@@ -46,6 +46,7 @@ def sac_parts():
     return model, env
 
 
+@pytest.mark.slow
 def test_every_shipped_checkpoint_loads_with_its_files_and_size():
     from smc_gym.controllers import load_policy
 
@@ -68,6 +69,7 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
         assert np.all(np.abs(actions) <= 1)
 
 
+@pytest.mark.slow
 def test_folder_without_metadata_is_read_by_the_policy_class_in_the_zip(tmp_path, sac_parts):
     """The first PPO folders had no algo/sb3_class; a hand-saved SAC has no model.yaml at all."""
     from stable_baselines3 import PPO, SAC
@@ -132,6 +134,7 @@ def test_pretrained_one_liner_is_the_shipped_folder():
         pretrained("square", seed=7)
 
 
+@pytest.mark.slow
 def test_loader_module_imports_no_torch():
     code = ("import sys, smc_gym.controllers.trained, smc_gym.controllers.ppo; "
             "heavy = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; print(heavy); "
@@ -140,7 +143,6 @@ def test_loader_module_imports_no_torch():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
-@pytest.mark.slow
 def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp_path, wheel):
     """Unpack the wheel outside the repository and, with no site-packages .pth processing (so no
     editable install of the checkout), load a shipped checkpoint by pretrained() and play an episode."""

@@ -72,6 +72,7 @@ def test_human_mode_without_pygame_names_the_render_extra(monkeypatch):
     env.close()
 
 
+@pytest.mark.slow
 def test_import_and_rgb_array_rendering_do_not_load_pygame_or_moviepy():
     code = ("import sys, gymnasium as gym, smc_gym\n"
             "env = gym.make('SmcCartPole-stabilise-v0', render_mode='rgb_array'); env.reset(seed=0)\n"
@@ -84,6 +85,7 @@ def test_import_and_rgb_array_rendering_do_not_load_pygame_or_moviepy():
 
 # ---------------------------------------------------------------- the video
 
+@pytest.mark.slow
 def test_record_video_writes_an_mp4_with_one_frame_per_step(tmp_path):
     pytest.importorskip("moviepy")
     iio = pytest.importorskip("imageio.v3")
@@ -190,6 +192,7 @@ def test_after_a_failure_the_last_state_stays_on_screen_and_the_title_says_so():
     assert rendering._title("push", r, 0, (length - 1) * r.dt) == "push"
 
 
+@pytest.mark.slow
 def test_animation_frames_have_one_panel_per_policy():
     rollouts = compare({"asmc": BASELINES["asmc"], "lqr": BASELINES["lqr"]}, "stabilise", n_episodes=1, seed=5)
     frames = list(rendering.animation_frames(rollouts, [0, 50, 100], panel_width=120))
@@ -232,6 +235,7 @@ def test_bad_flags_exit_2_naming_the_flag_before_any_rollout(args, message, caps
     assert not (tmp_path / "a.gif").exists()
 
 
+@pytest.mark.slow
 def test_missing_ppo_checkpoint_exits_2_in_a_subprocess(tmp_path):
     empty = tmp_path / "models"
     empty.mkdir()
@@ -243,6 +247,7 @@ def test_missing_ppo_checkpoint_exits_2_in_a_subprocess(tmp_path):
     assert not (tmp_path / "a.gif").exists()
 
 
+@pytest.mark.slow
 def test_a_two_second_clip_has_the_right_frame_count_and_panel_width(tmp_path):
     from PIL import Image
 

@@ -31,6 +31,8 @@ from smc_gym.rollouts import Rollouts
 from smc_gym.runner import JobError, local_workers
 from smc_gym.tables import read_summary_csv
 
+pytestmark = pytest.mark.slow
+
 
 def _checkpoint(folder, seed=None):
     folder.mkdir(parents=True)

@@ -181,6 +181,7 @@ def test_run_cells_refuses_seeds_it_cannot_pass_to_the_harness():
         run_cells(lqr, "stabilise", [{}], [5000, 5001], np.zeros((3, 4)))
 
 
+@pytest.mark.slow
 def test_run_cells_batch_gives_the_numbers_of_one_rollout_per_setting():
     # The old shape of run_cells: one run_rollouts per setting (its own vector env).
     settings = [{"disturbance": {"kind": "sine", "amplitude": 6.0}}, {"params": CartPoleParams().scaled(L=1.5)},
@@ -198,6 +199,7 @@ def test_run_cells_batch_gives_the_numbers_of_one_rollout_per_setting():
             assert np.array_equal(cell.metrics[name], values, equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_run_cells_splits_large_batches_without_changing_a_number(monkeypatch):
     import smc_gym.robustness as robustness
 
@@ -238,6 +240,7 @@ def test_run_cells_runs_a_configuration_once_however_many_settings_name_it(monke
     assert not np.array_equal(cells[3].metrics["rmse_theta"], alone.metrics["rmse_theta"])
 
 
+@pytest.mark.slow
 def test_sweep_levels_job_equals_one_sweep_job_per_level():
     seeds = sweep_seeds(2)
     for sweep in ("mass-cart", "mismatch-box-worst"):
@@ -246,6 +249,7 @@ def test_sweep_levels_job_equals_one_sweep_job_per_level():
         assert rows == [sweep_job(sweep, "stabilise", "smc", level, seeds) for level in levels]
 
 
+@pytest.mark.slow
 def test_sweeps_job_equals_one_job_per_sweep():
     # Several sweeps in one batch (a corner sweep among them, sharing the nominal plant): the rows of
     # one sweep_levels_job per sweep, in order.
@@ -272,6 +276,7 @@ def test_roa_job_rows_on_a_coarse_grid():
 # ------------------------------------------------- same numbers, same seeds
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sweep, level, scenario", [
     ("sine-amplitude", 0.4, "nominal"), ("mass-pole", 1.0, "nominal"), ("noise-bound", 0.4, "noise"),
     ("mismatch-box", 0.2, "mismatch"),
@@ -382,6 +387,7 @@ def test_bad_flags_exit_2_naming_the_flag(args, flag, capsys):
     assert flag in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bad_paths_and_policies_exit_2_before_any_work(tmp_path, capsys):
     script = load_script()
     a_file = tmp_path / "file"
@@ -408,6 +414,7 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_path, capsys):
     from matplotlib.image import imread
 
@@ -471,6 +478,7 @@ def _same_cells(a, b):
         assert all(row_x[k] == row_y[k] or (math.isnan(row_x[k]) and math.isnan(row_y[k])) for k in row_x), row_x
 
 
+@pytest.mark.slow
 def test_episode_summaries_give_the_full_record_numbers_exactly():
     # Cells where episodes fail at different steps (amplitude 16 and 48 on the
     # square task), an adaptive gain (final_K_hat), and the settling-band test.
@@ -483,6 +491,7 @@ def test_episode_summaries_give_the_full_record_numbers_exactly():
     assert np.isfinite(summaries[0].metrics["final_K_hat"]).all()
 
 
+@pytest.mark.slow
 def test_episode_summaries_on_initial_states_and_an_rl_policy():
     from smc_gym.controllers.trained import pretrained
 

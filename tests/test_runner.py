@@ -164,6 +164,7 @@ def test_empty_job_list_runs_nothing():
 # --- faults ---------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_local_job_that_raises_names_its_cell(workers):
     jobs = [Job(fail_on, (k, 2), label=f"task=track policy=lqr scenario=mismatch seeds={k}") for k in range(4)]
@@ -200,12 +201,14 @@ def test_ray_reports_a_worker_that_keeps_dying(ray_runtime):
     assert "Worker" in info.value.cause_type or "died" in info.value.cause_message.lower()
 
 
+@pytest.mark.slow
 def test_local_pool_reruns_the_jobs_of_a_worker_that_died(tmp_path):
     jobs = [Job(die_first_time, (str(tmp_path / "marker"), k), label=f"cell {k}") for k in range(4)]
     assert run_jobs(jobs, workers=2) == [0, 1, 4, 9]
     assert (tmp_path / "marker").read_text() == "died once"
 
 
+@pytest.mark.slow
 def test_local_pool_reports_a_worker_that_keeps_dying():
     jobs = [Job(die_always, label="task=square policy=smc seeds=3")]
     jobs += [Job(fail_on, (k, -1), label=f"fine {k}") for k in range(2)]
@@ -217,6 +220,7 @@ def test_local_pool_reports_a_worker_that_keeps_dying():
     assert "died 2 times" in err.cause_message
 
 
+@pytest.mark.slow
 def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp_path):
     outside = run_jobs(_grid(), workers=2)
     pids = [Job(process_id, (k,), label=f"pid {k}") for k in range(6)]
@@ -244,6 +248,7 @@ def test_kept_workers_serve_every_run_inside_the_block_with_the_same_results(tmp
     assert set(run_jobs(pids, workers=2)).isdisjoint(before | renewed)  # the block's end let its workers go
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the forkserver is Linux's; elsewhere workers spawn")
 def test_workers_are_forked_from_a_server_that_loaded_torch_the_kernel_and_the_plotting():
     from smc_gym.runner import worker_context
@@ -270,6 +275,7 @@ def test_workers_spawn_where_the_forkserver_is_not_the_platform_s(monkeypatch):
         assert worker_context().get_start_method() == "spawn"
 
 
+@pytest.mark.slow
 def test_a_script_s_cpu_time_counts_its_workers(tmp_path):
     # The workers are the forkserver's children: unless the script waits for the server at its
     # exit, their CPU time is counted nowhere (not by /usr/bin/time, not by getrusage).

@@ -158,6 +158,7 @@ def _as_tuple(estimate):
     return estimate.value, estimate.low, estimate.high
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["normal", "ties", "rounded", "skewed"])
 def test_bootstrap_equals_scipy_bootstrap_exactly(kind):
     rng = np.random.default_rng({"normal": 10, "ties": 11, "rounded": 12, "skewed": 13}[kind])
@@ -194,6 +195,7 @@ def test_bootstrap_equals_scipy_bootstrap_in_the_edge_layouts():
     assert _as_tuple(got) == _scipy_reference(strata, "iqm", seed=seq)
 
 
+@pytest.mark.slow
 def test_batched_bootstraps_equal_one_call_each():
     # A table row's metrics: most share a layout (the same episodes), some do not (a metric defined on
     # fewer episodes), some are constant, some have a stratum of one value.

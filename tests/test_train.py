@@ -18,6 +18,8 @@ import yaml
 from smc_gym.training import train as train_script  # noqa: E402
 from smc_gym.training.config import ALGORITHMS, algorithm_kwargs, config_path, load_config  # noqa: E402
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 TASK_NAMES = ("stabilise", "track", "square")
 # A few-thousand-step configuration: 4 envs, an evaluation every 2048 total steps on 2 one-second episodes.

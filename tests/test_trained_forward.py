@@ -59,6 +59,7 @@ def _assert_same_as_sb3(policy, obs: np.ndarray, functional: bool = True) -> Non
     assert np.array_equal(action, np.clip(expected.astype(np.float32), -1.0, 1.0))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("zip_path", SHIPPED, ids=[str(p.parent.relative_to(ROOT / "smc_gym" / "pretrained"))
                                                     for p in SHIPPED])
 def test_direct_forward_equals_sb3_predict_on_every_shipped_checkpoint(zip_path):

@@ -466,6 +466,7 @@ def _failing_envs(n: int) -> CartPoleVectorEnv:
     return CartPoleVectorEnv(n, task="stabilise", disturbance=Sine(amplitude=8.0))
 
 
+@pytest.mark.slow
 def test_held_envs_stay_put_quietly_and_the_others_do_not_change():
     n, held = 6, np.array([1, 4])
     free, ours = _failing_envs(n), _failing_envs(n)
@@ -514,6 +515,7 @@ def test_release_restores_a_pending_autoreset_and_reset_clears_the_hold():
             env.hold(bad)
 
 
+@pytest.mark.slow
 def test_a_rollout_leaves_no_env_held():
     from smc_gym.controllers import BASELINES
     from smc_gym.evaluation import rollout
