@@ -65,6 +65,9 @@ else:
     (("ray",), "from smc_gym.runner import Job, run_jobs; run_jobs([Job(abs, (-1,))], backend='ray')",
      "ray", "ray"),
     (("yaml",), "import smc_gym.training.train", "rl", "yaml"),
+    (("tqdm",), "from smc_gym.runner import Job, run_jobs; run_jobs([Job(abs, (-1,))], progress=True)",
+     "study", "tqdm"),
+    (("PIL",), "from smc_gym.rendering import write_gif; write_gif('never-written.gif', [], 10)", "render", "PIL"),
 ])
 def test_a_missing_dependency_names_its_extra_and_the_command(blocked, call, extra, module) -> None:
     result = run_without(blocked, EXPECT_MISSING.format(call=call))
