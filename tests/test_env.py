@@ -53,6 +53,7 @@ def lagrangian_rhs(lagrangian, params, force, disturbance):
     return rhs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("disturbance", ["none", "sine", "noise"])
 @pytest.mark.parametrize("param_noise", [0.0, 0.2])
