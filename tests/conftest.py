@@ -1,10 +1,12 @@
 """Shared test fixtures: independent references for the physics tests, one Ray runtime per session,
-a checkpoint that cannot be loaded."""
+a checkpoint that cannot be loaded, the wheel built once per session."""
 
 from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,6 +39,19 @@ def lagrangian() -> Callable[[float, float, float, CartPoleParams], tuple[float,
     return lagrangian_accelerations
 
 
+# Fixtures whose tests are slow by nature: a real Ray runtime (seconds to start, then whole
+# scripts on it), the wheel (a build, then installs). Their tests leave `pytest -m "not slow"`.
+SLOW_FIXTURES = ("ray_runtime", "wheel")
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects by mark
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark ``slow`` every test that uses one of :data:`SLOW_FIXTURES`."""
+    for item in items:
+        if any(name in getattr(item, "fixturenames", ()) for name in SLOW_FIXTURES):
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope="session")
 def ray_runtime():
     """One local Ray runtime for the session (Ray takes seconds to start). The test folder and
@@ -65,3 +80,16 @@ def broken_checkpoint(tmp_path: Path) -> Callable[[str], Path]:
         return tmp_path / "models"
 
     return make
+
+
+@pytest.fixture(scope="session")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """This checkout's wheel, built once per session by ``pip wheel`` with the installed setuptools
+    (no build isolation: nothing is downloaded)."""
+    pytest.importorskip("setuptools")
+    dist = tmp_path_factory.mktemp("dist")
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
+                    str(root)], check=True, capture_output=True, timeout=300)
+    (path,) = dist.glob("*.whl")
+    return path
