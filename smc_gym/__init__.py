@@ -40,7 +40,7 @@ def __getattr__(name: str):
     # smc_gym.pretrained, without importing the loader (or torch) at package import.
     # (The data folder smc_gym/pretrained/ has no __init__.py: it is never imported as a module.)
     if name == "pretrained":
-        from .controllers.trained import pretrained
+        from .checkpoints import pretrained
 
         return pretrained
     raise AttributeError(f"module 'smc_gym' has no attribute {name!r}")

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import chapter2
+from . import chapter2, checkpoints
 from .config import EnvConfig
 from .controllers import BASELINES
 from .evaluation import DEFAULT_SEED, make_env, run_rollouts
@@ -38,11 +38,9 @@ from .tables import (
 )
 from .tasks import TASKS
 
-# The trained algorithms (the names of smc_gym.controllers.trained.SHIPPED_ALGORITHMS, spelled
-# here so that importing the report does not import the loaders' module).
-RL_ALGORITHMS: tuple[str, ...] = ("ppo", "sac", "ppo-dr")
+# The trained algorithms, in table order.
+RL_ALGORITHMS: tuple[str, ...] = checkpoints.ALGORITHMS
 PPO = "ppo"
-MODEL_FILE = "model.zip"
 
 # The thesis's initial condition (III.3.1), used for the thesis's figures.
 THESIS_INITIAL_STATE = (-0.5, 0.0, 0.5, 0.0)
@@ -74,51 +72,18 @@ class TrainedSeeds:
 PolicyEntry = Factory | TrainedSeeds
 
 
-def _seed_folders(root: Path) -> dict[int, Path]:
-    """``seed<k>/`` folders holding a model under ``root`` -> k."""
-    if not root.is_dir():
-        return {}
-    return {int(d.name[4:]): d for d in root.iterdir()
-            if d.name.startswith("seed") and d.name[4:].isdigit() and (d / MODEL_FILE).is_file()}
-
-
-def user_checkpoints(models_dir: str | os.PathLike[str], task: str) -> dict[str, dict[int, Path]]:
-    """A user's checkpoints of ``task`` under ``models_dir``: algorithm -> training seed -> folder.
-
-    Layouts: ``<algo>/<task>/seed<k>/model.zip`` (what ``train/train.py`` writes), and the
-    legacy ``<task>/model.zip`` of the first PPO runs, read as ``ppo`` with the seed its
-    ``model.yaml`` names (0 if it names none) unless that seed is in the first layout too.
-    """
-    root = Path(models_dir)
-    found = {algo: seeds for algo in RL_ALGORITHMS if (seeds := _seed_folders(root / algo / task))}
-    legacy = root / task
-    if (legacy / MODEL_FILE).is_file():
-        from .controllers.trained import read_model_info
-
-        seed = int(read_model_info(legacy).get("seed", 0))
-        found.setdefault(PPO, {}).setdefault(seed, legacy)
-    return found
-
-
 def find_checkpoints(task: str, models_dir: str | os.PathLike[str] | None = None,
                      shipped: bool = True) -> dict[str, TrainedSeeds]:
-    """Every trained algorithm with checkpoints for ``task``: algorithm -> :class:`TrainedSeeds`.
+    """Every trained algorithm with checkpoints for ``task``: algorithm -> :class:`TrainedSeeds`,
+    in :data:`RL_ALGORITHMS` order.
 
     The checkpoints shipped in the package (``shipped``) and a user's ``models_dir``
-    (:func:`user_checkpoints`); where the user's folder has checkpoints of an algorithm, they
-    replace the shipped ones of that algorithm (pooling seeds of two different trainings
-    into one row would mix two experiments).
+    (:func:`smc_gym.checkpoints.find` with ``replace="algorithm"``: where the user's folder has
+    checkpoints of an algorithm, they replace the shipped ones of that algorithm).
     """
-    found: dict[str, dict[int, Path]] = {}
-    if shipped:
-        from .controllers.trained import pretrained_folder, shipped_checkpoints
-
-        for algo, _, seed in shipped_checkpoints(task=task):
-            found.setdefault(algo, {})[seed] = Path(str(pretrained_folder(task, algo, seed)))
-    if models_dir is not None:
-        found.update(user_checkpoints(models_dir, task))
-    return {algo: TrainedSeeds(algo, tuple((k, str(found[algo][k])) for k in sorted(found[algo])))
-            for algo in RL_ALGORITHMS if found.get(algo)}
+    found = checkpoints.find(task, models_dir, shipped=shipped, replace="algorithm", algorithms=RL_ALGORITHMS)
+    return {algo: TrainedSeeds(algo, tuple((k, str(c.folder)) for k, c in seeds.items()))
+            for algo, seeds in found.items()}
 
 
 def policy_names(tasks: Iterable[str], models_dir: str | os.PathLike[str] | None = None,
@@ -155,18 +120,8 @@ def factories(names: Sequence[str], task: str, models_dir: str | os.PathLike[str
         elif require_trained:
             where = [*(["the package"] if shipped else []), *([str(models_dir)] if models_dir is not None else [])]
             raise FileNotFoundError(f"no {name.upper()} checkpoint for task {task!r} in "
-                                    f"{' or '.join(where) or 'nowhere'} (layout <algo>/<task>/seed<k>/{MODEL_FILE}, "
-                                    f"or <task>/{MODEL_FILE} for ppo)")
+                                    f"{' or '.join(where) or 'nowhere'} (layout {checkpoints.LAYOUT})")
     return out
-
-
-@functools.lru_cache(maxsize=64)
-def _load_checkpoint(folder: str) -> Any:
-    # One load per worker process and checkpoint: a loaded policy is stateless (its predict
-    # reads the weights only), so reusing it across cells changes no number.
-    from .controllers.trained import load_policy
-
-    return load_policy(folder)
 
 
 @dataclass
@@ -347,7 +302,7 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
     for label, entry in named.items():
         if isinstance(entry, TrainedSeeds):
-            runnable.update({seed_label(label, k): _load_checkpoint(folder) for k, folder in entry.folders})
+            runnable.update({seed_label(label, k): checkpoints.load(folder) for k, folder in entry.folders})
         else:
             runnable[label] = entry(env)
     if len(runnable) != _n_rollouts(named):
@@ -543,9 +498,8 @@ def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequenc
 
 
 __all__ = [
-    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "MODEL_FILE",
-    "PPO",
+    "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "PPO",
     "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "PolicyEntry",
     "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "n_runs", "policy_names", "report_preamble",
-    "run_grid", "scenario_groups", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
+    "run_grid", "scenario_groups", "thesis_labels", "validate_names", "write_report",
 ]

@@ -51,8 +51,7 @@ import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache, partial
-from pathlib import Path
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -640,75 +639,23 @@ def cell_row(episodes: CellEpisodes) -> dict[str, Any]:
 
 # ----------------------------------------------------------------- policies
 
-PPO_ALGO = "ppo"
-MODEL_FILE = "model.zip"
-
-
-def discover_checkpoints(folder: str | Path, task: str) -> dict[str, Path]:
-    """The RL checkpoints for ``task`` under ``folder``, name -> checkpoint folder.
-
-    Two layouts: ``folder/<task>/model.zip`` (named ``"ppo"``) and
-    ``folder/<algo>/<task>/seed<k>/model.zip`` (named ``"<algo>-seed<k>"``,
-    by algorithm then seed number).
-    """
-    folder = Path(folder)
-    out: dict[str, Path] = {}
-    if (folder / task / MODEL_FILE).is_file():
-        out[PPO_ALGO] = folder / task
-    if not folder.is_dir():
-        return out
-    for algo in sorted(p for p in folder.iterdir() if p.is_dir()):
-        seeds = [p for p in (algo / task).glob("seed*") if (p / MODEL_FILE).is_file() and p.name[4:].isdigit()]
-        for seed_dir in sorted(seeds, key=lambda p: int(p.name[4:])):
-            out[f"{algo.name}-{seed_dir.name}"] = seed_dir
-    return out
-
-
-def checkpoint_algo(name: str) -> str:
-    """The algorithm of a checkpoint name of :func:`discover_checkpoints`."""
-    return name.rsplit("-seed", 1)[0] if "-seed" in name else name
-
-
-def _any_algorithm_loader() -> Callable[[str], Any] | None:
-    from . import controllers
-
-    return getattr(controllers, "load_policy", None)
-
-
-def loadable(name: str) -> bool:
-    """Whether a checkpoint of this name can be loaded: PPO always, other
-    algorithms once :mod:`smc_gym.controllers` has ``load_policy``."""
-    return checkpoint_algo(name) == PPO_ALGO or _any_algorithm_loader() is not None
-
-
-@lru_cache(maxsize=64)
-def _load_checkpoint(path: str) -> Any:
-    # One load per worker process and checkpoint: a policy is pure (its state
-    # travels in predict's state argument), so sharing it between cells is safe.
-    # Room for every shipped checkpoint (27) and a user's: with 16, the jobs'
-    # order (longest first) evicted them, and a worker loaded each four times.
-    # One torch thread per worker: the workers are the parallelism, and a
-    # batch of a few hundred observations gains nothing from more threads.
-    import torch
-
-    from .controllers import load_ppo
-
-    torch.set_num_threads(1)
-    load_any = _any_algorithm_loader()
-    return load_any(path) if load_any is not None else load_ppo(path)
-
-
 def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
     """The policy ``name`` for ``task``, from the nominal model: a baseline of
-    :data:`smc_gym.controllers.BASELINES`, or the RL checkpoint folder ``checkpoint``."""
+    :data:`smc_gym.controllers.BASELINES`, or the RL checkpoint folder ``checkpoint``
+    (:func:`smc_gym.checkpoints.load`: one load per worker process and checkpoint; a policy is
+    pure, its state travels in predict's state argument, so sharing it between cells is safe)."""
     from .controllers import BASELINES
     from .evaluation import make_env
 
     if checkpoint is not None:
-        if not loadable(name):
-            raise ValueError(f"no loader for the checkpoint {name!r} (algorithm {checkpoint_algo(name)!r}): "
-                             "smc_gym.controllers has no load_policy, only load_ppo")
-        return _load_checkpoint(str(checkpoint))
+        # One torch thread per worker: the workers are the parallelism, and a
+        # batch of a few hundred observations gains nothing from more threads.
+        import torch
+
+        from .checkpoints import load
+
+        torch.set_num_threads(1)
+        return load(checkpoint)
     if name not in BASELINES:
         raise ValueError(f"policy must be one of {tuple(BASELINES)} or come with a checkpoint, got {name!r}")
     return BASELINES[name](make_env(task))

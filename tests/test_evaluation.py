@@ -401,7 +401,7 @@ def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
 def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -> None:
     """All policies in one vector env: each record is that policy's run alone, bit for bit (diagnostics,
     adaptive gains, episodes that fail at different steps, a trained PPO and SAC among them)."""
-    from smc_gym.controllers.trained import pretrained
+    from smc_gym.checkpoints import pretrained
     from smc_gym.evaluation import compare_together
 
     policies = {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
@@ -426,7 +426,7 @@ def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -
 
 
 def _policies_with_trained(task: str) -> dict:
-    from smc_gym.controllers.trained import pretrained
+    from smc_gym.checkpoints import pretrained
 
     return {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
 

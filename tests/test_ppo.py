@@ -1,4 +1,4 @@
-"""PPO training script, the PPO policy adapter and the shipped checkpoints."""
+"""PPO training (``train.py --algo ppo``), the loaded policy on raw observations, and the shipped PPO checkpoints."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ TASK_NAMES = ("stabilise", "track", "square")
 
 from smc_gym.training import check_horizon, learning_curve  # noqa: E402
 from smc_gym.training import envs as train_envs  # noqa: E402
-from smc_gym.training import ppo as ppo_script  # noqa: E402
+from smc_gym.training import train as train_script  # noqa: E402
 
 # A few-thousand-step configuration: 4 envs x 256 steps = 1024 samples per update.
 TINY_CONFIG = {
@@ -42,7 +42,7 @@ def _write_config(path: Path, **changes) -> Path:
 
 
 def _tiny_args(out: Path, config: Path, *extra: str) -> list[str]:
-    return ["--task", "stabilise", "--out", str(out), "--config", str(config), "--vec", "dummy",
+    return ["--algo", "ppo", "--task", "stabilise", "--out", str(out), "--config", str(config), "--vec", "dummy",
             "--no-progress", "--no-plot", *extra]
 
 
@@ -52,14 +52,14 @@ def tiny_run(tmp_path_factory) -> Path:
     tmp = tmp_path_factory.mktemp("tiny")
     out = tmp / "run"
     args = _tiny_args(out, _write_config(tmp / "tiny.yaml"), "--timesteps", "4096", "--seed", "3")
-    assert ppo_script.train(args) == 0
+    assert train_script.train(args) == 0
     return out
 
 
 def test_tiny_training_writes_a_model_that_loads_and_acts(tiny_run):
     from stable_baselines3 import PPO
 
-    from smc_gym.controllers import load_ppo
+    from smc_gym.checkpoints import load
 
     for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "command.txt", "evaluations.npz", "model.yaml"):
         assert (tiny_run / name).is_file(), name
@@ -76,7 +76,7 @@ def test_tiny_training_writes_a_model_that_loads_and_acts(tiny_run):
     assert list(evaluations["timesteps"]) == [2048, 4096]
     assert evaluations["results"].shape == (2, 2)
 
-    policy = load_ppo(tiny_run)
+    policy = load(tiny_run)
     assert policy.name == "PPO"
     action, state = policy.predict(np.zeros(4, dtype=np.float32))
     assert action.shape == (1,) and action.dtype == np.float32 and state is None
@@ -85,7 +85,7 @@ def test_tiny_training_writes_a_model_that_loads_and_acts(tiny_run):
     assert actions.shape == (5, 1) and actions.dtype == np.float32 and state == "kept"
     assert np.all(np.abs(actions) <= 1.0)
     # The (4,) and the (n, 4) paths agree (up to float32 batching), and the loaded zip path works too.
-    np.testing.assert_allclose(load_ppo(tiny_run / "model.zip").predict(obs[2])[0], actions[2], atol=1e-6)
+    np.testing.assert_allclose(load(tiny_run / "model.zip").predict(obs[2])[0], actions[2], atol=1e-6)
     with pytest.raises(ValueError, match="observation must have shape"):
         policy.predict(np.zeros(3))
 
@@ -95,7 +95,7 @@ def test_adapter_equals_model_predict_on_vecnormalize_observations(tiny_run):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from smc_gym.controllers import load_ppo
+    from smc_gym.checkpoints import load
 
     model = PPO.load(tiny_run / "model.zip")
     vec = VecNormalize.load(str(tiny_run / "vecnormalize.pkl"), make_vec_env("SmcCartPole-stabilise-v0", 1))
@@ -106,7 +106,7 @@ def test_adapter_equals_model_predict_on_vecnormalize_observations(tiny_run):
     normalised = vec.normalize_obs(obs)
     assert np.abs(normalised).max() == pytest.approx(10.0), "no observation reached clip_obs"
     expected, _ = model.predict(normalised, deterministic=True)
-    actions, _ = load_ppo(tiny_run).predict(obs)
+    actions, _ = load(tiny_run).predict(obs)
     np.testing.assert_array_equal(actions, expected.astype(np.float32))
     # Normalisation matters: the raw observations would give other actions.
     assert not np.array_equal(model.predict(obs, deterministic=True)[0], expected)
@@ -120,7 +120,7 @@ def test_resume_continues_step_count_and_statistics(tiny_run, tmp_path):
     with (out / "vecnormalize.pkl").open("rb") as f:
         count_before = pickle.load(f).obs_rms.count
     config = _write_config(tmp_path / "tiny.yaml")
-    assert ppo_script.train(_tiny_args(out, config, "--timesteps", "6144", "--seed", "3", "--resume")) == 0
+    assert train_script.train(_tiny_args(out, config, "--timesteps", "6144", "--seed", "3", "--resume")) == 0
     assert PPO.load(out / "model.zip").num_timesteps == 6144
     with (out / "vecnormalize.pkl").open("rb") as f:
         count_after = pickle.load(f).obs_rms.count
@@ -136,7 +136,7 @@ def test_resume_continues_step_count_and_statistics(tiny_run, tmp_path):
 def test_interrupted_run_leaves_a_loadable_model(tmp_path):
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from smc_gym.controllers import load_ppo
+    from smc_gym.checkpoints import load
 
     class Interrupt(BaseCallback):
         def _on_step(self) -> bool:
@@ -145,10 +145,10 @@ def test_interrupted_run_leaves_a_loadable_model(tmp_path):
             return True
 
     out = tmp_path / "run"
-    status = ppo_script.train(_tiny_args(out, _write_config(tmp_path / "tiny.yaml"), "--timesteps", "8192",
+    status = train_script.train(_tiny_args(out, _write_config(tmp_path / "tiny.yaml"), "--timesteps", "8192",
                                          "--vec", "native"), extra_callbacks=[Interrupt()])
     assert status == 130
-    policy = load_ppo(out)
+    policy = load(out)
     assert 1500 <= policy.model.num_timesteps < 8192
     assert policy.obs_mean is not None
     assert policy.predict(np.zeros((2, 4), dtype=np.float32))[0].shape == (2, 1)
@@ -158,18 +158,18 @@ def test_every_evaluation_plays_the_same_episodes_as_the_baseline_lines(tmp_path
     """With learning rate 0 and no normalisation the policy never changes, so every
     evaluation must give the same returns, equal to an independent replay of
     seeds 10000 + i and to learning_curve's evaluation of the same policy."""
-    from smc_gym.controllers import load_ppo
+    from smc_gym.checkpoints import load
 
     config = _write_config(tmp_path / "frozen.yaml", normalize=None, eval_env_kwargs={"horizon": 2.0},
                            ppo={**TINY_CONFIG["ppo"], "learning_rate": 0.0}, keep="best")
     out = tmp_path / "run"
-    assert ppo_script.train(_tiny_args(out, config, "--timesteps", "4096")) == 0
+    assert train_script.train(_tiny_args(out, config, "--timesteps", "4096")) == 0
     results = np.load(out / "evaluations.npz")["results"]
     assert results.shape == (2, 2)
     np.testing.assert_allclose(results[0], results[1])
     # keep: best ships the first evaluation's model (later ones only tie, never beat it).
     assert yaml.safe_load((out / "model.yaml").read_text())["num_timesteps"] == 2048
-    policy = load_ppo(out)
+    policy = load(out)
     assert policy.obs_mean is None  # trained without VecNormalize
     replay = check_horizon.lockstep_rollouts(policy, "SmcCartPole-stabilise-v0", [10_000, 10_001],
                                              {"horizon": 2.0})[2]
@@ -188,8 +188,8 @@ def test_every_evaluation_plays_the_same_episodes_as_the_baseline_lines(tmp_path
     (["--task", "stabilise", "--out", "/nonexistent/dir", "--resume"], "--resume needs"),
 ])
 def test_bad_arguments_exit_2_with_one_line(argv, message):
-    result = subprocess.run([sys.executable, str(ROOT / "train" / "ppo.py"), *argv], capture_output=True,
-                            text=True, timeout=60)
+    result = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", *argv],
+                            capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
@@ -218,8 +218,8 @@ def test_learning_curve_baselines_play_the_evaluation_episodes(tiny_run):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_controllers_import_does_not_load_torch():
-    code = ("import sys, smc_gym.controllers as c; assert callable(c.load_ppo); "
+def test_controllers_and_checkpoints_import_does_not_load_torch():
+    code = ("import sys, smc_gym.controllers, smc_gym.checkpoints as c; assert callable(c.load); "
             "heavy = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; "
             "print(heavy); sys.exit(1 if heavy else 0)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -228,11 +228,11 @@ def test_controllers_import_does_not_load_torch():
 
 @pytest.mark.parametrize("task", TASK_NAMES)
 def test_shipped_checkpoint_reaches_the_horizon_on_five_seeds(task):
-    from smc_gym.controllers import load_ppo
+    from smc_gym.checkpoints import load
     from smc_gym.tasks import env_id
 
     folder = ROOT / "smc_gym" / "pretrained" / "ppo" / task / "seed0"
-    policy = load_ppo(folder)
+    policy = load(folder)
     assert (folder / "model.zip").stat().st_size < 1_000_000
     reached, failures, _ = check_horizon.lockstep_rollouts(policy, env_id(task), [5000, 5001, 5002, 5003, 5004])
     assert reached.all(), failures

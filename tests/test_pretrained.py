@@ -1,4 +1,5 @@
-"""The checkpoint loader on every folder layout, the shipped checkpoints, and their travel in the wheel."""
+"""The checkpoint loader on every folder layout (smc_gym.checkpoints.load), the shipped checkpoints, and their
+travel in the wheel."""
 
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ def sac_parts():
 
 
 def test_every_shipped_checkpoint_loads_with_its_files_and_size():
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
     assert len(SHIPPED) >= 3
     for zip_path in SHIPPED:
@@ -61,7 +62,7 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
         # checkpoints/ is the run's scratch (gitignored, removed by the queue after its check), never shipped.
         shipped = [p for p in folder.rglob("*") if p.is_file() and "checkpoints" not in p.relative_to(folder).parts]
         assert sum(p.stat().st_size for p in shipped) <= 1_000_000, folder
-        policy = load_policy(folder)
+        policy = load(folder)
         assert policy.name == algo.upper()
         actions, state = policy.predict(OBS, state="s")
         assert actions.shape == (6, 1) and actions.dtype == np.float32 and state == "s"
@@ -69,36 +70,33 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
 
 
 def test_folder_without_metadata_is_read_by_the_policy_class_in_the_zip(tmp_path, sac_parts):
-    """The first PPO folders had no algo/sb3_class; a hand-saved SAC has no model.yaml at all."""
+    """A model.yaml without algo/sb3_class; a hand-saved SAC has no model.yaml at all."""
     from stable_baselines3 import PPO, SAC
 
-    from smc_gym.controllers import load_policy, load_ppo
+    from smc_gym.checkpoints import load
 
     shipped = PRETRAINED / "ppo" / "square" / "seed0"
-    legacy = tmp_path / "legacy"
-    shutil.copytree(shipped, legacy)
-    (legacy / "model.yaml").write_text(yaml.safe_dump({"selected": "best", "num_timesteps": 350000}))
-    old, new = load_policy(legacy), load_policy(shipped)
+    bare = tmp_path / "bare"
+    shutil.copytree(shipped, bare)
+    (bare / "model.yaml").write_text(yaml.safe_dump({"selected": "best", "num_timesteps": 350000}))
+    old, new = load(bare), load(shipped)
     assert isinstance(old.model, PPO) and old.name == "PPO"
     np.testing.assert_array_equal(old.predict(OBS)[0], new.predict(OBS)[0])
-    np.testing.assert_array_equal(load_ppo(legacy).predict(OBS)[0], new.predict(OBS)[0])
 
     model, env = sac_parts
     folder = _save(model, tmp_path / "sac", env)
-    policy = load_policy(folder)
+    policy = load(folder)
     assert isinstance(policy.model, SAC) and policy.name == "SAC"
     expected, _ = model.predict(env.normalize_obs(OBS), deterministic=True)
     np.testing.assert_allclose(policy.predict(OBS)[0], expected, atol=1e-6)
-    with pytest.raises(ValueError, match="holds a SAC model; use load_policy"):
-        load_ppo(folder)
 
 
 def test_zip_path_and_folder_without_normalisation(tmp_path, sac_parts):
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
     model, env = sac_parts
     folder = _save(model, tmp_path / "raw", info={"algo": "sac", "sb3_class": "SAC"})
-    policy = load_policy(folder / "model.zip")
+    policy = load(folder / "model.zip")
     assert policy.obs_mean is None
     # No statistics beside the model: raw observations go to the network.
     np.testing.assert_allclose(policy.predict(OBS)[0], model.predict(OBS, deterministic=True)[0], atol=1e-6)
@@ -106,22 +104,18 @@ def test_zip_path_and_folder_without_normalisation(tmp_path, sac_parts):
 
 
 def test_loader_errors_name_the_problem(tmp_path, sac_parts):
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
-    with pytest.raises(FileNotFoundError, match="no model at"):
-        load_policy(tmp_path / "nothing")
     folder = _save(sac_parts[0], tmp_path / "bad", info={"sb3_class": "DQN-ish"})
     with pytest.raises(ValueError, match="sb3_class must be one of"):
-        load_policy(folder)
+        load(folder)
 
 
 def test_pretrained_one_liner_is_the_shipped_folder():
-    from smc_gym.controllers import load_policy
-    from smc_gym.controllers.trained import pretrained
+    from smc_gym.checkpoints import load, pretrained
 
     policy = pretrained("square", algo="ppo", seed=0)
-    np.testing.assert_array_equal(policy.predict(OBS)[0],
-                                  load_policy(PRETRAINED / "ppo" / "square" / "seed0").predict(OBS)[0])
+    assert policy is load(PRETRAINED / "ppo" / "square" / "seed0")  # the same folder, loaded once
     with pytest.raises(ValueError, match="algo must be one of"):
         pretrained("square", algo="dqn")
     with pytest.raises(ValueError, match="task must be one of"):
@@ -133,7 +127,7 @@ def test_pretrained_one_liner_is_the_shipped_folder():
 
 
 def test_loader_module_imports_no_torch():
-    code = ("import sys, smc_gym.controllers.trained, smc_gym.controllers.ppo; "
+    code = ("import sys, smc_gym.controllers.trained, smc_gym.checkpoints; "
             "heavy = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; print(heavy); "
             "sys.exit(1 if heavy else 0)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -163,7 +157,7 @@ def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp
     script = tmp_path / "use_wheel.py"
     script.write_text(textwrap.dedent(f"""
         import smc_gym, gymnasium as gym
-        from smc_gym.controllers.trained import pretrained
+        from smc_gym.checkpoints import pretrained
         assert smc_gym.__file__.startswith({str(tmp_path / "site")!r}), smc_gym.__file__
         policy = pretrained("stabilise")
         env = gym.make("SmcCartPole-stabilise-v0", horizon=1.0)
@@ -212,19 +206,22 @@ def _installed_console_script_runs(wheel: Path, tmp_path: Path, deps: str) -> No
     assert result.returncode == 0, result.stderr
 
 
-def test_shipped_checkpoints_lists_the_package_folders():
-    from smc_gym.controllers.trained import shipped_checkpoints
+def test_find_lists_the_package_folders():
+    from smc_gym.checkpoints import SHIPPED_ROOT, find
+    from smc_gym.tasks import TASKS
 
-    listed = shipped_checkpoints()
+    listed = sorted((algo, task, k) for task in TASKS for algo, seeds in find(task).items() for k in seeds)
     on_disk = sorted((p.parent.parent.parent.name, p.parent.parent.name, int(p.parent.name[4:])) for p in SHIPPED)
     assert listed == on_disk and ("ppo", "square", 0) in listed
-    assert shipped_checkpoints(algo="ppo", task="track") == [t for t in on_disk if t[:2] == ("ppo", "track")]
-    assert shipped_checkpoints(task="no-such-task") == []
+    assert all(c.shipped and c.folder == SHIPPED_ROOT / algo / "track" / f"seed{k}"
+               for algo, seeds in find("track").items() for k, c in seeds.items())
+    with pytest.raises(ValueError, match="task must be one of"):
+        find("no-such-task")
 
 
 def test_the_package_one_liner_is_the_loader():
     import smc_gym
-    from smc_gym.controllers.trained import pretrained
+    from smc_gym.checkpoints import pretrained
 
     assert smc_gym.pretrained is pretrained and "pretrained" in smc_gym.__all__
     with pytest.raises(AttributeError, match="no attribute 'pretrianed'"):

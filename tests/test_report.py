@@ -1,6 +1,6 @@
 """The evaluation grid behind baselines/evaluate.py: policy selection (a
-trained algorithm only where it has checkpoints, every layout, the user's
-replacing the shipped), row order, a trained algorithm's pooled and per-seed
+trained algorithm only where it has checkpoints, the user's replacing the
+shipped), row order, a trained algorithm's pooled and per-seed
 rows, the baselines' means equal to the harness's, independence of the
 backend and worker count, a failing cell, the thesis runs' initial state, and
 the report's files."""
@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from smc_gym import checkpoints
 from smc_gym.controllers import BASELINES
-from smc_gym.controllers.trained import shipped_checkpoints
 from smc_gym.evaluation import run_rollouts
 from smc_gym.metrics import METRICS, episode_metrics
 from smc_gym.report import (
@@ -32,16 +32,14 @@ from smc_gym.runner import JobError, local_workers
 from smc_gym.tables import read_summary_csv
 
 
-def _checkpoint(folder, seed=None):
+def _checkpoint(folder):
     folder.mkdir(parents=True)
     (folder / "model.zip").write_bytes(b"not loaded until used")
-    if seed is not None:
-        (folder / "model.yaml").write_text(f"algo: ppo\nseed: {seed}\n")
 
 
 def test_trained_algorithms_are_offered_only_where_checkpoints_exist(tmp_path):
     assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == list(BASELINES)
-    _checkpoint(tmp_path / "track")  # the legacy layout: ppo, seed 0
+    _checkpoint(tmp_path / "ppo" / "track" / "seed0")
     assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == [*BASELINES, "ppo"]
     assert policy_names(["stabilise"], tmp_path, shipped=False) == list(BASELINES)
     assert list(factories(["smc", "ppo"], "stabilise", tmp_path, shipped=False)) == ["smc"]  # skipped where missing
@@ -57,18 +55,19 @@ def test_checkpoint_layouts_and_seeds(tmp_path):
         _checkpoint(tmp_path / "sac" / "square" / f"seed{k}")
     (tmp_path / "sac" / "square" / "seed5").mkdir()  # no model.zip: not a checkpoint
     _checkpoint(tmp_path / "ppo" / "square" / "seed1")
-    _checkpoint(tmp_path / "square", seed=3)  # legacy, its seed from model.yaml
+    _checkpoint(tmp_path / "td3" / "square" / "seed0")  # not an algorithm of the evaluation
     found = find_checkpoints("square", tmp_path, shipped=False)
     assert list(found) == ["ppo", "sac"]  # in the order of RL_ALGORITHMS
     assert found["sac"].seeds == (0, 2) and found["sac"].folders[1][1] == str(tmp_path / "sac" / "square" / "seed2")
-    assert found["ppo"].seeds == (1, 3)
+    assert found["ppo"].seeds == (1,)
     assert factories(["sac"], "square", tmp_path, shipped=False)["sac"] == found["sac"]
 
 
 def test_the_shipped_checkpoints_and_a_users_replacing_them(tmp_path):
-    shipped = shipped_checkpoints(task="square")
+    shipped = {(a, k) for a in checkpoints.SHIPPED_ALGORITHMS
+               for k in range(10) if (checkpoints.SHIPPED_ROOT / a / "square" / f"seed{k}" / "model.zip").is_file()}
     found = find_checkpoints("square")
-    assert {(a, "square", k) for a, t in found.items() for k in t.seeds} == set(shipped)
+    assert {(a, k) for a, t in found.items() for k in t.seeds} == shipped
     for algo, trained in found.items():
         for _, folder in trained.folders:
             assert (Path(folder) / "model.zip").is_file() and Path(folder).parts[-3] == algo
@@ -211,7 +210,7 @@ def test_a_trained_algorithm_pools_its_seeds_and_keeps_its_seed_rows():
     if seeds is None or len(seeds.folders) < 2:
         pytest.skip("needs two shipped sac checkpoints for stabilise")
     pytest.importorskip("stable_baselines3")
-    from smc_gym.controllers.trained import load_policy
+    from smc_gym.checkpoints import load
 
     two = TrainedSeeds("sac", seeds.folders[:2])
     result = run_grid({"stabilise": {"lqr": BASELINES["lqr"], "sac": two}}, ["none"], n_episodes=2, seed=5,
@@ -223,7 +222,7 @@ def test_a_trained_algorithm_pools_its_seeds_and_keeps_its_seed_rows():
     pooled, first, second = result.rows[1:]
     # A seed's row is the harness's run of that checkpoint; the pooled mean over 2 + 2 episodes is the
     # mean of the two seeds' means.
-    direct = episode_metrics(run_rollouts(load_policy(two.folders[0][1]), "stabilise", "none", 2, 5))
+    direct = episode_metrics(run_rollouts(load(two.folders[0][1]), "stabilise", "none", 2, 5))
     assert first["rmse_x_mean"] == pytest.approx(float(np.mean(direct["rmse_x"])), rel=1e-12)
     for m in ("rmse_x", "control_energy", "return"):
         assert pooled[f"{m}_mean"] == pytest.approx((first[f"{m}_mean"] + second[f"{m}_mean"]) / 2, rel=1e-12)

@@ -35,7 +35,6 @@ from smc_gym.robustness import (
     breaking_point,
     build_policy,
     cell_row,
-    discover_checkpoints,
     roa_area,
     roa_job,
     run_cells,
@@ -344,20 +343,6 @@ def test_a_sweep_needing_a_missing_env_keyword_says_so():
         Sweep("d", **{**make, "levels": (1.0, 0.0)})
 
 
-def test_checkpoints_of_both_layouts_are_found(tmp_path):
-    (tmp_path / "square").mkdir()
-    (tmp_path / "square" / "model.zip").write_bytes(b"")
-    for algo, seed in (("ppo", 0), ("ppo", 10), ("ppo", 2), ("sac", 1)):
-        folder = tmp_path / algo / "square" / f"seed{seed}"
-        folder.mkdir(parents=True)
-        (folder / "model.zip").write_bytes(b"")
-    (tmp_path / "ppo" / "square" / "seed3").mkdir()  # no model.zip: not a checkpoint
-    found = discover_checkpoints(tmp_path, "square")
-    assert list(found) == ["ppo", "ppo-seed0", "ppo-seed2", "ppo-seed10", "sac-seed1"]
-    assert found["ppo-seed10"] == tmp_path / "ppo" / "square" / "seed10"
-    assert discover_checkpoints(tmp_path, "track") == {}
-
-
 # ------------------------------------------------------------------ script
 
 
@@ -484,7 +469,7 @@ def test_episode_summaries_give_the_full_record_numbers_exactly():
 
 
 def test_episode_summaries_on_initial_states_and_an_rl_policy():
-    from smc_gym.controllers.trained import pretrained
+    from smc_gym.checkpoints import pretrained
 
     states = ROA_GRIDS["roa-theta-theta_dot"].initial_states(3)
     seeds = range(SWEEP_SEED, SWEEP_SEED + len(states))

@@ -157,7 +157,7 @@ def test_interrupted_png_write_leaves_no_file(tmp_path, monkeypatch):
 
 
 def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
-    """An (untrained) SB3 PPO saved as models/<task>/model.zip is found by default and evaluated as 'ppo'
+    """An (untrained) SB3 PPO saved as models/ppo/<task>/seed0/model.zip is found and evaluated as 'ppo'
     on that task only; its actions are the model's own (checked on the recorded first observation)."""
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
@@ -166,9 +166,9 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     from smc_gym.tables import read_summary_csv
 
     models = tmp_path / "models"
-    (models / "track").mkdir(parents=True)
+    (models / "ppo" / "track" / "seed0").mkdir(parents=True)
     model = PPO("MlpPolicy", make_env("track"), n_steps=64, batch_size=64, seed=0, device="cpu")
-    model.save(models / "track" / "model.zip")
+    model.save(models / "ppo" / "track" / "seed0" / "model.zip")
     out = tmp_path / "res"
     code = load_evaluate().main(["--tasks", "stabilise,track", "--scenarios", "none", "--episodes", "1",
                                  "--models", str(models), "--no-shipped", "--out", str(out), "--no-figures",
@@ -180,9 +180,9 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     assert len(keys) == 2 * 6 + 2  # the baselines, and ppo's pooled row plus its one seed's row
     assert [r["training_seeds"] for r in rows if r["policy"].startswith("ppo")] == ["0", "0"]
 
-    from smc_gym.controllers import load_ppo
+    from smc_gym.checkpoints import load
 
-    policy = load_ppo(models / "track")
+    policy = load(models / "ppo" / "track" / "seed0")
     r = run_rollouts(policy, "track", "none", 1, env_kwargs={"horizon": 0.1})
     expected, _ = model.predict(r.observation[0, 0], deterministic=True)
     assert r.action[0, 0] == pytest.approx(float(np.clip(expected[0], -1, 1)), abs=1e-6)

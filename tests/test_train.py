@@ -55,7 +55,7 @@ def test_each_algorithm_trains_through_the_entry_point(algo, tmp_path):
     """A few thousand steps: the folder says what it holds, the loader gives the model's own actions."""
     import stable_baselines3
 
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
     out = tmp_path / "run"
     assert train_script.train(tiny_args(algo, out, tiny_config(tmp_path, algo), "--seed", "2")) == 0
@@ -66,7 +66,7 @@ def test_each_algorithm_trains_through_the_entry_point(algo, tmp_path):
     assert list(np.load(out / "evaluations.npz")["timesteps"]) == [2048, 4096]
     model = getattr(stable_baselines3, sb3_class).load(out / "model.zip")
     assert model.num_timesteps == 4096
-    policy = load_policy(out)
+    policy = load(out)
     assert policy.name == algo.upper() and isinstance(policy.model, type(model))
     obs = np.random.default_rng(0).normal(size=(8, 4)).astype(np.float32)
     normalised = np.clip((obs - policy.obs_mean) / np.sqrt(policy.obs_var + 1e-8), -10, 10)
@@ -215,12 +215,14 @@ def test_bad_output_folder_exits_2_before_any_work(make_out, message, tmp_path):
     assert result.stdout.strip() == "[]", "no work may start (torch loaded) before the check"
 
 
-def test_script_runs_by_path_and_ppo_alias_defaults_to_ppo(tmp_path):
-    """`python train/train.py` and `python train/ppo.py` run from any folder (the package import works)."""
-    for script, extra in (("train.py", ["--algo", "ppo"]), ("ppo.py", [])):
-        result = subprocess.run([sys.executable, str(ROOT / "train" / script), *extra, "--task", "stabilise",
-                                 "--timesteps", "0"], capture_output=True, text=True, timeout=60, cwd=tmp_path)
-        assert result.returncode == 2 and "--timesteps must be >= 1, got 0" in result.stderr, result.stderr
+def test_script_runs_by_path_and_needs_an_algorithm(tmp_path):
+    """`python train/train.py` runs from any folder (the package import works); --algo is required."""
+    result = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), "--algo", "ppo", "--task", "stabilise",
+                             "--timesteps", "0"], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert result.returncode == 2 and "--timesteps must be >= 1, got 0" in result.stderr, result.stderr
+    result = subprocess.run([sys.executable, str(ROOT / "train" / "train.py"), "--task", "stabilise"],
+                            capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert result.returncode == 2 and "--algo" in result.stderr, result.stderr
 
 
 def test_rlzoo_files_are_the_ones_the_configs_generate():
@@ -240,11 +242,11 @@ def test_rlzoo_files_are_the_ones_the_configs_generate():
 
 
 def test_rl_zoo_trains_with_the_generated_file(tmp_path):
-    """rl_zoo3 itself, a few thousand steps: it reads our hyperparameters, and load_policy reads its run."""
+    """rl_zoo3 itself, a few thousand steps: it reads our hyperparameters, and the checkpoint loader reads its run."""
     pytest.importorskip("rl_zoo3")
     from stable_baselines3 import PPO
 
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
     result = subprocess.run(
         [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SmcCartPole-track-v0", "--gym-packages",
@@ -262,7 +264,7 @@ def test_rl_zoo_trains_with_the_generated_file(tmp_path):
     model = PPO.load(run / "SmcCartPole-track-v0.zip")
     # One rollout of 16 envs x 512 steps, the least PPO collects: more than the 2048 asked.
     assert (model.n_envs, model.n_steps, model.num_timesteps) == (16, 512, 8192)
-    policy = load_policy(run / "SmcCartPole-track-v0.zip")
+    policy = load(run / "SmcCartPole-track-v0.zip")
     assert policy.obs_mean is not None  # RL Zoo's vecnormalize.pkl, found in <run>/<env_id>/
 
 

@@ -62,15 +62,15 @@ def _assert_same_as_sb3(policy, obs: np.ndarray, functional: bool = True) -> Non
 @pytest.mark.parametrize("zip_path", SHIPPED, ids=[str(p.parent.relative_to(ROOT / "smc_gym" / "pretrained"))
                                                     for p in SHIPPED])
 def test_direct_forward_equals_sb3_predict_on_every_shipped_checkpoint(zip_path):
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
-    policy = load_policy(zip_path.parent)
+    policy = load(zip_path.parent)
     task = zip_path.parent.parent.name
     _assert_same_as_sb3(policy, _observations(task))
 
 
 def test_every_shipped_algorithm_is_checked():
-    from smc_gym.controllers.trained import SHIPPED_ALGORITHMS
+    from smc_gym.checkpoints import SHIPPED_ALGORITHMS
 
     algos = {p.parent.parent.parent.name for p in SHIPPED}
     assert algos == set(SHIPPED_ALGORITHMS), algos
@@ -124,16 +124,15 @@ def test_a_policy_without_a_direct_path_falls_back_to_sb3_predict():
 
 @pytest.mark.parametrize("algo", ["ppo", "ppo-dr", "sac"])
 def test_a_loaded_model_is_the_one_sb3_loads(algo):
-    """load_policy skips PPO's orthogonal initialisation (the loaded weights overwrite it): the model's
+    """The loader skips PPO's orthogonal initialisation (the loaded weights overwrite it): the model's
     weights, policy_kwargs and saved constructor parameters are those of SB3's own load."""
     import stable_baselines3
     import torch
 
-    from smc_gym.controllers import load_policy
-    from smc_gym.controllers.trained import SHIPPED_ALGORITHMS
+    from smc_gym.checkpoints import SHIPPED_ALGORITHMS, load
 
     folder = ROOT / "smc_gym" / "pretrained" / algo / "track" / "seed1"
-    ours = load_policy(folder).model
+    ours = load(folder).model
     theirs = getattr(stable_baselines3, SHIPPED_ALGORITHMS[algo]).load(folder / "model.zip", device="cpu")
     assert type(ours) is type(theirs) and ours.policy_kwargs == theirs.policy_kwargs
     saved = [{k: v for k, v in m.policy._get_constructor_parameters().items() if k != "lr_schedule"}

@@ -5,8 +5,9 @@
 Each panel is one policy on the episode of ``--seed`` (the same initial state,
 plant and disturbance for all), drawn from the recorded true states with
 ``smc_gym.rendering.draw_frame`` and titled with the policy's name. Policies:
-the names of ``smc_gym.controllers.BASELINES`` and ``ppo`` (the task's shipped
-checkpoint, see ``--models``). Exit status 2 on a bad argument, an output that
+the names of ``smc_gym.controllers.BASELINES`` and ``ppo``: the task's seed-0 PPO
+checkpoint, the shipped one, or with ``--models DIR`` the one in
+``DIR/ppo/<task>/seed0/`` (``smc_gym.checkpoints.find``). Exit status 2 on a bad argument, an output that
 cannot be written or a missing checkpoint, before any rollout.
 """
 
@@ -18,38 +19,29 @@ import sys
 import tempfile
 from pathlib import Path
 
-from smc_gym.controllers import BASELINES, load_ppo
+from smc_gym import checkpoints
+from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import compare
 from smc_gym.rendering import animation_frames, write_gif
 from smc_gym.tasks import TASKS
 
 PPO = "ppo"
-MODEL_FILE = "model.zip"
+# The training seed of the checkpoint that ``ppo`` names.
+PPO_SEED = 0
 
 
 def _list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
-def checkpoint_candidates(task: str, models: Path | None) -> list[Path]:
-    """Folders that may hold the task's PPO ``model.zip``, in order of preference: under
-    ``--models`` if given (``<task>/``, ``<task>/seed0/``, ``ppo/<task>/seed0/``), else the
-    package's ``pretrained/ppo/<task>/seed0/`` and then ``models/<task>/`` of the current folder."""
-    if models is not None:
-        return [models / task, models / task / "seed0", models / PPO / task / "seed0"]
-    import smc_gym
-
-    package = Path(smc_gym.__file__).resolve().parent
-    return [package / "pretrained" / PPO / task / "seed0", Path("models") / task]
-
-
 def find_checkpoint(task: str, models: Path | None) -> Path:
-    candidates = checkpoint_candidates(task, models)
-    for folder in candidates:
-        if (folder / MODEL_FILE).is_file():
-            return folder
-    raise FileNotFoundError(f"no PPO checkpoint for task {task!r}: none of "
-                            f"{', '.join(str(c / MODEL_FILE) for c in candidates)} exists")
+    """The folder of the task's seed-0 PPO: under ``models`` alone if given, else the shipped one."""
+    found = checkpoints.find(task, models, shipped=models is None, algorithms=(PPO,)).get(PPO, {})
+    if PPO_SEED not in found:
+        where = str(checkpoints.seed_folder(models, PPO, task, PPO_SEED)) if models is not None else "the package"
+        raise FileNotFoundError(f"no PPO checkpoint for task {task!r} with seed {PPO_SEED} in {where} "
+                                f"(layout {checkpoints.LAYOUT})")
+    return found[PPO_SEED].folder
 
 
 def check_writable(out: Path) -> None:
@@ -82,8 +74,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="clip length, s of episode time (default: to the end of the episode)")
     parser.add_argument("--panel-width", type=int, default=300, help="pixels per panel (default: 300)")
     parser.add_argument("--models", type=Path, default=None,
-                        help="folder of PPO checkpoints: <task>/, <task>/seed0/ or ppo/<task>/seed0/ holding "
-                             "model.zip (default: the package's pretrained/, then models/ of the current folder)")
+                        help=f"folder of checkpoints {checkpoints.LAYOUT}: ppo is its ppo/<task>/seed0/ "
+                             "(default: the package's shipped checkpoint)")
     args = parser.parse_args(argv)
     try:
         _check(args)
@@ -126,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     from tqdm import tqdm
 
-    policies = {name: (load_ppo(args.checkpoint) if name == PPO else BASELINES[name]) for name in args.policies}
+    policies = {name: (checkpoints.load(args.checkpoint) if name == PPO else BASELINES[name])
+                for name in args.policies}
     rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)
     record = next(iter(rollouts.values()))
     last = len(record.time) - 1

@@ -11,8 +11,10 @@ Writes under ``--out`` (default ``results/robustness/``): ``robustness.csv``
 ``breaking_points.md`` (sweep x policy per task), ``roa.npz`` and
 ``roa_area.csv`` (the region-of-attraction grids per policy), and figures
 (success against level per sweep, region-of-attraction maps). Policies: the
-baselines and the RL checkpoints found under ``--models`` (``<task>/model.zip``
-as ``ppo``, ``<algo>/<task>/seed<k>/model.zip`` as ``<algo>-seed<k>``).
+baselines and the RL checkpoints (``smc_gym.checkpoints.find``): those shipped in
+the package and under ``models/`` of the current folder, or only those under
+``--models`` when it is given, each ``<algo>/<task>/seed<k>/model.zip`` named
+``<algo>-seed<k>`` (a user's checkpoint replaces the shipped one of the same name).
 Sweeps whose env keyword does not exist yet are skipped with a message.
 
 Each (task, policy), with all its sweeps, and each block of region-of-attraction rows is a job
@@ -41,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from smc_gym import checkpoints
 from smc_gym.controllers import BASELINES
 from smc_gym.io import atomic_write, atomic_write_text
 from smc_gym.report import validate_names
@@ -57,9 +60,6 @@ from smc_gym.robustness import (
     SWEEP_SEED,
     SWEEPS,
     breaking_point,
-    checkpoint_algo,
-    discover_checkpoints,
-    loadable,
     roa_area,
     roa_job,
     sweep_seeds,
@@ -68,9 +68,6 @@ from smc_gym.robustness import (
 from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, local_workers, run_jobs
 from smc_gym.tasks import TASKS
 
-# models/ of the current folder (the repository root, where the README's commands run) and the
-# checkpoints shipped in the package.
-DEFAULT_MODELS = (Path("models"), Path(__file__).resolve().parents[1] / "pretrained")
 # Region-of-attraction episodes per job: whole grid rows, about this many episodes (a 41 x 41
 # grid in two jobs; measured: 0.29 ms of CPU per episode at 24 rows, 0.43 ms at 6).
 ROA_EPISODES_PER_JOB = 1024
@@ -102,7 +99,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("results") / "robustness",
                         help="output folder (default: results/robustness)")
     parser.add_argument("--models", type=Path, default=None,
-                        help="folder of RL checkpoints "
+                        help=f"folder of RL checkpoints {checkpoints.LAYOUT}, used alone "
                         "(default: models/ in the current folder and the package's pretrained/)")
     parser.add_argument("--jobs", type=int, default=None,
                         help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
@@ -135,9 +132,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], models: Sequence[Path],
+def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], models: Path | None,
                      say: Callable[[str], None]) -> dict[str, dict[str, str | None]]:
     """task -> (policy name -> checkpoint folder, ``None`` for a baseline).
+
+    The checkpoints: those under ``models`` alone, or (``None``) those under ``models/`` of the
+    current folder and the package's, the user's replacing the shipped one of the same
+    algorithm and seed (:func:`smc_gym.checkpoints.find`, ``replace="seed"``), in
+    :func:`smc_gym.checkpoints.search_order`.
 
     Raises:
         ValueError: a requested name that is neither a baseline nor a
@@ -145,10 +147,9 @@ def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], mode
     """
     found: dict[str, dict[str, Path]] = {}
     for task in tasks:
-        found[task] = {}
-        for folder in models:
-            for name, path in discover_checkpoints(folder, task).items():
-                found[task].setdefault(name, path)
+        seeds = checkpoints.find(task, checkpoints.USER_MODELS if models is None else models,
+                                 shipped=models is None, replace="seed", algorithms=None)
+        found[task] = {c.name: c.folder for c in checkpoints.search_order(seeds)}
     known = list(dict.fromkeys([*BASELINES, *(n for f in found.values() for n in f)]))
     names = known if requested is None else validate_names("--policies", requested, known)
     out: dict[str, dict[str, str | None]] = {}
@@ -159,8 +160,6 @@ def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], mode
                 out[task][name] = None
             elif name not in found[task]:
                 say(f"policy {name!r}: no checkpoint for task {task!r}, left out there")
-            elif not loadable(name):
-                say(f"policy {name!r}: no loader for its algorithm yet (PPO only), left out")
             else:
                 out[task][name] = str(found[task][name])
     return out
@@ -369,11 +368,11 @@ def write_roa_npz(path: Path, grids: Mapping[tuple[str, str], np.ndarray]) -> Pa
 def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, str]]:
     """One colour per controller or RL algorithm, one line style per training
     seed: fifteen policies stay apart on ten colours."""
-    families = list(dict.fromkeys(checkpoint_algo(p) for p in policies))
+    families = list(dict.fromkeys(checkpoints.algorithm_of(p) for p in policies))
     seen: dict[str, int] = {}
     styles = {}
     for policy in policies:
-        family = checkpoint_algo(policy)
+        family = checkpoints.algorithm_of(policy)
         k = seen[family] = seen.get(family, -1) + 1
         styles[policy] = {"color": f"C{families.index(family) % 10}", "linestyle": ("-", "--", ":", "-.")[k % 4]}
     return styles
@@ -473,9 +472,8 @@ def main(argv: list[str] | None = None) -> int:
     def say(message: str) -> None:
         print(f"robustness.py: {message}", file=sys.stderr)
 
-    models = (args.models,) if args.models is not None else DEFAULT_MODELS
     try:
-        policies = resolve_policies(args.policies, args.tasks, models, say)
+        policies = resolve_policies(args.policies, args.tasks, args.models, say)
     except ValueError as error:
         print(f"robustness.py: error: {error}", file=sys.stderr)
         return 2

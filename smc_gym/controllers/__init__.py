@@ -8,8 +8,8 @@ method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 * :class:`DecoupledSMC`, :class:`AdaptiveDecoupledSMC`, :class:`PendulumSMC` (:mod:`.smc`,
   thesis chapters III and II), with ``predict_with_diagnostics``;
 * :class:`LQR` (:mod:`.lqr`);
-* :func:`load_policy` (any shipped algorithm) and :func:`load_ppo`, trained agents
-  (:mod:`.trained`; import torch / SB3 only when called).
+* :class:`~smc_gym.controllers.trained.TrainedPolicy`, a trained SB3 agent (:mod:`.trained`;
+  :func:`smc_gym.checkpoints.load` loads one from its folder).
 
 ``BASELINES`` maps the names used on the command line and in tables to a
 factory ``env -> policy`` with the default settings, in table order.
@@ -35,26 +35,7 @@ BASELINES: dict[str, Callable[[Any], Controller]] = {
 }
 
 
-def load_ppo(path: Any, *args: Any, **kwargs: Any) -> Any:
-    """A trained PPO agent as a policy (see :func:`smc_gym.controllers.ppo.load_ppo`).
-
-    Imports :mod:`smc_gym.controllers.ppo` (and so torch and SB3) only when
-    called, so ``import smc_gym.controllers`` stays light.
-    """
-    from .ppo import load_ppo as _load_ppo
-
-    return _load_ppo(path, *args, **kwargs)
-
-
-def load_policy(path: Any, *args: Any, **kwargs: Any) -> Any:
-    """A trained SB3 agent of any shipped algorithm as a policy (see
-    :func:`smc_gym.controllers.trained.load_policy`); torch and SB3 load only when called."""
-    from .trained import load_policy as _load_policy
-
-    return _load_policy(path, *args, **kwargs)
-
-
 __all__ = [
     "BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC", "DiagnosticController",
-    "PendulumSMC", "Policy", "env_settings", "linearise", "load_policy", "load_ppo",
+    "PendulumSMC", "Policy", "env_settings", "linearise",
 ]

@@ -1,53 +1,26 @@
 """Trained Stable-Baselines3 agents (PPO, SAC, ...) as policies on raw env observations.
 
-``load_policy(folder)`` reads a checkpoint folder of any shipped algorithm and
-returns a :class:`TrainedPolicy` with the policy contract of the other
-controllers (SB3 ``predict``; see :mod:`smc_gym.controllers.base`): it takes
-the env's raw observations, applies the observation normalisation saved
-beside the model (``vecnormalize.pkl``, exactly as ``VecNormalize`` does:
-``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)``) and calls
-``model.predict``. The policy is stateless (MLP policies have no memory):
-``state`` passes through unchanged.
+A :class:`TrainedPolicy` is an SB3 model plus the observation normalisation it
+was trained with, with the policy contract of the other controllers (SB3
+``predict``; see :mod:`smc_gym.controllers.base`): it takes the env's raw
+observations, normalises them exactly as ``VecNormalize`` does
+(``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)``) and computes the
+model's deterministic action. The policy is stateless (MLP policies have no
+memory): ``state`` passes through unchanged.
 
-A checkpoint folder holds ``model.zip`` and, when trained with normalisation,
-``vecnormalize.pkl``. Its ``model.yaml`` (written by ``train/train.py``) says
-what it is (``algo``: ``ppo``, ``sac``, ``ppo-dr``; ``sb3_class``: ``PPO``,
-``SAC``). A folder without those keys (the first PPO runs, a model saved by
-hand, an RL Zoo run) is read by the policy class recorded in the zip itself.
-
-:func:`pretrained` loads a checkpoint shipped inside the package
-(``smc_gym/pretrained/<algo>/<task>/seed<k>/``), so it works from an
-installed wheel too; :func:`shipped_checkpoints` lists them.
-
-This module imports only the standard library and numpy at import time;
-torch and Stable-Baselines3 load when a model is loaded.
+This module knows nothing of files: :func:`smc_gym.checkpoints.load` reads a
+checkpoint folder and builds the policy, :func:`smc_gym.checkpoints.find` finds
+the folders. It imports only numpy at import time; torch and Stable-Baselines3
+are imported when a policy is built from a model.
 """
 
 from __future__ import annotations
 
-import json
-import pickle
-import zipfile
-from collections.abc import Mapping
-from importlib.resources import as_file, files
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .base import clip
-
-MODEL_FILE = "model.zip"
-VECNORMALIZE_FILE = "vecnormalize.pkl"
-MODEL_INFO_FILE = "model.yaml"
-# The algorithms shipped in smc_gym/pretrained/ -> their Stable-Baselines3 class.
-SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO"}
-# The module of the policy class SB3 records in model.zip -> the algorithm's class
-# (for folders without model.yaml's sb3_class).
-_POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
-                                   "stable_baselines3.sac.policies": "SAC",
-                                   "stable_baselines3.td3.policies": "TD3"}
-SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 
 
 class TrainedPolicy:
@@ -211,193 +184,3 @@ def _plain_mlp(extractor: Any, modules: list[Any]) -> list[Any] | None:
         else:
             return None
     return layers
-
-
-# The name of the first version of this class (a PPO model plus its normalisation).
-PPOPolicy = TrainedPolicy
-
-
-def _model_zip(path: str | Path, caller: str) -> Path:
-    path = Path(path)
-    zip_path = path / MODEL_FILE if path.is_dir() else path
-    if not zip_path.is_file():
-        raise FileNotFoundError(f"{caller}: no model at {zip_path} (path must be a folder holding "
-                                f"{MODEL_FILE} or the .zip itself)")
-    return zip_path
-
-
-def read_model_info(folder: Path) -> dict[str, Any]:
-    """The folder's ``model.yaml`` as a dict (``{}`` when absent)."""
-    import yaml
-
-    path = folder / MODEL_INFO_FILE
-    if not path.is_file():
-        return {}
-    # libyaml's parser where PyYAML has it (the same documents, ten times faster than the pure-Python one)
-    info = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    if not isinstance(info, Mapping):
-        raise ValueError(f"{path} must hold a mapping, got {type(info).__name__}")
-    return dict(info)
-
-
-def sb3_class_of(zip_path: Path, info: Mapping[str, Any] | None = None) -> str:
-    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy class in the zip.
-    ``info``: that ``model.yaml`` if the caller has read it already (:func:`read_model_info`).
-
-    Raises:
-        ValueError: neither says (an unknown policy module or a bad ``sb3_class``).
-    """
-    if info is None:
-        info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
-    name = info.get("sb3_class")
-    if name is None:
-        with zipfile.ZipFile(zip_path) as z:
-            module = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
-        name = _POLICY_MODULES.get(module)
-        if name is None:
-            raise ValueError(f"{zip_path}: cannot tell the algorithm (policy module {module!r}; "
-                             f"known: {sorted(_POLICY_MODULES)}); write sb3_class into {MODEL_INFO_FILE}")
-    if name not in SB3_CLASSES:
-        raise ValueError(f"{zip_path.parent / MODEL_INFO_FILE}: sb3_class must be one of {SB3_CLASSES}, "
-                         f"got {name!r}")
-    return name
-
-
-def _label(info: Mapping[str, Any], sb3_class: str) -> str:
-    algo = info.get("algo")
-    return str(algo).upper() if algo else sb3_class
-
-
-def _statistics_beside(zip_path: Path) -> Path | None:
-    """``vecnormalize.pkl`` beside the zip, or where RL Zoo puts it (``<run>/<env_id>/`` for ``<run>/<env_id>.zip``)."""
-    for candidate in (zip_path.parent / VECNORMALIZE_FILE, zip_path.parent / zip_path.stem / VECNORMALIZE_FILE):
-        if candidate.is_file():
-            return candidate
-    return None
-
-
-def load_policy(path: str | Path, device: str = "cpu") -> TrainedPolicy:
-    """Load a trained SB3 agent of any shipped algorithm as a policy on raw observations.
-
-    Args:
-        path: a checkpoint folder (holding ``model.zip``, and ``vecnormalize.pkl`` if trained
-            with normalisation; its ``model.yaml`` names the algorithm) or the ``.zip`` itself
-            (``vecnormalize.pkl`` is looked for beside it, and in RL Zoo's place: the
-            folder named like the zip, e.g. ``<run>/SmcCartPole-track-v0/`` for
-            ``<run>/SmcCartPole-track-v0.zip``).
-        device: torch device for the network (``"cpu"``).
-
-    Raises:
-        FileNotFoundError: no model at ``path``.
-        ValueError: the algorithm cannot be told (see :func:`sb3_class_of`).
-    """
-    import stable_baselines3
-
-    zip_path = _model_zip(path, "load_policy")
-    info = read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
-    sb3_class = sb3_class_of(zip_path, info)
-    model = _load_sb3_model(getattr(stable_baselines3, sb3_class), zip_path, device)
-    label = _label(info, sb3_class)
-    stats_path = _statistics_beside(zip_path)
-    if stats_path is None:
-        return TrainedPolicy(model, name=label)
-    with stats_path.open("rb") as f:
-        vec_normalize = pickle.load(f)  # a VecNormalize without its envs: the statistics only
-    if not vec_normalize.norm_obs:
-        return TrainedPolicy(model, name=label)
-    rms = vec_normalize.obs_rms
-    return TrainedPolicy(model, rms.mean, rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon,
-                         name=label)
-
-
-def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
-    """``cls.load(zip_path, device=device)``, for an actor-critic (PPO, A2C) without the
-    orthogonal initialisation of weights that the load overwrites at once (QR decompositions,
-    three quarters of a PPO load): built with ``ortho_init=False``, then the stored
-    ``policy_kwargs`` are put back, so the model is the one SB3 loads (same weights, tested)."""
-    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
-    from stable_baselines3.common.save_util import json_to_data
-
-    if not issubclass(cls, OnPolicyAlgorithm):
-        return cls.load(zip_path, device=device)
-    with zipfile.ZipFile(zip_path) as z:
-        stored = json_to_data(z.read("data").decode()).get("policy_kwargs") or {}
-    if not stored.get("ortho_init", True):
-        return cls.load(zip_path, device=device)
-    model = cls.load(zip_path, device=device, custom_objects={"policy_kwargs": {**stored, "ortho_init": False}})
-    model.policy_kwargs = stored
-    model.policy.ortho_init = True
-    return model
-
-
-def load_ppo(path: str | Path, device: str = "cpu") -> TrainedPolicy:
-    """Load a trained PPO as a policy on raw observations (:func:`load_policy` for PPO folders).
-
-    Args:
-        path: a training folder (holding ``model.zip`` and, if trained with
-            normalisation, ``vecnormalize.pkl``) or the ``.zip`` itself.
-        device: torch device for the network (``"cpu"``).
-
-    Raises:
-        FileNotFoundError: no model at ``path``.
-        ValueError: the folder holds another algorithm's model.
-    """
-    zip_path = _model_zip(path, "load_ppo")
-    sb3_class = sb3_class_of(zip_path)
-    if sb3_class != "PPO":
-        raise ValueError(f"load_ppo: {zip_path} holds a {sb3_class} model; use load_policy")
-    return load_policy(zip_path.parent if zip_path.name == MODEL_FILE else zip_path, device=device)
-
-
-def pretrained_folder(task: str, algo: str = "ppo", seed: int = 0) -> Any:
-    """The package-data folder (a ``Traversable``) of a shipped checkpoint; see :func:`pretrained`."""
-    from ..tasks import TASKS
-
-    if not isinstance(algo, str) or algo not in SHIPPED_ALGORITHMS:
-        raise ValueError(f"algo must be one of {tuple(SHIPPED_ALGORITHMS)}, got {algo!r}")
-    if not isinstance(task, str) or task not in TASKS:
-        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"seed must be an int, got {seed!r}")
-    folder = files("smc_gym").joinpath("pretrained", algo, task, f"seed{int(seed)}")
-    if not folder.joinpath(MODEL_FILE).is_file():
-        parent = files("smc_gym").joinpath("pretrained", algo, task)
-        shipped = sorted(p.name for p in parent.iterdir() if p.joinpath(MODEL_FILE).is_file()) \
-            if parent.is_dir() else []
-        raise FileNotFoundError(f"no shipped {algo} checkpoint for task {task!r} with seed {seed} "
-                                f"(shipped: {shipped or 'none'})")
-    return folder
-
-
-def shipped_checkpoints(algo: str | None = None, task: str | None = None) -> list[tuple[str, str, int]]:
-    """The ``(algo, task, seed)`` of every checkpoint shipped in the package, sorted; optionally of one
-    algorithm and/or task (e.g. to aggregate an algorithm over its training seeds)."""
-    root = files("smc_gym").joinpath("pretrained")
-    found = []
-    if root.is_dir():
-        for a in root.iterdir():
-            if a.name not in SHIPPED_ALGORITHMS or (algo is not None and a.name != algo):
-                continue
-            for t in a.iterdir():
-                if task is not None and t.name != task or not t.is_dir():
-                    continue
-                found += [(a.name, t.name, int(s.name[4:])) for s in t.iterdir()
-                          if s.name.startswith("seed") and s.name[4:].isdigit() and s.joinpath(MODEL_FILE).is_file()]
-    return sorted(found)
-
-
-def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu") -> TrainedPolicy:
-    """A checkpoint shipped with the package, loaded as a policy: ``pretrained("square", algo="sac", seed=1)``.
-
-    Args:
-        task: ``"stabilise"``, ``"track"`` or ``"square"``.
-        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
-        seed: the training seed (0, 1 or 2).
-        device: torch device for the network.
-
-    Raises:
-        ValueError / TypeError: an unknown task or algorithm, a non-integer seed.
-        FileNotFoundError: that checkpoint is not shipped (the message lists the shipped seeds).
-    """
-    with as_file(pretrained_folder(task, algo, seed)) as folder:
-        return load_policy(folder, device=device)

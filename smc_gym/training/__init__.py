@@ -9,7 +9,6 @@ checkout, ``python train/train.py ...``) is the entry point
 * :mod:`smc_gym.training.envs`       training and evaluation envs, their seeds;
 * :mod:`smc_gym.training.callbacks`  the seeded evaluation and the best-model bookkeeping;
 * :mod:`smc_gym.training.train`      the command line and the training run;
-* :mod:`smc_gym.training.ppo`        ``train/ppo.py``: ``train.py --algo ppo`` under its first name;
 * :mod:`smc_gym.training.check_horizon`  held-out horizon check of a checkpoint folder;
 * :mod:`smc_gym.training.learning_curve` learning-curve figures, one run or all seeds of a task;
 * :mod:`smc_gym.training.rlzoo`      RL Zoo hyperparameter files generated from the configs;

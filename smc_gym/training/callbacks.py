@@ -24,6 +24,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import sync_envs_normalization
 
+from smc_gym.checkpoints import MODEL_FILE, VECNORMALIZE_FILE
 from smc_gym.io import atomic_write, atomic_write_text
 
 from .envs import EVAL_SEED
@@ -40,11 +41,11 @@ def save_model(model: Any, vec_normalize: Any, out: Path) -> None:
     """
     buf = io.BytesIO()
     model.save(buf)
-    atomic_write(out / "model.zip", lambda f: f.write(buf.getvalue()), binary=True)
+    atomic_write(out / MODEL_FILE, lambda f: f.write(buf.getvalue()), binary=True)
     if vec_normalize is not None:
         # VecNormalize.__getstate__ drops the wrapped envs: only the statistics are pickled.
         data = pickle.dumps(vec_normalize)
-        atomic_write(out / "vecnormalize.pkl", lambda f: f.write(data), binary=True)
+        atomic_write(out / VECNORMALIZE_FILE, lambda f: f.write(data), binary=True)
 
 
 def read_evaluations(path: Path) -> dict[str, np.ndarray] | None:

@@ -6,7 +6,7 @@ Usage::
     python train/check_horizon.py models/ppo/track/seed1 --base-seed 2000 --episodes 200
     python train/check_horizon.py FOLDER --write     # also writes FOLDER/horizon_check.yaml
 
-Loads the folder with :func:`smc_gym.controllers.load_policy` (any algorithm)
+Loads the folder with :func:`smc_gym.checkpoints.load` (any algorithm)
 and plays ``--episodes`` episodes of its task in lockstep (episode ``i`` on
 its own env reset with seed ``base_seed + i``; the default env, i.e. the
 nominal scenario: sine disturbance ``0.4 sin t``, nominal plant, whatever the
@@ -25,6 +25,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from smc_gym.checkpoints import MODEL_FILE
 
 # A shipped checkpoint reaches the horizon on at least this fraction of the held-out seeds.
 REQUIRED_FRACTION = 0.95
@@ -61,11 +63,11 @@ def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50) -> dic
     """Play the held-out episodes with the folder's model; the result as a dict (``horizon_check.yaml``)."""
     import yaml
 
-    from smc_gym.controllers import load_policy
+    from smc_gym.checkpoints import load
 
     cfg = yaml.safe_load((folder / "config.yaml").read_text())
     seeds = list(range(base_seed, base_seed + episodes))
-    ok, failures, returns = lockstep_rollouts(load_policy(folder), cfg["env_id"], seeds)
+    ok, failures, returns = lockstep_rollouts(load(folder), cfg["env_id"], seeds)
     reached = int(ok.sum())
     return {"env_id": cfg["env_id"], "seeds": f"{seeds[0]}..{seeds[-1]}", "episodes": len(seeds),
             "reached_horizon": reached, "fraction": reached / len(seeds),
@@ -77,13 +79,13 @@ def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50) -> dic
 def main(argv: list[str] | None = None) -> int:
     """Command line; exit 2 with one line on a missing model or bad counts."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("folder", type=Path, help="checkpoint folder (holding model.zip and config.yaml)")
+    p.add_argument("folder", type=Path, help=f"checkpoint folder (holding {MODEL_FILE} and config.yaml)")
     p.add_argument("--base-seed", type=int, default=1000)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--write", action="store_true", help=f"write the result to FOLDER/{RESULT_FILE}")
     args = p.parse_args(argv)
-    if not (args.folder / "model.zip").is_file() or not (args.folder / "config.yaml").is_file():
-        print(f"check_horizon.py: error: {args.folder} lacks model.zip or config.yaml", file=sys.stderr)
+    if not (args.folder / MODEL_FILE).is_file() or not (args.folder / "config.yaml").is_file():
+        print(f"check_horizon.py: error: {args.folder} lacks {MODEL_FILE} or config.yaml", file=sys.stderr)
         return 2
     if args.episodes < 1 or args.base_seed < 0:
         print(f"check_horizon.py: error: --episodes must be >= 1 and --base-seed >= 0, got {args.episodes} "

@@ -30,11 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from smc_gym.checkpoints import MODEL_FILE, MODEL_INFO_FILE, SHIPPED_ROOT, read_model_info
 from smc_gym.io import atomic_write
 from smc_gym.training.envs import EVAL_SEED, evaluation_episode_returns
 
 # The shipped checkpoints, in the package (a checkout's or an installed wheel's).
-DEFAULT_ROOT = Path(__file__).resolve().parent.parent / "pretrained"
+DEFAULT_ROOT = SHIPPED_ROOT
 # Relative to the current folder (the repository root, where the README's commands run).
 FIGURES = Path("train") / "figures"
 
@@ -56,7 +57,7 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
     """Draw ``<folder>/learning_curve.png`` from ``evaluations.npz`` and ``config.yaml``.
 
     Args:
-        folder: a training output folder (``models/<task>``).
+        folder: a training output folder (``models/<algo>/<task>/seed<k>``).
         baselines: precomputed baseline returns by name; default: run them now
             (:func:`baseline_returns`).
 
@@ -82,13 +83,13 @@ def plot_learning_curve(folder: str | Path, baselines: dict[str, np.ndarray] | N
     ax.fill_between(steps, results.min(axis=1), results.max(axis=1), color="C0", alpha=0.2,
                     label=f"{label} min-max over episodes")
     ax.plot(steps, results.mean(axis=1), "o-", color="C0", ms=3, label=f"{label} mean return")
-    if (folder / "model.yaml").is_file():
+    if (folder / MODEL_INFO_FILE).is_file():
         # Mark the evaluation of the model that model.zip holds (config key `keep`).
-        chosen = yaml.safe_load((folder / "model.yaml").read_text())
+        chosen = read_model_info(folder)
         hit = np.flatnonzero(steps == chosen.get("num_timesteps"))
         if hit.size:
             ax.plot(steps[hit[0]], results[hit[0]].mean(), "*", color="k", ms=11, zorder=5,
-                    label=f"model.zip ({chosen['selected']}, {int(steps[hit[0]])} steps)")
+                    label=f"{MODEL_FILE} ({chosen['selected']}, {int(steps[hit[0]])} steps)")
     for i, (name, rets) in enumerate(baselines.items()):
         ax.axhline(float(np.mean(rets)), color=f"C{i + 1}", ls="--", lw=1.2, label=f"{name} (mean)")
     ax.set_xlabel("training steps")
@@ -119,7 +120,7 @@ def seed_curves(task_dir: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]
     runs = []
     for folder in sorted(task_dir.glob("seed*")):
         # model.yaml is written when a run ends: a run still training is left out.
-        if all((folder / name).is_file() for name in ("evaluations.npz", "config.yaml", "model.yaml")):
+        if all((folder / name).is_file() for name in ("evaluations.npz", "config.yaml", MODEL_INFO_FILE)):
             with np.load(folder / "evaluations.npz") as f:
                 runs.append((f["timesteps"], f["results"], yaml.safe_load((folder / "config.yaml").read_text())))
     if not runs:

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import yaml
 
+from smc_gym.checkpoints import MODEL_FILE, seed_folder
 from smc_gym.io import atomic_write_text
 
 # The folder holding this smc_gym package: the workers import the same code from there.
@@ -59,7 +60,7 @@ class Job:
 
     @property
     def folder(self) -> Path:
-        return PRETRAINED / self.algo / self.task / f"seed{self.seed}"
+        return seed_folder(PRETRAINED, self.algo, self.task, self.seed)
 
     @property
     def name(self) -> str:
@@ -96,7 +97,7 @@ def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> s
     folder = into / job.folder
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(PACKAGE_PARENT)}
     with (log_dir / f"{job.name}.log").open("a") as out:
-        if not (folder / "model.zip").is_file():
+        if not (folder / MODEL_FILE).is_file():
             log(f"start {job.name}: {shlex.join(job.train_command())}")
             start = time.perf_counter()
             code = subprocess.run([sys.executable, "-m", "smc_gym.training.train", *job.train_command()[2:]],
@@ -146,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     todo = [j for j in jobs(tuple(args.algos)) if not (into / j.folder / "horizon_check.yaml").is_file()]
     if args.dry_run:
         for job in todo:
-            print(shlex.join(job.train_command()) if not (into / job.folder / "model.zip").is_file()
+            print(shlex.join(job.train_command()) if not (into / job.folder / MODEL_FILE).is_file()
                   else f"(trained) {shlex.join(job.check_command())}")
         return 0
     try:

@@ -62,6 +62,7 @@ from typing import Any
 
 import yaml
 
+from smc_gym.checkpoints import MODEL_FILE, MODEL_INFO_FILE, USER_MODELS, VECNORMALIZE_FILE, seed_folder
 from smc_gym.io import atomic_write, atomic_write_text, prepare_output_dir
 from smc_gym.runner import JobError, add_backend_flags, check_backend_flags, run_jobs, training_jobs
 from smc_gym.training.config import (
@@ -79,7 +80,6 @@ CHECKPOINTS = "checkpoints"
 BEST_DIR = Path(CHECKPOINTS) / "best"
 # The model at the end of the last run (what --resume continues when present).
 LAST_DIR = Path(CHECKPOINTS) / "last"
-MODEL_INFO = "model.yaml"
 
 
 @dataclass
@@ -108,8 +108,7 @@ class Run:
 
 # --------------------------------------------------------------------- arguments
 
-def parse_args(argv: list[str] | None, prog: str = "train.py", default_algo: str | None = None
-               ) -> argparse.Namespace:
+def parse_args(argv: list[str] | None, prog: str = "train.py") -> argparse.Namespace:
     """The command line, checked; ``UsageError`` (one line) on anything wrong."""
     from smc_gym.tasks import TASKS
 
@@ -118,7 +117,7 @@ def parse_args(argv: list[str] | None, prog: str = "train.py", default_algo: str
             raise UsageError(message)
 
     p = _Parser(prog=prog, description="Train an SB3 agent on an smc-gym task.")
-    p.add_argument("--algo", choices=tuple(ALGORITHMS), default=default_algo, required=default_algo is None,
+    p.add_argument("--algo", choices=tuple(ALGORITHMS), required=True,
                    help="; ".join(f"{a.name}: {a.description}" for a in ALGORITHMS.values()))
     p.add_argument("--task", required=True, choices=tuple(TASKS), help="task name")
     seeds = p.add_mutually_exclusive_group()
@@ -175,12 +174,12 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
         if args.timesteps is not None:
             cfg["n_timesteps"] = args.timesteps
         if args.out is None:
-            out = Path("models") / algo.name / args.task / f"seed{seed}"
+            out = seed_folder(USER_MODELS, algo.name, args.task, seed)
         else:
             out = args.out / f"seed{seed}" if len(args.seeds) > 1 else args.out
         if args.resume:
             source = resume_source(out)
-            for name in ("model.zip",) + (("vecnormalize.pkl",) if cfg["normalize"] is not None else ()):
+            for name in (MODEL_FILE,) + ((VECNORMALIZE_FILE,) if cfg["normalize"] is not None else ()):
                 if not (source / name).is_file():
                     raise UsageError(f"--resume needs {source / name}, which does not exist")
         runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
@@ -196,7 +195,7 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
 def resume_source(out: Path) -> Path:
     """Where ``--resume`` reads the model: the last model of the previous run, else ``model.zip``
     (a folder without checkpoints, e.g. a fresh clone: checkpoints are never committed)."""
-    return out / LAST_DIR if (out / LAST_DIR / "model.zip").is_file() else out
+    return out / LAST_DIR if (out / LAST_DIR / MODEL_FILE).is_file() else out
 
 
 # ------------------------------------------------------------------------ model
@@ -215,9 +214,9 @@ def build(run: Run) -> tuple[Any, Any, Any]:
     if run.resume:
         source = resume_source(run.out)
         if run.cfg["normalize"] is not None:
-            env = vec_normalize = VecNormalize.load(str(source / "vecnormalize.pkl"), env)
+            env = vec_normalize = VecNormalize.load(str(source / VECNORMALIZE_FILE), env)
             vec_normalize.training = True
-        model = cls.load(source / "model.zip", env=env, device="cpu", tensorboard_log=tensorboard)
+        model = cls.load(source / MODEL_FILE, env=env, device="cpu", tensorboard_log=tensorboard)
         return env, vec_normalize, model
     if run.cfg["normalize"] is not None:
         env = vec_normalize = VecNormalize(env, **run.cfg["normalize"])
@@ -270,8 +269,8 @@ def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, comp
 
     best = run.out / BEST_DIR
     trained = int(model.num_timesteps)
-    if completed and run.cfg["keep"] == "best" and (best / "model.zip").is_file():
-        for name in ("model.zip", "vecnormalize.pkl"):
+    if completed and run.cfg["keep"] == "best" and (best / MODEL_FILE).is_file():
+        for name in (MODEL_FILE, VECNORMALIZE_FILE):
             if (best / name).is_file():
                 data = (best / name).read_bytes()
                 atomic_write(run.out / name, lambda f, d=data: f.write(d), binary=True)
@@ -299,15 +298,15 @@ def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, comp
 def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps: int, wall: float) -> None:
     """``model.yaml``: what the folder holds (the loader reads ``algo`` and ``sb3_class``) and the wall time."""
     previous = {}
-    if run.resume and (run.out / MODEL_INFO).is_file():
-        previous = yaml.safe_load((run.out / MODEL_INFO).read_text()) or {}
+    if run.resume and (run.out / MODEL_INFO_FILE).is_file():
+        previous = yaml.safe_load((run.out / MODEL_INFO_FILE).read_text()) or {}
     segments = list(previous.get("segments", [])) + [
         {"from_steps": start_steps, "to_steps": trained, "wall_seconds": round(wall, 1)}]
     info = {"algo": run.algo.name, "sb3_class": run.algo.sb3_class, "task": run.task, "env_id": run.env_id,
             "seed": run.seed, "normalized": run.cfg["normalize"] is not None, **chosen,
             "trained_timesteps": trained, "wall_seconds": round(sum(s["wall_seconds"] for s in segments), 1),
             "segments": segments}
-    atomic_write_text(run.out / MODEL_INFO, "# What this folder holds: the algorithm, and which model of the run "
+    atomic_write_text(run.out / MODEL_INFO_FILE, "# What this folder holds: the algorithm, and which model of the run "
                       "model.zip is (config key `keep`) and why;\n# wall time of each training segment "
                       "(set-up, learning, saving).\n"
                       + yaml.safe_dump(info, sort_keys=False))
@@ -358,25 +357,24 @@ def train_one(run: Run, threads: int | None = 1, extra_callbacks: list[Any] | No
 def describe(run: Run, chosen: dict[str, Any], trained: int, wall: float) -> str:
     """The final message: which model ``model.zip`` holds (its steps, why it was chosen), and the run."""
     score = f", mean evaluation return {chosen['mean_eval_return']:.1f}" if "mean_eval_return" in chosen else ""
-    return (f"{run.out / 'model.zip'}: {run.algo.name} model at {chosen['num_timesteps']} steps "
+    return (f"{run.out / MODEL_FILE}: {run.algo.name} model at {chosen['num_timesteps']} steps "
             f"({chosen['selected']}{score}; {chosen['reason']}); {wall:.0f} s wall this run")
 
 
-def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = None, script: str = "train/train.py",
-          default_algo: str | None = None) -> int:
+def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = None, script: str = "train/train.py"
+          ) -> int:
     """Run the command line's trainings (one per seed); returns the exit status (0, or 130 after Ctrl-C).
 
     Args:
         argv: command-line arguments (default ``sys.argv[1:]``).
         extra_callbacks: SB3 callbacks added to the standard ones (tests use it to interrupt a run).
         script: the script named in ``command.txt``.
-        default_algo: ``--algo``'s default (``train/ppo.py`` sets ``ppo``); ``None``: required.
 
     Raises:
         UsageError: bad arguments, missing files, an output folder that cannot be written.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parse_args(argv, prog=Path(script).name, default_algo=default_algo)
+    args = parse_args(argv, prog=Path(script).name)
     runs = resolve_runs(args, argv, script)
     if args.backend == "local" and args.jobs == 1:
         for run in runs:  # here, one after the other: what a single run has always done
@@ -407,10 +405,10 @@ def train_seed(seed: int, runs: Mapping[int, Run], extra_callbacks: list[Any] | 
     return train_one(runs[seed], threads=None, extra_callbacks=extra_callbacks)
 
 
-def main(argv: list[str] | None = None, script: str = "train/train.py", default_algo: str | None = None) -> int:
+def main(argv: list[str] | None = None, script: str = "train/train.py") -> int:
     """Command-line entry: :func:`train` with ``UsageError`` turned into one line and status 2."""
     try:
-        return train(argv, script=script, default_algo=default_algo)
+        return train(argv, script=script)
     except UsageError as e:
         print(f"{Path(script).name}: error: {e}", file=sys.stderr)
         return 2

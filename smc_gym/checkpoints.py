@@ -1,0 +1,363 @@
+"""Trained agents on disk: where they are (:func:`find`) and how they load (:func:`load`).
+
+This is the one module that knows how a checkpoint is laid out; every command
+(the evaluation, the robustness study, the animation, the training tools)
+finds and loads trained agents through it.
+
+**A checkpoint folder** holds :data:`MODEL_FILE` (``model.zip``, the SB3
+model), :data:`VECNORMALIZE_FILE` (``vecnormalize.pkl``, the observation
+normalisation, when the agent was trained with it) and :data:`MODEL_INFO_FILE`
+(``model.yaml``, what the folder holds; ``train/train.py`` writes it, the loader
+reads its ``algo`` and ``sb3_class``). A folder without those keys (a model
+saved by hand, an RL Zoo run) is read by the policy class recorded in the zip.
+:func:`load` also takes the ``.zip`` itself: then ``vecnormalize.pkl`` is
+looked for beside it and where RL Zoo puts it (``<run>/<env_id>/`` for
+``<run>/<env_id>.zip``).
+
+**Where checkpoints are** (:func:`seed_folder`): ``<root>/<algo>/<task>/seed<k>/``,
+``k`` the training seed (digits, read as an integer), for
+
+* the checkpoints shipped in the package (package data, :data:`SHIPPED_ROOT`
+  = ``smc_gym/pretrained/``; algorithms :data:`SHIPPED_ALGORITHMS`);
+* a user's folder: ``models/`` of the current folder (where ``train/train.py``
+  writes by default), or the folder of a command's ``--models``.
+
+A ``seed<k>`` folder without ``model.zip`` is not a checkpoint.
+
+**Which checkpoint wins** (:func:`find`) when the user's folder and the package
+both have one. The user's folder comes first, then the rule ``replace``:
+
+* ``"algorithm"`` (the evaluation, ``baselines/evaluate.py``): a user's
+  checkpoints of an algorithm replace *all* the shipped ones of that algorithm
+  (pooling the seeds of two different trainings into one row would mix two
+  experiments); the other algorithms stay shipped;
+* ``"seed"`` (the robustness study, ``baselines/robustness.py``): a user's
+  checkpoint replaces the shipped one of the same algorithm and seed only.
+
+``algorithms`` limits what is found in the user's folder: the evaluation takes
+the shipped algorithms' names only (:data:`ALGORITHMS`), the robustness study
+every folder name (``algorithms=None``).
+
+**Labels** (the names in tables and figures; formed by the callers from
+:func:`find`'s result): the evaluation names an algorithm's pooled row by the
+algorithm (``ppo``) and each training seed's row ``ppo/seed1``
+(:func:`smc_gym.tables.seed_label`); the robustness study names each
+checkpoint ``<algo>-seed<k>`` (:attr:`Checkpoint.name`, ``ppo-seed1``), listed
+in :func:`search_order` (the user's folder first, then the shipped; in each,
+by algorithm name, then seed). The animation's ``ppo`` is the seed-0 PPO: the
+shipped one, or the one in ``--models`` when that is given (then only there).
+Where a user's checkpoint wins, it carries the same label as the shipped one
+would.
+
+**Loading** (:func:`load`) is cached: a folder whose files (their size and
+modification time) have not changed since it was loaded returns the same
+policy object, without reading the files again. A loaded policy is stateless
+(its ``predict`` reads the weights only), so sharing it changes no number.
+
+This module imports only the standard library and numpy at import time;
+PyYAML loads when a ``model.yaml`` is read, torch and Stable-Baselines3 when a
+checkpoint loads.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import pickle
+import zipfile
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers.trained import TrainedPolicy
+from .tasks import TASKS
+
+MODEL_FILE = "model.zip"
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+MODEL_INFO_FILE = "model.yaml"
+
+SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO"}
+"""The algorithms shipped in the package -> their Stable-Baselines3 class."""
+ALGORITHMS: tuple[str, ...] = tuple(SHIPPED_ALGORITHMS)
+"""The trained algorithms of the evaluation, in its table order."""
+SHIPPED_ROOT = Path(str(files("smc_gym").joinpath("pretrained")))
+"""The package's checkpoints: ``SHIPPED_ROOT/<algo>/<task>/seed<k>/``."""
+USER_MODELS = Path("models")
+"""The user's checkpoints by default (relative to the current folder): what ``train/train.py`` writes."""
+REPLACE = ("algorithm", "seed")
+LAYOUT = f"<models>/<algo>/<task>/seed<k>/{MODEL_FILE}"
+
+SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+# The module of the policy class SB3 records in model.zip -> the algorithm's class
+# (for folders without model.yaml's sb3_class).
+_POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
+                                   "stable_baselines3.sac.policies": "SAC",
+                                   "stable_baselines3.td3.policies": "TD3"}
+# Room for every shipped checkpoint (27) and a user's.
+_CACHE_SIZE = 64
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """One checkpoint folder that :func:`find` found.
+
+    Attributes:
+        algo: the algorithm (its folder's name: ``"ppo"``, ``"sac"``, ``"ppo-dr"``, ...).
+        seed: the training seed (the ``k`` of ``seed<k>/``).
+        folder: the checkpoint folder.
+        shipped: whether it is the package's (else the user's folder's).
+    """
+
+    algo: str
+    seed: int
+    folder: Path
+    shipped: bool
+
+    @property
+    def name(self) -> str:
+        """``<algo>-seed<k>``: the robustness study's label."""
+        return f"{self.algo}-seed{self.seed}"
+
+
+def seed_folder(root: str | os.PathLike[str], algo: str, task: str, seed: int) -> Path:
+    """``root/<algo>/<task>/seed<k>``: where a checkpoint of ``algo`` on ``task`` with training seed ``seed`` is."""
+    return Path(root) / algo / task / f"seed{int(seed)}"
+
+
+def _seeds_under(root: Path, algorithms: Collection[str] | None, task: str, shipped: bool
+                 ) -> dict[str, dict[int, Checkpoint]]:
+    """The checkpoints of ``task`` under ``root`` (``<algo>/<task>/seed<k>/`` holding ``model.zip``)."""
+    if not root.is_dir():
+        return {}
+    found: dict[str, dict[int, Checkpoint]] = {}
+    for algo_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+        if algorithms is not None and algo_dir.name not in algorithms:
+            continue
+        task_dir = algo_dir / task
+        seeds = {int(d.name[4:]): d for d in (task_dir.iterdir() if task_dir.is_dir() else ())
+                 if d.name.startswith("seed") and d.name[4:].isdigit() and (d / MODEL_FILE).is_file()}
+        if seeds:
+            found[algo_dir.name] = {k: Checkpoint(algo_dir.name, k, seeds[k], shipped) for k in sorted(seeds)}
+    return found
+
+
+def find(task: str, models: str | os.PathLike[str] | None = None, *, shipped: bool = True,
+         replace: str = "algorithm", algorithms: Collection[str] | None = ALGORITHMS
+         ) -> dict[str, dict[int, Checkpoint]]:
+    """Every checkpoint of ``task``: algorithm -> training seed -> :class:`Checkpoint`.
+
+    Args:
+        task: a task name.
+        models: the user's folder of ``<algo>/<task>/seed<k>/`` checkpoints (``None``: none;
+            a folder that does not exist has none).
+        shipped: also the checkpoints shipped in the package.
+        replace: where both have checkpoints of an algorithm, the user's replace the shipped
+            ones of that ``"algorithm"`` (all its seeds) or only those of the same ``"seed"``
+            (see the module's docstring).
+        algorithms: the algorithms (folder names) taken; ``None``: every folder under ``models``.
+
+    Returns:
+        The algorithms in :data:`ALGORITHMS` order, then the others by name; seeds increasing.
+
+    Raises:
+        ValueError: an unknown task or ``replace``.
+    """
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
+    if replace not in REPLACE:
+        raise ValueError(f"replace must be one of {REPLACE}, got {replace!r}")
+    found = _seeds_under(Path(models), algorithms, task, False) if models is not None else {}
+    if shipped:
+        allowed = SHIPPED_ALGORITHMS if algorithms is None else [a for a in algorithms if a in SHIPPED_ALGORITHMS]
+        for algo, seeds in _seeds_under(SHIPPED_ROOT, allowed, task, True).items():
+            if replace == "seed":  # the user's seeds over the shipped ones
+                found[algo] = dict(sorted({**seeds, **found.get(algo, {})}.items()))
+            else:
+                found.setdefault(algo, seeds)
+    order = sorted(found, key=lambda a: (ALGORITHMS.index(a) if a in ALGORITHMS else len(ALGORITHMS), a))
+    return {a: found[a] for a in order}
+
+
+def algorithm_of(name: str) -> str:
+    """The algorithm of a :attr:`Checkpoint.name` (``"ppo-dr-seed1"`` -> ``"ppo-dr"``); another name unchanged."""
+    return name.rsplit("-seed", 1)[0] if "-seed" in name else name
+
+
+def search_order(found: Mapping[str, Mapping[int, Checkpoint]]) -> list[Checkpoint]:
+    """The checkpoints of :func:`find`'s result as one list: the user's first, then the shipped,
+    each by algorithm name, then seed (the robustness study's policy order)."""
+    return sorted((c for seeds in found.values() for c in seeds.values()), key=lambda c: (c.shipped, c.algo, c.seed))
+
+
+def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu") -> TrainedPolicy:
+    """A checkpoint shipped with the package, loaded as a policy: ``pretrained("square", algo="sac", seed=1)``.
+
+    Args:
+        task: ``"stabilise"``, ``"track"`` or ``"square"``.
+        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
+        seed: the training seed (0, 1 or 2).
+        device: torch device for the network.
+
+    Raises:
+        ValueError / TypeError: an unknown task or algorithm, a non-integer seed.
+        FileNotFoundError: that checkpoint is not shipped (the message lists the shipped seeds).
+    """
+    if not isinstance(algo, str) or algo not in SHIPPED_ALGORITHMS:
+        raise ValueError(f"algo must be one of {tuple(SHIPPED_ALGORITHMS)}, got {algo!r}")
+    if not isinstance(task, str) or task not in TASKS:
+        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an int, got {seed!r}")
+    seeds = find(task, algorithms=(algo,)).get(algo, {})
+    if int(seed) not in seeds:
+        shipped = [f"seed{k}" for k in seeds]
+        raise FileNotFoundError(f"no shipped {algo} checkpoint for task {task!r} with seed {seed} "
+                                f"(shipped: {shipped or 'none'})")
+    return load(seeds[int(seed)].folder, device=device)
+
+
+# ------------------------------------------------------------------ loading
+
+
+def read_model_info(folder: str | os.PathLike[str]) -> dict[str, Any]:
+    """The folder's ``model.yaml`` as a dict (``{}`` when absent)."""
+    import yaml
+
+    path = Path(folder) / MODEL_INFO_FILE
+    if not path.is_file():
+        return {}
+    # libyaml's parser where PyYAML has it (the same documents, ten times faster than the pure-Python one)
+    info = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    if not isinstance(info, Mapping):
+        raise ValueError(f"{path} must hold a mapping, got {type(info).__name__}")
+    return dict(info)
+
+
+def _model_zip(path: str | os.PathLike[str]) -> Path:
+    """The ``.zip`` of a checkpoint folder or the ``.zip`` itself, or a ``FileNotFoundError`` naming the layout."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    if (path / MODEL_FILE).is_file():
+        return path / MODEL_FILE
+    problem = f"it holds no {MODEL_FILE}" if path.is_dir() else "no such file or folder"
+    raise FileNotFoundError(f"no model at {path}: {problem}; a checkpoint is a folder holding {MODEL_FILE} "
+                            f"(and {VECNORMALIZE_FILE}, {MODEL_INFO_FILE} if trained so), laid out as "
+                            f"{LAYOUT}, or the .zip itself")
+
+
+def _statistics_beside(zip_path: Path) -> Path | None:
+    """``vecnormalize.pkl`` beside the zip, or where RL Zoo puts it (``<run>/<env_id>/`` for ``<run>/<env_id>.zip``)."""
+    for candidate in (zip_path.parent / VECNORMALIZE_FILE, zip_path.parent / zip_path.stem / VECNORMALIZE_FILE):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _info_of(zip_path: Path) -> dict[str, Any]:
+    return read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
+
+
+def _sb3_class(zip_path: Path, info: Mapping[str, Any]) -> str:
+    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy class in the zip.
+
+    Raises:
+        ValueError: neither says (an unknown policy module or a bad ``sb3_class``).
+    """
+    name = info.get("sb3_class")
+    if name is None:
+        with zipfile.ZipFile(zip_path) as z:
+            module = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
+        name = _POLICY_MODULES.get(module)
+        if name is None:
+            raise ValueError(f"{zip_path}: cannot tell the algorithm (policy module {module!r}; "
+                             f"known: {sorted(_POLICY_MODULES)}); write sb3_class into {MODEL_INFO_FILE}")
+    if name not in SB3_CLASSES:
+        raise ValueError(f"{zip_path.parent / MODEL_INFO_FILE}: sb3_class must be one of {SB3_CLASSES}, "
+                         f"got {name!r}")
+    return name
+
+
+def _stamp(zip_path: Path) -> tuple[tuple[str, int, int], ...]:
+    """The files a load reads, with their size and modification time: the cache's key."""
+    paths = [zip_path, _statistics_beside(zip_path)]
+    if zip_path.name == MODEL_FILE:
+        paths.append(zip_path.parent / MODEL_INFO_FILE)
+    stamp = []
+    for path in paths:
+        if path is not None and path.is_file():
+            st = path.stat()
+            stamp.append((str(path), st.st_size, st.st_mtime_ns))
+    return tuple(stamp)
+
+
+def load(path: str | os.PathLike[str], device: str = "cpu") -> TrainedPolicy:
+    """A trained SB3 agent (PPO, SAC, ...) as a policy on raw observations, loaded once.
+
+    Args:
+        path: a checkpoint folder (holding ``model.zip``, ``vecnormalize.pkl`` if trained with
+            normalisation, ``model.yaml`` naming the algorithm) or the ``.zip`` itself.
+        device: torch device for the network (``"cpu"``).
+
+    Returns:
+        A :class:`~smc_gym.controllers.trained.TrainedPolicy`: the same object for the same
+        ``path`` and ``device`` while its files keep their size and modification time.
+
+    Raises:
+        FileNotFoundError: no model at ``path`` (the message names the layout).
+        ValueError: the algorithm cannot be told.
+    """
+    zip_path = _model_zip(path).resolve()
+    return _load_cached(zip_path, str(device), _stamp(zip_path))
+
+
+@functools.lru_cache(maxsize=_CACHE_SIZE)
+def _load_cached(zip_path: Path, device: str, stamp: tuple[tuple[str, int, int], ...]) -> TrainedPolicy:
+    import stable_baselines3
+
+    info = _info_of(zip_path)
+    sb3_class = _sb3_class(zip_path, info)
+    model = _load_sb3_model(getattr(stable_baselines3, sb3_class), zip_path, device)
+    label = str(info["algo"]).upper() if info.get("algo") else sb3_class
+    stats_path = _statistics_beside(zip_path)
+    if stats_path is None:
+        return TrainedPolicy(model, name=label)
+    with stats_path.open("rb") as f:
+        vec_normalize = pickle.load(f)  # a VecNormalize without its envs: the statistics only
+    if not vec_normalize.norm_obs:
+        return TrainedPolicy(model, name=label)
+    rms = vec_normalize.obs_rms
+    return TrainedPolicy(model, rms.mean, rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon,
+                         name=label)
+
+
+def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
+    """``cls.load(zip_path, device=device)``, for an actor-critic (PPO, A2C) without the
+    orthogonal initialisation of weights that the load overwrites at once (QR decompositions,
+    three quarters of a PPO load): built with ``ortho_init=False``, then the stored
+    ``policy_kwargs`` are put back, so the model is the one SB3 loads (same weights, tested)."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+    from stable_baselines3.common.save_util import json_to_data
+
+    if not issubclass(cls, OnPolicyAlgorithm):
+        return cls.load(zip_path, device=device)
+    with zipfile.ZipFile(zip_path) as z:
+        stored = json_to_data(z.read("data").decode()).get("policy_kwargs") or {}
+    if not stored.get("ortho_init", True):
+        return cls.load(zip_path, device=device)
+    model = cls.load(zip_path, device=device, custom_objects={"policy_kwargs": {**stored, "ortho_init": False}})
+    model.policy_kwargs = stored
+    model.policy.ortho_init = True
+    return model
+
+
+__all__ = [
+    "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "REPLACE", "SB3_CLASSES", "SHIPPED_ALGORITHMS",
+    "SHIPPED_ROOT", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint", "algorithm_of", "find", "load", "pretrained",
+    "read_model_info", "search_order", "seed_folder",
+]
