@@ -38,6 +38,11 @@ both have one. The user's folder comes first, then the rule ``replace``:
 the shipped algorithms' names only (:data:`ALGORITHMS`), the robustness study
 every folder name (``algorithms=None``).
 
+Which folders each command searches: the evaluation the package's and
+``models/`` (if present) or its ``--models`` (``--no-shipped``: that one only);
+the robustness study the package's and ``models/``, or its ``--models`` alone;
+the animation the package's, or its ``--models`` alone.
+
 **Labels** (the names in tables and figures; formed by the callers from
 :func:`find`'s result): the evaluation names an algorithm's pooled row by the
 algorithm (``ppo``) and each training seed's row ``ppo/seed1``

@@ -444,7 +444,7 @@ def bench_trained_predict(quick: bool, rounds: int) -> Row:
     """The shipped PPO (square task) on a batch of 700 observations (a sweep's
     batch): TrainedPolicy's direct forward pass against SB3's ``model.predict``
     (the same actions, tested)."""
-    from smc_gym.controllers.trained import pretrained
+    from smc_gym.checkpoints import pretrained
 
     policy = pretrained("square")
     obs = policy.normalize(np.random.default_rng(0).normal(size=(700, 4)))

@@ -8,7 +8,7 @@ Policies: the baselines of ``smc_gym.controllers.BASELINES`` and the trained
 algorithms ``ppo``, ``sac`` and ``ppo-dr``, each with every training seed it has
 for a task: the checkpoints shipped in the package
 (``smc_gym/pretrained/<algo>/<task>/seed<k>/``) and those of a ``--models``
-folder (same layout, or the legacy ``<task>/model.zip`` of PPO), which replace
+folder (same layout, ``smc_gym.checkpoints``), which replace
 the shipped ones of the algorithms it has. By default every algorithm is
 included on each task where it has checkpoints. An algorithm's row pools all
 its seeds, with 95 % intervals, and its per-seed rows follow
@@ -83,8 +83,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help=f"base reset seed; episodes use seed, seed+1, ... (default: {DEFAULT_SEED})")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
     parser.add_argument("--models", type=Path, default=None,
-                        help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip (or <task>/model.zip for "
-                             "ppo), which must exist; they replace the shipped ones of their algorithms "
+                        help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip, "
+                             "which must exist; they replace the shipped ones of their algorithms "
                              "(default: models/ in the current folder, if present)")
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
@@ -119,8 +119,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         if args.models is None:
             args.models = DEFAULT_MODELS
         elif not args.models.is_dir():
-            raise ValueError(f"--models {args.models} is not a folder (it must hold <algo>/<task>/seed<k>/model.zip "
-                             "or <task>/model.zip)")
+            raise ValueError(f"--models {args.models} is not a folder (it must hold <algo>/<task>/seed<k>/model.zip)")
     except ValueError as error:
         parser.exit(2, f"evaluate.py: error: {error}\n")
     return args
