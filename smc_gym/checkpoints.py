@@ -80,6 +80,7 @@ from typing import Any
 import numpy as np
 
 from .controllers.trained import TrainedPolicy
+from .extras import require
 from .tasks import TASKS
 
 MODEL_FILE = "model.zip"
@@ -231,7 +232,8 @@ def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu")
 
 def read_model_info(folder: str | os.PathLike[str]) -> dict[str, Any]:
     """The folder's ``model.yaml`` as a dict (``{}`` when absent)."""
-    import yaml
+    with require("rl", "reading a checkpoint's model.yaml"):
+        import yaml
 
     path = Path(folder) / MODEL_INFO_FILE
     if not path.is_file():
@@ -323,7 +325,8 @@ def load(path: str | os.PathLike[str], device: str = "cpu") -> TrainedPolicy:
 
 @functools.lru_cache(maxsize=_CACHE_SIZE)
 def _load_cached(zip_path: Path, device: str, stamp: tuple[tuple[str, int, int], ...]) -> TrainedPolicy:
-    import stable_baselines3
+    with require("rl", "loading a trained agent"):
+        import stable_baselines3
 
     info = _info_of(zip_path)
     sb3_class = _sb3_class(zip_path, info)
