@@ -121,6 +121,7 @@ def copied(tmp_path) -> Path:
     return folder
 
 
+@pytest.mark.slow  # loads torch and SB3
 def test_a_second_load_is_the_same_object_and_reads_no_file(copied):
     first = load(copied)
     assert load(copied) is first and load(copied / "model.zip") is first and load(copied.parent / "seed0") is first
@@ -140,6 +141,7 @@ def test_a_second_load_is_the_same_object_and_reads_no_file(copied):
     np.testing.assert_array_equal(again.predict(OBS)[0], first.predict(OBS)[0])
 
 
+@pytest.mark.slow  # loads torch and SB3
 def test_changed_statistics_are_read_again(copied):
     first = load(copied)
     stats = copied / "vecnormalize.pkl"
@@ -152,6 +154,7 @@ def test_changed_statistics_are_read_again(copied):
     assert first.obs_mean is not None and raw.obs_mean is None
 
 
+@pytest.mark.slow  # loads torch and SB3
 def test_the_pretrained_one_liner_is_the_found_folder_loaded():
     found = find("track", algorithms=("sac",))["sac"][1]
     assert checkpoints.pretrained("track", algo="sac", seed=1) is load(found.folder)
