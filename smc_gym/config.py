@@ -4,8 +4,15 @@
 :class:`~smc_gym.env.CartPoleEnv`, :class:`~smc_gym.vector_env.CartPoleVectorEnv`
 and :class:`~smc_gym.sb3_vec_env.SmcSB3VecEnv` take: each builds one from its
 keywords (``EnvConfig(**kwargs)``) or is handed one (``config=``). A new
-keyword is a new field here, with its check in :meth:`EnvConfig.__post_init__`
-(and, if the physics uses it, an argument of :mod:`smc_gym.kernel`).
+keyword is a new field here, with its check in :meth:`EnvConfig.__post_init__`.
+A new physical constant is a field of the plant instead
+(:class:`~smc_gym.dynamics.CartPoleParams` and
+:class:`~smc_gym.dynamics.Plant`; ``docs/adding-a-constant.md``).
+
+What the compiled step reads of a configuration comes from here, named:
+:attr:`EnvConfig.plant` (the nominal :class:`~smc_gym.dynamics.Plant`),
+:attr:`EnvConfig.task_limits` (:class:`TaskLimits`) and
+:meth:`EnvConfig.step_settings` (:class:`StepSettings`).
 
 The fields hold the validated, normalised values: ``task`` a
 :class:`~smc_gym.tasks.Task`, ``reference`` a callable, ``disturbance`` a
@@ -21,12 +28,12 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from .disturbances import Disturbance, make_disturbance
-from .dynamics import CENTRIFUGAL_SIGN, CartPoleParams
+from .dynamics import CENTRIFUGAL_SIGN, CartPoleParams, Plant
 from .references import ReferenceFn, make_reference
 from .tasks import TASKS, Task
 from .validation import check_number, is_number, lookup
@@ -80,6 +87,28 @@ def check_state(name: str, value: Any) -> Box:
     if box.shape != (4,) or not np.all(np.isfinite(box)):
         raise ValueError(f"{name} must be four finite numbers [theta, theta_dot, x, x_dot], got {value!r}")
     return tuple(float(v) for v in box)  # type: ignore[return-value]
+
+
+class TaskLimits(NamedTuple):
+    """What the step's failure check and reward read of a
+    :class:`~smc_gym.tasks.Task` (:func:`smc_gym.tasks.failure_code`,
+    :func:`smc_gym.tasks.step_reward`)."""
+
+    max_angle: float
+    max_position_error: float
+    position_scale: float
+    control_weight: float
+
+
+class StepSettings(NamedTuple):
+    """The clock and the actuator's scale of a batch's step: the control period
+    ``dt`` (s) in ``substeps`` RK4 steps, the force at action 1 (N), and the
+    steps after which an episode is truncated."""
+
+    dt: float
+    substeps: int
+    max_force: float
+    max_steps: int
 
 
 @dataclass(frozen=True)
@@ -155,6 +184,24 @@ class EnvConfig:
         """The sign of the cart equation's ``theta_dot^2`` term for ``model``."""
         return CENTRIFUGAL_SIGN[self.model]
 
+    @property
+    def plant(self) -> Plant:
+        """The nominal plant as the equations read it."""
+        return Plant.of(self.params, self.centrifugal_sign)
+
+    @property
+    def task_limits(self) -> TaskLimits:
+        """The task's failure limits and reward constants, as floats."""
+        task = self.task
+        return TaskLimits(float(task.max_angle), float(task.max_position_error),  # type: ignore[union-attr]
+                          float(task.position_scale), float(task.control_weight))  # type: ignore[union-attr]
+
+    def step_settings(self, max_steps: int | None = None) -> StepSettings:
+        """The step's clock and force scale; episodes truncated at ``max_steps``
+        (default :attr:`max_steps`)."""
+        return StepSettings(self.dt, self.substeps, self.max_force,
+                            self.max_steps if max_steps is None else max_steps)
+
     def kwargs(self) -> dict[str, Any]:
         """The keywords that rebuild this configuration (``EnvConfig(**c.kwargs()) == c``)."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -162,7 +209,6 @@ class EnvConfig:
     def replace(self, **changes: Any) -> EnvConfig:
         """A copy with some keywords changed (validated like a new one)."""
         return dataclasses.replace(self, **changes)
-
 
     @property
     def obs_noise_std(self) -> Box:

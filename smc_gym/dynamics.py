@@ -8,6 +8,13 @@ functions with numba for a batch of envs (and for the single env's step), so
 there is no second copy of the equations anywhere. Derivation, sign conventions and the
 integrator: ``docs/physics.md``.
 
+The equations read the plant as one named structure, :class:`Plant`, which
+:meth:`Plant.of` builds from :class:`CartPoleParams` and the model's sign: the
+single env, the vector env (a :class:`Plant` whose fields are per-env arrays)
+and the kernel all take it from there, so a new physical constant is a field
+of both classes and a term of :func:`accelerations_from_trig`, in this file
+alone (``docs/adding-a-constant.md`` walks through one).
+
 State ``s = (theta, theta_dot, x, x_dot)`` in rad, rad/s, m, m/s. ``theta`` is
 measured from upright and is positive when the pole leans towards **-x** (the
 pole's top is at ``x - 2 L sin(theta)``). ``force`` is the force on the cart in
@@ -27,7 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -76,6 +83,36 @@ class CartPoleParams:
         return CartPoleParams(m_p=self.m_p * m_p, m_c=self.m_c * m_c, L=self.L * L, g=self.g)
 
 
+class Plant(NamedTuple):
+    """The plant as the equations read it (SI units): :class:`CartPoleParams`
+    with the total mass worked out and the model's sign.
+
+    A tuple, so numba compiles the equations on it as on plain floats (its
+    fields are a struct's members). The vector env holds a batch's plants as
+    ``np.array(Plant.of(p, sign))``, a column per env with the rows in this
+    order (:func:`smc_gym.kernel.plant_at` reads env ``j``'s).
+
+    Attributes:
+        m_p: pole mass, kg. m_t: total mass ``m_p + m_c``, kg.
+        L: half the pole's length, m. g: m/s^2.
+        sign: the cart equation's centrifugal sign, :func:`centrifugal_sign`.
+    """
+
+    m_p: Any
+    m_t: Any
+    L: Any
+    g: Any
+    sign: Any
+
+    @classmethod
+    def of(cls, params: Any, sign: Any) -> Plant:
+        """The plant of ``params`` (a :class:`CartPoleParams`, or any object
+        whose ``m_p``, ``m_c``, ``L``, ``g`` are arrays, one value per env)
+        under the model of centrifugal ``sign``: the one place a plant's
+        constants are read from its parameters."""
+        return cls(m_p=params.m_p, m_t=params.m_p + params.m_c, L=params.L, g=params.g, sign=sign)
+
+
 def centrifugal_sign(model: str) -> float:
     """The sign ``s_c`` of the ``theta_dot^2`` term of the cart equation for ``model``."""
     return lookup("model", model, CENTRIFUGAL_SIGN)
@@ -99,22 +136,20 @@ def pendulum_terms(theta: Any, theta_dot: Any, m_p: Any, m_t: Any, L: Any, g: An
 
 
 def accelerations(theta: float, theta_dot: float, force: float, disturbance: float,
-                  m_p: float, m_t: float, L: float, g: float, sign: float) -> tuple[float, float]:
+                  plant: Plant) -> tuple[float, float]:
     """``(theta_ddot, x_ddot)`` in rad/s^2 and m/s^2: the equations of motion
     (module docstring, written out in :func:`accelerations_from_trig`).
 
     Args:
         theta, theta_dot: the pole's angle (rad) and rate (rad/s).
         force: N on the cart. disturbance: m/s^2, added to both accelerations.
-        m_p, m_t: pole and total mass (kg). L: half pole length (m). g: m/s^2.
-        sign: :func:`centrifugal_sign` of the model.
+        plant: the :class:`Plant` (masses, length, gravity, the model's sign).
     """
-    return accelerations_from_trig(math.sin(theta), math.cos(theta), theta_dot, force, disturbance, m_p, m_t, L, g,
-                                   sign)
+    return accelerations_from_trig(math.sin(theta), math.cos(theta), theta_dot, force, disturbance, plant)
 
 
 def accelerations_from_trig(sin: float, cos: float, theta_dot: float, force: float, disturbance: float,
-                            m_p: float, m_t: float, L: float, g: float, sign: float) -> tuple[float, float]:
+                            plant: Plant) -> tuple[float, float]:
     """:func:`accelerations` given ``sin`` and ``cos`` of the pole's angle:
     the only place the equations are written.
 
@@ -125,6 +160,7 @@ def accelerations_from_trig(sin: float, cos: float, theta_dot: float, force: flo
     where the reward needs the cosine, for the first RK4 stage of its next
     step, which saves one of the nine sine or cosine calls of a step.
     """
+    m_p, m_t, L, g, sign = plant.m_p, plant.m_t, plant.L, plant.g, plant.sign
     D = (4.0 / 3.0) * m_t - m_p * cos * cos
     spin = theta_dot * theta_dot
     theta_ddot = (m_t * g * sin - m_p * L * sin * cos * spin + cos * force) / (L * D) + disturbance
@@ -133,18 +169,17 @@ def accelerations_from_trig(sin: float, cos: float, theta_dot: float, force: flo
     return theta_ddot, x_ddot
 
 
-def derivatives(state: State, force: float, disturbance: float, m_p: float, m_t: float, L: float, g: float,
-                sign: float) -> State:
+def derivatives(state: State, force: float, disturbance: float, plant: Plant) -> State:
     """The time derivative ``ds/dt`` of ``state`` (see :func:`accelerations`)."""
     theta, theta_dot, _, x_dot = state
-    theta_ddot, x_ddot = accelerations(theta, theta_dot, force, disturbance, m_p, m_t, L, g, sign)
+    theta_ddot, x_ddot = accelerations(theta, theta_dot, force, disturbance, plant)
     return theta_dot, theta_ddot, x_dot, x_ddot
 
 
-def derivatives_from_trig(state: State, sin: float, cos: float, force: float, disturbance: float, m_p: float,
-                          m_t: float, L: float, g: float, sign: float) -> State:
+def derivatives_from_trig(state: State, sin: float, cos: float, force: float, disturbance: float,
+                          plant: Plant) -> State:
     """:func:`derivatives` given ``sin`` and ``cos`` of ``state``'s angle."""
-    theta_ddot, x_ddot = accelerations_from_trig(sin, cos, state[1], force, disturbance, m_p, m_t, L, g, sign)
+    theta_ddot, x_ddot = accelerations_from_trig(sin, cos, state[1], force, disturbance, plant)
     return state[1], theta_ddot, state[3], x_ddot
 
 
@@ -154,25 +189,24 @@ def euler_shift(state: State, rate: State, h: float) -> State:
 
 
 def rk4_step(state: State, force: float, d_start: float, d_mid: float, d_end: float, h: float,
-             m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
+             plant: Plant) -> State:
     """One classical Runge-Kutta 4 step of length ``h`` (s) on :func:`derivatives`.
 
     ``force`` is held over the step (zero-order hold); ``d_start``, ``d_mid``
     and ``d_end`` are the disturbance at the step's start, middle (stages 2
     and 3) and end (see :func:`stage_times`).
     """
-    return rk4_step_from_trig(state, math.sin(state[0]), math.cos(state[0]), force, d_start, d_mid, d_end, h,
-                              m_p, m_t, L, g, sign)
+    return rk4_step_from_trig(state, math.sin(state[0]), math.cos(state[0]), force, d_start, d_mid, d_end, h, plant)
 
 
 def rk4_step_from_trig(state: State, sin: float, cos: float, force: float, d_start: float, d_mid: float,
-                       d_end: float, h: float, m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
+                       d_end: float, h: float, plant: Plant) -> State:
     """:func:`rk4_step` given ``sin`` and ``cos`` of ``state``'s angle, which
     its first stage needs (see :func:`accelerations_from_trig` for why)."""
-    k1 = derivatives_from_trig(state, sin, cos, force, d_start, m_p, m_t, L, g, sign)
-    k2 = derivatives(euler_shift(state, k1, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
-    k3 = derivatives(euler_shift(state, k2, 0.5 * h), force, d_mid, m_p, m_t, L, g, sign)
-    k4 = derivatives(euler_shift(state, k3, h), force, d_end, m_p, m_t, L, g, sign)
+    k1 = derivatives_from_trig(state, sin, cos, force, d_start, plant)
+    k2 = derivatives(euler_shift(state, k1, 0.5 * h), force, d_mid, plant)
+    k3 = derivatives(euler_shift(state, k2, 0.5 * h), force, d_mid, plant)
+    k4 = derivatives(euler_shift(state, k3, h), force, d_end, plant)
     return rk4_combine(state, k1, k2, k3, k4, h)
 
 
@@ -200,24 +234,22 @@ def stage_times(t: Any, dt: float, substeps: int) -> list[Any]:
 
 
 def advance(state: State, force: float, disturbances: Sequence[float], dt: float, substeps: int,
-            m_p: float, m_t: float, L: float, g: float, sign: float) -> State:
+            plant: Plant) -> State:
     """Advance ``state`` by one control period ``dt`` (s) in ``substeps`` RK4
     steps under the held ``force`` (N); ``disturbances`` are the ``3 substeps``
     values of ``d`` (m/s^2) at the :func:`stage_times`."""
     h = dt / substeps
     for k in range(substeps):
         state = rk4_step(state, force, disturbances[3 * k], disturbances[3 * k + 1], disturbances[3 * k + 2], h,
-                         m_p, m_t, L, g, sign)
+                         plant)
     return state
 
 
 def integrate(state: State, force: float, t: float, dt: float, substeps: int,
-              disturbance: Callable[[float], float], m_p: float, m_t: float, L: float, g: float,
-              sign: float) -> State:
+              disturbance: Callable[[float], float], plant: Plant) -> State:
     """:func:`advance` from time ``t`` (s) under the function ``disturbance(t)``,
     evaluated at the :func:`stage_times`."""
-    return advance(state, force, [disturbance(s) for s in stage_times(t, dt, substeps)], dt, substeps,
-                   m_p, m_t, L, g, sign)
+    return advance(state, force, [disturbance(s) for s in stage_times(t, dt, substeps)], dt, substeps, plant)
 
 
 def energy(state: Any, params: CartPoleParams) -> Any:

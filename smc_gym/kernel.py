@@ -1,27 +1,40 @@
 """The compiled step: one control period of a batch of envs in one call.
 
-:func:`step_envs` advances ``n`` envs by one control period: the RK4 stages
-(:func:`smc_gym.dynamics.advance`'s loop), the reward
-(:func:`smc_gym.tasks.step_reward`), the failure check
-(:func:`smc_gym.tasks.failure_code`) and the observation. It takes the envs
-in blocks of :data:`BLOCK`, each in three passes: each env's start (delay
-line, force, the kept sine and cosine, below) gathered into a scratch; the
-RK4 stages one stage at a time over the block (:func:`_rk4_substep`, whose
-loops LLVM vectorises); the reward, failure and observation env by env.
-:func:`single_step` does the same for the single env, one env given as
-Python floats. Those Python functions are compiled by numba as they are (plain float
-arithmetic, ``math.sin``/``math.cos``): there is no second copy of the
-equations. Without ``fastmath`` numba keeps IEEE semantics (no reassociation,
-no fused multiply-add) and calls the same libm ``sin``/``cos`` as Python's
-``math`` module (or libm's ``sincos`` for a sine and a cosine of one angle,
-which gives their bits), so a compiled step gives the bits of the Python one
-(``tests/test_kernel.py`` checks it). Physics and integrator: ``docs/physics.md``.
+The definition of a batch's step is the env-by-env loop
+:func:`smc_gym.batch_physics.reference_step`: for each env, the single env's
+Python step (:func:`smc_gym.dynamics.advance`, then
+:func:`smc_gym.tasks.failure_code`, :func:`smc_gym.tasks.step_reward` and
+the observation). Read that first; this module is its optimisation, and gives
+its bits (``tests/test_kernel.py`` steps random batches through both, serial
+and threaded, and compares every array with ``np.array_equal``).
+
+:func:`step_envs` takes the envs in blocks of :data:`BLOCK`, each in three
+passes: each env's start (delay line, force, the kept sine and cosine, below)
+gathered into a thread's :class:`Scratch`; the RK4 stages one stage at a time
+over the block (:func:`_rk4_substep`, whose loops LLVM vectorises); the
+reward, failure and observation env by env. :func:`single_step` is the single
+env's step, one env given as Python floats. The Python functions of
+:data:`COMPILED` are compiled by numba as they are (plain float arithmetic,
+``math.sin``/``math.cos``): there is no second copy of the equations. Without
+``fastmath`` numba keeps IEEE semantics (no reassociation, no fused
+multiply-add) and calls the same libm ``sin``/``cos`` as Python's ``math``
+module (or libm's ``sincos`` for a sine and a cosine of one angle, which
+gives their bits), so a compiled step gives the bits of the Python one.
+Physics and integrator: ``docs/physics.md``.
+
+The inputs are named structures: :class:`BatchState`, :class:`Restarts`,
+:class:`Signals`, the :class:`~smc_gym.dynamics.Plant` of each env,
+:class:`~smc_gym.config.StepSettings`, :class:`~smc_gym.config.TaskLimits`,
+:class:`~smc_gym.actuator.ActuatorAndSensors`, and the outputs a
+:class:`StepResult`. They cross into the compiled function as plain tuples
+(numba dispatches a named tuple about 2.5 us slower than a plain one, a fifth
+of a 16-env step) and are named again on its first line.
 
 Each env's angle at the end of a step, with its sine and cosine, stays in an
 array the vector env keeps (``pole_trig``): the reward takes that cosine, and
 the env's next step starts its first RK4 stage from the pair instead of
-calling libm again (:func:`smc_gym.dynamics.rk4_step_from_trig`), which took
-8 % off the kernel at 4096 envs on two threads.
+calling libm again (:func:`smc_gym.dynamics.rk4_step_from_trig`): one of
+the step's nine sine or cosine calls fewer.
 
 What does not depend on the state comes in precomputed: the disturbance at
 the RK4 stage times and the reference ``(x_d, x_dot_d)``, either tabulated on
@@ -35,9 +48,9 @@ of the others', so the results never depend on the number of threads.
 
 A new episode (Gymnasium's autoreset) starts inside the kernel too: a
 restarted env takes the next of its initial states drawn ahead
-(:class:`smc_gym.vector_env.EpisodeDraws`), at time 0, with an empty delay
-line; the vector env prepares in Python only what a new episode draws beyond
-that (a plant, a disturbance realisation).
+(:class:`smc_gym.episode_draws.EpisodeDraws`), at time 0, with an empty delay
+line; :class:`smc_gym.batch_physics.BatchPhysics` prepares in Python only what
+a new episode draws beyond that (a plant, a disturbance realisation).
 
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
 for the first time (or a vector env is built). Compiled code is cached on disk
@@ -53,14 +66,17 @@ import hashlib
 import inspect
 import math
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 from numba.extending import register_jitable
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import actuator, dynamics, tasks
 from .actuator import ActuatorAndSensors
+from .config import StepSettings, TaskLimits
+from .dynamics import Plant
 
 # The smallest batch that may run on numba's threads (prange), if numba may
 # use more than one (NUMBA_NUM_THREADS, default: the CPU count); None: never.
@@ -155,11 +171,12 @@ class ThreadChoice:
 THREAD_CHOICE = ThreadChoice()
 
 
-_COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives,
-             dynamics.derivatives_from_trig, dynamics.euler_shift, dynamics.rk4_step, dynamics.rk4_step_from_trig,
-             dynamics.rk4_combine, dynamics.advance, tasks.step_reward, tasks.step_reward_from_cos,
-             tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
-for _function in _COMPILED:
+COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives,
+            dynamics.derivatives_from_trig, dynamics.euler_shift, dynamics.rk4_step, dynamics.rk4_step_from_trig,
+            dynamics.rk4_combine, dynamics.advance, tasks.step_reward, tasks.step_reward_from_cos,
+            tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
+"""The functions of other modules that the kernels compile (and call)."""
+for _function in COMPILED:
     # Compiled as functions the kernels call, which LLVM inlines and optimises
     # across. numba's own IR inlining (inline="always") gave the same speed
     # but 14 times the first compile (33 s against 2.4 s to the first steps,
@@ -169,18 +186,161 @@ for _function in _COMPILED:
 # numba's cache is keyed on the file of the compiled function only; the
 # kernels below capture this digest of the functions they compile from other
 # modules, so an edit there compiles them anew instead of loading stale code.
-SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in _COMPILED).encode()).hexdigest()
+SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in COMPILED).encode()).hexdigest()
 
 
-# Envs per block: the kernel gathers a block's integrated envs into scratch
-# rows (about 30 floats each) that stay in the L1 cache while its RK4 stages
-# pass over them.
+# Envs per block: the kernel gathers a block's integrated envs into a thread's
+# scratch rows (about 35 floats each) that stay in the L1 cache while its RK4
+# stages pass over them.
 BLOCK = 128
 
-# A block's float rows in the kernel's scratch, beyond the 3 substeps of
-# stage disturbances: the state 4, the stage rates k1 to k3 12, the next
-# stage's angle 1 with its sine and cosine 2, force and plant 4, the action 1.
-SCRATCH_ROWS = 24
+
+class BatchState(NamedTuple):
+    """What each of ``n`` envs carries from one step to the next.
+
+    Attributes:
+        state: float64 ``(n, 4)``, each env's ``[theta, theta_dot, x, x_dot]``.
+        steps: int64 ``(n,)``, each env's step index (its time is ``steps * dt``).
+        pole_trig: float64 ``(n, 3)``, each env's pole angle with its sine and
+            cosine, which its next step's first RK4 stage needs (and the
+            reward the cosine of): the kernel writes the new state's there and
+            reads them at the next step where they are the angle of ``state``
+            (a state written elsewhere, e.g. by a reset, gets its own), so the
+            caller keeps this array between steps and never has to clear it.
+    """
+
+    state: np.ndarray
+    steps: np.ndarray
+    pole_trig: np.ndarray
+
+
+class Restarts(NamedTuple):
+    """The initial states of the envs' next episodes, drawn ahead
+    (:class:`smc_gym.episode_draws.EpisodeDraws`).
+
+    Attributes:
+        initial: float64 ``(n, k, 4)``, each env's next ``k`` initial states.
+        cursor: int64 ``(n,)``, each env's next one; a restarted env's cursor
+            is advanced in place.
+    """
+
+    initial: np.ndarray
+    cursor: np.ndarray
+
+
+class Signals(NamedTuple):
+    """What a step reads that does not depend on the state.
+
+    Attributes:
+        disturbance: float64 ``(3 substeps, columns)``, ``d`` at the stage
+            times (:func:`smc_gym.dynamics.stage_times`) of a step: column
+            ``offset[i] + steps[i]`` if ``disturbance_by_step`` (a table on
+            the step grid; ``offset`` is
+            :attr:`~smc_gym.actuator.ActuatorAndSensors.disturbance_offset`),
+            else column ``i`` (this step's values, one per env).
+        disturbance_by_step: see ``disturbance``.
+        reference: float64 ``(2, columns)``, ``(x_d, x_dot_d)`` at an env's time
+            after the step: column = the new step index if ``reference_by_step``,
+            else ``i``.
+        reference_by_step: see ``reference``.
+    """
+
+    disturbance: np.ndarray
+    disturbance_by_step: bool
+    reference: np.ndarray
+    reference_by_step: bool
+
+
+class StepResult(NamedTuple):
+    """A step's new arrays, one row per env.
+
+    Attributes:
+        state: float64 ``(n, 4)``, the new states. steps: int64, the new step indices.
+        obs: float32 ``(n, 4)``, the observations. reward: float64.
+        terminated, truncated: bool. failure: int64, the failure codes
+            (``smc_gym.tasks.FAILURE_NAMES``).
+        force: the applied forces, N. d_start: the disturbance at the step's start.
+        reference: ``(n, 2)``, ``(x_d, x_dot_d)`` at the new time. time: the new time, s.
+    """
+
+    state: np.ndarray
+    steps: np.ndarray
+    obs: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    failure: np.ndarray
+    force: np.ndarray
+    d_start: np.ndarray
+    reference: np.ndarray
+    time: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int) -> StepResult:
+        return cls(np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n),
+                   np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n), np.empty(n),
+                   np.empty((n, 2)), np.empty(n))
+
+
+class Scratch(NamedTuple):
+    """The kernel's working memory: for each of numba's threads (the first
+    axis), the rows of one block of envs, column ``j`` the ``j``-th integrated
+    env of the block (:func:`new_scratch`; :func:`_thread_scratch` takes one
+    thread's).
+
+    Attributes:
+        start: ``(4, BLOCK)``, the state at an RK4 step's start, the new state at its end.
+        rates: ``(3, 4, BLOCK)``, the stage rates k1, k2, k3.
+        angle: the next stage's angle; sin, cos: its sine and cosine (on
+            entry to an RK4 step: of ``start``'s angle; on exit: of the new state's).
+        force: the applied force, N. applied: the clipped action.
+        plant: ``(len(Plant._fields), BLOCK)``, each env's
+            :class:`~smc_gym.dynamics.Plant` as a column.
+        dist: ``(3 substeps, BLOCK)``, the stage disturbances.
+        slot_of: int64 ``(BLOCK,)``, each env's column (negative: not integrated).
+        next_slot: int64 ``(5,)``, the sort's counts (:func:`order_by_angle_range`).
+    """
+
+    start: np.ndarray
+    rates: np.ndarray
+    angle: np.ndarray
+    sin: np.ndarray
+    cos: np.ndarray
+    force: np.ndarray
+    applied: np.ndarray
+    plant: np.ndarray
+    dist: np.ndarray
+    slot_of: np.ndarray
+    next_slot: np.ndarray
+
+
+# The fields of a Plant, a compile-time constant of the kernels (a plant's column has this many rows).
+PLANT_SIZE = len(Plant._fields)
+
+
+def new_scratch(substeps: int) -> Scratch:
+    """Working memory for :func:`step_envs` with ``substeps``, for each of numba's threads."""
+    t = _MAX_THREADS
+    return Scratch(start=np.empty((t, 4, BLOCK)), rates=np.empty((t, 3, 4, BLOCK)), angle=np.empty((t, BLOCK)),
+                   sin=np.empty((t, BLOCK)), cos=np.empty((t, BLOCK)), force=np.empty((t, BLOCK)),
+                   applied=np.empty((t, BLOCK)), plant=np.empty((t, PLANT_SIZE, BLOCK)),
+                   dist=np.empty((t, 3 * substeps, BLOCK)), slot_of=np.empty((t, BLOCK), np.int64),
+                   next_slot=np.empty((t, 5), np.int64))
+
+
+@register_jitable(inline="never")
+def _thread_scratch(scratch: Scratch, part: int) -> Scratch:
+    """Thread ``part``'s rows of ``scratch``."""
+    return Scratch(scratch.start[part], scratch.rates[part], scratch.angle[part], scratch.sin[part],
+                   scratch.cos[part], scratch.force[part], scratch.applied[part], scratch.plant[part],
+                   scratch.dist[part], scratch.slot_of[part], scratch.next_slot[part])
+
+
+@register_jitable(inline="never")
+def plant_at(plants: np.ndarray, j: int) -> Plant:
+    """The :class:`~smc_gym.dynamics.Plant` in column ``j`` of ``plants``
+    (rows in the order of its fields)."""
+    return Plant(*to_fixed_tuple(plants[:, j], PLANT_SIZE))
 
 
 # glibc's sin, cos and sincos branch on the range of |x|: a Taylor polynomial
@@ -202,8 +362,8 @@ def _angle_range(theta: float) -> int:
 
 
 @register_jitable(inline="never")
-def _order_by_angle_range(lo: int, hi: int, state: np.ndarray, restarted: np.ndarray, held: Any,
-                          slot_of: np.ndarray, next_slot: np.ndarray) -> int:
+def order_by_angle_range(lo: int, hi: int, state: np.ndarray, restarted: np.ndarray, held: Any,
+                         slot_of: np.ndarray, next_slot: np.ndarray) -> int:
     """The scratch columns of envs ``lo`` to ``hi - 1`` that the step integrates
     (``slot_of[i - lo]``; negative for a held or restarted env), grouped by the
     range of their angle: ``0..m-1`` for the ``m`` returned, range by range and
@@ -231,63 +391,208 @@ def _order_by_angle_range(lo: int, hi: int, state: np.ndarray, restarted: np.nda
 
 
 @register_jitable(inline="never")
-def _trig_pass(m: int, angle: np.ndarray, trig: np.ndarray) -> None:
-    """``trig[:, j] = sin, cos of angle[j]`` for the first ``m`` envs of a block
+def _trig_pass(m: int, angle: np.ndarray, sin: np.ndarray, cos: np.ndarray) -> None:
+    """``sin[j], cos[j]`` of ``angle[j]`` for the first ``m`` envs of a block
     (libm: one sincos call per env; a loop of its own, so that the stages'
     arithmetic around it has no call in its loops)."""
     for j in range(m):
-        trig[0, j], trig[1, j] = math.sin(angle[j]), math.cos(angle[j])
+        sin[j], cos[j] = math.sin(angle[j]), math.cos(angle[j])
 
 
 @register_jitable(inline="never")
-def _rk4_substep(m: int, k: int, h: float, g: float, sign: float, start: np.ndarray, rates: np.ndarray,
-                 angle: np.ndarray, trig: np.ndarray, plant: np.ndarray, dist: np.ndarray) -> None:
+def _rk4_substep(m: int, k: int, h: float, work: Scratch) -> None:
     """One RK4 step of length ``h`` (the ``k``-th of a control period) for the
-    first ``m`` envs of a block, in place: ``dynamics.rk4_step_from_trig``
-    stage by stage over the envs instead of env by env. Each stage's loop is
-    call-free arithmetic on contiguous rows, which LLVM vectorises (4 envs per
-    instruction on AVX2; without fastmath each lane does the scalar IEEE
-    operations, so the bits are the scalar step's), and the sines and cosines
-    the next stage needs come from a libm pass between them. (Env by env, a
-    step is one long dependent chain per env that the CPU cannot overlap:
-    stage by stage took the kernel at 4096 envs from 307 to 287 us on one
-    thread, in the env, and the sort by angle range to 264 us.)
-
-    Scratch rows, column ``j`` an env: ``start`` (4) the state, ``rates`` (12)
-    the stage rates k1, k2, k3, ``angle`` the next stage's angle, ``trig`` (2)
-    its sine and cosine (on entry: of ``start``'s angle; on exit: of the new
-    state's), ``plant`` (4) force, m_p, m_t, L, ``dist`` (3 substeps) the
-    stage disturbances."""
+    first ``m`` envs of a block, in place in ``work`` (one thread's rows):
+    ``dynamics.rk4_step_from_trig`` stage by stage over the envs instead of
+    env by env. Each stage's loop is call-free arithmetic on contiguous rows,
+    which LLVM vectorises (4 envs per instruction on AVX2; without fastmath
+    each lane does the scalar IEEE operations, so the bits are the scalar
+    step's), and the sines and cosines the next stage needs come from a libm
+    pass between them. (Env by env, a step is one long dependent chain per env
+    that the CPU cannot overlap.)"""
+    start, rates, angle, sin, cos, force, plant = work.start, work.rates, work.angle, work.sin, work.cos, \
+        work.force, work.plant
+    d_start, d_mid, d_end = work.dist[3 * k], work.dist[3 * k + 1], work.dist[3 * k + 2]
     half = 0.5 * h
-    d_start, d_mid, d_end = 3 * k, 3 * k + 1, 3 * k + 2
     for j in range(m):
         s = (start[0, j], start[1, j], start[2, j], start[3, j])
-        r = dynamics.derivatives_from_trig(s, trig[0, j], trig[1, j], plant[0, j], dist[d_start, j], plant[1, j],
-                                           plant[2, j], plant[3, j], g, sign)
-        rates[0, j], rates[1, j], rates[2, j], rates[3, j] = r
+        r = dynamics.derivatives_from_trig(s, sin[j], cos[j], force[j], d_start[j], plant_at(plant, j))
+        rates[0, 0, j], rates[0, 1, j], rates[0, 2, j], rates[0, 3, j] = r
         angle[j] = dynamics.euler_shift(s, r, half)[0]
-    _trig_pass(m, angle, trig)
+    _trig_pass(m, angle, sin, cos)
     for stage in range(1, 3):  # k2 from k1's shift, k3 from k2's: both at the middle, k3 shifted a whole step
-        row, shift = 4 * stage, (half if stage == 1 else h)
+        shift = half if stage == 1 else h
         for j in range(m):
             s = (start[0, j], start[1, j], start[2, j], start[3, j])
-            p = dynamics.euler_shift(s, (rates[row - 4, j], rates[row - 3, j], rates[row - 2, j], rates[row - 1, j]),
-                                     half)
-            r = dynamics.derivatives_from_trig(p, trig[0, j], trig[1, j], plant[0, j], dist[d_mid, j], plant[1, j],
-                                               plant[2, j], plant[3, j], g, sign)
-            rates[row, j], rates[row + 1, j], rates[row + 2, j], rates[row + 3, j] = r
+            p = dynamics.euler_shift(s, (rates[stage - 1, 0, j], rates[stage - 1, 1, j], rates[stage - 1, 2, j],
+                                         rates[stage - 1, 3, j]), half)
+            r = dynamics.derivatives_from_trig(p, sin[j], cos[j], force[j], d_mid[j], plant_at(plant, j))
+            rates[stage, 0, j], rates[stage, 1, j], rates[stage, 2, j], rates[stage, 3, j] = r
             angle[j] = dynamics.euler_shift(s, r, shift)[0]
-        _trig_pass(m, angle, trig)
+        _trig_pass(m, angle, sin, cos)
     for j in range(m):
         s = (start[0, j], start[1, j], start[2, j], start[3, j])
-        k1 = (rates[0, j], rates[1, j], rates[2, j], rates[3, j])
-        k2 = (rates[4, j], rates[5, j], rates[6, j], rates[7, j])
-        k3 = (rates[8, j], rates[9, j], rates[10, j], rates[11, j])
-        k4 = dynamics.derivatives_from_trig(dynamics.euler_shift(s, k3, h), trig[0, j], trig[1, j], plant[0, j],
-                                            dist[d_end, j], plant[1, j], plant[2, j], plant[3, j], g, sign)
+        k1 = (rates[0, 0, j], rates[0, 1, j], rates[0, 2, j], rates[0, 3, j])
+        k2 = (rates[1, 0, j], rates[1, 1, j], rates[1, 2, j], rates[1, 3, j])
+        k3 = (rates[2, 0, j], rates[2, 1, j], rates[2, 2, j], rates[2, 3, j])
+        k4 = dynamics.derivatives_from_trig(dynamics.euler_shift(s, k3, h), sin[j], cos[j], force[j], d_end[j],
+                                            plant_at(plant, j))
         start[0, j], start[1, j], start[2, j], start[3, j] = dynamics.rk4_combine(s, k1, k2, k3, k4, h)
         angle[j] = start[0, j]
-    _trig_pass(m, angle, trig)
+    _trig_pass(m, angle, sin, cos)
+
+
+@register_jitable(inline="never")
+def _first_bad_action(actions: np.ndarray, held: Any) -> int:
+    """The first env not held whose action is NaN or infinite, or -1 (a count
+    first, which LLVM vectorises)."""
+    n = actions.shape[0]
+    bad = 0
+    for i in range(n):
+        bad += np.int64(not np.isfinite(actions[i, 0]))
+    if bad > 0:
+        for i in range(n):
+            if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
+                return i
+    return -1
+
+
+@register_jitable(inline="never")
+def _hold(i: int, envs: BatchState, settings: Any, out: StepResult) -> None:
+    """A held env stays where it is, quiet: no step, no reward, no termination."""
+    for q in range(4):
+        out.state[i, q] = envs.state[i, q]
+    out.steps[i] = envs.steps[i]
+    out.time[i] = envs.steps[i] * settings.dt
+    for q in range(4):
+        out.obs[i, q] = 0.0
+    out.reward[i], out.terminated[i], out.truncated[i], out.failure[i] = 0.0, False, False, 0
+    out.force[i], out.d_start[i] = 0.0, 0.0
+    out.reference[i, 0], out.reference[i, 1] = 0.0, 0.0
+
+
+@register_jitable(inline="never")
+def _restart(i: int, restarts: Restarts, signals: Signals, sensors: ActuatorAndSensors, out: StepResult) -> None:
+    """A new episode at time 0 from the env's next draw ahead, no force in flight."""
+    c = restarts.cursor[i]
+    restarts.cursor[i] = c + 1
+    for q in range(4):
+        out.state[i, q] = restarts.initial[i, c, q]
+    out.steps[i] = 0
+    for slot in range(sensors.delay_line.shape[1]):
+        sensors.delay_line[i, slot] = 0.0
+    out.d_start[i] = signals.disturbance[0, sensors.disturbance_offset[i] if signals.disturbance_by_step else i]
+    out.force[i] = 0.0
+
+
+@register_jitable(inline="never")
+def _start_block(lo: int, hi: int, envs: BatchState, actions: np.ndarray, restarted: np.ndarray, held: Any,
+                 restarts: Restarts, signals: Signals, plants: np.ndarray, settings: StepSettings,
+                 sensors: ActuatorAndSensors, out: StepResult, work: Scratch) -> int:
+    """Pass 1 over envs ``lo`` to ``hi - 1``: a held env stays, a restarted
+    one starts its new episode, and each other one's start (force, state,
+    sine and cosine, plant, stage disturbances) is gathered into ``work``,
+    grouped by the range of its angle (see :func:`_angle_range`) and in env
+    order within a range. Returns how many envs are integrated."""
+    state, steps, pole_trig = envs
+    m = order_by_angle_range(lo, hi, state, restarted, held, work.slot_of, work.next_slot)
+    for i in range(lo, hi):
+        # held is None (numba then compiles the check away) unless some env is held.
+        if held is not None and held[i]:
+            _hold(i, envs, settings, out)
+        elif restarted[i]:
+            _restart(i, restarts, signals, sensors, out)
+        else:
+            j = work.slot_of[i - lo]
+            theta = state[i, 0]
+            step = steps[i]
+            column = sensors.disturbance_offset[i] + step if signals.disturbance_by_step else i
+            out.d_start[i] = signals.disturbance[0, column]
+            a = min(max(actions[i, 0], -1.0), 1.0)
+            out.force[i] = actuator.delayed_force(sensors.delay_line, i, sensors.delay[i], step,
+                                                  actuator.saturated_force(a, settings.max_force,
+                                                                           sensors.force_limit[i]))
+            for q in range(4):
+                work.start[q, j] = state[i, q]
+            # The sine and cosine of the angle the step starts from: those the env's
+            # last step left, where they are this angle's, else new. (Equal floats
+            # have equal bits, except 0.0 and -0.0, whose sines differ.)
+            if pole_trig[i, 0] == theta and theta != 0.0:
+                work.sin[j], work.cos[j] = pole_trig[i, 1], pole_trig[i, 2]
+            else:
+                work.sin[j], work.cos[j] = math.sin(theta), math.cos(theta)
+            work.force[j] = out.force[i]
+            for f in range(PLANT_SIZE):
+                work.plant[f, j] = plants[f, i]
+            for row in range(3 * settings.substeps):
+                work.dist[row, j] = signals.disturbance[row, column]
+            work.applied[j] = a
+            out.steps[i] = step + 1
+    return m
+
+
+@register_jitable(inline="never")
+def _finish_block(lo: int, hi: int, envs: BatchState, restarted: np.ndarray, held: Any, signals: Signals,
+                  settings: StepSettings, limits: TaskLimits, sensors: ActuatorAndSensors, out: StepResult,
+                  work: Scratch) -> None:
+    """Pass 3 over envs ``lo`` to ``hi - 1`` that are not held: the new state,
+    the kept sine and cosine, the reward, failure and observation."""
+    for i in range(lo, hi):
+        if held is not None and held[i]:
+            continue
+        if restarted[i]:
+            theta, theta_dot, x, x_dot = out.state[i, 0], out.state[i, 1], out.state[i, 2], out.state[i, 3]
+            sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+            a = 0.0
+        else:
+            j = work.slot_of[i - lo]
+            theta, theta_dot, x, x_dot = work.start[0, j], work.start[1, j], work.start[2, j], work.start[3, j]
+            sin_theta, cos_theta = work.sin[j], work.cos[j]
+            a = work.applied[j]
+        # Kept for the env's next step, whose first RK4 stage needs them.
+        envs.pole_trig[i, 0], envs.pole_trig[i, 1], envs.pole_trig[i, 2] = theta, sin_theta, cos_theta
+        step = out.steps[i]
+        out.time[i] = step * settings.dt
+        column = step if signals.reference_by_step else i
+        x_d, x_dot_d = signals.reference[0, column], signals.reference[1, column]
+        error = x - x_d
+        finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+        code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, limits.max_angle,
+                                                         limits.max_position_error)
+        out.failure[i] = code
+        out.terminated[i] = code != 0
+        out.truncated[i] = code == 0 and step >= settings.max_steps
+        out.reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward_from_cos(
+            cos_theta, error, a, limits.position_scale, limits.control_weight)
+        out.state[i, 0], out.state[i, 1], out.state[i, 2], out.state[i, 3] = theta, theta_dot, x, x_dot
+        noise = sensors.noise
+        if sensors.noisy[i]:
+            out.obs[i, 0], out.obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
+            out.obs[i, 2], out.obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
+        else:
+            out.obs[i, 0], out.obs[i, 1], out.obs[i, 2], out.obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+        out.reference[i, 0], out.reference[i, 1] = x_d, x_dot_d
+
+
+@register_jitable(inline="never")
+def _step_range(first: int, last: int, envs: Any, actions: np.ndarray, restarted: np.ndarray, held: Any,
+                restarts: Any, signals: Any, plants: np.ndarray, settings: Any, limits: Any, sensors: Any, out: Any,
+                scratch: Any, part: int) -> None:
+    """Envs ``first`` to ``last - 1`` (thread ``part``'s chunk), block by
+    block, in the three passes of the module docstring. The inputs come as
+    plain tuples and are named here."""
+    envs, restarts, signals = BatchState(*envs), Restarts(*restarts), Signals(*signals)
+    settings, limits, sensors, out = StepSettings(*settings), TaskLimits(*limits), ActuatorAndSensors(*sensors), \
+        StepResult(*out)
+    work = _thread_scratch(Scratch(*scratch), part)
+    h = settings.dt / settings.substeps
+    for lo in range(first, last, BLOCK):
+        hi = min(lo + BLOCK, last)
+        m = _start_block(lo, hi, envs, actions, restarted, held, restarts, signals, plants, settings, sensors, out,
+                         work)
+        for k in range(settings.substeps):  # pass 2: the integrated envs' control period, stage by stage
+            _rk4_substep(m, k, h, work)
+        _finish_block(lo, hi, envs, restarted, held, signals, settings, limits, sensors, out, work)
 
 
 def _kernel(source_digest: str, threaded: bool) -> Any:
@@ -295,120 +600,20 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
     # variables (not on globals), so the threaded and the serial build, and any
     # edit of the compiled sources, each get their own cache entry.
 
-    def kernel(state, steps, actions, restarted, held, initial, cursor, disturbance, disturbance_by_step, reference,
-               reference_by_step, m_p, m_t, L, constants, new_state, new_steps, obs, reward, terminated, truncated,
-               failure, force, d_start, x_ref, clock, force_limit, delay, delay_line, noise, noisy,
-               disturbance_offset, pole_trig, chunks, scratch, scratch_slots):
+    def kernel(envs, actions, restarted, held, restarts, signals, plants, settings, limits, sensors, out, chunks,
+               scratch):
         _ = (source_digest, threaded)
-        g, sign, dt, substeps, max_force, max_steps, position_scale, control_weight, max_angle, \
-            max_position_error = constants
-        n = state.shape[0]
-        # Before anything is written, so that a bad action leaves every env as it was
-        # (a count first, which LLVM vectorises: this runs on one thread).
-        bad = 0
-        for i in range(n):
-            bad += np.int64(not np.isfinite(actions[i, 0]))
-        if bad > 0:
-            for i in range(n):
-                if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
-                    return i
-        h = dt / substeps
+        # Before anything is written, so that a bad action leaves every env as it was.
+        bad = _first_bad_action(actions, held)
+        if bad >= 0:
+            return bad
+        n = actions.shape[0]
         # One chunk of envs per thread (prange is range in the serial build), with its own
         # scratch; each env reads and writes only its own rows.
         for chunk in numba.prange(chunks):
             part = np.int64(chunk)  # unsigned, as prange's index is
-            first, last = n * part // chunks, n * (part + 1) // chunks
-            work, slots = scratch[part], scratch_slots[part]  # rows as new_scratch lays them out
-            start, rates, angle, trig = work[0:4], work[4:16], work[16], work[17:19]
-            plant, applied, dist = work[19:23], work[23], work[SCRATCH_ROWS:]  # applied: each env's clipped action
-            slot_of, next_slot = slots[:BLOCK], slots[BLOCK:]  # an integrated env's column; the sort's counts
-            for lo in range(first, last, BLOCK):
-                hi = min(lo + BLOCK, last)
-                # 1. Each env's start; the integrated ones gathered into the scratch, grouped by
-                # the range of their angle (see _angle_range) and in env order within a range.
-                m = _order_by_angle_range(lo, hi, state, restarted, held, slot_of, next_slot)
-                for i in range(lo, hi):
-                    # held is None (numba then compiles the check away) unless some env is held.
-                    if held is not None and held[i]:  # stays where it is, quiet: no step, no reward, no termination
-                        new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = \
-                            state[i, 0], state[i, 1], state[i, 2], state[i, 3]
-                        new_steps[i] = steps[i]
-                        clock[i] = steps[i] * dt
-                        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = 0.0, 0.0, 0.0, 0.0
-                        reward[i], terminated[i], truncated[i], failure[i] = 0.0, False, False, 0
-                        force[i], d_start[i] = 0.0, 0.0
-                        x_ref[i, 0], x_ref[i, 1] = 0.0, 0.0
-                    elif restarted[i]:  # a new episode at time 0 from the next draw ahead, no force in flight
-                        c = cursor[i]
-                        cursor[i] = c + 1
-                        for q in range(4):
-                            new_state[i, q] = initial[i, c, q]
-                        new_steps[i] = 0
-                        for slot in range(delay_line.shape[1]):
-                            delay_line[i, slot] = 0.0
-                        d_start[i] = disturbance[0, disturbance_offset[i] if disturbance_by_step else i]
-                        force[i] = 0.0
-                    else:
-                        j = slot_of[i - lo]
-                        theta = state[i, 0]
-                        step = steps[i]
-                        column = disturbance_offset[i] + step if disturbance_by_step else i
-                        d_start[i] = disturbance[0, column]
-                        a = min(max(actions[i, 0], -1.0), 1.0)
-                        force[i] = actuator.delayed_force(delay_line, i, delay[i], step,
-                                                          actuator.saturated_force(a, max_force, force_limit[i]))
-                        for q in range(4):
-                            start[q, j] = state[i, q]
-                        # The sine and cosine of the angle the step starts from: those the env's
-                        # last step left, where they are this angle's, else new. (Equal floats
-                        # have equal bits, except 0.0 and -0.0, whose sines differ.)
-                        if pole_trig[i, 0] == theta and theta != 0.0:
-                            trig[0, j], trig[1, j] = pole_trig[i, 1], pole_trig[i, 2]
-                        else:
-                            trig[0, j], trig[1, j] = math.sin(theta), math.cos(theta)
-                        plant[0, j], plant[1, j], plant[2, j], plant[3, j] = force[i], m_p[i], m_t[i], L[i]
-                        for row in range(3 * substeps):
-                            dist[row, j] = disturbance[row, column]
-                        applied[j] = a
-                        new_steps[i] = step + 1
-                # 2. The integrated envs' control period, stage by stage over them.
-                for k in range(substeps):
-                    _rk4_substep(m, k, h, g, sign, start, rates, angle, trig, plant, dist)
-                # 3. Reward, failure and observation of each env that is not held.
-                for i in range(lo, hi):
-                    if held is not None and held[i]:
-                        continue
-                    if restarted[i]:
-                        theta, theta_dot, x, x_dot = new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3]
-                        sin_theta, cos_theta = math.sin(theta), math.cos(theta)
-                        a = 0.0
-                    else:
-                        j = slot_of[i - lo]
-                        theta, theta_dot, x, x_dot = start[0, j], start[1, j], start[2, j], start[3, j]
-                        sin_theta, cos_theta = trig[0, j], trig[1, j]
-                        a = applied[j]
-                    # Kept for the env's next step, whose first RK4 stage needs them.
-                    pole_trig[i, 0], pole_trig[i, 1], pole_trig[i, 2] = theta, sin_theta, cos_theta
-                    step = new_steps[i]
-                    clock[i] = step * dt
-                    column = step if reference_by_step else i
-                    x_d, x_dot_d = reference[0, column], reference[1, column]
-                    error = x - x_d
-                    finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
-                    code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, max_angle,
-                                                                     max_position_error)
-                    failure[i] = code
-                    terminated[i] = code != 0
-                    truncated[i] = code == 0 and step >= max_steps
-                    reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward_from_cos(
-                        cos_theta, error, a, position_scale, control_weight)
-                    new_state[i, 0], new_state[i, 1], new_state[i, 2], new_state[i, 3] = theta, theta_dot, x, x_dot
-                    if noisy[i]:
-                        obs[i, 0], obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
-                        obs[i, 2], obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
-                    else:
-                        obs[i, 0], obs[i, 1], obs[i, 2], obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
-                    x_ref[i, 0], x_ref[i, 1] = x_d, x_dot_d
+            _step_range(n * part // chunks, n * (part + 1) // chunks, envs, actions, restarted, held, restarts,
+                        signals, plants, settings, limits, sensors, out, scratch, part)
         return -1
 
     return kernel
@@ -418,85 +623,73 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
 # whatever it is asked, and so do the others: no divisor of these equations can
 # be zero (L > 0; D = (4/3) m_t - m_p cos^2 >= m_p / 3 > 0; position_scale > 0;
 # 1 + e^2 >= 1; the delay's modulus is taken only when it is not 0), so Python's
-# ZeroDivisionError checks are dead branches, which split each RK4 stage into
-# several blocks and cost the serial kernel 7% (benchmark machine, 4096 envs).
-# With them gone, LLVM turns the sine and the cosine of one angle into one libm
-# sincos call, as it always did in the parallel build; its bits are those of
-# sin and cos (tests/test_kernel.py checks libm's on ~10,000 angles of every range).
-_ERROR_MODEL = "numpy"
-_serial = numba.njit(cache=True, error_model=_ERROR_MODEL)(_kernel(SOURCE_DIGEST, False))
-_threaded = numba.njit(cache=True, parallel=True, error_model=_ERROR_MODEL)(_kernel(SOURCE_DIGEST, True))
+# ZeroDivisionError checks are dead branches, which would split each RK4 stage
+# into several blocks (7 % of the serial kernel at 4096 envs on the benchmark
+# machine). Without them, LLVM turns the sine and the cosine of one angle into
+# one libm sincos call; its bits are those of sin and cos (tests/test_kernel.py
+# checks libm's on ~10,000 angles of every range).
+ERROR_MODEL = "numpy"
+_serial = numba.njit(cache=True, error_model=ERROR_MODEL)(_kernel(SOURCE_DIGEST, False))
+_threaded = numba.njit(cache=True, parallel=True, error_model=ERROR_MODEL)(_kernel(SOURCE_DIGEST, True))
+SERIAL_KERNEL = _serial
+"""The serial build of the compiled step (its ``py_func`` is the Python source)."""
 
 
 def _single_step(source_digest: str) -> Any:
     # A closure over the digest, as _kernel is (numba's cache keys on it).
 
-    def single_step(state, force, disturbances, dt, substeps, m_p, m_t, L, g, sign, x_d, x_dot_d, action,
-                    max_angle, max_position_error, position_scale, control_weight):
+    def single_step(state, force, disturbances, dt, substeps, plant, x_d, x_dot_d, action, limits):
         _ = source_digest
-        theta, theta_dot, x, x_dot = state = dynamics.advance(state, force, disturbances, dt, substeps, m_p, m_t,
-                                                              L, g, sign)
+        plant, limits = Plant(*plant), TaskLimits(*limits)
+        theta, theta_dot, x, x_dot = state = dynamics.advance(state, force, disturbances, dt, substeps, plant)
         error = x - x_d
         finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
-        code = tasks.failure_code(theta, error, finite, max_angle, max_position_error)
-        reward = 0.0 if code != 0 else tasks.step_reward(theta, error, action, position_scale, control_weight)
+        code = tasks.failure_code(theta, error, finite, limits.max_angle, limits.max_position_error)
+        reward = 0.0 if code != 0 else tasks.step_reward(theta, error, action, limits.position_scale,
+                                                          limits.control_weight)
         return state, code, reward
 
     return single_step
 
 
-# The single env's step: dynamics.advance, then the failure check and the
-# reward of the kernel's loop, for one env given as Python floats (one call:
-# boxing a (1, 4) array through step_envs costs more than the whole step).
-single_step = numba.njit(cache=True, error_model=_ERROR_MODEL)(_single_step(SOURCE_DIGEST))
+single_step = numba.njit(cache=True, error_model=ERROR_MODEL)(_single_step(SOURCE_DIGEST))
+"""The single env's step: ``single_step(state, force, disturbances, dt,
+substeps, plant, x_d, x_dot_d, action, limits) -> (state, failure code,
+reward)``, :func:`smc_gym.dynamics.advance` then the failure check and the
+reward of the kernel's loop, for one env given as Python floats (``plant`` a
+:class:`~smc_gym.dynamics.Plant` and ``limits`` a
+:class:`~smc_gym.config.TaskLimits`, each as a plain ``tuple``, which numba
+dispatches faster than a named one; one call: boxing a ``(1, 4)`` array
+through :func:`step_envs` costs more than the whole step)."""
 
 
-def new_scratch(substeps: int) -> tuple[np.ndarray, np.ndarray]:
-    """Working memory for :func:`step_envs` with ``substeps``: a block's rows
-    (:data:`SCRATCH_ROWS`) and the sort's integers, for each of numba's threads."""
-    return (np.empty((_MAX_THREADS, SCRATCH_ROWS + 3 * substeps, BLOCK)),
-            np.empty((_MAX_THREADS, BLOCK + 5), np.int64))
-
-
-def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restarted: np.ndarray,
-              restarts: tuple[np.ndarray, np.ndarray], disturbance: np.ndarray, disturbance_by_step: bool,
-              reference: np.ndarray, reference_by_step: bool, m_p: np.ndarray, m_t: np.ndarray, L: np.ndarray,
-              constants: tuple, actuator_and_sensors: ActuatorAndSensors | None = None,
-              pole_trig: np.ndarray | None = None, held: np.ndarray | None = None,
-              scratch: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, ...]:
-    """Advance ``n`` envs by one control period.
+def step_envs(envs: BatchState, actions: np.ndarray, restarted: np.ndarray, restarts: Restarts, signals: Signals,
+              plants: np.ndarray, settings: StepSettings, limits: TaskLimits,
+              sensors: ActuatorAndSensors | None = None, held: np.ndarray | None = None,
+              scratch: Scratch | None = None) -> StepResult:
+    """Advance ``n`` envs by one control period: the optimisation of the
+    env-by-env loop :func:`smc_gym.batch_physics.reference_step` (the
+    definition), which gives its bits (``tests/test_kernel.py``).
 
     Args:
-        state: float64 ``(n, 4)``, each env's ``[theta, theta_dot, x, x_dot]``.
-        steps: int64 ``(n,)``, each env's step index (its time is ``steps * dt``).
+        envs: each env's state, step index and kept sine and cosine
+            (:class:`BatchState`; ``pole_trig`` is updated in place).
         actions: float32 or float64 ``(n, 1)``; clipped to ``[-1, 1]`` here.
         restarted: bool ``(n,)``: envs whose new episode starts at this step:
             not integrated, action ignored, reward 0, never terminated; they
-            start at time 0 from ``initial[i, cursor[i]]``, with no force in flight.
-        restarts: ``(initial, cursor)``: float64 ``(n, k, 4)`` initial states
-            drawn ahead and int64 ``(n,)`` each env's next one; a restarted
-            env's cursor is advanced in place.
-        disturbance: float64 ``(3 substeps, columns)``, ``d`` at the stage
-            times (:func:`smc_gym.dynamics.stage_times`) of a step: column
-            ``steps[i]`` if ``disturbance_by_step`` (a table on the step grid),
-            else column ``i`` (this step's values, one per env).
-        reference: float64 ``(2, columns)``, ``(x_d, x_dot_d)`` at an env's time
-            after the step: column = the new step index if ``reference_by_step``,
-            else ``i``.
-        m_p, m_t, L: float64 ``(n,)``, each env's plant.
-        constants: ``(g, sign, dt, substeps, max_force, max_steps,
-            position_scale, control_weight, max_angle, max_position_error)``,
-            floats except ``substeps`` and ``max_steps`` (ints).
-        actuator_and_sensors: each env's force limit, delay line, observation
-            noise and disturbance-table offset (:class:`ActuatorAndSensors`);
-            ``None``: none of them (no limit, no delay, no noise, offset 0).
-        pole_trig: float64 ``(n, 3)``, each env's pole angle with its sine and
-            cosine, which its next step's first RK4 stage needs (and the
-            reward the cosine of): the kernel writes the new state's there and
-            reads them at the next step where they are the angle of ``state``
-            (a state written elsewhere, e.g. by a reset, gets its own), so the
-            caller keeps this array between steps and never has to clear it.
-            ``None``: a new one (nothing kept).
+            start at time 0 from their next initial state drawn ahead
+            (``restarts``), with no force in flight.
+        restarts: the initial states drawn ahead (:class:`Restarts`).
+        signals: the disturbance at the stage times and the reference
+            (:class:`Signals`).
+        plants: float64 ``(len(Plant._fields), n)``, each env's
+            :class:`~smc_gym.dynamics.Plant` as a column: ``np.array(Plant.of(p, sign))``
+            for ``p`` whose fields are ``(n,)`` arrays (and ``sign`` one too).
+        settings: the clock, force scale and truncation step (:class:`~smc_gym.config.StepSettings`).
+        limits: the task's failure limits and reward constants (:class:`~smc_gym.config.TaskLimits`).
+        sensors: each env's force limit, delay line, observation noise and
+            disturbance-table offset (:class:`ActuatorAndSensors`); ``None``:
+            none of them (no limit, no delay, no noise, offset 0).
         held: bool ``(n,)``: envs that stay as they are (a harness's ended
             episodes): state and step index unchanged, observation 0, reward
             0, never terminated or truncated, action not read, costing next
@@ -507,34 +700,29 @@ def step_envs(state: np.ndarray, steps: np.ndarray, actions: np.ndarray, restart
             costs 2 % of a 16-env step); ``None``: a new one.
 
     Returns:
-        New arrays ``(state, steps, obs, reward, terminated, truncated,
-        failure, force, d_start, reference, time)``: the new float64 states,
-        step indices, float32 observations ``(n, 4)``, rewards, termination and
-        truncation flags, int64 failure codes (``smc_gym.tasks.FAILURE_NAMES``),
-        applied forces (N), the disturbance at each step's start, the ``(n, 2)``
-        reference at the new time and the new time (s).
+        The new arrays (:class:`StepResult`).
 
     Raises:
         ValueError: an action is NaN or infinite (nothing is changed then).
     """
-    n = state.shape[0]
+    n = envs.state.shape[0]
     # Allocated here, not in the kernel: numba's boxing of eleven returned arrays
-    # cost more than the kernel's work at 16 envs.
-    out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
-           np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n))
-    substeps = constants[3]
+    # costs more than the kernel's work at 16 envs.
+    out = StepResult.empty(n)
+    substeps = settings.substeps
     threaded = THREAD_CHOICE.threaded(n, substeps)
-    extra = actuator_and_sensors if actuator_and_sensors is not None else ActuatorAndSensors.none(n)
-    trig = pole_trig if pole_trig is not None else np.zeros((n, 3))
+    sensors = sensors if sensors is not None else ActuatorAndSensors.none(n)
     if scratch is None:
         scratch = new_scratch(substeps)
-    elif scratch[0].shape != (_MAX_THREADS, SCRATCH_ROWS + 3 * substeps, BLOCK):  # the kernel checks no bounds
-        raise ValueError(f"scratch must be new_scratch({substeps}), got float rows of shape {scratch[0].shape}")
+    elif scratch.dist.shape != (_MAX_THREADS, 3 * substeps, BLOCK):  # the kernel checks no bounds
+        raise ValueError(f"scratch must be new_scratch({substeps}), got stage-disturbance rows of shape "
+                         f"{scratch.dist.shape}")
+    if plants.shape != (PLANT_SIZE, n):
+        raise ValueError(f"plants must have shape ({PLANT_SIZE}, {n}) (Plant's fields x envs), got {plants.shape}")
     start = time.perf_counter()
     bad = (_threaded if threaded else _serial)(
-        state, steps, actions, restarted, held, *restarts, disturbance, disturbance_by_step, reference,
-        reference_by_step, m_p, m_t, L, constants, *out, extra.force_limit, extra.delay, extra.delay_line,
-        extra.noise, extra.noisy, extra.disturbance_offset, trig, numba.get_num_threads() if threaded else 1, *scratch)
+        tuple(envs), actions, restarted, held, tuple(restarts), tuple(signals), plants, tuple(settings),
+        tuple(limits), tuple(sensors), tuple(out), numba.get_num_threads() if threaded else 1, tuple(scratch))
     if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS:
         THREAD_CHOICE.record(threaded, n, substeps, time.perf_counter() - start)
     if bad >= 0:

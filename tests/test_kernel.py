@@ -10,16 +10,20 @@ import numpy as np
 import pytest
 
 from smc_gym import kernel
-from smc_gym.dynamics import CartPoleParams, advance, centrifugal_sign, stage_times
+from smc_gym.config import StepSettings, TaskLimits
+from smc_gym.dynamics import CartPoleParams, Plant, advance, centrifugal_sign, stage_times
+from smc_gym.kernel import BatchState, Restarts, Signals
 from smc_gym.tasks import DIVERGED, FAILURE_NAMES, FALLEN, LOST, TASKS, failure_code, step_reward
 
 P = CartPoleParams()
 TASK = TASKS["track"]
+LIMITS = TaskLimits(TASK.max_angle, TASK.max_position_error, TASK.position_scale, TASK.control_weight)
 
 
 def _batch(n: int, seed: int = 0, substeps: int = 1):
     """Random kernel inputs for n envs: states, steps, actions, per-env plants,
-    per-env disturbances and references (column i for env i)."""
+    per-env disturbances and references (column i for env i), as
+    step_envs's positional arguments."""
     rng = np.random.default_rng(seed)
     # Angles in every range the kernel sorts by (kernel.ANGLE_RANGE_EDGES), some past the fall.
     state = np.column_stack([rng.uniform(-1.6, 1.6, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
@@ -34,10 +38,9 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
     m_p = P.m_p * rng.uniform(0.7, 1.3, n)
     m_c = P.m_c * rng.uniform(0.7, 1.3, n)
     L = P.L * rng.uniform(0.7, 1.3, n)
-    constants = (P.g, centrifugal_sign("lagrangian"), 0.01, substeps, 50.0, 40, TASK.position_scale,
-                 TASK.control_weight, TASK.max_angle, TASK.max_position_error)
-    return (state, steps, actions, restarted, (initial, cursor), disturbance, False, reference, False, m_p, m_p + m_c,
-            L, constants)
+    plants = np.array(Plant(m_p, m_p + m_c, L, np.full(n, P.g), np.full(n, centrifugal_sign("lagrangian"))))
+    return [BatchState(state, steps, np.zeros((n, 3))), actions, restarted, Restarts(initial, cursor),
+            Signals(disturbance, False, reference, False), plants, StepSettings(0.01, substeps, 50.0, 40), LIMITS]
 
 
 @pytest.mark.parametrize(("n", "substeps", "with_held"), [(300, 1, False), (300, 3, True), (7, 1, True),
@@ -45,14 +48,15 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
 def test_kernel_step_equals_the_python_functions_bit_for_bit(n: int, substeps: int, with_held: bool) -> None:
     # Several blocks of the kernel's scratch, a last one part full, and a batch smaller than a block.
     inputs = _batch(n, substeps=substeps)
-    state, steps, actions, restarted, (initial, cursor), disturbance, _, reference, _, m_p, m_t, L, constants = inputs
+    envs, actions, restarted, (initial, cursor), signals, plants, settings, _ = inputs
+    state, steps, disturbance, reference = envs.state, envs.steps, signals.disturbance, signals.reference
     held = np.random.default_rng(9).uniform(size=n) < (0.2 if with_held else 0.0)
     held[0], restarted[1] = with_held, True
     actions[held] = np.nan  # a held env's action is not read
     cursor_before = cursor.copy()
     new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref, time = \
         kernel.step_envs(*inputs, held=held if with_held else None)
-    g, sign, dt, _, max_force, max_steps = constants[:6]
+    dt, max_force, max_steps = settings.dt, settings.max_force, settings.max_steps
     # A restarted env starts at time 0 from its next initial state drawn ahead, which it uses up.
     assert np.array_equal(cursor, cursor_before + (restarted & ~held))
     for i in range(len(state)):
@@ -66,8 +70,8 @@ def test_kernel_step_equals_the_python_functions_bit_for_bit(n: int, substeps: i
             expected, step, a, u = tuple(initial[i, cursor_before[i]]), 0, 0.0, 0.0
         else:
             u = max_force * a
-            expected = advance(tuple(state[i]), u, tuple(disturbance[:, i]), dt, substeps, m_p[i], m_t[i], L[i], g,
-                               sign)
+            plant = Plant(*plants[:, i])
+            expected = advance(tuple(state[i]), u, tuple(disturbance[:, i]), dt, substeps, plant)
             step = steps[i] + 1
         assert tuple(new_state[i]) == expected and new_steps[i] == step and force[i] == u
         assert time[i] == step * dt  # as the single env's clock: step index times dt
@@ -97,7 +101,7 @@ def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
     restarted, held = rng.uniform(size=n) < 0.1, rng.uniform(size=n) < 0.1
     slot_of, next_slot = np.empty(kernel.BLOCK, np.int64), np.empty(5, np.int64)
     lo, hi = 10, 90
-    m = numba.njit(kernel._order_by_angle_range)(lo, hi, state, restarted, held, slot_of, next_slot)  # compiled
+    m = numba.njit(kernel.order_by_angle_range)(lo, hi, state, restarted, held, slot_of, next_slot)  # compiled
     integrated = [i for i in range(lo, hi) if not (restarted[i] or held[i])]
     assert m == len(integrated)
     assert all(slot_of[i - lo] < 0 for i in range(lo, hi) if i not in integrated)
@@ -107,27 +111,29 @@ def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
 
 
 def test_tabulated_columns_are_read_by_step_index() -> None:
-    inputs = list(_batch(50))
-    steps = inputs[1]
+    inputs = _batch(50)
+    envs, (initial, cursor) = inputs[0], inputs[3]
     table_d = np.random.default_rng(1).uniform(-1, 1, (3, 60))
     table_r = np.random.default_rng(2).uniform(-1, 1, (2, 60))
-    start = np.where(inputs[3], 0, steps)  # a restarted env's step is 0
-    cursor = inputs[4][1].copy()
-    inputs[5:9] = table_d, True, table_r, True
+    start = np.where(inputs[2], 0, envs.steps)  # a restarted env's step is 0
+    inputs[3] = Restarts(initial, cursor.copy())
+    inputs[4] = Signals(table_d, True, table_r, True)
     by_step = kernel.step_envs(*inputs)
-    inputs[4] = (inputs[4][0], cursor)
-    inputs[5:9] = table_d[:, start], False, table_r[:, by_step[1]], False
+    inputs[0] = envs._replace(pole_trig=np.zeros((50, 3)))
+    inputs[3] = Restarts(initial, cursor)
+    inputs[4] = Signals(table_d[:, start], False, table_r[:, by_step.steps], False)
     by_env = kernel.step_envs(*inputs)
     for a, b in zip(by_step, by_env):
         assert np.array_equal(a, b)
 
 
 def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.MonkeyPatch) -> None:
-    inputs = list(_batch(2048, seed=3))
-    initial, cursor = inputs[4]
+    inputs = _batch(2048, seed=3)
+    envs, (initial, cursor) = inputs[0], inputs[3]
 
     def step() -> tuple[np.ndarray, ...]:
-        inputs[4] = (initial, cursor.copy())  # each call uses up the restarted envs' draws
+        inputs[0] = envs._replace(pole_trig=np.zeros((2048, 3)))
+        inputs[3] = Restarts(initial, cursor.copy())  # each call uses up the restarted envs' draws
         return kernel.step_envs(*inputs)
 
     monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", None)
@@ -191,8 +197,8 @@ def test_single_env_step_is_the_python_step_bit_for_bit() -> None:
             d = tuple(0.4 * math.sin(t) for t in stage_times(float(rng.uniform(0, 10)), 0.01, substeps))
             plant = (0.1 * float(rng.uniform(0.8, 1.2)), 1.1, 0.5, 9.81, -1.0)
             x_d, x_dot_d = float(rng.uniform(-1, 1)), 1.0
-            new, code, reward = kernel.single_step(state, u, d, 0.01, substeps, *plant, x_d, x_dot_d, a, *limits)
-            expected = advance(state, u, d, 0.01, substeps, *plant)
+            new, code, reward = kernel.single_step(state, u, d, 0.01, substeps, plant, x_d, x_dot_d, a, limits)
+            expected = advance(state, u, d, 0.01, substeps, Plant(*plant))
             assert new == expected
             finite = all(map(math.isfinite, expected))
             assert code == failure_code(expected[0], expected[2] - x_d, finite, TASK.max_angle,
@@ -243,10 +249,10 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
                         if inspect.isfunction(getattr(module, callee, None)) and callee != name]
     assert {dynamics.rk4_combine, dynamics.derivatives_from_trig, tasks.step_reward_from_cos,
             dynamics.accelerations_from_trig} <= functions
-    assert functions <= set(kernel._COMPILED)
-    digest = hashlib.sha256("".join(inspect.getsource(f) for f in kernel._COMPILED).encode()).hexdigest()
+    assert functions <= set(kernel.COMPILED)
+    digest = hashlib.sha256("".join(inspect.getsource(f) for f in kernel.COMPILED).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
-    assert digest in [cell.cell_contents for cell in kernel._serial.py_func.__closure__]
+    assert digest in [cell.cell_contents for cell in kernel.SERIAL_KERNEL.py_func.__closure__]
 
 
 def test_threads_give_way_to_one_thread_while_they_lose() -> None:
@@ -294,7 +300,7 @@ def test_threads_give_way_to_one_thread_while_they_lose() -> None:
 
 def test_libm_sincos_gives_the_bits_of_sin_and_cos() -> None:
     # LLVM compiles a sine and a cosine of one float into one sincos call
-    # (kernel._ERROR_MODEL): the compiled step has Python's bits only if libm's
+    # (kernel.ERROR_MODEL): the compiled step has Python's bits only if libm's
     # sincos gives sin's and cos's, checked here on angles of every range the
     # kernel meets (small, near pi/2 where glibc changes method, large).
     import ctypes
@@ -328,20 +334,21 @@ def test_the_kept_sine_and_cosine_change_no_bit() -> None:
     # steps with the pairs kept, with a fresh array each time, and with wrong
     # pairs for other angles (as after a reset; among them 0.0's for angles of
     # -0.0, which the kernel never takes, sin(-0.0) being -0.0) give the same bits.
-    inputs = list(_batch(400, seed=5))
-    initial, cursor = inputs[4]
-    state0 = inputs[0].copy()
+    inputs = _batch(400, seed=5)
+    initial, cursor = inputs[3]
+    state0 = inputs[0].state.copy()
     state0[:5, 0] = -0.0
-    inputs[0] = state0
+    steps0 = inputs[0].steps
 
     def run(trig: np.ndarray | None) -> list[bytes]:
-        inputs[0], inputs[4], steps = state0, (initial, cursor.copy()), inputs[1]
+        inputs[3] = Restarts(initial, cursor.copy())
+        state, steps = state0, steps0
         results = []
         for _ in range(3):
-            out = kernel.step_envs(*inputs[:13], None, None if trig is None else trig)
+            envs = BatchState(state, steps, np.zeros((400, 3)) if trig is None else trig)
+            out = kernel.step_envs(envs, *inputs[1:])
             results += [a.tobytes() for a in out]
-            inputs[0], inputs[1] = out[0], out[1]
-        inputs[1] = steps
+            state, steps = out.state, out.steps
         return results
 
     kept = np.zeros((400, 3))
