@@ -79,8 +79,13 @@ class CartPoleParams:
         return self.m_p + self.m_c
 
     def scaled(self, m_p: float = 1.0, m_c: float = 1.0, L: float = 1.0) -> CartPoleParams:
-        """A copy with ``m_p``, ``m_c`` and ``L`` multiplied by the given factors."""
+        """A copy with ``m_p``, ``m_c`` and ``L`` (:data:`SCALED_FIELDS`) multiplied by the given factors."""
         return CartPoleParams(m_p=self.m_p * m_p, m_c=self.m_c * m_c, L=self.L * L, g=self.g)
+
+
+SCALED_FIELDS: tuple[str, ...] = ("m_p", "m_c", "L")
+"""The fields that ``param_noise`` draws a factor for, in the order of the draw
+(:meth:`CartPoleParams.scaled`'s arguments)."""
 
 
 class Plant(NamedTuple):

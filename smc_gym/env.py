@@ -18,9 +18,10 @@ from gymnasium.envs.registration import EnvSpec
 from .actuator import delayed_force, saturated_force
 from .config import EnvConfig, check_state, check_step_size, make_config
 from .disturbances import Disturbance, NoDisturbance, Realisation
-from .dynamics import CartPoleParams, stage_times
+from .dynamics import CartPoleParams, Plant, stage_times
 from .references import ReferenceFn
 from .tasks import NO_FAILURE, Task
+from .validation import as_action_array, check_finite_actions, check_finite_returns
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
@@ -57,23 +58,6 @@ def episode_streams(seed: int | None) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(N_STREAMS)]
 
 
-def check_action(action: Any) -> float:
-    """The scalar in a valid action of shape ``(1,)``; ``ValueError`` otherwise."""
-    if type(action) is np.ndarray and action.shape == (1,):
-        a = float(action[0])
-    else:
-        try:
-            arr = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be a finite number array of shape (1,), got {action!r}") from None
-        if arr.shape != (1,):
-            raise ValueError(f"action must have shape (1,), got shape {arr.shape}: {action!r}")
-        a = float(arr[0])
-    if not math.isfinite(a):
-        raise ValueError(f"action must be finite, got {action!r}")
-    return a
-
-
 def check_params(name: str, value: Any, base: CartPoleParams) -> CartPoleParams:
     """A true plant from ``value``: a :class:`~smc_gym.dynamics.CartPoleParams`,
     or a mapping of some of its fields (``{"m_p": 0.2}``) changed on ``base``."""
@@ -97,15 +81,6 @@ def checked_plant(name: str, params: CartPoleParams, config: EnvConfig, param_no
     except ValueError as exc:
         raise ValueError(f"{name} {params!r} is too fast for this env's step: {exc}") from None
     return params
-
-
-def check_finite_values(name: str, values: tuple[float, ...], times: tuple[float, ...]) -> None:
-    """``ValueError`` naming the callable ``name`` and the time if one of its
-    ``values`` (at ``times``, s) is not finite: a user's disturbance or
-    reference that returns NaN would otherwise make the episode diverge silently."""
-    for value, t in zip(values, times):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} returned {value!r} at t={t:.6g} s; it must return finite numbers")
 
 
 class ConfiguredEnv:
@@ -427,8 +402,8 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
         self.params: CartPoleParams = self.nominal_params
         self._true_params: CartPoleParams = self.nominal_params  # set_params: the plant of the next episodes
-        self._plant_params: CartPoleParams | None = None  # the params of _plant, see _plant_constants
-        self._plant: tuple[float, float, float, float, float] = (0.0,) * 5
+        self._plant_params: CartPoleParams | None = None  # the params of _plant, see _plant_tuple
+        self._plant: tuple[float, ...] = ()
         self._streams: list[np.random.Generator] | None = None  # None: never reset
         self._d: Realisation = NoDisturbance().realise(np.random.default_rng(0))
         self._state: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
@@ -473,8 +448,8 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self._delay_line[:] = 0.0
         x_d, x_dot_d, _ = self.reference(0.0)
         d = self._d(0.0)
-        check_finite_values("disturbance", (d,), (0.0,))
-        check_finite_values("reference", (x_d, x_dot_d), (0.0, 0.0))
+        check_finite_returns("disturbance", (d,), (0.0,))
+        check_finite_returns("reference", (x_d, x_dot_d), (0.0, 0.0))
         info = self._info(0.0, x_d, x_dot_d, d, 0.0, NO_FAILURE)
         if self.render_mode == "human":
             self.render()
@@ -483,7 +458,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._streams is None:
             raise RuntimeError("reset() must be called before step() (this env was never reset)")
-        a = check_action(action)
+        a = float(as_action_array(action, (1,), "action")[0])
+        if not math.isfinite(a):
+            check_finite_actions(np.array([a]), name="action")
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
         config = self.config
         force = self._applied_force(a) if self._actuated else config.max_force * a
@@ -495,11 +472,11 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         t = (self._step + 1) * dt
         x_d, x_dot_d, _ = self.reference(t)
         if not math.isfinite(sum(disturbances) + x_d + x_dot_d):  # NaN and inf survive a sum: one test a step
-            check_finite_values("disturbance", disturbances, times)
-            check_finite_values("reference", (x_d, x_dot_d), (t, t))
+            check_finite_returns("disturbance", disturbances, times)
+            check_finite_returns("reference", (x_d, x_dot_d), (t, t))
         step = _compiled_step or _load_compiled_step()
-        self._state, failure, reward = step(self._state, force, disturbances, dt, substeps,
-                                            *self._plant_constants(), x_d, x_dot_d, a, *self._task_constants)
+        self._state, failure, reward = step(self._state, force, disturbances, dt, substeps, self._plant_tuple(),
+                                            x_d, x_dot_d, a, self._task_limits)
         self._step += 1
         terminated = failure != NO_FAILURE
         truncated = not terminated and self._step >= config.max_steps
@@ -508,12 +485,12 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         return (self._observation(x_d, x_dot_d), reward, terminated, truncated,
                 self._info(t, x_d, x_dot_d, disturbances[0], force, failure))
 
-    def _plant_constants(self) -> tuple[float, float, float, float, float]:
-        # (m_p, m_t, L, g, sign) of self.params, recomputed only when the plant
-        # changes (a reset with param_noise, or params set by hand).
+    def _plant_tuple(self) -> tuple[float, ...]:
+        # The Plant of self.params as the compiled step takes it (a plain tuple),
+        # made again only when the plant changes (a reset with param_noise, or params set by hand).
         if self.params is not self._plant_params:
             p = self._plant_params = self.params
-            self._plant = (p.m_p, p.m_t, p.L, p.g, self.config.centrifugal_sign)
+            self._plant = tuple(Plant.of(p, self.config.centrifugal_sign))
         return self._plant
 
     def _observation(self, x_d: float, x_dot_d: float) -> np.ndarray:
@@ -527,6 +504,16 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
 
     # ------------------------------------------------- actuator and sensors
+
+    def set_config(self, config: EnvConfig) -> None:
+        """Use ``config`` from now on (as the vector env's ``set_config``): the
+        episode under way goes on with its state, clock and plant; the sensors,
+        actuator and task limits are the new ones from the next step, the
+        initial-state box and parameter noise from the next reset."""
+        if not isinstance(config, EnvConfig):
+            raise TypeError(f"config must be an EnvConfig, got {type(config).__name__} {config!r}")
+        self.config = config
+        self._read_config()
 
     def _read_config(self) -> None:
         # What reset() and step() take from self.config, worked out once: the
@@ -544,8 +531,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         r = config.param_noise
         self._draw_boxes = (low, np.array(config.initial_state_high, dtype=np.float64) - low, 1.0 - r,
                             (1.0 + r) - (1.0 - r))
-        task = self.task
-        self._task_constants = (task.max_angle, task.max_position_error, task.position_scale, task.control_weight)
+        self._task_limits = tuple(config.task_limits)  # a plain tuple, as the compiled step takes it
 
     def _applied_force(self, a: float) -> float:
         """The force of the clipped action ``a`` after saturation and delay (:mod:`smc_gym.actuator`)."""

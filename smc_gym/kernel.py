@@ -75,6 +75,7 @@ from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import actuator, dynamics, tasks
 from .actuator import ActuatorAndSensors
+from .batch_step import BatchState, Restarts, Signals, StepResult
 from .config import StepSettings, TaskLimits
 from .dynamics import Plant
 
@@ -193,93 +194,6 @@ SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in COMPILED).e
 # scratch rows (about 35 floats each) that stay in the L1 cache while its RK4
 # stages pass over them.
 BLOCK = 128
-
-
-class BatchState(NamedTuple):
-    """What each of ``n`` envs carries from one step to the next.
-
-    Attributes:
-        state: float64 ``(n, 4)``, each env's ``[theta, theta_dot, x, x_dot]``.
-        steps: int64 ``(n,)``, each env's step index (its time is ``steps * dt``).
-        pole_trig: float64 ``(n, 3)``, each env's pole angle with its sine and
-            cosine, which its next step's first RK4 stage needs (and the
-            reward the cosine of): the kernel writes the new state's there and
-            reads them at the next step where they are the angle of ``state``
-            (a state written elsewhere, e.g. by a reset, gets its own), so the
-            caller keeps this array between steps and never has to clear it.
-    """
-
-    state: np.ndarray
-    steps: np.ndarray
-    pole_trig: np.ndarray
-
-
-class Restarts(NamedTuple):
-    """The initial states of the envs' next episodes, drawn ahead
-    (:class:`smc_gym.episode_draws.EpisodeDraws`).
-
-    Attributes:
-        initial: float64 ``(n, k, 4)``, each env's next ``k`` initial states.
-        cursor: int64 ``(n,)``, each env's next one; a restarted env's cursor
-            is advanced in place.
-    """
-
-    initial: np.ndarray
-    cursor: np.ndarray
-
-
-class Signals(NamedTuple):
-    """What a step reads that does not depend on the state.
-
-    Attributes:
-        disturbance: float64 ``(3 substeps, columns)``, ``d`` at the stage
-            times (:func:`smc_gym.dynamics.stage_times`) of a step: column
-            ``offset[i] + steps[i]`` if ``disturbance_by_step`` (a table on
-            the step grid; ``offset`` is
-            :attr:`~smc_gym.actuator.ActuatorAndSensors.disturbance_offset`),
-            else column ``i`` (this step's values, one per env).
-        disturbance_by_step: see ``disturbance``.
-        reference: float64 ``(2, columns)``, ``(x_d, x_dot_d)`` at an env's time
-            after the step: column = the new step index if ``reference_by_step``,
-            else ``i``.
-        reference_by_step: see ``reference``.
-    """
-
-    disturbance: np.ndarray
-    disturbance_by_step: bool
-    reference: np.ndarray
-    reference_by_step: bool
-
-
-class StepResult(NamedTuple):
-    """A step's new arrays, one row per env.
-
-    Attributes:
-        state: float64 ``(n, 4)``, the new states. steps: int64, the new step indices.
-        obs: float32 ``(n, 4)``, the observations. reward: float64.
-        terminated, truncated: bool. failure: int64, the failure codes
-            (``smc_gym.tasks.FAILURE_NAMES``).
-        force: the applied forces, N. d_start: the disturbance at the step's start.
-        reference: ``(n, 2)``, ``(x_d, x_dot_d)`` at the new time. time: the new time, s.
-    """
-
-    state: np.ndarray
-    steps: np.ndarray
-    obs: np.ndarray
-    reward: np.ndarray
-    terminated: np.ndarray
-    truncated: np.ndarray
-    failure: np.ndarray
-    force: np.ndarray
-    d_start: np.ndarray
-    reference: np.ndarray
-    time: np.ndarray
-
-    @classmethod
-    def empty(cls, n: int) -> StepResult:
-        return cls(np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n),
-                   np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n), np.empty(n),
-                   np.empty((n, 2)), np.empty(n))
 
 
 class Scratch(NamedTuple):

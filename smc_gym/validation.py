@@ -8,6 +8,10 @@ value it got and what is allowed, e.g.
 * :func:`check_number` -- a real number (never a bool), finite, optionally an
   integer and within bounds;
 * :func:`lookup` -- a name in a registry (task, model, disturbance, reference);
+* :func:`as_action_array`, :func:`check_finite_actions` -- the actions of a
+  single env (shape ``(1,)``) and of a vector env (``(n, 1)``);
+* :func:`check_finite_returns` -- what a user's disturbance or reference
+  callable returned;
 * :func:`check_positive`, :func:`check_nonnegative` -- the controllers' older
   checks, which raise ``ValueError`` for every bad input (kept so that code
   and tests written against them keep working).
@@ -116,3 +120,49 @@ def check_nonnegative(name: str, value: Any) -> float:
     if not is_number(value) or not math.isfinite(value) or value < 0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
+
+
+def as_action_array(actions: Any, shape: tuple[int, ...], name: str = "actions") -> np.ndarray:
+    """``actions`` as a C-contiguous float array of ``shape``: as given if it is
+    a float32 or float64 one, else converted to float64.
+
+    Raises:
+        ValueError: not numbers, or another shape (the message names ``name``,
+            the shape and the value). Finiteness is :func:`check_finite_actions`'s.
+    """
+    if type(actions) is np.ndarray and actions.shape == shape and actions.dtype in (np.float32, np.float64) \
+            and actions.flags.c_contiguous:
+        return actions
+    try:
+        arr = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number array of shape {shape}, got {actions!r}") from None
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got shape {arr.shape}: {actions!r}")
+    return np.ascontiguousarray(arr)
+
+
+def check_finite_actions(actions: np.ndarray, held: np.ndarray | None = None, name: str = "actions") -> None:
+    """``ValueError`` naming ``name`` and the first NaN or infinite value of
+    ``actions`` (of an env not ``held``; for a batch ``(n, 1)``, the env too)."""
+    finite = np.isfinite(actions.reshape(len(actions), -1)[:, 0])
+    if finite.all():
+        return
+    bad = np.flatnonzero(~finite if held is None else ~finite & ~held)
+    if bad.size:
+        i = int(bad[0])
+        where = f" for env {i}" if actions.ndim == 2 else ""
+        raise ValueError(f"{name} must be finite, got {float(actions.reshape(len(actions), -1)[i, 0])!r}{where}")
+
+
+def check_finite_returns(name: str, values: Any, times: Any) -> None:
+    """``ValueError`` naming the callable ``name``, the value and the first
+    time (s) at which one of its ``values`` (``times`` of the same shape) is
+    not finite: a user's disturbance or reference that returns NaN would
+    otherwise make the episode diverge silently."""
+    values = np.asarray(values, dtype=np.float64)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        first = tuple(np.argwhere(bad)[0])
+        raise ValueError(f"{name} returned {float(values[first])!r} at t={float(np.asarray(times)[first]):.6g} s; "
+                         f"it must return finite numbers")

@@ -31,7 +31,7 @@ from smc_gym.controllers import (
     Policy,
     linearise,
 )
-from smc_gym.dynamics import CartPoleParams, centrifugal_sign, derivatives
+from smc_gym.dynamics import CartPoleParams, Plant, centrifugal_sign, derivatives
 from smc_gym.evaluation import rollout
 from smc_gym.tasks import DIVERGED, FALLEN, LOST
 
@@ -264,7 +264,7 @@ def test_bounded_gain_leaks_back_to_floor() -> None:
 def _plant_accelerations(state, u, params: CartPoleParams) -> tuple[float, float]:
     """theta_ddot and x_ddot of the (lagrangian) plant with d = 0."""
     p = params
-    _, theta_ddot, _, x_ddot = derivatives(tuple(state), u, 0.0, p.m_p, p.m_t, p.L, p.g, centrifugal_sign("lagrangian"))
+    _, theta_ddot, _, x_ddot = derivatives(tuple(state), u, 0.0, Plant.of(p, centrifugal_sign("lagrangian")))
     return theta_ddot, x_ddot
 
 
@@ -563,7 +563,7 @@ def _numerical_jacobians(params: CartPoleParams, model: str) -> tuple[np.ndarray
     p = params
 
     def f(x, u):
-        return np.array(derivatives(tuple(x), u, 0.0, p.m_p, p.m_t, p.L, p.g, sign))
+        return np.array(derivatives(tuple(x), u, 0.0, Plant.of(p, sign)))
 
     h = 1e-6
     A = np.column_stack([(f(h * np.eye(4)[j], 0.0) - f(-h * np.eye(4)[j], 0.0)) / (2 * h) for j in range(4)])

@@ -8,6 +8,7 @@ import pytest
 
 from smc_gym.dynamics import (
     CartPoleParams,
+    Plant,
     centrifugal_sign,
     derivatives,
     energy,
@@ -29,7 +30,7 @@ def zero(t):
 def run(state, seconds, sign, dt=0.01):
     energies = [energy(state, P)]
     for k in range(int(round(seconds / dt))):
-        state = integrate(state, 0.0, k * dt, dt, 1, zero, P.m_p, P.m_t, P.L, P.g, sign)
+        state = integrate(state, 0.0, k * dt, dt, 1, zero, Plant.of(P, sign))
         energies.append(energy(state, P))
     return state, np.array(energies)
 
@@ -55,8 +56,7 @@ def test_closed_form_matches_the_mass_matrix_form_of_the_lagrangian(lagrangian):
     for _ in range(200):
         theta, theta_dot, u = rng.uniform(-3, 3), rng.uniform(-5, 5), rng.uniform(-50, 50)
         expected = lagrangian(theta, theta_dot, u, params)
-        got = derivatives((theta, theta_dot, 0.0, 0.0), u, 0.0, params.m_p, params.m_t, params.L, params.g,
-                          LAGRANGIAN)
+        got = derivatives((theta, theta_dot, 0.0, 0.0), u, 0.0, Plant.of(params, LAGRANGIAN))
         assert got[1] == pytest.approx(expected[0], rel=1e-12, abs=1e-12)
         assert got[3] == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
 
@@ -70,8 +70,8 @@ def test_models_differ_exactly_by_the_centrifugal_term_in_a_hand_worked_state():
     = 0.26666.../1.391666... = 0.191616766..., and theta_ddot not at all.
     """
     state = (math.pi / 6, 2.0, 0.0, 0.0)
-    lag = derivatives(state, 0.0, 0.0, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
-    the = derivatives(state, 0.0, 0.0, P.m_p, P.m_t, P.L, P.g, THESIS)
+    lag = derivatives(state, 0.0, 0.0, Plant.of(P, LAGRANGIAN))
+    the = derivatives(state, 0.0, 0.0, Plant.of(P, THESIS))
     assert the[1] == lag[1]
     assert the[3] - lag[3] == pytest.approx((0.8 / 3.0) / (4.4 / 3.0 - 0.075), rel=1e-12)
     assert the[3] - lag[3] == pytest.approx(0.191616766, rel=1e-8)
@@ -79,8 +79,8 @@ def test_models_differ_exactly_by_the_centrifugal_term_in_a_hand_worked_state():
 
 def test_disturbance_is_added_to_both_accelerations():
     state = (0.3, -0.4, 1.0, 0.2)
-    base = derivatives(state, 5.0, 0.0, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
-    pushed = derivatives(state, 5.0, 0.25, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+    base = derivatives(state, 5.0, 0.0, Plant.of(P, LAGRANGIAN))
+    pushed = derivatives(state, 5.0, 0.25, Plant.of(P, LAGRANGIAN))
     assert pushed[1] - base[1] == pytest.approx(0.25)
     assert pushed[3] - base[3] == pytest.approx(0.25)
     assert pushed[0] == base[0] and pushed[2] == base[2]
@@ -91,7 +91,7 @@ def test_pendulum_terms_are_the_theta_equation():
     for _ in range(50):
         theta, theta_dot, u = rng.uniform(-1.5, 1.5), rng.uniform(-4, 4), rng.uniform(-50, 50)
         f1, g1 = pendulum_terms(theta, theta_dot, P.m_p, P.m_t, P.L, P.g)
-        theta_ddot = derivatives((theta, theta_dot, 0, 0), u, 0.0, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)[1]
+        theta_ddot = derivatives((theta, theta_dot, 0, 0), u, 0.0, Plant.of(P, LAGRANGIAN))[1]
         assert f1 + g1 * u == pytest.approx(theta_ddot, rel=1e-12, abs=1e-12)
 
 
@@ -100,7 +100,7 @@ def test_rk4_step_is_the_textbook_combination_of_the_stages():
     (k1..k4 at t, t + h/2, t + h/2, t + h), in exact-arithmetic order."""
     state, u, h = (0.4, -0.3, 0.2, 0.1), 7.0, 0.01
     d = (0.1, 0.2, 0.3)
-    args = (P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+    args = (Plant.of(P, LAGRANGIAN),)
     k1 = np.array(derivatives(state, u, d[0], *args))
     k2 = np.array(derivatives(tuple(np.array(state) + h / 2 * k1), u, d[1], *args))
     k3 = np.array(derivatives(tuple(np.array(state) + h / 2 * k2), u, d[1], *args))
@@ -116,7 +116,7 @@ def test_rk4_is_fourth_order():
     def after_one_second(dt):
         s = state
         for k in range(int(round(1.0 / dt))):
-            s = integrate(s, 3.0, k * dt, dt, 1, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+            s = integrate(s, 3.0, k * dt, dt, 1, math.sin, Plant.of(P, LAGRANGIAN))
         return np.array(s)
 
     fine = after_one_second(0.0005)
@@ -130,9 +130,9 @@ def test_substeps_split_the_period_at_the_stage_times():
     times = stage_times(t, dt, 2)
     assert times == [t, t + 0.0025, t + 0.005, t + 0.005, t + 0.005 + 0.0025, t + 0.005 + 0.005]
     state = (0.2, 0.1, 0.0, 0.0)
-    two = integrate(state, 1.0, t, dt, 2, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
-    half = integrate(state, 1.0, t, dt / 2, 1, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
-    assert two == integrate(half, 1.0, t + dt / 2, dt / 2, 1, math.sin, P.m_p, P.m_t, P.L, P.g, LAGRANGIAN)
+    two = integrate(state, 1.0, t, dt, 2, math.sin, Plant.of(P, LAGRANGIAN))
+    half = integrate(state, 1.0, t, dt / 2, 1, math.sin, Plant.of(P, LAGRANGIAN))
+    assert two == integrate(half, 1.0, t + dt / 2, dt / 2, 1, math.sin, Plant.of(P, LAGRANGIAN))
 
 
 @pytest.mark.parametrize("field", ["m_p", "m_c", "L", "g"])

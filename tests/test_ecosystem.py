@@ -21,7 +21,7 @@ import pytest
 import smc_gym
 from smc_gym import BoundedNoise, CartPoleParams, Sine
 from smc_gym.config import RK4_IMAGINARY_AXIS_LIMIT, swing_frequency
-from smc_gym.dynamics import rk4_step
+from smc_gym.dynamics import Plant, rk4_step
 from smc_gym.vector_env import CartPoleVectorEnv
 
 IDS = smc_gym.ENV_IDS
@@ -463,7 +463,7 @@ def test_rk4_beyond_the_bound_pumps_energy_into_a_free_swing() -> None:
     def amplitude_after(h: float, steps: int = 200) -> float:
         state = (math.pi + 1e-3, 0.0, 0.0, 0.0)
         for _ in range(steps):
-            state = rk4_step(state, 0.0, 0.0, 0.0, 0.0, h, p.m_p, p.m_t, p.L, p.g, -1.0)
+            state = rk4_step(state, 0.0, 0.0, 0.0, 0.0, h, Plant.of(p, -1.0))
         return abs(state[0] - math.pi) + abs(state[1]) * h
 
     assert amplitude_after(0.95 * h_max) < 1e-2

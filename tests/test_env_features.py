@@ -237,7 +237,7 @@ def test_from_configs_gives_each_env_its_single_envs_episodes(autoreset_mode: st
 def test_from_configs_tabulates_different_sines_side_by_side() -> None:
     configs = [EnvConfig(disturbance={"kind": "sine", "amplitude": a}, horizon=0.3) for a in (0.4, 2.0, 0.4, 8.0)]
     ours = CartPoleVectorEnv.from_configs(configs)
-    assert ours._dist.table is not None and ours._dist.offset.tolist() == [0, 31, 0, 62]
+    assert ours.physics.dist.table is not None and ours.physics.dist.offset.tolist() == [0, 31, 0, 62]
     theirs = SyncVectorEnv([lambda c=c: CartPoleEnv(config=c) for c in configs])
     _compare_vector_with_sync(ours, theirs, seed=0, steps=70)
 
@@ -273,8 +273,7 @@ def test_set_configs_mid_episode_keeps_the_noise_stream_going() -> None:
     for config in (noisy, quiet, noisy):
         ours.set_config(config)
         for e in singles:
-            e.config = config
-            e._read_config()
+            e.set_config(config)
         for _ in range(5):
             obs = ours.step(np.full((2, 1), 0.1))[0]
             assert np.array_equal(obs, np.array([e.step(np.array([0.1]))[0] for e in singles]))

@@ -17,9 +17,10 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import smc_gym
 from smc_gym.disturbances import BoundedNoise, FunctionDisturbance, NoDisturbance, Sine
+from smc_gym.episode_draws import DRAWS_AHEAD
 from smc_gym.references import Square
 from smc_gym.tasks import DIVERGED, FAILURE_NAMES, TASKS
-from smc_gym.vector_env import DRAWS_AHEAD, CartPoleVectorEnv
+from smc_gym.vector_env import CartPoleVectorEnv
 
 IDS = smc_gym.ENV_IDS
 STEP_KEYS = ("time", "state", "disturbance", "force")
@@ -135,8 +136,8 @@ def test_draws_ahead_run_out_and_refill_identically(buffer: int | None, param_no
     # parameter noise the kernel starts the new episodes by itself; with it,
     # Python draws each new episode's plant first.
     if buffer is not None:
-        monkeypatch.setattr("smc_gym.vector_env.DRAWS_BUFFER", buffer)
-        assert CartPoleVectorEnv(2)._draws.ahead == 2
+        monkeypatch.setattr("smc_gym.episode_draws.DRAWS_BUFFER", buffer)
+        assert CartPoleVectorEnv(2).draws.ahead == 2
     counts = _run_against_sync("SmcCartPole-stabilise-v0", 2, (DRAWS_AHEAD + 8) * 4, seed=2,
                                param_noise=param_noise, horizon=0.03)
     assert counts["truncated"] >= 2 * (DRAWS_AHEAD + 4)
@@ -443,9 +444,10 @@ def test_a_bad_action_leaves_every_env_as_it_was(param_noise: float) -> None:
     twin.reset(seed=3)
     rng = np.random.default_rng(0)
     refused = 0
+    restarts = False
     for _ in range(120):
         action = rng.uniform(-1, 1, (4, 1))
-        if ours.unwrapped._any_ended:  # envs restart at this step: try a NaN first
+        if restarts:  # envs restart at this step: try a NaN first
             bad = action.copy()
             bad[2, 0] = np.nan
             with pytest.raises(ValueError, match="actions must be finite, got nan for env 2"):
@@ -455,6 +457,7 @@ def test_a_bad_action_leaves_every_env_as_it_was(param_noise: float) -> None:
         for x, y in zip(a[:4], b[:4]):
             assert np.array_equal(x, y)
         assert np.array_equal(a[4]["state"], b[4]["state"])
+        restarts = bool((a[2] | a[3]).any())
     assert refused >= 3
 
 
