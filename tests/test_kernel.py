@@ -1,5 +1,6 @@
-"""The compiled kernel against the Python functions it compiles: the same
-bits, for any number of threads."""
+"""The compiled kernel against the Python functions it compiles and against
+the env-by-env loop it optimises (batch_step.reference_step): the same bits,
+for any number of threads."""
 
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ import numpy as np
 import pytest
 
 from smc_gym import kernel
+from smc_gym.actuator import ActuatorAndSensors
+from smc_gym.batch_step import BatchState, Restarts, Signals, StepResult, reference_step
 from smc_gym.config import StepSettings, TaskLimits
 from smc_gym.dynamics import CartPoleParams, Plant, advance, centrifugal_sign, stage_times
-from smc_gym.kernel import BatchState, Restarts, Signals
 from smc_gym.tasks import DIVERGED, FAILURE_NAMES, FALLEN, LOST, TASKS, failure_code, step_reward
 
 P = CartPoleParams()
@@ -357,3 +359,86 @@ def test_the_kept_sine_and_cosine_change_no_bit() -> None:
     fresh = run(None)
     assert run(kept) == fresh and run(stale) == fresh
     assert np.array_equal(kept[:, 1], np.sin(kept[:, 0])) and np.array_equal(kept[:, 2], np.cos(kept[:, 0]))
+
+
+# --------------------------------------------- the kernel against the definition
+
+
+def _random_envs(n: int, rng: np.random.Generator, substeps: int, by_step: bool):
+    """Random inputs of step_envs for n envs of random configurations: plants,
+    actuator limits, delays, observation noise, disturbance tables side by side
+    (by step) or this step's values (by env), a task's limits, restarts."""
+    state = np.column_stack([rng.uniform(-1.6, 1.6, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
+                             rng.uniform(-2, 2, n)])
+    state[rng.uniform(size=n) < 0.05, 0] = rng.choice([0.0, -0.0])  # the kept sine of -0.0 is never 0.0's
+    envs = BatchState(state, rng.integers(0, 40, n), np.zeros((n, 3)))
+    restarts = Restarts(rng.uniform(-0.5, 0.5, (n, 8, 4)), rng.integers(0, 2, n))
+    m_p, m_c, L = (v * rng.uniform(0.6, 1.4, n) for v in (P.m_p, P.m_c, P.L))
+    plants = np.array(Plant(m_p, m_p + m_c, L, np.full(n, P.g), np.full(n, rng.choice([-1.0, 1.0]))))
+    groups = rng.integers(0, 3, n)
+    sensors = ActuatorAndSensors(
+        force_limit=np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(5, 50, n)),
+        delay=rng.integers(0, 4, n), delay_line=np.zeros((n, 3)), noise=np.zeros((n, 4)),
+        noisy=rng.uniform(size=n) < 0.3, disturbance_offset=groups * 61 if by_step else np.zeros(n, np.int64))
+    task = TASKS[str(rng.choice(list(TASKS)))]
+    limits = TaskLimits(task.max_angle, task.max_position_error, task.position_scale, task.control_weight)
+    settings = StepSettings(float(rng.choice([0.01, 0.02])), substeps, 50.0, 45)
+    return envs, restarts, plants, sensors, limits, settings
+
+
+def _signals(rng: np.random.Generator, n: int, substeps: int, by_step: bool) -> Signals:
+    if by_step:  # three groups' tables side by side, 61 steps each
+        return Signals(rng.uniform(-2, 2, (3 * substeps, 3 * 61)), True, rng.uniform(-2, 2, (2, 61)), True)
+    return Signals(rng.uniform(-2, 2, (3 * substeps, n)), False, rng.uniform(-2, 2, (2, n)), False)
+
+
+def _copy(inputs):
+    """A deep copy of what step_envs writes in place (cursor, delay line)."""
+    envs, restarts, plants, sensors, limits, settings = inputs
+    return (envs, Restarts(restarts.initial, restarts.cursor.copy()), plants,
+            sensors._replace(delay_line=sensors.delay_line.copy()), limits, settings)
+
+
+@pytest.mark.parametrize("threaded", [False, True])
+@pytest.mark.parametrize(("n", "substeps", "by_step"), [(1, 1, True), (kernel.BLOCK - 1, 2, False),
+                                                         (kernel.BLOCK + 1, 1, True), (3 * kernel.BLOCK + 5, 1, False),
+                                                         (2 * kernel.BLOCK + 3, 3, True)])
+def test_the_kernel_is_the_definition_loop_bit_for_bit(monkeypatch: pytest.MonkeyPatch, threaded: bool, n: int,
+                                                       substeps: int, by_step: bool) -> None:
+    # Several steps of random configurations, actions, restarts and held envs
+    # through the kernel (blocked, sorted, threaded) and through the env-by-env
+    # loop it optimises (batch_step.reference_step, the single env's Python
+    # functions): every output array, the cursor and the delay line have the
+    # same bits at every step, each side going on from its own states.
+    if threaded and numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one numba thread: no threaded build to test")
+    monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 1 if threaded else None)
+    monkeypatch.setattr(kernel.THREAD_CHOICE, "mode", "always" if threaded else "never")
+    rng = np.random.default_rng([n, substeps])
+    fast = _random_envs(n, rng, substeps, by_step)
+    slow = _copy(fast)
+    scratch = kernel.new_scratch(substeps)
+    integrated = restarted_count = held_count = 0
+    for _ in range(6):
+        actions = rng.uniform(-1.5, 1.5, (n, 1)).astype(rng.choice([np.float32, np.float64]))
+        restarted = rng.uniform(size=n) < 0.1
+        held = rng.uniform(size=n) < 0.1 if rng.uniform() < 0.5 else None
+        signals = _signals(rng, n, substeps, by_step)
+        noise = rng.normal(0.0, 0.05, (n, 4))
+        results = []
+        for (envs, restarts, plants, sensors, limits, settings), step in ((fast, kernel.step_envs),
+                                                                          (slow, reference_step)):
+            extra = {"scratch": scratch} if step is kernel.step_envs else {}
+            results.append(step(envs, actions, restarted, restarts, signals, plants, settings, limits,
+                                sensors._replace(noise=noise), held, **extra))
+        for name, a, b in zip(StepResult._fields, *results):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        assert np.array_equal(fast[1].cursor, slow[1].cursor)
+        assert fast[3].delay_line.tobytes() == slow[3].delay_line.tobytes()
+        quiet = np.zeros(n, bool) if held is None else held
+        integrated += int((~restarted & ~quiet).sum())
+        restarted_count += int((restarted & ~quiet).sum())
+        held_count += int(quiet.sum())
+        fast = (fast[0]._replace(state=results[0].state, steps=results[0].steps), *fast[1:])
+        slow = (slow[0]._replace(state=results[1].state, steps=results[1].steps), *slow[1:])
+    assert integrated > 0 and (n < 20 or (restarted_count > 0 and held_count > 0))
