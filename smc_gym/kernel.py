@@ -186,8 +186,9 @@ for _function in COMPILED:
 
 # numba's cache is keyed on the file of the compiled function only; the
 # kernels below capture this digest of the functions they compile from other
-# modules, so an edit there compiles them anew instead of loading stale code.
-SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in COMPILED).encode()).hexdigest()
+# modules and of the Plant whose fields they read from a column, so an edit
+# there compiles them anew instead of loading stale code.
+SOURCE_DIGEST = hashlib.sha256("".join(inspect.getsource(f) for f in (*COMPILED, Plant)).encode()).hexdigest()
 
 
 # Envs per block: the kernel gathers a block's integrated envs into a thread's

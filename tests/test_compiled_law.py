@@ -23,11 +23,11 @@ import smc_gym  # noqa: F401  (registers the envs)
 from smc_gym.controllers import BASELINES, AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
 from smc_gym.controllers.base import STATE_CLIP, Controller, as_episode_start, as_observation_batch
 from smc_gym.controllers.compiled import sliding_mode_step
-from smc_gym.controllers.smc import _SlidingMode
+from smc_gym.controllers.smc import SlidingMode
 from smc_gym.dynamics import CartPoleParams
 
 _ENV = gym.make("SmcCartPole-stabilise-v0")
-SLIDING_BASELINES = {name: make(_ENV) for name, make in BASELINES.items() if isinstance(make(_ENV), _SlidingMode)}
+SLIDING_BASELINES = {name: make(_ENV) for name, make in BASELINES.items() if isinstance(make(_ENV), SlidingMode)}
 # Beyond the registry's defaults: every surface x switching x adaptation the compiled law has, a
 # floor K_min = 0 (ties of 0.0 and -0.0 in the projection), another plant, another dt and force.
 EXTRA = {
@@ -64,9 +64,15 @@ def _assert_same_force_unsat(policy, obs, state, starts) -> None:
     """The float64 force before saturation, ``u_eq + u_switch``, has the numpy law's bits too
     (differences in its last bits would rarely survive the float32 action)."""
     checked, _ = as_observation_batch(obs)
-    memory = policy._prepare_state(state, as_episode_start(starts, checked.shape[0]), checked.shape[0])
+    n = checked.shape[0]
+    memory = None
+    if policy.stateful:  # K_hat at this step: the state given, fresh where an episode starts
+        memory = policy.initial_state(n) if state is None else np.array(state, dtype=np.float64)
+        fresh = as_episode_start(starts, n)
+        if fresh is not None and fresh.any():
+            memory[fresh] = policy.initial_state(n)[fresh]
     probe = np.empty(checked.shape[0])
-    sliding_mode_step(checked, memory, policy._law_constants(), force_unsat=probe)
+    sliding_mode_step(checked, memory, policy.law_constants(), force_unsat=probe)
     numpy = policy.compute_action(checked, memory).diagnostics["force_unsat"]
     assert probe.tobytes() == numpy.tobytes(), np.flatnonzero(probe != numpy)[:5]
 
@@ -93,7 +99,7 @@ def _hard_batch(policy, rng: np.random.Generator, n: int) -> np.ndarray:
 def test_compiled_predict_is_the_numpy_law_bit_for_bit(name: str, n: int) -> None:
     """Multi-step: the K_hat trajectory, with episode_start resets on random envs (and all, and none)."""
     policy = CONTROLLERS[name]
-    assert policy._law_constants() is not None, "this controller must take the compiled path"
+    assert policy.law_constants() is not None, "this controller must take the compiled path"
     rng = np.random.default_rng([n, len(name)])
     states = [None, None]
     near_phi = 0
@@ -190,8 +196,8 @@ def test_tanh_and_users_laws_keep_compute_action() -> None:
 
     tanh = AdaptiveDecoupledSMC(switching="tanh")
     softer = Softer()
-    assert tanh._law_constants() is None and softer._law_constants() is None
-    assert Unchanged()._law_constants() is not None
+    assert tanh.law_constants() is None and softer.law_constants() is None
+    assert Unchanged().law_constants() is not None
     obs = np.array([[0.01, 0.0, 0.0, 0.0]])  # inside the boundary layer, where S1 sets the force
     assert softer.predict(obs)[0].tobytes() == Controller.predict(softer, obs)[0].tobytes()
     assert softer.predict(obs)[0] != DecoupledSMC().predict(obs)[0]  # its own law, not the library's

@@ -252,7 +252,7 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
     assert {dynamics.rk4_combine, dynamics.derivatives_from_trig, tasks.step_reward_from_cos,
             dynamics.accelerations_from_trig} <= functions
     assert functions <= set(kernel.COMPILED)
-    digest = hashlib.sha256("".join(inspect.getsource(f) for f in kernel.COMPILED).encode()).hexdigest()
+    digest = hashlib.sha256("".join(inspect.getsource(f) for f in (*kernel.COMPILED, Plant)).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
     assert digest in [cell.cell_contents for cell in kernel.SERIAL_KERNEL.py_func.__closure__]
 

@@ -452,7 +452,7 @@ def bench_trained_predict(quick: bool, rounds: int) -> Row:
 
     def direct() -> int:
         for _ in range(calls):
-            policy._forward(obs)
+            policy.forward(obs)
         return calls
 
     def sb3() -> int:
@@ -551,7 +551,7 @@ def profile_vector_step(quick: bool, rounds: int, n: int) -> list[str]:
     # The kernel timed inside the env's own steps (its inputs are the env's
     # states, with their kept sines and cosines, and its autoresets).
     kernel_seconds = [0.0]
-    step_envs = venv._kernel
+    step_envs = venv.physics.step_kernel
 
     def timed_kernel(*args: Any, **kwargs: Any) -> Any:
         start = time.perf_counter()
@@ -559,7 +559,7 @@ def profile_vector_step(quick: bool, rounds: int, n: int) -> list[str]:
         kernel_seconds[0] += time.perf_counter() - start
         return result
 
-    venv._kernel = timed_kernel
+    venv.physics.step_kernel = timed_kernel
 
     best_kernel = {"never": float("inf"), "always": float("inf")}  # s per env-step
 
@@ -580,7 +580,7 @@ def profile_vector_step(quick: bool, rounds: int, n: int) -> list[str]:
     t_step, _, t_cartpole = (t * n * 1e6 for t in best_of_passes(
         [block("always"), block("never"), vector_env_block(cartpole, discrete_actions(n), steps)], rounds))
     t_kernel_threads, t_kernel = best_kernel["always"] * n * 1e6, best_kernel["never"] * n * 1e6
-    venv._kernel = step_envs
+    venv.physics.step_kernel = step_envs
     env.close()
     cartpole.close()
     return [

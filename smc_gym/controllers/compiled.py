@@ -1,7 +1,7 @@
 """The sliding-mode law of :mod:`smc_gym.controllers.smc`, compiled: one call per ``predict``.
 
-:func:`sliding_mode_step` evaluates :meth:`_SlidingMode.compute_action
-<smc_gym.controllers.smc._SlidingMode.compute_action>` (the decoupled and the
+:func:`sliding_mode_step` evaluates :meth:`SlidingMode.compute_action
+<smc_gym.controllers.smc.SlidingMode.compute_action>` (the decoupled and the
 pendulum surface, ``"sat"`` and ``"sign"`` switching, a fixed gain or either
 adaptation law) env by env in one loop, without the diagnostics: the ~25
 numpy calls of the readable law cost more than its arithmetic on the batches
@@ -130,7 +130,7 @@ def sliding_mode_step(obs: np.ndarray, memory: np.ndarray | None, constants: tup
         obs: float64 ``(n, 4)``, checked finite (``as_observation_batch``).
         memory: float64 ``(n,)``, each env's ``K_hat`` before this step, or
             ``None`` for a fixed gain.
-        constants: 21 floats, as ``_SlidingMode._law_constants`` builds them:
+        constants: 21 floats, as ``SlidingMode.law_constants`` builds them:
             ``(surface, c, c1, c2, z_U, phi_z, K, phi_1, switching, max_force,
             m_p, m_t, L, g, adaptation, dt * eta, dt * sigma, K_min, K_max,
             STATE_CLIP, G1_FLOOR)`` with the codes of this module.

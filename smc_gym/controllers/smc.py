@@ -31,7 +31,7 @@ Chapter II's single-input SMC (:class:`PendulumSMC`), (II.30)-(II.37), (II.49)::
 
 In every case the force sent to the plant is ``clip(u, -max_force, max_force)``
 and the action ``u_sat / max_force``. The law is written once, vectorised over
-``n_envs`` (:meth:`_SlidingMode.compute_action`); a ``(4,)`` observation is the
+``n_envs`` (:meth:`SlidingMode.compute_action`); a ``(4,)`` observation is the
 ``n = 1`` case. ``predict`` runs a compiled copy of it that gives the same bits
 (:mod:`smc_gym.controllers.compiled`, "The compiled law" in ``docs/controllers.md``).
 
@@ -81,7 +81,7 @@ def _check_switching(switching: Any) -> str:
     return switching
 
 
-class _SlidingMode(DiagnosticController):
+class SlidingMode(DiagnosticController):
     """What the sliding-mode controllers share: ``u_eq``, the switching term,
     the (optionally adaptive) gain, saturation and diagnostics.
 
@@ -168,7 +168,7 @@ class _SlidingMode(DiagnosticController):
         law's actions and ``K_hat`` bit for bit; ``"tanh"`` switching and a subclass that overrides
         the law (``compute_action``, ``_surface`` or ``_adapt``) run :meth:`compute_action`.
         """
-        constants = self._law_constants()
+        constants = self.law_constants()
         if constants is None:
             return super().predict(observation, state, episode_start, deterministic)
         action, state, _ = self._run(observation, state, episode_start,
@@ -176,7 +176,7 @@ class _SlidingMode(DiagnosticController):
                                                                                                     constants)))
         return action, state
 
-    def _law_constants(self) -> tuple[float, ...] | None:
+    def law_constants(self) -> tuple[float, ...] | None:
         """The constants of the compiled law at this call (``sliding_mode_step``), or ``None`` where
         :meth:`compute_action` must run: a subclass's own law, or ``"tanh"`` switching (numpy's
         ``np.tanh`` and libm's ``tanh``, which compiled code calls, differ in the last bit for about
@@ -219,7 +219,7 @@ class _SlidingMode(DiagnosticController):
         return f"{type(self).__name__}(name={self.name!r}, switching={self.switching!r}, phi_1={self.phi_1}, {gain})"
 
 
-class DecoupledSMC(_SlidingMode):
+class DecoupledSMC(SlidingMode):
     """Decoupled sliding-mode control with a fixed gain, thesis (III.25)-(III.30).
 
     ::
@@ -254,7 +254,7 @@ class DecoupledSMC(_SlidingMode):
                  params: CartPoleParams | None = None, dt: float = 0.01, max_force: float = 50.0,
                  name: str | None = None) -> None:
         self._init_surfaces(c1, c2, z_U, phi_z)
-        _SlidingMode.__init__(self, K=K, phi_1=phi_1, switching=switching, adaptation=None, eta=1.0,
+        SlidingMode.__init__(self, K=K, phi_1=phi_1, switching=switching, adaptation=None, eta=1.0,
                               K_hat0=K, K_min=0.0, K_max=None, sigma=0.0, params=params, dt=dt,
                               max_force=max_force, name=name or self._default_name(None, switching))
 
@@ -336,12 +336,12 @@ class AdaptiveDecoupledSMC(DecoupledSMC):
         if adaptation not in ADAPTATIONS:
             raise ValueError(f"adaptation must be one of {ADAPTATIONS}, got {adaptation!r}")
         self._init_surfaces(c1, c2, z_U, phi_z)
-        _SlidingMode.__init__(self, K=K_hat0, phi_1=phi_1, switching=switching, adaptation=adaptation, eta=eta,
+        SlidingMode.__init__(self, K=K_hat0, phi_1=phi_1, switching=switching, adaptation=adaptation, eta=eta,
                               K_hat0=K_hat0, K_min=K_min, K_max=K_max, sigma=sigma, params=params, dt=dt,
                               max_force=max_force, name=name or self._default_name(adaptation, switching))
 
 
-class PendulumSMC(_SlidingMode):
+class PendulumSMC(SlidingMode):
     """Chapter II's single-input SMC on the pendulum alone (II.30)-(II.37), (II.49).
 
     ::
@@ -399,7 +399,7 @@ def _compiled_surface(cls: type) -> str | None:
         return _COMPILED_SURFACE[cls]
     except KeyError:
         pass
-    own = cls.compute_action is _SlidingMode.compute_action and cls._adapt is _SlidingMode._adapt
+    own = cls.compute_action is SlidingMode.compute_action and cls._adapt is SlidingMode._adapt
     surface = {DecoupledSMC._surface: "decoupled", PendulumSMC._surface: "pendulum"}.get(cls._surface) if own else None
     _COMPILED_SURFACE[cls] = surface
     return surface

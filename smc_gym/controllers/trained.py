@@ -77,6 +77,12 @@ class TrainedPolicy:
         self.obs_dim = int(np.prod(model.observation_space.shape))
         self._forward = _direct_forward(model)
 
+    @property
+    def forward(self) -> Any:
+        """The deterministic forward pass on normalised observations, without
+        SB3's ``predict`` (``None`` where the network is not the MLP it reads)."""
+        return self._forward
+
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the model saw it in training (identity without normalisation)."""
         obs = np.asarray(observation)
