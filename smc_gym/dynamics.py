@@ -31,6 +31,7 @@ cart and a uniform rod; conserves energy) and ``s_c = +1`` for
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -80,7 +81,7 @@ class CartPoleParams:
 
     def scaled(self, m_p: float = 1.0, m_c: float = 1.0, L: float = 1.0) -> CartPoleParams:
         """A copy with ``m_p``, ``m_c`` and ``L`` (:data:`SCALED_FIELDS`) multiplied by the given factors."""
-        return CartPoleParams(m_p=self.m_p * m_p, m_c=self.m_c * m_c, L=self.L * L, g=self.g)
+        return dataclasses.replace(self, m_p=self.m_p * m_p, m_c=self.m_c * m_c, L=self.L * L)
 
 
 SCALED_FIELDS: tuple[str, ...] = ("m_p", "m_c", "L")

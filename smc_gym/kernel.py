@@ -605,20 +605,14 @@ def step_envs(envs: BatchState, actions: np.ndarray, restarted: np.ndarray, rest
         sensors: each env's force limit, delay line, observation noise and
             disturbance-table offset (:class:`ActuatorAndSensors`); ``None``:
             none of them (no limit, no delay, no noise, offset 0).
-        held: bool ``(n,)``: envs that stay as they are (a harness's ended
-            episodes): state and step index unchanged, observation 0, reward
-            0, never terminated or truncated, action not read, costing next
-            to nothing; ``None``: none (a build of the kernel without the
-            check, which costs 2 % at 4096 envs on one thread).
-        scratch: the kernel's working memory, :func:`new_scratch` for these
-            ``substeps``, which a caller that steps often keeps (allocating it
-            costs 2 % of a 16-env step); ``None``: a new one.
+        held: bool ``(n,)``: envs that stay as they are (state and step index;
+            observation 0, reward 0, never ended, action not read); ``None``:
+            none (a build without the check, 2 % faster at 4096 envs).
+        scratch: :func:`new_scratch` for these ``substeps``, which a caller that
+            steps often keeps (making it costs 2 % of a 16-env step); ``None``: a new one.
 
-    Returns:
-        The new arrays (:class:`StepResult`).
-
-    Raises:
-        ValueError: an action is NaN or infinite (nothing is changed then).
+    Returns the new arrays (:class:`StepResult`); raises ``ValueError`` for
+    a NaN or infinite action (nothing is changed then).
     """
     n = envs.state.shape[0]
     # Allocated here, not in the kernel: numba's boxing of eleven returned arrays

@@ -100,6 +100,55 @@ def build_infos(values: tuple[np.ndarray, ...], index: np.ndarray | None, everyo
     return infos
 
 
+class EndedEnvs:
+    """Which of ``n`` envs restart at their next step (Gymnasium's autoreset)
+    and which are held (:meth:`CartPoleVectorEnv.hold`).
+
+    Attributes:
+        restart: bool ``(n,)``, the envs whose episodes ended and restart at
+            the next step; when none, the one read-only mask :attr:`nobody`.
+        held: bool ``(n,)``, the held envs, or ``None`` when none is (the
+            kernel's build without the check).
+    """
+
+    def __init__(self, n: int) -> None:
+        self.nobody = np.zeros(n, dtype=np.bool_)
+        self.nobody.flags.writeable = False
+        self.restart = self.nobody
+        self.held: np.ndarray | None = None
+        self._held_restart = np.zeros(n, dtype=np.bool_)  # whether a held env's restart was pending
+
+    def set_restart(self, mask: np.ndarray) -> None:
+        self.restart = mask if mask is not self.nobody and mask.any() else self.nobody
+
+    def hold(self, index: np.ndarray) -> None:
+        held = np.zeros(len(self.nobody), dtype=np.bool_) if self.held is None else self.held
+        fresh = index[~held[index]]
+        held[fresh] = True
+        self.held = held if held.any() else None
+        self._held_restart[fresh] = self.restart[fresh]
+        self.set_restart(self.restart & ~held)
+
+    def release(self, index: np.ndarray) -> None:
+        if self.held is None:
+            return
+        index = index[self.held[index]]
+        self.held[index] = False
+        self.held = self.held if self.held.any() else None
+        self.set_restart(self.restart | self._mask(index[self._held_restart[index]]))
+
+    def reset(self, index: np.ndarray) -> None:
+        """The envs ``index`` start new episodes: nothing pending, not held."""
+        self.set_restart(self.restart & ~self._mask(index))
+        self._held_restart[index] = False
+        self.release(index)
+
+    def _mask(self, index: np.ndarray) -> np.ndarray:
+        mask = np.zeros(len(self.nobody), dtype=np.bool_)
+        mask[index] = True
+        return mask
+
+
 class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
     """``num_envs`` cart-pendulum envs stepped together by one compiled kernel.
 
@@ -109,78 +158,46 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
     ``(num_envs, 1)`` in ``[-1, 1]`` (clipped; NaN/inf or a wrong shape raise
     ``ValueError``), rewards float64 ``(num_envs,)``.
 
-    ## Autoreset
+    **Autoreset.** Gymnasium's ``NEXT_STEP`` (default): the step after an env
+    ends resets it, ignores its action and returns its reset observation with
+    reward 0 and ``terminated = truncated = False``. ``"SameStep"`` resets it
+    within the step that ends it (its last observation and info in
+    ``info["final_obs"]`` and ``info["final_info"]``); ``"Disabled"`` never
+    does (``reset(options={"reset_mask": mask})``).
 
-    Gymnasium's ``NEXT_STEP`` mode (``metadata["autoreset_mode"]``): the step
-    after an env terminates or is truncated resets it, ignores its action and
-    returns its reset observation with reward 0 and ``terminated = truncated =
-    False``. ``autoreset_mode="SameStep"`` resets an env within the step that
-    ends it (the ended episode's observation and info go to
-    ``info["final_obs"]`` and ``info["final_info"]``, as Gymnasium's
-    ``SAME_STEP``); ``"Disabled"`` never resets by itself (reset ended envs
-    with ``reset(options={"reset_mask": mask})``).
-
-    ## Seeding
-
-    ``reset(seed=s)`` seeds env ``i`` with ``s + i``; a list gives each env its
-    own seed (``None`` for "keep going"). Each env has the single env's four
-    streams (initial state, parameters, disturbance, observation noise) from
-    :func:`smc_gym.env.episode_streams`, so the vector env draws per env what
+    **Seeding.** ``reset(seed=s)`` seeds env ``i`` with ``s + i`` (a list: one
+    seed or ``None`` per env). Each env has the single env's four streams
+    (initial state, parameters, disturbance, observation noise,
+    :func:`smc_gym.env.episode_streams`), so it draws what
     ``CartPoleEnv.reset(seed=s + i)`` and its later seedless resets draw.
-    ``options={"state": s}`` sets every reset env's state (``s`` of shape
-    ``(4,)`` or ``(num_envs, 4)``); ``options={"reset_mask": mask}`` resets
-    only the envs where the boolean ``(num_envs,)`` mask is ``True``.
 
-    ## Infos
-
-    A dict of arrays, each with a boolean ``_key`` mask: ``"time"`` (s,
-    ``(n,)``), ``"state"`` (float64 ``(n, 4)``), ``"reference"`` (``(n, 2)``,
+    **Infos.** A dict of arrays, each with a boolean ``_key`` mask: ``"time"``
+    (s), ``"state"`` (float64 ``(n, 4)``), ``"reference"`` (``(n, 2)``,
     ``[x_d, x_dot_d]``), ``"disturbance"`` (m/s^2 at the step's start),
-    ``"force"`` (N applied; 0 on a reset), ``"failure"`` (int64 ``(n,)``, the
-    failure code: 0 none, 1 fallen, 2 lost, 3 diverged, named by
-    ``smc_gym.FAILURE_NAMES``).
+    ``"force"`` (N applied; 0 on a reset), ``"failure"`` (int64: 0 none, 1
+    fallen, 2 lost, 3 diverged, named by ``smc_gym.FAILURE_NAMES``).
 
-    ## Time limits and ``gym.make_vec``
+    **Parameters per env** (:class:`~smc_gym.batch_plants.PerEnvParams`):
+    ``call("set_params", p)`` or ``set_params(p, indices=[...])`` set the true
+    plants from the next reset on, ``get_attr("params")`` reads them,
+    ``set_attr("params", p)`` sets the current episodes', ``reset(options=
+    {"params": p})`` the reset envs' for that episode (``p`` one plant or a
+    list of one per env). The envs share ``g``: another raises ``ValueError``.
 
-    ``gym.make_vec(id, num_envs=n, autoreset_mode="SameStep")``: the autoreset
-    mode is a plain keyword (Gymnasium refuses ``vector_kwargs=`` for a vector
-    entry point). ``max_episode_steps=N`` truncates every env at ``N`` steps
-    (or at the horizon if that is sooner); ``spec.max_episode_steps`` and
-    ``max_steps`` are that step.
-
-    ## Parameters per env
-
-    ``call("set_params", p)`` sets the true plant of every env from its next
-    reset on (``p`` one plant, or a list of ``num_envs``; ``set_params(p,
-    indices=[...])`` for some envs), ``call("get_params")`` /
-    ``get_attr("params")`` give each env's current plant,
-    ``set_attr("params", p)`` (one, or a list per env) sets the current
-    episodes' plants now, as setting ``params`` on single envs does, and
-    ``reset(options={"params": p})`` sets the reset envs' plants for that
-    episode. The envs share ``g`` (the kernel's constant): a plant with
-    another ``g`` raises ``ValueError``.
-
-    ## Arguments
-
-    ``num_envs`` (``>= 1``), ``autoreset_mode`` (``"NextStep"``, default;
-    ``"SameStep"``; ``"Disabled"``; or an :class:`~gymnasium.vector.AutoresetMode`),
-    ``max_episode_steps`` (``None``/``-1``: the horizon's steps; else ``>= 1``),
-    ``config`` (an :class:`~smc_gym.config.EnvConfig`) and/or every keyword of
-    :class:`smc_gym.env.CartPoleEnv` with its meaning, default and validation,
-    except that ``render_mode`` may only be ``None`` or ``"rgb_array"`` (a
-    tuple of frames, one per env).
-
-    ``CartPoleVectorEnv.like(env, n)`` builds ``n`` envs configured as a given
-    single env. ``CartPoleVectorEnv.from_configs([c_0, c_1, ...])`` builds one
-    env per configuration, envs that may differ in plant, disturbance,
-    parameter noise, observation noise, action delay and actuator limit
-    (:data:`smc_gym.batch_settings.PER_ENV_FIELDS`; everything else shared):
-    env ``i`` gives the episodes of ``CartPoleEnv(config=c_i)`` bit for bit
-    (``set_configs`` changes them later; ``configs`` holds them, ``config``
-    is env 0's). ``nominal_params`` holds the nominal parameters (all a
-    controller may know); ``params`` the current episodes' true ones, one per
-    env; ``state`` and ``time`` the envs' true states and clocks; ``physics``
-    the arrays and the compiled step below the env
+    **Arguments.** ``num_envs`` (``>= 1``), ``autoreset_mode`` (``"NextStep"``,
+    ``"SameStep"``, ``"Disabled"`` or an :class:`~gymnasium.vector.AutoresetMode`;
+    a plain keyword of ``gym.make_vec``), ``max_episode_steps`` (``None``/``-1``:
+    the horizon's steps; else ``>= 1``: truncation at that step or the
+    horizon, whichever is sooner, also in ``spec.max_episode_steps`` and
+    ``max_steps``), ``config`` (an :class:`~smc_gym.config.EnvConfig`) and/or
+    every keyword of :class:`smc_gym.env.CartPoleEnv`, except that
+    ``render_mode`` is ``None`` or ``"rgb_array"`` (a tuple of frames).
+    :meth:`like` copies a single env's configuration, :meth:`from_configs`
+    gives each env its own (differing in
+    :data:`smc_gym.batch_settings.PER_ENV_FIELDS`; ``configs`` holds them,
+    ``config`` is env 0's). ``nominal_params`` is what a controller may know;
+    ``params``, ``state`` and ``time`` the envs' true plants, states and
+    clocks; ``physics`` the arrays and the compiled step below the env
     (:class:`~smc_gym.batch_physics.BatchPhysics`).
     """
 
@@ -208,14 +225,9 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         self.draws: EpisodeDraws | None = None  # each env's streams and the draws of its next episodes
         self._obs = np.zeros((n, 4), dtype=np.float32)
         self._never_reset: np.ndarray | None = np.ones(n, dtype=np.bool_)  # None once every env was reset
-        # Read-only masks shared by all steps: every env reports every info key;
-        # no env ended (the autoreset mask then).
-        self._everyone = np.ones(n, dtype=np.bool_)
-        self._nobody = np.zeros(n, dtype=np.bool_)
-        self._everyone.flags.writeable = self._nobody.flags.writeable = False
-        self._autoreset = self._nobody  # the envs whose episodes ended and are to restart
-        self._held: np.ndarray | None = None  # hold(): envs not stepped until released or reset; None: none
-        self._held_autoreset = np.zeros(n, dtype=np.bool_)  # whether a held env's autoreset was pending
+        self._everyone = np.ones(n, dtype=np.bool_)  # every env reports every info key: one read-only mask
+        self._everyone.flags.writeable = False
+        self._ended = EndedEnvs(n)
         self.set_config(first_config)
 
     def set_config(self, config: EnvConfig) -> None:
@@ -249,15 +261,10 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
     def from_configs(cls, configs: Sequence[EnvConfig],
                      autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP) -> CartPoleVectorEnv:
         """One env per configuration, stepped together: env ``i`` gives the
-        episodes of ``CartPoleEnv(config=configs[i])`` (bit for bit). The
-        configurations may differ in :data:`smc_gym.batch_settings.PER_ENV_FIELDS`
-        and must share everything else (task, reference, dt, substeps, horizon,
-        max force, model, initial-state box, render mode).
-
-        Raises:
-            TypeError: not a non-empty sequence of :class:`~smc_gym.config.EnvConfig`.
-            ValueError: configurations that differ in a shared field (the message names it).
-        """
+        episodes of ``CartPoleEnv(config=configs[i])`` (bit for bit). They may
+        differ in :data:`smc_gym.batch_settings.PER_ENV_FIELDS` only (else
+        ``ValueError`` naming the field; not a sequence of
+        :class:`~smc_gym.config.EnvConfig`: ``TypeError``)."""
         if isinstance(configs, (str, bytes)) or not isinstance(configs, Sequence) or len(configs) == 0:
             raise TypeError(f"configs must be a non-empty sequence of EnvConfig, got {configs!r}")
         configs = check_batch_configs(configs, len(configs))
@@ -280,14 +287,12 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
     def reset(self, *, seed: int | Sequence[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset all envs, or those of ``options["reset_mask"]`` (boolean
-        ``(num_envs,)``); ``seed``: ``None`` (each env continues its streams;
-        an env never seeded takes a root seed from the vector env's
-        ``np_random``), an int ``s`` (env ``i`` gets ``s + i``) or a list of
-        ``num_envs`` ints or ``None``. ``options["state"]`` (``(4,)`` or
-        ``(num_envs, 4)``) sets the reset envs' initial states,
-        ``options["params"]`` (one plant, or a list of one per reset env) their
-        true plants for this episode. Returns the observations (not-reset envs
-        keep their last one) and the infos of the reset envs (masked)."""
+        ``(num_envs,)``). ``seed``: ``None`` (the streams go on; a never seeded
+        env takes a root seed from ``np_random``), ``s`` (env ``i`` gets
+        ``s + i``) or one int or ``None`` per env. ``options["state"]``
+        (``(4,)`` or ``(num_envs, 4)``) and ``options["params"]`` set the reset
+        envs' initial states and this episode's plants. Returns the
+        observations (not-reset envs keep theirs) and the reset envs' infos."""
         seeds = check_seeds(seed, self.num_envs)
         if is_integer(seed):
             super().reset(seed=int(seed))  # type: ignore[arg-type]
@@ -305,15 +310,13 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         for i in index.tolist():
             if seeds[i] is not None or not draws.seeded(i):
                 draws.seed(i, seeds[i] if seeds[i] is not None else int(self.np_random.integers(2**63)))
-        drawn = self._new_episodes(index)
-        if plants is not None:  # this episode only: the next ones draw from set_params' plants again
+        drawn = self._new_episodes(index)  # before the plants of options, which are this episode's
+        if plants is not None:
             self.physics.plants.set_now(index, plants)
         if self._never_reset is not None:
             self._never_reset[index] = False
             self._never_reset = self._never_reset if self._never_reset.any() else None
-        self._set_autoreset(self._autoreset & ~self._mask(index))
-        self._held_autoreset[index] = False
-        self.release(index)
+        self._ended.reset(index)
         obs, values = self.physics.write_states(index, drawn if states is None else states, draws)
         if len(index) < self.num_envs:  # not-reset envs keep their last observation
             kept = self._obs.copy()  # the last one was handed out: never write into it
@@ -330,25 +333,21 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         return drawn
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Step every env with its action (``(num_envs, 1)`` in ``[-1, 1]``).
-
-        Returns:
-            ``(observations, rewards, terminations, truncations, infos)`` as
-            Gymnasium vector envs do; see the class docstring for autoreset.
-        """
+        """Step every env with its action (``(num_envs, 1)`` in ``[-1, 1]``): ``(observations,
+        rewards, terminations, truncations, infos)``, as Gymnasium's vector envs."""
         if self._never_reset is not None:
             raise RuntimeError("reset() must be called before step() (some envs were never reset)")
         actions = as_action_array(actions, (self.num_envs, 1))
         restarted = self._restart_ended(actions)
-        out = self.physics.step(actions, restarted, self.draws, self._held)
+        out = self.physics.step(actions, restarted, self.draws, self._ended.held)
         infos = build_infos((out.time, out.state, out.reference, out.d_start, out.force, out.failure), None,
                             self._everyone)
         ended = out.terminated | out.truncated
         obs = out.obs
         if self.autoreset_mode is AutoresetMode.SAME_STEP and ended.any():
             obs, infos = self._reset_same_step(np.flatnonzero(ended), obs, infos)
-            ended = self._nobody
-        self._set_autoreset(ended)
+            ended = self._ended.nobody
+        self._ended.set_restart(ended)
         self._obs = obs
         return obs, out.reward, out.terminated, out.truncated, infos
 
@@ -362,24 +361,12 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         batch does not pay for them (:func:`smc_gym.evaluation.rollout` does,
         and releases them at its end). The other envs' episodes do not change:
         the envs are independent."""
-        index = self._env_indices(envs)
-        held = np.zeros(self.num_envs, dtype=np.bool_) if self._held is None else self._held
-        fresh = index[~held[index]]
-        held[fresh] = True
-        self._held = held if held.any() else None
-        self._held_autoreset[fresh] = self._autoreset[fresh]
-        self._set_autoreset(self._autoreset & ~held)
+        self._ended.hold(self._env_indices(envs))
 
     def release(self, envs: Sequence[int] | np.ndarray) -> None:
         """Step the held envs ``envs`` again, as they were when held: an env whose
         episode had ended starts its next one at its next step (autoreset)."""
-        if self._held is None:
-            return
-        index = self._env_indices(envs)
-        index = index[self._held[index]]
-        self._held[index] = False
-        self._held = self._held if self._held.any() else None
-        self._set_autoreset(self._autoreset | self._mask(index[self._held_autoreset[index]]))
+        self._ended.release(self._env_indices(envs))
 
     def _env_indices(self, envs: Any) -> np.ndarray:
         index = np.asarray(envs)
@@ -388,15 +375,6 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
             raise ValueError(f"envs must be a sequence of env indices in [0, {self.num_envs}), got {envs!r}")
         return index.astype(np.int64)
 
-    def _mask(self, index: np.ndarray) -> np.ndarray:
-        mask = np.zeros(self.num_envs, dtype=np.bool_)
-        mask[index] = True
-        return mask
-
-    def _set_autoreset(self, ended: np.ndarray) -> None:
-        """The envs to restart at the next step: ``ended``, or the shared mask of none."""
-        self._autoreset = ended if ended is not self._nobody and ended.any() else self._nobody
-
     def _restart_ended(self, actions: np.ndarray) -> np.ndarray:
         """Gymnasium's NEXT_STEP: the mask of the envs that ended at the last
         step, whose new episodes the kernel starts now from their next initial
@@ -404,14 +382,14 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         needs more than that (:meth:`BatchPhysics.restarts_need_python
         <smc_gym.batch_physics.BatchPhysics.restarts_need_python>`), after
         checking ``actions``, so that a bad one leaves every env as it was."""
-        ended = self._autoreset
-        if ended is self._nobody:
+        ended = self._ended.restart
+        if ended is self._ended.nobody:
             return ended
         if self.autoreset_mode is AutoresetMode.DISABLED:
             raise RuntimeError(f"envs {np.flatnonzero(ended).tolist()} have ended; with autoreset_mode "
                                f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
         if self.physics.restarts_need_python(self.draws):
-            check_finite_actions(actions, self._held)
+            check_finite_actions(actions, self._ended.held)
             index = np.flatnonzero(ended)
             self.physics.start_episodes(index, self.draws.prepare(index), self.draws)
         self.draws.restarts_left -= 1  # this step uses up at most one draw per env
@@ -432,7 +410,8 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         obs[index] = obs_rows
         for key, rows in zip(INFO_KEYS, values):  # the envs that go on keep their step info
             infos[key][index] = rows
-        ended = self._mask(index)
+        ended = np.zeros(self.num_envs, dtype=np.bool_)
+        ended[index] = True
         infos["final_obs"], infos["_final_obs"] = final_obs, ended
         infos["final_info"], infos["_final_info"] = final_info, ended.copy()
         return obs, infos

@@ -5,6 +5,7 @@ for any number of threads."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numba
 import numpy as np
@@ -12,12 +13,18 @@ import pytest
 
 from smc_gym import kernel
 from smc_gym.actuator import ActuatorAndSensors
+from smc_gym.batch_plants import params_arrays
 from smc_gym.batch_step import BatchState, Restarts, Signals, StepResult, reference_step
 from smc_gym.config import StepSettings, TaskLimits
 from smc_gym.dynamics import CartPoleParams, Plant, advance, centrifugal_sign, stage_times
 from smc_gym.tasks import DIVERGED, FAILURE_NAMES, FALLEN, LOST, TASKS, failure_code, step_reward
 
 P = CartPoleParams()
+
+
+def _plant_columns(params: list[CartPoleParams], sign: np.ndarray) -> np.ndarray:
+    """The kernel's plants: one Plant per env as a column (whatever Plant's fields)."""
+    return np.array(Plant.of(SimpleNamespace(**params_arrays(params)), sign))
 TASK = TASKS["track"]
 LIMITS = TaskLimits(TASK.max_angle, TASK.max_position_error, TASK.position_scale, TASK.control_weight)
 
@@ -40,7 +47,8 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
     m_p = P.m_p * rng.uniform(0.7, 1.3, n)
     m_c = P.m_c * rng.uniform(0.7, 1.3, n)
     L = P.L * rng.uniform(0.7, 1.3, n)
-    plants = np.array(Plant(m_p, m_p + m_c, L, np.full(n, P.g), np.full(n, centrifugal_sign("lagrangian"))))
+    plants = _plant_columns([CartPoleParams(m_p=a, m_c=b, L=c) for a, b, c in zip(m_p, m_c, L)],
+                            np.full(n, centrifugal_sign("lagrangian")))
     return [BatchState(state, steps, np.zeros((n, 3))), actions, restarted, Restarts(initial, cursor),
             Signals(disturbance, False, reference, False), plants, StepSettings(0.01, substeps, 50.0, 40), LIMITS]
 
@@ -197,7 +205,7 @@ def test_single_env_step_is_the_python_step_bit_for_bit() -> None:
             state = tuple(rng.uniform([-2, -2, -12, -2], [2, 2, 12, 2]).tolist())
             u, a = float(rng.uniform(-50, 50)), float(rng.uniform(-1, 1))
             d = tuple(0.4 * math.sin(t) for t in stage_times(float(rng.uniform(0, 10)), 0.01, substeps))
-            plant = (0.1 * float(rng.uniform(0.8, 1.2)), 1.1, 0.5, 9.81, -1.0)
+            plant = tuple(Plant.of(CartPoleParams(m_p=0.1 * float(rng.uniform(0.8, 1.2))), -1.0))
             x_d, x_dot_d = float(rng.uniform(-1, 1)), 1.0
             new, code, reward = kernel.single_step(state, u, d, 0.01, substeps, plant, x_d, x_dot_d, a, limits)
             expected = advance(state, u, d, 0.01, substeps, Plant(*plant))
@@ -373,8 +381,8 @@ def _random_envs(n: int, rng: np.random.Generator, substeps: int, by_step: bool)
     state[rng.uniform(size=n) < 0.05, 0] = rng.choice([0.0, -0.0])  # the kept sine of -0.0 is never 0.0's
     envs = BatchState(state, rng.integers(0, 40, n), np.zeros((n, 3)))
     restarts = Restarts(rng.uniform(-0.5, 0.5, (n, 8, 4)), rng.integers(0, 2, n))
-    m_p, m_c, L = (v * rng.uniform(0.6, 1.4, n) for v in (P.m_p, P.m_c, P.L))
-    plants = np.array(Plant(m_p, m_p + m_c, L, np.full(n, P.g), np.full(n, rng.choice([-1.0, 1.0]))))
+    factors = rng.uniform(0.6, 1.4, (n, 3))
+    plants = _plant_columns([P.scaled(*f) for f in factors.tolist()], np.full(n, rng.choice([-1.0, 1.0])))
     groups = rng.integers(0, 3, n)
     sensors = ActuatorAndSensors(
         force_limit=np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(5, 50, n)),
