@@ -26,7 +26,7 @@ import numpy as np
 from .actuator import ActuatorAndSensors
 from .batch_plants import BatchPlants
 from .batch_settings import DisturbanceGroups
-from .batch_step import BatchState, Restarts, Signals, StepResult
+from .batch_step import Restarts, Signals, StepResult
 from .config import EnvConfig
 from .disturbances import BoundedNoise, NoDisturbance, Sine
 from .dynamics import stage_times
@@ -79,7 +79,9 @@ class BatchPhysics:
         self.dt, self.substeps, self.reference = config.dt, config.substeps, config.reference
         self.plants = BatchPlants([c.params for c in configs], config.centrifugal_sign,  # type: ignore[misc]
                                   getattr(self, "plants", None))
-        self.settings, self.limits = config.step_settings(max_steps), config.task_limits
+        # The kernel's inputs that stay the same, as plain tuples where step_envs reads no
+        # field of them (numba dispatches a plain tuple faster than a named one).
+        self.settings, self.limits = config.step_settings(max_steps), tuple(config.task_limits)
         self._scratch = self._new_scratch(config.substeps)
         tabulate = config.max_steps < TABLE_STEPS
         self.dist = DisturbanceGroups([c.disturbance for c in configs], config.max_steps, config.dt,  # type: ignore
@@ -91,7 +93,8 @@ class BatchPhysics:
             force_limit=np.array([c.force_limit for c in configs]), delay=delays,
             delay_line=np.zeros((n, max(1, int(delays.max())))), noise=draws.zero_noise, noisy=draws.noisy,
             disturbance_offset=self.dist.offset)
-        self._restarts = Restarts(*draws.ahead_states)
+        self._restarts = tuple(Restarts(*draws.ahead_states))
+        self._sensors = tuple(self.sensors)
         self._check_disturbance = not all(isinstance(c.disturbance, BUILT_IN_DISTURBANCES) for c in configs)
         self._check_reference = not isinstance(config.reference, BUILT_IN_REFERENCES)
         if self._check_disturbance:
@@ -101,7 +104,7 @@ class BatchPhysics:
                     check_finite_returns("disturbance", table, stage_grid)
         if self.ref_table is not None and self._check_reference:
             check_finite_returns("reference", self.ref_table, np.broadcast_to(grid, self.ref_table.shape))
-        self._signals = Signals(self.dist.table, True, self.ref_table, True) \
+        self._signals = tuple(Signals(self.dist.table, True, self.ref_table, True)) \
             if self.dist.table is not None and self.ref_table is not None else None  # the same at every step
 
     def restarts_need_python(self, draws: EpisodeDraws) -> bool:
@@ -155,10 +158,10 @@ class BatchPhysics:
              held: np.ndarray | None) -> StepResult:
         """One control period of every env (``restarted``: those whose new
         episode starts now; ``held``: those that stay put, or ``None``)."""
-        sensors = self.sensors._replace(noise=draws.noise(None)) if draws.any_noisy else self.sensors
-        out = self.step_kernel(BatchState(self.state, self.steps, self.pole_trig), actions, restarted,
-                               self._restarts, self._signals or self._step_signals(restarted), self.plants.columns,
-                               self.settings, self.limits, sensors, held, self._scratch)
+        sensors = self.sensors._replace(noise=draws.noise(None)) if draws.any_noisy else self._sensors
+        envs = (self.state, self.steps, self.pole_trig)  # a BatchState, as the plain tuple the kernel takes
+        out = self.step_kernel(envs, actions, restarted, self._restarts, self._signals or self._step_signals(restarted),
+                               self.plants.columns, self.settings, self.limits, sensors, held, self._scratch)
         self.state, self.steps = out.state, out.steps
         return out
 

@@ -198,10 +198,9 @@ BLOCK = 128
 
 
 class Scratch(NamedTuple):
-    """The kernel's working memory: for each of numba's threads (the first
-    axis), the rows of one block of envs, column ``j`` the ``j``-th integrated
-    env of the block (:func:`new_scratch`; :func:`_thread_scratch` takes one
-    thread's).
+    """One thread's working memory for a block of envs, column ``j`` the
+    ``j``-th integrated env of the block: named views of its rows of a
+    :class:`ScratchMemory` (:func:`thread_scratch`).
 
     Attributes:
         start: ``(4, BLOCK)``, the state at an RK4 step's start, the new state at its end.
@@ -229,26 +228,44 @@ class Scratch(NamedTuple):
     next_slot: np.ndarray
 
 
+class ScratchMemory(NamedTuple):
+    """The kernel's working memory, one C block of rows per numba thread
+    (the first axis): ``floats`` ``(threads, SCRATCH_ROWS + 3 substeps,
+    BLOCK)`` and ``ints`` ``(threads, BLOCK + 5)``. Two arrays, not the
+    eleven views of :class:`Scratch`: numba's dispatch costs about 0.25 us
+    per array argument (2.5 us, a fifth of a 16-env step, for the views), so
+    the compiled code makes the views (:func:`thread_scratch`)."""
+
+    floats: np.ndarray
+    ints: np.ndarray
+
+
 # The fields of a Plant, a compile-time constant of the kernels (a plant's column has this many rows).
 PLANT_SIZE = len(Plant._fields)
 
+# The rows of a thread's floats, in order, by the Scratch field they hold (dist
+# last: 3 rows per substep), and the first row of each (compile-time constants).
+SCRATCH_LAYOUT = (("start", 4), ("rates", 12), ("angle", 1), ("sin", 1), ("cos", 1), ("force", 1),
+                  ("applied", 1), ("plant", PLANT_SIZE))
+SCRATCH_ROWS = sum(rows for _, rows in SCRATCH_LAYOUT)
+START, RATES, ANGLE, SIN, COS, FORCE, APPLIED, PLANT = (sum(rows for _, rows in SCRATCH_LAYOUT[:k])
+                                                        for k in range(len(SCRATCH_LAYOUT)))
 
-def new_scratch(substeps: int) -> Scratch:
+
+def new_scratch(substeps: int) -> ScratchMemory:
     """Working memory for :func:`step_envs` with ``substeps``, for each of numba's threads."""
-    t = _MAX_THREADS
-    return Scratch(start=np.empty((t, 4, BLOCK)), rates=np.empty((t, 3, 4, BLOCK)), angle=np.empty((t, BLOCK)),
-                   sin=np.empty((t, BLOCK)), cos=np.empty((t, BLOCK)), force=np.empty((t, BLOCK)),
-                   applied=np.empty((t, BLOCK)), plant=np.empty((t, PLANT_SIZE, BLOCK)),
-                   dist=np.empty((t, 3 * substeps, BLOCK)), slot_of=np.empty((t, BLOCK), np.int64),
-                   next_slot=np.empty((t, 5), np.int64))
+    return ScratchMemory(np.empty((_MAX_THREADS, SCRATCH_ROWS + 3 * substeps, BLOCK)),
+                         np.empty((_MAX_THREADS, BLOCK + 5), np.int64))
 
 
 @register_jitable(inline="never")
-def _thread_scratch(scratch: Scratch, part: int) -> Scratch:
-    """Thread ``part``'s rows of ``scratch``."""
-    return Scratch(scratch.start[part], scratch.rates[part], scratch.angle[part], scratch.sin[part],
-                   scratch.cos[part], scratch.force[part], scratch.applied[part], scratch.plant[part],
-                   scratch.dist[part], scratch.slot_of[part], scratch.next_slot[part])
+def thread_scratch(floats: np.ndarray, ints: np.ndarray, part: int) -> Scratch:
+    """Thread ``part``'s rows of a :class:`ScratchMemory`, named (the one place
+    that knows :data:`SCRATCH_LAYOUT`'s offsets)."""
+    w = floats[part]
+    return Scratch(start=w[START:START + 4], rates=w[RATES:RATES + 12].reshape((3, 4, BLOCK)), angle=w[ANGLE],
+                   sin=w[SIN], cos=w[COS], force=w[FORCE], applied=w[APPLIED], plant=w[PLANT:PLANT + PLANT_SIZE],
+                   dist=w[SCRATCH_ROWS:], slot_of=ints[part, :BLOCK], next_slot=ints[part, BLOCK:])
 
 
 @register_jitable(inline="never")
@@ -499,7 +516,7 @@ def _step_range(first: int, last: int, envs: Any, actions: np.ndarray, restarted
     envs, restarts, signals = BatchState(*envs), Restarts(*restarts), Signals(*signals)
     settings, limits, sensors, out = StepSettings(*settings), TaskLimits(*limits), ActuatorAndSensors(*sensors), \
         StepResult(*out)
-    work = _thread_scratch(Scratch(*scratch), part)
+    work = thread_scratch(scratch[0], scratch[1], part)
     h = settings.dt / settings.substeps
     for lo in range(first, last, BLOCK):
         hi = min(lo + BLOCK, last)
@@ -581,10 +598,12 @@ through :func:`step_envs` costs more than the whole step)."""
 def step_envs(envs: BatchState, actions: np.ndarray, restarted: np.ndarray, restarts: Restarts, signals: Signals,
               plants: np.ndarray, settings: StepSettings, limits: TaskLimits,
               sensors: ActuatorAndSensors | None = None, held: np.ndarray | None = None,
-              scratch: Scratch | None = None) -> StepResult:
+              scratch: ScratchMemory | None = None) -> StepResult:
     """Advance ``n`` envs by one control period: the optimisation of the
-    env-by-env loop :func:`smc_gym.batch_physics.reference_step` (the
-    definition), which gives its bits (``tests/test_kernel.py``).
+    env-by-env loop :func:`smc_gym.batch_step.reference_step` (the
+    definition), which gives its bits (``tests/test_kernel.py``). Each
+    structure may also come as a plain tuple of its fields in order (which
+    costs nothing to pass on), except ``settings`` and ``scratch``.
 
     Args:
         envs: each env's state, step index and kept sine and cosine
@@ -614,26 +633,26 @@ def step_envs(envs: BatchState, actions: np.ndarray, restarted: np.ndarray, rest
     Returns the new arrays (:class:`StepResult`); raises ``ValueError`` for
     a NaN or infinite action (nothing is changed then).
     """
-    n = envs.state.shape[0]
+    n = len(actions)
     # Allocated here, not in the kernel: numba's boxing of eleven returned arrays
-    # costs more than the kernel's work at 16 envs.
-    out = StepResult.empty(n)
+    # costs more than the kernel's work at 16 envs. StepResult's fields, in order.
+    out = (np.empty((n, 4)), np.empty(n, np.int64), np.empty((n, 4), np.float32), np.empty(n), np.empty(n, np.bool_),
+           np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty((n, 2)), np.empty(n))
     substeps = settings.substeps
     threaded = THREAD_CHOICE.threaded(n, substeps)
     sensors = sensors if sensors is not None else ActuatorAndSensors.none(n)
     if scratch is None:
         scratch = new_scratch(substeps)
-    elif scratch.dist.shape != (_MAX_THREADS, 3 * substeps, BLOCK):  # the kernel checks no bounds
-        raise ValueError(f"scratch must be new_scratch({substeps}), got stage-disturbance rows of shape "
-                         f"{scratch.dist.shape}")
-    if plants.shape != (PLANT_SIZE, n):
+    elif scratch.floats.shape != (_MAX_THREADS, SCRATCH_ROWS + 3 * substeps, BLOCK):  # the kernel checks no bounds
+        raise ValueError(f"scratch must be new_scratch({substeps}), got float rows of shape {scratch.floats.shape}")
+    if plants.shape != (PLANT_SIZE, n):  # the kernel checks no bounds
         raise ValueError(f"plants must have shape ({PLANT_SIZE}, {n}) (Plant's fields x envs), got {plants.shape}")
     start = time.perf_counter()
     bad = (_threaded if threaded else _serial)(
         tuple(envs), actions, restarted, held, tuple(restarts), tuple(signals), plants, tuple(settings),
-        tuple(limits), tuple(sensors), tuple(out), numba.get_num_threads() if threaded else 1, tuple(scratch))
+        tuple(limits), tuple(sensors), out, numba.get_num_threads() if threaded else 1, tuple(scratch))
     if PARALLEL_MIN_ENVS is not None and n >= PARALLEL_MIN_ENVS:
         THREAD_CHOICE.record(threaded, n, substeps, time.perf_counter() - start)
     if bad >= 0:
         raise ValueError(f"actions must be finite, got {float(actions[bad, 0])!r} for env {bad}")
-    return out
+    return StepResult._make(out)
