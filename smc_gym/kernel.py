@@ -560,9 +560,15 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
 # machine). Without them, LLVM turns the sine and the cosine of one angle into
 # one libm sincos call; its bits are those of sin and cos (tests/test_kernel.py
 # checks libm's on ~10,000 angles of every range).
+#
+# The kernels allocate nothing (their inputs and outputs come in, the scratch
+# views are views), so they are built without numba's reference counting
+# (_nrt=False): with it, each named structure of arrays passed to a compiled
+# helper is counted in and out at every call, about 2.5 us per step (a tenth
+# of a 16-env step; numba 0.68 on the benchmark machine).
 ERROR_MODEL = "numpy"
-_serial = numba.njit(cache=True, error_model=ERROR_MODEL)(_kernel(SOURCE_DIGEST, False))
-_threaded = numba.njit(cache=True, parallel=True, error_model=ERROR_MODEL)(_kernel(SOURCE_DIGEST, True))
+_serial = numba.njit(cache=True, error_model=ERROR_MODEL, _nrt=False)(_kernel(SOURCE_DIGEST, False))
+_threaded = numba.njit(cache=True, parallel=True, error_model=ERROR_MODEL, _nrt=False)(_kernel(SOURCE_DIGEST, True))
 SERIAL_KERNEL = _serial
 """The serial build of the compiled step (its ``py_func`` is the Python source)."""
 
