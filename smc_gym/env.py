@@ -25,9 +25,8 @@ from .validation import as_action_array, check_finite_actions, check_finite_retu
 
 # Streams spawned from a reset seed, in this order: changing how one of them
 # is used never shifts the others (a new disturbance kind keeps the seed's
-# initial states, say). SeedSequence.spawn(4)'s first three children are
-# spawn(3)'s, so the observation-noise stream added fourth left every earlier
-# episode as it was.
+# initial states, say). SeedSequence.spawn(k)'s first children do not depend
+# on k, so a stream added last (the observation noise) leaves the others' numbers as they are.
 STREAM_INITIAL_STATE, STREAM_PARAMS, STREAM_DISTURBANCE, STREAM_OBS_NOISE = range(4)
 N_STREAMS = 4
 

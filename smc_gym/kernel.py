@@ -55,9 +55,8 @@ a new episode draws beyond that (a plant, a disturbance realisation).
 This module imports numba; :mod:`smc_gym` imports it only when an env steps
 for the first time (or a vector env is built). Compiled code is cached on disk
 (``cache=True``, in ``__pycache__`` beside this file): the first run after an
-edit compiles (about 3.5-3.8 s to the first steps of a single and two vector
-envs on the 2-core benchmark machine; ``benchmarks/run.py``, row "kernel first
-run vs cached run"), later runs load it in about 0.6 s.
+edit compiles, later runs load it (``benchmarks/run.py``, row "kernel first
+run vs cached run", measures both).
 """
 
 from __future__ import annotations
@@ -97,9 +96,8 @@ class ThreadChoice:
     Threads pay on idle cores only. When other processes keep the cores busy,
     a threaded step waits at its end for a worker thread the scheduler has not
     run yet: at load 4-6 on the 2 cores of the benchmark machine, 650- and
-    1024-env steps took 6-24 ms on two threads against 50-90 us on one (a
-    one-sweep robustness run spent 267 s in the threaded kernel, where the
-    whole run takes 45 s on one thread). So the serial cost per env is
+    1024-env steps take 6-24 ms on two threads against 50-90 us on one. So
+    the serial cost per env is
     measured first (two serial steps per ``substeps``, the first of which
     loads the compiled code and is not counted), and :attr:`LOSSES` threaded
     steps in a row slower than it send the next ``backoff`` steps to one
