@@ -70,7 +70,6 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 from numba.extending import register_jitable
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from . import actuator, dynamics, tasks
 from .actuator import ActuatorAndSensors
@@ -266,11 +265,20 @@ def thread_scratch(floats: np.ndarray, ints: np.ndarray, part: int) -> Scratch:
                    dist=w[SCRATCH_ROWS:], slot_of=ints[part, :BLOCK], next_slot=ints[part, BLOCK:])
 
 
-@register_jitable(inline="never")
-def plant_at(plants: np.ndarray, j: int) -> Plant:
-    """The :class:`~smc_gym.dynamics.Plant` in column ``j`` of ``plants``
-    (rows in the order of its fields)."""
-    return Plant(*to_fixed_tuple(plants[:, j], PLANT_SIZE))
+def _plant_at_source() -> str:
+    columns = ", ".join(f"rows[{f}, j]" for f in range(PLANT_SIZE))
+    return (f"def plant_at(rows, j):\n"
+            f"    \"\"\"The Plant in column ``j`` of ``rows`` (a row per field, in Plant's order).\"\"\"\n"
+            f"    return Plant({columns})\n")
+
+
+# plant_at(rows, j) is Plant(rows[0, j], rows[1, j], ...), one element per field
+# of Plant, written out here when the module loads, so that a new field needs no
+# edit of this file. (Element by element: a column view per env and RK4 stage,
+# Plant(*to_fixed_tuple(rows[:, j], PLANT_SIZE)), costs 7 % of the kernel at 1024 envs.)
+_namespace: dict[str, Any] = {"Plant": Plant}
+exec(_plant_at_source(), _namespace)  # noqa: S102  (our own source, from Plant's field count)
+plant_at = register_jitable(inline="never")(_namespace["plant_at"])
 
 
 # glibc's sin, cos and sincos branch on the range of |x|: a Taylor polynomial
