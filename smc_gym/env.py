@@ -457,7 +457,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._streams is None:
             raise RuntimeError("reset() must be called before step() (this env was never reset)")
-        a = float(as_action_array(action, (1,), "action")[0])
+        # An array of shape (1,) as the action space gives it is read as it is (0.2 us of a ~6 us step).
+        a = float(action[0] if type(action) is np.ndarray and action.shape == (1,)
+                  else as_action_array(action, (1,), "action")[0])
         if not math.isfinite(a):
             check_finite_actions(np.array([a]), name="action")
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
