@@ -11,10 +11,10 @@ value it got and what is allowed, e.g.
 * :func:`as_action_array`, :func:`check_finite_actions` -- the actions of a
   single env (shape ``(1,)``) and of a vector env (``(n, 1)``);
 * :func:`check_finite_returns` -- what a user's disturbance or reference
-  callable returned;
-* :func:`check_positive`, :func:`check_nonnegative` -- the controllers' older
-  checks, which raise ``ValueError`` for every bad input (kept so that code
-  and tests written against them keep working).
+  callable returned.
+
+A positive gain is ``check_number("K", K, low=0, low_open=True)``, a
+non-negative one ``check_number("sigma", sigma, low=0)``.
 """
 
 from __future__ import annotations
@@ -104,22 +104,6 @@ def lookup(name: str, value: Any, registry: Mapping[str, T], alternatives: str =
     if value not in registry:
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return registry[value]
-
-
-def check_positive(name: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number > 0, else ``ValueError``
-    naming ``name`` (for a wrong type too: see the module docstring)."""
-    if not is_number(value) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-def check_nonnegative(name: str, value: Any) -> float:
-    """``value`` as a float if it is a finite number >= 0, else ``ValueError``
-    naming ``name`` (for a wrong type too: see the module docstring)."""
-    if not is_number(value) or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)
 
 
 def as_action_array(actions: Any, shape: tuple[int, ...], name: str = "actions") -> np.ndarray:
