@@ -1,25 +1,38 @@
-"""The compiled kernel against the Python functions it compiles: the same
-bits, for any number of threads."""
+"""The compiled kernel against the Python functions it compiles and against
+the env-by-env loop it optimises (batch_step.reference_step): the same bits,
+for any number of threads."""
 
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numba
 import numpy as np
 import pytest
 
 from smc_gym import kernel
-from smc_gym.dynamics import CartPoleParams, advance, centrifugal_sign, stage_times
+from smc_gym.actuator import ActuatorAndSensors
+from smc_gym.batch_plants import params_arrays
+from smc_gym.batch_step import BatchState, Restarts, Signals, StepResult, reference_step
+from smc_gym.config import StepSettings, TaskLimits
+from smc_gym.dynamics import CartPoleParams, Plant, advance, centrifugal_sign, stage_times
 from smc_gym.tasks import DIVERGED, FAILURE_NAMES, FALLEN, LOST, TASKS, failure_code, step_reward
 
 P = CartPoleParams()
+
+
+def _plant_columns(params: list[CartPoleParams], sign: np.ndarray) -> np.ndarray:
+    """The kernel's plants: one Plant per env as a column (whatever Plant's fields)."""
+    return np.array(Plant.of(SimpleNamespace(**params_arrays(params)), sign))
 TASK = TASKS["track"]
+LIMITS = TaskLimits(TASK.max_angle, TASK.max_position_error, TASK.position_scale, TASK.control_weight)
 
 
 def _batch(n: int, seed: int = 0, substeps: int = 1):
     """Random kernel inputs for n envs: states, steps, actions, per-env plants,
-    per-env disturbances and references (column i for env i)."""
+    per-env disturbances and references (column i for env i), as
+    step_envs's positional arguments."""
     rng = np.random.default_rng(seed)
     # Angles in every range the kernel sorts by (kernel.ANGLE_RANGE_EDGES), some past the fall.
     state = np.column_stack([rng.uniform(-1.6, 1.6, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
@@ -34,10 +47,10 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
     m_p = P.m_p * rng.uniform(0.7, 1.3, n)
     m_c = P.m_c * rng.uniform(0.7, 1.3, n)
     L = P.L * rng.uniform(0.7, 1.3, n)
-    constants = (P.g, centrifugal_sign("lagrangian"), 0.01, substeps, 50.0, 40, TASK.position_scale,
-                 TASK.control_weight, TASK.max_angle, TASK.max_position_error)
-    return (state, steps, actions, restarted, (initial, cursor), disturbance, False, reference, False, m_p, m_p + m_c,
-            L, constants)
+    plants = _plant_columns([CartPoleParams(m_p=a, m_c=b, L=c) for a, b, c in zip(m_p, m_c, L)],
+                            np.full(n, centrifugal_sign("lagrangian")))
+    return [BatchState(state, steps, np.zeros((n, 3))), actions, restarted, Restarts(initial, cursor),
+            Signals(disturbance, False, reference, False), plants, StepSettings(0.01, substeps, 50.0, 40), LIMITS]
 
 
 @pytest.mark.slow
@@ -46,14 +59,15 @@ def _batch(n: int, seed: int = 0, substeps: int = 1):
 def test_kernel_step_equals_the_python_functions_bit_for_bit(n: int, substeps: int, with_held: bool) -> None:
     # Several blocks of the kernel's scratch, a last one part full, and a batch smaller than a block.
     inputs = _batch(n, substeps=substeps)
-    state, steps, actions, restarted, (initial, cursor), disturbance, _, reference, _, m_p, m_t, L, constants = inputs
+    envs, actions, restarted, (initial, cursor), signals, plants, settings, _ = inputs
+    state, steps, disturbance, reference = envs.state, envs.steps, signals.disturbance, signals.reference
     held = np.random.default_rng(9).uniform(size=n) < (0.2 if with_held else 0.0)
     held[0], restarted[1] = with_held, True
     actions[held] = np.nan  # a held env's action is not read
     cursor_before = cursor.copy()
     new_state, new_steps, obs, reward, terminated, truncated, failure, force, d_start, x_ref, time = \
         kernel.step_envs(*inputs, held=held if with_held else None)
-    g, sign, dt, _, max_force, max_steps = constants[:6]
+    dt, max_force, max_steps = settings.dt, settings.max_force, settings.max_steps
     # A restarted env starts at time 0 from its next initial state drawn ahead, which it uses up.
     assert np.array_equal(cursor, cursor_before + (restarted & ~held))
     for i in range(len(state)):
@@ -67,8 +81,8 @@ def test_kernel_step_equals_the_python_functions_bit_for_bit(n: int, substeps: i
             expected, step, a, u = tuple(initial[i, cursor_before[i]]), 0, 0.0, 0.0
         else:
             u = max_force * a
-            expected = advance(tuple(state[i]), u, tuple(disturbance[:, i]), dt, substeps, m_p[i], m_t[i], L[i], g,
-                               sign)
+            plant = Plant(*plants[:, i])
+            expected = advance(tuple(state[i]), u, tuple(disturbance[:, i]), dt, substeps, plant)
             step = steps[i] + 1
         assert tuple(new_state[i]) == expected and new_steps[i] == step and force[i] == u
         assert time[i] == step * dt  # as the single env's clock: step index times dt
@@ -99,7 +113,7 @@ def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
     restarted, held = rng.uniform(size=n) < 0.1, rng.uniform(size=n) < 0.1
     slot_of, next_slot = np.empty(kernel.BLOCK, np.int64), np.empty(5, np.int64)
     lo, hi = 10, 90
-    m = numba.njit(kernel._order_by_angle_range)(lo, hi, state, restarted, held, slot_of, next_slot)  # compiled
+    m = numba.njit(kernel.order_by_angle_range)(lo, hi, state, restarted, held, slot_of, next_slot)  # compiled
     integrated = [i for i in range(lo, hi) if not (restarted[i] or held[i])]
     assert m == len(integrated)
     assert all(slot_of[i - lo] < 0 for i in range(lo, hi) if i not in integrated)
@@ -110,16 +124,17 @@ def test_the_envs_are_sorted_by_angle_range_in_env_order() -> None:
 
 @pytest.mark.slow
 def test_tabulated_columns_are_read_by_step_index() -> None:
-    inputs = list(_batch(50))
-    steps = inputs[1]
+    inputs = _batch(50)
+    envs, (initial, cursor) = inputs[0], inputs[3]
     table_d = np.random.default_rng(1).uniform(-1, 1, (3, 60))
     table_r = np.random.default_rng(2).uniform(-1, 1, (2, 60))
-    start = np.where(inputs[3], 0, steps)  # a restarted env's step is 0
-    cursor = inputs[4][1].copy()
-    inputs[5:9] = table_d, True, table_r, True
+    start = np.where(inputs[2], 0, envs.steps)  # a restarted env's step is 0
+    inputs[3] = Restarts(initial, cursor.copy())
+    inputs[4] = Signals(table_d, True, table_r, True)
     by_step = kernel.step_envs(*inputs)
-    inputs[4] = (inputs[4][0], cursor)
-    inputs[5:9] = table_d[:, start], False, table_r[:, by_step[1]], False
+    inputs[0] = envs._replace(pole_trig=np.zeros((50, 3)))
+    inputs[3] = Restarts(initial, cursor)
+    inputs[4] = Signals(table_d[:, start], False, table_r[:, by_step.steps], False)
     by_env = kernel.step_envs(*inputs)
     for a, b in zip(by_step, by_env):
         assert np.array_equal(a, b)
@@ -127,11 +142,12 @@ def test_tabulated_columns_are_read_by_step_index() -> None:
 
 @pytest.mark.slow
 def test_results_do_not_depend_on_the_number_of_threads(monkeypatch: pytest.MonkeyPatch) -> None:
-    inputs = list(_batch(2048, seed=3))
-    initial, cursor = inputs[4]
+    inputs = _batch(2048, seed=3)
+    envs, (initial, cursor) = inputs[0], inputs[3]
 
     def step() -> tuple[np.ndarray, ...]:
-        inputs[4] = (initial, cursor.copy())  # each call uses up the restarted envs' draws
+        inputs[0] = envs._replace(pole_trig=np.zeros((2048, 3)))
+        inputs[3] = Restarts(initial, cursor.copy())  # each call uses up the restarted envs' draws
         return kernel.step_envs(*inputs)
 
     monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", None)
@@ -194,10 +210,10 @@ def test_single_env_step_is_the_python_step_bit_for_bit() -> None:
             state = tuple(rng.uniform([-2, -2, -12, -2], [2, 2, 12, 2]).tolist())
             u, a = float(rng.uniform(-50, 50)), float(rng.uniform(-1, 1))
             d = tuple(0.4 * math.sin(t) for t in stage_times(float(rng.uniform(0, 10)), 0.01, substeps))
-            plant = (0.1 * float(rng.uniform(0.8, 1.2)), 1.1, 0.5, 9.81, -1.0)
+            plant = tuple(Plant.of(CartPoleParams(m_p=0.1 * float(rng.uniform(0.8, 1.2))), -1.0))
             x_d, x_dot_d = float(rng.uniform(-1, 1)), 1.0
-            new, code, reward = kernel.single_step(state, u, d, 0.01, substeps, *plant, x_d, x_dot_d, a, *limits)
-            expected = advance(state, u, d, 0.01, substeps, *plant)
+            new, code, reward = kernel.single_step(state, u, d, 0.01, substeps, plant, x_d, x_dot_d, a, limits)
+            expected = advance(state, u, d, 0.01, substeps, Plant(*plant))
             assert new == expected
             finite = all(map(math.isfinite, expected))
             assert code == failure_code(expected[0], expected[2] - x_d, finite, TASK.max_angle,
@@ -249,10 +265,10 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
                         if inspect.isfunction(getattr(module, callee, None)) and callee != name]
     assert {dynamics.rk4_combine, dynamics.derivatives_from_trig, tasks.step_reward_from_cos,
             dynamics.accelerations_from_trig} <= functions
-    assert functions <= set(kernel._COMPILED)
-    digest = hashlib.sha256("".join(inspect.getsource(f) for f in kernel._COMPILED).encode()).hexdigest()
+    assert functions <= set(kernel.COMPILED)
+    digest = hashlib.sha256("".join(inspect.getsource(f) for f in (*kernel.COMPILED, Plant)).encode()).hexdigest()
     assert kernel.SOURCE_DIGEST == digest
-    assert digest in [cell.cell_contents for cell in kernel._serial.py_func.__closure__]
+    assert digest in [cell.cell_contents for cell in kernel.SERIAL_KERNEL.py_func.__closure__]
 
 
 def test_threads_give_way_to_one_thread_while_they_lose() -> None:
@@ -300,7 +316,7 @@ def test_threads_give_way_to_one_thread_while_they_lose() -> None:
 
 def test_libm_sincos_gives_the_bits_of_sin_and_cos() -> None:
     # LLVM compiles a sine and a cosine of one float into one sincos call
-    # (kernel._ERROR_MODEL): the compiled step has Python's bits only if libm's
+    # (kernel.ERROR_MODEL): the compiled step has Python's bits only if libm's
     # sincos gives sin's and cos's, checked here on angles of every range the
     # kernel meets (small, near pi/2 where glibc changes method, large).
     import ctypes
@@ -334,20 +350,21 @@ def test_the_kept_sine_and_cosine_change_no_bit() -> None:
     # steps with the pairs kept, with a fresh array each time, and with wrong
     # pairs for other angles (as after a reset; among them 0.0's for angles of
     # -0.0, which the kernel never takes, sin(-0.0) being -0.0) give the same bits.
-    inputs = list(_batch(400, seed=5))
-    initial, cursor = inputs[4]
-    state0 = inputs[0].copy()
+    inputs = _batch(400, seed=5)
+    initial, cursor = inputs[3]
+    state0 = inputs[0].state.copy()
     state0[:5, 0] = -0.0
-    inputs[0] = state0
+    steps0 = inputs[0].steps
 
     def run(trig: np.ndarray | None) -> list[bytes]:
-        inputs[0], inputs[4], steps = state0, (initial, cursor.copy()), inputs[1]
+        inputs[3] = Restarts(initial, cursor.copy())
+        state, steps = state0, steps0
         results = []
         for _ in range(3):
-            out = kernel.step_envs(*inputs[:13], None, None if trig is None else trig)
+            envs = BatchState(state, steps, np.zeros((400, 3)) if trig is None else trig)
+            out = kernel.step_envs(envs, *inputs[1:])
             results += [a.tobytes() for a in out]
-            inputs[0], inputs[1] = out[0], out[1]
-        inputs[1] = steps
+            state, steps = out.state, out.steps
         return results
 
     kept = np.zeros((400, 3))
@@ -356,3 +373,86 @@ def test_the_kept_sine_and_cosine_change_no_bit() -> None:
     fresh = run(None)
     assert run(kept) == fresh and run(stale) == fresh
     assert np.array_equal(kept[:, 1], np.sin(kept[:, 0])) and np.array_equal(kept[:, 2], np.cos(kept[:, 0]))
+
+
+# --------------------------------------------- the kernel against the definition
+
+
+def _random_envs(n: int, rng: np.random.Generator, substeps: int, by_step: bool):
+    """Random inputs of step_envs for n envs of random configurations: plants,
+    actuator limits, delays, observation noise, disturbance tables side by side
+    (by step) or this step's values (by env), a task's limits, restarts."""
+    state = np.column_stack([rng.uniform(-1.6, 1.6, n), rng.uniform(-3, 3, n), rng.uniform(-9, 9, n),
+                             rng.uniform(-2, 2, n)])
+    state[rng.uniform(size=n) < 0.05, 0] = rng.choice([0.0, -0.0])  # the kept sine of -0.0 is never 0.0's
+    envs = BatchState(state, rng.integers(0, 40, n), np.zeros((n, 3)))
+    restarts = Restarts(rng.uniform(-0.5, 0.5, (n, 8, 4)), rng.integers(0, 2, n))
+    factors = rng.uniform(0.6, 1.4, (n, 3))
+    plants = _plant_columns([P.scaled(*f) for f in factors.tolist()], np.full(n, rng.choice([-1.0, 1.0])))
+    groups = rng.integers(0, 3, n)
+    sensors = ActuatorAndSensors(
+        force_limit=np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(5, 50, n)),
+        delay=rng.integers(0, 4, n), delay_line=np.zeros((n, 3)), noise=np.zeros((n, 4)),
+        noisy=rng.uniform(size=n) < 0.3, disturbance_offset=groups * 61 if by_step else np.zeros(n, np.int64))
+    task = TASKS[str(rng.choice(list(TASKS)))]
+    limits = TaskLimits(task.max_angle, task.max_position_error, task.position_scale, task.control_weight)
+    settings = StepSettings(float(rng.choice([0.01, 0.02])), substeps, 50.0, 45)
+    return envs, restarts, plants, sensors, limits, settings
+
+
+def _signals(rng: np.random.Generator, n: int, substeps: int, by_step: bool) -> Signals:
+    if by_step:  # three groups' tables side by side, 61 steps each
+        return Signals(rng.uniform(-2, 2, (3 * substeps, 3 * 61)), True, rng.uniform(-2, 2, (2, 61)), True)
+    return Signals(rng.uniform(-2, 2, (3 * substeps, n)), False, rng.uniform(-2, 2, (2, n)), False)
+
+
+def _copy(inputs):
+    """A deep copy of what step_envs writes in place (cursor, delay line)."""
+    envs, restarts, plants, sensors, limits, settings = inputs
+    return (envs, Restarts(restarts.initial, restarts.cursor.copy()), plants,
+            sensors._replace(delay_line=sensors.delay_line.copy()), limits, settings)
+
+
+@pytest.mark.parametrize("threaded", [False, True])
+@pytest.mark.parametrize(("n", "substeps", "by_step"), [(1, 1, True), (kernel.BLOCK - 1, 2, False),
+                                                         (kernel.BLOCK + 1, 1, True), (3 * kernel.BLOCK + 5, 1, False),
+                                                         (2 * kernel.BLOCK + 3, 3, True)])
+def test_the_kernel_is_the_definition_loop_bit_for_bit(monkeypatch: pytest.MonkeyPatch, threaded: bool, n: int,
+                                                       substeps: int, by_step: bool) -> None:
+    # Several steps of random configurations, actions, restarts and held envs
+    # through the kernel (blocked, sorted, threaded) and through the env-by-env
+    # loop it optimises (batch_step.reference_step, the single env's Python
+    # functions): every output array, the cursor and the delay line have the
+    # same bits at every step, each side going on from its own states.
+    if threaded and numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one numba thread: no threaded build to test")
+    monkeypatch.setattr(kernel, "PARALLEL_MIN_ENVS", 1 if threaded else None)
+    monkeypatch.setattr(kernel.THREAD_CHOICE, "mode", "always" if threaded else "never")
+    rng = np.random.default_rng([n, substeps])
+    fast = _random_envs(n, rng, substeps, by_step)
+    slow = _copy(fast)
+    scratch = kernel.new_scratch(substeps)
+    integrated = restarted_count = held_count = 0
+    for _ in range(6):
+        actions = rng.uniform(-1.5, 1.5, (n, 1)).astype(rng.choice([np.float32, np.float64]))
+        restarted = rng.uniform(size=n) < 0.1
+        held = rng.uniform(size=n) < 0.1 if rng.uniform() < 0.5 else None
+        signals = _signals(rng, n, substeps, by_step)
+        noise = rng.normal(0.0, 0.05, (n, 4))
+        results = []
+        for (envs, restarts, plants, sensors, limits, settings), step in ((fast, kernel.step_envs),
+                                                                          (slow, reference_step)):
+            extra = {"scratch": scratch} if step is kernel.step_envs else {}
+            results.append(step(envs, actions, restarted, restarts, signals, plants, settings, limits,
+                                sensors._replace(noise=noise), held, **extra))
+        for name, a, b in zip(StepResult._fields, *results):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        assert np.array_equal(fast[1].cursor, slow[1].cursor)
+        assert fast[3].delay_line.tobytes() == slow[3].delay_line.tobytes()
+        quiet = np.zeros(n, bool) if held is None else held
+        integrated += int((~restarted & ~quiet).sum())
+        restarted_count += int((restarted & ~quiet).sum())
+        held_count += int(quiet.sum())
+        fast = (fast[0]._replace(state=results[0].state, steps=results[0].steps), *fast[1:])
+        slow = (slow[0]._replace(state=results[1].state, steps=results[1].steps), *slow[1:])
+    assert integrated > 0 and (n < 20 or (restarted_count > 0 and held_count > 0))
