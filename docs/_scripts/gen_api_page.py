@@ -18,7 +18,8 @@ OUT = DOCS / "api.md"
 LAYERS: dict[str, tuple[str, ...]] = {
     "Core: physics, tasks, environments": (
         "dynamics", "disturbances", "references", "tasks", "actuator", "config", "env", "vector_env",
-        "batch_settings", "kernel", "sb3_vec_env", "rendering", "validation", "extras"),
+        "batch_settings", "batch_physics", "batch_plants", "episode_draws", "batch_step", "kernel",
+        "sb3_vec_env", "rendering", "validation", "extras"),
     "Policies: controllers and trained agents": (
         "controllers", "controllers.base", "controllers.smc", "controllers.lqr", "controllers.compiled",
         "controllers.trained", "checkpoints"),
