@@ -18,7 +18,7 @@ from typing import Any
 
 from .controllers import PendulumSMC
 from .disturbances import Sine
-from .evaluation import DEFAULT_SEED, run_rollouts
+from .evaluation import DEFAULT_SEED, compare
 from .rollouts import Rollouts
 from .scenarios import Scenario
 
@@ -47,9 +47,8 @@ def thesis_runs(seed: int = DEFAULT_SEED) -> dict[str, Rollouts]:
     """label -> the one-episode record (with diagnostics) of each switching law,
     sign first. ``seed`` fixes nothing that matters here (the initial state is
     set and the sine has no randomness); it labels the record."""
-    return {label: run_rollouts(_factory(switching), TASK, SCENARIO, 1, seed, initial_state=INITIAL_STATE,
-                                label=label)
-            for switching, label in LABELS.items()}
+    return compare({label: _factory(switching) for switching, label in LABELS.items()}, TASK, SCENARIO, 1, seed,
+                   initial_state=INITIAL_STATE)
 
 
 def figure_jobs(thesis: Mapping[tuple[str, str], Rollouts]) -> list[tuple[str, Callable[[], Any]]]:

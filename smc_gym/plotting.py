@@ -59,6 +59,7 @@ from .metrics import DERIVED, METRICS
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+    from matplotlib.text import Text
 
     from .rollouts import Rollouts
 
@@ -98,16 +99,16 @@ def _figure(rows: int, cols: int = 1, height: float = 2.2, width: float = 8.0) -
 _PAD = 0.06
 
 
-def _fit_layout(fig: Figure) -> Figure:
+def _fit_layout(fig: Figure, title: Text | None = None) -> Figure:
     """Fix ``fig``'s margins and the gaps between its panels to the texts around them, measured
-    once, and return it: the suptitle at the top, the figure legends (placed at its bottom) below
-    the panels, and each panel's tick labels, axis labels and title.
+    once, and return it: ``title`` (the figure's suptitle, as ``fig.suptitle`` returned it) at the
+    top, the figure legends (placed at its bottom) below the panels, and each panel's tick labels,
+    axis labels and title.
 
-    matplotlib's constrained layout measured them anew at every draw, and a saved PNG draws
-    twice with it (once to lay out, once to render): the default evaluation's 34 figures took
-    9.4 s of CPU with it, 6.3 s with this (the 2-core benchmark machine, loaded). Measured here
-    twice, as constrained layout does: the second pass sees the ticks of the panels' final
-    sizes. A caller that adds texts afterwards can call ``fig.set_layout_engine("constrained")``.
+    matplotlib's constrained layout measures them anew at every draw, and a saved PNG draws twice
+    (once to lay out, once to render); this measures them once per figure. Measured twice, as
+    constrained layout does: the second pass sees the ticks of the panels' final sizes. A caller
+    that adds texts afterwards can call ``fig.set_layout_engine("constrained")``.
     """
     renderer = fig.canvas.get_renderer()
     width, height = fig.get_size_inches()
@@ -115,9 +116,9 @@ def _fit_layout(fig: Figure) -> Figure:
     panels = [a for a in fig.axes if a.get_visible()]
     n_rows, n_cols = panels[0].get_subplotspec().get_gridspec().get_geometry()
     top = _PAD
-    if fig._suptitle is not None:
-        fig._suptitle.set_y(1.0 - _PAD / height)  # its top _PAD below the figure's (va="top")
-        top = height - fig._suptitle.get_window_extent(renderer).y0 / dpi
+    if title is not None:
+        title.set_y(1.0 - _PAD / height)  # its top _PAD below the figure's (va="top")
+        top = height - title.get_window_extent(renderer).y0 / dpi
     bottom = max((legend.get_window_extent(renderer).y1 / dpi for legend in fig.legends), default=0.0)
     for _ in range(2):
         left, right, below, above = _overhangs(panels, renderer, n_rows, n_cols)
@@ -212,8 +213,9 @@ def plot_states(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
         a.grid(alpha=0.3)
     ax[0].legend(loc="upper right")
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(_title(_figure_number(r, "states", figure), "states and their references") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "states", figure), "states and their references") + "\n"
+                         + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_errors(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -227,8 +229,8 @@ def plot_errors(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
         a.set_ylabel(label)
         a.grid(alpha=0.3)
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(_title(_figure_number(r, "errors", figure), "tracking errors") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "errors", figure), "tracking errors") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_control(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -245,8 +247,8 @@ def plot_control(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     a.set_xlabel("t [s]")
     a.set_ylabel("u [N]")
     a.grid(alpha=0.3)
-    fig.suptitle(_title(_figure_number(r, "control", figure), "control") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "control", figure), "control") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_surfaces(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -260,8 +262,9 @@ def plot_surfaces(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
         a.set_ylabel(f"$S_{key[1]}$")
         a.grid(alpha=0.3)
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(_title(_figure_number(r, "surfaces", figure), "sliding surfaces S1 and S2") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "surfaces", figure), "sliding surfaces S1 and S2") + "\n"
+                         + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_theta_z(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -275,8 +278,8 @@ def plot_theta_z(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     a.set_ylabel("rad")
     a.legend(loc="upper right")
     a.grid(alpha=0.3)
-    fig.suptitle(_title(_figure_number(r, "theta_z", figure), "pole angle and z") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "theta_z", figure), "pole angle and z") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_gain(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -288,8 +291,8 @@ def plot_gain(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
     a.set_xlabel("t [s]")
     a.set_ylabel(r"$\hat K$ [N]")
     a.grid(alpha=0.3)
-    fig.suptitle(_title(_figure_number(r, "gain", figure), "adaptive gain") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "gain", figure), "adaptive gain") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_phase(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5, figure: str | None = None) -> Figure:
@@ -318,9 +321,9 @@ def plot_phase(r: Rollouts, i: int = 0, c1: float = 5.0, c2: float = 0.5, figure
         a.set_ylabel(names[1])
         a.grid(alpha=0.3)
         a.legend(loc="best", fontsize="small")
-    fig.suptitle(_title(_figure_number(r, "phase", figure), "phase planes and sliding lines of S1 and S2") + "\n"
-                 + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(_figure_number(r, "phase", figure), "phase planes and sliding lines of S1 and S2")
+                         + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_fixed_vs_adaptive(fixed: Rollouts, adaptive: Rollouts, i: int = 0) -> Figure:
@@ -349,9 +352,9 @@ def plot_fixed_vs_adaptive(fixed: Rollouts, adaptive: Rollouts, i: int = 0) -> F
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize="small")
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(f"Thesis Fig. III.21-III.23: fixed against adaptive gain\ntask {fixed.task}, scenario "
+    title = fig.suptitle(f"Thesis Fig. III.21-III.23: fixed against adaptive gain\ntask {fixed.task}, scenario "
                  f"{fixed.scenario}, seed {int(fixed.seeds[i])}")
-    return _fit_layout(fig)
+    return _fit_layout(fig, title)
 
 
 def plot_overlay(runs: Mapping[str, Rollouts], i: int = 0, title: str | None = None) -> Figure:
@@ -395,9 +398,9 @@ def plot_overlay(runs: Mapping[str, Rollouts], i: int = 0, title: str | None = N
     for a in ax:
         a.grid(alpha=0.3)
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(title or f"All policies on one episode: task {first.task}, scenario {first.scenario}, "
+    title = fig.suptitle(title or f"All policies on one episode: task {first.task}, scenario {first.scenario}, "
                           f"seed {int(first.seeds[i])}")
-    return _fit_layout(fig)
+    return _fit_layout(fig, title)
 
 
 def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], task: str | None = None,
@@ -433,9 +436,9 @@ def plot_metric_bars(rows: Sequence[Mapping[str, Any]], metrics: Sequence[str], 
         a.set_visible(False)
     fig.legend(handles[0], policies, loc="lower center", ncol=min(len(policies), 7), fontsize="small")
     episodes = rows[0].get("episodes", "?")
-    fig.suptitle(title or f"Metrics per policy, task {rows[0]['task'] if task is None else task}: "
+    title = fig.suptitle(title or f"Metrics per policy, task {rows[0]['task'] if task is None else task}: "
                           f"mean and std over {episodes} seeds")
-    return _fit_layout(fig)
+    return _fit_layout(fig, title)
 
 
 def _metric_panel(a: Any, m: str, info: Any, policies: Sequence[str], scenarios: Sequence[str],
@@ -503,8 +506,8 @@ def plot_pendulum_states(r: Rollouts, i: int = 0, figure: str | None = None) -> 
         a.grid(alpha=0.3)
     ax[0].legend(loc="upper right")
     ax[-1].set_xlabel("t [s]")
-    fig.suptitle(_title(figure, "pendulum position and speed, real and set-point") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(figure, "pendulum position and speed, real and set-point") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_pendulum_errors(r: Rollouts, i: int = 0, figures: Sequence[str] = ()) -> Figure:
@@ -528,8 +531,8 @@ def plot_pendulum_errors(r: Rollouts, i: int = 0, figures: Sequence[str] = ()) -
                         fontsize="medium")
     ax[-1].set_xlabel("t [s]")
     number = ", ".join(figures) or None
-    fig.suptitle(_title(number, "pendulum position and speed errors") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(number, "pendulum position and speed errors") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_pendulum_phase(r: Rollouts, i: int = 0, c: float = 5.0, figure: str | None = None,
@@ -560,8 +563,8 @@ def plot_pendulum_phase(r: Rollouts, i: int = 0, c: float = 5.0, figure: str | N
         a.set_title(name, fontsize="medium")
         a.grid(alpha=0.3)
         a.legend(loc="best", fontsize="small")
-    fig.suptitle(_title(figure, "phase plane and sliding line") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(figure, "phase plane and sliding line") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def plot_pendulum_surface(r: Rollouts, i: int = 0, figure: str | None = None) -> Figure:
@@ -573,8 +576,8 @@ def plot_pendulum_surface(r: Rollouts, i: int = 0, figure: str | None = None) ->
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("S [rad/s]")
     ax[0].grid(alpha=0.3)
-    fig.suptitle(_title(figure, "sliding surface S") + "\n" + _caption(r, i))
-    return _fit_layout(fig)
+    title = fig.suptitle(_title(figure, "sliding surface S") + "\n" + _caption(r, i))
+    return _fit_layout(fig, title)
 
 
 def chapter2_figures(r: Rollouts, switching: str, i: int = 0, c: float = 5.0) -> dict[str, Figure]:

@@ -20,12 +20,13 @@ from typing import Any
 from . import chapter2
 from .config import EnvConfig
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
-from .metric_runs import compare_metrics
+from .recorders import Fanout, RecordRollouts
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
 from .scenarios import SCENARIOS
+from .summaries import EpisodeSummaries
 from .tables import (
     SEED_LABEL_KEYS,
     is_seed_row,
@@ -203,10 +204,10 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     The cells are independent jobs (:mod:`smc_gym.runner`): on
     ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
     as Ray tasks. A cell is a task in some of the scenarios (all of them
-    unless its record would pass :data:`MAX_CELL_ENV_STEPS`,
-    :func:`scenario_groups`) and runs all its policies and scenarios in one
-    vector env (:func:`~smc_gym.metric_runs.compare_metrics`), each policy
-    called once per step for all its scenarios and episodes; the thesis runs
+    unless it would pass :data:`MAX_CELL_ENV_STEPS`, :func:`scenario_groups`)
+    and runs all its policies and scenarios in one
+    :func:`~smc_gym.evaluation.run_batch`, each policy called once per step
+    for all its scenarios and episodes; the thesis runs
     are jobs beside the cells. The factories must be picklable, as
     :func:`factories`' are. The result does not depend on the backend, the
     number of workers or how the scenarios are grouped (tested).
@@ -235,13 +236,7 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     _check_grid(scenarios, jobs)
     cells = [(task, group) for task in policies
              for group in scenario_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
-    work = [Job(_run_cell, (task, group, dict(policies[task]), n_episodes, seed,
-                            tuple(s for s in group if s in keep_scenarios)),
-                label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
-                       f"policies={','.join(policies[task])} seeds={seed}..{seed + n_episodes - 1}"),
-                cost=_cell_cost(_max_steps(task), _n_rollouts(policies[task]), len(group) * n_episodes))
-            for task, group in cells]
-
+    work = [_cell_job(task, group, policies[task], n_episodes, seed, keep_scenarios) for task, group in cells]
     controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
     work += thesis_work
     chapter2_run = len(thesis_work) > len(controllers)
@@ -261,6 +256,15 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     if chapter2_run:
         result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
     return result
+
+
+def _cell_job(task: str, group: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
+              keep_scenarios: Sequence[str]) -> Job:
+    """The job of one cell of :func:`run_grid`: a task in the scenarios ``group``."""
+    return Job(_run_cell, (task, group, dict(named), n_episodes, seed, tuple(s for s in group if s in keep_scenarios)),
+               label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
+                      f"policies={','.join(named)} seeds={seed}..{seed + n_episodes - 1}"),
+               cost=_cell_cost(_max_steps(task), _n_rollouts(named), len(group) * n_episodes))
 
 
 MAX_CELL_ENV_STEPS = 8_000_000
@@ -319,7 +323,7 @@ def _thesis_jobs(policies: Mapping[str, Mapping[str, PolicyEntry]], seed: int
 
 def _thesis_run(policy: Any, task: str, label: str, seed: int) -> Rollouts:
     """One episode of ``task`` from the thesis's initial state (nominal scenario), for its figures."""
-    return run_rollouts(policy, task, "nominal", 1, seed, label=label, initial_state=THESIS_INITIAL_STATE)
+    return compare({label: policy}, task, "nominal", 1, seed, initial_state=THESIS_INITIAL_STATE)[label]
 
 
 def _n_rollouts(named: Mapping[str, PolicyEntry]) -> int:
@@ -339,9 +343,9 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     """One task in some scenarios: the summary row(s) of each scenario and policy, and for the
     scenarios in ``keep`` each policy's first episode (label -> record, without the policies' diagnostics).
 
-    Every policy, training seed and scenario runs in one vector env
-    (:func:`~smc_gym.metric_runs.compare_metrics`, the numbers of one run each),
-    which keeps the episodes' metrics, not their records.
+    Every policy, training seed and scenario runs in one :func:`~smc_gym.evaluation.run_batch`,
+    which keeps the episodes' metrics (:class:`~smc_gym.summaries.EpisodeSummaries`) and the
+    full record of the kept episodes only.
     """
     env = make_env(task)
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
@@ -352,30 +356,58 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
             runnable[label] = entry(env)
     if len(runnable) != _n_rollouts(named):
         raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
+    seeds = episode_seeds(n_episodes, seed)
+    kept_scenarios = [c for c, scenario in enumerate(scenarios) if scenario in keep]
+    # Each run's first episode in the kept scenarios, run after run (the batch's env order).
+    kept_envs = [(g * len(scenarios) + c) * len(seeds) for g in range(len(runnable)) for c in kept_scenarios]
+    summaries = EpisodeSummaries()
+    # The overlay figures read the kept episodes' states and forces, not the policies' diagnostics:
+    # without them each sliding-mode law runs its compiled predict.
+    kept = RecordRollouts(task=task, diagnostics=False, envs=kept_envs)
     with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) for e in named.values())):
-        # The overlay figures read the kept episodes' states and forces, not the policies' diagnostics:
-        # without them each sliding-mode law runs its compiled predict.
-        runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep},
-                               diagnostics=False)
-    labels = {"task": task, "seed": runs.seeds[0]}
+        batch = run_batch(runnable, [EnvConfig(**env_kwargs_of(task, s)) for s in scenarios], seeds,
+                          recorder=Fanout(summaries, kept) if kept_envs else summaries)
+    episodes = summaries.result()
+
+    def metrics(run: str, c: int) -> dict[str, Any]:
+        envs = batch.envs(run, c)
+        return episodes.block(envs.start, envs.stop).metrics
+
+    def first_episode(run: str, c: int) -> Rollouts:
+        row = batch.labels.index(run) * len(kept_scenarios) + kept_scenarios.index(c)
+        return kept.part(row, row + 1)
+
+    return _cell_rows(task, scenarios, named, seeds[0], metrics), {
+        scenarios[c]: {label: _first_run(first_episode(_first_label(label, entry), c), label, scenarios[c])
+                       for label, entry in named.items()} for c in kept_scenarios}
+
+
+def _first_label(label: str, entry: PolicyEntry) -> str:
+    """The run label of a table row's first run: the policy's, or its first training seed's."""
+    return seed_label(label, entry.seeds[0]) if isinstance(entry, TrainedSeeds) else label
+
+
+def _first_run(r: Rollouts, label: str, scenario: str) -> Rollouts:
+    r.policy, r.scenario = label, scenario
+    return r
+
+
+def _cell_rows(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], first_seed: int,
+               metrics: Callable[[str, int], dict[str, Any]]) -> list[dict[str, Any]]:
+    """The table rows of a cell, scenario after scenario, from ``metrics(run label, scenario index)``:
+    one per baseline, and per trained algorithm a pooled row then one per training seed."""
+    labels = {"task": task, "seed": first_seed}
     rows: list[dict[str, Any]] = []
-    kept: dict[str, dict[str, Rollouts]] = {}
-    for scenario in scenarios:
-        metrics = runs.metrics[scenario]
+    for c, scenario in enumerate(scenarios):
         for label, entry in named.items():
             if isinstance(entry, TrainedSeeds):
-                per_seed = [metrics[seed_label(label, k)] for k in entry.seeds]
+                per_seed = [metrics(seed_label(label, k), c) for k in entry.seeds]
                 rows.append(pooled_metrics_row(per_seed, entry.seeds, policy=label, scenario=scenario, **labels))
                 rows.extend(metrics_row(values, policy=seed_label(label, k), scenario=scenario,
                                         training_seeds=str(k), **labels) for k, values in zip(entry.seeds, per_seed))
-                first = seed_label(label, entry.seeds[0])
             else:
-                rows.append(metrics_row(metrics[label], policy=label, scenario=scenario, **labels))
-                first = label
-            if scenario in keep:
-                kept.setdefault(scenario, {})[label] = runs.kept[scenario][first]
-                kept[scenario][label].policy = label
-    return rows, kept
+                rows.append(metrics_row(metrics(label, c), policy=label, scenario=scenario, **labels))
+    return rows
 
 
 @contextlib.contextmanager

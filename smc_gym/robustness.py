@@ -46,7 +46,6 @@ The harness is reached through one function, :func:`run_cells`.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -60,6 +59,7 @@ import numpy as np
 from .config import EnvConfig
 from .disturbances import BoundedNoise, Sine
 from .dynamics import CartPoleParams
+from .evaluation import env_kwargs_of, run_batch
 from .metrics import (
     DERIVED,
     METRICS,
@@ -68,6 +68,7 @@ from .metrics import (
     aggregate,
     episode_metrics,
 )
+from .recorders import RecordRollouts
 from .stats import wilson_interval
 from .summaries import CellEpisodes, EpisodeSummaries
 from .tasks import TASKS
@@ -160,8 +161,6 @@ class Sweep:
         tasks: the tasks it runs on.
         log_scale: the levels are log-spaced (the figures' x axis).
         quick_levels: the levels of a quick run (a subset, with the nominal).
-        requires: env keywords it needs (the sweep is skipped while
-            :class:`~smc_gym.env.CartPoleEnv` lacks one).
         corners: the level is a relative box ``r`` and a cell is the worst of
             its 8 corners (:func:`worst_corner`) instead of one env setting.
         unit: the level's unit, for axes and tables.
@@ -176,7 +175,6 @@ class Sweep:
     tasks: tuple[str, ...] = ALL_TASKS
     log_scale: bool = False
     quick_levels: tuple[float, ...] = ()
-    requires: tuple[str, ...] = ()
     corners: bool = False
     unit: str = ""
 
@@ -196,15 +194,6 @@ class Sweep:
             raise ValueError(f"Sweep {self.name!r}: tasks must be names of {tuple(TASKS)}, got {self.tasks}")
         object.__setattr__(self, "levels", levels)
         object.__setattr__(self, "quick_levels", tuple(sorted(quick)))
-
-    def missing_keywords(self) -> tuple[str, ...]:
-        """The env keywords this sweep needs that :class:`CartPoleEnv` does not accept (yet)."""
-        accepted = {f.name for f in dataclasses.fields(EnvConfig)}
-        return tuple(k for k in self.requires if k not in accepted)
-
-    @property
-    def available(self) -> bool:
-        return not self.missing_keywords()
 
 
 # Each range below was set by quick runs on the square task (seeds
@@ -291,7 +280,7 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           # sliding-mode law survives 32 (asmc-thesis 50 % at 32 on track);
           # all fail at 64 on every task (an angle noise of 0.64 rad std).
           grid(0.0, np.geomspace(1.0, 64.0, 13)), 0.0, "up", quick_levels=(0.0, 16.0, 64.0),
-          requires=("obs_noise",), unit="x default std"),
+          unit="x default std"),
     Sweep("delay", "delay of the applied force, control periods (0.01 s each)", _action_delay,
           # Quick run (8 seeds each task): square: lqr survives 1 and fails at
           # 2, ppo survives 3, asmc-thesis 4, asmc 6, smc and smc-sign 9, all
@@ -301,7 +290,7 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           # range ends at 0.24 s: the upright pole's unstable eigenvalue is
           # about 4 rad/s (time constant 0.25 s).
           grid(np.linspace(0.0, 12.0, 13), 16.0, 24.0), 0.0, "up", quick_levels=(0.0, 6.0, 24.0),
-          requires=("action_delay",), unit="periods"),
+          unit="periods"),
     Sweep("actuator-limit", "saturation of the applied force, N (the action still means a * 50 N)", _actuator_limit,
           # Quick run (8 seeds each task): square: lqr survives 39.7 N and
           # fails at 31.5, ppo 19.9, smc, smc-sign and asmc-thesis 10-12.6,
@@ -311,7 +300,7 @@ SWEEPS: dict[str, Sweep] = {s.name: s for s in (
           # on the 1.1 kg cart and pole takes 0.44 N. Denser steps from 5 N up,
           # where the breaking points lie.
           grid(np.geomspace(0.5, 5.0, 6), np.geomspace(5.0, MAX_FORCE, 11)), MAX_FORCE, "down", log_scale=True,
-          quick_levels=(0.5, 5.0, MAX_FORCE), requires=("actuator_limit",), unit="N"),
+          quick_levels=(0.5, 5.0, MAX_FORCE), unit="N"),
 )}
 
 
@@ -559,17 +548,13 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     on ``task`` with each of the env ``settings`` (CartPoleEnv keyword
     arguments over the nominal scenario), every one on the same ``seeds``.
 
-    This is the only function that calls the rollout harness. Every setting x
-    seed runs in one batch: one :class:`~smc_gym.vector_env.CartPoleVectorEnv`
-    (:meth:`~smc_gym.vector_env.CartPoleVectorEnv.from_configs`) whose envs
-    differ in their settings, the policy called once per step for all of them
-    (:func:`smc_gym.evaluation.rollout`); env ``i`` gives exactly the episode
-    of a single env with its setting, so the numbers are those of one
-    rollout per setting. Settings may therefore differ only in what a vector
-    env's envs may (plant, disturbance, parameter noise, sensors, actuator);
-    more than :data:`MAX_BATCH_ENVS` envs run as several batches. Settings
-    whose configurations are equal (the nominal level of several sweeps, say)
-    run once: the same configuration and seeds give the same episodes.
+    Every setting x seed runs in one :func:`smc_gym.evaluation.run_batch`
+    (one vector env whose envs differ in their settings, the policy called
+    once per step for all of them); more than :data:`MAX_BATCH_ENVS` envs run
+    as several batches. Settings may therefore differ only in what a vector
+    env's envs may (plant, disturbance, parameter noise, sensors, actuator).
+    Settings whose configurations are equal (the nominal level of several
+    sweeps, say) run once: the same configuration and seeds give the same episodes.
 
     Args:
         policy: a built policy (``predict``), already made from the nominal model.
@@ -584,10 +569,6 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     Returns:
         One :class:`CellEpisodes` per setting, in order.
     """
-    from .config import EnvConfig
-    from .evaluation import env_kwargs_of, rollout
-    from .vector_env import CartPoleVectorEnv
-
     if record not in RECORDS:
         raise ValueError(f"record must be one of {RECORDS}, got {record!r}")
     seeds = [int(s) for s in seeds]
@@ -603,20 +584,11 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     n = len(seeds)
     for batch in _cell_batches(len(configs), n, configs[0].max_steps if configs else 1, record):
         k = len(batch)
-        venv = CartPoleVectorEnv.from_configs([configs[j] for j in batch for _ in seeds])
         options = None if initial_states is None else {"state": np.tile(initial_states, (k, 1))}
-        try:
-            if record == "summaries":
-                episodes = rollout(policy, venv, seeds * k, options=options, task=task, recorder=EpisodeSummaries())
-            else:
-                episodes = _full_record_summary(rollout(policy, venv, seeds * k, options=options,
-                                                        record_diagnostics=False, task=task))
-        finally:
-            venv.close()
-        for j in range(k):
-            part = slice(j * n, (j + 1) * n)
-            cells.append(CellEpisodes(metrics={name: values[part] for name, values in episodes.metrics.items()},
-                                      in_band=episodes.in_band[part]))
+        recorder = EpisodeSummaries() if record == "summaries" else RecordRollouts(task=task, diagnostics=False)
+        ran = run_batch({"policy": policy}, [configs[j] for j in batch], seeds, recorder=recorder, options=options)
+        episodes = ran.result if record == "summaries" else _full_record_summary(ran.result)
+        cells.extend(episodes.block(j * n, (j + 1) * n) for j in range(k))
     by_config = dict(zip(configs, cells))
     return [by_config[config] for config in wanted]
 
@@ -717,39 +689,15 @@ def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
 # --------------------------------------------------------------------- jobs
 
 
-def sweep_seeds(n_episodes: int, seed: int = SWEEP_SEED) -> tuple[int, ...]:
-    """The reset seeds of every cell: ``seed .. seed + n_episodes - 1``."""
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
-        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
-    return tuple(range(int(seed), int(seed) + int(n_episodes)))
-
-
-def sweep_job(sweep: str, task: str, policy: str, level: float, seeds: tuple[int, ...],
-              checkpoint: str | None = None) -> dict[str, Any]:
-    """One (sweep, task, policy, level) cell on ``seeds``: its row
-    (labels, ``detail`` = the worst corner for a corner sweep, :func:`cell_row`).
-    A pure function of its arguments (worker processes run it)."""
-    (row,) = sweep_levels_job(sweep, task, policy, (level,), seeds, checkpoint)
-    return row
-
-
-def sweep_levels_job(sweep: str, task: str, policy: str, levels: Sequence[float], seeds: tuple[int, ...],
-                     checkpoint: str | None = None) -> list[dict[str, Any]]:
-    """The rows of :func:`sweep_job` for several levels of one sweep, in the
-    order of ``levels``: :func:`sweeps_job` with this one sweep."""
-    return sweeps_job(task, policy, ((sweep, tuple(levels)),), seeds, checkpoint)
-
-
 def sweeps_job(task: str, policy: str, sweeps: Sequence[tuple[str, Sequence[float]]], seeds: tuple[int, ...],
                checkpoint: str | None = None) -> list[dict[str, Any]]:
-    """The rows of :func:`sweep_job` for the levels of several sweeps
-    (``(sweep, levels)`` pairs) on one task and policy, in that order: every
-    episode of every level (every corner of every level, for a corner sweep)
-    runs in the batches of one :func:`run_cells` call, which runs a
-    configuration that several sweeps share (the nominal plant) once. The same
-    rows as one :func:`sweep_job` per level. A pure function of its arguments."""
+    """One row per level of several sweeps (``(sweep, levels)`` pairs) on one
+    task and policy, in that order: labels, ``detail`` (the worst corner, for a
+    corner sweep) and :func:`cell_row`. Every episode of every level (every
+    corner of every level, for a corner sweep) runs in the batches of one
+    :func:`run_cells` call, which runs a configuration that several sweeps
+    share (the nominal plant) once. A pure function of its arguments (worker
+    processes run it); ``seeds`` as from :func:`smc_gym.evaluation.episode_seeds`."""
     built = build_policy(policy, task, checkpoint)
     # Per sweep and level: the settings of its cells (a corner sweep: its corners').
     plan = []

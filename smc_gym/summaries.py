@@ -1,12 +1,12 @@
 """Episodes' metrics without their records: :class:`EpisodeSummaries`, the
-recorder of the robustness sweeps (:func:`smc_gym.robustness.run_cells`) and
-of the baseline evaluation (:func:`smc_gym.metric_runs.compare_metrics`).
+recorder (:class:`smc_gym.recorders.Recorder`) of the robustness sweeps
+(:func:`smc_gym.robustness.run_cells`) and of the baseline evaluation
+(:func:`smc_gym.report.run_grid`).
 
 It keeps per env a few running sums instead of the episode's samples:
 ~150 bytes per env however long the episode, where a record of the metrics'
-six channels took ~50 bytes per env-step (300 kB per env over the square
-task's 6000 steps, and as much again to read it back episode by episode).
-The numbers are :func:`smc_gym.metrics.episode_metrics`' of the full record,
+six channels is ~50 bytes per env-step (300 kB per env over the square
+task's 6000 steps). The numbers are :func:`smc_gym.metrics.episode_metrics`' of the full record,
 bit for bit (tested): :mod:`smc_gym.summary_kernel` does their arithmetic in
 the same order, sample by sample.
 """
@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .metrics import SEGMENT_JUMP_TOL, SETTLE_ANGLE, SETTLE_DWELL, SETTLE_POSITION, empty_metrics
+from .recorders import info_rows
 
 
 @dataclass(frozen=True)
@@ -36,9 +37,15 @@ class CellEpisodes:
     metrics: dict[str, np.ndarray]
     in_band: np.ndarray
 
+    def block(self, start: int, stop: int) -> CellEpisodes:
+        """The episodes ``start .. stop - 1`` (views)."""
+        part = slice(start, stop)
+        return CellEpisodes(metrics={name: values[part] for name, values in self.metrics.items()},
+                            in_band=self.in_band[part])
+
 
 class EpisodeSummaries:
-    """A recorder of :func:`smc_gym.evaluation.rollout` that keeps of each
+    """A recorder (:class:`smc_gym.recorders.Recorder`) that keeps of each
     episode only what its metrics need, accumulated while it runs: the
     metrics' sums, the largest angle, the first and last samples, the policy's
     last per-env scalar state (the adaptive gain), the settling state of the
@@ -51,11 +58,10 @@ class EpisodeSummaries:
 
     wants_diagnostics = False
 
-    def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int], policy: str) -> None:
+    def begin(self, n: int, steps: int, dt: float, seeds: Sequence[int]) -> None:
         from . import summary_kernel
-        from .evaluation import _rows
 
-        self._kernel, self._rows = summary_kernel, _rows
+        self._kernel = summary_kernel
         self.n, self.dt = n, dt
         self._everyone = np.arange(n)
         self._acc, self._counts = summary_kernel.new_accumulators(n)
@@ -65,7 +71,7 @@ class EpisodeSummaries:
 
     def _add(self, rows: np.ndarray | slice, info: Mapping[str, Any], reward: Any) -> None:
         index = self._everyone if isinstance(rows, slice) else np.asarray(rows, dtype=np.int64)
-        with_step, as_rows = reward is not None, self._rows
+        with_step, as_rows = reward is not None, info_rows
         force = np.ascontiguousarray(as_rows(info["force"], self.n), dtype=np.float64) if with_step else _NO_VALUES
         reward = np.ascontiguousarray(reward, dtype=np.float64).reshape(self.n) if with_step else _NO_VALUES
         self._kernel.add_samples(index, np.ascontiguousarray(as_rows(info["state"], self.n), dtype=np.float64),
@@ -76,12 +82,13 @@ class EpisodeSummaries:
     def reset(self, obs: np.ndarray, info: Mapping[str, Any], params: Sequence[Any]) -> None:
         self._add(self._everyone, info, None)
 
-    def act(self, k: int, rows: np.ndarray | slice, action: np.ndarray, policy_state: Any,
+    def act(self, k: int, block: slice, rows: np.ndarray | slice, action: np.ndarray, policy_state: Any,
             diagnostics: Mapping[str, Any] | None) -> None:
-        if isinstance(policy_state, np.ndarray) and policy_state.shape == (self.n,):
+        if isinstance(policy_state, np.ndarray) and policy_state.shape == (block.stop - block.start,):
             if self.last_policy_state is None:
                 self.last_policy_state = np.full(self.n, math.nan)
-            self.last_policy_state[rows] = policy_state[rows]  # running envs only: an ended one keeps its last
+            # Running envs only: an ended one keeps its last.
+            self.last_policy_state[block][rows] = policy_state[rows]
 
     def step(self, k: int, rows: np.ndarray | slice, obs: np.ndarray, reward: np.ndarray,
              info: Mapping[str, Any]) -> None:

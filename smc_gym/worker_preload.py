@@ -33,7 +33,7 @@ import torch  # noqa: F401
 import torch._dynamo  # noqa: F401
 
 import smc_gym.chapter2  # noqa: F401
-import smc_gym.metric_runs  # noqa: F401
+import smc_gym.evaluation  # noqa: F401
 import smc_gym.plotting  # noqa: F401
 import smc_gym.report  # noqa: F401
 import smc_gym.robustness  # noqa: F401

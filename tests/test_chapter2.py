@@ -217,7 +217,7 @@ def test_figures_carry_the_thesis_numbers_and_draw_the_data(runs) -> None:
         figs = plotting.chapter2_figures(r, switching)
         assert set(figs) == set(numbers)
         for key, number in numbers.items():
-            assert figs[key]._suptitle.get_text().startswith(f"Thesis Fig. {number}:"), (switching, key)
+            assert figs[key].get_suptitle().startswith(f"Thesis Fig. {number}:"), (switching, key)
         np.testing.assert_array_equal(figs["states"].axes[0].lines[0].get_ydata(), r.state[0, :, 0])
         np.testing.assert_array_equal(figs["states"].axes[1].lines[0].get_ydata(), r.state[0, :, 1])
         np.testing.assert_array_equal(figs["surface"].axes[0].lines[0].get_ydata(), r.diagnostics["S1"][0])

@@ -31,7 +31,7 @@ def square():
 
 
 def suptitle(fig):
-    return fig._suptitle.get_text()
+    return fig.get_suptitle()
 
 
 def test_states_figure_draws_the_states_and_references(stabilise):
@@ -177,7 +177,7 @@ def _assert_laid_out(fig):
     edge = fig.bbox
     panels = [a for a in fig.axes if a.get_visible()]
     texts = {k: _drawn_texts(a, renderer) for k, a in enumerate(panels)}
-    extra = [fig._suptitle.get_window_extent(renderer)] if fig._suptitle is not None else []
+    extra = [text.get_window_extent(renderer) for text in fig.texts]  # the suptitle is a figure text
     extra += [legend.get_window_extent(renderer) for legend in fig.legends]
     for box in [b for boxes in texts.values() for b in boxes] + extra:
         assert edge.x0 - 1 <= box.x0 and box.x1 <= edge.x1 + 1 and edge.y0 - 1 <= box.y0 and box.y1 <= edge.y1 + 1, \

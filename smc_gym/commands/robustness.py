@@ -13,7 +13,6 @@ Writes under ``--out`` (default ``results/robustness/``): ``robustness.csv``
 (success against level per sweep, region-of-attraction maps). Policies: the
 baselines and the RL checkpoints found under ``--models`` (``<task>/model.zip``
 as ``ppo``, ``<algo>/<task>/seed<k>/model.zip`` as ``<algo>-seed<k>``).
-Sweeps whose env keyword does not exist yet are skipped with a message.
 
 Each (task, policy), with all its sweeps, and each block of region-of-attraction rows is a job
 (``smc_gym.runner``), run on local worker processes (``--backend local``,
@@ -42,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from smc_gym.controllers import BASELINES
+from smc_gym.evaluation import episode_seeds
 from smc_gym.io import atomic_write, atomic_write_text
 from smc_gym.report import validate_names
 from smc_gym.robustness import (
@@ -62,7 +62,6 @@ from smc_gym.robustness import (
     loadable,
     roa_area,
     roa_job,
-    sweep_seeds,
     sweeps_job,
 )
 from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, local_workers, run_jobs
@@ -180,18 +179,10 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
     region-of-attraction row blocks. A job's cost (episode steps) only orders the run, the
     costliest first, so that the workers finish together; :func:`output_order` puts the rows
     in the tables' order."""
-    seeds = sweep_seeds(args.episodes, args.seed)
+    seeds = episode_seeds(args.episodes, args.seed)
     seed_range = f"seeds={seeds[0]}..{seeds[-1]}"
     jobs: list[Job] = []
-    swept: list[str] = []
-    for name in args.sweeps:
-        if name == ROA:
-            continue
-        sweep = SWEEPS[name]
-        if not sweep.available:
-            say(f"sweep {name!r} skipped: CartPoleEnv has no keyword {', '.join(sweep.missing_keywords())} yet")
-            continue
-        swept.append(name)
+    swept = [name for name in args.sweeps if name != ROA]
     for task in args.tasks:
         names = [name for name in swept if task in SWEEPS[name].tasks]
         if not names:
