@@ -197,9 +197,10 @@ class _Block:
 
 
 def _loop(policies: Sequence[Policy], venv: gym.vector.VectorEnv, seeds: Sequence[int], recorder: Recorder,
-          options: dict[str, Any] | None) -> None:
+          options: dict[str, Any] | None, diagnostics: bool = True) -> None:
     """The loop of :func:`rollout` and :func:`run_batch`: policy ``g`` drives the ``g``-th of
-    ``len(policies)`` equal blocks of envs; the recorder gets every env."""
+    ``len(policies)`` equal blocks of envs; the recorder gets every env. ``diagnostics``: call
+    ``predict_with_diagnostics`` where a policy has it and the recorder wants them."""
     n_all = venv.num_envs
     n = n_all // len(policies)
     steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
@@ -208,7 +209,7 @@ def _loop(policies: Sequence[Policy], venv: gym.vector.VectorEnv, seeds: Sequenc
     recorder.reset(obs, info, _per_env(venv, "params"))
     obs = np.array(obs)
     blocks = [_Block(p, slice(g * n, (g + 1) * n),
-                     recorder.wants_diagnostics and hasattr(p, "predict_with_diagnostics"))
+                     diagnostics and recorder.wants_diagnostics and hasattr(p, "predict_with_diagnostics"))
               for g, p in enumerate(policies)]
     done = np.zeros(n_all, dtype=bool)
     active = np.arange(n_all)  # the envs still running, updated when one ends
@@ -240,7 +241,8 @@ def _loop(policies: Sequence[Policy], venv: gym.vector.VectorEnv, seeds: Sequenc
 
 
 def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, recorder: Recorder | None = None,
-            options: dict[str, Any] | None = None, task: str = CUSTOM, scenario: str = CUSTOM) -> Any:
+            options: dict[str, Any] | None = None, record_diagnostics: bool = True, task: str = CUSTOM,
+            scenario: str = CUSTOM) -> Any:
     """Run one episode per env of ``env`` with the reset seeds ``seeds``, the
     policy called once per step on the stacked ``(n, 4)`` observations.
 
@@ -260,6 +262,8 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, recorder: Recorde
             :class:`~smc_gym.recorders.RecordRollouts` with the diagnostics, labelled with the
             policy's ``name``, ``task`` and ``scenario``.
         options: ``reset`` options for every env (e.g. ``{"state": [...]}``).
+        record_diagnostics: ``False``: never ask the policy for its diagnostics (a recorder that
+            wants them then gets none).
         task, scenario: the default record's labels.
 
     Returns:
@@ -273,7 +277,7 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, recorder: Recorde
     if len(seeds) != venv.num_envs:
         raise ValueError(f"seeds must hold one seed per env ({venv.num_envs}), got {len(seeds)}")
     recorder = RecordRollouts(_label(policy), task, scenario) if recorder is None else recorder
-    _loop([policy], venv, seeds, recorder, options)
+    _loop([policy], venv, seeds, recorder, options, record_diagnostics)
     return recorder.result()
 
 

@@ -18,8 +18,8 @@ initial state, the parameters and the disturbance from separate streams).
 A user's own settings are a :class:`Scenario` under a name of their choosing;
 the harness and its tables label the runs with that name::
 
-    windy = Scenario("windy", {"disturbance": Sine(amplitude=2.0, omega=3.0)})
-    run_rollouts(policy, "track", windy)
+    windy = Scenario("windy", {"disturbance": Sine(amplitude=2.0, frequency=3.0)})
+    compare({"asmc": BASELINES["asmc"]}, "track", windy)  # smc_gym.evaluation.compare
 """
 
 from __future__ import annotations

@@ -1,13 +1,16 @@
 """The same-rollout harness: identical episodes for every policy in every
 scenario (checked against the seed's streams drawn independently), the
-lockstep backend against the plain loop, the recorded diagnostics against the
-control law written out here, save/load, and the summary tables."""
+batched path against the env-by-env references (tests/reference_backends.py),
+the recorded diagnostics against the control law written out here, save/load,
+and the summary tables."""
 
 import math
 
 import numpy as np
 import pytest
+from reference_backends import lockstep, sequential
 
+from smc_gym.config import EnvConfig
 from smc_gym.controllers import BASELINES
 from smc_gym.disturbances import make_disturbance
 from smc_gym.dynamics import CartPoleParams
@@ -15,15 +18,15 @@ from smc_gym.env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS,
 from smc_gym.evaluation import (
     DEFAULT_SEED,
     compare,
+    compare_scenarios,
+    env_kwargs_of,
     episode_seeds,
-    lockstep_backend,
     make_env,
     rollout,
-    run_rollouts,
-    sequential_backend,
-    vector_backend,
+    run_batch,
 )
 from smc_gym.metrics import episode_metrics
+from smc_gym.recorders import Fanout, Recorder, RecordRollouts
 from smc_gym.rollouts import Rollouts
 from smc_gym.scenarios import SCENARIOS, Scenario
 from smc_gym.tables import (
@@ -65,6 +68,11 @@ class Integrating(Linear):
         return action, state + np.abs(o.reshape(n, 4)[:, 0])
 
 
+def run_one(policy, task, scenario="nominal", n_episodes=20, seed=DEFAULT_SEED, *, label="policy", **kwargs):
+    """One policy's comparison: what the study runs for one label."""
+    return compare({label: policy}, task, scenario, n_episodes, seed, **kwargs)[label]
+
+
 STABILISING = Linear([106.9, 28.2, -10.0, -17.2])  # an LQR gain of the nominal linearisation
 ZERO = Linear([0.0, 0.0, 0.0, 0.0], name="ZERO")  # the pole falls
 
@@ -87,7 +95,7 @@ def test_every_policy_gets_the_same_episodes(scenario):
         expected_params = nominal.scaled(*factors) if r_noise > 0 else nominal
         d = spec.realise(streams[STREAM_DISTURBANCE])
         for label, r in runs.items():
-            assert r.seeds.tolist() == seeds
+            assert tuple(r.seeds.tolist()) == seeds
             np.testing.assert_array_equal(r.state[i, 0], initial, err_msg=label)
             np.testing.assert_allclose(r.params[i], (expected_params.m_p, expected_params.m_c, expected_params.L),
                                        rtol=1e-15, err_msg=label)
@@ -102,7 +110,7 @@ def test_every_policy_gets_the_same_episodes(scenario):
 
 
 def test_scenarios_share_the_initial_states():
-    first = {name: run_rollouts(STABILISING, "stabilise", name, 4, env_kwargs={"horizon": 0.05}).state[:, 0]
+    first = {name: run_one(STABILISING, "stabilise", name, 4, env_kwargs={"horizon": 0.05}).state[:, 0]
              for name in SCENARIOS}
     for states in first.values():
         np.testing.assert_array_equal(states, first["nominal"])
@@ -113,8 +121,8 @@ def test_scenarios_share_the_initial_states():
 def test_lockstep_equals_the_plain_loop(policy):
     policy = BASELINES[policy] if isinstance(policy, str) else policy
     kwargs = dict(n_episodes=4, seed=7, env_kwargs={"horizon": 3.0})
-    a = run_rollouts(policy, "square", "noise", backend=lockstep_backend, **kwargs)
-    b = run_rollouts(policy, "square", "noise", backend=sequential_backend, **kwargs)
+    a = lockstep(policy, "square", "noise", **kwargs)
+    b = sequential(policy, "square", "noise", **kwargs)
     for name in Rollouts.ARRAYS:
         x, y = getattr(a, name), getattr(b, name)
         assert x.shape == y.shape, name
@@ -131,7 +139,7 @@ def test_lockstep_equals_the_plain_loop(policy):
 
 
 def test_terminated_episodes_are_masked():
-    r = run_rollouts(ZERO, "stabilise", "nominal", 5, env_kwargs={"horizon": 5.0})
+    r = run_one(ZERO, "stabilise", "nominal", 5, env_kwargs={"horizon": 5.0})
     assert r.terminated.all() and set(r.failure) == {"fallen"}
     for i in range(5):
         L = r.length[i]
@@ -143,17 +151,17 @@ def test_terminated_episodes_are_masked():
 
 
 def test_surviving_episodes_reach_the_horizon():
-    r = run_rollouts(STABILISING, "stabilise", "none", 3, env_kwargs={"horizon": 1.0})
+    r = run_one(STABILISING, "stabilise", "none", 3, env_kwargs={"horizon": 1.0})
     assert r.length.tolist() == [100, 100, 100] and not r.terminated.any()
     assert r.time[-1] == pytest.approx(1.0)
     # A seed fixes everything: the same call gives the same record.
-    again = run_rollouts(STABILISING, "stabilise", "none", 3, env_kwargs={"horizon": 1.0})
+    again = run_one(STABILISING, "stabilise", "none", 3, env_kwargs={"horizon": 1.0})
     np.testing.assert_array_equal(r.state, again.state)
 
 
 def test_initial_state_override_keeps_the_seeds_disturbance():
     start = [-0.5, 0.0, 0.5, 0.0]  # the thesis's x(0)
-    r = run_rollouts(STABILISING, "stabilise", "noise", 3, initial_state=start, env_kwargs={"horizon": 0.5})
+    r = run_one(STABILISING, "stabilise", "noise", 3, initial_state=start, env_kwargs={"horizon": 0.5})
     assert (r.state[:, 0] == start).all()
     assert len({tuple(d) for d in r.disturbance[:, :10]}) == 3
 
@@ -175,7 +183,7 @@ def thesis_law(obs, c1=5.0, c2=0.5, z_U=0.9425, phi_z=5.0):
 
 @pytest.mark.parametrize("name", ["smc", "smc-sign", "asmc", "asmc-thesis"])
 def test_recorded_diagnostics_reproduce_the_control_law(name):
-    r = run_rollouts(BASELINES[name], "square", "mismatch", 3, env_kwargs={"horizon": 4.0})
+    r = run_one(BASELINES[name], "square", "mismatch", 3, env_kwargs={"horizon": 4.0})
     T = r.force.shape[1]
     obs = r.observation[:, :T]
     law = thesis_law(obs)
@@ -205,7 +213,7 @@ def test_recorded_diagnostics_reproduce_the_control_law(name):
 
 
 def test_save_and_load_round_trip(tmp_path):
-    r = run_rollouts(BASELINES["asmc"], "track", "noise", 2, env_kwargs={"horizon": 1.0}, label="asmc")
+    r = run_one(BASELINES["asmc"], "track", "noise", 2, env_kwargs={"horizon": 1.0}, label="asmc")
     path = r.save(tmp_path / "asmc.npz")
     back = Rollouts.load(path)
     assert (back.policy, back.task, back.scenario, back.dt) == ("asmc", "track", "noise", 0.01)
@@ -221,13 +229,13 @@ def test_bad_arguments_name_the_argument():
     with pytest.raises(ValueError, match="scenario must be one of"):
         make_env("track", "windy")
     with pytest.raises(ValueError, match="task must be one of"):
-        run_rollouts(STABILISING, "swing-up", "nominal", 1)
+        run_one(STABILISING, "swing-up", "nominal", 1)
     with pytest.raises(ValueError, match="n_episodes must be an integer >= 1, got 0"):
         episode_seeds(0)
     with pytest.raises(ValueError, match="seed must be"):
         episode_seeds(3, seed=-1)
     with pytest.raises(ValueError, match="no predict"):
-        run_rollouts(lambda env: object(), "track", "nominal", 1)
+        run_one(lambda env: object(), "track", "nominal", 1)
 
 
 def test_summary_tables(tmp_path):
@@ -248,7 +256,7 @@ def test_summary_tables(tmp_path):
     assert len(text.splitlines()) == 2 + len(rows)
 
 
-# ------------------------------------------------ backends: one loop, same numbers
+# ------------------------------------------- the batched path against the references
 
 
 def _assert_same_rollouts(a, b) -> None:
@@ -266,11 +274,11 @@ def _assert_same_rollouts(a, b) -> None:
 
 @pytest.mark.parametrize("policy, task, scenario", [("asmc", "square", "noise"), ("pendulum-smc", "track", "mismatch"),
                                                     ("lqr", "stabilise", "nominal")])
-def test_evaluation_vector_backend_gives_the_one_env_loop_numbers(policy: str, task: str, scenario: str) -> None:
+def test_the_batched_path_gives_the_env_by_env_numbers(policy: str, task: str, scenario: str) -> None:
     kwargs = dict(n_episodes=5, seed=1000, env_kwargs={"horizon": 8.0})
-    ours = run_rollouts(BASELINES[policy], task, scenario, backend=vector_backend, **kwargs)
-    for backend in (lockstep_backend, sequential_backend):
-        _assert_same_rollouts(ours, run_rollouts(BASELINES[policy], task, scenario, backend=backend, **kwargs))
+    ours = run_one(BASELINES[policy], task, scenario, **kwargs)
+    for reference in (lockstep, sequential):
+        _assert_same_rollouts(ours, reference(BASELINES[policy], task, scenario, **kwargs))
     if policy == "pendulum-smc":  # the cart runs away: episodes that end at different steps
         assert ours.terminated.any() and len(set(ours.length.tolist())) > 1
         assert set(ours.failure.tolist()) <= {"", "lost", "fallen"}
@@ -293,9 +301,8 @@ def test_an_ended_episode_leaves_the_batch_and_the_rest_run_as_alone() -> None:
     episode, its gain included, is the one it gives alone in a single env."""
     kwargs = dict(n_episodes=8, seed=1000, env_kwargs={"horizon": 4.0, "actuator_limit": 4.0})
     spy = _BatchSizes(BASELINES["asmc"](make_env("stabilise")))
-    ours = run_rollouts(spy, "stabilise", "nominal", backend=vector_backend, record_diagnostics=False, **kwargs)
-    alone = run_rollouts(BASELINES["asmc"], "stabilise", "nominal", backend=sequential_backend,
-                         record_diagnostics=False, **kwargs)
+    ours = run_one(spy, "stabilise", "nominal", record_diagnostics=False, **kwargs)
+    alone = sequential(BASELINES["asmc"], "stabilise", "nominal", record_diagnostics=False, **kwargs)
     _assert_same_rollouts(ours, alone)
     lengths = sorted(ours.length.tolist())
     assert ours.terminated.any() and lengths[0] < lengths[-1] == 400
@@ -322,7 +329,7 @@ class _Recurrent(Linear):
 def test_a_state_that_cannot_be_cut_gets_the_whole_batch_with_zeros_for_ended_envs() -> None:
     policy = _Recurrent()
     env_kwargs = {"horizon": 3.0, "actuator_limit": 3.0}
-    r = run_rollouts(policy, "stabilise", "nominal", 6, 1000, env_kwargs=env_kwargs, backend=vector_backend)
+    r = run_one(policy, "stabilise", "nominal", 6, 1000, env_kwargs=env_kwargs)
     assert r.terminated.any() and not r.terminated.all()
     assert {obs.shape[0] for obs in policy.seen} == {6}
     ended_first = int(np.argmin(r.length))
@@ -330,31 +337,64 @@ def test_a_state_that_cannot_be_cut_gets_the_whole_batch_with_zeros_for_ended_en
     assert (later[ended_first] == 0.0).all() and (later[r.length > r.length[ended_first]] != 0.0).any()
 
 
-def test_evaluation_uses_the_vector_backend_for_many_seeds(monkeypatch: pytest.MonkeyPatch) -> None:
-    import smc_gym.evaluation as evaluation
+class _Counting:
+    """A user's recorder: the steps each env ran, and the largest |theta| it reached."""
 
-    used = []
-    for name in ("vector_backend", "lockstep_backend"):
-        original = getattr(evaluation, name)
+    wants_diagnostics = False
 
-        def spy(*args, _original=original, _name=name, **kwargs):
-            used.append(_name)
-            return _original(*args, **kwargs)
+    def begin(self, n, steps, dt, seeds):
+        self.steps, self.peak = np.zeros(n, dtype=int), np.zeros(n)
+        self.diagnosed = False
 
-        monkeypatch.setattr(evaluation, name, spy)
-    kwargs = dict(env_kwargs={"horizon": 0.5})
-    many = evaluation.run_rollouts(BASELINES["asmc"], "track", "noise", evaluation.VECTOR_MIN_EPISODES, **kwargs)
-    few = evaluation.run_rollouts(BASELINES["asmc"], "track", "noise", 3, **kwargs)
-    assert used == ["vector_backend", "lockstep_backend"]
-    _assert_same_rollouts(few, many.select([0, 1, 2]))  # same seeds 1000..1002, same numbers
+    def reset(self, obs, info, params):
+        self.peak[:] = np.abs(np.asarray(info["state"])[:, 0])
+
+    def act(self, k, block, rows, action, policy_state, diagnostics):
+        self.diagnosed |= diagnostics is not None
+
+    def step(self, k, rows, obs, reward, info):
+        self.steps[rows] += 1
+        self.peak[rows] = np.maximum(self.peak[rows], np.abs(np.asarray(info["state"])[rows, 0]))
+
+    def end(self, ended, k, terminated, failures):
+        pass
+
+    def result(self):
+        return self.steps, self.peak
 
 
-def test_backends_build_their_envs_from_keywords_and_rollout_takes_envs() -> None:
-    """A backend builds one configuration from keywords; envs made elsewhere go to rollout(), which
-    refuses envs of different horizons (one record has one time axis)."""
+def test_a_users_recorder_runs_on_any_vector_env() -> None:
+    """The Recorder protocol is public: a recorder of one's own sees what the full record sees, on
+    Gymnasium's SyncVectorEnv and on the native vector env alike."""
+    from gymnasium.vector import SyncVectorEnv
+
+    from smc_gym.env import CartPoleEnv
+    from smc_gym.summaries import EpisodeSummaries
+    from smc_gym.vector_env import CartPoleVectorEnv
+
+    assert all(isinstance(r, Recorder) for r in (RecordRollouts(), EpisodeSummaries(), _Counting(),
+                                                 Fanout(_Counting())))
+    kwargs = {"task": "stabilise", "horizon": 3.0, "actuator_limit": 3.0}
+    seeds = [1000, 1001, 1002, 1003]
+    policy = BASELINES["asmc"](make_env("stabilise"))
+    full = sequential(policy, "stabilise", "nominal", 4, env_kwargs={"horizon": 3.0, "actuator_limit": 3.0})
+    assert full.terminated.any() and not full.terminated.all()
+    for venv in (SyncVectorEnv([lambda: CartPoleEnv(**kwargs)] * 4), CartPoleVectorEnv(num_envs=4, **kwargs)):
+        counting = _Counting()
+        steps, peak = rollout(policy, venv, seeds, recorder=counting)
+        assert not counting.diagnosed  # it wants none: the policy's plain predict ran
+        np.testing.assert_array_equal(steps, full.length)
+        np.testing.assert_array_equal(peak, [np.max(np.abs(full.state[i, :m + 1, 0])) for i, m in
+                                             enumerate(full.length)])
+        (steps, _), record = rollout(policy, venv, seeds, recorder=Fanout(_Counting(), RecordRollouts()))
+        _assert_same_rollouts(record, full)
+        venv.close()
+
+
+def test_rollout_takes_envs_of_one_horizon() -> None:
+    """Envs made elsewhere go to rollout(), which refuses envs of different horizons (one record has
+    one time axis)."""
     envs = [make_env("stabilise", "nominal"), make_env("stabilise", "noise")]
-    with pytest.raises(TypeError, match="rollout"):
-        vector_backend(BASELINES["lqr"](envs[0]), envs, [0, 1])
     with pytest.raises(ValueError, match="share dt and horizon"):
         rollout(BASELINES["lqr"](envs[0]), [envs[0], make_env("stabilise", horizon=1.0)], [0, 1])
     with pytest.raises(ValueError, match="one seed per env"):
@@ -365,12 +405,12 @@ def test_backends_build_their_envs_from_keywords_and_rollout_takes_envs() -> Non
 
 def test_rollout_runs_a_single_env_lockstep_envs_and_a_gym_vector_env_alike() -> None:
     """The one loop, fed the three shapes of env a user has: a single (wrapped) env, a list of
-    envs, and gym.make_vec's native vector env, gives the numbers of run_rollouts."""
+    envs, and gym.make_vec's native vector env, gives the numbers of the batched path."""
     import gymnasium as gym
 
     policy = BASELINES["asmc"](make_env("track"))
     seeds = [1000, 1001, 1002]
-    expected = run_rollouts(policy, "track", "nominal", 3, env_kwargs={"horizon": 2.0})
+    expected = run_one(policy, "track", "nominal", 3, env_kwargs={"horizon": 2.0})
     venv = gym.make_vec("SmcCartPole-track-v0", num_envs=3, vectorization_mode="vector_entry_point", horizon=2.0)
     for env in (venv, [gym.make("SmcCartPole-track-v0", horizon=2.0) for _ in seeds]):
         got = rollout(policy, env, seeds, task="track", scenario="nominal")
@@ -385,50 +425,49 @@ def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
     runs = compare({"lin": STABILISING}, "stabilise", windy, n_episodes=2, env_kwargs={"horizon": 0.5})
     assert runs["lin"].scenario == "windy"
     # the settings are the scenario's: the same episodes as the same keywords under a built-in label
-    same = run_rollouts(STABILISING, "stabilise", "nominal", 2,
-                        env_kwargs={"horizon": 0.5, "disturbance": "noise", "param_noise": 0.1})
+    same = run_one(STABILISING, "stabilise", "nominal", 2,
+                   env_kwargs={"horizon": 0.5, "disturbance": "noise", "param_noise": 0.1})
     np.testing.assert_array_equal(runs["lin"].state, same.state)
     assert len({tuple(p) for p in runs["lin"].params}) == 2  # param_noise took effect
     rows = summarise(runs)
     assert rows[0]["scenario"] == "windy" and "| stabilise | windy | lin |" in summary_markdown(rows)
     with pytest.raises(ValueError, match="Scenario"):
-        run_rollouts(STABILISING, "stabilise", "windy", 1)
+        run_one(STABILISING, "stabilise", "windy", 1)
     with pytest.raises(TypeError, match="scenario must be"):
-        run_rollouts(STABILISING, "stabilise", {"disturbance": "noise"}, 1)
-
-
-@pytest.mark.parametrize("task, scenario", [("track", "noise"), ("square", "mismatch"), ("stabilise", "none")])
-def test_compare_together_gives_each_policys_own_run(task: str, scenario: str) -> None:
-    """All policies in one vector env: each record is that policy's run alone, bit for bit (diagnostics,
-    adaptive gains, episodes that fail at different steps, a trained PPO and SAC among them)."""
-    from smc_gym.controllers.trained import pretrained
-    from smc_gym.evaluation import compare_together
-
-    policies = {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
-    kwargs = dict(n_episodes=4, seed=1000, env_kwargs={"horizon": 6.0})
-    together = compare_together(policies, task, scenario, **kwargs)
-    assert list(together) == list(policies)
-    ended_early = False
-    for label, policy in policies.items():
-        alone = run_rollouts(policy, task, scenario, label=label, **kwargs)
-        assert together[label].policy == label and together[label].scenario == scenario
-        _assert_same_rollouts(together[label], alone)
-        ended_early |= bool(alone.terminated.any())
-    assert ended_early == (task == "track")  # pendulum-smc's cart runs away on track
-    without = compare_together({"asmc": BASELINES["asmc"], "lqr": BASELINES["lqr"]}, task, scenario,
-                               record_diagnostics=False, **kwargs)
-    assert without["asmc"].diagnostics == {}
-    _assert_same_rollouts(without["lqr"], together["lqr"])
-    alone = compare_together({"smc": BASELINES["smc"]}, task, scenario, **kwargs)  # one policy: one block
-    _assert_same_rollouts(alone["smc"], together["smc"])
-    with pytest.raises(ValueError, match="policies"):
-        compare_together({}, task, scenario)
+        run_one(STABILISING, "stabilise", {"disturbance": "noise"}, 1)
 
 
 def _policies_with_trained(task: str) -> dict:
     from smc_gym.controllers.trained import pretrained
 
     return {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
+
+
+@pytest.mark.parametrize("task, scenario", [("track", "noise"), ("square", "mismatch"), ("stabilise", "none")])
+def test_compare_gives_each_policys_own_run(task: str, scenario: str) -> None:
+    """All policies in one vector env: each record is that policy's run alone in lockstep single
+    envs, bit for bit (diagnostics, adaptive gains, episodes that fail at different steps, a trained
+    PPO and SAC among them, called on as many rows as alone)."""
+    policies = _policies_with_trained(task)
+    kwargs = dict(n_episodes=4, seed=1000, env_kwargs={"horizon": 6.0})
+    together = compare(policies, task, scenario, **kwargs)
+    assert list(together) == list(policies)
+    ended_early = False
+    for label, policy in policies.items():
+        alone = lockstep(policy, task, scenario, label=label, **kwargs)
+        assert together[label].policy == label and together[label].scenario == scenario
+        _assert_same_rollouts(together[label], alone)
+        ended_early |= bool(alone.terminated.any())
+    assert ended_early == (task == "track")  # pendulum-smc's cart runs away on track
+    without = compare({"asmc": BASELINES["asmc"], "lqr": BASELINES["lqr"]}, task, scenario,
+                      record_diagnostics=False, **kwargs)
+    assert without["asmc"].diagnostics == {}
+    _assert_same_rollouts(without["lqr"], together["lqr"])
+    alone = compare({"smc": BASELINES["smc"]}, task, scenario, **kwargs)  # one policy: one block
+    _assert_same_rollouts(alone["smc"], together["smc"])
+    assert together["lqr"].diagnostics == {} and together["lqr"].policy_state is None  # its own fields only
+    with pytest.raises(ValueError, match="policies"):
+        compare({}, task, scenario)
 
 
 def _rows_round_alike(policy, n_rows: int, n_block: int) -> bool:
@@ -452,13 +491,11 @@ def _assert_close_rollouts(a, b) -> None:
 @pytest.mark.parametrize("task, n_episodes", [("track", 4), ("square", 3)])
 def test_compare_scenarios_gives_each_scenarios_own_comparison(task: str, n_episodes: int) -> None:
     """Every scenario in one vector env (envs differing in disturbance and parameter noise, a policy
-    called on all its scenarios' rows at once): each record is compare_together's of that scenario
+    called on all its scenarios' rows at once): each record is compare's of that scenario
     alone, bit for bit for the controllers, episodes that fail at different steps too. A trained
     network is bit for bit where it rounds a row alike in a batch of one scenario's rows and of all
     of them (4 episodes on x86: whole blocks of 4 rows, as the evaluation's 20), else to the last
     float32 bits of its actions (3 episodes)."""
-    from smc_gym.evaluation import compare_scenarios, compare_together
-
     policies = _policies_with_trained(task)
     kwargs = dict(n_episodes=n_episodes, seed=1000, env_kwargs={"horizon": 6.0})
     scenarios = ["nominal", "none", "noise", "mismatch"]
@@ -468,7 +505,7 @@ def test_compare_scenarios_gives_each_scenarios_own_comparison(task: str, n_epis
              for label, p in policies.items()}
     ended_early = False
     for scenario in scenarios:
-        alone = compare_together(policies, task, scenario, **kwargs)
+        alone = compare(policies, task, scenario, **kwargs)
         assert list(together[scenario]) == list(policies)
         for label in policies:
             r = together[scenario][label]
@@ -482,8 +519,6 @@ def test_compare_scenarios_gives_each_scenarios_own_comparison(task: str, n_epis
 
 
 def test_compare_scenarios_refuses_what_one_vector_env_cannot_hold() -> None:
-    from smc_gym.evaluation import compare_scenarios
-
     lqr = {"lqr": BASELINES["lqr"]}
     with pytest.raises(ValueError, match="distinct names"):
         compare_scenarios(lqr, "stabilise", ["none", "none"], 1)
@@ -495,64 +530,75 @@ def test_compare_scenarios_refuses_what_one_vector_env_cannot_hold() -> None:
         compare_scenarios(lqr, "stabilise", ["none", Scenario("short", {"horizon": 1.0})], 1)
     with pytest.raises(ValueError, match="policies"):
         compare_scenarios({}, "stabilise", ["none"], 1)
+    with pytest.raises(ValueError, match="configs and seeds must be non-empty"):
+        run_batch(lqr, [], [1000])
+
+
+def _kept(task: str, policies, kept_episodes, diagnostics: bool):
+    """run_batch keeping the metrics of every episode and the full record of ``kept_episodes``
+    (scenario index -> episode indices) of every policy, as the evaluation's grid does."""
+    from smc_gym.summaries import EpisodeSummaries
+
+    scenarios = ["nominal", "none", "noise", "mismatch"]
+    configs = [EnvConfig(**env_kwargs_of(task, s, horizon=6.0)) for s in scenarios]
+    envs = [(g * len(configs) + c) * 3 + i for g in range(len(policies)) for c in sorted(kept_episodes)
+            for i in kept_episodes[c]]
+    summaries, kept = EpisodeSummaries(), RecordRollouts(task=task, diagnostics=diagnostics, envs=envs)
+    batch = run_batch(policies, configs, episode_seeds(3, 1000), recorder=Fanout(summaries, kept))
+    assert batch.result[1] is kept.result()
+    return scenarios, batch, kept
 
 
 @pytest.mark.parametrize("task", ["track", "stabilise"])
-def test_compare_metrics_gives_the_full_records_metrics_and_kept_episodes(task: str) -> None:
+def test_summaries_and_kept_episodes_give_the_full_records_numbers(task: str) -> None:
     """Only the metrics and a few full records, from the same loop: the metrics are episode_metrics
     of compare_scenarios' full records (the final adaptive gain included), the kept episodes are
     those records' episodes with their diagnostics."""
-    from smc_gym.evaluation import compare_scenarios
-    from smc_gym.metric_runs import compare_metrics
-
     policies = _policies_with_trained(task)
-    kwargs = dict(n_episodes=3, seed=1000, env_kwargs={"horizon": 6.0})
-    scenarios = ["nominal", "none", "noise", "mismatch"]
-    full = compare_scenarios(policies, task, scenarios, **kwargs)
-    keep = {"nominal": [0], "mismatch": [1, 0]}  # in any order: the records keep the episodes' order
-    ours = compare_metrics(policies, task, scenarios, keep=keep, **kwargs)
-    assert ours.task == task and ours.seeds == [1000, 1001, 1002]
-    assert list(ours.metrics) == scenarios and list(ours.kept) == ["nominal", "mismatch"]
-    for scenario in scenarios:
-        assert list(ours.metrics[scenario]) == list(policies)
+    kept_episodes = {0: [0], 3: [0, 1]}
+    scenarios, batch, kept = _kept(task, policies, kept_episodes, diagnostics=True)
+    full = compare_scenarios(policies, task, scenarios, 3, 1000, env_kwargs={"horizon": 6.0})
+    episodes = batch.result[0]
+    for c, scenario in enumerate(scenarios):
         for label in policies:
+            envs = batch.envs(label, c)
+            got = episodes.block(envs.start, envs.stop).metrics
             expected = episode_metrics(full[scenario][label])
-            got = ours.metrics[scenario][label]
             assert set(got) == set(expected)
             for name in expected:
                 np.testing.assert_array_equal(got[name], expected[name], err_msg=f"{scenario} {label} {name}")
-    assert np.all(np.isfinite(ours.metrics["nominal"]["asmc"]["final_K_hat"]))
-    for scenario, episodes in (("nominal", [0]), ("mismatch", [0, 1])):
-        for label in policies:
-            kept = ours.kept[scenario][label]
-            assert (kept.policy, kept.task, kept.scenario) == (label, task, scenario)
-            _assert_same_rollouts(kept, full[scenario][label].select(episodes))
-    assert "S1" in ours.kept["nominal"]["asmc"].diagnostics
-    # Without diagnostics (the sliding-mode laws' compiled predict): the same metrics and records, bar those.
-    bare = compare_metrics(policies, task, scenarios, keep=keep, diagnostics=False, **kwargs)
-    for scenario in scenarios:
-        for label in policies:
-            for name, values in ours.metrics[scenario][label].items():
-                np.testing.assert_array_equal(bare.metrics[scenario][label][name], values)
-    for scenario in ours.kept:
-        for label, kept in ours.kept[scenario].items():
-            assert bare.kept[scenario][label].diagnostics == {}
-            kept.diagnostics = {}
-            _assert_same_rollouts(bare.kept[scenario][label], kept)
+    envs = batch.envs("asmc", 0)
+    assert np.all(np.isfinite(episodes.block(envs.start, envs.stop).metrics["final_K_hat"]))
+    _, bare, bare_kept = _kept(task, policies, kept_episodes, diagnostics=False)
+    for name, values in episodes.metrics.items():  # without diagnostics: the same metrics
+        np.testing.assert_array_equal(bare.result[0].metrics[name], values)
+    row = 0
+    for label in batch.labels:
+        for c, chosen in kept_episodes.items():
+            part = kept.part(row, row + len(chosen))
+            _assert_same_rollouts(part, full[scenarios[c]][label].select(chosen))
+            without = bare_kept.part(row, row + len(chosen))
+            assert without.diagnostics == {}
+            part.diagnostics = {}
+            _assert_same_rollouts(without, part)
+            row += len(chosen)
+    g, lqr = batch.labels.index("asmc"), batch.labels.index("lqr")  # three kept rows per policy
+    assert "S1" in kept.part(g * 3, g * 3 + 3).diagnostics and kept.part(g * 3, g * 3 + 3).policy_state is not None
+    assert kept.part(lqr * 3, lqr * 3 + 3).diagnostics == {} and kept.part(lqr * 3, lqr * 3 + 3).policy_state is None
     if task == "track":  # a kept episode that ended early (pendulum-smc's): NaN past its end, as recorded
-        r = ours.kept["mismatch"]["pendulum-smc"]
+        g = batch.labels.index("pendulum-smc")
+        r = kept.part(g * 3 + 1, g * 3 + 3)
         assert r.seeds.tolist() == [1000, 1001] and r.terminated.tolist() == [False, True]
         assert np.isnan(r.action[1, r.length[1]:]).all() and np.isnan(r.state[1, r.length[1] + 1:]).all()
-    none_kept = compare_metrics({"lqr": BASELINES["lqr"]}, task, ["none"], n_episodes=1, env_kwargs={"horizon": 1.0})
-    assert none_kept.kept == {}
-    with pytest.raises(ValueError, match="not run"):
-        compare_metrics(policies, task, ["none"], 1, keep={"nominal": [0]})
-    with pytest.raises(ValueError, match=r"keep\['none'\] must hold episode indices 0..0"):
-        compare_metrics(policies, task, ["none"], 1, keep={"none": [1]})
+    with pytest.raises(ValueError, match="increasing"):
+        RecordRollouts(envs=[3, 1])
+    with pytest.raises(ValueError, match="env indices 0..11"):
+        run_batch({"lqr": BASELINES["lqr"]}, [EnvConfig(task=task, horizon=1.0)] * 4, [1000, 1001, 1002],
+                  recorder=RecordRollouts(envs=[12]))
 
 
 def test_a_block_of_a_record_is_a_view_of_its_episodes() -> None:
-    r = run_rollouts(BASELINES["asmc"], "stabilise", "nominal", 4, env_kwargs={"horizon": 0.5})
+    r = run_one(BASELINES["asmc"], "stabilise", "nominal", 4, env_kwargs={"horizon": 0.5})
     part = r.block(1, 3)
     _assert_same_rollouts(part, r.select([1, 2]))
     part.action[0, 0] = 7.0  # a view: the write shows in the record

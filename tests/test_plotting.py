@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import compare, run_rollouts
+from smc_gym.evaluation import DEFAULT_SEED, compare, make_env
 from smc_gym.tables import summarise
 
 plotting = pytest.importorskip("smc_gym.plotting")
@@ -20,14 +20,21 @@ X0 = [-0.5, 0.0, 0.5, 0.0]
 
 @pytest.fixture(scope="module")
 def stabilise():
-    return run_rollouts(BASELINES["asmc"], "stabilise", "nominal", 2, initial_state=X0,
-                        env_kwargs={"horizon": 3.0}, label="asmc")
+    return run_one(BASELINES["asmc"], "stabilise", "nominal", 2, initial_state=X0,
+                   env_kwargs={"horizon": 3.0}, label="asmc")
 
 
 @pytest.fixture(scope="module")
 def square():
     return compare({k: BASELINES[k] for k in ("smc", "asmc", "lqr")}, "square", "nominal", 1,
                    env_kwargs={"horizon": 25.0})
+
+
+def run_one(factory, task, scenario, n_episodes, seed=DEFAULT_SEED, label=None, **kwargs):
+    """One controller's episodes, labelled with its name unless ``label`` says otherwise."""
+    policy = factory(make_env(task))
+    label = policy.name if label is None else label
+    return compare({label: policy}, task, scenario, n_episodes, seed, **kwargs)[label]
 
 
 def suptitle(fig):
@@ -52,7 +59,7 @@ def test_thesis_figure_numbers_per_task(stabilise):
     assert numbers == {"states": "Thesis Fig. III.2, III.3", "surfaces": "Thesis Fig. III.4",
                        "control": "Thesis Fig. III.5", "phase": "Thesis Fig. III.6", "theta_z": "Thesis Fig. III.7",
                        "gain": "Thesis Fig. III.8"}
-    track = run_rollouts(BASELINES["asmc"], "track", "nominal", 1, env_kwargs={"horizon": 1.0})
+    track = run_one(BASELINES["asmc"], "track", "nominal", 1, env_kwargs={"horizon": 1.0})
     titles = [suptitle(f) for f in plotting.thesis_figures(track, 0).values()]
     for number in ("III.9-III.12", "III.13-III.15", "III.16", "III.17", "III.18", "III.19", "III.20"):
         assert any(t.startswith(f"Thesis Fig. {number}:") for t in titles), number
@@ -104,7 +111,7 @@ def test_overlay_has_every_policy_on_the_same_seed(square):
     assert labels == ["smc", "asmc", "lqr"]
     for line, r in zip(fig.axes[1].lines[1:], square.values()):
         np.testing.assert_array_equal(line.get_ydata(), r.state[0, :, 2])
-    other = run_rollouts(BASELINES["smc"], "square", "nominal", 1, seed=5, env_kwargs={"horizon": 1.0})
+    other = run_one(BASELINES["smc"], "square", "nominal", 1, seed=5, env_kwargs={"horizon": 1.0})
     with pytest.raises(ValueError, match="same task, scenario and seeds"):
         plotting.plot_overlay({"a": square["smc"], "b": other})
 
@@ -136,9 +143,9 @@ def test_saved_png_loads_as_an_image(stabilise, tmp_path):
 
 
 def test_figures_need_no_pyplot_and_no_display():
-    code = ("import sys, smc_gym.plotting as p; from smc_gym.evaluation import run_rollouts; "
+    code = ("import sys, smc_gym.plotting as p; from smc_gym.evaluation import compare; "
             "from smc_gym.controllers import BASELINES; "
-            "r = run_rollouts(BASELINES['asmc'], 'stabilise', 'none', 1, env_kwargs={'horizon': 0.5}); "
+            "r = compare({'asmc': BASELINES['asmc']}, 'stabilise', 'none', 1, env_kwargs={'horizon': 0.5})['asmc']; "
             "import io; p.plot_phase(r).savefig(io.BytesIO(), format='png'); "
             "sys.exit(1 if 'matplotlib.pyplot' in sys.modules else 0)")
     env = {"PATH": "/usr/bin:/bin", "MPLBACKEND": "", "HOME": "/tmp"}
@@ -149,11 +156,11 @@ def test_figures_need_no_pyplot_and_no_display():
 def test_bad_arguments(stabilise):
     with pytest.raises(ValueError, match=r"episode index i must be in \[0, 2\), got 5"):
         plotting.plot_states(stabilise, 5)
-    lqr = run_rollouts(BASELINES["lqr"], "stabilise", "none", 1, env_kwargs={"horizon": 0.2})
+    lqr = run_one(BASELINES["lqr"], "stabilise", "none", 1, env_kwargs={"horizon": 0.2})
     with pytest.raises(ValueError, match="no diagnostic 'S1'"):
         plotting.plot_surfaces(lqr)
     with pytest.raises(ValueError, match="single-rollout figures for tasks"):
-        plotting.thesis_figures(run_rollouts(BASELINES["asmc"], "square", "none", 1, env_kwargs={"horizon": 0.2}))
+        plotting.thesis_figures(run_one(BASELINES["asmc"], "square", "none", 1, env_kwargs={"horizon": 0.2}))
 
 
 def _drawn_texts(a, renderer):

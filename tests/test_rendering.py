@@ -16,7 +16,7 @@ from gymnasium.error import DependencyNotInstalled
 import smc_gym  # noqa: F401  (registers the envs)
 from smc_gym import rendering
 from smc_gym.controllers import BASELINES
-from smc_gym.evaluation import compare, run_rollouts
+from smc_gym.evaluation import compare
 from smc_gym.rendering import CART, HEIGHT, WIDTH, draw_frame
 
 REPO = Path(__file__).resolve().parent.parent
@@ -179,7 +179,7 @@ class PushRight:
 
 
 def test_after_a_failure_the_last_state_stays_on_screen_and_the_title_says_so():
-    r = run_rollouts(PushRight(), "stabilise", n_episodes=1, seed=0)
+    r = compare({"push": PushRight()}, "stabilise", n_episodes=1, seed=0)["push"]
     length = int(r.length[0])
     assert r.terminated[0] and length < 300
     late = [length, length + 20]

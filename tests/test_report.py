@@ -12,7 +12,7 @@ import pytest
 
 from smc_gym.controllers import BASELINES
 from smc_gym.controllers.trained import shipped_checkpoints
-from smc_gym.evaluation import run_rollouts
+from smc_gym.evaluation import compare
 from smc_gym.metrics import METRICS, episode_metrics
 from smc_gym.report import (
     RL_ALGORITHMS,
@@ -149,7 +149,7 @@ def _same_rows(a, b):
 def test_baseline_means_are_the_harness_plain_means(grids):
     one, _ = grids
     row = next(r for r in one.rows if (r["task"], r["scenario"], r["policy"]) == ("square", "nominal", "asmc"))
-    values = episode_metrics(run_rollouts(BASELINES["asmc"], "square", "nominal", 2, 3))
+    values = episode_metrics(compare({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"])
     for m in METRICS:
         v = values[m][~np.isnan(values[m])]
         expected = float(np.mean(v)) if v.size else float("nan")
@@ -223,7 +223,7 @@ def test_a_trained_algorithm_pools_its_seeds_and_keeps_its_seed_rows():
     pooled, first, second = result.rows[1:]
     # A seed's row is the harness's run of that checkpoint; the pooled mean over 2 + 2 episodes is the
     # mean of the two seeds' means.
-    direct = episode_metrics(run_rollouts(load_policy(two.folders[0][1]), "stabilise", "none", 2, 5))
+    direct = episode_metrics(compare({"sac": load_policy(two.folders[0][1])}, "stabilise", "none", 2, 5)["sac"])
     assert first["rmse_x_mean"] == pytest.approx(float(np.mean(direct["rmse_x"])), rel=1e-12)
     for m in ("rmse_x", "control_energy", "return"):
         assert pooled[f"{m}_mean"] == pytest.approx((first[f"{m}_mean"] + second[f"{m}_mean"]) / 2, rel=1e-12)
@@ -259,9 +259,8 @@ def test_a_tasks_scenarios_share_a_job_as_far_as_its_record_fits():
 
 def test_rows_and_kept_episodes_do_not_depend_on_how_the_scenarios_are_grouped(grids, monkeypatch):
     """One job per task (the default here) or one per scenario: the same rows, the same kept records,
-    and both the rows of one record per cell (tables.summary_row of compare_together's run)."""
+    and both the rows of one record per cell (tables.summary_row of compare's run)."""
     from smc_gym import report
-    from smc_gym.evaluation import compare_together
     from smc_gym.tables import summary_row
 
     one, _ = grids
@@ -275,10 +274,10 @@ def test_rows_and_kept_episodes_do_not_depend_on_how_the_scenarios_are_grouped(g
         for label in one.kept[cell]:
             _assert_same_rollouts(apart.kept[cell][label], one.kept[cell][label])
             assert apart.kept[cell][label].policy == label
-    runs = compare_together({"smc": BASELINES["smc"], "asmc": BASELINES["asmc"]}, "square", "none", 2, 3)
+    runs = compare({"smc": BASELINES["smc"], "asmc": BASELINES["asmc"]}, "square", "none", 2, 3)
     by_key = {(r["task"], r["scenario"], r["policy"]): r for r in one.rows}
     _same_rows([summary_row(runs["smc"]), summary_row(runs["asmc"])],
                [by_key[("square", "none", "smc")], by_key[("square", "none", "asmc")]])
-    alone = compare_together({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"].select([0])
+    alone = compare({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"].select([0])
     alone.diagnostics = {}  # the grid keeps none (the overlay figures do not read them)
     _assert_same_rollouts(one.kept[("square", "nominal")]["asmc"], alone)

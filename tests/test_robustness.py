@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_backends import lockstep
 
 from smc_gym.controllers import BASELINES
 from smc_gym.dynamics import CartPoleParams
-from smc_gym.evaluation import lockstep_backend, make_env, run_rollouts
+from smc_gym.evaluation import compare, episode_seeds, make_env
 from smc_gym.metrics import episode_metrics
 from smc_gym.robustness import (
     METRIC_COLUMNS,
@@ -39,9 +40,6 @@ from smc_gym.robustness import (
     roa_area,
     roa_job,
     run_cells,
-    sweep_job,
-    sweep_levels_job,
-    sweep_seeds,
     sweeps_job,
     worst_corner,
 )
@@ -182,16 +180,15 @@ def test_run_cells_refuses_seeds_it_cannot_pass_to_the_harness():
 
 
 def test_run_cells_batch_gives_the_numbers_of_one_rollout_per_setting():
-    # The old shape of run_cells: one run_rollouts per setting (its own vector env).
+    # Against the reference: one lockstep run of single envs per setting.
     settings = [{"disturbance": {"kind": "sine", "amplitude": 6.0}}, {"params": CartPoleParams().scaled(L=1.5)},
                 {"disturbance": {"kind": "noise", "bound": 8.0}, "param_noise": 0.3},
                 {"action_delay": 6, "obs_noise": 1.0, "actuator_limit": 10.0}]
     asmc = build_policy("asmc", "square")
-    seeds = sweep_seeds(3)
+    seeds = episode_seeds(3, SWEEP_SEED)
     cells = run_cells(asmc, "square", settings, seeds)
     for setting, cell in zip(settings, cells):
-        r = run_rollouts(asmc, "square", "nominal", 3, seeds[0], env_kwargs=setting, backend=lockstep_backend,
-                         record_diagnostics=False)
+        r = lockstep(asmc, "square", "nominal", 3, seeds[0], env_kwargs=setting, record_diagnostics=False)
         expected = episode_metrics(r)
         assert set(cell.metrics) == set(expected)
         for name, values in expected.items():
@@ -203,13 +200,13 @@ def test_run_cells_splits_large_batches_without_changing_a_number(monkeypatch):
 
     lqr = build_policy("lqr", "stabilise")
     settings = [{"disturbance": {"kind": "sine", "amplitude": a}} for a in (0.4, 24.0, 48.0)]
-    whole = run_cells(lqr, "stabilise", settings, sweep_seeds(2))
+    whole = run_cells(lqr, "stabilise", settings, episode_seeds(2, SWEEP_SEED))
     monkeypatch.setattr(robustness, "MAX_BATCH_ENVS", 2)  # one setting (2 seeds) per batch
     monkeypatch.setattr(robustness, "BATCH_ENV_STEPS", 1)
     assert robustness._cell_batches(3, 2, 2000) == [range(0, 1), range(1, 2), range(2, 3)]
     assert robustness._cell_batches(3, 2, 2000, "rollouts") == [range(0, 1), range(1, 2), range(2, 3)]
     for record in robustness.RECORDS:
-        split = run_cells(lqr, "stabilise", settings, sweep_seeds(2), record=record)
+        split = run_cells(lqr, "stabilise", settings, episode_seeds(2, SWEEP_SEED), record=record)
         for a, b in zip(whole, split):
             assert np.array_equal(a.in_band, b.in_band)
             assert all(np.array_equal(a.metrics[k], b.metrics[k], equal_nan=True) for k in a.metrics)
@@ -230,35 +227,27 @@ def test_run_cells_runs_a_configuration_once_however_many_settings_name_it(monke
     # The nominal plant three ways (the sine-amplitude, mass-pole and delay sweeps' nominal levels), and a heavier pole.
     settings = [SWEEPS["sine-amplitude"].env_kwargs(0.4), SWEEPS["mass-pole"].env_kwargs(1.0),
                 SWEEPS["delay"].env_kwargs(0.0), SWEEPS["mass-pole"].env_kwargs(10.0)]
-    cells = run_cells(lqr, "stabilise", settings, sweep_seeds(3))
+    cells = run_cells(lqr, "stabilise", settings, episode_seeds(3, SWEEP_SEED))
     assert built == [2 * 3]  # two configurations of three episodes each
-    alone = run_cells(lqr, "stabilise", [settings[0]], sweep_seeds(3))[0]
+    alone = run_cells(lqr, "stabilise", [settings[0]], episode_seeds(3, SWEEP_SEED))[0]
     for cell in cells[:3]:
         assert all(np.array_equal(cell.metrics[k], alone.metrics[k], equal_nan=True) for k in alone.metrics)
     assert not np.array_equal(cells[3].metrics["rmse_theta"], alone.metrics["rmse_theta"])
 
 
-def test_sweep_levels_job_equals_one_sweep_job_per_level():
-    seeds = sweep_seeds(2)
-    for sweep in ("mass-cart", "mismatch-box-worst"):
-        levels = SWEEPS[sweep].quick_levels
-        rows = sweep_levels_job(sweep, "stabilise", "smc", levels, seeds)
-        assert rows == [sweep_job(sweep, "stabilise", "smc", level, seeds) for level in levels]
+def _one_level(sweep: str, policy: str, level: float, seeds: tuple[int, ...]) -> dict:
+    (row,) = sweeps_job("stabilise", policy, ((sweep, (level,)),), seeds)
+    return row
 
 
-def test_sweeps_job_equals_one_job_per_sweep():
+def test_sweeps_job_equals_one_job_per_sweep_and_level():
     # Several sweeps in one batch (a corner sweep among them, sharing the nominal plant): the rows of
-    # one sweep_levels_job per sweep, in order.
-    seeds = sweep_seeds(2)
+    # one job per sweep, and of one job per level, in order.
+    seeds = episode_seeds(2, SWEEP_SEED)
     sweeps = tuple((name, SWEEPS[name].quick_levels) for name in ("mass-cart", "mismatch-box-worst", "delay"))
     rows = sweeps_job("stabilise", "asmc", sweeps, seeds)
-    assert rows == [row for name, levels in sweeps for row in sweep_levels_job(name, "stabilise", "asmc", levels,
-                                                                                seeds)]
-
-
-def test_sensor_and_actuator_sweeps_run_now():
-    for name in ("sensor-noise", "delay", "actuator-limit"):
-        assert SWEEPS[name].available, name
+    assert rows == [row for one in sweeps for row in sweeps_job("stabilise", "asmc", (one,), seeds)]
+    assert rows == [_one_level(name, "asmc", level, seeds) for name, levels in sweeps for level in levels]
 
 
 def test_roa_job_rows_on_a_coarse_grid():
@@ -277,11 +266,11 @@ def test_roa_job_rows_on_a_coarse_grid():
     ("mismatch-box", 0.2, "mismatch"),
 ])
 def test_a_sweep_level_reproduces_the_baseline_evaluation(sweep, level, scenario):
-    # baselines/evaluate.py's cell is run_rollouts(factory, task, scenario, n, seed) then summary_row.
-    seeds = sweep_seeds(3, 1000)
+    # baselines/evaluate.py's cell: the factory's comparison on (task, scenario, n, seed), then summary_row.
+    seeds = episode_seeds(3, 1000)
     assert level in SWEEPS[sweep].levels
-    row = sweep_job(sweep, "stabilise", "asmc", level, seeds)
-    expected = summary_row(run_rollouts(BASELINES["asmc"], "stabilise", scenario, 3, 1000))
+    row = _one_level(sweep, "asmc", level, seeds)
+    expected = summary_row(compare({"asmc": BASELINES["asmc"]}, "stabilise", scenario, 3, 1000)["asmc"])
     assert row["episodes"] == 3 and row["success"] == expected["success_mean"]
     for column in METRIC_COLUMNS:
         assert row[column] == pytest.approx(expected[column], rel=0, abs=0, nan_ok=True), column
@@ -290,9 +279,9 @@ def test_a_sweep_level_reproduces_the_baseline_evaluation(sweep, level, scenario
 def test_plant_sweeps_keep_the_nominal_model_in_the_controller():
     # A heavier true pole changes the episode, not the controller: the policy
     # is built from the nominal env, so its gains are those of the nominal plant.
-    seeds = sweep_seeds(2)
-    heavy = sweep_job("mass-pole", "stabilise", "smc", min(v for v in SWEEPS["mass-pole"].levels if v > 2), seeds)
-    nominal = sweep_job("mass-pole", "stabilise", "smc", 1.0, seeds)
+    seeds = episode_seeds(2, SWEEP_SEED)
+    heavy = _one_level("mass-pole", "smc", min(v for v in SWEEPS["mass-pole"].levels if v > 2), seeds)
+    nominal = _one_level("mass-pole", "smc", 1.0, seeds)
     assert heavy["rmse_theta_mean"] != nominal["rmse_theta_mean"]
     assert build_policy("smc", "stabilise").params == BASELINES["smc"](__import__("smc_gym").CartPoleEnv()).params
 
@@ -320,10 +309,8 @@ def test_every_sweep_is_well_formed():
     assert min(SWEEP_SEED, SWEEP_SEED + 10_000) > 1019  # disjoint from baselines/evaluate.py's 1000..1019
 
 
-def test_every_level_of_every_available_sweep_builds_its_env():
+def test_every_level_of_every_sweep_builds_its_env():
     for sweep in SWEEPS.values():
-        if not sweep.available:
-            continue
         for level in sweep.levels:
             settings = [sweep.env_kwargs(c) for c in box_corners(level)] if sweep.corners else [sweep.env_kwargs(level)]
             for kwargs in settings:
@@ -334,10 +321,8 @@ def test_every_level_of_every_available_sweep_builds_its_env():
     assert make_env("square", **SWEEPS["mismatch-box"].env_kwargs(0.9)).param_noise == 0.9
 
 
-def test_a_sweep_needing_a_missing_env_keyword_says_so():
+def test_a_bad_sweep_says_what_is_wrong():
     make = dict(description="d", env_kwargs=lambda v: {}, levels=(0.0, 1.0), nominal=0.0)
-    assert Sweep("a", requires=("no_such_keyword",), **make).missing_keywords() == ("no_such_keyword",)
-    assert Sweep("b", requires=("dt",), **make).available
     with pytest.raises(ValueError, match="nominal"):
         Sweep("c", **{**make, "nominal": 0.5})
     with pytest.raises(ValueError, match="increasing"):
@@ -419,11 +404,9 @@ def test_quick_run_writes_everything_and_is_reproducible_whatever_the_jobs(tmp_p
     assert script.main([*common, "--out", str(tmp_path / "b"), "--jobs", "1", "--no-figures"]) == 0
     for name in ("robustness.csv", "breaking_points.csv", "roa_area.csv"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
-    if not SWEEPS["delay"].available:
-        assert "'delay' skipped" in first.err and "action_delay" in first.err
     assert "| sine-amplitude [m/s^2] | up |" in first.out
 
-    ran = ["sine-amplitude", "mismatch-box-worst", *(["delay"] if SWEEPS["delay"].available else [])]
+    ran = ["sine-amplitude", "mismatch-box-worst", "delay"]
     rows = read_csv(tmp_path / "a" / "robustness.csv")
     assert [(r["sweep"], float(r["level"])) for r in rows] == [
         (name, v) for name in ran for v in SWEEPS[name].quick_levels]
@@ -474,7 +457,7 @@ def _same_cells(a, b):
 def test_episode_summaries_give_the_full_record_numbers_exactly():
     # Cells where episodes fail at different steps (amplitude 16 and 48 on the
     # square task), an adaptive gain (final_K_hat), and the settling-band test.
-    seeds = sweep_seeds(4)
+    seeds = episode_seeds(4, SWEEP_SEED)
     settings = [{"disturbance": {"kind": "sine", "amplitude": a}} for a in (0.4, 16.0, 48.0)]
     asmc = build_policy("asmc-thesis", "square")
     summaries = run_cells(asmc, "square", settings, seeds)
@@ -496,4 +479,5 @@ def test_episode_summaries_on_initial_states_and_an_rl_policy():
 
 def test_run_cells_refuses_an_unknown_record():
     with pytest.raises(ValueError, match="record"):
-        run_cells(build_policy("lqr", "stabilise"), "stabilise", [{}], sweep_seeds(1), record="everything")
+        run_cells(build_policy("lqr", "stabilise"), "stabilise", [{}], episode_seeds(1, SWEEP_SEED),
+                  record="everything")

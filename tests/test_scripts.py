@@ -162,7 +162,7 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
-    from smc_gym.evaluation import make_env, run_rollouts
+    from smc_gym.evaluation import compare, make_env
     from smc_gym.tables import read_summary_csv
 
     models = tmp_path / "models"
@@ -183,7 +183,7 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     from smc_gym.controllers import load_ppo
 
     policy = load_ppo(models / "track")
-    r = run_rollouts(policy, "track", "none", 1, env_kwargs={"horizon": 0.1})
+    r = compare({"ppo": policy}, "track", "none", 1, env_kwargs={"horizon": 0.1})["ppo"]
     expected, _ = model.predict(r.observation[0, 0], deterministic=True)
     assert r.action[0, 0] == pytest.approx(float(np.clip(expected[0], -1, 1)), abs=1e-6)
 

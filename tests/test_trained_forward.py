@@ -20,9 +20,9 @@ SHIPPED = sorted((ROOT / "smc_gym" / "pretrained").glob("*/*/seed*/model.zip"))
 def _observations(task: str) -> np.ndarray:
     """Observations of a real episode (the LQR baseline on ``task``) and wide random ones."""
     from smc_gym.controllers import BASELINES
-    from smc_gym.evaluation import run_rollouts
+    from smc_gym.evaluation import compare
 
-    r = run_rollouts(BASELINES["lqr"], task, n_episodes=6, record_diagnostics=False)
+    r = compare({"lqr": BASELINES["lqr"]}, task, n_episodes=6, record_diagnostics=False)["lqr"]
     visited = r.observation[:, : int(r.length.min()) + 1 : 7].reshape(-1, 4).astype(np.float64)
     wide = np.random.default_rng(3).normal(scale=(1.0, 5.0, 5.0, 5.0), size=(300, 4))
     return np.concatenate([visited, wide])

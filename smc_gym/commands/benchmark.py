@@ -372,22 +372,34 @@ def bench_compiled_law(n: int, quick: bool, rounds: int) -> Row:
 
 
 def bench_evaluation(quick: bool, rounds: int) -> Row:
-    """The evaluation harness on 100 seeds (2 s episodes, ASMC with its diagnostics recorded): the
-    native vector env backend against lockstep single envs (the harness's default below 16 seeds)."""
+    """The evaluation's rollout loop on 100 seeds (2 s episodes, ASMC with its diagnostics recorded):
+    on the native vector env against Gymnasium's SyncVectorEnv of single envs."""
+    from functools import partial
+
+    from gymnasium.vector import SyncVectorEnv
+
     from smc_gym.controllers import BASELINES
-    from smc_gym.evaluation import lockstep_backend, run_rollouts, vector_backend
+    from smc_gym.env import CartPoleEnv
+    from smc_gym.evaluation import env_kwargs_of, episode_seeds, rollout
+    from smc_gym.vector_env import CartPoleVectorEnv
 
     episodes = 16 if quick else 100
-    env_kwargs = {"horizon": 0.05 if quick else 2.0}
+    kwargs = env_kwargs_of("stabilise", "nominal", horizon=0.05 if quick else 2.0)
+    seeds = episode_seeds(episodes)
 
-    def block(backend: Callable[..., Any]) -> Callable[[], int]:
+    def block(make_venv: Callable[[], Any]) -> Callable[[], int]:
         def run() -> int:
-            r = run_rollouts(BASELINES["asmc"], "stabilise", "nominal", episodes, backend=backend,
-                             env_kwargs=env_kwargs)
+            venv = make_venv()
+            try:
+                r = rollout(BASELINES["asmc"](CartPoleEnv(**kwargs)), venv, seeds)
+            finally:
+                venv.close()
             return int(r.length.sum())
 
         return run
 
+    vector_backend = partial(CartPoleVectorEnv, num_envs=episodes, **kwargs)
+    lockstep_backend = partial(SyncVectorEnv, [partial(CartPoleEnv, **kwargs)] * episodes)
     t_vector, t_lockstep = best_of_passes([block(vector_backend), block(lockstep_backend)], rounds)
     return Row("evaluation harness vector vs lockstep backend", 1 / t_vector, 1 / t_lockstep, "env-steps/s",
                t_lockstep / t_vector)
@@ -397,10 +409,11 @@ def bench_sweep_batch(quick: bool, rounds: int) -> Row:
     """A robustness sweep's cells (8 sine amplitudes x 20 seeds, ASMC, 2 s
     episodes): ``run_cells`` with every level in one batch of envs that differ
     in their settings, against one ``run_cells`` call (one vector env) per level."""
-    from smc_gym.robustness import build_policy, run_cells, sweep_seeds
+    from smc_gym.evaluation import episode_seeds
+    from smc_gym.robustness import SWEEP_SEED, build_policy, run_cells
 
     policy = build_policy("asmc", "stabilise")
-    seeds = sweep_seeds(4 if quick else 20)
+    seeds = episode_seeds(4 if quick else 20, SWEEP_SEED)
     horizon = 0.05 if quick else 2.0
     settings = [{"disturbance": {"kind": "sine", "amplitude": a}, "horizon": horizon}
                 for a in np.linspace(0.4, 16.0, 8)]
@@ -422,10 +435,11 @@ def bench_sweep_record(quick: bool, rounds: int) -> Row:
     """A robustness sweep's cells (4 sine amplitudes x 50 seeds, SMC, 10 s of
     the square task): ``run_cells`` keeping per-episode summaries against the
     full trajectory record (the same numbers, tested)."""
-    from smc_gym.robustness import build_policy, run_cells, sweep_seeds
+    from smc_gym.evaluation import episode_seeds
+    from smc_gym.robustness import SWEEP_SEED, build_policy, run_cells
 
     policy = build_policy("smc", "square")
-    seeds = sweep_seeds(4 if quick else 50)
+    seeds = episode_seeds(4 if quick else 50, SWEEP_SEED)
     horizon = 0.05 if quick else 10.0
     settings = [{"disturbance": {"kind": "sine", "amplitude": a}, "horizon": horizon} for a in (0.4, 4.0, 8.0, 12.0)]
 
