@@ -195,9 +195,24 @@ FIXED_GAIN = ("smc", "smc-sign")
 ADAPTIVE_GAIN = ("asmc", "asmc-thesis")
 
 
+@dataclass(frozen=True)
+class GridProgress:
+    """One finished job of :func:`run_grid`, as its ``progress`` callback gets it.
+
+    Attributes:
+        rows: the job's table rows as ``task/scenario/policy`` (none for a thesis run).
+        work: the job's share of the grid's work, by the jobs' scheduling costs (the shares of
+            every job sum to 1): what a progress bar can advance by, so that its estimate of the
+            time left weighs a large cell as large.
+    """
+
+    rows: tuple[str, ...]
+    work: float
+
+
 def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequence[str], n_episodes: int = 20,
              seed: int = DEFAULT_SEED, keep_scenarios: Sequence[str] = ("nominal",), thesis_runs: bool = True,
-             progress: Callable[[str], None] | None = None, jobs: int | None = 1, backend: str = "local",
+             progress: Callable[[GridProgress], None] | None = None, jobs: int | None = 1, backend: str = "local",
              address: str | None = None) -> GridResult:
     """Run every task's policies in every scenario on the seeds ``seed ..``.
 
@@ -223,7 +238,7 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
             without the policies' diagnostics; the thesis runs have theirs).
         thesis_runs: also run one episode from the thesis's initial state (nominal scenario)
             for the controllers the thesis's figures show.
-        progress: called with a short description of each row, as its cell finishes.
+        progress: called with the :class:`GridProgress` of each job as it finishes.
         jobs: ``local``: worker processes (``None``: the runner's default); ``ray``: at most
             this many cells at once.
         backend: ``"local"`` or ``"ray"``.
@@ -241,10 +256,11 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     work += thesis_work
     chapter2_run = len(thesis_work) > len(controllers)
 
+    total_cost = sum(job.cost for job in work)
+
     def report(k: int, out: Any) -> None:
-        if k < len(cells):
-            for row in out[0]:
-                progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
+        rows = tuple(f"{row['task']}/{row['scenario']}/{row['policy']}" for row in out[0]) if k < len(cells) else ()
+        progress(GridProgress(rows, work[k].cost / total_cost))  # type: ignore[misc]
 
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
@@ -490,6 +506,21 @@ def _single(plotting: Any, key: str, r: Rollouts, c1: float, c2: float) -> Calla
     return functools.partial(maker, r, 0)
 
 
+def first_figures(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
+    """The two figures to open first among the written ``paths``: every policy on one episode
+    (``overlay_<task>_nominal.png``) and the metrics per policy in every scenario
+    (``metrics_<task>.png``), of the square wave (the hardest task: a jump of 4 m every 10 s)
+    where it ran, else of the first task of :data:`~smc_gym.tasks.TASKS` that has them."""
+    figures = {Path(p).name: Path(p) for p in paths}
+    order = ["square", *(task for task in TASKS if task != "square")]
+    chosen = []
+    for name in ("overlay_{}_nominal.png", "metrics_{}.png"):
+        found = next((figures[name.format(task)] for task in order if name.format(task) in figures), None)
+        if found is not None:
+            chosen.append(found)
+    return chosen
+
+
 def report_preamble(n_episodes: int, seed: int, command: str) -> str:
     """The Markdown text above the table of ``summary.md``."""
     return (f"# Baseline evaluation\n\nRegenerate: `{command}`\n\n"
@@ -577,7 +608,8 @@ def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequenc
 __all__ = [
     "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "MODEL_FILE",
     "PPO",
-    "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "PolicyEntry",
-    "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "n_runs", "policy_names", "report_preamble",
+    "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridProgress", "GridResult",
+    "PolicyEntry", "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "first_figures", "n_runs",
+    "policy_names", "report_preamble",
     "run_grid", "scenario_groups", "thesis_labels", "user_checkpoints", "validate_names", "write_report",
 ]

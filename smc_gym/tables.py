@@ -316,6 +316,33 @@ def compact_markdown(rows: Sequence[Mapping[str, Any]], scenario: str = "nominal
                             intervals=KEY_INTERVALS)
 
 
+def _mean_with_success(row: Mapping[str, Any], metric: str, fmt: str) -> str:
+    """A metric's mean, and the success rate where it is below 1: ``5.02 (25 %)``."""
+    text = format(row[f"{metric}_mean"], fmt)
+    if row["success_mean"] < 1.0:
+        text += f" ({100 * row['success_mean']:.0f} %)"
+    return text
+
+
+def overview_text(rows: Sequence[Mapping[str, Any]], scenario: str, metric: str = "rmse_x",
+                  fmt: str = ".3f") -> str:
+    """One metric's mean in one scenario as plain aligned text, one line per policy and one column
+    per task (``-``: not run there); a cell whose success rate is below 1 also shows it. Per-seed
+    rows are left out. ``""`` if no row is of ``scenario``."""
+    chosen = [r for r in rows if r["scenario"] == scenario and not is_seed_row(r)]
+    tasks = list(dict.fromkeys(r["task"] for r in chosen))
+    policies = list(dict.fromkeys(r["policy"] for r in chosen))
+    table = {(r["task"], r["policy"]): r for r in chosen}
+    lines = [["policy", *tasks]]
+    lines += [[policy, *(_mean_with_success(table[(t, policy)], metric, fmt) if (t, policy) in table else "-"
+                         for t in tasks)] for policy in policies]
+    if not policies:
+        return ""
+    widths = [max(len(line[j]) for line in lines) for j in range(len(lines[0]))]
+    return "\n".join("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(line, widths)))
+                     for line in lines) + "\n"
+
+
 def scenario_markdown(rows: Sequence[Mapping[str, Any]], metric: str = "rmse_x", fmt: str = ".3f") -> str:
     """One metric's mean per task x policy (lines) and scenario (columns); a
     cell whose success rate is below 1 also shows it, e.g. ``5.02 (25 %)``. Per-seed rows are left out."""
@@ -331,10 +358,7 @@ def scenario_markdown(rows: Sequence[Mapping[str, Any]], metric: str = "rmse_x",
             if row is None:
                 cells.append("")
                 continue
-            text = format(row[f"{metric}_mean"], fmt)
-            if row["success_mean"] < 1.0:
-                text += f" ({100 * row['success_mean']:.0f} %)"
-            cells.append(text)
+            cells.append(_mean_with_success(row, metric, fmt))
         out.append(f"| {task} | {policy} | " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 
@@ -353,7 +377,8 @@ def overview_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
 __all__ = [
     "BOOTSTRAP_SEED", "COMPACT_METRICS", "INTERVAL_METRICS", "INTERVAL_SUFFIXES", "KEY_INTERVALS", "LABEL_KEYS",
     "SEED_LABEL_KEYS", "SUMMARY_KEYS", "TABLE_METRICS", "compact_markdown", "interval_estimates", "is_seed_row",
-    "metrics_row", "overview_markdown", "pooled_metrics_row", "pooled_row", "read_summary_csv", "scenario_markdown",
+    "metrics_row", "overview_markdown", "overview_text", "pooled_metrics_row", "pooled_row", "read_summary_csv",
+    "scenario_markdown",
     "seed_label", "summarise", "summary_columns", "summary_markdown", "summary_row", "summary_text", "table_cells",
     "table_header", "write_summary_csv", "write_summary_markdown",
 ]

@@ -20,6 +20,11 @@ record would be too large), on local worker processes (``--backend local``,
 ``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
 not depend on where they ran.
 
+It prints one overview (the RMSE of ``x - x_d`` per policy and task in the
+nominal scenario, with the success rate where below 100 %), names the files
+that hold everything else, and the two figures to open first
+(``smc_gym.report.first_figures``).
+
 Exit status 2, before any work, on a bad argument, a ``--models`` folder that
 does not exist, an ``--out`` folder that cannot be written, or a requested
 checkpoint that is missing; 1 if a cell fails (the message names it; no file
@@ -46,8 +51,10 @@ from smc_gym.report import (
     ALL_SCENARIOS,
     ALL_TASKS,
     RL_ALGORITHMS,
+    GridProgress,
     factories,
     figure_jobs,
+    first_figures,
     n_runs,
     policy_names,
     run_grid,
@@ -55,7 +62,7 @@ from smc_gym.report import (
     write_report,
 )
 from smc_gym.runner import BACKENDS, JobError, local_workers
-from smc_gym.tables import is_seed_row, summary_text
+from smc_gym.tables import is_seed_row, overview_text
 
 # Relative to the current folder: the repository root, where the README's commands run.
 DEFAULT_MODELS = Path("models")
@@ -143,15 +150,68 @@ def _policies(args: argparse.Namespace) -> dict[str, Any] | int:
     return policies
 
 
-def _print_tables(args: argparse.Namespace, result: Any, paths: list[Path]) -> None:
-    for task in args.tasks:
-        rows = [row for row in result.rows if row["task"] == task and not is_seed_row(row)]
-        print(f"\n== {task} (mean over {args.episodes} episodes x training seeds [95 % interval]; "
-              "per-seed rows in summary.csv) ==")
-        print(summary_text(rows), end="")
-    n_png = sum(p.suffix == ".png" for p in paths)
-    print(f"\nwrote {args.out / 'summary.csv'}, {args.out / 'summary.md'} and {n_png} figures under "
-          f"{args.out / 'figures'}")
+def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:
+    """What the run prints: one table (a policy per line, a task per column), where the rest is,
+    and the two figures to open first."""
+    scenario = "nominal" if "nominal" in args.scenarios else args.scenarios[0]
+    rows = [row for row in result.rows if not is_seed_row(row)]
+    lines = [f"RMSE of x - x_d [m] in the {scenario} scenario, mean over {args.episodes} episodes (and the training "
+             "seeds, for a trained policy); success rate in parentheses where below 100 %:", "",
+             overview_text(rows, scenario).rstrip("\n"), "",
+             f"Every metric, scenario and training seed, with 95 % intervals: {args.out / 'summary.csv'}, "
+             f"{args.out / 'summary.md'}"]
+    figures = [p for p in paths if p.suffix == ".png"]
+    first = first_figures(figures)
+    if first:
+        lines.append(f"Open first: {' and '.join(str(p) for p in first)} (of {len(figures)} figures under "
+                     f"{args.out / 'figures'})")
+    return "\n".join(lines)
+
+
+def _grid_bar(total_rows: int) -> Any:
+    """The rollouts' progress bar: it advances by each finished job's share of the work (its
+    scheduling cost), not by rows, so its first estimate of the time left is the first job's time
+    scaled by the work left; its text counts the rows done."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc="rollouts", file=sys.stderr,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}{postfix}]")
+    done = {"work": 0.0, "rows": 0}
+
+    def step(finished: GridProgress) -> None:
+        done["work"] += finished.work
+        done["rows"] += len(finished.rows)
+        last = f", last {finished.rows[-1]}" if finished.rows else ""
+        bar.set_postfix_str(f"{done['rows']}/{total_rows} rows{last}", refresh=False)
+        bar.update(min(1000, round(1000 * done["work"])) - bar.n)
+
+    return bar, step
+
+
+def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | None
+         ) -> tuple[Any, list[Path], float, float] | int:
+    """The grid, then the files: ``(result, paths, rollouts' seconds, files' seconds)``, or the exit status."""
+    from tqdm import tqdm
+
+    started = time.perf_counter()
+    bar, step = _grid_bar(n_runs(policies, args.scenarios))
+    with bar:
+        try:
+            result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
+                              backend=args.backend, address=args.address)
+        except (JobError, FileNotFoundError) as error:  # a cell failed or a checkpoint vanished: nothing written
+            bar.close()
+            print(f"evaluate.py: error: {error}", file=sys.stderr)
+            missing = isinstance(error, FileNotFoundError) or isinstance(error.__cause__, FileNotFoundError)
+            return 2 if missing else 1
+    rolled_out = time.perf_counter()
+    given = sys.argv[1:] if argv is None else argv
+    command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
+    n_figures = 0 if args.no_figures else len(figure_jobs(result))
+    with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as figures:
+        paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
+                             progress=lambda _: figures.update(), jobs=args.jobs if args.backend == "local" else 1)
+    return result, paths, rolled_out - started, time.perf_counter() - rolled_out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -160,44 +220,19 @@ def main(argv: list[str] | None = None) -> int:
     policies = _policies(args)
     if isinstance(policies, int):
         return policies
-
-    from tqdm import tqdm
-
     # One pool of local workers for the rollouts and the figures: the figures find the workers
     # started, with their modules imported.
     workers = local_workers(args.jobs) if args.backend == "local" and args.jobs > 1 else contextlib.nullcontext()
     with workers:
-        started = time.perf_counter()
-        total = n_runs(policies, args.scenarios)
-        with tqdm(total=total, desc="rollouts", unit="row", file=sys.stderr) as bar:
-            def step(what: str) -> None:
-                bar.set_postfix_str(what, refresh=False)
-                bar.update()
-
-            try:
-                result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
-                                  backend=args.backend, address=args.address)
-            except (JobError, FileNotFoundError) as error:  # a cell failed or a checkpoint vanished: nothing written
-                bar.close()
-                print(f"evaluate.py: error: {error}", file=sys.stderr)
-                missing = isinstance(error, FileNotFoundError) or isinstance(error.__cause__, FileNotFoundError)
-                return 2 if missing else 1
-        rolled_out = time.perf_counter()
-
-        given = sys.argv[1:] if argv is None else argv
-        command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
-        n_figures = 0 if args.no_figures else len(figure_jobs(result))
-        with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as bar:
-            paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
-                                 progress=lambda _: bar.update(), jobs=args.jobs if args.backend == "local" else 1)
-        reported = time.perf_counter()
-
-    _print_tables(args, result, paths)
+        ran = _run(args, policies, argv)
+    if isinstance(ran, int):
+        return ran
+    result, paths, rollouts, files = ran
+    print(_overview(args, result, paths))
     episodes = int(np.sum([row["episodes"] for row in result.rows if not is_seed_row(row)]))
     print(f"{len(result.rows)} rows, {episodes} episodes; elapsed {time.perf_counter() - start:.1f} s "
-          f"(backend {args.backend}): imports {imported:.1f} s of CPU before, then arguments {started - start:.1f} s, "
-          f"rollouts (with the workers' start) {rolled_out - started:.1f} s, tables and figures "
-          f"{reported - rolled_out:.1f} s")
+          f"(backend {args.backend}): imports {imported:.1f} s of CPU before, rollouts (with the workers' start) "
+          f"{rollouts:.1f} s, tables and figures {files:.1f} s")
     return 0
 
 
