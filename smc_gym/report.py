@@ -293,8 +293,9 @@ square (15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is 
 
 POLICY_CALL_ENV_STEPS = 150
 """How many env-steps cost about as much as one policy call: the weight of a job's policy calls
-in its scheduling cost (:func:`_cell_cost`). Profiled on the 2-core machine (the square task's
-cell, 15 policies x 80 envs): a policy call ~140 us, an env-step with its record ~1 us."""
+in its scheduling cost (:func:`_cell_cost`), a rough ratio for the square task's cell (15 policies
+x 80 envs). It orders the jobs and weighs the progress bar's steps (:class:`GridProgress`); no
+number of the results depends on it."""
 
 
 def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
@@ -431,10 +432,8 @@ def _one_thread(torch_too: bool) -> Iterator[None]:
     """One thread for the env kernel and (``torch_too``, where trained policies run) for torch while
     a cell runs, wherever it runs: the cells are the parallelism, as in the runner's worker
     processes, and a fixed torch thread count keeps the numbers independent of the machine. A cell
-    of a task's scenarios has batches large enough for the kernel's threads (1200 envs), and run
-    here (``jobs=1``) beside torch those stalled the default evaluation: stopped after 650 s and
-    297 s of CPU with no cell done, against 75 s and 39 s of CPU on one kernel thread (measured on
-    the 2-core machine under load)."""
+    of a task's scenarios has batches large enough for the kernel's threads (1200 envs); run here
+    (``jobs=1``) beside torch's threads, the kernel's would compete with them for the same cores."""
     import numba
 
     kernel_threads = numba.get_num_threads()

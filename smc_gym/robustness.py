@@ -41,7 +41,8 @@ arithmetic on the results:
 Controllers always keep the nominal model: a plant sweep changes the true
 plant (``params=``) while the policy is built from a nominal env.
 
-The harness is reached through one function, :func:`run_cells`.
+The harness is reached through one function, :func:`run_cells` (which calls
+:func:`smc_gym.evaluation.run_batch`).
 """
 
 from __future__ import annotations
@@ -523,9 +524,8 @@ RECORDS = ("summaries", "rollouts")
 MAX_BATCH_ENVS = 4096
 """At most this many envs in one batch of :func:`run_cells` with
 :class:`EpisodeSummaries` (~150 bytes per env whatever the horizon): past a few
-thousand envs a step's fixed cost (the policy call, the loop) is already a
-small share, measured on the square task's 4000-episode corner sweep: 1000
-envs per batch took 25 % more CPU than 4000. More cells run as several batches."""
+thousand envs a step's fixed cost (the policy call, the loop) is a small share
+of its time. More cells run as several batches; no number depends on it (tested)."""
 BATCH_ENV_STEPS = 3_000_000
 """At most this many env-steps (envs x steps per episode) in one batch of
 :func:`run_cells` with the full record (~100 bytes per env-step, so a batch

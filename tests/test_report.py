@@ -281,3 +281,15 @@ def test_rows_and_kept_episodes_do_not_depend_on_how_the_scenarios_are_grouped(g
     alone = compare({"asmc": BASELINES["asmc"]}, "square", "nominal", 2, 3)["asmc"].select([0])
     alone.diagnostics = {}  # the grid keeps none (the overlay figures do not read them)
     _assert_same_rollouts(one.kept[("square", "nominal")]["asmc"], alone)
+
+
+def test_the_two_figures_to_open_first_are_the_square_waves_overlay_and_metrics():
+    from smc_gym.report import first_figures
+
+    names = ["thesis_stabilise_states.png", "metrics_stabilise.png", "overlay_stabilise_nominal.png",
+             "metrics_square.png", "overlay_square_nominal.png", "summary.csv"]
+    assert [p.name for p in first_figures(Path("out") / n for n in names)] == ["overlay_square_nominal.png",
+                                                                              "metrics_square.png"]
+    assert [p.name for p in first_figures(names[:3])] == ["overlay_stabilise_nominal.png", "metrics_stabilise.png"]
+    assert [p.name for p in first_figures(["metrics_track.png"])] == ["metrics_track.png"]
+    assert first_figures(["summary.csv"]) == []

@@ -56,7 +56,9 @@ def test_evaluate_end_to_end(tmp_path):
     for png in pngs:
         image = imread(png)
         assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100 and image.std() > 0.01, png
-    assert "elapsed" in result.stdout and "stabilise  nominal   smc" in result.stdout
+    assert "elapsed" in result.stdout and len(result.stdout.splitlines()) < 20  # one overview, not every table
+    figures = out / "figures"
+    assert f"Open first: {figures / 'overlay_square_nominal.png'} and {figures / 'metrics_square.png'}" in result.stdout
     assert not [p for p in out.rglob("*") if ".tmp" in p.name]
 
 

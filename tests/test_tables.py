@@ -239,3 +239,20 @@ def test_interval_estimates_equal_one_bootstrap_per_column_exactly() -> None:
         assert str(got) == str(expected)  # every number to the last digit (NaN != NaN: compare the spelling)
     assert interval_estimates(strata)["final_K_hat_n"] == 0
     assert interval_estimates(strata)["settling_time_settled_n"] < 53
+
+
+def test_the_overview_is_one_line_per_policy_and_one_column_per_task():
+    from smc_gym.tables import overview_text
+
+    def row(task, policy, scenario, rmse, success):
+        return {"task": task, "policy": policy, "scenario": scenario, "rmse_x_mean": rmse, "success_mean": success}
+
+    rows = [row("stabilise", "smc", "nominal", 0.1234, 1.0), row("stabilise", "ppo", "nominal", 0.5, 0.25),
+            row("stabilise", "ppo/seed0", "nominal", 9.0, 1.0), row("square", "smc", "nominal", 1.0, 0.95),
+            row("square", "smc", "none", 7.0, 1.0)]
+    lines = overview_text(rows, "nominal").splitlines()
+    assert [line.split() for line in lines] == [["policy", "stabilise", "square"],
+                                                ["smc", "0.123", "1.000", "(95", "%)"],
+                                                ["ppo", "0.500", "(25", "%)", "-"]]
+    assert len({len(line) for line in lines}) == 1  # aligned columns
+    assert overview_text(rows, "noise") == ""
