@@ -1,7 +1,8 @@
 """The record of a set of episodes (:class:`Rollouts`) and its ``.npz`` file.
 
-This module sits below the run API (:mod:`smc_gym.evaluation`) and the
-metrics (:mod:`smc_gym.metrics`): both import it, it imports neither.
+This module sits below the recorder that fills it (:mod:`smc_gym.recorders`),
+the run API (:mod:`smc_gym.evaluation`) and the metrics (:mod:`smc_gym.metrics`):
+they import it, it imports none of them.
 """
 
 from __future__ import annotations
