@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -84,6 +85,16 @@ RECORDED_INFO = ("state", "reference", "force", "disturbance")
 """The info entries :class:`RecordRollouts` reads."""
 
 
+@dataclass
+class _BlockRows:
+    """Where a policy's block of envs goes in a record: its rows, which of the block's envs they
+    are, and the record's columns cut to those rows (views, made once)."""
+
+    rows: slice
+    local: Any
+    views: dict[str, np.ndarray] = field(default_factory=dict)
+
+
 class RecordRollouts:
     """Everything, into a :class:`~smc_gym.rollouts.Rollouts`: of every env, or
     of the envs ``envs`` only.
@@ -111,7 +122,7 @@ class RecordRollouts:
         chosen = list(seeds) if self.envs is None else [seeds[i] for i in self.envs.tolist()]
         self.n = n
         self.r = Rollouts.empty(kept, steps, dt, chosen, self.policy, self.task, self.scenario)
-        self._blocks: dict[tuple[int, int], tuple[slice, Any]] = {}  # block -> its record rows, its kept envs
+        self._blocks: dict[tuple[int, int], _BlockRows] = {}  # a policy's block of envs -> its record rows
         self._diagnosed: dict[str, list[slice]] = {}  # diagnostic -> the record rows that have it
         self._stateful: list[slice] = []  # the record rows with a per-env policy state
         self._cleared = False
@@ -127,45 +138,61 @@ class RecordRollouts:
         chosen = params if self.envs is None else [params[i] for i in self.envs.tolist()]
         r.params[:] = [(p.m_p, p.m_c, p.L) for p in chosen]
 
-    def _block(self, block: slice) -> tuple[slice, Any]:
-        """The record rows of a policy's block, and which of its envs they are (block indices; a
-        slice where they are consecutive, so that a write is a view's)."""
+    def _block(self, block: slice) -> _BlockRows:
+        """The record rows of a policy's block and which of its envs they are (block indices: a slice
+        where they are consecutive, an int for one env, so that a write is a view's or a scalar's)."""
         key = (block.start, block.stop)
-        if key not in self._blocks:
+        part = self._blocks.get(key)
+        if part is None:
             if self.envs is None:
-                self._blocks[key] = (block, slice(None))
+                part = _BlockRows(block, slice(None))
             else:
                 first, last = np.searchsorted(self.envs, [block.start, block.stop])
-                local = self.envs[first:last] - block.start
-                if local.size and local[-1] - local[0] == local.size - 1:
+                local: Any = self.envs[first:last] - block.start
+                if local.size == 1:
+                    local = int(local[0])
+                elif local.size and local[-1] - local[0] == local.size - 1:
                     local = slice(int(local[0]), int(local[-1]) + 1)
-                self._blocks[key] = (slice(int(first), int(last)), local)
-        return self._blocks[key]
+                part = _BlockRows(slice(int(first), int(last)), local)
+            part.views["action"] = self.r.action[part.rows]
+            self._blocks[key] = part
+        return part
 
     def act(self, k: int, block: slice, rows: Rows, action: np.ndarray, policy_state: Any,
             diagnostics: Mapping[str, Any] | None) -> None:
-        mine, local = self._block(block)
-        n = block.stop - block.start
-        if mine.start == mine.stop:
+        part = self._block(block)
+        if part.rows.start == part.rows.stop:
             return
+        n = block.stop - block.start
         if self.envs is not None:
             rows = slice(None)  # a subset is written whether its envs run or not
-        every = isinstance(rows, slice)
-        r = self.r
+        pick = part.local if isinstance(rows, slice) else rows
         for key, value in (diagnostics or {}).items():
-            column = r.diagnostics.get(key)
-            if column is None:
-                column = r.diagnostics[key] = np.full(r.action.shape, math.nan)
-            _note(self._diagnosed.setdefault(key, []), mine)
+            view = part.views.get(f"diagnostic {key}")
+            if view is None:
+                view = part.views[f"diagnostic {key}"] = self._column(key, part.rows)
             if type(value) is not np.ndarray or value.shape != (n,):
                 value = np.asarray(value, dtype=np.float64).reshape(n)
-            _write(column[mine], k, rows, value[local] if every else value[rows])
-        _write(r.action[mine], k, rows, action[local, 0] if every else action[rows, 0])
+            view[rows, k] = value[pick]  # the assignment casts to float64, as asarray would
+        part.views["action"][rows, k] = action[pick, 0]
         if isinstance(policy_state, np.ndarray) and policy_state.shape == (n,):
+            view = part.views.get("policy state")
+            if view is None:
+                view = part.views["policy state"] = self._column(None, part.rows)
+            view[rows, k] = policy_state[pick]
+
+    def _column(self, diagnostic: str | None, rows: slice) -> np.ndarray:
+        """The rows ``rows`` of a diagnostic's column (``None``: the policy state's), made on first use."""
+        r = self.r
+        if diagnostic is None:
             if r.policy_state is None:
                 r.policy_state = np.full(r.action.shape, math.nan)
-            _note(self._stateful, mine)
-            _write(r.policy_state[mine], k, rows, policy_state[local] if every else policy_state[rows])
+            self._stateful.append(rows)
+            return r.policy_state[rows]
+        if diagnostic not in r.diagnostics:
+            r.diagnostics[diagnostic] = np.full(r.action.shape, math.nan)
+        self._diagnosed.setdefault(diagnostic, []).append(rows)
+        return r.diagnostics[diagnostic][rows]
 
     def step(self, k: int, rows: Rows, obs: np.ndarray, reward: np.ndarray, info: Mapping[str, Any]) -> None:
         r, n = self.r, self.n
@@ -206,16 +233,6 @@ class RecordRollouts:
         if not _overlaps(self._stateful, start, stop):
             r.policy_state = None
         return r
-
-
-def _write(column: np.ndarray, k: int, rows: Rows, values: np.ndarray) -> None:
-    column[rows, k] = values  # the assignment casts to the column's float64, as asarray would
-
-
-def _note(spans: list[slice], rows: slice) -> None:
-    if not spans or spans[-1] != rows:
-        if rows not in spans:
-            spans.append(rows)
 
 
 def _overlaps(spans: Sequence[slice], start: int, stop: int) -> bool:
