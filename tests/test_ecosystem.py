@@ -21,7 +21,7 @@ import pytest
 import smc_gym
 from smc_gym import BoundedNoise, CartPoleParams, Sine
 from smc_gym.config import RK4_IMAGINARY_AXIS_LIMIT, swing_frequency
-from smc_gym.dynamics import rk4_step
+from smc_gym.dynamics import Plant, rk4_step
 from smc_gym.vector_env import CartPoleVectorEnv
 
 IDS = smc_gym.ENV_IDS
@@ -67,6 +67,7 @@ def _assert_typed(info: dict, batch: int | None) -> None:
     assert np.asarray(info["failure"]).dtype.kind == "i"
 
 
+@pytest.mark.slow
 def test_infos_are_numeric_and_present_at_reset_and_every_step() -> None:
     env = gym.make("SmcCartPole-stabilise-v0")
     vec = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=3)
@@ -102,6 +103,7 @@ def test_sb3_infos_are_the_single_envs() -> None:
             assert type(info["failure"]) is np.int64
 
 
+@pytest.mark.slow
 def test_the_harness_records_failure_names() -> None:
     from smc_gym.evaluation import rollout
 
@@ -113,6 +115,7 @@ def test_the_harness_records_failure_names() -> None:
     assert r.failure.tolist() == ["fallen", "fallen"] and r.terminated.all()
 
 
+@pytest.mark.slow
 def test_torchrl_single_env_passes_check_env_specs_for_every_id() -> None:
     pytest.importorskip("torchrl")
     from torchrl.envs import GymEnv
@@ -133,6 +136,7 @@ def test_torchrl_single_env_passes_check_env_specs_for_every_id() -> None:
         env.close()
 
 
+@pytest.mark.slow
 def test_torchrl_wraps_the_native_vector_env_for_every_id() -> None:
     pytest.importorskip("torchrl")
     from torchrl.envs import GymWrapper
@@ -182,6 +186,7 @@ TORCHRL_VECTOR_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_torchrl_vector_env_passes_check_env_specs_for_every_id(tmp_path: Path) -> None:
     pytest.importorskip("torchrl")
     script = tmp_path / "torchrl_vector.py"
@@ -209,6 +214,7 @@ def _copies(env):
     return [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("disturbance", DISTURBANCES, ids=lambda d: getattr(d, "__name__", repr(d)))
 @pytest.mark.parametrize("keywords", [{}, ALL_KEYWORDS], ids=["defaults", "all-keywords"])
 def test_a_running_single_env_copies_and_continues_bit_identically(disturbance, keywords) -> None:
@@ -463,7 +469,7 @@ def test_rk4_beyond_the_bound_pumps_energy_into_a_free_swing() -> None:
     def amplitude_after(h: float, steps: int = 200) -> float:
         state = (math.pi + 1e-3, 0.0, 0.0, 0.0)
         for _ in range(steps):
-            state = rk4_step(state, 0.0, 0.0, 0.0, 0.0, h, p.m_p, p.m_t, p.L, p.g, -1.0)
+            state = rk4_step(state, 0.0, 0.0, 0.0, 0.0, h, Plant.of(p, -1.0))
         return abs(state[0] - math.pi) + abs(state[1]) * h
 
     assert amplitude_after(0.95 * h_max) < 1e-2

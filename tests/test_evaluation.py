@@ -77,6 +77,7 @@ STABILISING = Linear([106.9, 28.2, -10.0, -17.2])  # an LQR gain of the nominal 
 ZERO = Linear([0.0, 0.0, 0.0, 0.0], name="ZERO")  # the pole falls
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", list(SCENARIOS))
 def test_every_policy_gets_the_same_episodes(scenario):
     task = "track"
@@ -272,6 +273,7 @@ def _assert_same_rollouts(a, b) -> None:
         assert np.array_equal(a.policy_state, b.policy_state, equal_nan=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy, task, scenario", [("asmc", "square", "noise"), ("pendulum-smc", "track", "mismatch"),
                                                     ("lqr", "stabilise", "nominal")])
 def test_the_batched_path_gives_the_env_by_env_numbers(policy: str, task: str, scenario: str) -> None:
@@ -443,6 +445,7 @@ def _policies_with_trained(task: str) -> dict:
     return {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task, scenario", [("track", "noise"), ("square", "mismatch"), ("stabilise", "none")])
 def test_compare_gives_each_policys_own_run(task: str, scenario: str) -> None:
     """All policies in one vector env: each record is that policy's run alone in lockstep single
@@ -488,6 +491,7 @@ def _assert_close_rollouts(a, b) -> None:
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-3, atol=1e-3, err_msg=name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task, n_episodes", [("track", 4), ("square", 3)])
 def test_compare_scenarios_gives_each_scenarios_own_comparison(task: str, n_episodes: int) -> None:
     """Every scenario in one vector env (envs differing in disturbance and parameter noise, a policy
@@ -549,6 +553,7 @@ def _kept(task: str, policies, kept_episodes, diagnostics: bool):
     return scenarios, batch, kept
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["track", "stabilise"])
 def test_summaries_and_kept_episodes_give_the_full_records_numbers(task: str) -> None:
     """Only the metrics and a few full records, from the same loop: the metrics are episode_metrics

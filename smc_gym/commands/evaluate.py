@@ -46,6 +46,7 @@ import numpy as np
 
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
+from smc_gym.extras import require
 from smc_gym.io import prepare_output_dir
 from smc_gym.report import (
     ALL_SCENARIOS,
@@ -172,7 +173,8 @@ def _grid_bar(total_rows: int) -> Any:
     """The rollouts' progress bar: it advances by each finished job's share of the work (its
     scheduling cost), not by rows, so its first estimate of the time left is the first job's time
     scaled by the work left; its text counts the rows done."""
-    from tqdm import tqdm
+    with require("study", "smc-gym evaluate's progress bar"):
+        from tqdm import tqdm
 
     bar = tqdm(total=1000, desc="rollouts", file=sys.stderr,
                bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}{postfix}]")
@@ -191,7 +193,8 @@ def _grid_bar(total_rows: int) -> Any:
 def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | None
          ) -> tuple[Any, list[Path], float, float] | int:
     """The grid, then the files: ``(result, paths, rollouts' seconds, files' seconds)``, or the exit status."""
-    from tqdm import tqdm
+    with require("study", "smc-gym evaluate's progress bar"):
+        from tqdm import tqdm
 
     started = time.perf_counter()
     bar, step = _grid_bar(n_runs(policies, args.scenarios))

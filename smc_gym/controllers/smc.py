@@ -31,7 +31,7 @@ Chapter II's single-input SMC (:class:`PendulumSMC`), (II.30)-(II.37), (II.49)::
 
 In every case the force sent to the plant is ``clip(u, -max_force, max_force)``
 and the action ``u_sat / max_force``. The law is written once, vectorised over
-``n_envs`` (:meth:`_SlidingMode.compute_action`); a ``(4,)`` observation is the
+``n_envs`` (:meth:`SlidingMode.compute_action`); a ``(4,)`` observation is the
 ``n = 1`` case. ``predict`` runs a compiled copy of it that gives the same bits
 (:mod:`smc_gym.controllers.compiled`, "The compiled law" in ``docs/controllers.md``).
 
@@ -64,7 +64,7 @@ from typing import Any
 import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
-from ..validation import check_nonnegative, check_positive
+from ..validation import check_number
 from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip, sat
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
@@ -81,7 +81,7 @@ def _check_switching(switching: Any) -> str:
     return switching
 
 
-class _SlidingMode(DiagnosticController):
+class SlidingMode(DiagnosticController):
     """What the sliding-mode controllers share: ``u_eq``, the switching term,
     the (optionally adaptive) gain, saturation and diagnostics.
 
@@ -95,19 +95,19 @@ class _SlidingMode(DiagnosticController):
                  eta: float, K_hat0: float, K_min: float, K_max: float | None, sigma: float,
                  params: CartPoleParams | None, dt: float, max_force: float, name: str | None) -> None:
         super().__init__(params=params, dt=dt, max_force=max_force, name=name)
-        self.K = check_positive("K", K)
-        self.phi_1 = check_positive("phi_1", phi_1)
+        self.K = check_number("K", K, low=0, low_open=True)
+        self.phi_1 = check_number("phi_1", phi_1, low=0, low_open=True)
         self.switching = _check_switching(switching)
         self._sw = SWITCHING[self.switching]
         if adaptation is not None and adaptation not in ADAPTATIONS:
             raise ValueError(f"adaptation must be one of {ADAPTATIONS} (or None for a fixed gain), got {adaptation!r}")
         self.adaptation = adaptation
         self.stateful = adaptation is not None
-        self.eta = check_positive("eta", eta)
-        self.K_hat0 = check_positive("K_hat0", K_hat0)
-        self.K_min = check_nonnegative("K_min", K_min)
-        self.K_max = self.max_force if K_max is None else check_positive("K_max", K_max)
-        self.sigma = check_nonnegative("sigma", sigma)
+        self.eta = check_number("eta", eta, low=0, low_open=True)
+        self.K_hat0 = check_number("K_hat0", K_hat0, low=0, low_open=True)
+        self.K_min = check_number("K_min", K_min, low=0)
+        self.K_max = self.max_force if K_max is None else check_number("K_max", K_max, low=0, low_open=True)
+        self.sigma = check_number("sigma", sigma, low=0)
         if adaptation == "bounded":
             if not self.K_min <= self.K_hat0 <= self.K_max:
                 raise ValueError(f"K_hat0 must lie in [K_min, K_max] = [{self.K_min}, {self.K_max}], "
@@ -168,7 +168,7 @@ class _SlidingMode(DiagnosticController):
         law's actions and ``K_hat`` bit for bit; ``"tanh"`` switching and a subclass that overrides
         the law (``compute_action``, ``_surface`` or ``_adapt``) run :meth:`compute_action`.
         """
-        constants = self._law_constants()
+        constants = self.law_constants()
         if constants is None:
             return super().predict(observation, state, episode_start, deterministic)
         action, state, _ = self._run(observation, state, episode_start,
@@ -176,7 +176,7 @@ class _SlidingMode(DiagnosticController):
                                                                                                     constants)))
         return action, state
 
-    def _law_constants(self) -> tuple[float, ...] | None:
+    def law_constants(self) -> tuple[float, ...] | None:
         """The constants of the compiled law at this call (``sliding_mode_step``), or ``None`` where
         :meth:`compute_action` must run: a subclass's own law, or ``"tanh"`` switching (numpy's
         ``np.tanh`` and libm's ``tanh``, which compiled code calls, differ in the last bit for about
@@ -219,7 +219,7 @@ class _SlidingMode(DiagnosticController):
         return f"{type(self).__name__}(name={self.name!r}, switching={self.switching!r}, phi_1={self.phi_1}, {gain})"
 
 
-class DecoupledSMC(_SlidingMode):
+class DecoupledSMC(SlidingMode):
     """Decoupled sliding-mode control with a fixed gain, thesis (III.25)-(III.30).
 
     ::
@@ -254,18 +254,18 @@ class DecoupledSMC(_SlidingMode):
                  params: CartPoleParams | None = None, dt: float = 0.01, max_force: float = 50.0,
                  name: str | None = None) -> None:
         self._init_surfaces(c1, c2, z_U, phi_z)
-        _SlidingMode.__init__(self, K=K, phi_1=phi_1, switching=switching, adaptation=None, eta=1.0,
+        SlidingMode.__init__(self, K=K, phi_1=phi_1, switching=switching, adaptation=None, eta=1.0,
                               K_hat0=K, K_min=0.0, K_max=None, sigma=0.0, params=params, dt=dt,
                               max_force=max_force, name=name or self._default_name(None, switching))
 
     def _init_surfaces(self, c1: float, c2: float, z_U: float, phi_z: float) -> None:
-        self.c1 = check_positive("c1", c1)
-        self.c2 = check_positive("c2", c2)
-        z_U = check_positive("z_U", z_U)
+        self.c1 = check_number("c1", c1, low=0, low_open=True)
+        self.c2 = check_number("c2", c2, low=0, low_open=True)
+        z_U = check_number("z_U", z_U, low=0, low_open=True)
         if not z_U < 1.0:
             raise ValueError(f"z_U must be in (0, 1) (III.29), got {z_U!r}")
         self.z_U = z_U
-        self.phi_z = check_positive("phi_z", phi_z)
+        self.phi_z = check_number("phi_z", phi_z, low=0, low_open=True)
         self._c = self.c1
 
     @staticmethod
@@ -336,12 +336,12 @@ class AdaptiveDecoupledSMC(DecoupledSMC):
         if adaptation not in ADAPTATIONS:
             raise ValueError(f"adaptation must be one of {ADAPTATIONS}, got {adaptation!r}")
         self._init_surfaces(c1, c2, z_U, phi_z)
-        _SlidingMode.__init__(self, K=K_hat0, phi_1=phi_1, switching=switching, adaptation=adaptation, eta=eta,
+        SlidingMode.__init__(self, K=K_hat0, phi_1=phi_1, switching=switching, adaptation=adaptation, eta=eta,
                               K_hat0=K_hat0, K_min=K_min, K_max=K_max, sigma=sigma, params=params, dt=dt,
                               max_force=max_force, name=name or self._default_name(adaptation, switching))
 
 
-class PendulumSMC(_SlidingMode):
+class PendulumSMC(SlidingMode):
     """Chapter II's single-input SMC on the pendulum alone (II.30)-(II.37), (II.49).
 
     ::
@@ -372,7 +372,7 @@ class PendulumSMC(_SlidingMode):
                  adaptation: str | None = None, eta: float = 2.0, K_hat0: float = 5.0, K_min: float = 2.0,
                  K_max: float | None = None, sigma: float = 0.5, *, params: CartPoleParams | None = None,
                  dt: float = 0.01, max_force: float = 50.0, name: str | None = None) -> None:
-        self.c = check_positive("c", c)
+        self.c = check_number("c", c, low=0, low_open=True)
         self._c = self.c
         if name is None:
             name = {None: "PendulumSMC", "bounded": "PendulumASMC"}.get(adaptation, "PendulumASMC-thesis")
@@ -399,7 +399,7 @@ def _compiled_surface(cls: type) -> str | None:
         return _COMPILED_SURFACE[cls]
     except KeyError:
         pass
-    own = cls.compute_action is _SlidingMode.compute_action and cls._adapt is _SlidingMode._adapt
+    own = cls.compute_action is SlidingMode.compute_action and cls._adapt is SlidingMode._adapt
     surface = {DecoupledSMC._surface: "decoupled", PendulumSMC._surface: "pendulum"}.get(cls._surface) if own else None
     _COMPILED_SURFACE[cls] = surface
     return surface
