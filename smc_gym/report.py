@@ -20,12 +20,13 @@ from typing import Any
 from . import chapter2, checkpoints
 from .config import EnvConfig
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, make_env, run_rollouts
+from .evaluation import DEFAULT_SEED, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
-from .metric_runs import compare_metrics
+from .recorders import Fanout, RecordRollouts
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
 from .scenarios import SCENARIOS
+from .summaries import EpisodeSummaries
 from .tables import (
     SEED_LABEL_KEYS,
     is_seed_row,
@@ -149,19 +150,34 @@ FIXED_GAIN = ("smc", "smc-sign")
 ADAPTIVE_GAIN = ("asmc", "asmc-thesis")
 
 
+@dataclass(frozen=True)
+class GridProgress:
+    """One finished job of :func:`run_grid`, as its ``progress`` callback gets it.
+
+    Attributes:
+        rows: the job's table rows as ``task/scenario/policy`` (none for a thesis run).
+        work: the job's share of the grid's work, by the jobs' scheduling costs (the shares of
+            every job sum to 1): what a progress bar can advance by, so that its estimate of the
+            time left weighs a large cell as large.
+    """
+
+    rows: tuple[str, ...]
+    work: float
+
+
 def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequence[str], n_episodes: int = 20,
              seed: int = DEFAULT_SEED, keep_scenarios: Sequence[str] = ("nominal",), thesis_runs: bool = True,
-             progress: Callable[[str], None] | None = None, jobs: int | None = 1, backend: str = "local",
+             progress: Callable[[GridProgress], None] | None = None, jobs: int | None = 1, backend: str = "local",
              address: str | None = None) -> GridResult:
     """Run every task's policies in every scenario on the seeds ``seed ..``.
 
     The cells are independent jobs (:mod:`smc_gym.runner`): on
     ``backend="local"`` in ``jobs`` worker processes (1: here), on ``"ray"``
     as Ray tasks. A cell is a task in some of the scenarios (all of them
-    unless its record would pass :data:`MAX_CELL_ENV_STEPS`,
-    :func:`scenario_groups`) and runs all its policies and scenarios in one
-    vector env (:func:`~smc_gym.metric_runs.compare_metrics`), each policy
-    called once per step for all its scenarios and episodes; the thesis runs
+    unless it would pass :data:`MAX_CELL_ENV_STEPS`, :func:`scenario_groups`)
+    and runs all its policies and scenarios in one
+    :func:`~smc_gym.evaluation.run_batch`, each policy called once per step
+    for all its scenarios and episodes; the thesis runs
     are jobs beside the cells. The factories must be picklable, as
     :func:`factories`' are. The result does not depend on the backend, the
     number of workers or how the scenarios are grouped (tested).
@@ -177,7 +193,7 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
             without the policies' diagnostics; the thesis runs have theirs).
         thesis_runs: also run one episode from the thesis's initial state (nominal scenario)
             for the controllers the thesis's figures show.
-        progress: called with a short description of each row, as its cell finishes.
+        progress: called with the :class:`GridProgress` of each job as it finishes.
         jobs: ``local``: worker processes (``None``: the runner's default); ``ray``: at most
             this many cells at once.
         backend: ``"local"`` or ``"ray"``.
@@ -190,21 +206,16 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     _check_grid(scenarios, jobs)
     cells = [(task, group) for task in policies
              for group in scenario_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
-    work = [Job(_run_cell, (task, group, dict(policies[task]), n_episodes, seed,
-                            tuple(s for s in group if s in keep_scenarios)),
-                label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
-                       f"policies={','.join(policies[task])} seeds={seed}..{seed + n_episodes - 1}"),
-                cost=_cell_cost(_max_steps(task), _n_rollouts(policies[task]), len(group) * n_episodes))
-            for task, group in cells]
-
+    work = [_cell_job(task, group, policies[task], n_episodes, seed, keep_scenarios) for task, group in cells]
     controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
     work += thesis_work
     chapter2_run = len(thesis_work) > len(controllers)
 
+    total_cost = sum(job.cost for job in work)
+
     def report(k: int, out: Any) -> None:
-        if k < len(cells):
-            for row in out[0]:
-                progress(f"{row['task']}/{row['scenario']}/{row['policy']}")  # type: ignore[misc]
+        rows = tuple(f"{row['task']}/{row['scenario']}/{row['policy']}" for row in out[0]) if k < len(cells) else ()
+        progress(GridProgress(rows, work[k].cost / total_cost))  # type: ignore[misc]
 
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
@@ -218,6 +229,15 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     return result
 
 
+def _cell_job(task: str, group: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
+              keep_scenarios: Sequence[str]) -> Job:
+    """The job of one cell of :func:`run_grid`: a task in the scenarios ``group``."""
+    return Job(_run_cell, (task, group, dict(named), n_episodes, seed, tuple(s for s in group if s in keep_scenarios)),
+               label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
+                      f"policies={','.join(named)} seeds={seed}..{seed + n_episodes - 1}"),
+               cost=_cell_cost(_max_steps(task), _n_rollouts(named), len(group) * n_episodes))
+
+
 MAX_CELL_ENV_STEPS = 8_000_000
 """At most this many env-steps (envs x steps per episode) in one job of :func:`run_grid`
 (:func:`scenario_groups`): a larger grid (more policies, scenarios or episodes) splits into
@@ -228,8 +248,9 @@ square (15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is 
 
 POLICY_CALL_ENV_STEPS = 150
 """How many env-steps cost about as much as one policy call: the weight of a job's policy calls
-in its scheduling cost (:func:`_cell_cost`). Profiled on the 2-core machine (the square task's
-cell, 15 policies x 80 envs): a policy call ~140 us, an env-step with its record ~1 us."""
+in its scheduling cost (:func:`_cell_cost`), a rough ratio for the square task's cell (15 policies
+x 80 envs). It orders the jobs and weighs the progress bar's steps (:class:`GridProgress`); no
+number of the results depends on it."""
 
 
 def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
@@ -274,7 +295,7 @@ def _thesis_jobs(policies: Mapping[str, Mapping[str, PolicyEntry]], seed: int
 
 def _thesis_run(policy: Any, task: str, label: str, seed: int) -> Rollouts:
     """One episode of ``task`` from the thesis's initial state (nominal scenario), for its figures."""
-    return run_rollouts(policy, task, "nominal", 1, seed, label=label, initial_state=THESIS_INITIAL_STATE)
+    return compare({label: policy}, task, "nominal", 1, seed, initial_state=THESIS_INITIAL_STATE)[label]
 
 
 def _n_rollouts(named: Mapping[str, PolicyEntry]) -> int:
@@ -294,9 +315,9 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     """One task in some scenarios: the summary row(s) of each scenario and policy, and for the
     scenarios in ``keep`` each policy's first episode (label -> record, without the policies' diagnostics).
 
-    Every policy, training seed and scenario runs in one vector env
-    (:func:`~smc_gym.metric_runs.compare_metrics`, the numbers of one run each),
-    which keeps the episodes' metrics, not their records.
+    Every policy, training seed and scenario runs in one :func:`~smc_gym.evaluation.run_batch`,
+    which keeps the episodes' metrics (:class:`~smc_gym.summaries.EpisodeSummaries`) and the
+    full record of the kept episodes only.
     """
     env = make_env(task)
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
@@ -307,30 +328,58 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
             runnable[label] = entry(env)
     if len(runnable) != _n_rollouts(named):
         raise ValueError(f"policy labels and per-seed labels must differ, got {list(named)}")
+    seeds = episode_seeds(n_episodes, seed)
+    kept_scenarios = [c for c, scenario in enumerate(scenarios) if scenario in keep]
+    # Each run's first episode in the kept scenarios, run after run (the batch's env order).
+    kept_envs = [(g * len(scenarios) + c) * len(seeds) for g in range(len(runnable)) for c in kept_scenarios]
+    summaries = EpisodeSummaries()
+    # The overlay figures read the kept episodes' states and forces, not the policies' diagnostics:
+    # without them each sliding-mode law runs its compiled predict.
+    kept = RecordRollouts(task=task, diagnostics=False, envs=kept_envs)
     with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) for e in named.values())):
-        # The overlay figures read the kept episodes' states and forces, not the policies' diagnostics:
-        # without them each sliding-mode law runs its compiled predict.
-        runs = compare_metrics(runnable, task, scenarios, n_episodes, seed, keep={s: [0] for s in keep},
-                               diagnostics=False)
-    labels = {"task": task, "seed": runs.seeds[0]}
+        batch = run_batch(runnable, [EnvConfig(**env_kwargs_of(task, s)) for s in scenarios], seeds,
+                          recorder=Fanout(summaries, kept) if kept_envs else summaries)
+    episodes = summaries.result()
+
+    def metrics(run: str, c: int) -> dict[str, Any]:
+        envs = batch.envs(run, c)
+        return episodes.block(envs.start, envs.stop).metrics
+
+    def first_episode(run: str, c: int) -> Rollouts:
+        row = batch.labels.index(run) * len(kept_scenarios) + kept_scenarios.index(c)
+        return kept.part(row, row + 1)
+
+    return _cell_rows(task, scenarios, named, seeds[0], metrics), {
+        scenarios[c]: {label: _first_run(first_episode(_first_label(label, entry), c), label, scenarios[c])
+                       for label, entry in named.items()} for c in kept_scenarios}
+
+
+def _first_label(label: str, entry: PolicyEntry) -> str:
+    """The run label of a table row's first run: the policy's, or its first training seed's."""
+    return seed_label(label, entry.seeds[0]) if isinstance(entry, TrainedSeeds) else label
+
+
+def _first_run(r: Rollouts, label: str, scenario: str) -> Rollouts:
+    r.policy, r.scenario = label, scenario
+    return r
+
+
+def _cell_rows(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], first_seed: int,
+               metrics: Callable[[str, int], dict[str, Any]]) -> list[dict[str, Any]]:
+    """The table rows of a cell, scenario after scenario, from ``metrics(run label, scenario index)``:
+    one per baseline, and per trained algorithm a pooled row then one per training seed."""
+    labels = {"task": task, "seed": first_seed}
     rows: list[dict[str, Any]] = []
-    kept: dict[str, dict[str, Rollouts]] = {}
-    for scenario in scenarios:
-        metrics = runs.metrics[scenario]
+    for c, scenario in enumerate(scenarios):
         for label, entry in named.items():
             if isinstance(entry, TrainedSeeds):
-                per_seed = [metrics[seed_label(label, k)] for k in entry.seeds]
+                per_seed = [metrics(seed_label(label, k), c) for k in entry.seeds]
                 rows.append(pooled_metrics_row(per_seed, entry.seeds, policy=label, scenario=scenario, **labels))
                 rows.extend(metrics_row(values, policy=seed_label(label, k), scenario=scenario,
                                         training_seeds=str(k), **labels) for k, values in zip(entry.seeds, per_seed))
-                first = seed_label(label, entry.seeds[0])
             else:
-                rows.append(metrics_row(metrics[label], policy=label, scenario=scenario, **labels))
-                first = label
-            if scenario in keep:
-                kept.setdefault(scenario, {})[label] = runs.kept[scenario][first]
-                kept[scenario][label].policy = label
-    return rows, kept
+                rows.append(metrics_row(metrics(label, c), policy=label, scenario=scenario, **labels))
+    return rows
 
 
 @contextlib.contextmanager
@@ -338,10 +387,8 @@ def _one_thread(torch_too: bool) -> Iterator[None]:
     """One thread for the env kernel and (``torch_too``, where trained policies run) for torch while
     a cell runs, wherever it runs: the cells are the parallelism, as in the runner's worker
     processes, and a fixed torch thread count keeps the numbers independent of the machine. A cell
-    of a task's scenarios has batches large enough for the kernel's threads (1200 envs), and run
-    here (``jobs=1``) beside torch those stalled the default evaluation: stopped after 650 s and
-    297 s of CPU with no cell done, against 75 s and 39 s of CPU on one kernel thread (measured on
-    the 2-core machine under load)."""
+    of a task's scenarios has batches large enough for the kernel's threads (1200 envs); run here
+    (``jobs=1``) beside torch's threads, the kernel's would compete with them for the same cores."""
     import numba
 
     kernel_threads = numba.get_num_threads()
@@ -411,6 +458,21 @@ def _single(plotting: Any, key: str, r: Rollouts, c1: float, c2: float) -> Calla
     maker = {"states": plotting.plot_states, "errors": plotting.plot_errors, "surfaces": plotting.plot_surfaces,
              "control": plotting.plot_control, "theta_z": plotting.plot_theta_z, "gain": plotting.plot_gain}[key]
     return functools.partial(maker, r, 0)
+
+
+def first_figures(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
+    """The two figures to open first among the written ``paths``: every policy on one episode
+    (``overlay_<task>_nominal.png``) and the metrics per policy in every scenario
+    (``metrics_<task>.png``), of the square wave (the hardest task: a jump of 4 m every 10 s)
+    where it ran, else of the first task of :data:`~smc_gym.tasks.TASKS` that has them."""
+    figures = {Path(p).name: Path(p) for p in paths}
+    order = ["square", *(task for task in TASKS if task != "square")]
+    chosen = []
+    for name in ("overlay_{}_nominal.png", "metrics_{}.png"):
+        found = next((figures[name.format(task)] for task in order if name.format(task) in figures), None)
+        if found is not None:
+            chosen.append(found)
+    return chosen
 
 
 def report_preamble(n_episodes: int, seed: int, command: str) -> str:
@@ -499,7 +561,8 @@ def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequenc
 
 __all__ = [
     "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "PPO",
-    "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridResult", "PolicyEntry",
-    "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "n_runs", "policy_names", "report_preamble",
-    "run_grid", "scenario_groups", "thesis_labels", "validate_names", "write_report",
+    "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridProgress", "GridResult",
+    "PolicyEntry", "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "first_figures", "n_runs",
+    "policy_names", "report_preamble", "run_grid", "scenario_groups", "thesis_labels", "validate_names",
+    "write_report",
 ]

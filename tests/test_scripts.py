@@ -58,7 +58,9 @@ def test_evaluate_end_to_end(tmp_path):
     for png in pngs:
         image = imread(png)
         assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100 and image.std() > 0.01, png
-    assert "elapsed" in result.stdout and "stabilise  nominal   smc" in result.stdout
+    assert "elapsed" in result.stdout and len(result.stdout.splitlines()) < 20  # one overview, not every table
+    figures = out / "figures"
+    assert f"Open first: {figures / 'overlay_square_nominal.png'} and {figures / 'metrics_square.png'}" in result.stdout
     assert not [p for p in out.rglob("*") if ".tmp" in p.name]
 
 
@@ -164,7 +166,7 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
-    from smc_gym.evaluation import make_env, run_rollouts
+    from smc_gym.evaluation import compare, make_env
     from smc_gym.tables import read_summary_csv
 
     models = tmp_path / "models"
@@ -185,7 +187,7 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     from smc_gym.checkpoints import load
 
     policy = load(models / "ppo" / "track" / "seed0")
-    r = run_rollouts(policy, "track", "none", 1, env_kwargs={"horizon": 0.1})
+    r = compare({"ppo": policy}, "track", "none", 1, env_kwargs={"horizon": 0.1})["ppo"]
     expected, _ = model.predict(r.observation[0, 0], deterministic=True)
     assert r.action[0, 0] == pytest.approx(float(np.clip(expected[0], -1, 1)), abs=1e-6)
 
