@@ -176,9 +176,9 @@ COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.d
 """The functions of other modules that the kernels compile (and call)."""
 for _function in COMPILED:
     # Compiled as functions the kernels call, which LLVM inlines and optimises
-    # across. numba's own IR inlining (inline="always") gave the same speed
-    # but 14 times the first compile (33 s against 2.4 s to the first steps,
-    # benchmarks/run.py): it grows with the depth of nested calls.
+    # across. numba's own IR inlining (inline="always") gives the same speed
+    # but a many times longer first compile, growing with the depth of nested
+    # calls (benchmarks/run.py's compile row times the first compile).
     register_jitable(inline="never")(_function)
 
 # numba's cache is keyed on the file of the compiled function only; the

@@ -301,7 +301,7 @@ def write_summary_markdown(rows: Sequence[Mapping[str, Any]], path: str | os.Pat
     return atomic_write_text(path, preamble + summary_markdown(rows))
 
 
-# The compact table (README): the main metrics only.
+# The compact table (docs/evaluation.md): the main metrics only.
 COMPACT_METRICS: tuple[tuple[str, str], ...] = (
     ("success", ".2f"), ("rmse_x", ".3f"), ("rmse_theta", ".4f"), ("settled", ".2f"),
     ("settling_time_settled", ".1f"), ("control_energy", ".0f"), ("chattering", ".0f"),
@@ -364,7 +364,7 @@ def scenario_markdown(rows: Sequence[Mapping[str, Any]], metric: str = "rmse_x",
 
 
 def overview_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The two compact tables of ``summary.md``'s overview (and the README)."""
+    """The two compact tables of ``summary.md``'s overview (and docs/evaluation.md)."""
     parts = []
     if any(r["scenario"] == "nominal" for r in rows):
         parts.append("Scenario `nominal` (d = 0.4 sin t), mean over the episodes (of all training seeds, for a "
