@@ -14,6 +14,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from core_episode import ASMC_RAMP_EPISODE
 
 from smc_gym.extras import EXTRAS, MissingExtraError, require
 
@@ -77,24 +78,8 @@ def test_a_missing_dependency_names_its_extra_and_the_command(blocked, call, ext
     assert f'pip install "smc-gym[{extra}]"' in message and f"No module named '{module}'" in message
 
 
-CORE = """
-import gymnasium as gym
+CORE = ASMC_RAMP_EPISODE + """
 import numpy as np
-import smc_gym
-from smc_gym.controllers import AdaptiveDecoupledSMC
-
-env = gym.make("SmcCartPole-track-v0")
-policy = AdaptiveDecoupledSMC.from_env(env)
-obs, _ = env.reset(seed=3)
-state, start, errors = None, True, []
-while True:
-    action, state = policy.predict(obs, state, start)
-    obs, reward, terminated, truncated, info = env.step(action)
-    start = False
-    errors.append(abs(obs[2]))
-    if terminated or truncated:
-        break
-print(len(errors), terminated, max(errors[-500:]))
 
 venv = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=8)
 policy = AdaptiveDecoupledSMC.from_env(venv)
@@ -117,8 +102,8 @@ def test_the_core_plays_the_env_the_vector_env_and_the_adaptive_smc_without_any_
     result = run_without(EXTRA_MODULES, CORE)
     assert result.returncode == 0, result.stdout + result.stderr
     episode, vector = result.stdout.strip().splitlines()[-2:]
-    steps, terminated, error = episode.split()
-    assert (steps, terminated) == ("3000", "False") and float(error) < 0.1
+    steps, terminated, truncated, error = episode.split()
+    assert (steps, terminated, truncated) == ("3000", "False", "True") and float(error) < 0.1
     name, n_terminated, theta = vector.split()
     assert (name, n_terminated) == ("CartPoleVectorEnv", "0") and float(theta) < 0.1
 

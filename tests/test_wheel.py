@@ -10,29 +10,17 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from core_episode import ASMC_RAMP_EPISODE
 
 pytestmark = pytest.mark.slow
 
 EPISODE = textwrap.dedent("""
     import importlib.util
-    import gymnasium as gym
     import smc_gym
-    from smc_gym.controllers import AdaptiveDecoupledSMC
 
     print(smc_gym.__file__)
     print([m for m in ("torch", "matplotlib", "stable_baselines3", "ray", "yaml") if importlib.util.find_spec(m)])
-    env = gym.make("SmcCartPole-track-v0")
-    policy = AdaptiveDecoupledSMC.from_env(env)
-    obs, _ = env.reset(seed=3)
-    state, start, errors = None, True, []
-    while True:
-        action, state = policy.predict(obs, state, start)
-        obs, reward, terminated, truncated, info = env.step(action)
-        start = False
-        errors.append(abs(float(obs[2])))
-        if terminated or truncated:
-            break
-    print(len(errors), terminated, truncated, max(errors[-500:]))
+""") + ASMC_RAMP_EPISODE + textwrap.dedent("""
     try:
         smc_gym.pretrained("square")
     except ImportError as error:
