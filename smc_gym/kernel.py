@@ -396,141 +396,119 @@ def _first_bad_action(actions: np.ndarray, held: Any) -> int:
 
 
 @register_jitable(inline="never")
-def _hold(i: int, envs: BatchState, settings: Any, out: StepResult) -> None:
-    """A held env stays where it is, quiet: no step, no reward, no termination."""
-    for q in range(4):
-        out.state[i, q] = envs.state[i, q]
-    out.steps[i] = envs.steps[i]
-    out.time[i] = envs.steps[i] * settings.dt
-    for q in range(4):
-        out.obs[i, q] = 0.0
-    out.reward[i], out.terminated[i], out.truncated[i], out.failure[i] = 0.0, False, False, 0
-    out.force[i], out.d_start[i] = 0.0, 0.0
-    out.reference[i, 0], out.reference[i, 1] = 0.0, 0.0
-
-
-@register_jitable(inline="never")
-def _restart(i: int, restarts: Restarts, signals: Signals, sensors: ActuatorAndSensors, out: StepResult) -> None:
-    """A new episode at time 0 from the env's next draw ahead, no force in flight."""
-    c = restarts.cursor[i]
-    restarts.cursor[i] = c + 1
-    for q in range(4):
-        out.state[i, q] = restarts.initial[i, c, q]
-    out.steps[i] = 0
-    for slot in range(sensors.delay_line.shape[1]):
-        sensors.delay_line[i, slot] = 0.0
-    out.d_start[i] = signals.disturbance[0, sensors.disturbance_offset[i] if signals.disturbance_by_step else i]
-    out.force[i] = 0.0
-
-
-@register_jitable(inline="never")
-def _start_block(lo: int, hi: int, envs: BatchState, actions: np.ndarray, restarted: np.ndarray, held: Any,
-                 restarts: Restarts, signals: Signals, plants: np.ndarray, settings: StepSettings,
-                 sensors: ActuatorAndSensors, out: StepResult, work: Scratch) -> int:
-    """Pass 1 over envs ``lo`` to ``hi - 1``: a held env stays, a restarted
-    one starts its new episode, and each other one's start (force, state,
-    sine and cosine, plant, stage disturbances) is gathered into ``work``,
-    grouped by the range of its angle (see :func:`_angle_range`) and in env
-    order within a range. Returns how many envs are integrated."""
-    state, steps, pole_trig = envs
-    m = order_by_angle_range(lo, hi, state, restarted, held, work.slot_of, work.next_slot)
-    for i in range(lo, hi):
-        # held is None (numba then compiles the check away) unless some env is held.
-        if held is not None and held[i]:
-            _hold(i, envs, settings, out)
-        elif restarted[i]:
-            _restart(i, restarts, signals, sensors, out)
-        else:
-            j = work.slot_of[i - lo]
-            theta = state[i, 0]
-            step = steps[i]
-            column = sensors.disturbance_offset[i] + step if signals.disturbance_by_step else i
-            out.d_start[i] = signals.disturbance[0, column]
-            a = min(max(actions[i, 0], -1.0), 1.0)
-            out.force[i] = actuator.delayed_force(sensors.delay_line, i, sensors.delay[i], step,
-                                                  actuator.saturated_force(a, settings.max_force,
-                                                                           sensors.force_limit[i]))
-            for q in range(4):
-                work.start[q, j] = state[i, q]
-            # The sine and cosine of the angle the step starts from: those the env's
-            # last step left, where they are this angle's, else new. (Equal floats
-            # have equal bits, except 0.0 and -0.0, whose sines differ.)
-            if pole_trig[i, 0] == theta and theta != 0.0:
-                work.sin[j], work.cos[j] = pole_trig[i, 1], pole_trig[i, 2]
-            else:
-                work.sin[j], work.cos[j] = math.sin(theta), math.cos(theta)
-            work.force[j] = out.force[i]
-            for f in range(PLANT_SIZE):
-                work.plant[f, j] = plants[f, i]
-            for row in range(3 * settings.substeps):
-                work.dist[row, j] = signals.disturbance[row, column]
-            work.applied[j] = a
-            out.steps[i] = step + 1
-    return m
-
-
-@register_jitable(inline="never")
-def _finish_block(lo: int, hi: int, envs: BatchState, restarted: np.ndarray, held: Any, signals: Signals,
-                  settings: StepSettings, limits: TaskLimits, sensors: ActuatorAndSensors, out: StepResult,
-                  work: Scratch) -> None:
-    """Pass 3 over envs ``lo`` to ``hi - 1`` that are not held: the new state,
-    the kept sine and cosine, the reward, failure and observation."""
-    for i in range(lo, hi):
-        if held is not None and held[i]:
-            continue
-        if restarted[i]:
-            theta, theta_dot, x, x_dot = out.state[i, 0], out.state[i, 1], out.state[i, 2], out.state[i, 3]
-            sin_theta, cos_theta = math.sin(theta), math.cos(theta)
-            a = 0.0
-        else:
-            j = work.slot_of[i - lo]
-            theta, theta_dot, x, x_dot = work.start[0, j], work.start[1, j], work.start[2, j], work.start[3, j]
-            sin_theta, cos_theta = work.sin[j], work.cos[j]
-            a = work.applied[j]
-        # Kept for the env's next step, whose first RK4 stage needs them.
-        envs.pole_trig[i, 0], envs.pole_trig[i, 1], envs.pole_trig[i, 2] = theta, sin_theta, cos_theta
-        step = out.steps[i]
-        out.time[i] = step * settings.dt
-        column = step if signals.reference_by_step else i
-        x_d, x_dot_d = signals.reference[0, column], signals.reference[1, column]
-        error = x - x_d
-        finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
-        code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, limits.max_angle,
-                                                         limits.max_position_error)
-        out.failure[i] = code
-        out.terminated[i] = code != 0
-        out.truncated[i] = code == 0 and step >= settings.max_steps
-        out.reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward_from_cos(
-            cos_theta, error, a, limits.position_scale, limits.control_weight)
-        out.state[i, 0], out.state[i, 1], out.state[i, 2], out.state[i, 3] = theta, theta_dot, x, x_dot
-        noise = sensors.noise
-        if sensors.noisy[i]:
-            out.obs[i, 0], out.obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
-            out.obs[i, 2], out.obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
-        else:
-            out.obs[i, 0], out.obs[i, 1], out.obs[i, 2], out.obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
-        out.reference[i, 0], out.reference[i, 1] = x_d, x_dot_d
-
-
-@register_jitable(inline="never")
 def _step_range(first: int, last: int, envs: Any, actions: np.ndarray, restarted: np.ndarray, held: Any,
                 restarts: Any, signals: Any, plants: np.ndarray, settings: Any, limits: Any, sensors: Any, out: Any,
                 scratch: Any, part: int) -> None:
     """Envs ``first`` to ``last - 1`` (thread ``part``'s chunk), block by
-    block, in the three passes of the module docstring. The inputs come as
-    plain tuples and are named here."""
+    block, in the three passes of the module docstring: the kernel's inner
+    loop, one function that reads top to bottom (each pass a compiled
+    function of its own, passed the named structures, makes the first compile
+    longer: benchmarks/run.py's compile row). The inputs come as plain tuples
+    (numba's parallel build passes no named tuple to its threads) and are
+    named here."""
     envs, restarts, signals = BatchState(*envs), Restarts(*restarts), Signals(*signals)
     settings, limits, sensors, out = StepSettings(*settings), TaskLimits(*limits), ActuatorAndSensors(*sensors), \
         StepResult(*out)
+    state, steps, pole_trig = envs
     work = thread_scratch(scratch[0], scratch[1], part)
     h = settings.dt / settings.substeps
     for lo in range(first, last, BLOCK):
         hi = min(lo + BLOCK, last)
-        m = _start_block(lo, hi, envs, actions, restarted, held, restarts, signals, plants, settings, sensors, out,
-                         work)
-        for k in range(settings.substeps):  # pass 2: the integrated envs' control period, stage by stage
+        # Pass 1, over envs lo to hi - 1: a held env stays where it is, quiet
+        # (no step, no reward, no termination); a restarted one starts a new
+        # episode at time 0 from its next draw ahead, no force in flight; each
+        # other one's start (force, state, sine and cosine, plant, stage
+        # disturbances) is gathered into work, grouped by the range of its
+        # angle (see _angle_range) and in env order within a range.
+        m = order_by_angle_range(lo, hi, state, restarted, held, work.slot_of, work.next_slot)
+        for i in range(lo, hi):
+            # held is None (numba then compiles the check away) unless some env is held.
+            if held is not None and held[i]:
+                for q in range(4):
+                    out.state[i, q] = state[i, q]
+                    out.obs[i, q] = 0.0
+                out.steps[i] = steps[i]
+                out.time[i] = steps[i] * settings.dt
+                out.reward[i], out.terminated[i], out.truncated[i], out.failure[i] = 0.0, False, False, 0
+                out.force[i], out.d_start[i] = 0.0, 0.0
+                out.reference[i, 0], out.reference[i, 1] = 0.0, 0.0
+            elif restarted[i]:
+                c = restarts.cursor[i]
+                restarts.cursor[i] = c + 1
+                for q in range(4):
+                    out.state[i, q] = restarts.initial[i, c, q]
+                out.steps[i] = 0
+                for slot in range(sensors.delay_line.shape[1]):
+                    sensors.delay_line[i, slot] = 0.0
+                column = sensors.disturbance_offset[i] if signals.disturbance_by_step else i
+                out.d_start[i] = signals.disturbance[0, column]
+                out.force[i] = 0.0
+            else:
+                j = work.slot_of[i - lo]
+                theta = state[i, 0]
+                step = steps[i]
+                column = sensors.disturbance_offset[i] + step if signals.disturbance_by_step else i
+                out.d_start[i] = signals.disturbance[0, column]
+                a = min(max(actions[i, 0], -1.0), 1.0)
+                out.force[i] = actuator.delayed_force(sensors.delay_line, i, sensors.delay[i], step,
+                                                      actuator.saturated_force(a, settings.max_force,
+                                                                               sensors.force_limit[i]))
+                for q in range(4):
+                    work.start[q, j] = state[i, q]
+                # The sine and cosine of the angle the step starts from: those the env's
+                # last step left, where they are this angle's, else new. (Equal floats
+                # have equal bits, except 0.0 and -0.0, whose sines differ.)
+                if pole_trig[i, 0] == theta and theta != 0.0:
+                    work.sin[j], work.cos[j] = pole_trig[i, 1], pole_trig[i, 2]
+                else:
+                    work.sin[j], work.cos[j] = math.sin(theta), math.cos(theta)
+                work.force[j] = out.force[i]
+                for f in range(PLANT_SIZE):
+                    work.plant[f, j] = plants[f, i]
+                for row in range(3 * settings.substeps):
+                    work.dist[row, j] = signals.disturbance[row, column]
+                work.applied[j] = a
+                out.steps[i] = step + 1
+        # Pass 2: the integrated envs' control period, stage by stage.
+        for k in range(settings.substeps):
             _rk4_substep(m, k, h, work)
-        _finish_block(lo, hi, envs, restarted, held, signals, settings, limits, sensors, out, work)
+        # Pass 3, over the envs not held: the new state, the kept sine and
+        # cosine, the reward, failure and observation.
+        for i in range(lo, hi):
+            if held is not None and held[i]:
+                continue
+            if restarted[i]:
+                theta, theta_dot, x, x_dot = out.state[i, 0], out.state[i, 1], out.state[i, 2], out.state[i, 3]
+                sin_theta, cos_theta = math.sin(theta), math.cos(theta)
+                a = 0.0
+            else:
+                j = work.slot_of[i - lo]
+                theta, theta_dot, x, x_dot = work.start[0, j], work.start[1, j], work.start[2, j], work.start[3, j]
+                sin_theta, cos_theta = work.sin[j], work.cos[j]
+                a = work.applied[j]
+            # Kept for the env's next step, whose first RK4 stage needs them.
+            pole_trig[i, 0], pole_trig[i, 1], pole_trig[i, 2] = theta, sin_theta, cos_theta
+            step = out.steps[i]
+            out.time[i] = step * settings.dt
+            column = step if signals.reference_by_step else i
+            x_d, x_dot_d = signals.reference[0, column], signals.reference[1, column]
+            error = x - x_d
+            finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+            code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, limits.max_angle,
+                                                             limits.max_position_error)
+            out.failure[i] = code
+            out.terminated[i] = code != 0
+            out.truncated[i] = code == 0 and step >= settings.max_steps
+            out.reward[i] = 0.0 if code != 0 or restarted[i] else tasks.step_reward_from_cos(
+                cos_theta, error, a, limits.position_scale, limits.control_weight)
+            out.state[i, 0], out.state[i, 1], out.state[i, 2], out.state[i, 3] = theta, theta_dot, x, x_dot
+            noise = sensors.noise
+            if sensors.noisy[i]:
+                out.obs[i, 0], out.obs[i, 1] = theta + noise[i, 0], theta_dot + noise[i, 1]
+                out.obs[i, 2], out.obs[i, 3] = error + noise[i, 2], (x_dot - x_dot_d) + noise[i, 3]
+            else:
+                out.obs[i, 0], out.obs[i, 1], out.obs[i, 2], out.obs[i, 3] = theta, theta_dot, error, x_dot - x_dot_d
+            out.reference[i, 0], out.reference[i, 1] = x_d, x_dot_d
 
 
 def _kernel(source_digest: str, threaded: bool) -> Any:

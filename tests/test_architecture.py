@@ -21,7 +21,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "smc_gym"
 MAX_FUNCTION_LINES = 60
 MAX_CLASS_LINES = 300
 # Compiled inner loops: one numba function each, read top to bottom (docs/architecture.md).
-LONG_BY_DESIGN = {("kernel.py", "kernel")}
+LONG_BY_DESIGN = {("kernel.py", "_step_range")}
 
 
 def module_name(path: Path) -> str:
