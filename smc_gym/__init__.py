@@ -24,7 +24,7 @@ documentation: ``docs/`` (``docs/index.md``; the physics and conventions in
 from gymnasium.envs.registration import register as _register
 
 from .config import EnvConfig
-from .disturbances import BoundedNoise, Disturbance, NoDisturbance, Sine
+from .disturbances import BoundedNoise, Disturbance, FunctionDisturbance, NoDisturbance, Sine
 from .dynamics import CartPoleParams
 from .env import CartPoleEnv
 from .references import Constant, Ramp, Square
@@ -52,5 +52,5 @@ def __getattr__(name: str):
 
 __all__ = [
     "ENV_IDS", "FAILURE_NAMES", "TASKS", "BoundedNoise", "CartPoleEnv", "CartPoleParams", "Constant", "Disturbance",
-    "EnvConfig", "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id", "pretrained",
+    "EnvConfig", "FunctionDisturbance", "NoDisturbance", "Ramp", "Sine", "Square", "Task", "env_id", "pretrained",
 ]

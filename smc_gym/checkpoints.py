@@ -1,4 +1,5 @@
-"""Trained agents on disk: where they are (:func:`find`) and how they load (:func:`load`).
+"""Trained agents on disk: where they are (:func:`find`), what they are called
+(:func:`user_label`, :attr:`Checkpoint.name`) and how they load (:func:`load`).
 
 This is the one module that knows how a checkpoint is laid out; every command
 (the evaluation, the robustness study, the animation, the training tools)
@@ -14,45 +15,33 @@ saved by hand, an RL Zoo run) is read by the policy class recorded in the zip.
 looked for beside it and where RL Zoo puts it (``<run>/<env_id>/`` for
 ``<run>/<env_id>.zip``).
 
-**Where checkpoints are** (:func:`seed_folder`): ``<root>/<algo>/<task>/seed<k>/``,
+**Where checkpoints are** (:func:`seed_folder`): ``<root>/<name>/<task>/seed<k>/``,
 ``k`` the training seed (digits, read as an integer), for
 
 * the checkpoints shipped in the package (package data, :data:`SHIPPED_ROOT`
-  = ``smc_gym/pretrained/``; algorithms :data:`SHIPPED_ALGORITHMS`);
-* a user's folder: ``models/`` of the current folder (where ``train/train.py``
-  writes by default), or the folder of a command's ``--models``.
+  = ``smc_gym/pretrained/``; ``<name>`` one of :data:`SHIPPED_ALGORITHMS`);
+* a user's folder: ``models/`` of the current folder (:data:`USER_MODELS`,
+  where ``train/train.py`` writes by default), or the folder of a command's
+  ``--models``; ``<name>`` any folder name (``ppo``, ``myppo``, ...) without
+  :data:`SOURCE_MARK`.
 
-A ``seed<k>`` folder without ``model.zip`` is not a checkpoint.
+A ``seed<k>`` folder without ``model.zip`` is not a checkpoint; :func:`unused`
+lists it, and everything else under a user's folder that is not in the layout,
+for the commands' warnings.
 
-**Which checkpoint wins** (:func:`find`) when the user's folder and the package
-both have one. The user's folder comes first, then the rule ``replace``:
-
-* ``"algorithm"`` (the evaluation, ``baselines/evaluate.py``): a user's
-  checkpoints of an algorithm replace *all* the shipped ones of that algorithm
-  (pooling the seeds of two different trainings into one row would mix two
-  experiments); the other algorithms stay shipped;
-* ``"seed"`` (the robustness study, ``baselines/robustness.py``): a user's
-  checkpoint replaces the shipped one of the same algorithm and seed only.
-
-``algorithms`` limits what is found in the user's folder: the evaluation takes
-the shipped algorithms' names only (:data:`ALGORITHMS`), the robustness study
-every folder name (``algorithms=None``).
-
-Which folders each command searches: the evaluation the package's and
-``models/`` (if present) or its ``--models`` (``--no-shipped``: that one only);
-the robustness study the package's and ``models/``, or its ``--models`` alone;
-the animation the package's, or its ``--models`` alone.
-
-**Labels** (the names in tables and figures; formed by the callers from
-:func:`find`'s result): the evaluation names an algorithm's pooled row by the
-algorithm (``ppo``) and each training seed's row ``ppo/seed1``
-(:func:`smc_gym.tables.seed_label`); the robustness study names each
-checkpoint ``<algo>-seed<k>`` (:attr:`Checkpoint.name`, ``ppo-seed1``), listed
-in :func:`search_order` (the user's folder first, then the shipped; in each,
-by algorithm name, then seed). The animation's ``ppo`` is the seed-0 PPO: the
-shipped one, or the one in ``--models`` when that is given (then only there).
-Where a user's checkpoint wins, it carries the same label as the shipped one
-would.
+**Labels never lie.** A shipped checkpoint is labelled by its algorithm
+(``ppo``); a user's by its folder's name and the user's folder it came from,
+``<name>@<folder>`` (:func:`user_label`: ``ppo@models``, ``myppo@/data/agents``),
+so a user's checkpoint never takes a shipped label, whatever its folder is
+called. :func:`find` keys its result by these labels, the shipped ones first
+(in :data:`ALGORITHMS` order), then the user's by name. The evaluation names an
+algorithm's pooled row by the label and each training seed's row with the seed
+before the mark (``ppo/seed1``, ``ppo/seed1@models``,
+:func:`smc_gym.tables.seed_label`); the robustness study names each checkpoint
+``<name>-seed<k>`` with the same mark (:attr:`Checkpoint.name`: ``ppo-seed1``,
+``ppo-seed1@models``), in :func:`search_order`. A command given a bare name
+that only a user's folder has (``--policies myppo``) takes that folder's
+(:func:`resolve_label`); a bare shipped name is always the shipped checkpoint.
 
 **Loading** (:func:`load`) is cached: a folder whose files (their size and
 modification time) have not changed since it was loaded returns the same
@@ -82,6 +71,7 @@ import numpy as np
 from .controllers.trained import TrainedPolicy
 from .extras import require
 from .tasks import TASKS
+from .validation import did_you_mean
 
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
@@ -95,7 +85,8 @@ SHIPPED_ROOT = Path(str(files("smc_gym").joinpath("pretrained")))
 """The package's checkpoints: ``SHIPPED_ROOT/<algo>/<task>/seed<k>/``."""
 USER_MODELS = Path("models")
 """The user's checkpoints by default (relative to the current folder): what ``train/train.py`` writes."""
-REPLACE = ("algorithm", "seed")
+SOURCE_MARK = "@"
+"""Between a user's checkpoint's name and the folder it came from in its label (``ppo@models``)."""
 LAYOUT = f"<models>/<algo>/<task>/seed<k>/{MODEL_FILE}"
 
 SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG")
@@ -108,26 +99,53 @@ _POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
 _CACHE_SIZE = 64
 
 
+def folder_text(root: str | os.PathLike[str]) -> str:
+    """A user's folder as its labels show it: the path as given, normalised (``./models/`` -> ``models``)."""
+    return os.path.normpath(os.fspath(root))
+
+
+def user_label(name: str, root: str | os.PathLike[str]) -> str:
+    """The label of a user's checkpoints ``<root>/<name>/...``: ``<name>@<root>`` (``ppo@models``)."""
+    return f"{name}{SOURCE_MARK}{folder_text(root)}"
+
+
+def split_label(label: str) -> tuple[str, str | None]:
+    """``(name, the user's folder)`` of a label; the folder is ``None`` for a shipped or baseline label."""
+    name, mark, root = label.partition(SOURCE_MARK)
+    return (name, root) if mark else (label, None)
+
+
 @dataclass(frozen=True)
 class Checkpoint:
     """One checkpoint folder that :func:`find` found.
 
     Attributes:
-        algo: the algorithm (its folder's name: ``"ppo"``, ``"sac"``, ``"ppo-dr"``, ...).
+        algo: its name (its folder's name: ``"ppo"``, ``"sac"``, ``"ppo-dr"``, a user's ``"myppo"``).
         seed: the training seed (the ``k`` of ``seed<k>/``).
         folder: the checkpoint folder.
         shipped: whether it is the package's (else the user's folder's).
+        root: the folder searched (``SHIPPED_ROOT`` or the user's, as given); ``None``: the
+            package's when shipped, else the folder three levels above ``folder``.
     """
 
     algo: str
     seed: int
     folder: Path
     shipped: bool
+    root: Path | None = None
+
+    @property
+    def label(self) -> str:
+        """Its algorithm's label: ``ppo`` shipped, ``ppo@models`` the user's (:func:`user_label`)."""
+        if self.shipped:
+            return self.algo
+        return user_label(self.algo, self.root if self.root is not None else self.folder.parent.parent.parent)
 
     @property
     def name(self) -> str:
-        """``<algo>-seed<k>``: the robustness study's label."""
-        return f"{self.algo}-seed{self.seed}"
+        """``<algo>-seed<k>`` and, for a user's, ``@<folder>``: the robustness study's label."""
+        name, root = split_label(self.label)
+        return f"{name}-seed{self.seed}" + ("" if root is None else f"{SOURCE_MARK}{root}")
 
 
 def seed_folder(root: str | os.PathLike[str], algo: str, task: str, seed: int) -> Path:
@@ -135,69 +153,141 @@ def seed_folder(root: str | os.PathLike[str], algo: str, task: str, seed: int) -
     return Path(root) / algo / task / f"seed{int(seed)}"
 
 
+def _is_seed_name(name: str) -> bool:
+    return name.startswith("seed") and name[4:].isdigit()
+
+
 def _seeds_under(root: Path, algorithms: Collection[str] | None, task: str, shipped: bool
                  ) -> dict[str, dict[int, Checkpoint]]:
-    """The checkpoints of ``task`` under ``root`` (``<algo>/<task>/seed<k>/`` holding ``model.zip``)."""
+    """The checkpoints of ``task`` under ``root`` (``<name>/<task>/seed<k>/`` holding ``model.zip``), by label."""
     if not root.is_dir():
         return {}
     found: dict[str, dict[int, Checkpoint]] = {}
-    for algo_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+    for algo_dir in sorted(p for p in root.iterdir() if p.is_dir() and SOURCE_MARK not in p.name):
         if algorithms is not None and algo_dir.name not in algorithms:
             continue
         task_dir = algo_dir / task
         seeds = {int(d.name[4:]): d for d in (task_dir.iterdir() if task_dir.is_dir() else ())
-                 if d.name.startswith("seed") and d.name[4:].isdigit() and (d / MODEL_FILE).is_file()}
-        if seeds:
-            found[algo_dir.name] = {k: Checkpoint(algo_dir.name, k, seeds[k], shipped) for k in sorted(seeds)}
+                 if _is_seed_name(d.name) and (d / MODEL_FILE).is_file()}
+        for k in sorted(seeds):
+            checkpoint = Checkpoint(algo_dir.name, k, seeds[k], shipped, root)
+            found.setdefault(checkpoint.label, {})[k] = checkpoint
     return found
 
 
 def find(task: str, models: str | os.PathLike[str] | None = None, *, shipped: bool = True,
-         replace: str = "algorithm", algorithms: Collection[str] | None = ALGORITHMS
-         ) -> dict[str, dict[int, Checkpoint]]:
-    """Every checkpoint of ``task``: algorithm -> training seed -> :class:`Checkpoint`.
+         algorithms: Collection[str] | None = None) -> dict[str, dict[int, Checkpoint]]:
+    """Every checkpoint of ``task``: label -> training seed -> :class:`Checkpoint`.
+
+    The shipped checkpoints keep their algorithm's label (``ppo``); a user's are labelled
+    ``<name>@<models>`` (:func:`user_label`), beside the shipped ones: a user's ``ppo`` never
+    replaces or takes the label of the shipped ``ppo``.
 
     Args:
         task: a task name.
-        models: the user's folder of ``<algo>/<task>/seed<k>/`` checkpoints (``None``: none;
+        models: the user's folder of ``<name>/<task>/seed<k>/`` checkpoints (``None``: none;
             a folder that does not exist has none).
         shipped: also the checkpoints shipped in the package.
-        replace: where both have checkpoints of an algorithm, the user's replace the shipped
-            ones of that ``"algorithm"`` (all its seeds) or only those of the same ``"seed"``
-            (see the module's docstring).
-        algorithms: the algorithms (folder names) taken; ``None``: every folder under ``models``.
+        algorithms: the names (folder names) taken, in either place; ``None``: every one.
 
     Returns:
-        The algorithms in :data:`ALGORITHMS` order, then the others by name; seeds increasing.
+        The shipped labels in :data:`ALGORITHMS` order, then the user's by name; seeds increasing.
 
     Raises:
-        ValueError: an unknown task or ``replace``.
+        ValueError: an unknown task.
     """
     if task not in TASKS:
-        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
-    if replace not in REPLACE:
-        raise ValueError(f"replace must be one of {REPLACE}, got {replace!r}")
-    found = _seeds_under(Path(models), algorithms, task, False) if models is not None else {}
+        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}{did_you_mean(task, TASKS)}")
+    found: dict[str, dict[int, Checkpoint]] = {}
     if shipped:
-        allowed = SHIPPED_ALGORITHMS if algorithms is None else [a for a in algorithms if a in SHIPPED_ALGORITHMS]
-        for algo, seeds in _seeds_under(SHIPPED_ROOT, allowed, task, True).items():
-            if replace == "seed":  # the user's seeds over the shipped ones
-                found[algo] = dict(sorted({**seeds, **found.get(algo, {})}.items()))
-            else:
-                found.setdefault(algo, seeds)
-    order = sorted(found, key=lambda a: (ALGORITHMS.index(a) if a in ALGORITHMS else len(ALGORITHMS), a))
-    return {a: found[a] for a in order}
+        allowed = [a for a in SHIPPED_ALGORITHMS if algorithms is None or a in algorithms]
+        seeds = _seeds_under(SHIPPED_ROOT, allowed, task, True)
+        found.update((a, seeds[a]) for a in ALGORITHMS if a in seeds)
+    if models is not None:
+        found.update(_seeds_under(Path(models), algorithms, task, False))
+    return found
+
+
+@dataclass(frozen=True)
+class Unused:
+    """Something under a user's folder that is no checkpoint of the layout: its path and why."""
+
+    path: Path
+    reason: str
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.reason}"
+
+
+def unused(models: str | os.PathLike[str]) -> list[Unused]:
+    """What :func:`find` passes over under a user's folder ``models``, with the reason: a
+    ``seed<k>`` folder without ``model.zip``, a folder that is not ``seed<k>`` where the seeds
+    are, a task folder that names no task, a name with :data:`SOURCE_MARK`, a file where a
+    folder belongs. Hidden entries (``.name``) are left alone. ``[]`` for a folder that does not exist."""
+    root = Path(models)
+    if not root.is_dir():
+        return []
+    out: list[Unused] = []
+    for algo_dir in _entries(root):
+        if not algo_dir.is_dir():
+            out.append(Unused(algo_dir, f"not a folder of the layout {LAYOUT}"))
+        elif SOURCE_MARK in algo_dir.name:
+            out.append(Unused(algo_dir, f"a checkpoint name must not contain {SOURCE_MARK!r} (it marks the "
+                                        "folder in a label)"))
+        else:
+            out.extend(_unused_tasks(algo_dir))
+    return out
+
+
+def _entries(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.iterdir() if not p.name.startswith("."))
+
+
+def _unused_tasks(algo_dir: Path) -> list[Unused]:
+    out: list[Unused] = []
+    for task_dir in _entries(algo_dir):
+        if not task_dir.is_dir() or task_dir.name not in TASKS:
+            out.append(Unused(task_dir, f"not a task folder (tasks: {', '.join(TASKS)}; layout {LAYOUT})"
+                                        f"{did_you_mean(task_dir.name, TASKS)}"))
+            continue
+        for seed_dir in _entries(task_dir):
+            if not seed_dir.is_dir() or not _is_seed_name(seed_dir.name):
+                out.append(Unused(seed_dir, f"not a seed<k> folder (layout {LAYOUT})"))
+            elif not (seed_dir / MODEL_FILE).is_file():
+                out.append(Unused(seed_dir, f"holds no {MODEL_FILE} (not a checkpoint, or its training has "
+                                            "not finished)"))
+    return out
 
 
 def algorithm_of(name: str) -> str:
-    """The algorithm of a :attr:`Checkpoint.name` (``"ppo-dr-seed1"`` -> ``"ppo-dr"``); another name unchanged."""
-    return name.rsplit("-seed", 1)[0] if "-seed" in name else name
+    """The algorithm's label of a :attr:`Checkpoint.name` (``"ppo-dr-seed1"`` -> ``"ppo-dr"``,
+    ``"ppo-seed0@models"`` -> ``"ppo@models"``); another name unchanged."""
+    base, root = split_label(name)
+    algo = base.rsplit("-seed", 1)[0] if "-seed" in base else base
+    return algo if root is None else f"{algo}{SOURCE_MARK}{root}"
 
 
 def search_order(found: Mapping[str, Mapping[int, Checkpoint]]) -> list[Checkpoint]:
-    """The checkpoints of :func:`find`'s result as one list: the user's first, then the shipped,
+    """The checkpoints of :func:`find`'s result as one list: the shipped first, then the user's,
     each by algorithm name, then seed (the robustness study's policy order)."""
-    return sorted((c for seeds in found.values() for c in seeds.values()), key=lambda c: (c.shipped, c.algo, c.seed))
+    return sorted((c for seeds in found.values() for c in seeds.values()),
+                  key=lambda c: (not c.shipped, c.algo, c.seed))
+
+
+def resolve_label(name: str, known: Collection[str], what: str = "--policies") -> str:
+    """The label ``name`` stands for among ``known``: itself, or the one user's label of that
+    bare name (``myppo`` -> ``myppo@models``) when no shipped or baseline label is that name.
+
+    Raises:
+        ValueError: neither (the message lists ``known`` and the nearest name).
+    """
+    if name in known:
+        return name
+    mine = [k for k in known if split_label(k)[1] is not None and split_label(k)[0] == name]
+    if len(mine) == 1:
+        return mine[0]
+    names = [*known, *(split_label(k)[0] for k in known)]
+    raise ValueError(f"unknown {what} value {name!r}{did_you_mean(name, names)}; allowed: {', '.join(known)}")
 
 
 def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu") -> TrainedPolicy:
@@ -365,7 +455,8 @@ def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
 
 
 __all__ = [
-    "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "REPLACE", "SB3_CLASSES", "SHIPPED_ALGORITHMS",
-    "SHIPPED_ROOT", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint", "algorithm_of", "find", "load", "pretrained",
-    "read_model_info", "search_order", "seed_folder",
+    "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "SB3_CLASSES", "SHIPPED_ALGORITHMS", "SHIPPED_ROOT",
+    "SOURCE_MARK", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint", "Unused", "algorithm_of", "find",
+    "folder_text", "load", "pretrained", "read_model_info", "resolve_label", "search_order", "seed_folder",
+    "split_label", "unused", "user_label",
 ]

@@ -9,8 +9,9 @@ Each command is the ``main(argv)`` of a module of the package, the same code
 the repository's scripts (``baselines/*.py``, ``train/*.py``,
 ``benchmarks/run.py``) run, so a command takes the same flags, has the same
 defaults (output folders relative to the current folder) and exits with the
-same status. Only the chosen command's module is imported: ``smc-gym --help``
-loads neither torch nor matplotlib.
+same status (130 after Ctrl-C, with one line). Its messages start with the
+command as typed (``smc-gym evaluate: error: ...``). Only the chosen command's
+module is imported: ``smc-gym --help`` loads neither torch nor matplotlib.
 """
 
 from __future__ import annotations
@@ -71,7 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: error: unknown command {command!r} (choose from {', '.join(COMMANDS)})", file=sys.stderr)
         return 2
     module = importlib.import_module(COMMANDS[command][0])
-    return module.main(rest)
+    # The command as typed names its messages (smc-gym evaluate: error: ...), not the script's file.
+    return module.main(rest, prog=f"{PROG} {command}")
 
 
 if __name__ == "__main__":

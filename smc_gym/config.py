@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -36,7 +36,7 @@ from .disturbances import Disturbance, make_disturbance
 from .dynamics import CENTRIFUGAL_SIGN, CartPoleParams, Plant
 from .references import ReferenceFn, make_reference
 from .tasks import TASKS, Task
-from .validation import check_number, is_number, lookup
+from .validation import check_number, did_you_mean, is_number, lookup
 
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
 
@@ -249,9 +249,29 @@ def sensor_and_actuator_values(obs_noise: Any, action_delay: Any, actuator_limit
             "actuator_limit": limit}
 
 
-def make_config(config: EnvConfig | None, kwargs: dict[str, Any]) -> EnvConfig:
+KEYWORDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(EnvConfig))
+"""The env keywords (``gym.make(id, **kwargs)``, ``CartPoleEnv(**kwargs)``): :class:`EnvConfig`'s fields."""
+
+
+def check_keywords(kwargs: Mapping[str, Any], owner: str) -> None:
+    """``TypeError`` for a keyword that no env takes, as ``owner`` (the class or argument the
+    user called) reports it, with the nearest valid keyword for a typo
+    (``disturbence`` -> ``disturbance``) and every keyword it takes."""
+    for key in kwargs:
+        if key not in KEYWORDS:
+            raise TypeError(f"{owner} got an unexpected keyword argument {key!r}{did_you_mean(key, KEYWORDS)}; "
+                            f"the env's keywords: {', '.join(KEYWORDS)}")
+
+
+def make_config(config: EnvConfig | None, kwargs: dict[str, Any], owner: str = "CartPoleEnv") -> EnvConfig:
     """The configuration of an env built with ``config=`` and/or keywords: the
-    keywords alone, or ``config`` with the keywords changed."""
+    keywords alone, or ``config`` with the keywords changed.
+
+    Raises:
+        TypeError: an unknown keyword (:func:`check_keywords`, naming ``owner``), or a
+            ``config`` that is not an :class:`EnvConfig`; TypeError/ValueError of a bad value.
+    """
+    check_keywords(kwargs, owner)
     if config is None:
         return EnvConfig(**kwargs)
     if not isinstance(config, EnvConfig):

@@ -181,9 +181,14 @@ def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Call
 
 @dataclass(frozen=True)
 class FunctionDisturbance(Disturbance):
-    """A user's deterministic function ``d(t)`` with a declared ``bound``.
+    """A user's deterministic function ``d(t)`` with a declared ``bound``:
+    ``FunctionDisturbance(d, bound=0.5)`` promises ``|d(t)| <= 0.5``.
 
     The bound is the user's promise; the env does not check it at every step.
+    A plain callable given as ``disturbance=d`` becomes ``FunctionDisturbance(d)``,
+    whose bound is unknown (``inf``): a fixed-gain sliding-mode controller,
+    whose gain is designed against the bound, then refuses to be built from the
+    env (:meth:`smc_gym.controllers.smc.SlidingMode.from_env`).
     """
 
     function: Callable[[float], float]
@@ -192,6 +197,13 @@ class FunctionDisturbance(Disturbance):
     def __post_init__(self) -> None:
         if not callable(self.function):
             raise TypeError(f"FunctionDisturbance.function must be callable, got {self.function!r}")
+        if isinstance(self.bound, (bool, np.bool_)) or not isinstance(self.bound, (int, float, np.integer,
+                                                                                   np.floating)):
+            raise TypeError(f"FunctionDisturbance.bound must be a number >= 0 (inf: unknown), "
+                            f"got {type(self.bound).__name__} {self.bound!r}")
+        if not self.bound >= 0:  # NaN too
+            raise ValueError(f"FunctionDisturbance.bound must be a number >= 0 (inf: unknown), got {self.bound!r}")
+        object.__setattr__(self, "bound", float(self.bound))
 
     def realise(self, rng: np.random.Generator) -> Realisation:
         return self.function

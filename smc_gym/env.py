@@ -397,7 +397,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
 
     def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
-        self.config = make_config(config, kwargs)
+        self.config = make_config(config, kwargs, type(self).__name__)
         self.render_mode = self.config.render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)

@@ -60,11 +60,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import SyncVectorEnv
 
+from .config import check_keywords
 from .env import CartPoleEnv
 from .recorders import Recorder, RecordRollouts
 from .rollouts import CUSTOM, Rollouts
 from .scenarios import SCENARIOS, Scenario, as_scenario
 from .tasks import FAILURE_NAMES, TASKS
+from .validation import did_you_mean
 
 if TYPE_CHECKING:
     from .config import EnvConfig
@@ -273,6 +275,7 @@ def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, recorder: Recorde
         TypeError: ``env`` is not an env (see :func:`as_vector_env`).
         ValueError: as many seeds as envs are needed, and envs of one ``dt`` and horizon.
     """
+    check_not_a_class(policy)
     venv = as_vector_env(env)
     if len(seeds) != venv.num_envs:
         raise ValueError(f"seeds must hold one seed per env ({venv.num_envs}), got {len(seeds)}")
@@ -301,10 +304,12 @@ def env_kwargs_of(task: str, scenario: str | Scenario = "nominal", **env_kwargs:
     """The ``CartPoleEnv`` keyword arguments of a task in a scenario; ``env_kwargs`` override the scenario's.
 
     Raises:
-        ValueError: unknown task or scenario name. TypeError: ``scenario`` neither a name nor a Scenario.
+        ValueError: unknown task or scenario name. TypeError: ``scenario`` neither a name nor a Scenario,
+            or an unknown keyword in ``env_kwargs`` (the message names the nearest one).
     """
     if task not in TASKS:
-        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
+        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}{did_you_mean(task, TASKS)}")
+    check_keywords(env_kwargs, "env_kwargs")
     return {"task": task, **as_scenario(scenario).env_kwargs, **env_kwargs}
 
 
@@ -317,7 +322,20 @@ def make_env(task: str, scenario: str | Scenario = "nominal", **env_kwargs: Any)
     return CartPoleEnv(**env_kwargs_of(task, scenario, **env_kwargs))
 
 
-def _as_policy(policy: PolicyOrFactory, env: CartPoleEnv) -> Policy:
+def check_not_a_class(policy: Any, label: str = "policy") -> None:
+    """``TypeError`` for a class passed where a policy or a factory was meant (``LQR`` for
+    ``LQR.from_env``), saying what to pass: a class has ``predict`` too, unbound, and would fail
+    later with a message about ``predict``'s arguments."""
+    if isinstance(policy, type):
+        name = policy.__name__
+        fix = (f"{name}.from_env (a factory env -> policy, built on the run's env) or an instance "
+               f"({name}.from_env(env), {name}(...))") if hasattr(policy, "from_env") else \
+            f"an instance ({name}(...)) or a factory env -> policy"
+        raise TypeError(f"{label} is the class {name}, not a policy: pass {fix}")
+
+
+def _as_policy(policy: PolicyOrFactory, env: CartPoleEnv, label: str = "policy") -> Policy:
+    check_not_a_class(policy, label)
     if hasattr(policy, "predict"):
         return policy
     if callable(policy):
@@ -386,9 +404,10 @@ def run_batch(policies: Mapping[str, PolicyOrFactory], configs: Sequence[EnvConf
         raise ValueError(f"configs and seeds must be non-empty, got {len(configs)} configs and {len(seeds)} seeds")
     env, built = None, {}
     for label, policy in policies.items():
+        check_not_a_class(policy, f"policies[{label!r}]")
         if env is None and not hasattr(policy, "predict"):
             env = CartPoleEnv(config=configs[0])  # what a factory is built on
-        built[label] = _as_policy(policy, env)  # type: ignore[arg-type]
+        built[label] = _as_policy(policy, env, f"policies[{label!r}]")  # type: ignore[arg-type]
     recorder = RecordRollouts() if recorder is None else recorder
     seeds = [int(s) for s in seeds]
     venv = CartPoleVectorEnv.from_configs([c for _ in built for c in configs for _ in seeds])
@@ -469,6 +488,7 @@ def compare(policies: Mapping[str, PolicyOrFactory], task: str, scenario: str | 
 
 __all__ = [
     "DEFAULT_SEED", "SCENARIOS", "Batch", "PolicyOrFactory", "RecordRollouts", "Recorder", "Rollouts", "Scenario",
-    "as_vector_env", "compare", "compare_scenarios", "env_kwargs_of", "episode_seeds", "make_env", "rollout",
+    "as_vector_env", "check_not_a_class", "compare", "compare_scenarios", "env_kwargs_of", "episode_seeds", "make_env",
+    "rollout",
     "run_batch",
 ]

@@ -20,7 +20,7 @@ from typing import Any
 from . import chapter2, checkpoints
 from .config import EnvConfig
 from .controllers import BASELINES
-from .evaluation import DEFAULT_SEED, compare, env_kwargs_of, episode_seeds, make_env, run_batch
+from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
 from .recorders import Fanout, RecordRollouts
 from .rollouts import Rollouts
@@ -38,6 +38,7 @@ from .tables import (
     write_summary_csv,
 )
 from .tasks import TASKS
+from .validation import did_you_mean
 
 # The trained algorithms, in table order.
 RL_ALGORITHMS: tuple[str, ...] = checkpoints.ALGORITHMS
@@ -55,10 +56,11 @@ Factory = Callable[[Any], Any]
 
 @dataclass(frozen=True)
 class TrainedSeeds:
-    """The checkpoints of one trained algorithm on one task, one per training seed.
+    """The checkpoints of one trained policy on one task, one per training seed.
 
     Attributes:
-        algo: the algorithm (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
+        algo: its label (:attr:`smc_gym.checkpoints.Checkpoint.label`): a shipped algorithm
+            (``"ppo"``, ``"sac"``, ``"ppo-dr"``) or a user's folder's (``"ppo@models"``).
         folders: ``(training seed, checkpoint folder)`` pairs, seeds increasing.
     """
 
@@ -75,43 +77,63 @@ PolicyEntry = Factory | TrainedSeeds
 
 def find_checkpoints(task: str, models_dir: str | os.PathLike[str] | None = None,
                      shipped: bool = True) -> dict[str, TrainedSeeds]:
-    """Every trained algorithm with checkpoints for ``task``: algorithm -> :class:`TrainedSeeds`,
-    in :data:`RL_ALGORITHMS` order.
+    """Every trained policy with checkpoints for ``task``: label -> :class:`TrainedSeeds`.
 
-    The checkpoints shipped in the package (``shipped``) and a user's ``models_dir``
-    (:func:`smc_gym.checkpoints.find` with ``replace="algorithm"``: where the user's folder has
-    checkpoints of an algorithm, they replace the shipped ones of that algorithm).
+    The checkpoints shipped in the package (``shipped``), labelled by their algorithm in
+    :data:`RL_ALGORITHMS` order, then those of a user's ``models_dir``, each folder name under
+    its own label ``<name>@<models_dir>`` (:func:`smc_gym.checkpoints.find`): a user's
+    checkpoint never takes a shipped label.
     """
-    found = checkpoints.find(task, models_dir, shipped=shipped, replace="algorithm", algorithms=RL_ALGORITHMS)
-    return {algo: TrainedSeeds(algo, tuple((k, str(c.folder)) for k, c in seeds.items()))
-            for algo, seeds in found.items()}
+    found = checkpoints.find(task, models_dir, shipped=shipped)
+    return {label: TrainedSeeds(label, tuple((k, str(c.folder)) for k, c in seeds.items()))
+            for label, seeds in found.items()}
 
 
 def policy_names(tasks: Iterable[str], models_dir: str | os.PathLike[str] | None = None,
                  shipped: bool = True) -> list[str]:
-    """The default policies: every baseline, plus every algorithm with checkpoints for some task."""
-    trained: set[str] = set()
+    """The default policies: every baseline, then every shipped algorithm with checkpoints for
+    some task, then every user's label (``ppo@models``) with checkpoints for some task."""
+    trained: dict[str, None] = {}
     for task in tasks:
-        trained.update(find_checkpoints(task, models_dir, shipped))
-    return [*BASELINES, *(algo for algo in RL_ALGORITHMS if algo in trained)]
+        trained.update(dict.fromkeys(find_checkpoints(task, models_dir, shipped)))
+    shipped_names = [a for a in RL_ALGORITHMS if a in trained]
+    return [*BASELINES, *shipped_names, *sorted(a for a in trained if a not in RL_ALGORITHMS)]
+
+
+def resolve_policy_names(requested: Sequence[str], tasks: Iterable[str],
+                         models_dir: str | os.PathLike[str] | None = None, shipped: bool = True) -> list[str]:
+    """The labels the names of ``--policies`` stand for (duplicates dropped, order kept): a
+    baseline, a shipped algorithm (when ``shipped``), a user's label (``ppo@models``), or the bare
+    name of a user's folder that no baseline or shipped algorithm has (``myppo`` ->
+    ``myppo@models``, :func:`smc_gym.checkpoints.resolve_label`).
+
+    Raises:
+        ValueError: no name, or a name that is none of those (the message lists them).
+    """
+    if not requested:
+        raise ValueError("--policies must name at least one policy")
+    known = list(dict.fromkeys([*BASELINES, *(RL_ALGORITHMS if shipped else ()),
+                                *policy_names(tasks, models_dir, shipped)]))
+    return list(dict.fromkeys(checkpoints.resolve_label(name, known) for name in requested))
 
 
 def factories(names: Sequence[str], task: str, models_dir: str | os.PathLike[str] | None = None,
               require_trained: bool = False, shipped: bool = True) -> dict[str, PolicyEntry]:
     """label -> what runs it on ``task``: a factory ``env -> policy`` for a baseline, the
-    :class:`TrainedSeeds` of an algorithm (all its training seeds, :func:`find_checkpoints`).
+    :class:`TrainedSeeds` of a trained label (all its training seeds, :func:`find_checkpoints`).
 
-    An algorithm without checkpoints for ``task`` is left out, or, if ``require_trained``,
+    A trained label without checkpoints for ``task`` is left out, or, if ``require_trained``,
     ``FileNotFoundError`` is raised.
 
     Raises:
-        ValueError: an unknown name.
+        ValueError: an unknown name (neither a baseline, a shipped algorithm nor a user's label).
     """
-    allowed = (*BASELINES, *RL_ALGORITHMS)
+    trained = find_checkpoints(task, models_dir, shipped)
     for name in names:
-        if name not in allowed:
-            raise ValueError(f"policy must be one of {allowed}, got {name!r}")
-    trained = find_checkpoints(task, models_dir, shipped) if set(names) & set(RL_ALGORITHMS) else {}
+        if name not in BASELINES and name not in RL_ALGORITHMS and checkpoints.split_label(name)[1] is None:
+            raise ValueError(f"policy must be one of {(*BASELINES, *RL_ALGORITHMS)} or a user's label "
+                             f"<name>{checkpoints.SOURCE_MARK}<folder>, got {name!r}"
+                             f"{did_you_mean(name, (*BASELINES, *trained))}")
     out: dict[str, PolicyEntry] = {}
     for name in names:
         if name in BASELINES:
@@ -119,10 +141,41 @@ def factories(names: Sequence[str], task: str, models_dir: str | os.PathLike[str
         elif name in trained:
             out[name] = trained[name]
         elif require_trained:
-            where = [*(["the package"] if shipped else []), *([str(models_dir)] if models_dir is not None else [])]
-            raise FileNotFoundError(f"no {name.upper()} checkpoint for task {task!r} in "
-                                    f"{' or '.join(where) or 'nowhere'} (layout {checkpoints.LAYOUT})")
+            raise FileNotFoundError(_missing(name, task, models_dir, shipped))
     return out
+
+
+def _missing(label: str, task: str, models_dir: str | os.PathLike[str] | None, shipped: bool) -> str:
+    """Why a requested trained label has no checkpoint for ``task``."""
+    name, root = checkpoints.split_label(label)
+    if root is not None:
+        return f"no checkpoint {label} for task {task!r}: {checkpoints.seed_folder(root, name, task, 0).parent}" \
+               f"/seed<k>/{checkpoints.MODEL_FILE} does not exist"
+    where = "the package" if shipped else "nowhere (--no-shipped leaves out the package's checkpoints)"
+    return f"no {label.upper()} checkpoint for task {task!r} in {where} (layout {checkpoints.LAYOUT})"
+
+
+def policy_sources(labels: Iterable[str]) -> str:
+    """Where each policy of ``labels`` came from, as one Markdown sentence per kind: the
+    baselines, the checkpoints shipped in the package, each user's folder."""
+    labels = list(dict.fromkeys(labels))
+    baselines = [lab for lab in labels if lab in BASELINES]
+    shipped = [lab for lab in labels if lab in RL_ALGORITHMS]
+    mine = [lab for lab in labels if checkpoints.split_label(lab)[1] is not None]
+    parts = []
+    if baselines:
+        parts.append(f"{_codes(baselines)}: baseline controllers (`smc_gym.controllers.BASELINES`).")
+    if shipped:
+        parts.append(f"{_codes(shipped)}: the checkpoints shipped in the package "
+                     "(`smc_gym/pretrained/<algo>/<task>/seed<k>/`).")
+    for label in mine:
+        name, root = checkpoints.split_label(label)
+        parts.append(f"`{label}`: your checkpoints `{Path(root) / name}/<task>/seed<k>/` (not shipped).")
+    return " ".join(parts)
+
+
+def _codes(labels: Sequence[str]) -> str:
+    return ", ".join(f"`{lab}`" for lab in labels)
 
 
 @dataclass
@@ -204,6 +257,10 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         smc_gym.runner.JobError: a cell failed (the message names it); nothing is returned.
     """
     _check_grid(scenarios, jobs)
+    for task, named in policies.items():
+        for label, entry in named.items():
+            if not isinstance(entry, TrainedSeeds):
+                check_not_a_class(entry, f"policies[{task!r}][{label!r}]")
     cells = [(task, group) for task in policies
              for group in scenario_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
     work = [_cell_job(task, group, policies[task], n_episodes, seed, keep_scenarios) for task, group in cells]
@@ -475,9 +532,12 @@ def first_figures(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
     return chosen
 
 
-def report_preamble(n_episodes: int, seed: int, command: str) -> str:
-    """The Markdown text above the table of ``summary.md``."""
+def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[str] = ()) -> str:
+    """The Markdown text above the table of ``summary.md``; ``labels``: the policies of the
+    table, whose sources (:func:`policy_sources`) it names."""
+    sources = policy_sources(labels)
     return (f"# Baseline evaluation\n\nRegenerate: `{command}`\n\n"
+            + (f"Policies: {sources}\n\n" if sources else "") +
             f"Each row: one policy on one task and scenario, over {n_episodes} episodes "
             f"(reset seeds {seed}..{seed + n_episodes - 1}, the same for every policy). "
             "A trained algorithm (ppo, sac, ppo-dr) has one row over all its training seeds (`training seeds`: "
@@ -511,7 +571,8 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
     ``None``: the runner's default); the files do not depend on it."""
     out = Path(out_dir)
     paths = [write_summary_csv(result.rows, out / "summary.csv"),
-             atomic_write_text(out / "summary.md", report_preamble(n_episodes, seed, command)
+             atomic_write_text(out / "summary.md",
+                               report_preamble(n_episodes, seed, command, _row_policies(result.rows))
                                + "## Overview\n\n" + overview_markdown(result.rows)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
     if not figures:
@@ -531,6 +592,11 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
     return paths
 
 
+def _row_policies(rows: Iterable[Mapping[str, Any]]) -> list[str]:
+    """The policies of the pooled rows, in table order."""
+    return list(dict.fromkeys(row["policy"] for row in rows if not is_seed_row(row)))
+
+
 def _save_figure(make: Callable[[], Any], path: Path) -> Path:
     """Draw one figure and write it (a job: the figures are drawn in worker processes)."""
     from .plotting import save_figure
@@ -544,7 +610,7 @@ def validate_names(kind: str, values: Sequence[str], allowed: Sequence[str]) -> 
         raise ValueError(f"{kind} must name at least one of {', '.join(allowed)}")
     for v in values:
         if v not in allowed:
-            raise ValueError(f"unknown {kind} value {v!r}; allowed: {', '.join(allowed)}")
+            raise ValueError(f"unknown {kind} value {v!r}{did_you_mean(v, allowed)}; allowed: {', '.join(allowed)}")
     return list(dict.fromkeys(values))
 
 
@@ -563,6 +629,6 @@ __all__ = [
     "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "PPO",
     "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridProgress", "GridResult",
     "PolicyEntry", "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "first_figures", "n_runs",
-    "policy_names", "report_preamble", "run_grid", "scenario_groups", "thesis_labels", "validate_names",
-    "write_report",
+    "policy_names", "policy_sources", "report_preamble", "resolve_policy_names", "run_grid", "scenario_groups",
+    "thesis_labels", "validate_names", "write_report",
 ]

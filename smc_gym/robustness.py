@@ -85,6 +85,11 @@ QUICK_EPISODES = 4
 # The tasks swept: chapter III's. The chapter II task "balance" (the cart free) is
 # left out, so that a new task does not silently lengthen the default run.
 ALL_TASKS: tuple[str, ...] = tuple(name for name in TASKS if name != "balance")
+UNSWEPT_TASKS: dict[str, str] = {
+    "balance": "it is chapter II's pendulum-only task (the cart runs free and is never a failure), and the "
+               "sweeps are defined on chapter III's tasks, where the cart's failures are what breaks; "
+               "smc-gym evaluate runs it"}
+"""Why a task of :data:`~smc_gym.tasks.TASKS` is not in :data:`ALL_TASKS`: the refusal's reason."""
 HARDER = ("up", "down", "both")
 
 # The fixed amplitude of the frequency sweep, m/s^2: on the square task at

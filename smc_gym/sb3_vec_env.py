@@ -30,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from .config import EnvConfig
+from .config import make_config
 from .extras import require
 from .validation import is_integer
 from .vector_env import CartPoleVectorEnv
@@ -82,7 +82,7 @@ class SmcSB3VecEnv(VecEnv):
             if key in kwargs:
                 raise ValueError(f"env_kwargs must not contain {key!r}; it is set by SmcSB3VecEnv")
         self.env_id = env_id
-        self.vector_env = CartPoleVectorEnv(num_envs, config=EnvConfig(**kwargs),
+        self.vector_env = CartPoleVectorEnv(num_envs, config=make_config(None, kwargs, "SmcSB3VecEnv env_kwargs"),
                                             autoreset_mode=AutoresetMode.SAME_STEP)
         vec = self.vector_env
         super().__init__(vec.num_envs, vec.single_observation_space, vec.single_action_space)

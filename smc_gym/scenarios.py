@@ -28,6 +28,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from .config import check_keywords
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -40,7 +42,9 @@ class Scenario:
         description: one line for humans.
 
     Raises:
-        TypeError: ``name`` is not a string or ``env_kwargs`` not a mapping with string keys.
+        TypeError: ``name`` is not a string, ``env_kwargs`` not a mapping with string keys, or a
+            key that is no env keyword (the message names it and the nearest keyword:
+            :func:`smc_gym.config.check_keywords`), at once, not when a comparison runs.
         ValueError: ``name`` is empty or ``env_kwargs`` sets ``task``.
     """
 
@@ -59,6 +63,7 @@ class Scenario:
         if "task" in self.env_kwargs:
             raise ValueError(f"Scenario env_kwargs must not set task (a run names its task), "
                              f"got task={self.env_kwargs['task']!r}")
+        check_keywords(self.env_kwargs, f"Scenario {self.name!r}")
         # A private copy (a plain dict, so that a Scenario pickles into worker processes).
         object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
 

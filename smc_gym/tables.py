@@ -10,7 +10,8 @@ The rows and the CSV columns (:func:`summary_columns`):
   (``""`` for a controller that is not trained; ``"0,1,2"`` on the row of an
   algorithm that pools its seeds, labelled with the algorithm's name, e.g.
   ``ppo``; ``"1"`` on a per-seed row, labelled ``ppo/seed1``: see
-  :func:`seed_label`).
+  :func:`seed_label`). A user's checkpoint's label names the folder it came
+  from (``ppo@models``, ``ppo/seed1@models``: :mod:`smc_gym.checkpoints`).
 * ``<metric>_{mean,std,worst10}`` for every metric: mean, population standard
   deviation and worst-10 % mean over the pooled episodes, NaN ignored
   (:func:`smc_gym.metrics.aggregate`).
@@ -48,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from .checkpoints import SOURCE_MARK, split_label
 from .io import atomic_write, atomic_write_text
 from .metrics import DERIVED, METRICS, aggregate, episode_metrics
 from .rollouts import Rollouts
@@ -64,13 +66,16 @@ BOOTSTRAP_SEED = 0
 
 
 def seed_label(policy: str, training_seed: int) -> str:
-    """The label of one training seed's row, e.g. ``ppo/seed1``."""
-    return f"{policy}/seed{int(training_seed)}"
+    """The label of one training seed's row, e.g. ``ppo/seed1``; a user's checkpoint keeps the
+    folder it came from at the end (``ppo@models`` -> ``ppo/seed1@models``,
+    :func:`smc_gym.checkpoints.user_label`)."""
+    name, root = split_label(policy)
+    return f"{name}/seed{int(training_seed)}" + ("" if root is None else f"{SOURCE_MARK}{root}")
 
 
 def is_seed_row(row: Mapping[str, Any]) -> bool:
     """True for the row of one training seed of an algorithm that also has a pooled row."""
-    return "/seed" in str(row["policy"])
+    return "/seed" in split_label(str(row["policy"]))[0]
 
 
 def _with_settled(values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

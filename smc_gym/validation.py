@@ -7,7 +7,8 @@ value it got and what is allowed, e.g.
 
 * :func:`check_number` -- a real number (never a bool), finite, optionally an
   integer and within bounds;
-* :func:`lookup` -- a name in a registry (task, model, disturbance, reference);
+* :func:`lookup` -- a name in a registry (task, model, disturbance, reference), with the
+  nearest registered name for a typo (:func:`did_you_mean`);
 * :func:`as_action_array`, :func:`check_finite_actions` -- the actions of a
   single env (shape ``(1,)``) and of a vector env (``(n, 1)``);
 * :func:`check_finite_returns` -- what a user's disturbance or reference
@@ -19,8 +20,9 @@ non-negative one ``check_number("sigma", sigma, low=0)``.
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any, TypeVar
 
 import numpy as np
@@ -84,6 +86,15 @@ def check_number(name: str, value: Any, *, low: float | None = None, high: float
     return number
 
 
+def did_you_mean(value: Any, allowed: Iterable[str]) -> str:
+    """``" (did you mean 'x'?)"`` for the allowed name nearest ``value`` (:mod:`difflib`), else ``""``:
+    what follows the unknown name in a message."""
+    if not isinstance(value, str):
+        return ""
+    close = difflib.get_close_matches(value, list(allowed), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def lookup(name: str, value: Any, registry: Mapping[str, T], alternatives: str = "") -> T:
     """``registry[value]`` for a registered name.
 
@@ -102,7 +113,7 @@ def lookup(name: str, value: Any, registry: Mapping[str, T], alternatives: str =
     if not isinstance(value, str):
         raise TypeError(f"{name} must be {allowed}, got {type(value).__name__} {value!r}")
     if value not in registry:
-        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+        raise ValueError(f"{name} must be {allowed}, got {value!r}{did_you_mean(value, registry)}")
     return registry[value]
 
 

@@ -215,7 +215,7 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         except ValueError:
             raise ValueError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, "
                              f"got {autoreset_mode!r}") from None
-        first_config = make_config(config, kwargs)
+        first_config = make_config(config, kwargs, type(self).__name__)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         high = observation_high(first_config.task)  # type: ignore[arg-type]
         self.single_observation_space = spaces.Box(-high, high, (4,), np.float32)

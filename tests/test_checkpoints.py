@@ -1,5 +1,6 @@
-"""smc_gym.checkpoints: where checkpoints are found (the layout, which folder wins, the labels the
-commands form from it), the cached load, and the errors for a folder that is not a checkpoint."""
+"""smc_gym.checkpoints: where checkpoints are found (the layout, the labels: a user's checkpoint under
+its own, never a shipped one), what under a user's folder is no checkpoint, the cached load, and the
+errors for a folder that is not a checkpoint."""
 
 from __future__ import annotations
 
@@ -11,7 +12,16 @@ import numpy as np
 import pytest
 
 from smc_gym import checkpoints
-from smc_gym.checkpoints import SHIPPED_ROOT, algorithm_of, find, load, search_order, seed_folder
+from smc_gym.checkpoints import (
+    SHIPPED_ROOT,
+    algorithm_of,
+    find,
+    load,
+    search_order,
+    seed_folder,
+    split_label,
+    user_label,
+)
 
 OBS = np.random.default_rng(3).normal(size=(5, 4)).astype(np.float32)
 SHIPPED_SEEDS = (0, 1, 2)  # every shipped algorithm has these seeds on the chapter III tasks (smc_gym/pretrained/)
@@ -42,75 +52,100 @@ def models(tmp_path) -> Path:
     return root
 
 
-def test_find_reads_the_seed_folders_of_a_users_models(models):
+def test_find_reads_the_seed_folders_of_a_users_models_under_their_own_labels(models):
     found = find("square", models, shipped=False)
-    assert _seeds(found) == {"ppo": {k: (str(models / "ppo" / "square" / f"seed{k}"), False) for k in (0, 2, 10)},
-                             "sac": {1: (str(models / "sac" / "square" / "seed1"), False)}}
-    assert list(found["ppo"]) == [0, 2, 10]  # seeds as numbers, increasing
-    # Every folder name, the evaluation's algorithms first in their order, then the others by name.
-    assert list(find("square", models, shipped=False, algorithms=None)) == ["ppo", "sac", "td3"]
-    assert list(find("track", models, shipped=False)) == ["sac"]
+    mine = user_label("ppo", models)
+    assert mine == f"ppo@{models}"
+    assert _seeds(found) == {
+        mine: {k: (str(models / "ppo" / "square" / f"seed{k}"), False) for k in (0, 2, 10)},
+        f"sac@{models}": {1: (str(models / "sac" / "square" / "seed1"), False)},
+        f"td3@{models}": {4: (str(models / "td3" / "square" / "seed4"), False)}}
+    assert list(found[mine]) == [0, 2, 10]  # seeds as numbers, increasing
+    assert list(find("square", models, shipped=False, algorithms=("td3",))) == [f"td3@{models}"]
+    assert list(find("track", models, shipped=False)) == [f"sac@{models}"]
     assert find("stabilise", models, shipped=False) == {}
     assert find("square", models / "nowhere", shipped=False) == {}
     assert seed_folder(models, "ppo", "square", 2) == models / "ppo" / "square" / "seed2"
 
 
-def test_a_users_algorithm_replaces_all_the_shipped_seeds_of_it(tmp_path):
-    _fake(tmp_path / "sac" / "square" / "seed7")
-    found = find("square", tmp_path)  # replace="algorithm", the evaluation's rule
-    assert _seeds(found)["sac"] == {7: (str(tmp_path / "sac" / "square" / "seed7"), False)}
-    for algo in ("ppo", "ppo-dr"):
-        assert _seeds(found)[algo] == {k: (str(SHIPPED_ROOT / algo / "square" / f"seed{k}"), True)
+def test_a_users_ppo_never_replaces_or_takes_the_shipped_label(tmp_path, monkeypatch):
+    # Today's default output of `smc-gym train` in the current folder: models/ppo/track/seed0.
+    monkeypatch.chdir(tmp_path)
+    _fake(Path("models") / "ppo" / "track" / "seed0")
+    _fake(Path("models") / "myppo" / "track" / "seed3")
+    found = find("track", checkpoints.USER_MODELS)
+    assert list(found) == ["ppo", "sac", "ppo-dr", "myppo@models", "ppo@models"]
+    for algo in ("ppo", "sac", "ppo-dr"):  # every shipped seed kept, from the package
+        assert _seeds(found)[algo] == {k: (str(SHIPPED_ROOT / algo / "track" / f"seed{k}"), True)
                                        for k in SHIPPED_SEEDS}
-    assert list(found) == ["ppo", "sac", "ppo-dr"]  # the evaluation's table order
-
-
-def test_a_users_seed_replaces_only_the_shipped_one_of_that_seed(tmp_path):
-    _fake(tmp_path / "ppo" / "square" / "seed1")
-    _fake(tmp_path / "sac" / "square" / "seed5")
-    _fake(tmp_path / "td3" / "square" / "seed0")
-    found = find("square", tmp_path, replace="seed", algorithms=None)
-    assert {k: c.shipped for k, c in found["ppo"].items()} == {0: True, 1: False, 2: True}
-    assert found["ppo"][1].folder == tmp_path / "ppo" / "square" / "seed1"
-    assert {k: c.shipped for k, c in found["sac"].items()} == {0: True, 1: True, 2: True, 5: False}
-    # The robustness study's names and order: the user's first, then the shipped, each by algorithm, then seed.
+    assert _seeds(found)["ppo@models"] == {0: (str(Path("models") / "ppo" / "track" / "seed0"), False)}
+    # The robustness study's names and order: the shipped first, then the user's, each by name, then seed.
     assert [c.name for c in search_order(found)] == [
-        "ppo-seed1", "sac-seed5", "td3-seed0",
-        "ppo-seed0", "ppo-seed2", "ppo-dr-seed0", "ppo-dr-seed1", "ppo-dr-seed2", "sac-seed0", "sac-seed1",
-        "sac-seed2"]
-    assert [algorithm_of(n) for n in ("ppo-dr-seed2", "sac-seed10", "lqr")] == ["ppo-dr", "sac", "lqr"]
+        "ppo-seed0", "ppo-seed1", "ppo-seed2", "ppo-dr-seed0", "ppo-dr-seed1", "ppo-dr-seed2",
+        "sac-seed0", "sac-seed1", "sac-seed2", "myppo-seed3@models", "ppo-seed0@models"]
+    assert [algorithm_of(n) for n in ("ppo-dr-seed2", "sac-seed10", "lqr", "ppo-seed0@models", "x-seed1@/a-seed2")] \
+        == ["ppo-dr", "sac", "lqr", "ppo@models", "x@/a-seed2"]
+    assert checkpoints.folder_text("./models/") == "models" and split_label("ppo@/a/b") == ("ppo", "/a/b")
 
 
-def test_find_rejects_a_bad_task_or_rule(models):
-    with pytest.raises(ValueError, match="task must be one of .* got 'sqaure'"):
+def test_a_bare_name_is_the_users_only_where_nothing_else_has_it():
+    known = ["smc", "ppo", "myppo@models", "ppo@models"]
+    assert checkpoints.resolve_label("myppo", known) == "myppo@models"
+    assert checkpoints.resolve_label("ppo", known) == "ppo"  # the shipped one, never the user's
+    assert checkpoints.resolve_label("ppo@models", known) == "ppo@models"
+    with pytest.raises(ValueError, match=r"unknown --policies value 'mypo' \(did you mean 'myppo'\?\)"):
+        checkpoints.resolve_label("mypo", known)
+
+
+def test_what_is_not_a_checkpoint_under_a_users_folder_is_listed_with_its_reason(models):
+    (models / "p@q" / "square" / "seed0").mkdir(parents=True)
+    (models / "ppo" / "sqare").mkdir()
+    (models / ".cache").mkdir()  # hidden: left alone
+    reasons = {str(u.path.relative_to(models)): u.reason for u in checkpoints.unused(models)}
+    assert set(reasons) == {"p@q", "ppo/sqare", "ppo/square/model.zip", "ppo/square/seed3",
+                            "ppo/square/seedling", "square/model.zip"}
+    assert reasons["ppo/square/seed3"].startswith("holds no model.zip")
+    assert "did you mean 'square'?" in reasons["ppo/sqare"]
+    assert "must not contain '@'" in reasons["p@q"]
+    assert checkpoints.unused(models / "nowhere") == []
+
+
+def test_find_rejects_a_bad_task(models):
+    with pytest.raises(ValueError, match=r"task must be one of .* got 'sqaure' \(did you mean 'square'\?\)"):
         find("sqaure", models)
-    with pytest.raises(ValueError, match=r"replace must be one of \('algorithm', 'seed'\), got 'first'"):
-        find("square", models, replace="first")
 
 
-def test_the_robustness_command_puts_models_first_and_takes_only_models_when_given(tmp_path, monkeypatch):
+def test_the_robustness_command_keeps_the_shipped_checkpoints_beside_the_users(tmp_path, monkeypatch):
     from smc_gym.commands.robustness import resolve_policies
 
     monkeypatch.chdir(tmp_path)
     _fake(Path("models") / "ppo" / "track" / "seed0")
     said: list[str] = []
-    default = resolve_policies(None, ["track"], None, said.append)["track"]
-    assert default["ppo-seed0"] == str(Path("models") / "ppo" / "track" / "seed0")
-    assert default["ppo-seed1"] == str(SHIPPED_ROOT / "ppo" / "track" / "seed1")
+    default = resolve_policies(None, ["track"], checkpoints.USER_MODELS, said.append)["track"]
+    assert default["ppo-seed0"] == str(SHIPPED_ROOT / "ppo" / "track" / "seed0")
+    assert default["ppo-seed0@models"] == str(Path("models") / "ppo" / "track" / "seed0")
     assert [n for n in default if "-seed" in n][:3] == ["ppo-seed0", "ppo-seed1", "ppo-seed2"]
     _fake(tmp_path / "mine" / "sac" / "track" / "seed3")
-    alone = resolve_policies(None, ["track"], tmp_path / "mine", said.append)["track"]
-    assert [n for n in alone if "-seed" in n] == ["sac-seed3"] and said == []
+    given = resolve_policies(None, ["track"], tmp_path / "mine", said.append)["track"]
+    assert f"sac-seed3@{tmp_path / 'mine'}" in given and "sac-seed0" in given  # --models drops no shipped one
+    alone = resolve_policies(None, ["track"], tmp_path / "mine", said.append, shipped=False)["track"]
+    assert [n for n in alone if "-seed" in n] == [f"sac-seed3@{tmp_path / 'mine'}"] and said == []
+    # An algorithm's label is all its seeds; a bare name only the user's folder has is the user's.
+    _fake(Path("models") / "myppo" / "track" / "seed1")
+    chosen = resolve_policies(["lqr", "sac", "myppo"], ["track"], checkpoints.USER_MODELS, said.append)["track"]
+    assert list(chosen) == ["lqr", "sac-seed0", "sac-seed1", "sac-seed2", "myppo-seed1@models"]
 
 
-def test_the_animation_takes_the_seed0_ppo_of_models_or_the_shipped_one(tmp_path):
+def test_the_animation_takes_the_seed0_of_a_label(tmp_path):
     from smc_gym.commands.animate import find_checkpoint
 
     assert find_checkpoint("square", None) == SHIPPED_ROOT / "ppo" / "square" / "seed0"
     _fake(tmp_path / "ppo" / "square" / "seed0")
-    assert find_checkpoint("square", tmp_path) == tmp_path / "ppo" / "square" / "seed0"
-    with pytest.raises(FileNotFoundError, match=f"no PPO checkpoint for task 'track' with seed 0 in {tmp_path}"):
-        find_checkpoint("track", tmp_path)
+    assert find_checkpoint("square", tmp_path) == SHIPPED_ROOT / "ppo" / "square" / "seed0"  # ppo: the shipped
+    assert find_checkpoint("square", tmp_path, f"ppo@{tmp_path}") == tmp_path / "ppo" / "square" / "seed0"
+    with pytest.raises(FileNotFoundError, match=f"no ppo@{tmp_path} checkpoint for task 'track' with seed 0 in "
+                                                f"{tmp_path / 'ppo' / 'track' / 'seed0'}"):
+        find_checkpoint("track", tmp_path, f"ppo@{tmp_path}")
 
 
 @pytest.fixture

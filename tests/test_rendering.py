@@ -208,7 +208,7 @@ def load_animate():
 
 @pytest.mark.parametrize("args, message", [
     (["--task", "swing-up"], "--task"),
-    (["--policies", "asmc,pid"], "--policies: unknown policy 'pid'"),
+    (["--policies", "asmc,pid"], "unknown --policies value 'pid'"),
     (["--policies", ","], "--policies"),
     (["--fps", "0"], "--fps"),
     (["--every", "0"], "--every"),

@@ -4,11 +4,15 @@
 
 Each panel is one policy on the episode of ``--seed`` (the same initial state,
 plant and disturbance for all), drawn from the recorded true states with
-``smc_gym.rendering.draw_frame`` and titled with the policy's name. Policies:
-the names of ``smc_gym.controllers.BASELINES`` and ``ppo``: the task's seed-0 PPO
-checkpoint, the shipped one, or with ``--models DIR`` the one in
-``DIR/ppo/<task>/seed0/`` (``smc_gym.checkpoints.find``). Exit status 2 on a bad argument, an output that
-cannot be written or a missing checkpoint, before any rollout.
+``smc_gym.rendering.draw_frame`` and titled with the policy's label. Policies:
+the names of ``smc_gym.controllers.BASELINES``, a shipped algorithm (``ppo``,
+``sac``, ``ppo-dr``: the task's shipped seed-0 checkpoint), and the checkpoints
+of the user's folder (``--models DIR``, default ``models/`` of the current
+folder if it exists) under their own labels, ``<name>@DIR`` (or the bare
+``<name>`` where no shipped algorithm has it): its seed-0 checkpoint
+(``smc_gym.checkpoints.find``), as in ``baselines/evaluate.py``. Exit status 2
+on a bad argument, an output that cannot be written or a missing checkpoint,
+before any rollout; 130 on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 from smc_gym import checkpoints
+from smc_gym.commands.common import entry_point
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import compare
 from smc_gym.extras import require
@@ -35,14 +40,22 @@ def _list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
-def find_checkpoint(task: str, models: Path | None) -> Path:
-    """The folder of the task's seed-0 PPO: under ``models`` alone if given, else the shipped one."""
-    found = checkpoints.find(task, models, shipped=models is None, algorithms=(PPO,)).get(PPO, {})
+def find_checkpoint(task: str, models: Path | None, label: str = PPO) -> Path:
+    """The folder of the task's seed-0 checkpoint of ``label``: a shipped algorithm's (``ppo``) or
+    one of the user's ``models`` (``ppo@models``)."""
+    found = checkpoints.find(task, models).get(label, {})
     if PPO_SEED not in found:
-        where = str(checkpoints.seed_folder(models, PPO, task, PPO_SEED)) if models is not None else "the package"
-        raise FileNotFoundError(f"no PPO checkpoint for task {task!r} with seed {PPO_SEED} in {where} "
-                                f"(layout {checkpoints.LAYOUT})")
+        name, root = checkpoints.split_label(label)
+        where = "the package" if root is None else str(checkpoints.seed_folder(root, name, task, PPO_SEED))
+        raise FileNotFoundError(f"no {label.upper() if root is None else label} checkpoint for task {task!r} with "
+                                f"seed {PPO_SEED} in {where} (layout {checkpoints.LAYOUT})")
     return found[PPO_SEED].folder
+
+
+def trained_labels(models: Path | None) -> list[str]:
+    """The trained labels ``--policies`` may name: the shipped algorithms, then the user's (any task)."""
+    labels = {label: None for task in TASKS for label in checkpoints.find(task, models)}
+    return [*checkpoints.ALGORITHMS, *(label for label in labels if label not in checkpoints.ALGORITHMS)]
 
 
 def check_writable(out: Path) -> None:
@@ -59,11 +72,12 @@ def check_writable(out: Path) -> None:
         raise ValueError(f"--out {str(out)!r} cannot be written: {error.strerror or error}") from None
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="animate.py", description=__doc__.split("\n\n")[0])
+def parse_args(argv: list[str] | None, prog: str = "animate.py") -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="square", help=f"one of {', '.join(TASKS)} (default: square)")
     parser.add_argument("--policies", type=_list, default=["asmc", "lqr", PPO],
-                        help=f"comma-separated, out of {','.join((*BASELINES, PPO))} (default: asmc,lqr,ppo)")
+                        help=f"comma-separated, out of {','.join((*BASELINES, *checkpoints.ALGORITHMS))} and your "
+                             "checkpoints' labels <name>@<models> (default: asmc,lqr,ppo)")
     parser.add_argument("--seed", type=int, default=1000, help="the episode's reset seed (default: 1000)")
     parser.add_argument("--out", type=Path, default=None, help="the GIF (default: docs/figures/<task>.gif)")
     parser.add_argument("--fps", type=float, default=10.0, help="GIF frames per second (default: 10)")
@@ -75,25 +89,28 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="clip length, s of episode time (default: to the end of the episode)")
     parser.add_argument("--panel-width", type=int, default=300, help="pixels per panel (default: 300)")
     parser.add_argument("--models", type=Path, default=None,
-                        help=f"folder of checkpoints {checkpoints.LAYOUT}: ppo is its ppo/<task>/seed0/ "
-                             "(default: the package's shipped checkpoint)")
+                        help=f"folder of your checkpoints {checkpoints.LAYOUT}: <name>@<folder> is its "
+                             "<name>/<task>/seed0/ (default: models/ in the current folder, if present)")
     args = parser.parse_args(argv)
     try:
         _check(args)
     except (ValueError, FileNotFoundError) as error:
-        parser.exit(2, f"animate.py: error: {error}\n")
+        parser.exit(2, f"{prog}: error: {error}\n")
     return args
 
 
 def _check(args: argparse.Namespace) -> None:
     if args.task not in TASKS:
         raise ValueError(f"--task must be one of {', '.join(TASKS)}, got {args.task!r}")
+    if args.models is not None and not args.models.is_dir():
+        raise ValueError(f"--models {str(args.models)!r} is not a folder")
+    if args.models is None and checkpoints.USER_MODELS.is_dir():
+        args.models = checkpoints.USER_MODELS
+    known = [*BASELINES, *trained_labels(args.models)]
     if not args.policies:
-        raise ValueError(f"--policies must name at least one of {','.join((*BASELINES, PPO))}")
-    for name in args.policies:
-        if name not in BASELINES and name != PPO:
-            raise ValueError(f"--policies: unknown policy {name!r}; allowed: {','.join((*BASELINES, PPO))}")
-    args.policies = list(dict.fromkeys(args.policies))
+        raise ValueError(f"--policies must name at least one of {','.join(known)}")
+    args.policies = list(dict.fromkeys(checkpoints.resolve_label(name, known)
+                                       for name in args.policies))
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     if not (math.isfinite(args.fps) and args.fps > 0):
@@ -107,20 +124,20 @@ def _check(args: argparse.Namespace) -> None:
         raise ValueError(f"--seconds must be a positive number, got {args.seconds}")
     if args.panel_width < 16:
         raise ValueError(f"--panel-width must be >= 16, got {args.panel_width}")
-    if args.models is not None and not args.models.is_dir():
-        raise ValueError(f"--models {str(args.models)!r} is not a folder")
     if args.out is None:
         args.out = Path("docs") / "figures" / f"{args.task}.gif"
-    args.checkpoint = find_checkpoint(args.task, args.models) if PPO in args.policies else None
+    args.checkpoints = {name: find_checkpoint(args.task, args.models, name)
+                        for name in args.policies if name not in BASELINES}
     check_writable(args.out)  # last: it creates the output folder
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+@entry_point("animate.py")
+def main(argv: list[str] | None, prog: str) -> int:
+    args = parse_args(argv, prog)
     with require("study", "smc-gym animate's progress bar"):
         from tqdm import tqdm
 
-    policies = {name: (checkpoints.load(args.checkpoint) if name == PPO else BASELINES[name])
+    policies = {name: (BASELINES[name] if name in BASELINES else checkpoints.load(args.checkpoints[name]))
                 for name in args.policies}
     rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)
     record = next(iter(rollouts.values()))

@@ -56,6 +56,7 @@ import gymnasium as gym
 import numpy as np
 
 import smc_gym
+from smc_gym.commands.common import entry_point
 from smc_gym.io import atomic_write_text
 
 ENV_ID = "SmcCartPole-stabilise-v0"  # default kwargs: sine disturbance, nominal plant
@@ -722,8 +723,9 @@ def run(quick: bool, rounds: int) -> list[Row]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+@entry_point("run.py")
+def main(argv: list[str] | None, prog: str) -> int:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="a few steps per row (a smoke run, not a measurement)")
     parser.add_argument("--rounds", type=int, default=None,

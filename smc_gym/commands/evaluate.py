@@ -4,15 +4,20 @@ task and scenario; the table, ``summary.csv``, ``summary.md`` and the figures.
     python baselines/evaluate.py                       # everything, 20 seeds, into results/
     python baselines/evaluate.py --tasks square --policies smc,asmc --episodes 5 --out /tmp/r
 
-Policies: the baselines of ``smc_gym.controllers.BASELINES`` and the trained
-algorithms ``ppo``, ``sac`` and ``ppo-dr``, each with every training seed it has
-for a task: the checkpoints shipped in the package
-(``smc_gym/pretrained/<algo>/<task>/seed<k>/``) and those of a ``--models``
-folder (same layout, ``smc_gym.checkpoints``), which replace
-the shipped ones of the algorithms it has. By default every algorithm is
-included on each task where it has checkpoints. An algorithm's row pools all
-its seeds, with 95 % intervals, and its per-seed rows follow
-(``smc_gym.tables``).
+Policies: the baselines of ``smc_gym.controllers.BASELINES``, the trained
+algorithms shipped in the package (``ppo``, ``sac``, ``ppo-dr``:
+``smc_gym/pretrained/<algo>/<task>/seed<k>/``) and every checkpoint of the
+user's folder (``--models``, default ``models/`` of the current folder if it
+exists; same layout, any folder name), each with every training seed it has for
+a task. A user's checkpoints appear beside the shipped ones under their own
+label, ``<name>@<folder>`` (``ppo@models``, ``myppo@models``:
+``smc_gym.checkpoints``): never under a shipped name. ``--policies myppo``
+takes the user's ``myppo`` where no baseline or shipped algorithm has that
+name. By default every policy is included on each task where it has
+checkpoints. A trained policy's row pools all its seeds, with 95 % intervals,
+and its per-seed rows follow (``smc_gym.tables``). The run prints where each
+policy came from first, and warns about what it found under the user's folder
+and does not use.
 
 Each task runs as one job, all its scenarios and policies in one vector env
 (``smc_gym.report.run_grid``; its scenarios split over several jobs where one
@@ -28,7 +33,9 @@ that hold everything else, and the two figures to open first
 Exit status 2, before any work, on a bad argument, a ``--models`` folder that
 does not exist, an ``--out`` folder that cannot be written, or a requested
 checkpoint that is missing; 1 if a cell fails (the message names it; no file
-is written, earlier results stay).
+is written, earlier results stay); 130 on Ctrl-C (one line; no file is
+half-written). Messages start with the command as typed (``smc-gym evaluate``
+or ``evaluate.py``).
 """
 
 from __future__ import annotations
@@ -36,7 +43,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -44,6 +50,8 @@ from typing import Any
 
 import numpy as np
 
+from smc_gym.checkpoints import SHIPPED_ROOT
+from smc_gym.commands.common import entry_point, error, invocation, warn_unused
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.extras import require
@@ -53,11 +61,14 @@ from smc_gym.report import (
     ALL_TASKS,
     RL_ALGORITHMS,
     GridProgress,
+    TrainedSeeds,
     factories,
     figure_jobs,
     first_figures,
     n_runs,
     policy_names,
+    policy_sources,
+    resolve_policy_names,
     run_grid,
     validate_names,
     write_report,
@@ -67,23 +78,25 @@ from smc_gym.tables import is_seed_row, overview_text
 
 # Relative to the current folder: the repository root, where the README's commands run.
 DEFAULT_MODELS = Path("models")
+SCRIPT = "baselines/evaluate.py"
 
 
 def _list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
+def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="evaluate.py",
+        prog=prog,
         description="Compare the baseline controllers and the trained agents (over their training seeds) on "
                     "identical seeded rollouts.")
     parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
                         help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
     parser.add_argument("--policies", type=_list, default=None,
-                        help=f"comma-separated policies out of {','.join((*BASELINES, *RL_ALGORITHMS))}; an "
-                             "algorithm runs all its training seeds (default: every baseline, plus every algorithm "
-                             "on each task where it has checkpoints)")
+                        help=f"comma-separated policies out of {','.join((*BASELINES, *RL_ALGORITHMS))} and the "
+                             "labels of your checkpoints (<name>@<models folder>, or the bare <name> where no "
+                             "other policy has it); a trained policy runs all its training seeds (default: every "
+                             "baseline, plus every trained policy on each task where it has checkpoints)")
     parser.add_argument("--scenarios", type=_list, default=list(ALL_SCENARIOS),
                         help=f"comma-separated scenarios (default: all: {','.join(ALL_SCENARIOS)})")
     parser.add_argument("--episodes", type=int, default=20, help="episodes (seeds) per run (default: 20)")
@@ -91,8 +104,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help=f"base reset seed; episodes use seed, seed+1, ... (default: {DEFAULT_SEED})")
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results)")
     parser.add_argument("--models", type=Path, default=None,
-                        help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip, "
-                             "which must exist; they replace the shipped ones of their algorithms "
+                        help="folder of your checkpoints <name>/<task>/seed<k>/model.zip, which must exist; "
+                             "each <name> runs beside the shipped agents, labelled <name>@<folder> "
                              "(default: models/ in the current folder, if present)")
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
@@ -110,8 +123,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     try:
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
         args.scenarios = validate_names("--scenarios", args.scenarios, ALL_SCENARIOS)
-        if args.policies is not None:
-            args.policies = validate_names("--policies", args.policies, (*BASELINES, *RL_ALGORITHMS))
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         if args.jobs is not None and args.jobs < 1:
@@ -124,30 +135,54 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
             raise ValueError("--address must name a cluster (auto or host:port), got an empty string")
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        args.models_given = args.models is not None
         if args.models is None:
             args.models = DEFAULT_MODELS
         elif not args.models.is_dir():
-            raise ValueError(f"--models {args.models} is not a folder (it must hold <algo>/<task>/seed<k>/model.zip)")
-    except ValueError as error:
-        parser.exit(2, f"evaluate.py: error: {error}\n")
+            raise ValueError(f"--models {args.models} is not a folder (it must hold <name>/<task>/seed<k>/model.zip)")
+    except ValueError as problem:
+        parser.exit(2, f"{prog}: error: {problem}\n")
     return args
 
 
-def _policies(args: argparse.Namespace) -> dict[str, Any] | int:
+def _policies(args: argparse.Namespace, prog: str) -> dict[str, Any] | int:
     """task -> its policies (:func:`smc_gym.report.factories`), or the exit status 2 after a one-line
-    error: a requested checkpoint is missing, or ``--out`` cannot be written (checked before any work)."""
+    error: an unknown policy, a requested checkpoint is missing, or ``--out`` cannot be written
+    (checked before any work)."""
     shipped = not args.no_shipped
     models = args.models if args.models.is_dir() else None
-    requested = args.policies is not None and any(p in RL_ALGORITHMS for p in args.policies)
-    names = args.policies if args.policies is not None else policy_names(args.tasks, models, shipped)
     try:
-        policies = {task: factories(names, task, models, require_trained=requested, shipped=shipped)
+        requested = args.policies is not None
+        names = resolve_policy_names(args.policies, args.tasks, models, shipped) if requested \
+            else policy_names(args.tasks, models, shipped)
+        require = requested and any(name not in BASELINES for name in names)
+        policies = {task: factories(names, task, models, require_trained=require, shipped=shipped)
                     for task in args.tasks}
         prepare_output_dir(args.out, "--out")
-    except (FileNotFoundError, ValueError) as error:
-        print(f"evaluate.py: error: {error}", file=sys.stderr)
+    except (FileNotFoundError, ValueError) as problem:
+        error(prog, str(problem))
         return 2
     return policies
+
+
+def _used_folders(policies: dict[str, Any]) -> list[str]:
+    return [folder for named in policies.values() for entry in named.values()
+            if isinstance(entry, TrainedSeeds) for _, folder in entry.folders]
+
+
+def run_header(policies: dict[str, Any]) -> str:
+    """What the run prints first: every policy and where it came from, and a user's
+    checkpoints' folders (those the run loads)."""
+    labels = list(dict.fromkeys(label for named in policies.values() for label in named))
+    lines = [f"Policies: {policy_sources(labels).replace('`', '')}"]
+    mine = {}
+    for named in policies.values():
+        for label, entry in named.items():
+            if isinstance(entry, TrainedSeeds) and not all(Path(f).is_relative_to(SHIPPED_ROOT)
+                                                           for _, f in entry.folders):
+                mine.setdefault(label, []).extend(f for _, f in entry.folders)
+    lines += [f"  {label}: {', '.join(folders)}" for label, folders in mine.items()]
+    return "\n".join(lines)
 
 
 def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:
@@ -189,7 +224,7 @@ def _grid_bar(total_rows: int) -> Any:
     return bar, step
 
 
-def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | None
+def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | None, prog: str
          ) -> tuple[Any, list[Path], float, float] | int:
     """The grid, then the files: ``(result, paths, rollouts' seconds, files' seconds)``, or the exit status."""
     with require("study", "smc-gym evaluate's progress bar"):
@@ -201,14 +236,13 @@ def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | N
         try:
             result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
                               backend=args.backend, address=args.address)
-        except (JobError, FileNotFoundError) as error:  # a cell failed or a checkpoint vanished: nothing written
+        except (JobError, FileNotFoundError) as problem:  # a cell failed or a checkpoint vanished: nothing written
             bar.close()
-            print(f"evaluate.py: error: {error}", file=sys.stderr)
-            missing = isinstance(error, FileNotFoundError) or isinstance(error.__cause__, FileNotFoundError)
+            error(prog, str(problem))
+            missing = isinstance(problem, FileNotFoundError) or isinstance(problem.__cause__, FileNotFoundError)
             return 2 if missing else 1
     rolled_out = time.perf_counter()
-    given = sys.argv[1:] if argv is None else argv
-    command = " ".join(["python baselines/evaluate.py", *([shlex.join(given)] if given else [])])
+    command = invocation(prog, SCRIPT, _rerun_argv(args, sys.argv[1:] if argv is None else argv, policies))
     n_figures = 0 if args.no_figures else len(figure_jobs(result))
     with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as figures:
         paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
@@ -216,17 +250,28 @@ def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | N
     return result, paths, rolled_out - started, time.perf_counter() - rolled_out
 
 
-def main(argv: list[str] | None = None) -> int:
+def _rerun_argv(args: argparse.Namespace, given: list[str], policies: dict[str, Any]) -> list[str]:
+    """The flags that rerun this run: as given, with ``--models`` named where the default
+    ``models/`` folder was found and used (elsewhere it would not be)."""
+    used_default = not args.models_given and any(not Path(f).is_relative_to(SHIPPED_ROOT)
+                                                 for f in _used_folders(policies))
+    return [*given, "--models", str(args.models)] if used_default else list(given)
+
+
+@entry_point("evaluate.py")
+def main(argv: list[str] | None, prog: str) -> int:
     start, imported = time.perf_counter(), time.process_time()  # this process's CPU so far: its imports
-    args = parse_args(argv)
-    policies = _policies(args)
+    args = parse_args(argv, prog)
+    policies = _policies(args, prog)
     if isinstance(policies, int):
         return policies
+    print(run_header(policies), flush=True)
+    warn_unused(prog, args.models if args.models.is_dir() else None, _used_folders(policies), args.tasks)
     # One pool of local workers for the rollouts and the figures: the figures find the workers
     # started, with their modules imported.
     workers = local_workers(args.jobs) if args.backend == "local" and args.jobs > 1 else contextlib.nullcontext()
     with workers:
-        ran = _run(args, policies, argv)
+        ran = _run(args, policies, argv, prog)
     if isinstance(ran, int):
         return ran
     result, paths, rollouts, files = ran

@@ -12,9 +12,15 @@ Writes under ``--out`` (default ``results/robustness/``): ``robustness.csv``
 ``roa_area.csv`` (the region-of-attraction grids per policy), and figures
 (success against level per sweep, region-of-attraction maps). Policies: the
 baselines and the RL checkpoints (``smc_gym.checkpoints.find``): those shipped in
-the package and under ``models/`` of the current folder, or only those under
-``--models`` when it is given, each ``<algo>/<task>/seed<k>/model.zip`` named
-``<algo>-seed<k>`` (a user's checkpoint replaces the shipped one of the same name).
+the package (``--no-shipped``: none), each ``<algo>/<task>/seed<k>/model.zip``
+named ``<algo>-seed<k>``, and beside them those of the user's folder
+(``--models``, default ``models/`` of the current folder if it exists), each
+``<name>/<task>/seed<k>/model.zip`` named ``<name>-seed<k>@<folder>``
+(``ppo-seed0@models``): a user's checkpoint never takes a shipped name, as in
+``baselines/evaluate.py``. ``--policies`` takes these names, an algorithm's
+label for all its seeds (``ppo``, ``ppo@models``), and a bare name only the
+user's folder has (``myppo``). The run prints where each policy came from
+first, and warns about what it found under the user's folder and does not use.
 
 Each (task, policy), with all its sweeps, and each block of region-of-attraction rows is a job
 (``smc_gym.runner``), run on local worker processes (``--backend local``,
@@ -22,7 +28,9 @@ Each (task, policy), with all its sweeps, and each block of region-of-attraction
 not depend on where they ran.
 
 Exit status 2 on a bad argument or a missing path; 1 if a job fails (the
-message names its cell; no file is written, earlier results stay).
+message names its cell; no file is written, earlier results stay); 130 on
+Ctrl-C (one line; no file is half-written). Messages start with the command as
+typed (``smc-gym robustness`` or ``robustness.py``).
 """
 
 from __future__ import annotations
@@ -33,7 +41,6 @@ import csv
 import io
 import math
 import os
-import shlex
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -43,11 +50,12 @@ from typing import Any
 import numpy as np
 
 from smc_gym import checkpoints
+from smc_gym.commands.common import entry_point, error, invocation, warn, warn_unused
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import episode_seeds
 from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
-from smc_gym.report import validate_names
+from smc_gym.report import policy_sources, validate_names
 from smc_gym.robustness import (
     ALL_TASKS,
     CELL_COLUMNS,
@@ -60,6 +68,7 @@ from smc_gym.robustness import (
     SWEEP_NAMES,
     SWEEP_SEED,
     SWEEPS,
+    UNSWEPT_TASKS,
     breaking_point,
     roa_area,
     roa_job,
@@ -82,15 +91,19 @@ def _list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="robustness.py", description=__doc__.split("\n\n")[0])
+SCRIPT = "baselines/robustness.py"
+
+
+def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("--sweeps", type=_list, default=list(SWEEP_NAMES),
                         help=f"comma-separated sweeps (default: all: {','.join(SWEEP_NAMES)})")
     parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
                         help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
     parser.add_argument("--policies", type=_list, default=None,
-                        help=f"comma-separated policies out of {','.join(BASELINES)} and the checkpoint names "
-                             "found under --models (default: all of them)")
+                        help=f"comma-separated policies out of {','.join(BASELINES)} and the checkpoints' names "
+                             "(ppo-seed1, ppo-seed0@models) or an algorithm's label for all its seeds (ppo, "
+                             "ppo@models, or the bare name of your folder's myppo) (default: all of them)")
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"episodes (seeds) per cell (default: {DEFAULT_EPISODES}; {QUICK_EPISODES} with --quick)")
     parser.add_argument("--seed", type=int, default=SWEEP_SEED,
@@ -99,8 +112,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("results") / "robustness",
                         help="output folder (default: results/robustness)")
     parser.add_argument("--models", type=Path, default=None,
-                        help=f"folder of RL checkpoints {checkpoints.LAYOUT}, used alone "
-                        "(default: models/ in the current folder and the package's pretrained/)")
+                        help=f"folder of your RL checkpoints {checkpoints.LAYOUT}, run beside the shipped ones "
+                        "and named <name>-seed<k>@<folder> (default: models/ in the current folder, if present)")
+    parser.add_argument("--no-shipped", action="store_true",
+                        help="leave out the checkpoints shipped in the package (only --models' ones)")
     parser.add_argument("--jobs", type=int, default=None,
                         help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
                              "once (default: all); results do not depend on it")
@@ -111,6 +126,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     try:
         args.sweeps = validate_names("--sweeps", args.sweeps, SWEEP_NAMES)
+        _refuse_unswept(args.tasks)
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
         if args.episodes is not None and args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
@@ -119,39 +135,62 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
             args.jobs = min(2, os.cpu_count() or 1)
         if args.seed < 0:
             raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        args.models_given = args.models is not None
         if args.models is not None and not args.models.is_dir():
-            raise ValueError(f"--models: {args.models} is not a folder")
+            raise ValueError(f"--models: {args.models} is not a folder (it must hold {checkpoints.LAYOUT})")
+        if args.models is None and checkpoints.USER_MODELS.is_dir():
+            args.models = checkpoints.USER_MODELS
         existing = next(p for p in (args.out.absolute(), *args.out.absolute().parents) if p.exists())
         if existing == args.out.absolute() and not existing.is_dir():
             raise ValueError(f"--out: {args.out} exists and is not a folder")
         if not existing.is_dir() or not os.access(existing, os.W_OK):
             raise ValueError(f"--out: {args.out} cannot be created ({existing} is not a writable folder)")
-    except ValueError as error:
-        parser.exit(2, f"robustness.py: error: {error}\n")
+    except ValueError as problem:
+        parser.exit(2, f"{prog}: error: {problem}\n")
     args.episodes = args.episodes or (QUICK_EPISODES if args.quick else DEFAULT_EPISODES)
     return args
 
 
+def _refuse_unswept(tasks: Sequence[str]) -> None:
+    """``ValueError`` with the reason for a task that the study does not sweep (``balance``)."""
+    for task in tasks:
+        if task in UNSWEPT_TASKS:
+            raise ValueError(f"--tasks: {task!r} is not swept: {UNSWEPT_TASKS[task]}; the swept tasks: "
+                             f"{', '.join(ALL_TASKS)}")
+
+
 def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], models: Path | None,
-                     say: Callable[[str], None]) -> dict[str, dict[str, str | None]]:
+                     say: Callable[[str], None], shipped: bool = True) -> dict[str, dict[str, str | None]]:
     """task -> (policy name -> checkpoint folder, ``None`` for a baseline).
 
-    The checkpoints: those under ``models`` alone, or (``None``) those under ``models/`` of the
-    current folder and the package's, the user's replacing the shipped one of the same
-    algorithm and seed (:func:`smc_gym.checkpoints.find`, ``replace="seed"``), in
-    :func:`smc_gym.checkpoints.search_order`.
+    The checkpoints: the shipped ones (``shipped``), then those under the user's ``models``
+    beside them, each under its own name (:attr:`smc_gym.checkpoints.Checkpoint.name`:
+    ``ppo-seed1``, ``ppo-seed0@models``), in :func:`smc_gym.checkpoints.search_order`. A
+    requested name is a baseline, a checkpoint's name, an algorithm's label (``ppo``,
+    ``ppo@models``: all its seeds), or a bare name that only the user's folder has (``myppo``,
+    ``myppo-seed0``: :func:`smc_gym.checkpoints.resolve_label`).
 
     Raises:
-        ValueError: a requested name that is neither a baseline nor a
-            checkpoint found for any task.
+        ValueError: a requested name that is none of those for any task.
     """
     found: dict[str, dict[str, Path]] = {}
     for task in tasks:
-        seeds = checkpoints.find(task, checkpoints.USER_MODELS if models is None else models,
-                                 shipped=models is None, replace="seed", algorithms=None)
+        seeds = checkpoints.find(task, models, shipped=shipped)
         found[task] = {c.name: c.folder for c in checkpoints.search_order(seeds)}
-    known = list(dict.fromkeys([*BASELINES, *(n for f in found.values() for n in f)]))
-    names = known if requested is None else validate_names("--policies", requested, known)
+    names_found = list(dict.fromkeys(n for f in found.values() for n in f))
+    algorithms = list(dict.fromkeys(checkpoints.algorithm_of(n) for n in names_found))
+    known = list(dict.fromkeys([*BASELINES, *algorithms, *names_found]))
+    if requested is None:
+        names = [*BASELINES, *names_found]
+    else:
+        if not requested:
+            raise ValueError("--policies must name at least one policy")
+        names = []
+        for name in requested:
+            label = checkpoints.resolve_label(name, known)
+            names += [n for n in names_found if checkpoints.algorithm_of(n) == label] if label in algorithms \
+                else [label]
+        names = list(dict.fromkeys(names))
     out: dict[str, dict[str, str | None]] = {}
     for task in tasks:
         out[task] = {}
@@ -333,8 +372,11 @@ def breaking_markdown(breaks: Sequence[Mapping[str, Any]], roa: Sequence[Mapping
     return buf.getvalue()
 
 
-def preamble(args: argparse.Namespace, command: str) -> str:
+def preamble(args: argparse.Namespace, command: str, policies: Sequence[str] = ()) -> str:
+    sources = policy_sources(checkpoints.algorithm_of(p) for p in policies)
     return (f"# Robustness: breaking points\n\nRegenerate: `{command}`\n\n"
+            + (f"Policies: {sources} A checkpoint's name ends in its training seed "
+               "(`ppo-seed1`, `ppo-seed1@models`).\n\n" if sources else "") +
             f"Every cell: {args.episodes} episodes on reset seeds {args.seed}..{args.seed + args.episodes - 1}, "
             "the same for every policy and level. A level is survived if its success rate (episodes reaching "
             f"the horizon) is at least {SURVIVAL_RATE}. Breaking point: walking from the easy end of the sweep "
@@ -460,31 +502,54 @@ def write_figures(out: Path, rows: Sequence[Mapping[str, Any]], grids: Mapping[t
 # ------------------------------------------------------------------ main
 
 
-def main(argv: list[str] | None = None) -> int:
+@entry_point("robustness.py")
+def main(argv: list[str] | None, prog: str) -> int:
     start = time.perf_counter()
-    args = parse_args(argv)
+    args = parse_args(argv, prog)
 
     def say(message: str) -> None:
-        print(f"robustness.py: {message}", file=sys.stderr)
+        warn(prog, message)
 
     try:
-        policies = resolve_policies(args.policies, args.tasks, args.models, say)
-    except ValueError as error:
-        print(f"robustness.py: error: {error}", file=sys.stderr)
+        policies = resolve_policies(args.policies, args.tasks, args.models, say, shipped=not args.no_shipped)
+    except ValueError as problem:
+        error(prog, str(problem))
         return 2
+    print(run_header(policies), flush=True)
+    used = [folder for named in policies.values() for folder in named.values() if folder is not None]
+    warn_unused(prog, args.models, used, args.tasks, task_reason="not in --tasks (or not swept)")
     jobs = plan_jobs(args, policies, say)
     if not jobs:
-        say("nothing to run (every requested sweep is skipped)")
+        warn(prog, "nothing to run (every requested sweep is skipped)")
         return 0
 
     # One pool of local workers for the sweeps and the figures (started once).
     local = args.backend == "local" and args.jobs > 1
     with local_workers(args.jobs) if local else contextlib.nullcontext():
-        return run_and_write(args, jobs, policies, start, argv)
+        return run_and_write(args, jobs, policies, start, argv, prog)
+
+
+def run_header(policies: Mapping[str, Mapping[str, str | None]]) -> str:
+    """What the run prints first: every policy and where it came from, and the folders of a
+    user's checkpoints."""
+    names = list(dict.fromkeys(name for named in policies.values() for name in named))
+    lines = [f"Policies: {policy_sources(checkpoints.algorithm_of(n) for n in names).replace('`', '')}"]
+    for task, named in policies.items():
+        lines += [f"  {name} on {task}: {folder}" for name, folder in named.items()
+                  if folder is not None and checkpoints.split_label(name)[1] is not None]
+    return "\n".join(lines)
+
+
+def _rerun_argv(args: argparse.Namespace, given: list[str], policies: Mapping[str, Mapping[str, str | None]]
+                ) -> list[str]:
+    """The flags that rerun this run: as given, with ``--models`` named where the default
+    ``models/`` folder was found and used (elsewhere it would not be)."""
+    mine = any(checkpoints.split_label(name)[1] is not None for named in policies.values() for name in named)
+    return [*given, "--models", str(args.models)] if mine and not args.models_given else list(given)
 
 
 def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mapping[str, Mapping[str, str | None]],
-                  start: float, argv: list[str] | None) -> int:
+                  start: float, argv: list[str] | None, prog: str = "robustness.py") -> int:
     """Run the jobs, then write the tables and figures; the exit status."""
     with require("study", "smc-gym robustness's progress bar"):
         from tqdm import tqdm
@@ -496,20 +561,21 @@ def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mappi
 
         try:
             results = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address, on_result=step)
-        except JobError as error:  # nothing is written: the files of an earlier run stay as they were
+        except JobError as problem:  # nothing is written: the files of an earlier run stay as they were
             bar.close()
-            print(f"robustness.py: error: {error}", file=sys.stderr)
+            error(prog, str(problem))
             return 1
     rows = output_order([row for job, r in zip(jobs, results) if job.fn is sweeps_job for row in r], args, policies)
     breaks = breaking_rows(rows)
     grids = roa_grids(jobs, results)
     areas = roa_rows(grids)
-    given = sys.argv[1:] if argv is None else argv
-    command = " ".join(["python baselines/robustness.py", *([shlex.join(given)] if given else [])])
+    command = invocation(prog, SCRIPT, _rerun_argv(args, sys.argv[1:] if argv is None else argv, policies))
     out = args.out
+    ran = list(dict.fromkeys(r["policy"] for r in [*rows, *areas]))
     paths = [write_csv(out / "robustness.csv", ROW_COLUMNS, rows),
              write_csv(out / "breaking_points.csv", BREAK_COLUMNS, breaks),
-             atomic_write_text(out / "breaking_points.md", breaking_markdown(breaks, areas, preamble(args, command)))]
+             atomic_write_text(out / "breaking_points.md",
+                               breaking_markdown(breaks, areas, preamble(args, command, ran)))]
     if grids:
         paths += [write_csv(out / "roa_area.csv", ROA_COLUMNS, areas), write_roa_npz(out / "roa.npz", grids)]
     if not args.no_figures:

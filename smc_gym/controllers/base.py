@@ -148,6 +148,16 @@ def env_settings(env: Any) -> dict[str, Any]:
     return {"dt": float(_get_attr(env, "dt")), "max_force": float(_get_attr(env, "max_force")), "params": params}
 
 
+def env_disturbance_bound(env: Any) -> float:
+    """The bound ``D`` (m/s^2) that ``env``'s disturbance declares, ``|d(t)| <= D``
+    (``inf`` for a plain callable ``d(t)``): design knowledge a controller may use, as it
+    uses the nominal plant. An env of another kind, which declares nothing, gives ``inf``."""
+    try:
+        return float(_get_attr(env, "disturbance_bound"))
+    except ValueError:
+        return float("inf")
+
+
 @runtime_checkable
 class Policy(Protocol):
     """The Stable-Baselines3 ``predict`` contract (module docstring): what the

@@ -65,7 +65,7 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_number
-from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip, sat
+from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip, env_disturbance_bound, sat
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
 
@@ -115,6 +115,28 @@ class SlidingMode(DiagnosticController):
             if self.sigma * self.dt >= 1.0:
                 raise ValueError(f"sigma * dt must be < 1 (the leakage step would overshoot K_min), "
                                  f"got sigma={self.sigma}, dt={self.dt}")
+
+    @classmethod
+    def from_env(cls, env: Any, **overrides: Any) -> Any:
+        """A controller for ``env`` (:meth:`Controller.from_env`), refused where its fixed gain
+        would be a guess: a fixed-gain law's ``K`` is designed against the disturbance bound
+        ``|d| <= D`` that the env declares (``env.unwrapped.disturbance_bound``), and a plain
+        callable ``d(t)`` declares none (``inf``).
+
+        Raises:
+            ValueError: a fixed gain (no ``adaptation``), no ``K`` in ``overrides`` and an env
+                whose disturbance declares no finite bound; the message says how to give one.
+        """
+        controller = super().from_env(env, **overrides)
+        if controller.adaptation is None and "K" not in overrides:
+            bound = float(env_disturbance_bound(env))
+            if not np.isfinite(bound):
+                raise ValueError(
+                    f"{cls.__name__}.from_env: the env's disturbance declares no bound (disturbance_bound = "
+                    f"{bound}: a plain callable d(t)), and the fixed gain K of {cls.__name__} is designed against "
+                    "|d| <= D; give the bound, disturbance=FunctionDisturbance(d, bound=D), or choose the gain, "
+                    f"{cls.__name__}.from_env(env, K=...), or use an adaptive law (AdaptiveDecoupledSMC)")
+        return controller
 
     # ---------------------------------------------------------------- state
 

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from smc_gym.checkpoints import MODEL_FILE
+from smc_gym.commands.common import entry_point
 
 # A shipped checkpoint reaches the horizon on at least this fraction of the held-out seeds.
 REQUIRED_FRACTION = 0.95
@@ -76,19 +77,20 @@ def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50) -> dic
             "failures": {str(k): int(v) for k, v in Counter(f for f in failures if f is not None).items()}}
 
 
-def main(argv: list[str] | None = None) -> int:
+@entry_point("check_horizon.py")
+def main(argv: list[str] | None, prog: str) -> int:
     """Command line; exit 2 with one line on a missing model or bad counts."""
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
     p.add_argument("folder", type=Path, help=f"checkpoint folder (holding {MODEL_FILE} and config.yaml)")
     p.add_argument("--base-seed", type=int, default=1000)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--write", action="store_true", help=f"write the result to FOLDER/{RESULT_FILE}")
     args = p.parse_args(argv)
     if not (args.folder / MODEL_FILE).is_file() or not (args.folder / "config.yaml").is_file():
-        print(f"check_horizon.py: error: {args.folder} lacks {MODEL_FILE} or config.yaml", file=sys.stderr)
+        print(f"{prog}: error: {args.folder} lacks {MODEL_FILE} or config.yaml", file=sys.stderr)
         return 2
     if args.episodes < 1 or args.base_seed < 0:
-        print(f"check_horizon.py: error: --episodes must be >= 1 and --base-seed >= 0, got {args.episodes} "
+        print(f"{prog}: error: --episodes must be >= 1 and --base-seed >= 0, got {args.episodes} "
               f"and {args.base_seed}", file=sys.stderr)
         return 2
     result = check_folder(args.folder, args.base_seed, args.episodes)

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from smc_gym.checkpoints import MODEL_FILE, MODEL_INFO_FILE, SHIPPED_ROOT, read_model_info
+from smc_gym.commands.common import entry_point
 from smc_gym.extras import require
 from smc_gym.io import atomic_write
 from smc_gym.training.envs import EVAL_SEED, evaluation_episode_returns
@@ -190,29 +191,31 @@ def plot_task_curves(root: str | Path, task: str, out: str | Path,
     return path
 
 
-def main(argv: list[str] | None = None) -> int:
+@entry_point("learning_curve.py")
+def main(argv: list[str] | None, prog: str) -> int:
     """``learning_curve.py FOLDER`` or ``learning_curve.py --task T``; exit 2 with one line on missing files."""
     import argparse
 
-    p = argparse.ArgumentParser(description="Learning-curve figures with the baselines on the same episodes.")
+    p = argparse.ArgumentParser(prog=prog,
+                                description="Learning-curve figures with the baselines on the same episodes.")
     p.add_argument("folder", type=Path, nargs="?", help="one training folder: writes FOLDER/learning_curve.png")
     p.add_argument("--task", help="all algorithms and seeds of a task under --root (instead of FOLDER)")
     p.add_argument("--root", type=Path, default=DEFAULT_ROOT, help="folder of <algo>/<task>/seed<k>/ runs")
     p.add_argument("--out", type=Path, default=None, help="PNG (default train/figures/learning_curve_<task>.png)")
     args = p.parse_args(argv)
     if (args.folder is None) == (args.task is None):
-        print("learning_curve.py: error: give a FOLDER or --task, not both", file=sys.stderr)
+        print(f"{prog}: error: give a FOLDER or --task, not both", file=sys.stderr)
         return 2
     if args.task is not None:
         try:
             print(plot_task_curves(args.root, args.task, args.out or FIGURES / f"learning_curve_{args.task}.png"))
         except (FileNotFoundError, ValueError) as e:
-            print(f"learning_curve.py: error: {e}", file=sys.stderr)
+            print(f"{prog}: error: {e}", file=sys.stderr)
             return 2
         return 0
     for name in ("config.yaml", "evaluations.npz"):
         if not (args.folder / name).is_file():
-            print(f"learning_curve.py: error: {args.folder / name} does not exist", file=sys.stderr)
+            print(f"{prog}: error: {args.folder / name} does not exist", file=sys.stderr)
             return 2
     print(plot_learning_curve(args.folder))
     return 0

@@ -60,6 +60,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from smc_gym.commands.common import INTERRUPTED, interrupted
 from smc_gym.extras import require
 
 with require("rl", "smc-gym train"):
@@ -365,20 +366,22 @@ def describe(run: Run, chosen: dict[str, Any], trained: int, wall: float) -> str
             f"({chosen['selected']}{score}; {chosen['reason']}); {wall:.0f} s wall this run")
 
 
-def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = None, script: str = "train/train.py"
-          ) -> int:
+def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = None, script: str = "train/train.py",
+          prog: str | None = None) -> int:
     """Run the command line's trainings (one per seed); returns the exit status (0, or 130 after Ctrl-C).
 
     Args:
         argv: command-line arguments (default ``sys.argv[1:]``).
         extra_callbacks: SB3 callbacks added to the standard ones (tests use it to interrupt a run).
         script: the script named in ``command.txt``.
+        prog: the command as typed, the first word of its messages (default: the script's name).
 
     Raises:
         UsageError: bad arguments, missing files, an output folder that cannot be written.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parse_args(argv, prog=Path(script).name)
+    prog = prog or Path(script).name
+    args = parse_args(argv, prog=prog)
     runs = resolve_runs(args, argv, script)
     if args.backend == "local" and args.jobs == 1:
         for run in runs:  # here, one after the other: what a single run has always done
@@ -395,10 +398,11 @@ def train(argv: list[str] | None = None, extra_callbacks: list[Any] | None = Non
         statuses = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address, progress=True,
                             desc="seeds")
     except JobError as e:  # the other seeds' folders hold what they trained; this one is named
-        print(f"{Path(script).name}: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        return 130
+        interrupted(prog)
+        return INTERRUPTED
     return next((status for status in statuses if status != 0), 0)
 
 
@@ -409,13 +413,19 @@ def train_seed(seed: int, runs: Mapping[int, Run], extra_callbacks: list[Any] | 
     return train_one(runs[seed], threads=None, extra_callbacks=extra_callbacks)
 
 
-def main(argv: list[str] | None = None, script: str = "train/train.py") -> int:
-    """Command-line entry: :func:`train` with ``UsageError`` turned into one line and status 2."""
+def main(argv: list[str] | None = None, script: str = "train/train.py", prog: str | None = None) -> int:
+    """Command-line entry: :func:`train` with ``UsageError`` turned into one line and status 2, and
+    Ctrl-C outside a training (which saves its model and returns 130 itself) into one line and 130;
+    ``prog``: the command as typed (default: the script's name)."""
+    prog = prog or Path(script).name
     try:
-        return train(argv, script=script)
+        return train(argv, script=script, prog=prog)
     except UsageError as e:
-        print(f"{Path(script).name}: error: {e}", file=sys.stderr)
+        print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        interrupted(prog)
+        return INTERRUPTED
 
 
 if __name__ == "__main__":
