@@ -103,7 +103,7 @@ def policy_names(tasks: Iterable[str], models_dir: str | os.PathLike[str] | None
 def resolve_policy_names(requested: Sequence[str], tasks: Iterable[str],
                          models_dir: str | os.PathLike[str] | None = None, shipped: bool = True) -> list[str]:
     """The labels the names of ``--policies`` stand for (duplicates dropped, order kept): a
-    baseline, a shipped algorithm (when ``shipped``), a user's label (``ppo@models``), or the bare
+    baseline, a shipped algorithm, a user's label (``ppo@models``), or the bare
     name of a user's folder that no baseline or shipped algorithm has (``myppo`` ->
     ``myppo@models``, :func:`smc_gym.checkpoints.resolve_label`).
 
@@ -112,8 +112,8 @@ def resolve_policy_names(requested: Sequence[str], tasks: Iterable[str],
     """
     if not requested:
         raise ValueError("--policies must name at least one policy")
-    known = list(dict.fromkeys([*BASELINES, *(RL_ALGORITHMS if shipped else ()),
-                                *policy_names(tasks, models_dir, shipped)]))
+    # The shipped algorithms even with shipped=False: asked for, they get "no PPO checkpoint ...".
+    known = list(dict.fromkeys([*BASELINES, *RL_ALGORITHMS, *policy_names(tasks, models_dir, shipped)]))
     return list(dict.fromkeys(checkpoints.resolve_label(name, known) for name in requested))
 
 

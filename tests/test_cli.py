@@ -89,6 +89,29 @@ def test_a_commands_bad_flag_exits_2_naming_it(capsys):
     assert "--episodes must be >= 1, got 0" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["evaluate", "--tasks", "trak"], "unknown --tasks value 'trak' (did you mean 'track'?)"),
+    (["evaluate", "--policies", "smc,mypo"], "unknown --policies value 'mypo'"),
+    (["robustness", "--tasks", "balance"], "--tasks: 'balance' is not swept: it is chapter II's pendulum-only task"),
+    (["robustness", "--jobs", "0"], "--jobs must be >= 1"),
+    (["animate", "--fps", "0"], "--fps must be a positive number"),
+    (["benchmark", "--rounds", "0"], "--rounds must be >= 1"),
+    (["check-horizon", "/nonexistent/folder"], "lacks model.zip"),
+    (["learning-curve"], "give a FOLDER or --task"),
+    (["train", "--algo", "ppo"], "the following arguments are required: --task"),
+])
+def test_every_commands_error_names_the_command_as_typed(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no models/ here
+    try:
+        code = cli.main(argv)
+    except SystemExit as exit_info:
+        code = exit_info.code
+    assert code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last.startswith(f"smc-gym {argv[0]}: error: ") and message in last, last
+    assert ".py" not in last.split(":")[0]
+
+
 def test_evaluate_writes_its_csv_with_the_returns_of_the_episodes_played_by_hand(tmp_path, monkeypatch):
     """`smc-gym evaluate ... --out tmp` from a fresh folder writes tmp/summary.csv there; its LQR return is the
     mean of the two seeded episodes (reset seeds 1000, 1001) stepped here through the plain env."""

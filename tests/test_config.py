@@ -81,3 +81,25 @@ def test_check_state_needs_four_finite_numbers(value) -> None:
     with pytest.raises(ValueError, match="initial_state_low must be four finite numbers"):
         check_state("initial_state_low", value)
     assert check_state("s", np.array([1, 2, 3, 4])) == (1.0, 2.0, 3.0, 4.0)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: smc_gym.CartPoleEnv(disturbence="none"),
+    lambda: __import__("gymnasium").make("SmcCartPole-track-v0", disturbence="none"),
+    lambda: __import__("gymnasium").make_vec("SmcCartPole-track-v0", num_envs=2,
+                                             vectorization_mode="vector_entry_point", disturbence="none"),
+    lambda: make_config(EnvConfig(), {"disturbence": "none"}),
+])
+def test_an_unknown_keyword_is_refused_by_the_env_with_the_nearest_one(make) -> None:
+    with pytest.raises(TypeError) as error:
+        make()
+    message = str(error.value)
+    assert "unexpected keyword argument 'disturbence' (did you mean 'disturbance'?)" in message
+    assert "Env" in message.split(" got ")[0] and "EnvConfig.__init__" not in message  # the env, not an internal
+
+
+def test_a_bad_name_gets_the_nearest_valid_one() -> None:
+    with pytest.raises(ValueError, match=r"got 'trak' \(did you mean 'track'\?\)"):
+        EnvConfig(task="trak")
+    with pytest.raises(ValueError, match=r"got 'snie' \(did you mean 'sine'\?\)"):
+        EnvConfig(disturbance="snie")

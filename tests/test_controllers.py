@@ -694,3 +694,28 @@ def test_the_example_of_docs_controllers_runs_as_written() -> None:
     assert [line.split()[2] for line in lines[2:]] == ["pd", "asmc"]
     exec(scenario, namespace)
     assert namespace["runs"]["pd"].scenario == "gusty"
+
+
+def test_a_fixed_gain_law_refuses_an_env_whose_disturbance_declares_no_bound() -> None:
+    from smc_gym.controllers import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
+    from smc_gym.disturbances import FunctionDisturbance
+    from smc_gym.env import CartPoleEnv
+    from smc_gym.vector_env import CartPoleVectorEnv
+
+    unbounded = CartPoleEnv(disturbance=math.sin)  # a plain callable: disturbance_bound = inf
+    assert unbounded.disturbance_bound == math.inf
+    for cls in (DecoupledSMC, PendulumSMC):
+        with pytest.raises(ValueError, match=r"declares no bound .*FunctionDisturbance\(d, bound=D\)"):
+            cls.from_env(unbounded)
+    with pytest.raises(ValueError, match="declares no bound"):
+        DecoupledSMC.from_env(CartPoleVectorEnv(2, disturbance=math.sin))
+    # A declared bound, an explicit gain, or an adaptive law: built as before.
+    bounded = CartPoleEnv(disturbance=FunctionDisturbance(math.sin, bound=1.0))
+    assert bounded.disturbance_bound == 1.0 and DecoupledSMC.from_env(bounded).K == 10.0
+    assert DecoupledSMC.from_env(unbounded, K=12.0).K == 12.0
+    assert AdaptiveDecoupledSMC.from_env(unbounded).adaptation == "bounded"
+    assert PendulumSMC.from_env(unbounded, adaptation="thesis").adaptation == "thesis"
+    with pytest.raises(ValueError, match="FunctionDisturbance.bound must be a number >= 0"):
+        FunctionDisturbance(math.sin, bound=-1.0)
+    with pytest.raises(TypeError, match="FunctionDisturbance.bound must be a number"):
+        FunctionDisturbance(math.sin, bound="0.4")

@@ -610,3 +610,26 @@ def test_a_block_of_a_record_is_a_view_of_its_episodes() -> None:
     assert r.action[1, 0] == 7.0
     with pytest.raises(ValueError, match="0 <= start <= stop <= 4"):
         r.block(2, 5)
+
+
+def test_a_class_passed_for_a_policy_says_to_pass_its_factory_or_an_instance() -> None:
+    from smc_gym.controllers import LQR
+    from smc_gym.report import run_grid
+
+    fix = r"is the class LQR, not a policy: pass LQR.from_env \(a factory"
+    with pytest.raises(TypeError, match=r"policies\['lqr'\] " + fix):
+        compare({"lqr": LQR}, "track", n_episodes=1)
+    with pytest.raises(TypeError, match=r"policies\['lqr'\] " + fix):
+        compare_scenarios({"lqr": LQR}, "track", ["none"], n_episodes=1)
+    with pytest.raises(TypeError, match="policy " + fix):
+        rollout(LQR, make_env("track"), [0])
+    with pytest.raises(TypeError, match=r"policies\['track'\]\['lqr'\] " + fix):
+        run_grid({"track": {"lqr": LQR}}, ["none"], 1)
+    # What the message says to pass runs.
+    assert compare({"lqr": LQR.from_env}, "track", "none", 1, env_kwargs={"horizon": 0.05})["lqr"].policy == "lqr"
+
+
+def test_an_unknown_env_keyword_of_a_comparison_names_the_nearest() -> None:
+    with pytest.raises(TypeError, match=r"env_kwargs got an unexpected keyword argument 'horizn' "
+                                        r"\(did you mean 'horizon'\?\)"):
+        compare({"smc": BASELINES["smc"]}, "track", "none", 1, env_kwargs={"horizn": 1.0})

@@ -1,6 +1,6 @@
 """The evaluation grid behind baselines/evaluate.py: policy selection (a
-trained algorithm only where it has checkpoints, the user's replacing the
-shipped), row order, a trained algorithm's pooled and per-seed
+trained algorithm only where it has checkpoints, the user's beside the shipped
+under their own labels), row order, a trained algorithm's pooled and per-seed
 rows, the baselines' means equal to the harness's, independence of the
 backend and worker count, a failing cell, the thesis runs' initial state, and
 the report's files."""
@@ -23,13 +23,15 @@ from smc_gym.report import (
     figure_jobs,
     find_checkpoints,
     policy_names,
+    report_preamble,
+    resolve_policy_names,
     run_grid,
     validate_names,
     write_report,
 )
 from smc_gym.rollouts import Rollouts
 from smc_gym.runner import JobError, local_workers
-from smc_gym.tables import read_summary_csv
+from smc_gym.tables import is_seed_row, read_summary_csv, seed_label
 
 pytestmark = pytest.mark.slow
 
@@ -42,12 +44,15 @@ def _checkpoint(folder):
 def test_trained_algorithms_are_offered_only_where_checkpoints_exist(tmp_path):
     assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == list(BASELINES)
     _checkpoint(tmp_path / "ppo" / "track" / "seed0")
-    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == [*BASELINES, "ppo"]
+    mine = f"ppo@{tmp_path}"
+    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == [*BASELINES, mine]
     assert policy_names(["stabilise"], tmp_path, shipped=False) == list(BASELINES)
-    assert list(factories(["smc", "ppo"], "stabilise", tmp_path, shipped=False)) == ["smc"]  # skipped where missing
-    assert list(factories(["smc", "ppo"], "track", tmp_path, shipped=False)) == ["smc", "ppo"]
-    with pytest.raises(FileNotFoundError, match="no PPO checkpoint for task 'stabilise'"):
+    assert list(factories(["smc", mine], "stabilise", tmp_path, shipped=False)) == ["smc"]  # skipped where missing
+    assert list(factories(["smc", mine], "track", tmp_path, shipped=False)) == ["smc", mine]
+    with pytest.raises(FileNotFoundError, match="no PPO checkpoint for task 'stabilise' in nowhere"):
         factories(["ppo"], "stabilise", tmp_path, require_trained=True, shipped=False)
+    with pytest.raises(FileNotFoundError, match=f"no checkpoint {mine} for task 'stabilise'"):
+        factories([mine], "stabilise", tmp_path, require_trained=True, shipped=False)
     with pytest.raises(ValueError, match="policy must be one of"):
         factories(["mpc"], "track", tmp_path)
 
@@ -57,15 +62,16 @@ def test_checkpoint_layouts_and_seeds(tmp_path):
         _checkpoint(tmp_path / "sac" / "square" / f"seed{k}")
     (tmp_path / "sac" / "square" / "seed5").mkdir()  # no model.zip: not a checkpoint
     _checkpoint(tmp_path / "ppo" / "square" / "seed1")
-    _checkpoint(tmp_path / "td3" / "square" / "seed0")  # not an algorithm of the evaluation
+    _checkpoint(tmp_path / "td3" / "square" / "seed0")  # any folder name is a user's policy
     found = find_checkpoints("square", tmp_path, shipped=False)
-    assert list(found) == ["ppo", "sac"]  # in the order of RL_ALGORITHMS
-    assert found["sac"].seeds == (0, 2) and found["sac"].folders[1][1] == str(tmp_path / "sac" / "square" / "seed2")
-    assert found["ppo"].seeds == (1,)
-    assert factories(["sac"], "square", tmp_path, shipped=False)["sac"] == found["sac"]
+    sac, ppo = f"sac@{tmp_path}", f"ppo@{tmp_path}"
+    assert list(found) == [ppo, sac, f"td3@{tmp_path}"]  # the user's by name
+    assert found[sac].seeds == (0, 2) and found[sac].folders[1][1] == str(tmp_path / "sac" / "square" / "seed2")
+    assert found[ppo].seeds == (1,)
+    assert factories([sac], "square", tmp_path, shipped=False)[sac] == found[sac]
 
 
-def test_the_shipped_checkpoints_and_a_users_replacing_them(tmp_path):
+def test_the_shipped_checkpoints_and_a_users_beside_them(tmp_path):
     shipped = {(a, k) for a in checkpoints.SHIPPED_ALGORITHMS
                for k in range(10) if (checkpoints.SHIPPED_ROOT / a / "square" / f"seed{k}" / "model.zip").is_file()}
     found = find_checkpoints("square")
@@ -75,10 +81,25 @@ def test_the_shipped_checkpoints_and_a_users_replacing_them(tmp_path):
             assert (Path(folder) / "model.zip").is_file() and Path(folder).parts[-3] == algo
     assert policy_names(["square"]) == [*BASELINES, *(a for a in RL_ALGORITHMS if a in found)]
     _checkpoint(tmp_path / "sac" / "square" / "seed7")
+    _checkpoint(tmp_path / "myppo" / "square" / "seed0")
     mine = find_checkpoints("square", tmp_path)
-    # The user's sac replaces all the shipped sac seeds; the other algorithms stay shipped.
-    assert mine["sac"].folders == ((7, str(tmp_path / "sac" / "square" / "seed7")),)
-    assert {a: t for a, t in mine.items() if a != "sac"} == {a: t for a, t in found.items() if a != "sac"}
+    # The user's sac runs beside the shipped sac under its own label; every shipped one stays.
+    assert mine[f"sac@{tmp_path}"].folders == ((7, str(tmp_path / "sac" / "square" / "seed7")),)
+    assert {a: t for a, t in mine.items() if a in found} == found
+    assert policy_names(["square"], tmp_path) == [*BASELINES, *found, f"myppo@{tmp_path}", f"sac@{tmp_path}"]
+    assert resolve_policy_names(["smc", "myppo", "sac", f"sac@{tmp_path}"], ["square"], tmp_path) == \
+        ["smc", f"myppo@{tmp_path}", "sac", f"sac@{tmp_path}"]
+    with pytest.raises(ValueError, match=r"unknown --policies value 'mypo' \(did you mean 'myppo'\?\)"):
+        resolve_policy_names(["mypo"], ["square"], tmp_path)
+
+
+def test_a_users_rows_and_the_report_name_where_they_came_from(tmp_path):
+    assert seed_label("ppo", 1) == "ppo/seed1" and seed_label("ppo@models", 1) == "ppo/seed1@models"
+    assert [is_seed_row({"policy": p}) for p in ("ppo/seed1@models", "ppo@/data/seeds", "ppo@models")] == \
+        [True, False, False]
+    text = report_preamble(20, 1000, "smc-gym evaluate --models models", ["smc", "ppo", "ppo@models"])
+    assert "`smc`: baseline controllers" in text and "`ppo`: the checkpoints shipped in the package" in text
+    assert "`ppo@models`: your checkpoints `models/ppo/<task>/seed<k>/` (not shipped)" in text
 
 
 def test_validate_names():

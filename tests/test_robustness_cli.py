@@ -84,12 +84,12 @@ def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, t
     (out / "robustness.csv").write_text("earlier,results\n")
     models = broken_checkpoint("ppo")
     code = load_script().main(["--quick", "--sweeps", "sine-amplitude", "--tasks", "stabilise", "--policies",
-                               "smc,ppo-seed0", "--episodes", "2", "--models", str(models),
+                               f"smc,ppo-seed0@{models}", "--episodes", "2", "--models", str(models),
                                "--out", str(out), *backend])
     assert code == 1
     last = capsys.readouterr().err.strip().splitlines()[-1]
     levels = SWEEPS["sine-amplitude"].quick_levels
-    cell = (f"task=stabilise policy=ppo-seed0 sweeps=sine-amplitude[{levels[0]:g}..{levels[-1]:g}] "
+    cell = (f"task=stabilise policy=ppo-seed0@{models} sweeps=sine-amplitude[{levels[0]:g}..{levels[-1]:g}] "
             f"seeds={SWEEP_SEED}..{SWEEP_SEED + 1}")
     assert last.startswith(f"robustness.py: error: job [{cell}] failed: "), last
     assert sorted(p.name for p in out.iterdir()) == ["robustness.csv"]

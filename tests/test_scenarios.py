@@ -42,3 +42,9 @@ def test_bad_scenarios_name_the_argument() -> None:
         Scenario("x", [("dt", 0.1)])
     with pytest.raises(ValueError, match="must not set task"):
         Scenario("x", {"task": "track"})
+
+
+def test_a_scenario_checks_its_keywords_when_it_is_built() -> None:
+    with pytest.raises(TypeError, match=r"Scenario 'x' got an unexpected keyword argument 'disturbence' "
+                                        r"\(did you mean 'disturbance'\?\)"):
+        Scenario("x", {"disturbence": "none"})

@@ -161,8 +161,9 @@ def test_interrupted_png_write_leaves_no_file(tmp_path, monkeypatch):
 
 
 def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
-    """An (untrained) SB3 PPO saved as models/ppo/<task>/seed0/model.zip is found and evaluated as 'ppo'
-    on that task only; its actions are the model's own (checked on the recorded first observation)."""
+    """An (untrained) SB3 PPO saved as models/ppo/<task>/seed0/model.zip is found and evaluated as
+    'ppo@<models>' (never as the shipped 'ppo') on that task only; its actions are the model's own
+    (checked on the recorded first observation)."""
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
@@ -180,8 +181,10 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     assert code == 0
     rows = read_summary_csv(out / "summary.csv")
     keys = [(r["task"], r["policy"]) for r in rows]
-    assert ("track", "ppo") in keys and ("stabilise", "ppo") not in keys
-    assert len(keys) == 2 * 6 + 2  # the baselines, and ppo's pooled row plus its one seed's row
+    mine = f"ppo@{models}"
+    assert ("track", mine) in keys and ("stabilise", mine) not in keys and ("track", "ppo") not in keys
+    assert len(keys) == 2 * 6 + 2  # the baselines, and the pooled row plus its one seed's row
+    assert [r["policy"] for r in rows if r["policy"].startswith("ppo")] == [mine, f"ppo/seed0@{models}"]
     assert [r["training_seeds"] for r in rows if r["policy"].startswith("ppo")] == ["0", "0"]
 
     from smc_gym.checkpoints import load
@@ -239,10 +242,82 @@ def test_a_failing_cell_exits_1_naming_it_and_keeps_earlier_results(tmp_path, br
     out.mkdir()
     (out / "summary.csv").write_text("earlier,results\n")
     models = broken_checkpoint("sac")
-    result = run_evaluate("--tasks", "stabilise", "--policies", "smc,sac", "--scenarios", "none", "--episodes", "1",
-                          "--models", str(models), "--out", str(out), "--jobs", "1")
+    result = run_evaluate("--tasks", "stabilise", "--policies", f"smc,sac@{models}", "--scenarios", "none",
+                          "--episodes", "1", "--models", str(models), "--out", str(out), "--jobs", "1")
     assert result.returncode == 1
     last = result.stderr.strip().splitlines()[-1]
-    assert last.startswith("evaluate.py: error: job [task=stabilise scenario=none policies=smc,sac seeds=1000..1000]")
+    assert last.startswith(f"evaluate.py: error: job [task=stabilise scenario=none policies=smc,sac@{models} "
+                           "seeds=1000..1000]")
     assert (out / "summary.csv").read_text() == "earlier,results\n" and sorted(p.name for p in out.iterdir()) == [
         "summary.csv"]
+
+
+def test_a_users_checkpoints_in_models_run_beside_the_shipped_ones_under_their_own_labels(tmp_path):
+    """The default output of `smc-gym train`, models/ppo/track/seed0, in the current folder: the run
+    keeps every shipped PPO seed as `ppo`, adds the user's as `ppo@models` (here a copy of the shipped
+    seed 1, so its numbers are that seed's), runs a folder of any name (`myppo@models`), names
+    their folders in its header and `--models models` in its Regenerate line, and warns about a
+    folder that is no checkpoint."""
+    import shutil
+
+    from smc_gym.checkpoints import SHIPPED_ROOT
+
+    models = tmp_path / "models"
+    shutil.copytree(SHIPPED_ROOT / "ppo" / "track" / "seed1", models / "ppo" / "track" / "seed0")
+    shutil.copytree(SHIPPED_ROOT / "ppo" / "track" / "seed2", models / "myppo" / "track" / "seed4")
+    (models / "ppo" / "track" / "seed7").mkdir()  # a training that has not finished
+    result = run_evaluate("--tasks", "track", "--policies", "lqr,ppo,ppo@models,myppo", "--scenarios", "none",
+                          "--episodes", "2", "--no-figures", "--jobs", "1", "--out", "res", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    with open(tmp_path / "res" / "summary.csv", newline="") as f:
+        rows = {r["policy"]: r for r in csv.DictReader(f)}
+    assert list(rows) == ["lqr", "ppo", "ppo/seed0", "ppo/seed1", "ppo/seed2", "ppo@models", "ppo/seed0@models",
+                          "myppo@models", "myppo/seed4@models"]
+    assert rows["ppo"]["training_seeds"] == "0,1,2" and rows["ppo@models"]["training_seeds"] == "0"
+    assert rows["ppo/seed0@models"]["rmse_x_mean"] == rows["ppo/seed1"]["rmse_x_mean"]  # the same network
+    assert rows["ppo/seed0@models"]["rmse_x_mean"] != rows["ppo/seed0"]["rmse_x_mean"]  # not the shipped seed 0
+    assert rows["myppo/seed4@models"]["rmse_x_mean"] == rows["ppo/seed2"]["rmse_x_mean"]
+    md = (tmp_path / "res" / "summary.md").read_text()
+    assert "--out res --models models`" in md.split("\n")[2]  # the Regenerate line names the folder used
+    assert "`ppo@models`: your checkpoints `models/ppo/<task>/seed<k>/` (not shipped)" in md
+    assert f"ppo@models: {Path('models') / 'ppo' / 'track' / 'seed0'}" in result.stdout
+    assert f"{Path('models') / 'ppo' / 'track' / 'seed7'} not used: holds no model.zip" in result.stderr
+
+
+@pytest.mark.parametrize("command", [
+    ["evaluate", "--tasks", "square", "--episodes", "20", "--no-figures", "--jobs", "2"],
+    ["robustness", "--sweeps", "sine-amplitude,delay", "--tasks", "square", "--no-figures", "--jobs", "2"],
+])
+def test_ctrl_c_ends_a_command_with_one_line_and_status_130_leaving_earlier_outputs(command, tmp_path):
+    """SIGINT to the command's whole process group, as a terminal's Ctrl-C sends it (the workers
+    too), once the rollouts run: one line, no traceback, status 130, the earlier file as it was,
+    nothing half-written beside it, and no process of the run left."""
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "out"
+    out.mkdir()
+    earlier = out / ("summary.csv" if command[0] == "evaluate" else "robustness.csv")
+    earlier.write_text("earlier,results\n")
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as stderr:
+        proc = subprocess.Popen([sys.executable, "-m", "smc_gym.cli", *command, "--out", str(out)], cwd=tmp_path,
+                                stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and "%|" not in log.read_text():
+        time.sleep(0.5)  # until its progress bar shows: the workers are running jobs
+    time.sleep(2.0)
+    assert proc.poll() is None, "the run ended before it could be interrupted: " + log.read_text()
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.wait(timeout=120)
+    err = log.read_text()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines()[-1].startswith(f"smc-gym {command[0]}: interrupted (Ctrl-C)"), err
+    assert err.count("interrupted (Ctrl-C)") == 1
+    assert earlier.read_text() == "earlier,results\n" and [p.name for p in out.iterdir()] == [earlier.name]
+    with pytest.raises(ProcessLookupError):  # every worker of the run has ended
+        for _ in range(40):
+            os.killpg(proc.pid, 0)
+            time.sleep(0.25)

@@ -140,6 +140,8 @@ def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Na
             args.models = DEFAULT_MODELS
         elif not args.models.is_dir():
             raise ValueError(f"--models {args.models} is not a folder (it must hold <name>/<task>/seed<k>/model.zip)")
+        if args.policies is not None:
+            args.policies = resolve_policy_names(args.policies, args.tasks, _user_folder(args), not args.no_shipped)
     except ValueError as problem:
         parser.exit(2, f"{prog}: error: {problem}\n")
     return args
@@ -150,11 +152,10 @@ def _policies(args: argparse.Namespace, prog: str) -> dict[str, Any] | int:
     error: an unknown policy, a requested checkpoint is missing, or ``--out`` cannot be written
     (checked before any work)."""
     shipped = not args.no_shipped
-    models = args.models if args.models.is_dir() else None
+    models = _user_folder(args)
     try:
         requested = args.policies is not None
-        names = resolve_policy_names(args.policies, args.tasks, models, shipped) if requested \
-            else policy_names(args.tasks, models, shipped)
+        names = args.policies if requested else policy_names(args.tasks, models, shipped)
         require = requested and any(name not in BASELINES for name in names)
         policies = {task: factories(names, task, models, require_trained=require, shipped=shipped)
                     for task in args.tasks}
@@ -163,6 +164,11 @@ def _policies(args: argparse.Namespace, prog: str) -> dict[str, Any] | int:
         error(prog, str(problem))
         return 2
     return policies
+
+
+def _user_folder(args: argparse.Namespace) -> Path | None:
+    """The user's folder of checkpoints: ``--models``, or ``models/`` where it exists."""
+    return args.models if args.models.is_dir() else None
 
 
 def _used_folders(policies: dict[str, Any]) -> list[str]:
@@ -266,7 +272,7 @@ def main(argv: list[str] | None, prog: str) -> int:
     if isinstance(policies, int):
         return policies
     print(run_header(policies), flush=True)
-    warn_unused(prog, args.models if args.models.is_dir() else None, _used_folders(policies), args.tasks)
+    warn_unused(prog, _user_folder(args), _used_folders(policies), args.tasks)
     # One pool of local workers for the rollouts and the figures: the figures find the workers
     # started, with their modules imported.
     workers = local_workers(args.jobs) if args.backend == "local" and args.jobs > 1 else contextlib.nullcontext()
