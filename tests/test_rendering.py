@@ -237,14 +237,15 @@ def test_bad_flags_exit_2_naming_the_flag_before_any_rollout(args, message, caps
 
 @pytest.mark.slow
 def test_missing_ppo_checkpoint_exits_2_in_a_subprocess(tmp_path):
-    empty = tmp_path / "models"
-    empty.mkdir()
-    out = subprocess.run([sys.executable, str(ANIMATE), "--task", "square", "--policies", "asmc,ppo",
-                          "--models", str(empty), "--out", str(tmp_path / "a.gif")],
+    models = tmp_path / "models"
+    (models / "ppo" / "track" / "seed0").mkdir(parents=True)  # the user's ppo, on another task only
+    (models / "ppo" / "track" / "seed0" / "model.zip").write_bytes(b"not loaded: the check comes first")
+    out = subprocess.run([sys.executable, str(ANIMATE), "--task", "square", "--policies", f"asmc,ppo@{models}",
+                          "--models", str(models), "--out", str(tmp_path / "a.gif")],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
-    assert "no PPO checkpoint for task 'square'" in out.stderr and "Traceback" not in out.stderr
-    assert not (tmp_path / "a.gif").exists()
+    assert f"no ppo@{models} checkpoint for task 'square' with seed 0" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and not (tmp_path / "a.gif").exists()
 
 
 @pytest.mark.slow

@@ -254,9 +254,9 @@ def test_a_trained_algorithm_pools_its_seeds_and_keeps_its_seed_rows():
 
 
 def test_a_failing_cell_is_named_and_returns_nothing(broken_checkpoint):
-    policies = {"stabilise": factories(["smc", "sac"], "stabilise", broken_checkpoint("sac"),
-                                       shipped=False)}
-    with pytest.raises(JobError, match=r"task=stabilise scenario=none policies=smc,sac seeds=5\.\.6"):
+    models = broken_checkpoint("sac")
+    policies = {"stabilise": factories(["smc", f"sac@{models}"], "stabilise", models, shipped=False)}
+    with pytest.raises(JobError, match=r"task=stabilise scenario=none policies=smc,sac@.* seeds=5\.\.6"):
         run_grid(policies, ["none"], n_episodes=2, seed=5, thesis_runs=False)
 
 

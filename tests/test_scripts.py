@@ -136,8 +136,8 @@ def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
         return original(self, row)
 
     monkeypatch.setattr(tables.csv.DictWriter, "writerow", failing_writerow)
-    with pytest.raises(KeyboardInterrupt):
-        load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"])
+    # Ctrl-C midway through the write: the command's one line and status 130, the old file whole.
+    assert load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"]) == 130
     assert calls["n"] == 2
     assert (out / "summary.csv").read_text() == "old,complete\n"
     assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]
