@@ -5,14 +5,18 @@ This is the one module that knows how a checkpoint is laid out; every command
 finds and loads trained agents through it.
 
 **A checkpoint folder** holds :data:`MODEL_FILE` (``model.zip``, the SB3
-model), :data:`VECNORMALIZE_FILE` (``vecnormalize.pkl``, the observation
-normalisation, when the agent was trained with it) and :data:`MODEL_INFO_FILE`
-(``model.yaml``, what the folder holds; ``train/train.py`` writes it, the loader
-reads its ``algo`` and ``sb3_class``). A folder without those keys (a model
-saved by hand, an RL Zoo run) is read by the policy class recorded in the zip.
-:func:`load` also takes the ``.zip`` itself: then ``vecnormalize.pkl`` is
-looked for beside it and where RL Zoo puts it (``<run>/<env_id>/`` for
-``<run>/<env_id>.zip``).
+model), :data:`STATISTICS_FILE` (``vecnormalize.npz``, the observation
+normalisation as arrays, when the agent was trained with it) and
+:data:`MODEL_INFO_FILE` (``model.yaml``, what the folder holds; ``train/train.py``
+writes it, the loader reads its ``algo``, ``sb3_class``, ``env_id`` and
+``sha256``, the checksums of the files it reads). A folder without those keys
+(a model saved by hand, an RL Zoo run) is read by the policy class recorded in
+the zip. A folder may hold :data:`VECNORMALIZE_FILE` (``vecnormalize.pkl``, a
+pickled ``VecNormalize``, what SB3 and RL Zoo save) instead of the ``.npz``:
+it loads only with ``trust=True`` (``python train/convert_safe.py FOLDER``
+converts it once). :func:`load` also takes the ``.zip`` itself: then the
+statistics are looked for beside it and where RL Zoo puts them
+(``<run>/<env_id>/`` for ``<run>/<env_id>.zip``).
 
 **Where checkpoints are** (:func:`seed_folder`): ``<root>/<algo>/<task>/seed<k>/``,
 ``k`` the training seed (digits, read as an integer), for
@@ -54,20 +58,30 @@ shipped one, or the one in ``--models`` when that is given (then only there).
 Where a user's checkpoint wins, it carries the same label as the shipped one
 would.
 
-**Loading** (:func:`load`) is cached: a folder whose files (their size and
-modification time) have not changed since it was loaded returns the same
-policy object, without reading the files again. A loaded policy is stateless
-(its ``predict`` reads the weights only), so sharing it changes no number.
+**Loading** (:func:`load`) runs no code from the folder
+(:mod:`smc_gym.safe_checkpoint`): the network is rebuilt from the plain fields
+of ``model.zip``'s ``data`` JSON (its ``:serialized:`` pickles are never
+unpickled) and its ``policy.pth`` loaded with ``torch.load(weights_only=True)``;
+the statistics come from the ``.npz``; the files ``model.yaml`` lists under
+``sha256`` are checked first (a damaged file: :class:`CheckpointError`, one
+line naming it). What only unpickling reads (a ``vecnormalize.pkl``, a custom
+policy class, a ``policy_kwargs`` object) raises
+:class:`UntrustedCheckpointError`, naming the file and the opt-in, unless
+``trust=True`` (the commands' ``--trust-checkpoints``); even then, only what
+the safe path cannot read is unpickled. Loading is cached: a folder whose
+files (their size and modification time) have not changed since it was
+loaded returns the same policy object, without reading the files again. A
+loaded MLP policy is stateless (its ``predict`` reads the weights only), so
+sharing it changes no number.
 
 This module imports only the standard library and numpy at import time;
-PyYAML loads when a ``model.yaml`` is read, torch and Stable-Baselines3 when a
-checkpoint loads.
+PyYAML loads when a ``model.yaml`` is read (with YAML's safe loader), torch
+and Stable-Baselines3 when a checkpoint loads.
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import os
 import pickle
 import zipfile
@@ -81,10 +95,24 @@ import numpy as np
 
 from .controllers.trained import TrainedPolicy
 from .extras import require
+from .safe_checkpoint import (
+    STATISTICS_FILE,
+    CheckpointError,
+    Statistics,
+    UntrustedCheckpointError,
+    build_policy,
+    damaged,
+    policy_spec,
+    read_statistics,
+    read_zip_data,
+    refusal,
+    verify_checksums,
+)
 from .tasks import TASKS
 
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
+"""SB3's pickled ``VecNormalize``: read only by a trusted load (``trust=True``)."""
 MODEL_INFO_FILE = "model.yaml"
 
 SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO"}
@@ -98,12 +126,14 @@ USER_MODELS = Path("models")
 REPLACE = ("algorithm", "seed")
 LAYOUT = f"<models>/<algo>/<task>/seed<k>/{MODEL_FILE}"
 
-SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG")
+SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG", "DQN", "RecurrentPPO")
 # The module of the policy class SB3 records in model.zip -> the algorithm's class
 # (for folders without model.yaml's sb3_class).
 _POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
                                    "stable_baselines3.sac.policies": "SAC",
-                                   "stable_baselines3.td3.policies": "TD3"}
+                                   "stable_baselines3.td3.policies": "TD3",
+                                   "stable_baselines3.dqn.policies": "DQN",
+                                   "sb3_contrib.common.recurrent.policies": "RecurrentPPO"}
 # Room for every shipped checkpoint (27) and a user's.
 _CACHE_SIZE = 64
 
@@ -231,7 +261,11 @@ def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu")
 
 
 def read_model_info(folder: str | os.PathLike[str]) -> dict[str, Any]:
-    """The folder's ``model.yaml`` as a dict (``{}`` when absent)."""
+    """The folder's ``model.yaml`` as a dict (``{}`` when absent), read by YAML's safe loader.
+
+    Raises:
+        CheckpointError: the file is not YAML or holds no mapping (one line naming it).
+    """
     with require("rl", "reading a checkpoint's model.yaml"):
         import yaml
 
@@ -239,9 +273,13 @@ def read_model_info(folder: str | os.PathLike[str]) -> dict[str, Any]:
     if not path.is_file():
         return {}
     # libyaml's parser where PyYAML has it (the same documents, ten times faster than the pure-Python one)
-    info = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    try:
+        info = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise damaged(path, f"not YAML ({first})") from None
     if not isinstance(info, Mapping):
-        raise ValueError(f"{path} must hold a mapping, got {type(info).__name__}")
+        raise damaged(path, f"it must hold a mapping, got {type(info).__name__}")
     return dict(info)
 
 
@@ -254,15 +292,17 @@ def _model_zip(path: str | os.PathLike[str]) -> Path:
         return path / MODEL_FILE
     problem = f"it holds no {MODEL_FILE}" if path.is_dir() else "no such file or folder"
     raise FileNotFoundError(f"no model at {path}: {problem}; a checkpoint is a folder holding {MODEL_FILE} "
-                            f"(and {VECNORMALIZE_FILE}, {MODEL_INFO_FILE} if trained so), laid out as "
+                            f"(and {STATISTICS_FILE}, {MODEL_INFO_FILE} if trained so), laid out as "
                             f"{LAYOUT}, or the .zip itself")
 
 
 def _statistics_beside(zip_path: Path) -> Path | None:
-    """``vecnormalize.pkl`` beside the zip, or where RL Zoo puts it (``<run>/<env_id>/`` for ``<run>/<env_id>.zip``)."""
-    for candidate in (zip_path.parent / VECNORMALIZE_FILE, zip_path.parent / zip_path.stem / VECNORMALIZE_FILE):
-        if candidate.is_file():
-            return candidate
+    """The normalisation beside the zip, or where RL Zoo puts it (``<run>/<env_id>/`` for
+    ``<run>/<env_id>.zip``): ``vecnormalize.npz`` where there is one, else ``vecnormalize.pkl``."""
+    for folder in (zip_path.parent, zip_path.parent / zip_path.stem):
+        for name in (STATISTICS_FILE, VECNORMALIZE_FILE):
+            if (folder / name).is_file():
+                return folder / name
     return None
 
 
@@ -270,17 +310,17 @@ def _info_of(zip_path: Path) -> dict[str, Any]:
     return read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
 
 
-def _sb3_class(zip_path: Path, info: Mapping[str, Any]) -> str:
-    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy class in the zip.
+def _sb3_class(zip_path: Path, info: Mapping[str, Any], data: Mapping[str, Any]) -> str:
+    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy module in the zip.
 
     Raises:
         ValueError: neither says (an unknown policy module or a bad ``sb3_class``).
     """
     name = info.get("sb3_class")
     if name is None:
-        with zipfile.ZipFile(zip_path) as z:
-            module = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
-        name = _POLICY_MODULES.get(module)
+        policy_class = data.get("policy_class")
+        module = policy_class.get("__module__") if isinstance(policy_class, Mapping) else None
+        name = _POLICY_MODULES.get(module)  # type: ignore[arg-type]
         if name is None:
             raise ValueError(f"{zip_path}: cannot tell the algorithm (policy module {module!r}; "
                              f"known: {sorted(_POLICY_MODULES)}); write sb3_class into {MODEL_INFO_FILE}")
@@ -303,52 +343,124 @@ def _stamp(zip_path: Path) -> tuple[tuple[str, int, int], ...]:
     return tuple(stamp)
 
 
-def load(path: str | os.PathLike[str], device: str = "cpu") -> TrainedPolicy:
-    """A trained SB3 agent (PPO, SAC, ...) as a policy on raw observations, loaded once.
+def load(path: str | os.PathLike[str], device: str = "cpu", *, trust: bool = False) -> TrainedPolicy:
+    """A trained SB3 agent (PPO, SAC, ...) as a policy on raw observations, loaded once, running no
+    code from the folder.
+
+    The network is rebuilt from ``model.zip``'s plain fields and its ``policy.pth`` weights
+    (``torch.load(weights_only=True)``), the normalisation read from ``vecnormalize.npz``
+    (:mod:`smc_gym.safe_checkpoint`); the files ``model.yaml`` lists under ``sha256`` are checked first.
 
     Args:
-        path: a checkpoint folder (holding ``model.zip``, ``vecnormalize.pkl`` if trained with
+        path: a checkpoint folder (holding ``model.zip``, ``vecnormalize.npz`` if trained with
             normalisation, ``model.yaml`` naming the algorithm) or the ``.zip`` itself.
         device: torch device for the network (``"cpu"``).
+        trust: allow unpickling what the safe path cannot read: a ``vecnormalize.pkl`` without
+            its ``.npz``, a custom policy class, a ``policy_kwargs`` object. Unpickling runs code
+            from the file: only for folders you trust.
 
     Returns:
         A :class:`~smc_gym.controllers.trained.TrainedPolicy`: the same object for the same
-        ``path`` and ``device`` while its files keep their size and modification time.
+        ``path``, ``device`` and ``trust`` while its files keep their size and modification time.
 
     Raises:
         FileNotFoundError: no model at ``path`` (the message names the layout).
+        UntrustedCheckpointError: without ``trust``, a file only unpickling reads (the message
+            names it and the opt-in).
+        CheckpointError: a damaged, truncated or changed file (one line naming it).
         ValueError: the algorithm cannot be told.
     """
+    if not isinstance(trust, bool):
+        raise TypeError(f"trust must be True or False, got {trust!r}")
     zip_path = _model_zip(path).resolve()
-    return _load_cached(zip_path, str(device), _stamp(zip_path))
+    return _load_cached(zip_path, str(device), trust, _stamp(zip_path))
+
+
+def check(path: str | os.PathLike[str], *, trust: bool = False) -> None:
+    """Raise what :func:`load` would raise on the checkpoint's files, without building its network
+    (no torch): the checksums, ``model.zip``'s data and the policy it describes, the statistics.
+
+    The commands call it on every folder before any work, so that a refused or damaged
+    checkpoint stops them at once with one line. The weights themselves are read by :func:`load`.
+
+    Raises:
+        FileNotFoundError, UntrustedCheckpointError, CheckpointError, ValueError: as :func:`load`.
+    """
+    zip_path = _model_zip(path).resolve()
+    info, data, stats_path, _ = _read_plain(zip_path)
+    try:
+        policy_spec(zip_path, data, info.get("env_id"))
+    except UntrustedCheckpointError:
+        if not trust:
+            raise
+    if stats_path is not None and (stats_path.name != VECNORMALIZE_FILE or not trust):
+        _statistics(stats_path, trust=False)
+
+
+def _read_plain(zip_path: Path) -> tuple[dict[str, Any], dict[str, Any], Path | None, str]:
+    """``model.yaml``, ``model.zip``'s data JSON, the statistics file and the SB3 class, after the checksums."""
+    info = _info_of(zip_path)
+    if zip_path.name == MODEL_FILE:
+        verify_checksums(zip_path.parent, info, (MODEL_FILE, STATISTICS_FILE))
+    data = read_zip_data(zip_path)
+    return info, data, _statistics_beside(zip_path), _sb3_class(zip_path, info, data)
 
 
 @functools.lru_cache(maxsize=_CACHE_SIZE)
-def _load_cached(zip_path: Path, device: str, stamp: tuple[tuple[str, int, int], ...]) -> TrainedPolicy:
+def _load_cached(zip_path: Path, device: str, trust: bool, stamp: tuple[tuple[str, int, int], ...]
+                 ) -> TrainedPolicy:
+    info, data, stats_path, sb3_class = _read_plain(zip_path)
     with require("rl", "loading a trained agent"):
-        import stable_baselines3
-
-    info = _info_of(zip_path)
-    sb3_class = _sb3_class(zip_path, info)
-    model = _load_sb3_model(getattr(stable_baselines3, sb3_class), zip_path, device)
+        import stable_baselines3  # noqa: F401  (and torch: what building the network needs)
+    network = _network(zip_path, data, info, sb3_class, device, trust)
     label = str(info["algo"]).upper() if info.get("algo") else sb3_class
-    stats_path = _statistics_beside(zip_path)
-    if stats_path is None:
-        return TrainedPolicy(model, name=label)
-    with stats_path.open("rb") as f:
+    statistics = None if stats_path is None else _statistics(stats_path, trust)
+    if statistics is None or not statistics.norm_obs:
+        return TrainedPolicy(network, name=label)
+    return TrainedPolicy(network, statistics.mean, statistics.var, clip_obs=statistics.clip_obs,
+                         epsilon=statistics.epsilon, name=label)
+
+
+def _network(zip_path: Path, data: Mapping[str, Any], info: Mapping[str, Any], sb3_class: str, device: str,
+             trust: bool) -> Any:
+    """The SB3 policy rebuilt from plain fields, or (``trust`` only) SB3's own load where it cannot be."""
+    try:
+        spec = policy_spec(zip_path, data, info.get("env_id"))
+        return build_policy(zip_path, spec, device)
+    except UntrustedCheckpointError:
+        if not trust:
+            raise
+    return _load_sb3_model(_algorithm_class(sb3_class), zip_path, device)
+
+
+def _statistics(path: Path, trust: bool) -> Statistics:
+    """The normalisation statistics of ``path``: an ``.npz`` as data; a ``.pkl`` unpickled, with ``trust`` only."""
+    if path.name != VECNORMALIZE_FILE:
+        return read_statistics(path)
+    if not trust:
+        raise refusal(path, "a pickled VecNormalize", path.parent)
+    with path.open("rb") as f:
         vec_normalize = pickle.load(f)  # a VecNormalize without its envs: the statistics only
-    if not vec_normalize.norm_obs:
-        return TrainedPolicy(model, name=label)
     rms = vec_normalize.obs_rms
-    return TrainedPolicy(model, rms.mean, rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon,
-                         name=label)
+    return Statistics(np.asarray(rms.mean), np.asarray(rms.var), float(rms.count), float(vec_normalize.clip_obs),
+                      float(vec_normalize.epsilon), bool(vec_normalize.norm_obs))
+
+
+def _algorithm_class(sb3_class: str) -> Any:
+    if sb3_class == "RecurrentPPO":
+        import sb3_contrib  # the ImportError says: sb3-contrib is a package of its own
+
+        return sb3_contrib.RecurrentPPO
+    import stable_baselines3
+
+    return getattr(stable_baselines3, sb3_class)
 
 
 def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
-    """``cls.load(zip_path, device=device)``, for an actor-critic (PPO, A2C) without the
-    orthogonal initialisation of weights that the load overwrites at once (QR decompositions,
-    three quarters of a PPO load): built with ``ortho_init=False``, then the stored
-    ``policy_kwargs`` are put back, so the model is the one SB3 loads (same weights, tested)."""
+    """``cls.load(zip_path, device=device)`` (it unpickles: trusted folders only), for an actor-critic
+    (PPO, A2C) without the orthogonal initialisation of weights that the load overwrites at once:
+    built with ``ortho_init=False``, then the stored ``policy_kwargs`` are put back, so the model is
+    the one SB3 loads (same weights, tested)."""
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
     from stable_baselines3.common.save_util import json_to_data
 
@@ -366,6 +478,7 @@ def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
 
 __all__ = [
     "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "REPLACE", "SB3_CLASSES", "SHIPPED_ALGORITHMS",
-    "SHIPPED_ROOT", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint", "algorithm_of", "find", "load", "pretrained",
-    "read_model_info", "search_order", "seed_folder",
+    "SHIPPED_ROOT", "STATISTICS_FILE", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint", "CheckpointError",
+    "UntrustedCheckpointError", "algorithm_of", "check", "find", "load", "pretrained", "read_model_info",
+    "search_order", "seed_folder",
 ]

@@ -271,7 +271,8 @@ def policy_spec(zip_path: Path, data: Mapping[str, Any], env_id: str | None) -> 
 
 def _task_env(env_id: str) -> Any:
     """The smc-gym env ``env_id`` (a task's id only: no other code is named by a folder), or ``None``."""
-    from .tasks import TASKS, env_id as task_env_id
+    from .tasks import TASKS
+    from .tasks import env_id as task_env_id
 
     if env_id not in {task_env_id(t) for t in TASKS}:
         return None
@@ -296,7 +297,11 @@ def build_policy(zip_path: Path, spec: PolicySpec, device: str = "cpu") -> Any:
     import torch
 
     module, _, qualname = spec.class_name.rpartition(".")
-    cls = getattr(importlib.import_module(module), qualname)
+    try:
+        cls = getattr(importlib.import_module(module), qualname)
+    except ImportError as error:  # sb3-contrib's policies: a package of its own
+        raise ImportError(f"{zip_path}: its policy {spec.class_name} needs {error.name} (pip install "
+                          f"{str(error.name).replace('_', '-')})", name=error.name) from error
     kwargs = dict(spec.kwargs)
     ortho = kwargs.pop("ortho_init", True) if "ortho_init" in _init_parameters(cls) else None
     if ortho is not None:
@@ -417,21 +422,22 @@ def checksums(folder: str | os.PathLike[str], names: tuple[str, ...]) -> dict[st
     return {name: sha256_of(folder / name) for name in names if (folder / name).is_file()}
 
 
-def verify_checksums(folder: Path, info: Mapping[str, Any], read: tuple[Path, ...]) -> None:
-    """Each file of ``read`` that ``info``'s ``sha256`` lists has that checksum (a missing file too).
+def verify_checksums(folder: Path, info: Mapping[str, Any], names: tuple[str, ...]) -> None:
+    """Each file of ``names`` that ``info``'s ``sha256`` lists is in ``folder`` with that checksum.
 
     Raises:
-        CheckpointError: a file listed and absent, or whose sha256 differs (one line naming it).
+        CheckpointError: a listed file that is absent, or whose sha256 differs (one line naming it).
     """
     recorded = info.get(CHECKSUMS_KEY)
     if recorded is None:
         return
     if not isinstance(recorded, Mapping):
         raise damaged(folder / "model.yaml", f"its {CHECKSUMS_KEY} must map file names to hex digests")
-    for path in read:
-        expected = recorded.get(path.name) if path.parent == folder else None
+    for name in names:
+        expected = recorded.get(name)
         if expected is None:
             continue
+        path = folder / name
         if not path.is_file():
             raise damaged(path, f"it is missing, and model.yaml records its sha256 {expected}")
         actual = sha256_of(path)

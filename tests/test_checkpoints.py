@@ -144,12 +144,16 @@ def test_a_second_load_is_the_same_object_and_reads_no_file(copied):
 @pytest.mark.slow  # loads torch and SB3
 def test_changed_statistics_are_read_again(copied):
     first = load(copied)
-    stats = copied / "vecnormalize.pkl"
+    stats = copied / "vecnormalize.npz"
     st = stats.stat()
     os.utime(stats, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
     again = load(copied)
     assert again is not first and np.array_equal(again.obs_mean, first.obs_mean)
-    (copied / "vecnormalize.pkl").unlink()  # no statistics: raw observations go to the network
+    stats.unlink()  # model.yaml records its checksum: a folder that lost it is damaged, not raw
+    with pytest.raises(checkpoints.CheckpointError, match=f"^{stats} is damaged: it is missing"):
+        load(copied)
+    info = copied / "model.yaml"
+    info.write_text(info.read_text().split("sha256:")[0])  # no checksums: raw observations go to the network
     raw = load(copied)
     assert first.obs_mean is not None and raw.obs_mean is None
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pickle
 import shutil
 import subprocess
 import sys
@@ -63,13 +62,15 @@ def test_tiny_training_writes_a_model_that_loads_and_acts(tiny_run):
 
     from smc_gym.checkpoints import load
 
-    for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "command.txt", "evaluations.npz", "model.yaml"):
+    for name in ("model.zip", "vecnormalize.npz", "config.yaml", "command.txt", "evaluations.npz", "model.yaml"):
         assert (tiny_run / name).is_file(), name
+    assert not (tiny_run / "vecnormalize.pkl").exists()  # the statistics as data: the folder loads safely
     assert list((tiny_run / "checkpoints").glob("ppo_*_steps.zip")), "no periodic checkpoint"
     assert PPO.load(tiny_run / "model.zip").num_timesteps == 4096
     info = yaml.safe_load((tiny_run / "model.yaml").read_text())
     assert {k: info[k] for k in ("selected", "num_timesteps")} == {"selected": "last", "num_timesteps": 4096}
     assert (info["algo"], info["sb3_class"], info["seed"], info["trained_timesteps"]) == ("ppo", "PPO", 3, 4096)
+    assert sorted(info["sha256"]) == ["model.zip", "vecnormalize.npz"]
     cfg = yaml.safe_load((tiny_run / "config.yaml").read_text())
     assert (cfg["task"], cfg["seed"], cfg["n_timesteps"], cfg["env_id"]) == ("stabilise", 3, 4096,
                                                                                "SmcCartPole-stabilise-v0")
@@ -98,9 +99,12 @@ def test_adapter_equals_model_predict_on_vecnormalize_observations(tiny_run):
     from stable_baselines3.common.vec_env import VecNormalize
 
     from smc_gym.checkpoints import load
+    from smc_gym.safe_checkpoint import restore_vec_normalize
 
     model = PPO.load(tiny_run / "model.zip")
-    vec = VecNormalize.load(str(tiny_run / "vecnormalize.pkl"), make_vec_env("SmcCartPole-stabilise-v0", 1))
+    # SB3's VecNormalize, with the statistics the run saved as data.
+    vec = restore_vec_normalize(tiny_run / "vecnormalize.npz", make_vec_env("SmcCartPole-stabilise-v0", 1))
+    assert isinstance(vec, VecNormalize)
     vec.training = False
     rng = np.random.default_rng(1)
     # Some observations far outside the training data, so VecNormalize's clipping is exercised.
@@ -119,13 +123,11 @@ def test_resume_continues_step_count_and_statistics(tiny_run, tmp_path):
 
     out = tmp_path / "run"
     shutil.copytree(tiny_run, out)
-    with (out / "vecnormalize.pkl").open("rb") as f:
-        count_before = pickle.load(f).obs_rms.count
+    count_before = float(np.load(out / "vecnormalize.npz")["count"])
     config = _write_config(tmp_path / "tiny.yaml")
     assert train_script.train(_tiny_args(out, config, "--timesteps", "6144", "--seed", "3", "--resume")) == 0
     assert PPO.load(out / "model.zip").num_timesteps == 6144
-    with (out / "vecnormalize.pkl").open("rb") as f:
-        count_after = pickle.load(f).obs_rms.count
+    count_after = float(np.load(out / "vecnormalize.npz")["count"])
     # Statistics went on from the saved ones (a fresh VecNormalize would hold ~2048 samples):
     # 2048 steps plus the 4 reset observations at the start of learn().
     assert count_after == pytest.approx(count_before + 2048 + 4)
@@ -151,7 +153,9 @@ def test_interrupted_run_leaves_a_loadable_model(tmp_path):
                                          "--vec", "native"), extra_callbacks=[Interrupt()])
     assert status == 130
     policy = load(out)
-    assert 1500 <= policy.model.num_timesteps < 8192
+    from smc_gym.safe_checkpoint import read_zip_data
+
+    assert 1500 <= read_zip_data(out / "model.zip")["num_timesteps"] < 8192
     assert policy.obs_mean is not None
     assert policy.predict(np.zeros((2, 4), dtype=np.float32))[0].shape == (2, 1)
 

@@ -3,7 +3,6 @@ travel in the wheel."""
 
 from __future__ import annotations
 
-import pickle
 import shutil
 import subprocess
 import sys
@@ -22,10 +21,13 @@ OBS = np.random.default_rng(7).normal(size=(6, 4)).astype(np.float32)
 
 
 def _save(model, folder: Path, vec_normalize=None, info: dict | None = None) -> Path:
+    """A folder as ``smc-gym train`` saves it: the statistics as data (``vecnormalize.npz``)."""
+    from smc_gym.safe_checkpoint import write_statistics
+
     folder.mkdir(parents=True)
     model.save(folder / "model.zip")
     if vec_normalize is not None:
-        (folder / "vecnormalize.pkl").write_bytes(pickle.dumps(vec_normalize))
+        write_statistics(folder / "vecnormalize.npz", vec_normalize)
     if info is not None:
         (folder / "model.yaml").write_text(yaml.safe_dump(info))
     return folder
@@ -57,9 +59,12 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
         info = yaml.safe_load((folder / "model.yaml").read_text())
         algo, task = folder.parent.parent.name, folder.parent.name
         assert (info["algo"], info["task"], f"seed{info['seed']}") == (algo, task, folder.name)
-        for name in ("config.yaml", "command.txt", "evaluations.npz") + (("vecnormalize.pkl",) if info["normalized"]
-                                                                         else ()):
+        statistics = ("vecnormalize.npz",) if info["normalized"] else ()
+        for name in ("config.yaml", "command.txt", "evaluations.npz") + statistics:
             assert (folder / name).is_file(), folder / name
+        # No pickle is shipped; what loading reads carries its checksum (checked by the load below).
+        assert not (folder / "vecnormalize.pkl").exists()
+        assert sorted(info["sha256"]) == sorted(("model.zip",) + statistics)
         # checkpoints/ is the run's scratch (gitignored, removed by the queue after its check), never shipped.
         shipped = [p for p in folder.rglob("*") if p.is_file() and "checkpoints" not in p.relative_to(folder).parts]
         assert sum(p.stat().st_size for p in shipped) <= 1_000_000, folder
@@ -73,7 +78,8 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
 @pytest.mark.slow
 def test_folder_without_metadata_is_read_by_the_policy_class_in_the_zip(tmp_path, sac_parts):
     """A model.yaml without algo/sb3_class; a hand-saved SAC has no model.yaml at all."""
-    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
 
     from smc_gym.checkpoints import load
 
@@ -82,13 +88,13 @@ def test_folder_without_metadata_is_read_by_the_policy_class_in_the_zip(tmp_path
     shutil.copytree(shipped, bare)
     (bare / "model.yaml").write_text(yaml.safe_dump({"selected": "best", "num_timesteps": 350000}))
     old, new = load(bare), load(shipped)
-    assert isinstance(old.model, PPO) and old.name == "PPO"
+    assert isinstance(old.network, ActorCriticPolicy) and old.name == "PPO"
     np.testing.assert_array_equal(old.predict(OBS)[0], new.predict(OBS)[0])
 
     model, env = sac_parts
     folder = _save(model, tmp_path / "sac", env)
     policy = load(folder)
-    assert isinstance(policy.model, SAC) and policy.name == "SAC"
+    assert isinstance(policy.network, SACPolicy) and policy.name == "SAC"
     expected, _ = model.predict(env.normalize_obs(OBS), deterministic=True)
     np.testing.assert_allclose(policy.predict(OBS)[0], expected, atol=1e-6)
 
@@ -146,9 +152,9 @@ def test_wheel_carries_the_checkpoints_and_loads_them_outside_the_repository(tmp
     for zip_path in SHIPPED:
         rel = zip_path.parent.relative_to(ROOT).as_posix()
         needed = {"model.zip", "model.yaml", "config.yaml", "command.txt"} | (
-            {"vecnormalize.pkl"} if (zip_path.parent / "vecnormalize.pkl").is_file() else set())
+            {"vecnormalize.npz"} if (zip_path.parent / "vecnormalize.npz").is_file() else set())
         assert {f"{rel}/{n}" for n in needed} <= names, rel
-    assert not [n for n in names if n.endswith((".png", ".npz")) or "/checkpoints/" in n]
+    assert not [n for n in names if n.endswith((".png", ".pkl", "evaluations.npz")) or "/checkpoints/" in n]
     import sysconfig
 
     deps = sysconfig.get_paths()["purelib"]

@@ -4,7 +4,6 @@ several seeds on the local and Ray backends (the same folders)."""
 from __future__ import annotations
 
 import os
-import pickle
 import re
 import subprocess
 import sys
@@ -69,7 +68,7 @@ def test_each_algorithm_trains_through_the_entry_point(algo, tmp_path):
     model = getattr(stable_baselines3, sb3_class).load(out / "model.zip")
     assert model.num_timesteps == 4096
     policy = load(out)
-    assert policy.name == algo.upper() and isinstance(policy.model, type(model))
+    assert policy.name == algo.upper() and isinstance(policy.network, type(model.policy))
     obs = np.random.default_rng(0).normal(size=(8, 4)).astype(np.float32)
     normalised = np.clip((obs - policy.obs_mean) / np.sqrt(policy.obs_var + 1e-8), -10, 10)
     np.testing.assert_allclose(policy.predict(obs)[0], np.clip(model.predict(normalised, deterministic=True)[0],
@@ -156,11 +155,9 @@ def test_seeds_run_one_folder_each_and_ray_trains_the_same_folders(tmp_path, ray
         assert _model_entries(there) == entries, seed
         for name in ("evaluations.npz", "config.yaml"):
             assert (there / name).read_bytes() == (here / name).read_bytes(), (seed, name)
-        with open(here / "vecnormalize.pkl", "rb") as f, open(there / "vecnormalize.pkl", "rb") as g:
-            mine, theirs = pickle.load(f), pickle.load(g)
-        for stats in ("obs_rms", "ret_rms"):
-            x, y = getattr(mine, stats), getattr(theirs, stats)
-            assert np.array_equal(x.mean, y.mean) and np.array_equal(x.var, y.var) and x.count == y.count
+        with np.load(here / "vecnormalize.npz") as mine, np.load(there / "vecnormalize.npz") as theirs:
+            assert sorted(mine.files) == sorted(theirs.files) and "ret_var" in mine.files
+            assert all(np.array_equal(mine[k], theirs[k]) for k in mine.files)
         info = yaml.safe_load((there / "model.yaml").read_text())
         assert (info["seed"], info["num_timesteps"]) == (seed, 1024)
     assert _model_entries(on_ray / "seed4") != _model_entries(on_ray / "seed5")
@@ -248,7 +245,7 @@ def test_rl_zoo_trains_with_the_generated_file(tmp_path):
     pytest.importorskip("rl_zoo3")
     from stable_baselines3 import PPO
 
-    from smc_gym.checkpoints import load
+    from smc_gym.checkpoints import UntrustedCheckpointError, load
 
     result = subprocess.run(
         [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "SmcCartPole-track-v0", "--gym-packages",
@@ -266,8 +263,10 @@ def test_rl_zoo_trains_with_the_generated_file(tmp_path):
     model = PPO.load(run / "SmcCartPole-track-v0.zip")
     # One rollout of 16 envs x 512 steps, the least PPO collects: more than the 2048 asked.
     assert (model.n_envs, model.n_steps, model.num_timesteps) == (16, 512, 8192)
-    policy = load(run / "SmcCartPole-track-v0.zip")
-    assert policy.obs_mean is not None  # RL Zoo's vecnormalize.pkl, found in <run>/<env_id>/
+    # RL Zoo's vecnormalize.pkl, found in <run>/<env_id>/: a pickle, loaded only when trusted.
+    with pytest.raises(UntrustedCheckpointError, match="vecnormalize.pkl: a pickled VecNormalize"):
+        load(run / "SmcCartPole-track-v0.zip")
+    assert load(run / "SmcCartPole-track-v0.zip", trust=True).obs_mean is not None
 
 
 def _fake_run(folder: Path, timesteps, results, n_episodes=2, eval_env_kwargs=None) -> None:

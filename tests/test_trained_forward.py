@@ -31,7 +31,7 @@ def _observations(task: str) -> np.ndarray:
 def _module_calls(policy, call) -> tuple[object, int]:
     """``call()``'s result and how many ``nn.Module`` calls of the policy's network it made."""
     calls = []
-    hooks = [m.register_forward_pre_hook(lambda *_: calls.append(1)) for m in policy.model.policy.modules()]
+    hooks = [m.register_forward_pre_hook(lambda *_: calls.append(1)) for m in policy.network.modules()]
     try:
         return call(), len(calls)
     finally:
@@ -124,21 +124,22 @@ def test_a_policy_without_a_direct_path_falls_back_to_sb3_predict():
 
 
 @pytest.mark.parametrize("algo", ["ppo", "ppo-dr", "sac"])
-def test_a_loaded_model_is_the_one_sb3_loads(algo):
-    """The loader skips PPO's orthogonal initialisation (the loaded weights overwrite it): the model's
-    weights, policy_kwargs and saved constructor parameters are those of SB3's own load."""
+def test_a_loaded_network_is_the_one_sb3_loads(algo):
+    """The safe loader rebuilds the policy from model.zip's plain fields, without PPO's orthogonal
+    initialisation (the loaded weights overwrite it): its class, saved constructor parameters and
+    weights are those of SB3's own (unpickling) load."""
     import stable_baselines3
     import torch
 
     from smc_gym.checkpoints import SHIPPED_ALGORITHMS, load
 
     folder = ROOT / "smc_gym" / "pretrained" / algo / "track" / "seed1"
-    ours = load(folder).model
-    theirs = getattr(stable_baselines3, SHIPPED_ALGORITHMS[algo]).load(folder / "model.zip", device="cpu")
-    assert type(ours) is type(theirs) and ours.policy_kwargs == theirs.policy_kwargs
-    saved = [{k: v for k, v in m.policy._get_constructor_parameters().items() if k != "lr_schedule"}
+    ours = load(folder).network
+    theirs = getattr(stable_baselines3, SHIPPED_ALGORITHMS[algo]).load(folder / "model.zip", device="cpu").policy
+    assert type(ours) is type(theirs) and not ours.training
+    saved = [{k: v for k, v in m._get_constructor_parameters().items() if k != "lr_schedule"}
              for m in (ours, theirs)]  # lr_schedule: a bound method of each policy
     assert saved[0] == saved[1]
-    mine, sb3 = ours.policy.state_dict(), theirs.policy.state_dict()
+    mine, sb3 = ours.state_dict(), theirs.state_dict()
     assert mine.keys() == sb3.keys()
     assert all(torch.equal(mine[k], sb3[k]) for k in mine)

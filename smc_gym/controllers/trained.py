@@ -1,17 +1,19 @@
 """Trained Stable-Baselines3 agents (PPO, SAC, ...) as policies on raw env observations.
 
-A :class:`TrainedPolicy` is an SB3 model plus the observation normalisation it
-was trained with, with the policy contract of the other controllers (SB3
-``predict``; see :mod:`smc_gym.controllers.base`): it takes the env's raw
-observations, normalises them exactly as ``VecNormalize`` does
-(``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)``) and computes the
-model's deterministic action. The policy is stateless (MLP policies have no
-memory): ``state`` passes through unchanged.
+A :class:`TrainedPolicy` is an SB3 policy network (or a whole SB3 model) plus
+the observation normalisation it was trained with, with the policy contract of
+the other controllers (SB3 ``predict``; see :mod:`smc_gym.controllers.base`): it
+takes the env's raw observations, normalises them exactly as ``VecNormalize``
+does (``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)``) and computes
+the network's deterministic action. An MLP policy is stateless: ``state``
+passes through unchanged. A recurrent one (sb3-contrib's RecurrentPPO) keeps its
+LSTM state in ``state``, reset where ``episode_start`` is true, as SB3's
+``predict`` does.
 
 This module knows nothing of files: :func:`smc_gym.checkpoints.load` reads a
 checkpoint folder and builds the policy, :func:`smc_gym.checkpoints.find` finds
 the folders. It imports only numpy at import time; torch and Stable-Baselines3
-are imported when a policy is built from a model.
+are imported when a policy is built from a network.
 """
 
 from __future__ import annotations
@@ -19,16 +21,21 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 from .base import clip
 
+# Action spaces whose actions are not clipped to [-1, 1] (a DQN's are indices).
+_DISCRETE = (spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
+
 
 class TrainedPolicy:
-    """A trained SB3 model plus its (optional) observation normalisation.
+    """A trained SB3 policy network plus its (optional) observation normalisation.
 
     Args:
-        model: a Stable-Baselines3 model (``PPO``, ``SAC``, or anything with ``predict``
-            and ``observation_space``).
+        model: a Stable-Baselines3 policy (``ActorCriticPolicy``, ``SACPolicy``, ...: what
+            :func:`smc_gym.checkpoints.load` builds), or a whole model (``PPO``, ``SAC``), or
+            anything with ``predict`` and ``observation_space``.
         obs_mean, obs_var: running mean/variance of the observations from
             ``VecNormalize.obs_rms``, shape ``(4,)``; ``None`` for a model trained
             without normalisation.
@@ -48,7 +55,15 @@ class TrainedPolicy:
         self.epsilon = float(epsilon)
         self.name = str(name)
         self.obs_dim = int(np.prod(model.observation_space.shape))
-        self._forward = _direct_forward(model)
+        # A recurrent policy's LSTM state travels in predict's state; an MLP's state passes through.
+        self.recurrent = hasattr(self.network, "lstm_actor")
+        self._clip = not isinstance(getattr(self.network, "action_space", None), _DISCRETE)
+        self._forward = None if self.recurrent else _direct_forward(model)
+
+    @property
+    def network(self) -> Any:
+        """The SB3 policy (the torch module that computes the actions): ``model`` itself, or ``model.policy``."""
+        return getattr(self.model, "policy", self.model)
 
     @property
     def forward(self) -> Any:
@@ -69,21 +84,29 @@ class TrainedPolicy:
 
         Args:
             observation: shape ``(4,)`` or ``(n_envs, 4)``, the env's raw observation(s).
-            state: passed through unchanged (the policy has no memory).
-            episode_start: ignored (no memory to reset); accepted for the contract.
+            state: passed through unchanged (an MLP policy has no memory); a recurrent
+                policy's LSTM state (``None``: a fresh one).
+            episode_start: a recurrent policy resets the state of the envs where it is true;
+                ignored otherwise (accepted for the contract).
             deterministic: the policy's mean action (default) or a sample.
 
         Returns:
-            ``(action, state)``, action float32 of shape ``(1,)`` or ``(n_envs, 1)`` in ``[-1, 1]``.
+            ``(action, state)``, action float32 of shape ``(1,)`` or ``(n_envs, 1)`` in ``[-1, 1]``
+            (for a discrete action space: the network's actions as they are).
         """
         obs = np.asarray(observation)
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
             raise ValueError(f"observation must have shape ({self.obs_dim},) or (n_envs, {self.obs_dim}), "
                              f"got shape {obs.shape}")
-        if deterministic and self._forward is not None:
+        if self.recurrent:
+            action, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
+                                               deterministic=deterministic)
+        elif deterministic and self._forward is not None:
             action = self._forward(self.normalize(obs))
         else:
             action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        if not self._clip:
+            return np.asarray(action), state
         return clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
 
     def __repr__(self) -> str:
@@ -95,7 +118,8 @@ def _direct_forward(model: Any) -> Any:
     without its per-call wrapper (mode switch, shape checks, and for PPO and SAC
     a torch distribution object built only to take its mode), which costs more
     than the network on the batches of an evaluation; ``None`` where the model
-    is not a plain PPO-style or SAC policy (then ``model.predict`` is used).
+    is not a plain PPO-style or SAC policy (then ``model.predict`` is used). ``model`` is an SB3
+    model or the policy itself.
 
     The steps are SB3's own: the observation as float32 (SB3's preprocessing
     casts it so), the actor network, the distribution's mode (PPO's Gaussian
@@ -107,13 +131,13 @@ def _direct_forward(model: Any) -> Any:
     ``nn.Tanh`` call, so the same bits, without ``nn.Module.__call__``'s hooks
     and attribute look-ups, which cost more than the arithmetic at these sizes.
     """
-    policy = getattr(model, "policy", None)
-    if policy is None or not hasattr(model, "predict"):
-        return None
-    from gymnasium import spaces
     from stable_baselines3.common.distributions import DiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
     from stable_baselines3.sac.policies import SACPolicy
+
+    policy = model if isinstance(model, BasePolicy) else getattr(model, "policy", None)
+    if policy is None or not hasattr(model, "predict"):
+        return None
 
     if not isinstance(policy.action_space, spaces.Box) or not isinstance(policy.observation_space, spaces.Box):
         return None

@@ -14,7 +14,6 @@ after each one; a new best mean return saves the model to ``best_dir``.
 from __future__ import annotations
 
 import io
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -28,8 +27,9 @@ with require("rl", "smc_gym.training"):
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
 
-from smc_gym.checkpoints import MODEL_FILE, VECNORMALIZE_FILE
+from smc_gym.checkpoints import MODEL_FILE, STATISTICS_FILE
 from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.safe_checkpoint import write_statistics
 
 from .envs import EVAL_SEED
 
@@ -38,7 +38,10 @@ BEST_INFO = "info.yaml"
 
 
 def save_model(model: Any, vec_normalize: Any, out: Path) -> None:
-    """Save ``model.zip`` and (if normalising) ``vecnormalize.pkl`` into ``out``, atomically.
+    """Save ``model.zip`` and (if normalising) ``vecnormalize.npz`` into ``out``, atomically.
+
+    The statistics are saved as arrays (:func:`smc_gym.safe_checkpoint.write_statistics`), not
+    as SB3's pickle, so the folder loads without ``trust=True``.
 
     Off-policy models are saved without their replay buffer (SB3 keeps it out of
     ``model.zip``; ``save_replay_buffer`` is never called), so a checkpoint stays small.
@@ -47,9 +50,7 @@ def save_model(model: Any, vec_normalize: Any, out: Path) -> None:
     model.save(buf)
     atomic_write(out / MODEL_FILE, lambda f: f.write(buf.getvalue()), binary=True)
     if vec_normalize is not None:
-        # VecNormalize.__getstate__ drops the wrapped envs: only the statistics are pickled.
-        data = pickle.dumps(vec_normalize)
-        atomic_write(out / VECNORMALIZE_FILE, lambda f: f.write(data), binary=True)
+        write_statistics(out / STATISTICS_FILE, vec_normalize)
 
 
 def read_evaluations(path: Path) -> dict[str, np.ndarray] | None:
@@ -69,7 +70,7 @@ class SeededEvaluation(BaseCallback):
         n_episodes: episodes per evaluation (one per eval env).
         freq: total training steps between evaluations.
         log_file: where ``evaluations.npz`` is written.
-        best_dir: where the best model so far goes (``model.zip``, ``vecnormalize.pkl``, ``info.yaml``).
+        best_dir: where the best model so far goes (``model.zip``, ``vecnormalize.npz``, ``info.yaml``).
         previous: the ``evaluations.npz`` arrays of the segments before a resume, or ``None``.
     """
 

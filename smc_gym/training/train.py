@@ -16,10 +16,11 @@ config, not code. A run's folder (default ``models/<algo>/<task>/seed<k>/``;
 ``--out DIR`` for one seed, ``DIR/seed<k>`` for several) receives:
 
 * ``model.zip``         the model (SB3 format; an off-policy model without its replay buffer)
-* ``vecnormalize.pkl``  the observation/reward normalisation statistics (if the config normalises)
+* ``vecnormalize.npz``  the observation/reward normalisation statistics, as arrays (if the config normalises)
 * ``model.yaml``        what the folder holds: algorithm, task, seed, which model of the run
   ``model.zip`` is (``keep: last``: the final one; ``keep: best``: the best mean evaluation
-  return), its step count and why it was chosen, and the run's wall time
+  return), its step count and why it was chosen, the run's wall time, and the sha256 of
+  ``model.zip`` and ``vecnormalize.npz`` (checked when the folder loads)
 * ``config.yaml``       the resolved configuration (file + command-line overrides)
 * ``command.txt``       the exact command(s) that produced the folder (one line per run)
 * ``evaluations.npz``   evaluation results (``timesteps``, ``results``, ``ep_lengths``)
@@ -29,8 +30,9 @@ config, not code. A run's folder (default ``models/<algo>/<task>/seed<k>/``;
 Evaluations run every ``eval.freq`` *total* steps, so a resumed run keeps the
 schedule (:mod:`smc_gym.training.callbacks`). Ctrl-C saves the model and exits with
 status 130. ``--resume`` loads the last model and statistics
-(``checkpoints/last/``, or ``model.zip`` and ``vecnormalize.pkl`` when that
-folder is absent) and trains until the model's step count reaches
+(``checkpoints/last/``, or ``model.zip`` and ``vecnormalize.npz`` when that
+folder is absent; SB3's own load, which unpickles ``model.zip``'s fields: resume
+your own runs only) and trains until the model's step count reaches
 ``--timesteps`` (the count and the learning-rate schedule go on). Torch runs
 on ``--threads`` threads (default 1: the nets are small, and several runs
 share the machine's cores).
@@ -65,7 +67,7 @@ from smc_gym.extras import require
 with require("rl", "smc-gym train"):
     import yaml
 
-from smc_gym.checkpoints import MODEL_FILE, MODEL_INFO_FILE, USER_MODELS, VECNORMALIZE_FILE, seed_folder
+from smc_gym.checkpoints import MODEL_FILE, MODEL_INFO_FILE, STATISTICS_FILE, USER_MODELS, seed_folder
 from smc_gym.io import atomic_write, atomic_write_text, prepare_output_dir
 from smc_gym.runner import JobError, add_backend_flags, check_backend_flags, run_jobs, training_jobs
 from smc_gym.training.config import (
@@ -79,7 +81,7 @@ from smc_gym.training.config import (
 from smc_gym.training.envs import DEFAULT_VEC, VEC_CHOICES
 
 CHECKPOINTS = "checkpoints"
-# Best model so far by mean evaluation return (model.zip, vecnormalize.pkl, info.yaml).
+# Best model so far by mean evaluation return (model.zip, vecnormalize.npz, info.yaml).
 BEST_DIR = Path(CHECKPOINTS) / "best"
 # The model at the end of the last run (what --resume continues when present).
 LAST_DIR = Path(CHECKPOINTS) / "last"
@@ -182,9 +184,12 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
             out = args.out / f"seed{seed}" if len(args.seeds) > 1 else args.out
         if args.resume:
             source = resume_source(out)
-            for name in (MODEL_FILE,) + ((VECNORMALIZE_FILE,) if cfg["normalize"] is not None else ()):
+            for name in (MODEL_FILE,) + ((STATISTICS_FILE,) if cfg["normalize"] is not None else ()):
                 if not (source / name).is_file():
-                    raise UsageError(f"--resume needs {source / name}, which does not exist")
+                    pickled = (source / "vecnormalize.pkl").is_file() and name == STATISTICS_FILE
+                    hint = f" (convert its vecnormalize.pkl once: python train/convert_safe.py {source})" \
+                        if pickled else ""
+                    raise UsageError(f"--resume needs {source / name}, which does not exist{hint}")
         runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
                         not args.no_progress, not args.no_plot, shlex.join(["python", script, *argv])))
     for run in runs:
@@ -209,6 +214,7 @@ def build(run: Run) -> tuple[Any, Any, Any]:
         import stable_baselines3
         from stable_baselines3.common.vec_env import VecNormalize
 
+    from smc_gym.safe_checkpoint import restore_vec_normalize
     from smc_gym.training.envs import make_train_env
 
     cls = getattr(stable_baselines3, run.algo.sb3_class)
@@ -218,7 +224,7 @@ def build(run: Run) -> tuple[Any, Any, Any]:
     if run.resume:
         source = resume_source(run.out)
         if run.cfg["normalize"] is not None:
-            env = vec_normalize = VecNormalize.load(str(source / VECNORMALIZE_FILE), env)
+            env = vec_normalize = restore_vec_normalize(source / STATISTICS_FILE, env)
             vec_normalize.training = True
         model = cls.load(source / MODEL_FILE, env=env, device="cpu", tensorboard_log=tensorboard)
         return env, vec_normalize, model
@@ -274,7 +280,7 @@ def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, comp
     best = run.out / BEST_DIR
     trained = int(model.num_timesteps)
     if completed and run.cfg["keep"] == "best" and (best / MODEL_FILE).is_file():
-        for name in (MODEL_FILE, VECNORMALIZE_FILE):
+        for name in (MODEL_FILE, STATISTICS_FILE):
             if (best / name).is_file():
                 data = (best / name).read_bytes()
                 atomic_write(run.out / name, lambda f, d=data: f.write(d), binary=True)
@@ -300,7 +306,10 @@ def select_model(run: Run, model: Any, vec_normalize: Any, evaluation: Any, comp
 
 
 def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps: int, wall: float) -> None:
-    """``model.yaml``: what the folder holds (the loader reads ``algo`` and ``sb3_class``) and the wall time."""
+    """``model.yaml``: what the folder holds (the loader reads ``algo``, ``sb3_class``, ``env_id`` and the
+    ``sha256`` of the files it loads), and the wall time."""
+    from smc_gym.safe_checkpoint import CHECKSUMS_KEY, checksums
+
     previous = {}
     if run.resume and (run.out / MODEL_INFO_FILE).is_file():
         previous = yaml.safe_load((run.out / MODEL_INFO_FILE).read_text()) or {}
@@ -309,10 +318,10 @@ def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps
     info = {"algo": run.algo.name, "sb3_class": run.algo.sb3_class, "task": run.task, "env_id": run.env_id,
             "seed": run.seed, "normalized": run.cfg["normalize"] is not None, **chosen,
             "trained_timesteps": trained, "wall_seconds": round(sum(s["wall_seconds"] for s in segments), 1),
-            "segments": segments}
+            "segments": segments, CHECKSUMS_KEY: checksums(run.out, (MODEL_FILE, STATISTICS_FILE))}
     atomic_write_text(run.out / MODEL_INFO_FILE, "# What this folder holds: the algorithm, and which model of the run "
                       "model.zip is (config key `keep`) and why;\n# wall time of each training segment "
-                      "(set-up, learning, saving).\n"
+                      "(set-up, learning, saving);\n# the sha256 of the files loading reads.\n"
                       + yaml.safe_dump(info, sort_keys=False))
 
 

@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 602112
   wall_seconds: 616.7
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: cf0d3e090905054871e993cac3efb971e488fab069e9467f77e10eeb685c6630
+  vecnormalize.npz: 7aafc7aec6624390b1929ad34d0fb83237565fd145355b56f84c1d81486f7179

@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 602112
   wall_seconds: 535.6
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 98a8f31db41032d4bc1323d57945d4c952fdc3de942be61154069f1ec61d7341
+  vecnormalize.npz: f1f7dd762883a113f9b60e150ca8ee7f333edb9e1885aa0828396d2a50d8438e

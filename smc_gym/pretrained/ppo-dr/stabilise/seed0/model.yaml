@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 802816
   wall_seconds: 527.9
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 62add316f49ce6a4798d76da4176dced018b0b27b5453567845b9fa33adcb9fc
+  vecnormalize.npz: de2310fd0fd8c30aa175416be13b072220227592e1fcdac5a713223d6cd629a1

@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 802816
   wall_seconds: 411.9
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 2f132cc8c86fd5a23782460b5d17a73b91793698021afecf851bb9862fb7d6ea
+  vecnormalize.npz: e735544b2fa92922662078273aecebcbdca34bbcf2ff348468b6542501dd55e9

@@ -14,3 +14,7 @@ segments:
 - from_steps: 0
   to_steps: 1007616
   wall_seconds: 636.6
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: a1183b1a41b781638c0bcbce93d6bc58c4f8a760353bb631600a3d4b143b6112
+  vecnormalize.npz: 461fc08b7510dc83a612012fab569e539f92681e3cfc336f73cc7b83684cd12a

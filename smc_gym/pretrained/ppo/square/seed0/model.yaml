@@ -17,3 +17,7 @@ segments:
 - from_steps: 0
   to_steps: 602112
   wall_seconds: 277.0
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 3b22174c33b75b56f49be580fc4b1b7e4e273ab7ef6209f364749fbc0c381b77
+  vecnormalize.npz: a0d59cc361d8639b8e8bed6f1b1aed09a31ab6af0aee5d619e61396f370dc93b

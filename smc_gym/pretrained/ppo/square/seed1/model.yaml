@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 602112
   wall_seconds: 672.8
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: e78e4923410faacd4111d2f134e8c93ecb77754890ea8191beb7c4cf539008f2
+  vecnormalize.npz: 82d6a5b5ebc5607da726e9370d416a9f7bf15f435aaa936210e1cb04077b59c3

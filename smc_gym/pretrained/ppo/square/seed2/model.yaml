@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 602112
   wall_seconds: 621.7
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 4483be4a8fd1559346f9f3d350886bfc59569305257c99dcf6be41f0b6d1ad8f
+  vecnormalize.npz: 5bc374c128e868d10fe090d898c4ffb0d2c4f59a547fceca03f47e17039e0f44

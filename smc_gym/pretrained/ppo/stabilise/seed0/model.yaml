@@ -17,3 +17,7 @@ segments:
 - from_steps: 0
   to_steps: 802816
   wall_seconds: 168.0
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: ad31c4f97ca1506f3163fed6cdec745dd78b88aae8ef9b40ddd00abcc8f20063
+  vecnormalize.npz: 17ad8516569a4d149e4e3c9a5f7a69a6e9ad037c217a31f9786b462f24bb75ab

@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 802816
   wall_seconds: 257.0
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: e26d27cd606d466d8a2ef092ac5677c7be8aa11062a61e63d54669c957ce4709
+  vecnormalize.npz: 85e076c509f4acb561640b904880af85e134e4d17035d1f9155d7a01d8f9683e

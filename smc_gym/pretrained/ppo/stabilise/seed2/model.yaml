@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 802816
   wall_seconds: 533.4
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 375dafcb16776019a074ef067fc118e7504f8e5fb2caeaeff1622ebfc23adf60
+  vecnormalize.npz: ea783f4cc42b4d14596c1cc2ff5bfb9738c8970de1586cb18716a8f0831f5bde

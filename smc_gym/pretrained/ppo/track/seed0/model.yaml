@@ -15,3 +15,7 @@ segments:
 - from_steps: 0
   to_steps: 1007616
   wall_seconds: 269.0
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 92ea369fa8e1106e683bd9f45722171b93c8768a1b450349bf4f686811cbc7d3
+  vecnormalize.npz: b5669021f910b944ad8547af10a6ea27eabde38b980c89d362df744c34657209

@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 70016
   wall_seconds: 197.0
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: d122691fe0622d4c17002bc5ba5a877b3d94d583e59ba499da1a76cbdcc6725f
+  vecnormalize.npz: 23111fbd96be609f0a6517520d1793fa5536c00bf5d419d97e11cefb470d26c6

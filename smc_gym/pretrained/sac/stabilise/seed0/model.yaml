@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 60000
   wall_seconds: 374.6
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 3625d83caab9d0162a07931cfa2a47105358d8931f61cd1ac98051b8c1b89b48
+  vecnormalize.npz: ed24ce8d411896c4af11102fdae57d2f971622e0987ec11b4a6d51211534041a

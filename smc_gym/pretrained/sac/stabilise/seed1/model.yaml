@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 60000
   wall_seconds: 407.2
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 6132b6dfd341a0f30b62e48dd3cad28df2d95a19280ed3f30666554d1550de61
+  vecnormalize.npz: 2bd79124d24366c21f91557c7a79d1f17d156a87bd9221bfe293ed01028c41d8

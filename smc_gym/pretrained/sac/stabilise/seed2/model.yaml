@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 60000
   wall_seconds: 259.9
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: b2c7843473835477a8ed37a06f72289bb44a0ebe37130091a1092bfaee01861b
+  vecnormalize.npz: 74afdafdfa12ccc30c3e90368845f57af27ab8fb6c8a805c57dfe423fdbc044f

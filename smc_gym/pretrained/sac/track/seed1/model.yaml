@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 80000
   wall_seconds: 254.5
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: a17463022a74d011754c676a70ed5bad35e7b97810621523d9937b85473ccbb9
+  vecnormalize.npz: 503187c2e62934480f4d71ff76589187411dfaaf9d3b02d57ecdff7cd3339c26

@@ -16,3 +16,7 @@ segments:
 - from_steps: 0
   to_steps: 80000
   wall_seconds: 366.5
+# sha256 of the files loading reads, checked at every load (smc_gym.checkpoints.load).
+sha256:
+  model.zip: 88fa25e98f87d9ca8d70ce656840fff07c25e25d92aaa1dafcd9b78e84a0a6c3
+  vecnormalize.npz: c1ed9ab2d3b66ee27db39164252237989a68ca6567cc373a1455f53e72746ac2
