@@ -310,20 +310,24 @@ def _info_of(zip_path: Path) -> dict[str, Any]:
     return read_model_info(zip_path.parent) if zip_path.name == MODEL_FILE else {}
 
 
-def _sb3_class(zip_path: Path, info: Mapping[str, Any], data: Mapping[str, Any]) -> str:
-    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy module in the zip.
+def _sb3_class(zip_path: Path, info: Mapping[str, Any], data: Mapping[str, Any], required: bool = False
+               ) -> str | None:
+    """The SB3 class a checkpoint is for: ``model.yaml``'s ``sb3_class``, else the policy module in the
+    zip; ``None`` where neither says (only SB3's own load, a trusted one, needs it: ``required``).
 
     Raises:
-        ValueError: neither says (an unknown policy module or a bad ``sb3_class``).
+        ValueError: a bad ``sb3_class``; with ``required``, an unknown policy module.
     """
     name = info.get("sb3_class")
     if name is None:
         policy_class = data.get("policy_class")
         module = policy_class.get("__module__") if isinstance(policy_class, Mapping) else None
         name = _POLICY_MODULES.get(module)  # type: ignore[arg-type]
-        if name is None:
+        if name is None and required:
             raise ValueError(f"{zip_path}: cannot tell the algorithm (policy module {module!r}; "
                              f"known: {sorted(_POLICY_MODULES)}); write sb3_class into {MODEL_INFO_FILE}")
+        if name is None:
+            return None
     if name not in SB3_CLASSES:
         raise ValueError(f"{zip_path.parent / MODEL_INFO_FILE}: sb3_class must be one of {SB3_CLASSES}, "
                          f"got {name!r}")
@@ -397,7 +401,7 @@ def check(path: str | os.PathLike[str], *, trust: bool = False) -> None:
         _statistics(stats_path, trust=False)
 
 
-def _read_plain(zip_path: Path) -> tuple[dict[str, Any], dict[str, Any], Path | None, str]:
+def _read_plain(zip_path: Path) -> tuple[dict[str, Any], dict[str, Any], Path | None, str | None]:
     """``model.yaml``, ``model.zip``'s data JSON, the statistics file and the SB3 class, after the checksums."""
     info = _info_of(zip_path)
     if zip_path.name == MODEL_FILE:
@@ -413,7 +417,7 @@ def _load_cached(zip_path: Path, device: str, trust: bool, stamp: tuple[tuple[st
     with require("rl", "loading a trained agent"):
         import stable_baselines3  # noqa: F401  (and torch: what building the network needs)
     network = _network(zip_path, data, info, sb3_class, device, trust)
-    label = str(info["algo"]).upper() if info.get("algo") else sb3_class
+    label = str(info["algo"]).upper() if info.get("algo") else (sb3_class or type(network).__name__)
     statistics = None if stats_path is None else _statistics(stats_path, trust)
     if statistics is None or not statistics.norm_obs:
         return TrainedPolicy(network, name=label)
@@ -421,8 +425,8 @@ def _load_cached(zip_path: Path, device: str, trust: bool, stamp: tuple[tuple[st
                          epsilon=statistics.epsilon, name=label)
 
 
-def _network(zip_path: Path, data: Mapping[str, Any], info: Mapping[str, Any], sb3_class: str, device: str,
-             trust: bool) -> Any:
+def _network(zip_path: Path, data: Mapping[str, Any], info: Mapping[str, Any], sb3_class: str | None,
+             device: str, trust: bool) -> Any:
     """The SB3 policy rebuilt from plain fields, or (``trust`` only) SB3's own load where it cannot be."""
     try:
         spec = policy_spec(zip_path, data, info.get("env_id"))
@@ -430,7 +434,8 @@ def _network(zip_path: Path, data: Mapping[str, Any], info: Mapping[str, Any], s
     except UntrustedCheckpointError:
         if not trust:
             raise
-    return _load_sb3_model(_algorithm_class(sb3_class), zip_path, device)
+    sb3_class = sb3_class or _sb3_class(zip_path, info, data, required=True)
+    return _load_sb3_model(_algorithm_class(str(sb3_class)), zip_path, device)
 
 
 def _statistics(path: Path, trust: bool) -> Statistics:

@@ -60,10 +60,13 @@ class TrainedSeeds:
     Attributes:
         algo: the algorithm (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
         folders: ``(training seed, checkpoint folder)`` pairs, seeds increasing.
+        trust: load them with ``trust=True`` (:func:`smc_gym.checkpoints.load`: unpickling
+            what the safe path cannot read; the commands' ``--trust-checkpoints``).
     """
 
     algo: str
     folders: tuple[tuple[int, str], ...]
+    trust: bool = False
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -323,7 +326,8 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
     for label, entry in named.items():
         if isinstance(entry, TrainedSeeds):
-            runnable.update({seed_label(label, k): checkpoints.load(folder) for k, folder in entry.folders})
+            runnable.update({seed_label(label, k): checkpoints.load(folder, trust=entry.trust)
+                             for k, folder in entry.folders})
         else:
             runnable[label] = entry(env)
     if len(runnable) != _n_rollouts(named):

@@ -611,11 +611,11 @@ def cell_row(episodes: CellEpisodes) -> dict[str, Any]:
 
 # ----------------------------------------------------------------- policies
 
-def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
+def build_policy(name: str, task: str, checkpoint: str | None = None, trust: bool = False) -> Any:
     """The policy ``name`` for ``task``, from the nominal model: a baseline of
     :data:`smc_gym.controllers.BASELINES`, or the RL checkpoint folder ``checkpoint``
-    (:func:`smc_gym.checkpoints.load`: one load per worker process and checkpoint; a policy is
-    pure, its state travels in predict's state argument, so sharing it between cells is safe)."""
+    (:func:`smc_gym.checkpoints.load` with ``trust``: one load per worker process and checkpoint; a
+    policy is pure, its state travels in predict's state argument, so sharing it between cells is safe)."""
     from .controllers import BASELINES
     from .evaluation import make_env
 
@@ -627,7 +627,7 @@ def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
         from .checkpoints import load
 
         torch.set_num_threads(1)
-        return load(checkpoint)
+        return load(checkpoint, trust=trust)
     if name not in BASELINES:
         raise ValueError(f"policy must be one of {tuple(BASELINES)} or come with a checkpoint, got {name!r}")
     return BASELINES[name](make_env(task))
@@ -637,15 +637,16 @@ def build_policy(name: str, task: str, checkpoint: str | None = None) -> Any:
 
 
 def sweeps_job(task: str, policy: str, sweeps: Sequence[tuple[str, Sequence[float]]], seeds: tuple[int, ...],
-               checkpoint: str | None = None) -> list[dict[str, Any]]:
+               checkpoint: str | None = None, trust: bool = False) -> list[dict[str, Any]]:
     """One row per level of several sweeps (``(sweep, levels)`` pairs) on one
     task and policy, in that order: labels, ``detail`` (the worst corner, for a
     corner sweep) and :func:`cell_row`. Every episode of every level (every
     corner of every level, for a corner sweep) runs in the batches of one
     :func:`run_cells` call, which runs a configuration that several sweeps
     share (the nominal plant) once. A pure function of its arguments (worker
-    processes run it); ``seeds`` as from :func:`smc_gym.evaluation.episode_seeds`."""
-    built = build_policy(policy, task, checkpoint)
+    processes run it); ``seeds`` as from :func:`smc_gym.evaluation.episode_seeds`; ``trust`` as
+    :func:`build_policy`'s."""
+    built = build_policy(policy, task, checkpoint, trust)
     # Per sweep and level: the settings of its cells (a corner sweep: its corners').
     plan = []
     for sweep, levels in sweeps:
@@ -668,14 +669,14 @@ def sweeps_job(task: str, policy: str, sweeps: Sequence[tuple[str, Sequence[floa
 
 
 def roa_job(grid_name: str, policy: str, points: int, first_row: int, n_rows: int, seed: int,
-            checkpoint: str | None = None) -> np.ndarray:
+            checkpoint: str | None = None, trust: bool = False) -> np.ndarray:
     """Rows ``first_row .. first_row + n_rows - 1`` of a region-of-attraction
     grid of ``points x points``: ``(n_rows, points)`` bool, True where the
     episode from that initial state succeeds inside the settling band.
-    Grid point ``k`` (flat, row-major) runs on reset seed ``seed + k``."""
+    Grid point ``k`` (flat, row-major) runs on reset seed ``seed + k``; ``trust`` as :func:`build_policy`'s."""
     roa = ROA_GRIDS[grid_name]
     states = roa.initial_states(points)[first_row * points:(first_row + n_rows) * points]
-    built = build_policy(policy, roa.task, checkpoint)
+    built = build_policy(policy, roa.task, checkpoint, trust)
     first = seed + first_row * points
     (cell,) = run_cells(built, roa.task, [{"disturbance": "none"}], range(first, first + len(states)), states)
     return cell.in_band.reshape(n_rows, points)

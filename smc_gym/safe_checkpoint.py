@@ -21,7 +21,8 @@ that runs when it is read. This module reads neither:
   ``torch.load(..., weights_only=True)``.
 * **the normalisation** (:func:`read_statistics`): ``vecnormalize.npz``, the
   ``VecNormalize`` statistics as arrays (:func:`write_statistics` writes it;
-  ``python train/convert_safe.py FOLDER`` converts a ``vecnormalize.pkl``).
+  ``python train/convert_safe.py FOLDER``, or ``python -m smc_gym.training.convert_safe FOLDER``
+  where the package is installed, converts a ``vecnormalize.pkl``).
 * **checksums** (:func:`verify_checksums`): ``model.yaml``'s ``sha256``
   mapping, file name -> hex digest, checked before a file is read.
 
@@ -42,6 +43,7 @@ import hashlib
 import io
 import json
 import os
+import pickle
 import pickletools
 import re
 import zipfile
@@ -57,7 +59,8 @@ STATISTICS_FILE = "vecnormalize.npz"
 CHECKSUMS_KEY = "sha256"
 """The key of ``model.yaml`` that maps file names to their sha256."""
 TRUST_FLAG = "trust=True (Python) or --trust-checkpoints (the commands)"
-CONVERT_COMMAND = "python train/convert_safe.py"
+# What converts a folder, in a checkout or an installed package (train/convert_safe.py in a checkout).
+CONVERT_COMMAND = "python -m smc_gym.training.convert_safe"
 
 # The policy classes the safe path builds -> whether the algorithm passes use_sde to the policy
 # itself (the on-policy algorithms) instead of through policy_kwargs (SAC).
@@ -317,7 +320,7 @@ def build_policy(zip_path: Path, spec: PolicySpec, device: str = "cpu") -> Any:
     try:
         state = torch.load(io.BytesIO(raw), map_location=device, weights_only=True)
         policy.load_state_dict(state)
-    except (RuntimeError, EOFError, ValueError, KeyError, TypeError, AttributeError) as error:
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, KeyError, TypeError, AttributeError) as error:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise damaged(zip_path, f"its policy.pth does not load as the weights of {qualname} ({first})") from None
     policy.to(device)

@@ -77,6 +77,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--models", type=Path, default=None,
                         help=f"folder of checkpoints {checkpoints.LAYOUT}: ppo is its ppo/<task>/seed0/ "
                              "(default: the package's shipped checkpoint)")
+    parser.add_argument("--trust-checkpoints", action="store_true",
+                        help="load a checkpoint that only unpickling reads (a vecnormalize.pkl, a custom policy "
+                             "class): unpickling runs code from the files, so only for folders you trust")
     args = parser.parse_args(argv)
     try:
         _check(args)
@@ -112,6 +115,8 @@ def _check(args: argparse.Namespace) -> None:
     if args.out is None:
         args.out = Path("docs") / "figures" / f"{args.task}.gif"
     args.checkpoint = find_checkpoint(args.task, args.models) if PPO in args.policies else None
+    if args.checkpoint is not None:
+        checkpoints.check(args.checkpoint, trust=args.trust_checkpoints)  # damaged or refused: exit 2, one line
     check_writable(args.out)  # last: it creates the output folder
 
 
@@ -120,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     with require("study", "smc-gym animate's progress bar"):
         from tqdm import tqdm
 
-    policies = {name: (checkpoints.load(args.checkpoint) if name == PPO else BASELINES[name])
+    policies = {name: (checkpoints.load(args.checkpoint, trust=args.trust_checkpoints) if name == PPO
+                       else BASELINES[name])
                 for name in args.policies}
     rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)
     record = next(iter(rollouts.values()))

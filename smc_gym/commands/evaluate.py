@@ -25,9 +25,14 @@ nominal scenario, with the success rate where below 100 %), names the files
 that hold everything else, and the two figures to open first
 (``smc_gym.report.first_figures``).
 
+Checkpoints load without running code from their folders
+(``smc_gym.checkpoints.load``); one that only unpickling reads (a
+``vecnormalize.pkl``, a custom policy class) needs ``--trust-checkpoints``.
+
 Exit status 2, before any work, on a bad argument, a ``--models`` folder that
-does not exist, an ``--out`` folder that cannot be written, or a requested
-checkpoint that is missing; 1 if a cell fails (the message names it; no file
+does not exist, an ``--out`` folder that cannot be written, a requested
+checkpoint that is missing, or a checkpoint that is damaged or refused without
+``--trust-checkpoints`` (one line naming its file); 1 if a cell fails (the message names it; no file
 is written, earlier results stay).
 """
 
@@ -35,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import os
 import shlex
 import sys
@@ -44,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from smc_gym import checkpoints
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.extras import require
@@ -53,6 +60,7 @@ from smc_gym.report import (
     ALL_TASKS,
     RL_ALGORITHMS,
     GridProgress,
+    TrainedSeeds,
     factories,
     figure_jobs,
     first_figures,
@@ -94,6 +102,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip, "
                              "which must exist; they replace the shipped ones of their algorithms "
                              "(default: models/ in the current folder, if present)")
+    parser.add_argument("--trust-checkpoints", action="store_true",
+                        help="load checkpoints that only unpickling reads (a vecnormalize.pkl, a custom policy "
+                             "class): unpickling runs code from the files, so only for folders you trust")
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
     parser.add_argument("--jobs", type=int, default=None,
@@ -143,11 +154,25 @@ def _policies(args: argparse.Namespace) -> dict[str, Any] | int:
     try:
         policies = {task: factories(names, task, models, require_trained=requested, shipped=shipped)
                     for task in args.tasks}
+        policies = {task: checked(named, args.trust_checkpoints) for task, named in policies.items()}
         prepare_output_dir(args.out, "--out")
     except (FileNotFoundError, ValueError) as error:
         print(f"evaluate.py: error: {error}", file=sys.stderr)
         return 2
     return policies
+
+
+def checked(named: dict[str, Any], trust: bool) -> dict[str, Any]:
+    """``named`` with each trained entry's folders checked (:func:`smc_gym.checkpoints.check`: a
+    refused or damaged checkpoint raises before any work) and loaded with ``trust``."""
+    out = {}
+    for label, entry in named.items():
+        if isinstance(entry, TrainedSeeds):
+            for _, folder in entry.folders:
+                checkpoints.check(folder, trust=trust)
+            entry = dataclasses.replace(entry, trust=trust)
+        out[label] = entry
+    return out
 
 
 def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:

@@ -21,8 +21,14 @@ Each (task, policy), with all its sweeps, and each block of region-of-attraction
 ``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
 not depend on where they ran.
 
-Exit status 2 on a bad argument or a missing path; 1 if a job fails (the
-message names its cell; no file is written, earlier results stay).
+Checkpoints load without running code from their folders
+(``smc_gym.checkpoints.load``); one that only unpickling reads (a
+``vecnormalize.pkl``, a custom policy class) needs ``--trust-checkpoints``.
+
+Exit status 2 on a bad argument, a missing path, or a checkpoint that is
+damaged or refused without ``--trust-checkpoints`` (one line naming its file,
+before any work); 1 if a job fails (the message names its cell; no file is
+written, earlier results stay).
 """
 
 from __future__ import annotations
@@ -104,6 +110,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--jobs", type=int, default=None,
                         help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
                              "once (default: all); results do not depend on it")
+    parser.add_argument("--trust-checkpoints", action="store_true",
+                        help="load checkpoints that only unpickling reads (a vecnormalize.pkl, a custom policy "
+                             "class): unpickling runs code from the files, so only for folders you trust")
     add_backend_flags(parser, "jobs")
     parser.add_argument("--quick", action="store_true",
                         help="a few levels per sweep, few episodes, a coarse region-of-attraction grid")
@@ -193,7 +202,7 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
         for policy, checkpoint in policies[task].items():
             # Every sweep of a (task, policy) in one job: large batches, one policy call per step for
             # all of them, and the configurations they share (the nominal plant) run once.
-            jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, checkpoint),
+            jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, checkpoint), trusted(args, checkpoint),
                             label=f"task={task} policy={policy} sweeps={ranges} {seed_range}",
                             cost=TASKS[task].horizon * len(seeds) * cells))
     if ROA in args.sweeps:
@@ -208,11 +217,18 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
                     n_rows = min(rows, points - first)
                     first_seed = args.seed + first * points
                     jobs.append(Job(roa_job, (grid.name, policy, points, first, n_rows, args.seed, checkpoint),
+                                    trusted(args, checkpoint),
                                     label=(f"sweep={grid.name} task={grid.task} policy={policy} rows={first}.."
                                            f"{first + n_rows - 1} of {points} "
                                            f"seeds={first_seed}..{first_seed + n_rows * points - 1}"),
                                     cost=TASKS[grid.task].horizon * n_rows * points))
     return jobs
+
+
+def trusted(args: argparse.Namespace, checkpoint: str | None) -> dict[str, bool]:
+    """A checkpoint job's keyword arguments: ``trust=True`` with ``--trust-checkpoints``, else none
+    (so that a job's arguments do not change unless the flag is given)."""
+    return {"trust": True} if args.trust_checkpoints and checkpoint is not None else {}
 
 
 # -------------------------------------------------------------- assemble
@@ -469,6 +485,8 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         policies = resolve_policies(args.policies, args.tasks, args.models, say)
+        for folder in dict.fromkeys(f for named in policies.values() for f in named.values() if f is not None):
+            checkpoints.check(folder, trust=args.trust_checkpoints)  # at the door, not in a worker
     except ValueError as error:
         print(f"robustness.py: error: {error}", file=sys.stderr)
         return 2

@@ -59,15 +59,16 @@ def lockstep_rollouts(policy: Any, env_id: str, seeds: list[int], env_kwargs: di
     return ~r.terminated, failures, np.nansum(r.reward, axis=1)
 
 
-def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50) -> dict[str, Any]:
-    """Play the held-out episodes with the folder's model; the result as a dict (``horizon_check.yaml``)."""
+def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50, trust: bool = False) -> dict[str, Any]:
+    """Play the held-out episodes with the folder's model (:func:`smc_gym.checkpoints.load` with
+    ``trust``); the result as a dict (``horizon_check.yaml``)."""
     import yaml
 
     from smc_gym.checkpoints import load
 
     cfg = yaml.safe_load((folder / "config.yaml").read_text())
     seeds = list(range(base_seed, base_seed + episodes))
-    ok, failures, returns = lockstep_rollouts(load(folder), cfg["env_id"], seeds)
+    ok, failures, returns = lockstep_rollouts(load(folder, trust=trust), cfg["env_id"], seeds)
     reached = int(ok.sum())
     return {"env_id": cfg["env_id"], "seeds": f"{seeds[0]}..{seeds[-1]}", "episodes": len(seeds),
             "reached_horizon": reached, "fraction": reached / len(seeds),
@@ -77,12 +78,16 @@ def check_folder(folder: Path, base_seed: int = 1000, episodes: int = 50) -> dic
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line; exit 2 with one line on a missing model or bad counts."""
+    """Command line; exit 2 with one line on a missing model, bad counts, or a checkpoint that is
+    damaged or refused without ``--trust-checkpoints``."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("folder", type=Path, help=f"checkpoint folder (holding {MODEL_FILE} and config.yaml)")
     p.add_argument("--base-seed", type=int, default=1000)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--write", action="store_true", help=f"write the result to FOLDER/{RESULT_FILE}")
+    p.add_argument("--trust-checkpoints", action="store_true",
+                   help="load a checkpoint that only unpickling reads (a vecnormalize.pkl, a custom policy class): "
+                        "unpickling runs code from the files, so only for folders you trust")
     args = p.parse_args(argv)
     if not (args.folder / MODEL_FILE).is_file() or not (args.folder / "config.yaml").is_file():
         print(f"check_horizon.py: error: {args.folder} lacks {MODEL_FILE} or config.yaml", file=sys.stderr)
@@ -91,7 +96,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"check_horizon.py: error: --episodes must be >= 1 and --base-seed >= 0, got {args.episodes} "
               f"and {args.base_seed}", file=sys.stderr)
         return 2
-    result = check_folder(args.folder, args.base_seed, args.episodes)
+    from smc_gym.checkpoints import CheckpointError
+
+    try:
+        result = check_folder(args.folder, args.base_seed, args.episodes, args.trust_checkpoints)
+    except CheckpointError as error:
+        print(f"check_horizon.py: error: {error}", file=sys.stderr)
+        return 2
     print(f"{result['env_id']}: horizon reached on {result['reached_horizon']}/{result['episodes']} seeds "
           f"{result['seeds']} ({100 * result['fraction']:.0f} %), mean return {result['mean_return']:.1f}; "
           f"failures {result['failures']}")

@@ -1,6 +1,6 @@
 """Convert checkpoint folders to the safe form: statistics as data, checksums in ``model.yaml``.
 
-Usage (also ``smc-gym convert-checkpoints``)::
+Usage (``python -m smc_gym.training.convert_safe`` where the package is installed)::
 
     python train/convert_safe.py                      # the shipped folders, smc_gym/pretrained/*/*/seed*/
     python train/convert_safe.py FOLDER [FOLDER ...]  # your own folders (you trust them: see below)

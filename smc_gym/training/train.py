@@ -70,6 +70,7 @@ with require("rl", "smc-gym train"):
 from smc_gym.checkpoints import MODEL_FILE, MODEL_INFO_FILE, STATISTICS_FILE, USER_MODELS, seed_folder
 from smc_gym.io import atomic_write, atomic_write_text, prepare_output_dir
 from smc_gym.runner import JobError, add_backend_flags, check_backend_flags, run_jobs, training_jobs
+from smc_gym.safe_checkpoint import CONVERT_COMMAND
 from smc_gym.training.config import (
     ALGORITHMS,
     Algorithm,
@@ -187,8 +188,7 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
             for name in (MODEL_FILE,) + ((STATISTICS_FILE,) if cfg["normalize"] is not None else ()):
                 if not (source / name).is_file():
                     pickled = (source / "vecnormalize.pkl").is_file() and name == STATISTICS_FILE
-                    hint = f" (convert its vecnormalize.pkl once: python train/convert_safe.py {source})" \
-                        if pickled else ""
+                    hint = f" (convert its vecnormalize.pkl once: {CONVERT_COMMAND} {source})" if pickled else ""
                     raise UsageError(f"--resume needs {source / name}, which does not exist{hint}")
         runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
                         not args.no_progress, not args.no_plot, shlex.join(["python", script, *argv])))
