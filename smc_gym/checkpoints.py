@@ -124,6 +124,9 @@ SHIPPED_ROOT = Path(str(files("smc_gym").joinpath("pretrained")))
 USER_MODELS = Path("models")
 """The user's checkpoints by default (relative to the current folder): what ``train/train.py`` writes."""
 REPLACE = ("algorithm", "seed")
+TRUST_HELP = ("load checkpoints that only unpickling reads (a vecnormalize.pkl, a custom policy class): unpickling "
+              "runs code from the files, so only for folders you trust")
+"""The help of the commands' ``--trust-checkpoints`` (:func:`load`'s ``trust=True``)."""
 LAYOUT = f"<models>/<algo>/<task>/seed<k>/{MODEL_FILE}"
 
 SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG", "DQN", "RecurrentPPO")
@@ -483,7 +486,7 @@ def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
 
 __all__ = [
     "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "REPLACE", "SB3_CLASSES", "SHIPPED_ALGORITHMS",
-    "SHIPPED_ROOT", "STATISTICS_FILE", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint", "CheckpointError",
-    "UntrustedCheckpointError", "algorithm_of", "check", "find", "load", "pretrained", "read_model_info",
-    "search_order", "seed_folder",
+    "SHIPPED_ROOT", "STATISTICS_FILE", "TRUST_HELP", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint",
+    "CheckpointError", "UntrustedCheckpointError", "algorithm_of", "check", "find", "load", "pretrained",
+    "read_model_info", "search_order", "seed_folder",
 ]

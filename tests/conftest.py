@@ -70,13 +70,21 @@ def ray_runtime():
 
 @pytest.fixture
 def broken_checkpoint(tmp_path: Path) -> Callable[[str], Path]:
-    """``make(algo)`` writes ``<tmp_path>/models/<algo>/stabilise/seed0/model.zip`` that is not a
-    zip file (found as a checkpoint, failing when loaded: a cell's job then raises) and returns
-    the ``models`` folder."""
+    """``make(algo)`` writes ``<tmp_path>/models/<algo>/stabilise/seed0/model.zip``: the shipped
+    model of ``algo`` (``ppo`` or ``sac``) with weights that are not a torch file. The commands'
+    check before any work reads what the network is, not the weights, and passes; the load in a
+    cell's job fails (a damaged file), so the job raises. Returns the ``models`` folder."""
+    import zipfile
+
+    from smc_gym.checkpoints import SHIPPED_ROOT
+
     def make(algo: str) -> Path:
         folder = tmp_path / "models" / algo / "stabilise" / "seed0"
         folder.mkdir(parents=True)
-        (folder / "model.zip").write_bytes(b"not a zip file")
+        with zipfile.ZipFile(SHIPPED_ROOT / algo / "stabilise" / "seed0" / "model.zip") as shipped, \
+                zipfile.ZipFile(folder / "model.zip", "w") as broken:
+            for name in shipped.namelist():
+                broken.writestr(name, b"not a torch file" if name == "policy.pth" else shipped.read(name))
         return tmp_path / "models"
 
     return make

@@ -22,12 +22,13 @@ LAYERS: dict[str, tuple[str, ...]] = {
         "sb3_vec_env", "rendering", "validation", "extras"),
     "Policies: controllers and trained agents": (
         "controllers", "controllers.base", "controllers.smc", "controllers.lqr", "controllers.compiled",
-        "controllers.trained", "checkpoints"),
+        "controllers.trained", "checkpoints", "safe_checkpoint"),
     "Study: evaluation, statistics, robustness": (
         "evaluation", "rollouts", "scenarios", "metrics", "summaries", "summary_kernel", "stats", "tables",
         "plotting", "robustness", "report", "chapter2", "runner", "worker_preload", "io"),
     "Training": ("training", "training.train", "training.config", "training.envs", "training.callbacks",
-                 "training.ship", "training.check_horizon", "training.learning_curve", "training.rlzoo"),
+                 "training.ship", "training.check_horizon", "training.learning_curve", "training.rlzoo",
+                 "training.convert_safe"),
     "Commands": ("cli", "commands", "commands.evaluate", "commands.robustness", "commands.animate",
                  "commands.benchmark"),
 }

@@ -77,9 +77,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--models", type=Path, default=None,
                         help=f"folder of checkpoints {checkpoints.LAYOUT}: ppo is its ppo/<task>/seed0/ "
                              "(default: the package's shipped checkpoint)")
-    parser.add_argument("--trust-checkpoints", action="store_true",
-                        help="load a checkpoint that only unpickling reads (a vecnormalize.pkl, a custom policy "
-                             "class): unpickling runs code from the files, so only for folders you trust")
+    parser.add_argument("--trust-checkpoints", action="store_true", help=checkpoints.TRUST_HELP)
     args = parser.parse_args(argv)
     try:
         _check(args)

@@ -102,9 +102,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="folder of your checkpoints <algo>/<task>/seed<k>/model.zip, "
                              "which must exist; they replace the shipped ones of their algorithms "
                              "(default: models/ in the current folder, if present)")
-    parser.add_argument("--trust-checkpoints", action="store_true",
-                        help="load checkpoints that only unpickling reads (a vecnormalize.pkl, a custom policy "
-                             "class): unpickling runs code from the files, so only for folders you trust")
+    parser.add_argument("--trust-checkpoints", action="store_true", help=checkpoints.TRUST_HELP)
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
     parser.add_argument("--jobs", type=int, default=None,

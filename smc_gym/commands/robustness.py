@@ -110,9 +110,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--jobs", type=int, default=None,
                         help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
                              "once (default: all); results do not depend on it")
-    parser.add_argument("--trust-checkpoints", action="store_true",
-                        help="load checkpoints that only unpickling reads (a vecnormalize.pkl, a custom policy "
-                             "class): unpickling runs code from the files, so only for folders you trust")
+    parser.add_argument("--trust-checkpoints", action="store_true", help=checkpoints.TRUST_HELP)
     add_backend_flags(parser, "jobs")
     parser.add_argument("--quick", action="store_true",
                         help="a few levels per sweep, few episodes, a coarse region-of-attraction grid")

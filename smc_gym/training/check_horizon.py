@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from smc_gym.checkpoints import MODEL_FILE
+from smc_gym.checkpoints import MODEL_FILE, TRUST_HELP, CheckpointError
 
 # A shipped checkpoint reaches the horizon on at least this fraction of the held-out seeds.
 REQUIRED_FRACTION = 0.95
@@ -85,9 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--base-seed", type=int, default=1000)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--write", action="store_true", help=f"write the result to FOLDER/{RESULT_FILE}")
-    p.add_argument("--trust-checkpoints", action="store_true",
-                   help="load a checkpoint that only unpickling reads (a vecnormalize.pkl, a custom policy class): "
-                        "unpickling runs code from the files, so only for folders you trust")
+    p.add_argument("--trust-checkpoints", action="store_true", help=TRUST_HELP)
     args = p.parse_args(argv)
     if not (args.folder / MODEL_FILE).is_file() or not (args.folder / "config.yaml").is_file():
         print(f"check_horizon.py: error: {args.folder} lacks {MODEL_FILE} or config.yaml", file=sys.stderr)
@@ -96,8 +94,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"check_horizon.py: error: --episodes must be >= 1 and --base-seed >= 0, got {args.episodes} "
               f"and {args.base_seed}", file=sys.stderr)
         return 2
-    from smc_gym.checkpoints import CheckpointError
-
     try:
         result = check_folder(args.folder, args.base_seed, args.episodes, args.trust_checkpoints)
     except CheckpointError as error:
