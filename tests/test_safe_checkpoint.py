@@ -387,3 +387,34 @@ def test_check_horizon_names_a_truncated_model_in_one_line(tmp_path, capsys):
     assert check_horizon.main([str(folder), "--episodes", "1"]) == 2
     line = _one_error_line(capsys, "check_horizon.py")
     assert f"{folder / 'model.zip'} is damaged" in line
+
+
+def test_the_conversion_turns_a_pickled_folder_into_one_that_loads_without_the_opt_in(tmp_path, capsys):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from smc_gym.sb3_vec_env import SmcSB3VecEnv
+    from smc_gym.training import convert_safe
+
+    env = VecNormalize(SmcSB3VecEnv("SmcCartPole-track-v0", 2, seed=0), norm_reward=False)
+    env.reset()
+    for _ in range(50):
+        env.step(np.random.default_rng(0).uniform(-1, 1, size=(2, 1)).astype(np.float32))
+    model = PPO("MlpPolicy", env, policy_kwargs={"net_arch": [8]}, seed=0, device="cpu")
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    model.save(folder / "model.zip")
+    (folder / "vecnormalize.pkl").write_bytes(pickle.dumps(env))  # what SB3 and RL Zoo save
+    (folder / "model.yaml").write_text("# mine\nalgo: ppo\nsb3_class: PPO\n")
+    with pytest.raises(UntrustedCheckpointError):
+        load(folder)
+    trusted = load(folder, trust=True).predict(OBS)[0]
+    assert convert_safe.main([str(folder)]) == 0
+    assert "the same actions as SB3's own load" in capsys.readouterr().out
+    assert not (folder / "vecnormalize.pkl").exists()
+    info = (folder / "model.yaml").read_text()
+    assert info.startswith("# mine\nalgo: ppo\n") and sorted(yaml.safe_load(info)["sha256"]) == [
+        "model.zip", "vecnormalize.npz"]
+    np.testing.assert_array_equal(load(folder).predict(OBS)[0], trusted)
+    np.testing.assert_array_equal(trusted, np.clip(model.predict(env.normalize_obs(OBS), deterministic=True)[0],
+                                                   -1, 1))
