@@ -62,10 +62,13 @@ class TrainedSeeds:
         algo: its label (:attr:`smc_gym.checkpoints.Checkpoint.label`): a shipped algorithm
             (``"ppo"``, ``"sac"``, ``"ppo-dr"``) or a user's folder's (``"ppo@models"``).
         folders: ``(training seed, checkpoint folder)`` pairs, seeds increasing.
+        trust: load them with ``trust=True`` (:func:`smc_gym.checkpoints.load`: unpickling
+            what the safe path cannot read; the commands' ``--trust-checkpoints``).
     """
 
     algo: str
     folders: tuple[tuple[int, str], ...]
+    trust: bool = False
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -151,8 +154,11 @@ def _missing(label: str, task: str, models_dir: str | os.PathLike[str] | None, s
     if root is not None:
         return f"no checkpoint {label} for task {task!r}: {checkpoints.seed_folder(root, name, task, 0).parent}" \
                f"/seed<k>/{checkpoints.MODEL_FILE} does not exist"
-    where = "the package" if shipped else "nowhere (--no-shipped leaves out the package's checkpoints)"
-    return f"no {label.upper()} checkpoint for task {task!r} in {where} (layout {checkpoints.LAYOUT})"
+    if shipped:
+        return f"no {label.upper()} checkpoint for task {task!r} in the package (layout {checkpoints.LAYOUT})"
+    yours = f"; yours is {checkpoints.user_label(label, models_dir)}" if models_dir is not None and \
+        checkpoints.seed_folder(models_dir, label, task, 0).parent.is_dir() else ""
+    return f"{label} is the package's checkpoint, which --no-shipped leaves out{yours}"
 
 
 def policy_sources(labels: Iterable[str]) -> str:
@@ -380,7 +386,8 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     runnable: dict[str, Any] = {}  # run label -> policy, in row order
     for label, entry in named.items():
         if isinstance(entry, TrainedSeeds):
-            runnable.update({seed_label(label, k): checkpoints.load(folder) for k, folder in entry.folders})
+            runnable.update({seed_label(label, k): checkpoints.load(folder, trust=entry.trust)
+                             for k, folder in entry.folders})
         else:
             runnable[label] = entry(env)
     if len(runnable) != _n_rollouts(named):

@@ -49,7 +49,7 @@ def test_trained_algorithms_are_offered_only_where_checkpoints_exist(tmp_path):
     assert policy_names(["stabilise"], tmp_path, shipped=False) == list(BASELINES)
     assert list(factories(["smc", mine], "stabilise", tmp_path, shipped=False)) == ["smc"]  # skipped where missing
     assert list(factories(["smc", mine], "track", tmp_path, shipped=False)) == ["smc", mine]
-    with pytest.raises(FileNotFoundError, match="no PPO checkpoint for task 'stabilise' in nowhere"):
+    with pytest.raises(FileNotFoundError, match="ppo is the package.s checkpoint, which --no-shipped leaves out$"):
         factories(["ppo"], "stabilise", tmp_path, require_trained=True, shipped=False)
     with pytest.raises(FileNotFoundError, match=f"no checkpoint {mine} for task 'stabilise'"):
         factories([mine], "stabilise", tmp_path, require_trained=True, shipped=False)

@@ -91,6 +91,7 @@ def parse_args(argv: list[str] | None, prog: str = "animate.py") -> argparse.Nam
     parser.add_argument("--models", type=Path, default=None,
                         help=f"folder of your checkpoints {checkpoints.LAYOUT}: <name>@<folder> is its "
                              "<name>/<task>/seed0/ (default: models/ in the current folder, if present)")
+    parser.add_argument("--trust-checkpoints", action="store_true", help=checkpoints.TRUST_HELP)
     args = parser.parse_args(argv)
     try:
         _check(args)
@@ -128,6 +129,8 @@ def _check(args: argparse.Namespace) -> None:
         args.out = Path("docs") / "figures" / f"{args.task}.gif"
     args.checkpoints = {name: find_checkpoint(args.task, args.models, name)
                         for name in args.policies if name not in BASELINES}
+    for folder in args.checkpoints.values():
+        checkpoints.check(folder, trust=args.trust_checkpoints)  # damaged or refused: exit 2, one line
     check_writable(args.out)  # last: it creates the output folder
 
 
@@ -137,7 +140,8 @@ def main(argv: list[str] | None, prog: str) -> int:
     with require("study", "smc-gym animate's progress bar"):
         from tqdm import tqdm
 
-    policies = {name: (BASELINES[name] if name in BASELINES else checkpoints.load(args.checkpoints[name]))
+    policies = {name: (BASELINES[name] if name in BASELINES
+                       else checkpoints.load(args.checkpoints[name], trust=args.trust_checkpoints))
                 for name in args.policies}
     rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)
     record = next(iter(rollouts.values()))

@@ -30,18 +30,24 @@ nominal scenario, with the success rate where below 100 %), names the files
 that hold everything else, and the two figures to open first
 (``smc_gym.report.first_figures``).
 
+Checkpoints load without running code from their folders
+(``smc_gym.checkpoints.load``); one that only unpickling reads (a
+``vecnormalize.pkl``, a custom policy class) needs ``--trust-checkpoints``.
+
 Exit status 2, before any work, on a bad argument, a ``--models`` folder that
-does not exist, an ``--out`` folder that cannot be written, or a requested
-checkpoint that is missing; 1 if a cell fails (the message names it; no file
-is written, earlier results stay); 130 on Ctrl-C (one line; no file is
-half-written). Messages start with the command as typed (``smc-gym evaluate``
-or ``evaluate.py``).
+does not exist, an ``--out`` folder that cannot be written, a requested
+checkpoint that is missing, or a checkpoint that is damaged or refused without
+``--trust-checkpoints`` (one line naming its file); 1 if a cell fails (the
+message names it; no file is written, earlier results stay); 130 on Ctrl-C
+(one line; no file is half-written). Messages start with the command as typed
+(``smc-gym evaluate`` or ``evaluate.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import os
 import sys
 import time
@@ -50,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from smc_gym import checkpoints
 from smc_gym.checkpoints import SHIPPED_ROOT
 from smc_gym.commands.common import entry_point, error, invocation, warn_unused
 from smc_gym.controllers import BASELINES
@@ -85,7 +92,7 @@ def _list(text: str) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()]
 
 
-def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Namespace:
+def _parser(prog: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog,
         description="Compare the baseline controllers and the trained agents (over their training seeds) on "
@@ -107,6 +114,7 @@ def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Na
                         help="folder of your checkpoints <name>/<task>/seed<k>/model.zip, which must exist; "
                              "each <name> runs beside the shipped agents, labelled <name>@<folder> "
                              "(default: models/ in the current folder, if present)")
+    parser.add_argument("--trust-checkpoints", action="store_true", help=checkpoints.TRUST_HELP)
     parser.add_argument("--no-shipped", action="store_true",
                         help="leave out the checkpoints shipped in the package (only --models' ones)")
     parser.add_argument("--jobs", type=int, default=None,
@@ -119,6 +127,11 @@ def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Na
                         help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
                              "a Ray runtime started for the run)")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    return parser
+
+
+def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Namespace:
+    parser = _parser(prog)
     args = parser.parse_args(argv)
     try:
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
@@ -159,6 +172,7 @@ def _policies(args: argparse.Namespace, prog: str) -> dict[str, Any] | int:
         require = requested and any(name not in BASELINES for name in names)
         policies = {task: factories(names, task, models, require_trained=require, shipped=shipped)
                     for task in args.tasks}
+        policies = {task: checked(named, args.trust_checkpoints) for task, named in policies.items()}
         prepare_output_dir(args.out, "--out")
     except (FileNotFoundError, ValueError) as problem:
         error(prog, str(problem))
@@ -189,6 +203,17 @@ def run_header(policies: dict[str, Any]) -> str:
                 mine.setdefault(label, []).extend(f for _, f in entry.folders)
     lines += [f"  {label}: {', '.join(folders)}" for label, folders in mine.items()]
     return "\n".join(lines)
+def checked(named: dict[str, Any], trust: bool) -> dict[str, Any]:
+    """``named`` with each trained entry's folders checked (:func:`smc_gym.checkpoints.check`: a
+    refused or damaged checkpoint raises before any work) and loaded with ``trust``."""
+    out = {}
+    for label, entry in named.items():
+        if isinstance(entry, TrainedSeeds):
+            for _, folder in entry.folders:
+                checkpoints.check(folder, trust=trust)
+            entry = dataclasses.replace(entry, trust=trust)
+        out[label] = entry
+    return out
 
 
 def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:
