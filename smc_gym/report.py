@@ -17,11 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import chapter2, checkpoints
 from .config import EnvConfig
 from .controllers import BASELINES
 from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
+from .paired import Runs, check_reference, default_reference, paired_rows, paired_section, write_paired_csv
 from .recorders import Fanout, RecordRollouts
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
@@ -35,6 +38,7 @@ from .tables import (
     pooled_metrics_row,
     seed_label,
     summary_markdown,
+    with_settled,
     write_summary_csv,
 )
 from .tasks import TASKS
@@ -194,12 +198,16 @@ class GridResult:
             ``keep_scenarios`` (the overlay figures).
         thesis: ``(task, label) -> Rollouts`` of one episode from the thesis's initial state.
         controllers: ``(task, label) -> policy`` of the thesis runs (for its parameters, e.g. ``c1``).
+        episodes: ``(task, scenario) -> label -> runs``: each pooled row's per-episode metrics (with
+            ``settling_time_settled``), one mapping per run (training seed, in order; one for a
+            controller), for the paired comparisons (:mod:`smc_gym.paired`).
     """
 
     rows: list[dict[str, Any]] = field(default_factory=list)
     kept: dict[tuple[str, str], dict[str, Rollouts]] = field(default_factory=dict)
     thesis: dict[tuple[str, str], Rollouts] = field(default_factory=dict)
     controllers: dict[tuple[str, str], Any] = field(default_factory=dict)
+    episodes: dict[tuple[str, str], dict[str, Runs]] = field(default_factory=dict)
 
 
 # Which controller the single-rollout thesis figures show, in order of preference,
@@ -283,9 +291,10 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None)
     result = GridResult(controllers=controllers)
-    for (task, _), (rows, kept) in zip(cells, outs):
+    for (task, _), (rows, kept, episodes) in zip(cells, outs):
         result.rows.extend(rows)
         result.kept.update({(task, scenario): runs for scenario, runs in kept.items()})
+        result.episodes.update({(task, scenario): runs for scenario, runs in episodes.items()})
     result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
     if chapter2_run:
         result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
@@ -374,9 +383,11 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
 
 
 def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
-              keep: Sequence[str]) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]]]:
-    """One task in some scenarios: the summary row(s) of each scenario and policy, and for the
-    scenarios in ``keep`` each policy's first episode (label -> record, without the policies' diagnostics).
+              keep: Sequence[str]
+              ) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]], dict[str, dict[str, Runs]]]:
+    """One task in some scenarios: the summary row(s) of each scenario and policy, for the
+    scenarios in ``keep`` each policy's first episode (label -> record, without the policies' diagnostics),
+    and each scenario's per-episode metrics (scenario -> label -> runs, :attr:`GridResult.episodes`).
 
     Every policy, training seed and scenario runs in one :func:`~smc_gym.evaluation.run_batch`,
     which keeps the episodes' metrics (:class:`~smc_gym.summaries.EpisodeSummaries`) and the
@@ -413,9 +424,21 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
         row = batch.labels.index(run) * len(kept_scenarios) + kept_scenarios.index(c)
         return kept.part(row, row + 1)
 
-    return _cell_rows(task, scenarios, named, seeds[0], metrics), {
-        scenarios[c]: {label: _first_run(first_episode(_first_label(label, entry), c), label, scenarios[c])
-                       for label, entry in named.items()} for c in kept_scenarios}
+    kept_runs = {scenarios[c]: {label: _first_run(first_episode(_first_label(label, entry), c), label, scenarios[c])
+                                for label, entry in named.items()} for c in kept_scenarios}
+    return _cell_rows(task, scenarios, named, seeds[0], metrics), kept_runs, _cell_episodes(scenarios, named, metrics)
+
+
+def _cell_episodes(scenarios: Sequence[str], named: Mapping[str, PolicyEntry],
+                   metrics: Callable[[str, int], dict[str, Any]]) -> dict[str, dict[str, Runs]]:
+    """Each scenario's per-episode metrics of a cell (copies: the job's batch is not kept alive)."""
+
+    def run(label: str, c: int) -> dict[str, Any]:
+        return with_settled({m: np.array(v) for m, v in metrics(label, c).items()})
+
+    return {scenario: {label: tuple(run(seed_label(label, k), c) for k in entry.seeds)
+                       if isinstance(entry, TrainedSeeds) else (run(label, c),)
+                       for label, entry in named.items()} for c, scenario in enumerate(scenarios)}
 
 
 def _first_label(label: str, entry: PolicyEntry) -> str:
@@ -555,8 +578,9 @@ def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[s
             "stratum for a controller that is not trained; resampling seed 0, 2000 resamples), for success the "
             "Wilson interval of the pooled count. The intervals hold the training seeds fixed: they say how "
             "precisely these episodes measure these checkpoints, not how another training run would do, and "
-            "each is for one row alone (every policy runs the same episodes, so a paired comparison would be "
-            "tighter than two overlapping intervals suggest). `summary.csv` also has the interquartile mean "
+            "each is for one row alone: two policies are compared episode by episode in the paired "
+            "differences below (`paired.csv`), not by whether their intervals overlap. "
+            "`summary.csv` also has the interquartile mean "
             "(IQM) with its interval and, per metric, "
             "`<metric>_n`: the episodes where it is defined, over which its interval is computed. "
             "Settling time of an episode: the latest, over the reference segments, of the time from a "
@@ -570,17 +594,28 @@ def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[s
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
                  figures: bool = True, progress: Callable[[str], None] | None = None,
-                 jobs: int | None = 1) -> list[Path]:
-    """Write ``summary.csv``, ``summary.md`` and (``figures``) the PNGs under
+                 jobs: int | None = 1, reference: str | None = None) -> list[Path]:
+    """Write ``summary.csv``, ``paired.csv``, ``summary.md`` and (``figures``) the PNGs under
     ``out_dir/figures``, each atomically. Returns the written paths.
 
     ``jobs``: worker processes drawing the figures (1: here, one after the other;
-    ``None``: the runner's default); the files do not depend on it."""
+    ``None``: the runner's default); the files do not depend on it. ``reference``: the policy the
+    others are compared with, episode by episode (:mod:`smc_gym.paired`; ``None``:
+    :func:`smc_gym.paired.default_reference` of the table's policies).
+
+    Raises:
+        ValueError: ``reference`` is not one of the table's policies (before any file is written).
+    """
     out = Path(out_dir)
-    paths = [write_summary_csv(result.rows, out / "summary.csv"),
+    labels = _row_policies(result.rows)
+    reference = (default_reference(labels) if labels else "") if reference is None else \
+        check_reference(reference, labels)
+    paired = paired_rows(result.episodes, reference) if reference else []
+    paths = [write_summary_csv(result.rows, out / "summary.csv"), write_paired_csv(paired, out / "paired.csv"),
              atomic_write_text(out / "summary.md",
-                               report_preamble(n_episodes, seed, command, _row_policies(result.rows))
+                               report_preamble(n_episodes, seed, command, labels)
                                + "## Overview\n\n" + overview_markdown(result.rows)
+                               + "\n" + paired_section(paired, reference)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
     if not figures:
         return paths

@@ -24,6 +24,19 @@ The point estimates are the mean and the interquartile mean (IQM: the mean of
 the middle 50 % of the pooled values, ``scipy.stats.trim_mean(x, 0.25)``),
 which is robust to the odd failed seed yet uses half the data, unlike a
 median.
+
+Two policies run on the same episodes are compared pair by pair, which two
+rows' intervals cannot do (what the episodes share, their initial state and
+disturbance, cancels in the difference):
+
+* **A metric's mean difference**: :func:`paired_bootstrap`, a bootstrap that
+  resamples the episodes, each with the pairs of every training seed on it
+  (the seeds held fixed, as above; the pairs of one episode together), with
+  the p-value of its percentile interval's inversion.
+* **A binary outcome** (success): McNemar's exact test on the discordant
+  episodes, :func:`mcnemar_exact`.
+* **The many comparisons of a table**: Holm's step-down correction,
+  :func:`holm`, which holds the family-wise error rate under any dependence.
 """
 
 from __future__ import annotations
@@ -307,5 +320,172 @@ def stratified_bootstraps(strata_sets: Sequence[Sequence[Sequence[float]]],
     return out
 
 
-__all__ = ["N_RESAMPLES", "STATISTICS", "Z95", "Estimate", "iqm", "stratified_bootstrap", "stratified_bootstraps",
+
+# Paired resamples: enough that the smallest p-value a paired bootstrap can give, 2 / 10001 = 2.0e-4, still
+# passes Holm's correction at 0.05 over a table of up to 250 comparisons (the default evaluation's largest
+# has 8 policies x 10 metrics = 80); 2000 would leave nothing separable past 50.
+PAIRED_RESAMPLES = 10_000
+
+
+@dataclass(frozen=True)
+class PairedEstimate:
+    """A mean paired difference with its 95 % interval and a two-sided p-value of "no difference".
+
+    Attributes:
+        value: the mean of the per-pair differences.
+        low, high: its bootstrap percentile interval, over the episodes.
+        p_value: the bootstrap's two-sided p-value of a zero mean difference (:func:`paired_bootstrap`).
+        n_episodes: the episodes (the resampled units); ``n_pairs``: the pairs on them.
+    """
+
+    value: float
+    low: float
+    high: float
+    p_value: float
+    n_episodes: int
+    n_pairs: int
+
+
+def paired_bootstrap(differences_by_episode: Sequence[Sequence[float]], confidence: float = 0.95,
+                     n_resamples: int = PAIRED_RESAMPLES, seed: int = 0) -> PairedEstimate:
+    """The mean of paired differences (policy minus reference), its bootstrap interval over the
+    episodes, and the bootstrap's two-sided p-value of a zero mean difference.
+
+    Args:
+        differences_by_episode: per episode (a reset seed both policies ran), the differences of its
+            pairs of runs: one for two controllers that are not trained; for a trained policy, one per
+            training seed (each seed's run of the episode against the reference's). The episodes are
+            resampled, each with all its pairs: every training seed keeps its number of pairs in every
+            resample (held fixed, as in :func:`stratified_bootstrap`), and the pairs of one episode, which
+            share its initial state and disturbance (and, against a controller, its one run), stay together.
+        confidence: the interval's level.
+        n_resamples: bootstrap resamples (the p-value's resolution: it is never below
+            ``2 / (n_resamples + 1)``).
+        seed: the resampling's random seed.
+
+    Returns:
+        The :class:`PairedEstimate`: the mean over all the pairs, and over the resampled episodes
+        ``sum(differences) / number of pairs``, whose percentile interval it gives; with one pair per
+        episode, ``scipy.stats.bootstrap`` of the differences (``method="percentile"``,
+        ``rng=np.random.default_rng(seed)``), with several ``scipy.stats.bootstrap(..., paired=True)`` of
+        the episodes' sums and counts (the same resamples; tested). The p-value is the percentile
+        interval's inversion, twice the smaller share of resampled means on either side of 0 (a resampled
+        mean of exactly 0 counts to both), with the Monte Carlo correction of Davison & Hinkley (1997,
+        eq. 4.11): ``p = min(1, 2 min(1 + #{m* <= 0}, 1 + #{m* >= 0}) / (n_resamples + 1))``; so ``p < 1 -
+        confidence`` where the interval excludes 0, up to a resample or two at its end. It is raised to at
+        least ``2 ** (1 - n)`` for ``n`` episodes, the smallest p-value of the exact sign-flip test of
+        ``n`` paired values: the bootstrap alone gives its smallest p to any few episodes of one sign (every
+        resample of 3 positive differences is positive), claiming what 3 episodes cannot show (a sign
+        test's p there is 0.25).
+
+    Raises:
+        ValueError: no episode, an episode without a pair, a non-finite difference, or a bad option.
+    """
+    return paired_bootstraps([differences_by_episode], confidence, n_resamples, seed)[0]
+
+
+def paired_bootstraps(difference_sets: Sequence[Sequence[Sequence[float]]], confidence: float = 0.95,
+                      n_resamples: int = PAIRED_RESAMPLES, seed: int = 0) -> list[PairedEstimate]:
+    """:func:`paired_bootstrap` of every set of episodes, computed together: ``out[k] ==
+    paired_bootstrap(difference_sets[k], confidence, n_resamples, seed)``.
+
+    With one seed, sets of the same number of episodes get the same resample indices. A resampled
+    mean is the product of the resample's counts (how often it drew each episode) with the episodes'
+    sums of differences, over that with their numbers of pairs: a vector-matrix product per set, many
+    times faster than gathering the resamples (the evaluation's 1100 comparisons take about 0.2 s).
+
+    Raises:
+        ValueError: as :func:`paired_bootstrap`, for any set.
+    """
+    _check_options(("mean",), confidence, n_resamples)
+    sums, counts = zip(*(_episode_sums(episodes) for episodes in difference_sets)) if difference_sets else ((), ())
+    by_size: dict[int, list[int]] = {}
+    for k, total in enumerate(sums):
+        by_size.setdefault(total.size, []).append(k)
+    out: list[PairedEstimate | None] = [None] * len(sums)
+    for size, members in by_size.items():
+        drawn = _draw_resample_indices(((size,), 0), int(n_resamples), seed)
+        rows = np.arange(n_resamples, dtype=np.int64)[:, None] * size
+        times = np.bincount((drawn + rows).ravel(), minlength=n_resamples * size).reshape(n_resamples, size)
+        times_t = np.ascontiguousarray(times.T, dtype=np.float64)
+        per_group = max(1, _MAX_RESAMPLED_VALUES // n_resamples)
+        for first in range(0, len(members), per_group):
+            group = members[first:first + per_group]
+            # One vector-matrix product per set, never a matrix product of several: its rounding would
+            # then depend on which other sets share the call.
+            theta = np.stack([(sums[k] @ times_t) / (counts[k] @ times_t) for k in group])
+            lows, highs = _percentile_interval(theta, confidence)
+            below, above = (theta <= 0.0).sum(axis=-1).tolist(), (theta >= 0.0).sum(axis=-1).tolist()
+            for j, k in enumerate(group):
+                p = min(1.0, 2.0 * (1 + min(below[j], above[j])) / (n_resamples + 1))
+                out[k] = PairedEstimate(float(sums[k].sum() / counts[k].sum()), float(lows[j]), float(highs[j]),
+                                        max(p, min(1.0, 2.0 ** (1 - size))), size, int(counts[k].sum()))
+    return out  # type: ignore[return-value]
+
+
+def _episode_sums(episodes: Sequence[Sequence[float]]) -> tuple[np.ndarray, np.ndarray]:
+    """Each episode's sum of differences and number of pairs, checked."""
+    pairs = [np.asarray(e, dtype=np.float64).ravel() for e in episodes]
+    if not pairs or any(e.size == 0 for e in pairs):
+        raise ValueError(f"differences must be one or more episodes of one or more pairs each, got sizes "
+                         f"{[e.size for e in pairs]}")
+    if not all(np.isfinite(e).all() for e in pairs):
+        raise ValueError("differences must be finite (pair the episodes where the metric is defined for both)")
+    return np.array([math.fsum(e) for e in pairs]), np.array([float(e.size) for e in pairs])
+
+
+def mcnemar_exact(b: int, c: int) -> float:
+    """McNemar's exact test of paired binary outcomes: the two-sided p-value of ``b`` against ``c``.
+
+    ``b``: the pairs where only the first of the two succeeded; ``c``: where only the second did (the
+    discordant pairs; the concordant ones say nothing about a difference). Under "no difference" each
+    discordant pair falls either way with probability 1/2, so ``b`` is binomial(``b + c``, 1/2) and
+    ``p = min(1, 2 P(X <= min(b, c)))`` (``scipy.stats.binomtest(b, b + c, 0.5).pvalue``, tested),
+    computed in exact integer arithmetic; ``1.0`` without discordant pairs. E.g. ``b = 1``, ``c = 9``:
+    ``2 (1 + 10) / 2^10 = 0.0215``; ``b = 0``, ``c = 5``: ``2 / 2^5 = 0.0625``, five discordant pairs all
+    one way being too few for 0.05.
+
+    Raises:
+        TypeError: ``b`` or ``c`` is not an integer.
+        ValueError: ``b`` or ``c`` is negative.
+    """
+    for name, value in (("b", b), ("c", c)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise TypeError(f"{name} must be an integer count of discordant pairs, got {value!r}")
+        if value < 0:
+            raise ValueError(f"{name} must be >= 0, got {value!r}")
+    n, k = int(b) + int(c), min(int(b), int(c))
+    if n == 0:
+        return 1.0
+    # Integer arithmetic, one correctly rounded division: no underflow of 2^-n for large n.
+    tail = sum(math.comb(n, i) for i in range(k + 1))
+    return min(1.0, 2 * tail / 2 ** n)
+
+
+def holm(p_values: Sequence[float]) -> np.ndarray:
+    """Holm's step-down adjustment of a family's p-values, in their order.
+
+    With the ``m`` finite p-values sorted, ``p_(1) <= ... <= p_(m)``, the adjusted ``i``-th is
+    ``min(1, max_{j <= i} (m - j + 1) p_(j))``; a hypothesis is rejected at level ``alpha`` where
+    its adjusted p-value is ``<= alpha``: the family-wise error rate stays at most ``alpha`` whatever
+    the dependence between the tests (Holm 1979). E.g. ``[0.01, 0.04, 0.03, 0.005]`` gives ``[0.03,
+    0.06, 0.06, 0.02]``. A NaN (no test) stays NaN and does not count in ``m``.
+
+    Raises:
+        ValueError: a p-value outside ``[0, 1]`` (or infinite).
+    """
+    p = np.asarray(p_values, dtype=np.float64).ravel()
+    tested = ~np.isnan(p)
+    if ((p[tested] < 0.0) | (p[tested] > 1.0)).any():
+        raise ValueError(f"p_values must be in [0, 1] (or NaN: no test), got {p[tested].tolist()}")
+    out = np.full(p.shape, np.nan)
+    where = np.flatnonzero(tested)
+    order = where[np.argsort(p[where], kind="stable")]
+    m = order.size
+    steps = (m - np.arange(m)) * p[order]
+    out[order] = np.minimum(1.0, np.maximum.accumulate(steps))
+    return out
+
+__all__ = ["N_RESAMPLES", "PAIRED_RESAMPLES", "STATISTICS", "Z95", "Estimate", "PairedEstimate", "holm", "iqm",
+           "mcnemar_exact", "paired_bootstrap", "paired_bootstraps", "stratified_bootstrap", "stratified_bootstraps",
            "wilson_interval"]

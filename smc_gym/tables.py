@@ -78,8 +78,8 @@ def is_seed_row(row: Mapping[str, Any]) -> bool:
     return "/seed" in split_label(str(row["policy"]))[0]
 
 
-def _with_settled(values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Per-episode values plus ``settling_time_settled`` (the settling time where it is finite)."""
+def with_settled(values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per-episode values plus ``settling_time_settled`` (the settling time where it is finite, else NaN)."""
     out = dict(values)
     settling = np.asarray(values["settling_time"], dtype=np.float64)
     out["settling_time_settled"] = np.where(np.isfinite(settling), settling, np.nan)
@@ -134,7 +134,7 @@ def metrics_row(values: Mapping[str, np.ndarray], *, policy: str, task: str, sce
     row: dict[str, Any] = {"policy": policy, "task": task, "scenario": scenario,
                            "episodes": int(len(values["success"])), "seed": seed, "training_seeds": training_seeds}
     row.update(aggregate(values))
-    row.update(interval_estimates([_with_settled(values)]))
+    row.update(interval_estimates([with_settled(values)]))
     return row
 
 
@@ -172,7 +172,7 @@ def pooled_metrics_row(per_seed: Sequence[Mapping[str, np.ndarray]], training_se
                            "episodes": int(sum(len(values["success"]) for values in per_seed)), "seed": seed,
                            "training_seeds": ",".join(str(int(k)) for k in training_seeds)}
     row.update(aggregate(pooled))
-    row.update(interval_estimates([_with_settled(values) for values in per_seed]))
+    row.update(interval_estimates([with_settled(values) for values in per_seed]))
     return row
 
 
@@ -385,5 +385,5 @@ __all__ = [
     "metrics_row", "overview_markdown", "overview_text", "pooled_metrics_row", "pooled_row", "read_summary_csv",
     "scenario_markdown",
     "seed_label", "summarise", "summary_columns", "summary_markdown", "summary_row", "summary_text", "table_cells",
-    "table_header", "write_summary_csv", "write_summary_markdown",
+    "table_header", "with_settled", "write_summary_csv", "write_summary_markdown",
 ]

@@ -12,7 +12,7 @@ import pytest
 from scipy import stats as scipy_stats
 
 from smc_gym import stats
-from smc_gym.stats import Z95, iqm, stratified_bootstrap, stratified_bootstraps, wilson_interval
+from smc_gym.stats import Z95, holm, iqm, mcnemar_exact, stratified_bootstrap, stratified_bootstraps, wilson_interval
 
 
 def test_wilson_hand_worked_cases():
@@ -293,3 +293,210 @@ def test_batched_bootstraps_refuse_bad_input():
 def test_importing_the_tables_does_not_import_scipy_stats():
     code = "import sys, smc_gym.stats, smc_gym.tables; sys.exit('scipy.stats' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+# ---- Paired comparisons -----------------------------------------------------------------------------------
+
+
+def test_mcnemar_hand_worked_cases():
+    # b = 2, c = 12: 14 discordant pairs; P(X <= 2) for X ~ binomial(14, 1/2) is
+    # (C(14,0) + C(14,1) + C(14,2)) / 2^14 = (1 + 14 + 91) / 16384, doubled: 212 / 16384.
+    assert mcnemar_exact(2, 12) == 212 / 16384 == 0.012939453125
+    assert mcnemar_exact(12, 2) == mcnemar_exact(2, 12)  # two-sided: the same either way
+    # b = 1, c = 9: 2 (1 + 10) / 1024; b = 2, c = 8: 2 (1 + 10 + 45) / 1024.
+    assert mcnemar_exact(1, 9) == 22 / 1024 and mcnemar_exact(2, 8) == 112 / 1024
+    # Five discordant pairs all one way: 2 / 32 = 0.0625, not below 0.05.
+    assert mcnemar_exact(0, 5) == 0.0625 and mcnemar_exact(0, 6) == 0.03125
+    # No discordant pair, or as many each way: no evidence (the doubled tail is capped at 1).
+    assert mcnemar_exact(0, 0) == 1.0 and mcnemar_exact(7, 7) == 1.0 and mcnemar_exact(3, 4) == 1.0
+
+
+def test_mcnemar_equals_scipy_binomtest():
+    # McNemar's exact test is the two-sided binomial test of b successes in b + c trials at 1/2.
+    for b in range(0, 41, 3):
+        for c in range(0, 41, 4):
+            if b + c:
+                assert mcnemar_exact(b, c) == pytest.approx(scipy_stats.binomtest(b, b + c, 0.5).pvalue,
+                                                            rel=1e-12, abs=0), (b, c)
+    # Large counts: exact integer arithmetic, no underflow of 2^-n.
+    assert mcnemar_exact(450, 550) == pytest.approx(scipy_stats.binomtest(450, 1000, 0.5).pvalue, rel=1e-9)
+    assert mcnemar_exact(0, 1060) == 2.0 ** -1059 > 0.0  # 2 / 2^1060, a subnormal float, not 0
+
+
+def test_mcnemar_refuses_bad_counts():
+    with pytest.raises(TypeError, match="b must be an integer"):
+        mcnemar_exact(1.0, 2)
+    with pytest.raises(TypeError, match="c must be an integer"):
+        mcnemar_exact(1, True)
+    with pytest.raises(ValueError, match="c must be >= 0, got -1"):
+        mcnemar_exact(1, -1)
+
+
+def test_holm_hand_worked():
+    # Sorted: 0.005, 0.01, 0.03, 0.04 (m = 4) -> 4 x 0.005 = 0.02, 3 x 0.01 = 0.03, 2 x 0.03 = 0.06,
+    # max(0.06, 1 x 0.04) = 0.06; back in the given order:
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02], abs=1e-15)
+    # Capped at 1; a NaN is no test: it stays NaN and m counts the others only (m = 2 here).
+    assert holm([0.5, 0.6]).tolist() == [1.0, 1.0]
+    out = holm([np.nan, 0.01, 0.2])
+    assert np.isnan(out[0]) and out[1:] == pytest.approx([0.02, 0.2])
+    assert holm([]).size == 0
+    with pytest.raises(ValueError, match=r"p_values must be in \[0, 1\]"):
+        holm([0.2, 1.5])
+
+
+def test_holm_rejects_what_the_step_down_procedure_rejects():
+    # Holm's procedure as stated (Holm 1979): walk the sorted p-values, reject while
+    # p_(i) <= alpha / (m - i + 1), stop at the first that is not. The adjusted p-values must
+    # reject exactly those at every alpha.
+    rng = np.random.default_rng(60)
+    for _ in range(200):
+        m = int(rng.integers(1, 30))
+        p = np.where(rng.random(m) < 0.5, rng.random(m) * 0.01, rng.random(m))
+        adjusted = holm(p)
+        for alpha in (0.01, 0.05, 0.1):
+            rejected = np.zeros(m, dtype=bool)
+            for i, k in enumerate(np.argsort(p, kind="stable")):
+                if p[k] > alpha / (m - i):
+                    break
+                rejected[k] = True
+            assert np.array_equal(adjusted <= alpha, rejected)
+
+
+def test_holm_holds_the_family_wise_error_rate():
+    # 20 true null hypotheses (uniform p-values), 4000 families: at most 5 % of them may reject any.
+    p = np.random.default_rng(61).random((4000, 20))
+    any_rejected = np.array([(holm(row) <= 0.05).any() for row in p])
+    assert any_rejected.mean() <= 0.06
+
+
+def _scipy_paired(episodes, n_resamples, seed):
+    """The paired interval and p-value as scipy computes them: ``scipy.stats.bootstrap`` of the
+    differences (one pair per episode), or, with several pairs per episode, ``paired=True`` over the
+    episodes' sums and numbers of pairs with the statistic sum / number; the p-value counted from the
+    resampled means scipy keeps."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if all(len(e) == 1 for e in episodes):
+            data, paired = (np.array([e[0] for e in episodes], dtype=np.float64),), False
+            statistic = np.mean
+        else:
+            data, paired = (np.array([np.sum(e) for e in episodes]), np.array([float(len(e)) for e in episodes])), True
+
+            def statistic(sums, counts, axis=-1):
+                return sums.sum(axis=axis) / counts.sum(axis=axis)
+        result = scipy_stats.bootstrap(data, statistic, n_resamples=n_resamples, paired=paired, vectorized=True,
+                                       method="percentile", rng=np.random.default_rng(seed))
+    means = result.bootstrap_distribution
+    p = min(1.0, 2 * (1 + min(int((means <= 0).sum()), int((means >= 0).sum()))) / (n_resamples + 1))
+    return float(result.confidence_interval.low), float(result.confidence_interval.high), p
+
+
+def test_paired_bootstrap_equals_scipy_bootstrap_of_the_episodes():
+    rng = np.random.default_rng(62)
+    cases = [[[d] for d in rng.normal(0.2, 1.0, 20)],                         # two controllers
+             [rng.normal(0.1, 1.0, 3) for _ in range(20)],                    # three seeds against one run
+             [rng.normal(-0.3, 2.0, int(rng.integers(1, 4))) for _ in range(17)],  # pairs missing here and there
+             # Success differences: -1, 0, 1; the resampled means that are exactly 0 count to both sides.
+             [rng.integers(-1, 2, 3).astype(np.float64) for _ in range(20)]]
+    for episodes in cases:
+        for n_resamples, seed in ((10_000, 0), (2000, 5)):
+            got = stats.paired_bootstrap(episodes, n_resamples=n_resamples, seed=seed)
+            low, high, p = _scipy_paired(episodes, n_resamples, seed)
+            pooled = np.concatenate(episodes)
+            assert got.value == pytest.approx(pooled.mean(), rel=1e-14)
+            assert (got.low, got.high) == pytest.approx((low, high), rel=1e-12, abs=1e-15)
+            assert got.p_value == max(p, 2.0 ** (1 - len(episodes)))
+            assert (got.n_episodes, got.n_pairs) == (len(episodes), pooled.size)
+    # Batched: the same numbers as one call each.
+    assert stats.paired_bootstraps(cases) == [stats.paired_bootstrap(e) for e in cases]
+
+
+def test_paired_bootstrap_refuses_bad_input():
+    with pytest.raises(ValueError, match="one or more episodes of one or more pairs"):
+        stats.paired_bootstrap([[1.0], []])
+    with pytest.raises(ValueError, match="one or more episodes"):
+        stats.paired_bootstrap([])
+    with pytest.raises(ValueError, match="finite"):
+        stats.paired_bootstrap([[1.0], [math.nan]])
+    with pytest.raises(ValueError, match="confidence"):
+        stats.paired_bootstrap([[1.0], [2.0]], confidence=95)
+
+
+def test_paired_p_value_cannot_claim_more_than_its_episodes_show():
+    # Every resample of 3 positive differences is positive, yet the exact sign-flip test of 3 pairs
+    # cannot go below 2 / 2^3 = 0.25: the p-value is raised to that.
+    assert stats.paired_bootstrap([[1.0], [2.0], [3.0]]).p_value == 0.25
+    assert stats.paired_bootstrap([[4.0, 5.0, 6.0]]).p_value == 1.0  # one episode, however many pairs
+    # 20 equal non-zero differences: the bootstrap's resolution, 2 / 10001, is the larger bound.
+    constant = stats.paired_bootstrap([[0.5]] * 20)
+    assert (constant.value, constant.low, constant.high, constant.p_value) == (0.5, 0.5, 0.5, 2 / 10001)
+    assert stats.paired_bootstrap([[0.0]] * 20).p_value == 1.0
+
+
+def test_paired_p_value_agrees_with_the_interval():
+    # p < 0.05 where the 95 % interval excludes 0, except within a resample or two of the edge.
+    rng = np.random.default_rng(63)
+    sets = [[rng.normal(rng.uniform(-0.8, 0.8), 1.0, 3) for _ in range(20)] for _ in range(300)]
+    disagree = 0
+    for estimate in stats.paired_bootstraps(sets):
+        excludes = estimate.low > 0 or estimate.high < 0
+        if excludes != (estimate.p_value < 0.05):
+            disagree += 1
+            assert abs(estimate.p_value - 0.05) < 0.002
+    assert disagree <= 3
+
+
+def _seeds_against_one_run(rng, n_comparisons, difference):
+    """Synthetic comparisons shaped as the evaluation's default: a trained policy's 3 seeds x 20 episodes
+    against one run of a controller on the same 20 episodes. Each episode has a shared difficulty z
+    (skewed; the pairing cancels it) and the reference its own noise on it, which all 3 seeds' pairs of
+    the episode share; each seed its own offset. Returns (per-episode pairs, per-seed differences)."""
+    offsets = difference + np.array([-0.2, 0.0, 0.2])  # per seed; their mean is the difference
+    by_episode, by_seed = [], []
+    for _ in range(n_comparisons):
+        z = rng.exponential(1.0, 20)
+        reference = z + rng.normal(0, 0.5, 20)
+        policy = z + offsets[:, None] + rng.normal(0, 0.5, (3, 20)) + 0.3 * rng.standard_t(4, (3, 20))
+        differences = policy - reference  # (seed, episode)
+        by_episode.append(list(differences.T))
+        by_seed.append(list(differences))
+    return by_episode, by_seed
+
+
+def test_paired_interval_covers_a_known_difference():
+    # 1000 comparisons with a true mean difference of 0.3: the 95 % interval must cover it in 92-98 %.
+    # (It covers about 93.5 %: a percentile bootstrap of 20 episodes resamples with the variance's n, not
+    # n - 1, a 2.5 % narrower interval, and the normal's quantile, not t's; 4000 replications of this and
+    # of normal noise give 93.4-93.9 %.)
+    by_episode, by_seed = _seeds_against_one_run(np.random.default_rng(64), 1000, 0.3)
+    covered = np.mean([e.low <= 0.3 <= e.high for e in stats.paired_bootstraps(by_episode)])
+    assert 0.92 <= covered <= 0.98, covered
+    # Resampling each seed's pairs apart (stratified_bootstrap of the per-seed differences) would break
+    # the episode that a run of the reference gives all three seeds' pairs: it counts the reference's
+    # noise on 20 episodes as if it were on 60, and its interval covers far less often: its variance is
+    # 0.43/60 + 0.25/60 against the true 0.43/60 + 0.25/20, a 0.76 times narrower interval that covers ~85 %.
+    apart = np.mean([e["mean"].low <= 0.3 <= e["mean"].high for e in stratified_bootstraps(by_seed, ("mean",))])
+    assert apart < 0.90, apart
+    # With no difference, about 5 % reject at 0.05 (6-7 %: the complement of the coverage above).
+    null, _ = _seeds_against_one_run(np.random.default_rng(65), 1000, 0.0)
+    assert 0.03 <= np.mean([e.p_value <= 0.05 for e in stats.paired_bootstraps(null)]) <= 0.09
+
+
+def test_paired_interval_is_tighter_than_the_unpaired_one_on_correlated_pairs():
+    # Pairs that share most of their variation (correlation 0.9, equal variances): the variance of a
+    # difference is 2 s^2 (1 - rho) paired, 2 s^2 unpaired, so the paired interval is sqrt(1 - rho) =
+    # 0.32 times as wide as the unpaired one (the bootstrap of mean(y) - mean(x), x and y resampled apart).
+    rng = np.random.default_rng(65)
+    n, rho = 200, 0.9
+    shared = rng.normal(0, 1, n)
+    x = np.sqrt(rho) * shared + np.sqrt(1 - rho) * rng.normal(0, 1, n)
+    y = 0.1 + np.sqrt(rho) * shared + np.sqrt(1 - rho) * rng.normal(0, 1, n)
+    paired = stats.paired_bootstrap((y - x)[:, None])
+    draws = np.random.default_rng(0)
+    unpaired = y[draws.integers(0, n, (10_000, n))].mean(axis=1) - x[draws.integers(0, n, (10_000, n))].mean(axis=1)
+    low, high = np.percentile(unpaired, [2.5, 97.5])
+    ratio = (paired.high - paired.low) / (high - low)
+    assert 0.25 <= ratio <= 0.40, ratio
+    # The unpaired interval holds 0 (the overlap reading sees no difference); the paired one excludes it.
+    assert low < 0 < high and paired.low > 0

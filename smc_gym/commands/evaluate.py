@@ -1,5 +1,7 @@
 """Baseline evaluation: every controller on the same seeded episodes of every
-task and scenario; the table, ``summary.csv``, ``summary.md`` and the figures.
+task and scenario; the table, ``summary.csv``, ``paired.csv`` (every policy
+against ``--reference``, default ``asmc``, episode by episode:
+``smc_gym.paired``), ``summary.md`` and the figures.
 
     python baselines/evaluate.py                       # everything, 20 seeds, into results/
     python baselines/evaluate.py --tasks square --policies smc,asmc --episodes 5 --out /tmp/r
@@ -63,6 +65,7 @@ from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.extras import require
 from smc_gym.io import prepare_output_dir
+from smc_gym.paired import DEFAULT_REFERENCE, default_reference
 from smc_gym.report import (
     ALL_SCENARIOS,
     ALL_TASKS,
@@ -127,6 +130,9 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                         help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
                              "a Ray runtime started for the run)")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    parser.add_argument("--reference", default=None,
+                        help="the policy every other is compared with episode by episode in paired.csv, one of "
+                             f"the run's policies (default: {DEFAULT_REFERENCE} if it runs, else the first policy)")
     return parser
 
 
@@ -173,6 +179,9 @@ def _policies(args: argparse.Namespace, prog: str) -> dict[str, Any] | int:
         policies = {task: factories(names, task, models, require_trained=require, shipped=shipped)
                     for task in args.tasks}
         policies = {task: checked(named, args.trust_checkpoints) for task, named in policies.items()}
+        if args.reference is not None:  # one of the run's labels (a bare name of a user's folder too)
+            args.reference = checkpoints.resolve_label(
+                args.reference, list(dict.fromkeys(lab for named in policies.values() for lab in named)), "--reference")
         prepare_output_dir(args.out, "--out")
     except (FileNotFoundError, ValueError) as problem:
         error(prog, str(problem))
@@ -225,13 +234,18 @@ def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:
              "seeds, for a trained policy); success rate in parentheses where below 100 %:", "",
              overview_text(rows, scenario).rstrip("\n"), "",
              f"Every metric, scenario and training seed, with 95 % intervals: {args.out / 'summary.csv'}, "
-             f"{args.out / 'summary.md'}"]
+             f"{args.out / 'summary.md'}; paired differences against {_reference(args, rows)}: "
+             f"{args.out / 'paired.csv'}"]
     figures = [p for p in paths if p.suffix == ".png"]
     first = first_figures(figures)
     if first:
         lines.append(f"Open first: {' and '.join(str(p) for p in first)} (of {len(figures)} figures under "
                      f"{args.out / 'figures'})")
     return "\n".join(lines)
+
+
+def _reference(args: argparse.Namespace, rows: list[dict[str, Any]]) -> str:
+    return args.reference or default_reference(list(dict.fromkeys(row["policy"] for row in rows)))
 
 
 def _grid_bar(total_rows: int) -> Any:
@@ -277,7 +291,8 @@ def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | N
     n_figures = 0 if args.no_figures else len(figure_jobs(result))
     with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as figures:
         paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
-                             progress=lambda _: figures.update(), jobs=args.jobs if args.backend == "local" else 1)
+                             progress=lambda _: figures.update(), jobs=args.jobs if args.backend == "local" else 1,
+                             reference=args.reference)
     return result, paths, rolled_out - started, time.perf_counter() - rolled_out
 
 
