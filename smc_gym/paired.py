@@ -202,10 +202,16 @@ def read_paired_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return rows
 
 
-def _diff_cell(row: Mapping[str, Any] | None, fmt: str) -> str:
+def _diff_cell(row: Mapping[str, Any] | None) -> str:
+    """``+0.331 [0.275, 0.380]``: three significant digits of the largest of the three numbers, so that a
+    small difference of a large metric still shows (the summary's formats would print ``+0 [0, 0]``)."""
     if row is None:
         return "-"
-    text = f"{format(row['mean_diff'], '+' + fmt)} [{format(row['ci_low'], fmt)}, {format(row['ci_high'], fmt)}]"
+    numbers = (row["mean_diff"], row["ci_low"], row["ci_high"])
+    largest = max(abs(x) for x in numbers)
+    decimals = 0 if largest == 0.0 else min(6, max(0, 2 - math.floor(math.log10(largest))))
+    value, low, high = (format(x + 0.0, f".{decimals}f") for x in numbers)  # + 0.0: no "-0"
+    text = f"{'' if value.startswith('-') else '+'}{value} [{low}, {high}]"
     return f"**{text}**" if row["separated"] else text
 
 
@@ -215,7 +221,6 @@ def paired_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     where separated; ``-``: no pair where the metric is defined for both. ``""`` without rows."""
     if not rows:
         return ""
-    formats = dict(TABLE_METRICS)
     metrics = [m for m in PAIRED_METRICS if any(row["metric"] == m for row in rows)]
     by_line: dict[tuple[str, str, str], dict[str, Mapping[str, Any]]] = {}
     for row in rows:
@@ -227,7 +232,7 @@ def paired_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     lines = ["| task | scenario | policy | " + " | ".join(titles) + " |", "|---|---|---|" + "---:|" * len(metrics)]
     for (task, scenario, policy), cells in by_line.items():
         lines.append(f"| {task} | {scenario} | {policy} | "
-                     + " | ".join(_diff_cell(cells.get(m), formats.get(m, ".3g")) for m in metrics) + " |")
+                     + " | ".join(_diff_cell(cells.get(m)) for m in metrics) + " |")
     return "\n".join(lines) + "\n"
 
 

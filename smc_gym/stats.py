@@ -392,7 +392,7 @@ def paired_bootstraps(difference_sets: Sequence[Sequence[Sequence[float]]], conf
     With one seed, sets of the same number of episodes get the same resample indices. A resampled
     mean is the product of the resample's counts (how often it drew each episode) with the episodes'
     sums of differences, over that with their numbers of pairs: a vector-matrix product per set, many
-    times faster than gathering the resamples (the evaluation's 1100 comparisons take about 0.2 s).
+    times faster than gathering the resamples, and the same numbers up to rounding.
 
     Raises:
         ValueError: as :func:`paired_bootstrap`, for any set.

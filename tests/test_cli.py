@@ -92,6 +92,8 @@ def test_a_commands_bad_flag_exits_2_naming_it(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["evaluate", "--tasks", "trak"], "unknown --tasks value 'trak' (did you mean 'track'?)"),
     (["evaluate", "--policies", "smc,mypo"], "unknown --policies value 'mypo'"),
+    (["evaluate", "--policies", "smc,lqr", "--reference", "asmc"],
+     "unknown --reference value 'asmc' (did you mean 'smc'?); allowed: smc, lqr"),
     (["robustness", "--tasks", "balance"], "--tasks: 'balance' is not swept: it is chapter II's pendulum-only task"),
     (["robustness", "--jobs", "0"], "--jobs must be >= 1"),
     (["animate", "--fps", "0"], "--fps must be a positive number"),

@@ -31,6 +31,7 @@ from smc_gym.report import (
 )
 from smc_gym.rollouts import Rollouts
 from smc_gym.runner import JobError, local_workers
+from smc_gym.paired import read_paired_csv
 from smc_gym.tables import is_seed_row, read_summary_csv, seed_label
 
 pytestmark = pytest.mark.slow
@@ -150,14 +151,48 @@ def test_report_files(grids, tmp_path):
     assert "thesis_square_fixed_vs_adaptive.png" in names and "thesis_stabilise_phase.png" in names
     assert "metrics_square.png" in names and "overlay_stabilise_nominal.png" in names
     paths = write_report(one, tmp_path, 2, 3, "python baselines/evaluate.py --seed 3", figures=False)
-    assert [p.name for p in paths] == ["summary.csv", "summary.md"]
+    assert [p.name for p in paths] == ["summary.csv", "paired.csv", "summary.md"]
     rows = read_summary_csv(tmp_path / "summary.csv")
     assert len(rows) == 12 and rows[0]["rmse_x_mean"] == pytest.approx(one.rows[0]["rmse_x_mean"], rel=1e-5)
     md = (tmp_path / "summary.md").read_text()
     assert "python baselines/evaluate.py --seed 3" in md and "seeds 3..4" in md
-    overview, full = md.split("## All runs")
+    overview, rest = md.split("## Paired differences against `asmc`")
+    paired, full = rest.split("## All runs")
     assert full.count("\n| square |") == 6  # 2 scenarios x 3 policies
     assert "## Overview" in overview and overview.count("\n| square |") == 3 + 3  # nominal table + RMSE pivot
+    assert paired.count("\n| square |") == 2 * 2  # 2 scenarios x the 2 policies that are not the reference
+
+
+def test_the_episodes_behind_the_rows_and_their_paired_differences(grids, tmp_path):
+    one, two = grids
+    assert list(one.episodes) == [(t, s) for t in ("stabilise", "square") for s in ("none", "nominal")]
+    rows = {(r["task"], r["scenario"], r["policy"]): r for r in one.rows}
+    for (task, scenario), runs in one.episodes.items():
+        assert list(runs) == ["smc", "asmc", "lqr"]
+        for label, (run,) in runs.items():  # controllers: one run each
+            row = rows[(task, scenario, label)]
+            assert run["rmse_x"].size == 2 and np.mean(run["rmse_x"]) == row["rmse_x_mean"]
+            assert np.array_equal(run["settling_time_settled"] < np.inf, np.isfinite(run["settling_time"]))
+    write_report(one, tmp_path, 2, 3, "cmd", figures=False)
+    paired = read_paired_csv(tmp_path / "paired.csv")
+    assert {r["reference"] for r in paired} == {"asmc"} and {r["policy"] for r in paired} == {"smc", "lqr"}
+    for r in paired:  # every pair is defined: the mean difference is that of the rows' means
+        if r["metric"] in ("rmse_x", "control_energy", "return"):
+            expected = rows[(r["task"], r["scenario"], r["policy"])][f"{r['metric']}_mean"] - \
+                rows[(r["task"], r["scenario"], "asmc")][f"{r['metric']}_mean"]
+            assert r["n_pairs"] == 2 and r["mean_diff"] == pytest.approx(expected, rel=1e-5, abs=1e-9)
+            assert r["p_value"] >= 0.5  # 2 episodes: the sign-flip bound, 2 / 2^2
+    assert not any(r["separated"] for r in paired)
+    md = (tmp_path / "summary.md").read_text()
+    assert "## Paired differences against `asmc`" in md and f"0 of {len(paired)} comparisons separated" in md
+    # Another reference, and one that did not run.
+    write_report(one, tmp_path / "lqr", 2, 3, "cmd", figures=False, reference="lqr")
+    assert {r["reference"] for r in read_paired_csv(tmp_path / "lqr" / "paired.csv")} == {"lqr"}
+    with pytest.raises(ValueError, match=r"--reference must be one of the run's policies \(smc, asmc, lqr\)"):
+        write_report(one, tmp_path / "x", 2, 3, "cmd", figures=False, reference="ppo")
+    assert not (tmp_path / "x").exists()
+    b = write_report(two, tmp_path / "two", 2, 3, "cmd", figures=False)[1]
+    assert b.read_bytes() == (tmp_path / "paired.csv").read_bytes()
 
 
 def _same_rows(a, b):
