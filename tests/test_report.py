@@ -14,6 +14,7 @@ from smc_gym import checkpoints
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import compare
 from smc_gym.metrics import METRICS, episode_metrics
+from smc_gym.paired import read_paired_csv
 from smc_gym.report import (
     RL_ALGORITHMS,
     THESIS_INITIAL_STATE,
@@ -31,7 +32,6 @@ from smc_gym.report import (
 )
 from smc_gym.rollouts import Rollouts
 from smc_gym.runner import JobError, local_workers
-from smc_gym.paired import read_paired_csv
 from smc_gym.tables import is_seed_row, read_summary_csv, seed_label
 
 pytestmark = pytest.mark.slow

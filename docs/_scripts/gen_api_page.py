@@ -24,7 +24,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
         "controllers", "controllers.base", "controllers.smc", "controllers.lqr", "controllers.compiled",
         "controllers.trained", "checkpoints", "safe_checkpoint"),
     "Study: evaluation, statistics, robustness": (
-        "evaluation", "rollouts", "scenarios", "metrics", "summaries", "summary_kernel", "stats", "tables",
+        "evaluation", "rollouts", "scenarios", "metrics", "summaries", "summary_kernel", "stats", "tables", "paired",
         "plotting", "robustness", "report", "chapter2", "runner", "worker_preload", "io"),
     "Training": ("training", "training.train", "training.config", "training.envs", "training.callbacks",
                  "training.ship", "training.check_horizon", "training.learning_curve", "training.rlzoo",
