@@ -51,6 +51,11 @@ def test_evaluate_end_to_end(tmp_path):
     assert all(0.0 <= float(r["success_mean"]) <= 1.0 for r in rows)
     full = (out / "summary.md").read_text().split("## All runs")[1]
     assert full.count("\n| ") == 1 + len(rows)  # header + one line per row
+    with open(out / "paired.csv", newline="") as f:
+        paired = list(csv.DictReader(f))
+    assert {(r["task"], r["scenario"], r["policy"], r["reference"]) for r in paired} == {
+        (t, s, p, "asmc") for p in ("smc", "lqr") for t in ("stabilise", "square") for s in ("nominal", "mismatch")}
+    assert "paired differences against asmc" in result.stdout
     pngs = sorted((out / "figures").glob("*.png"))
     names = {p.name for p in pngs}
     assert {"thesis_stabilise_states.png", "thesis_stabilise_phase.png", "thesis_square_fixed_vs_adaptive.png",
