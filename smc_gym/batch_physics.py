@@ -86,7 +86,8 @@ class BatchPhysics:
         tabulate = config.max_steps < TABLE_STEPS
         self.dist = DisturbanceGroups([c.disturbance for c in configs], config.max_steps, config.dt,  # type: ignore
                                       config.substeps, tabulate)
-        grid = np.arange(config.max_steps + 1) * config.dt  # t = k dt, as every clock computes it
+        # t = k dt, as every clock computes it (an untabulated episode's grid would only take memory)
+        grid = np.arange(config.max_steps + 1) * config.dt if tabulate else None
         self.ref_table = np.array(reference_batch(config.reference, grid)[:2]) if tabulate else None
         delays = np.array([c.action_delay for c in configs], dtype=np.int64)
         self.sensors = ActuatorAndSensors(
@@ -97,7 +98,7 @@ class BatchPhysics:
         self._sensors = tuple(self.sensors)
         self._check_disturbance = not all(isinstance(c.disturbance, BUILT_IN_DISTURBANCES) for c in configs)
         self._check_reference = not isinstance(config.reference, BUILT_IN_REFERENCES)
-        if self._check_disturbance:
+        if self._check_disturbance and grid is not None:
             stage_grid = np.array(stage_times(grid, config.dt, config.substeps))
             for table in self.dist.tables:
                 if table is not None:

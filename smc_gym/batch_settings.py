@@ -93,7 +93,7 @@ class DisturbanceGroups:
         for g, index in enumerate(self.members):
             self.group_of[index] = g
             self.local[index] = np.arange(len(index))
-        grid = np.arange(max_steps + 1) * dt  # t = k dt, as every clock computes it
+        grid = np.arange(max_steps + 1) * dt if tabulate else None  # t = k dt, as every clock computes it
         self.tables: list[np.ndarray | None] = []
         for d in specs:
             common = d.common_function()

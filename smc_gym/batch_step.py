@@ -14,7 +14,6 @@ this loop calls; the kernel compiles those very functions.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -22,7 +21,7 @@ import numpy as np
 from .actuator import ActuatorAndSensors, delayed_force, saturated_force
 from .config import StepSettings, TaskLimits
 from .dynamics import Plant, advance
-from .tasks import failure_code, step_reward
+from .tasks import failure_code, observable, step_reward
 from .validation import check_finite_actions
 
 
@@ -122,7 +121,8 @@ def reference_step(envs: BatchState, actions: np.ndarray, restarted: np.ndarray,
     written (the kept sines and cosines are the kernel's optimisation)."""
     n = envs.state.shape[0]
     sensors = ActuatorAndSensors.none(n) if sensors is None else sensors
-    check_finite_actions(actions, held)  # before anything is written
+    # Before anything is written; a restarted env's action is not read (Gymnasium's NEXT_STEP ignores it).
+    check_finite_actions(actions, restarted if held is None else restarted | held)
     out = StepResult.empty(n)
     for i in range(n):
         if held is not None and held[i]:  # stays where it is, quiet: no step, no reward, no termination
@@ -161,7 +161,7 @@ def _step_env(i: int, envs: BatchState, action: float, restarted: bool, restarts
     column = step if signals.reference_by_step else i
     x_d, x_dot_d = float(signals.reference[0, column]), float(signals.reference[1, column])
     error = x - x_d
-    code = 0 if restarted else failure_code(theta, error, all(map(math.isfinite, state)), limits.max_angle,
+    code = 0 if restarted else failure_code(theta, error, observable(*state), limits.max_angle,
                                             limits.max_position_error)
     reward = 0.0 if code or restarted else step_reward(theta, error, a, limits.position_scale,
                                                        limits.control_weight)

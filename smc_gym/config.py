@@ -35,7 +35,7 @@ import numpy as np
 from .disturbances import Disturbance, make_disturbance
 from .dynamics import CENTRIFUGAL_SIGN, CartPoleParams, Plant
 from .references import ReferenceFn, make_reference
-from .tasks import TASKS, Task
+from .tasks import STATE_LIMIT, TASKS, Task
 from .validation import check_number, did_you_mean, is_number, lookup
 
 RENDER_MODES: tuple[str, ...] = ("human", "rgb_array")
@@ -49,6 +49,19 @@ RK4_IMAGINARY_AXIS_LIMIT = 2.0 * math.sqrt(2.0)
 # At dt = 0.01 s, 1000 substeps are h = 1e-5 s, where RK4's truncation error is
 # already below float64 rounding: more substeps only add rounding and time.
 MAX_SUBSTEPS = 1000
+# A control period below a microsecond (a 1 MHz loop) is no cart-pole's; it also keeps
+# 1 / dt (render_fps) and the step count of an episode in range.
+MIN_DT = 1e-6
+# Steps per episode, ceil(horizon / dt): an episode's clock is an int64 step index, and the
+# vector env tabulates shorter episodes' signals; 1e9 steps are 115 days at dt = 0.01 s.
+MAX_EPISODE_STEPS = 10**9
+# Periods of action delay: each env keeps a delay line this long (80 kB at the bound).
+MAX_ACTION_DELAY = 10_000
+# The observation is float32: a state component beyond its range cannot be observed, and
+# counts as diverged (smc_gym.tasks.failure_code); a sensor noise's standard deviation is at
+# most MAX_OBS_NOISE_STD, so the noisy observation of a state within range stays finite.
+FLOAT32_MAX = STATE_LIMIT
+MAX_OBS_NOISE_STD = 1e6
 
 
 def swing_frequency(params: CartPoleParams, param_noise: float = 0.0) -> float:
@@ -78,15 +91,25 @@ def check_step_size(dt: float, substeps: int, params: CartPoleParams, param_nois
 
 
 def check_state(name: str, value: Any) -> Box:
-    """Four finite numbers ``[theta, theta_dot, x, x_dot]`` as a tuple of floats
-    (an initial-state bound or a state); ``ValueError`` naming ``name`` otherwise."""
+    """Four finite numbers ``[theta, theta_dot, x, x_dot]`` within float32's range
+    (:data:`FLOAT32_MAX`, as the observation is float32) as a tuple of floats (an
+    initial-state bound or a state); ``ValueError`` naming ``name`` otherwise."""
     try:
         box = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         box = np.empty(0)
-    if box.shape != (4,) or not np.all(np.isfinite(box)):
-        raise ValueError(f"{name} must be four finite numbers [theta, theta_dot, x, x_dot], got {value!r}")
+    if box.shape != (4,) or not np.all(np.abs(box) <= FLOAT32_MAX):  # NaN too
+        raise ValueError(f"{name} must be four finite numbers [theta, theta_dot, x, x_dot] within float32's "
+                         f"range (|v| <= {FLOAT32_MAX:.6g}), got {value!r}")
     return tuple(float(v) for v in box)  # type: ignore[return-value]
+
+
+def check_episode_steps(horizon: float, dt: float) -> None:
+    """``ValueError`` naming ``horizon`` if an episode would have more than
+    :data:`MAX_EPISODE_STEPS` steps (``ceil(horizon / dt)``)."""
+    if horizon / dt > MAX_EPISODE_STEPS:
+        raise ValueError(f"horizon must be at most {MAX_EPISODE_STEPS * dt:.6g} s at dt={dt!r} (ceil(horizon / dt) "
+                         f"<= {MAX_EPISODE_STEPS:.0e} steps per episode), got horizon={horizon!r}")
 
 
 class TaskLimits(NamedTuple):
@@ -159,7 +182,7 @@ class EnvConfig:
             "task": task,
             "reference": task.reference if self.reference is None else make_reference(self.reference),
             "disturbance": make_disturbance(self.disturbance),
-            "dt": check_number("dt", self.dt, low=0.0, low_open=True),
+            "dt": check_number("dt", self.dt, low=MIN_DT),
             "substeps": check_number("substeps", self.substeps, low=1, high=MAX_SUBSTEPS, integer=True),
             "max_force": check_number("max_force", self.max_force, low=0.0, low_open=True),
             "params": params,
@@ -171,6 +194,7 @@ class EnvConfig:
             **sensor_and_actuator_values(self.obs_noise, self.action_delay, self.actuator_limit),
         }
         check_step_size(values["dt"], values["substeps"], params, values["param_noise"])
+        check_episode_steps(values["horizon"], values["dt"])
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
@@ -233,7 +257,7 @@ def sensor_and_actuator_values(obs_noise: Any, action_delay: Any, actuator_limit
     """The validated ``obs_noise`` (four standard deviations), ``action_delay``
     (periods) and ``actuator_limit`` (N or ``None``) of :class:`EnvConfig`."""
     if is_number(obs_noise):
-        scale = check_number("obs_noise", obs_noise, low=0.0)
+        scale = check_number("obs_noise", obs_noise, low=0.0, high=MAX_OBS_NOISE_STD / max(OBS_NOISE_SCALE))
         stds = tuple(scale * s for s in OBS_NOISE_SCALE)
     elif isinstance(obs_noise, (str, bytes)) or not isinstance(obs_noise, (Sequence, np.ndarray)):
         raise TypeError(f"obs_noise must be a number >= 0 (a scale of {OBS_NOISE_SCALE}) or four standard "
@@ -242,10 +266,12 @@ def sensor_and_actuator_values(obs_noise: Any, action_delay: Any, actuator_limit
         if len(obs_noise) != 4:
             raise ValueError(f"obs_noise must be a number >= 0 or four standard deviations "
                              f"[theta, theta_dot, x, x_dot], got {obs_noise!r}")
-        stds = tuple(check_number(f"obs_noise[{i}]", v, low=0.0) for i, v in enumerate(obs_noise))
+        stds = tuple(check_number(f"obs_noise[{i}]", v, low=0.0, high=MAX_OBS_NOISE_STD)
+                     for i, v in enumerate(obs_noise))
     limit = None if actuator_limit is None else \
         check_number("actuator_limit", actuator_limit, low=0.0, low_open=True)
-    return {"obs_noise": stds, "action_delay": check_number("action_delay", action_delay, low=0, integer=True),
+    return {"obs_noise": stds,
+            "action_delay": check_number("action_delay", action_delay, low=0, high=MAX_ACTION_DELAY, integer=True),
             "actuator_limit": limit}
 
 

@@ -339,7 +339,8 @@ def disturbance_from_data(data: Mapping[str, Any]) -> Disturbance:
 
     Raises:
         ValueError: no ``"kind"``, an unknown kind or a key its class lacks
-            (the message names them); TypeError/ValueError of the class's own checks.
+            (the message names them); TypeError/ValueError of the class's own checks,
+            led by ``disturbance`` and the dict (the argument the user wrote).
     """
     if "kind" not in data:
         raise ValueError(f"disturbance as a dict needs a 'kind' out of {list(DISTURBANCE_NAMES)}, got {dict(data)!r}")
@@ -349,4 +350,7 @@ def disturbance_from_data(data: Mapping[str, Any]) -> Disturbance:
     unknown = sorted(set(fields) - set(allowed))
     if unknown:
         raise ValueError(f"disturbance of kind {data['kind']!r} has no field(s) {unknown}; allowed: {allowed}")
-    return factory(**fields)
+    try:
+        return factory(**fields)
+    except (TypeError, ValueError) as problem:
+        raise type(problem)(f"disturbance {dict(data)!r}: {problem}") from None

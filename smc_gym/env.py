@@ -240,9 +240,10 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     | 2   | ``x - x_d``           | m     | 20 (balance, whose cart is free: 1e4) |
     | 3   | ``x_dot - x_dot_d``   | m/s   | 100      |
 
-    A non-terminated episode stays well inside (``|theta| <= pi/2``,
-    ``|x - x_d| <= 10``); only the terminating observation of an extreme plant
-    can leave the box.
+    A non-terminated episode of the default plant and force stays well inside
+    (``|theta| <= pi/2``, ``|x - x_d| <= 10``); only the terminating observation
+    of an extreme plant can leave the box. An observation is finite unless the
+    episode has diverged (failure 3 below).
 
     The true float64 state ``[theta, theta_dot, x, x_dot]`` is in ``info["state"]``.
 
@@ -285,8 +286,9 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     * Termination, ``info["failure"]`` gives its code: ``|theta| > pi/2``
       (1, "fallen"), ``|x - x_d| > 10`` m (2, "lost"; never on balance, whose
-      cart is free), a non-finite state (3, "diverged"); 0 while the episode
-      goes on. ``smc_gym.FAILURE_NAMES[code]``
+      cart is free), a state that is not finite or beyond float32's range
+      (``|v| > 3.4e38``, which the float32 observation cannot hold: 3,
+      "diverged"); 0 while the episode goes on. ``smc_gym.FAILURE_NAMES[code]``
       is the name (``None`` for 0).
     * Truncation: at the task's horizon (``ceil(horizon / dt)`` steps), handled
       inside the env, so ``dt`` and ``horizon`` may change freely. The env's
@@ -325,17 +327,17 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     | ``task``             | ``"stabilise"``| ``"stabilise"``, ``"track"``, ``"square"``, ``"balance"`` or a :class:`~smc_gym.tasks.Task` |
     | ``reference``        | the task's     | ``"constant"``, ``"ramp"``, ``"square"`` or a callable ``t -> (x_d, x_dot_d, x_ddot_d)`` |
     | ``disturbance``      | ``"sine"``     | ``"none"``, ``"sine"`` (``0.4 sin t``), ``"noise"`` (``BoundedNoise()``, ``|d| <= 0.4``), a dict ``{"kind": "sine", "amplitude": 2.0, "frequency": 3.0}`` / ``{"kind": "noise", "bound": 2.0, "bandwidth": 5.0}`` (the fields of ``Sine`` / ``BoundedNoise``, as data), a :class:`~smc_gym.disturbances.Disturbance` or a callable ``d(t)`` |
-    | ``dt``               | ``0.01``       | control period, s |
+    | ``dt``               | ``0.01``       | control period, s, ``>= 1e-6`` |
     | ``substeps``         | ``1``          | RK4 steps per control period |
     | ``max_force``        | ``50.0``       | N, force at ``a = 1`` |
     | ``model``            | ``"lagrangian"`` | ``"lagrangian"`` or ``"thesis"`` ((III.13) literally) |
     | ``params``           | thesis values  | true plant, a :class:`~smc_gym.dynamics.CartPoleParams` |
     | ``param_noise``      | ``0.0``        | ``r`` in ``[0, 1)``: ``m_p``, ``m_c``, ``L`` scaled by independent ``U(1-r, 1+r)`` at each reset |
-    | ``initial_state_low``, ``initial_state_high`` | the box above | initial-state box |
-    | ``horizon``          | the task's     | episode length, s |
+    | ``initial_state_low``, ``initial_state_high`` | the box above | initial-state box (within float32's range) |
+    | ``horizon``          | the task's     | episode length, s; at most ``1e9`` steps (``ceil(horizon / dt)``) |
     | ``render_mode``      | ``None``       | ``"rgb_array"`` or ``"human"`` |
-    | ``obs_noise``        | ``0.0``        | Gaussian sensor noise: a scale ``>= 0`` of ``(0.01 rad, 0.05 rad/s, 0.01 m, 0.05 m/s)``, or four standard deviations |
-    | ``action_delay``     | ``0``          | integer ``k >= 0``: control periods between command and applied force |
+    | ``obs_noise``        | ``0.0``        | Gaussian sensor noise: a scale in ``[0, 2e7]`` of ``(0.01 rad, 0.05 rad/s, 0.01 m, 0.05 m/s)``, or four standard deviations in ``[0, 1e6]`` |
+    | ``action_delay``     | ``0``          | integer ``k`` in ``[0, 10000]``: control periods between command and applied force |
     | ``actuator_limit``   | ``None``       | N, ``> 0``: saturation of the applied force (``None``: ``max_force``) |
 
     The keywords are the fields of :class:`smc_gym.config.EnvConfig`, which

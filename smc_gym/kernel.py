@@ -172,7 +172,7 @@ THREAD_CHOICE = ThreadChoice()
 COMPILED = (dynamics.accelerations, dynamics.accelerations_from_trig, dynamics.derivatives,
             dynamics.derivatives_from_trig, dynamics.euler_shift, dynamics.rk4_step, dynamics.rk4_step_from_trig,
             dynamics.rk4_combine, dynamics.advance, tasks.step_reward, tasks.step_reward_from_cos,
-            tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
+            tasks.observable, tasks.failure_code, actuator.saturated_force, actuator.delayed_force)
 """The functions of other modules that the kernels compile (and call)."""
 for _function in COMPILED:
     # Compiled as functions the kernels call, which LLVM inlines and optimises
@@ -381,16 +381,16 @@ def _rk4_substep(m: int, k: int, h: float, work: Scratch) -> None:
 
 
 @register_jitable(inline="never")
-def _first_bad_action(actions: np.ndarray, held: Any) -> int:
-    """The first env not held whose action is NaN or infinite, or -1 (a count
-    first, which LLVM vectorises)."""
+def _first_bad_action(actions: np.ndarray, restarted: np.ndarray, held: Any) -> int:
+    """The first env neither held nor restarted (whose actions are not read)
+    whose action is NaN or infinite, or -1 (a count first, which LLVM vectorises)."""
     n = actions.shape[0]
     bad = 0
     for i in range(n):
         bad += np.int64(not np.isfinite(actions[i, 0]))
     if bad > 0:
         for i in range(n):
-            if (held is None or not held[i]) and not np.isfinite(actions[i, 0]):
+            if (held is None or not held[i]) and not restarted[i] and not np.isfinite(actions[i, 0]):
                 return i
     return -1
 
@@ -493,7 +493,7 @@ def _step_range(first: int, last: int, envs: Any, actions: np.ndarray, restarted
             column = step if signals.reference_by_step else i
             x_d, x_dot_d = signals.reference[0, column], signals.reference[1, column]
             error = x - x_d
-            finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+            finite = tasks.observable(theta, theta_dot, x, x_dot)
             code = 0 if restarted[i] else tasks.failure_code(theta, error, finite, limits.max_angle,
                                                              limits.max_position_error)
             out.failure[i] = code
@@ -520,7 +520,7 @@ def _kernel(source_digest: str, threaded: bool) -> Any:
                scratch):
         _ = (source_digest, threaded)
         # Before anything is written, so that a bad action leaves every env as it was.
-        bad = _first_bad_action(actions, held)
+        bad = _first_bad_action(actions, restarted, held)
         if bad >= 0:
             return bad
         n = actions.shape[0]
@@ -565,7 +565,7 @@ def _single_step(source_digest: str) -> Any:
         plant, limits = Plant(*plant), TaskLimits(*limits)
         theta, theta_dot, x, x_dot = state = dynamics.advance(state, force, disturbances, dt, substeps, plant)
         error = x - x_d
-        finite = np.isfinite(theta) and np.isfinite(theta_dot) and np.isfinite(x) and np.isfinite(x_dot)
+        finite = tasks.observable(theta, theta_dot, x, x_dot)
         code = tasks.failure_code(theta, error, finite, limits.max_angle, limits.max_position_error)
         reward = 0.0 if code != 0 else tasks.step_reward(theta, error, action, limits.position_scale,
                                                           limits.control_weight)

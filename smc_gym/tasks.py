@@ -66,6 +66,10 @@ DIVERGED = "diverged"
 NO_FAILURE, FALLEN_CODE, LOST_CODE, DIVERGED_CODE = range(4)
 FAILURE_NAMES: tuple[str | None, ...] = (None, FALLEN, LOST, DIVERGED)  # indexed by code
 
+STATE_LIMIT = 3.4028234663852886e38
+"""float32's largest finite value. The observation is float32: a state with a
+component beyond it (or NaN, or infinite) cannot be observed, and has diverged."""
+
 
 def step_reward(theta: float, position_error: float, action: float, position_scale: float,
                 control_weight: float) -> float:
@@ -82,10 +86,18 @@ def step_reward_from_cos(cos_theta: float, position_error: float, action: float,
     return 0.5 * (1.0 + cos_theta) / (1.0 + e * e) * (1.0 - control_weight * action * action)
 
 
+def observable(theta: float, theta_dot: float, x: float, x_dot: float) -> bool:
+    """Whether every component of a state is within :data:`STATE_LIMIT` (NaN is not):
+    the ``finite`` of :func:`failure_code`."""
+    return abs(theta) <= STATE_LIMIT and abs(theta_dot) <= STATE_LIMIT and abs(x) <= STATE_LIMIT \
+        and abs(x_dot) <= STATE_LIMIT
+
+
 def failure_code(theta: float, position_error: float, finite: bool, max_angle: float,
                  max_position_error: float) -> int:
     """The failure code of a state (``FAILURE_NAMES[code]`` names it): a
-    non-finite state has diverged, before it can have fallen or got lost."""
+    state that is not finite, or not :func:`observable`, has diverged, before it
+    can have fallen or got lost."""
     if not finite:
         return DIVERGED_CODE
     if abs(theta) > max_angle:

@@ -139,7 +139,8 @@ def as_action_array(actions: Any, shape: tuple[int, ...], name: str = "actions")
 
 def check_finite_actions(actions: np.ndarray, held: np.ndarray | None = None, name: str = "actions") -> None:
     """``ValueError`` naming ``name`` and the first NaN or infinite value of
-    ``actions`` (of an env not ``held``; for a batch ``(n, 1)``, the env too)."""
+    ``actions`` (of an env not ``held``: the envs whose actions are not read; for a
+    batch ``(n, 1)``, the env too)."""
     finite = np.isfinite(actions.reshape(len(actions), -1)[:, 0])
     if finite.all():
         return

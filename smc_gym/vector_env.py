@@ -156,7 +156,8 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
     reference for the plant, observation, action, reward and episode end),
     batched: observations are float32 ``(num_envs, 4)``, actions
     ``(num_envs, 1)`` in ``[-1, 1]`` (clipped; NaN/inf or a wrong shape raise
-    ``ValueError``), rewards float64 ``(num_envs,)``.
+    ``ValueError``, except that the action of an env restarting at this step
+    is not read, as ``SyncVectorEnv`` ignores it), rewards float64 ``(num_envs,)``.
 
     **Autoreset.** Gymnasium's ``NEXT_STEP`` (default): the step after an env
     ends resets it, ignores its action and returns its reset observation with
@@ -389,7 +390,8 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
             raise RuntimeError(f"envs {np.flatnonzero(ended).tolist()} have ended; with autoreset_mode "
                                f"'Disabled' reset them with reset(options={{'reset_mask': mask}}) first")
         if self.physics.restarts_need_python(self.draws):
-            check_finite_actions(actions, self._ended.held)
+            held = self._ended.held
+            check_finite_actions(actions, ended if held is None else ended | held)  # the restarted's are not read
             index = np.flatnonzero(ended)
             self.physics.start_episodes(index, self.draws.prepare(index), self.draws)
         self.draws.restarts_left -= 1  # this step uses up at most one draw per env

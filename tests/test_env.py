@@ -233,9 +233,9 @@ def test_out_of_box_actions_are_clipped():
     ([-1.5, -10.0, 0.0, 0.0], "fallen"),
     ([0.0, 0.0, 9.999, 5.0], "lost"),
     ([0.0, 0.0, -9.999, -5.0], "lost"),
-    ([0.0, 1e200, 0.0, 0.0], "diverged"),
+    ([0.0, 1e30, 0.0, 0.0], "diverged"),
 ])
-# The diverged case starts outside the observation box on purpose.
+# The diverged case starts outside the observation box on purpose (within float32, as a state must).
 @pytest.mark.filterwarnings("ignore:.*not within the observation space", "ignore:overflow encountered in cast")
 def test_each_termination_case_names_its_failure(state, failure):
     env = gym.make("SmcCartPole-stabilise-v0", disturbance="none")

@@ -436,29 +436,38 @@ def test_like_copies_a_single_envs_configuration() -> None:
 def test_a_bad_action_leaves_every_env_as_it_was(param_noise: float) -> None:
     # Also at a step that restarts envs (with parameter noise Python prepares
     # their new episodes, then the kernel starts them): after the refused step,
-    # the env goes on exactly as one that never saw it.
+    # the env goes on exactly as one that never saw it. A restarting env's own
+    # action is not read (as SyncVectorEnv's NEXT_STEP ignores it): a NaN there passes.
     kwargs = dict(param_noise=param_noise, disturbance="noise", horizon=0.2)
     ours = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=4, **kwargs)
     twin = gym.make_vec("SmcCartPole-stabilise-v0", num_envs=4, **kwargs)
-    ours.reset(seed=3)
-    twin.reset(seed=3)
+    zeros, first = np.zeros((4, 1)), np.array([True, False, False, False])
+    for env in (ours, twin):  # env 0 a step behind the others: its episodes end a step later
+        env.reset(seed=3)
+        env.step(zeros)
+        env.reset(options={"reset_mask": first})
     rng = np.random.default_rng(0)
-    refused = 0
-    restarts = False
+    refused = ignored = 0
+    ended = np.zeros(4, dtype=bool)
     for _ in range(120):
         action = rng.uniform(-1, 1, (4, 1))
-        if restarts:  # envs restart at this step: try a NaN first
+        mine = action
+        if ended.any():  # envs restart at this step: try a NaN in one that does not first
+            going = int(np.flatnonzero(~ended)[0])
             bad = action.copy()
-            bad[2, 0] = np.nan
-            with pytest.raises(ValueError, match="actions must be finite, got nan for env 2"):
+            bad[going, 0] = np.nan
+            with pytest.raises(ValueError, match=f"actions must be finite, got nan for env {going}"):
                 ours.step(bad)
             refused += 1
-        a, b = ours.step(action), twin.step(action)
+            mine = action.copy()
+            mine[ended, 0] = np.nan
+            ignored += 1
+        a, b = ours.step(mine), twin.step(action)
         for x, y in zip(a[:4], b[:4]):
             assert np.array_equal(x, y)
         assert np.array_equal(a[4]["state"], b[4]["state"])
-        restarts = bool((a[2] | a[3]).any())
-    assert refused >= 3
+        ended = a[2] | a[3]
+    assert refused >= 3 and ignored >= 3
 
 
 # ------------------------------------------------------------------ hold / release
