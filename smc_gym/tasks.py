@@ -55,8 +55,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from .references import Constant, Ramp, ReferenceFn, Square
+from .validation import check_number, is_number
 
 # Failure names reported in info["failure"], and the integer codes the
 # compiled kernel returns for them (0: the episode goes on).
@@ -123,6 +125,12 @@ class Task:
         max_position_error: m, ``|x - x_d|`` beyond it ends the episode ("lost").
         thesis_section: the thesis's section that the task reproduces (e.g. ``"III.3.1"``);
             not part of the task's identity (``==`` ignores it).
+
+    Raises (at construction), naming the field (``Task.horizon``): TypeError for a
+    wrong type, ValueError for a value outside what is listed above (``horizon``
+    and ``max_angle`` finite and > 0, ``position_scale`` and
+    ``max_position_error`` > 0 or ``inf``, ``control_weight`` in ``[0, 1)``, the
+    boxes four finite numbers with ``initial_low <= initial_high``).
     """
 
     name: str
@@ -136,6 +144,25 @@ class Task:
     max_position_error: float = 10.0
     thesis_section: str = field(default="", compare=False)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise TypeError(f"Task.name must be a non-empty str, got {type(self.name).__name__} {self.name!r}")
+        if not callable(self.reference):
+            raise TypeError(f"Task.reference must be a callable t -> (x_d, x_dot_d, x_ddot_d), got {self.reference!r}")
+        low, high = (tuple(check_number(f"Task.{name}[{i}]", v) for i, v in enumerate(check_box(name, box)))
+                     for name, box in (("initial_low", self.initial_low), ("initial_high", self.initial_high)))
+        if any(lo > hi for lo, hi in zip(low, high)):
+            raise ValueError(f"Task.initial_low must be <= Task.initial_high component-wise, got {low} and {high}")
+        values = {"horizon": check_number("Task.horizon", self.horizon, low=0.0, low_open=True),
+                  "initial_low": low, "initial_high": high,
+                  "position_scale": positive_or_inf("Task.position_scale", self.position_scale),
+                  "control_weight": check_number("Task.control_weight", self.control_weight, low=0.0, high=1.0,
+                                                  high_open=True),
+                  "max_angle": check_number("Task.max_angle", self.max_angle, low=0.0, low_open=True),
+                  "max_position_error": positive_or_inf("Task.max_position_error", self.max_position_error)}
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
     def reward(self, theta: float, position_error: float, action: float) -> float:
         """The per-step reward of a non-terminating step (see :func:`step_reward`)."""
         return step_reward(theta, position_error, action, self.position_scale, self.control_weight)
@@ -144,6 +171,24 @@ class Task:
         """The failure name of a state, or ``None`` if the episode may go on."""
         return FAILURE_NAMES[failure_code(theta, position_error, finite, self.max_angle,
                                           self.max_position_error)]
+
+
+def check_box(name: str, box: Any) -> tuple[Any, ...]:
+    """``box`` as a tuple if it is a sequence of four items; ``TypeError`` naming ``Task.<name>`` otherwise."""
+    if isinstance(box, (str, bytes)) or not hasattr(box, "__len__") or len(box) != 4:
+        raise TypeError(f"Task.{name} must be four numbers [theta, theta_dot, x, x_dot], got {box!r}")
+    return tuple(box)
+
+
+def positive_or_inf(name: str, value: Any) -> float:
+    """``value`` as a float if it is a number > 0 or ``inf`` (no limit); else TypeError/ValueError naming ``name``."""
+    if is_number(value) and value == math.inf:
+        return math.inf
+    if not is_number(value):
+        raise TypeError(f"{name} must be a number > 0 or inf, got {type(value).__name__} {value!r}")
+    if not value > 0:  # NaN too
+        raise ValueError(f"{name} must be a number > 0 or inf, got {value!r}")
+    return float(value)
 
 
 STABILISE = Task("stabilise", Constant(0.0), 20.0, thesis_section="III.3.1")

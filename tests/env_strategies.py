@@ -127,6 +127,23 @@ def tasks() -> st.SearchStrategy[Any]:
     return st.one_of(st.sampled_from(TASK_NAMES), task)
 
 
+TASK_FIELDS = ("name", "reference", "horizon", "initial_low", "initial_high", "position_scale", "control_weight",
+               "max_angle", "max_position_error")
+TASK_INVALID: dict[str, st.SearchStrategy[Any]] = {
+    "name": st.one_of(st.just(""), st.integers(), st.none()),
+    "reference": st.one_of(st.integers(), st.text(max_size=3), st.none()),
+    "horizon": not_positive(),
+    "initial_low": st.one_of(st.lists(finite(-1, 1), max_size=3), st.just([0.0, math.nan, 0.0, 0.0]),
+                             st.just([9.0, 0.0, 0.0, 0.0]), st.text(max_size=4), st.integers()),
+    "initial_high": st.one_of(st.lists(finite(-1, 1), min_size=5, max_size=6), st.just([0.0, "a", 0.0, 0.0]),
+                              st.just([-9.0, 0.0, 0.0, 0.0])),
+    "position_scale": st.one_of(finite(-10, 0), st.just(math.nan), st.just(-math.inf), not_a_number()),
+    "control_weight": st.one_of(finite(-10, -1e-9), finite(1.0, 10), non_finite(), not_a_number()),
+    "max_angle": not_positive(),
+    "max_position_error": st.one_of(finite(-10, 0), st.just(math.nan), st.just(-math.inf), not_a_number()),
+}
+
+
 def obs_noise() -> st.SearchStrategy[Any]:
     stds = st.lists(st.one_of(finite(0.0, 1.0), finite(0.0, MAX_OBS_NOISE_STD)), min_size=4, max_size=4)
     return st.one_of(finite(0.0, 100.0), st.integers(0, 100), finite(0.0, MAX_OBS_NOISE_STD / 0.05), stds,

@@ -18,12 +18,21 @@ from functools import partial
 import gymnasium as gym
 import numpy as np
 import pytest
-from env_strategies import INVALID, near_rk4_bound, one_invalid_kwargs, rk4_step_is_stable, valid_kwargs
+from env_strategies import (
+    INVALID,
+    TASK_FIELDS,
+    TASK_INVALID,
+    near_rk4_bound,
+    one_invalid_kwargs,
+    rk4_step_is_stable,
+    valid_kwargs,
+)
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import smc_gym
-from smc_gym.tasks import FAILURE_NAMES
+from smc_gym.references import Constant
+from smc_gym.tasks import FAILURE_NAMES, Task
 
 STEPS = 40  # per example, over as many episodes as fit (a short horizon ends several)
 # FUZZ_EXAMPLES=5000 python -m pytest tests/test_fuzz_env.py hunts longer than the suite's 60.
@@ -135,6 +144,17 @@ def test_several_refused_keywords_name_one_of_them(env_id: str, kwargs: dict, ba
     with pytest.raises((TypeError, ValueError)) as caught:
         maker(env_id, kwargs)(**kwargs)
     assert any(names(str(caught.value), name) for name in bad), (bad, str(caught.value))
+
+
+@FUZZ
+@given(bad=st.sampled_from(sorted(TASK_INVALID)), data=st.data())
+def test_a_task_refuses_a_bad_field_naming_it(bad: str, data) -> None:
+    """A Task is the task= keyword's other form: its fields are checked when it is built."""
+    fields = dict(zip(TASK_FIELDS, ("mine", Constant(0.0), 10.0, (-0.1,) * 4, (0.1,) * 4, 1.0, 0.1, 1.0, 10.0)))
+    fields[bad] = data.draw(TASK_INVALID[bad], label=bad)
+    with pytest.raises((TypeError, ValueError)) as caught:
+        Task(**fields)
+    assert names(str(caught.value), f"Task.{bad}"), (bad, fields[bad], str(caught.value))
 
 
 def test_the_strategies_cover_every_keyword() -> None:
