@@ -114,6 +114,7 @@ def test_every_accepted_configuration_runs_episodes(env_id: str, kwargs: dict, s
     assert all(FAILURE_NAMES[code] is not None for code in failures)
 
 
+@pytest.mark.filterwarnings("ignore:.*render_mode")  # Gymnasium's make, on a refused mode
 @FUZZ
 @given(env_id=st.sampled_from(smc_gym.ENV_IDS), case=one_invalid_kwargs())
 # A dict's bad field named the class (Sine.amplitude), not the keyword the user wrote.
@@ -133,6 +134,7 @@ def test_every_refused_keyword_is_named(env_id: str, case: tuple[dict, str]) -> 
     assert names(str(caught.value), bad), (bad, kwargs[bad], str(caught.value))
 
 
+@pytest.mark.filterwarnings("ignore:.*render_mode")  # Gymnasium's make, on a refused mode
 @FUZZ
 @given(env_id=st.sampled_from(smc_gym.ENV_IDS), kwargs=valid_kwargs(),
        bad=st.lists(st.sampled_from(sorted(INVALID)), min_size=2, max_size=4, unique=True), data=st.data())
