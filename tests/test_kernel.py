@@ -271,6 +271,8 @@ def test_the_kernel_is_keyed_on_the_sources_it_compiles() -> None:
     assert digest in [cell.cell_contents for cell in kernel.SERIAL_KERNEL.py_func.__closure__]
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                    reason="the threaded build needs two numba threads (NUMBA_NUM_THREADS is 1 here)")
 def test_threads_give_way_to_one_thread_while_they_lose() -> None:
     # ThreadChoice on made-up timings (s per step of 1000 envs): serial first,
     # then threads while they win; two losses in a row send 16, then 32 steps
