@@ -363,7 +363,8 @@ def test_each_command_refuses_a_pickle_in_one_line_before_any_work(tmp_path, cap
                          "--scenarios", "none", "--episodes", "1", "--no-figures", "--out", str(out)],
             "robustness": ["--models", models, "--tasks", "stabilise", "--policies", f"ppo-seed0@{models}", "--quick",
                            "--no-figures", "--out", str(out)],
-            "animate": ["--models", models, "--task", "stabilise", "--policies", f"asmc,ppo@{models}", "--out", str(out / "a.gif")],
+            "animate": ["--models", models, "--task", "stabilise", "--policies", f"asmc,ppo@{models}",
+                        "--out", str(out / "a.gif")],
             "check-horizon": [str(folder), "--episodes", "1"]}[command]
     main = {"evaluate": evaluate.main, "robustness": robustness.main, "animate": animate.main,
             "check-horizon": check_horizon.main}[command]
