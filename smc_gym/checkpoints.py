@@ -120,7 +120,10 @@ TRUST_HELP = ("load checkpoints that only unpickling reads (a vecnormalize.pkl, 
 """The help of the commands' ``--trust-checkpoints`` (:func:`load`'s ``trust=True``)."""
 LAYOUT = f"<models>/<algo>/<task>/seed<k>/{MODEL_FILE}"
 
-SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG", "DQN", "RecurrentPPO")
+SB3_CONTRIB_CLASSES = ("RecurrentPPO", "TQC", "TRPO", "ARS", "QRDQN", "CrossQ", "MaskablePPO")
+"""The sb3-contrib algorithms (a package of its own): their classes are ``sb3_contrib.<name>``."""
+SB3_CLASSES = ("PPO", "SAC", "TD3", "A2C", "DDPG", "DQN", *SB3_CONTRIB_CLASSES)
+"""Every algorithm a checkpoint may be of (``model.yaml``'s ``sb3_class``, a policy spec's ``<algo>:``)."""
 # The module of the policy class SB3 records in model.zip -> the algorithm's class
 # (for folders without model.yaml's sb3_class).
 _POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
@@ -440,7 +443,8 @@ def _stamp(zip_path: Path) -> tuple[tuple[str, int, int], ...]:
     return tuple(stamp)
 
 
-def load(path: str | os.PathLike[str], device: str = "cpu", *, trust: bool = False) -> TrainedPolicy:
+def load(path: str | os.PathLike[str], device: str = "cpu", *, trust: bool = False,
+         algorithm: str | None = None) -> TrainedPolicy:
     """A trained SB3 agent (PPO, SAC, ...) as a policy on raw observations, loaded once, running no
     code from the folder.
 
@@ -455,6 +459,9 @@ def load(path: str | os.PathLike[str], device: str = "cpu", *, trust: bool = Fal
         trust: allow unpickling what the safe path cannot read: a ``vecnormalize.pkl`` without
             its ``.npz``, a custom policy class, a ``policy_kwargs`` object. Unpickling runs code
             from the file: only for folders you trust.
+        algorithm: the SB3 class the user says it is (one of :data:`SB3_CLASSES`; a policy spec's
+            ``sac:folder``): it must agree with what the folder says, and names the class that
+            a trusted load of a folder that does not say uses. ``None``: the folder's.
 
     Returns:
         A :class:`~smc_gym.controllers.trained.TrainedPolicy`: the same object for the same
@@ -470,10 +477,10 @@ def load(path: str | os.PathLike[str], device: str = "cpu", *, trust: bool = Fal
     if not isinstance(trust, bool):
         raise TypeError(f"trust must be True or False, got {trust!r}")
     zip_path = _model_zip(path).resolve()
-    return _load_cached(zip_path, str(device), trust, _stamp(zip_path))
+    return _load_cached(zip_path, str(device), trust, _stamp(zip_path), _checked_algorithm(algorithm))
 
 
-def check(path: str | os.PathLike[str], *, trust: bool = False) -> None:
+def check(path: str | os.PathLike[str], *, trust: bool = False, algorithm: str | None = None) -> None:
     """Raise what :func:`load` would raise on the checkpoint's files, without building its network
     (no torch): the checksums, ``model.zip``'s data and the policy it describes, the statistics.
 
@@ -484,7 +491,7 @@ def check(path: str | os.PathLike[str], *, trust: bool = False) -> None:
         FileNotFoundError, UntrustedCheckpointError, CheckpointError, ValueError: as :func:`load`.
     """
     zip_path = _model_zip(path).resolve()
-    info, data, stats_path, _ = _read_plain(zip_path)
+    info, data, stats_path, _ = _read_plain(zip_path, _checked_algorithm(algorithm))
     try:
         policy_spec(zip_path, data, info.get("env_id"))
     except UntrustedCheckpointError:
@@ -494,19 +501,32 @@ def check(path: str | os.PathLike[str], *, trust: bool = False) -> None:
         _statistics(stats_path, trust=False)
 
 
-def _read_plain(zip_path: Path) -> tuple[dict[str, Any], dict[str, Any], Path | None, str | None]:
-    """``model.yaml``, ``model.zip``'s data JSON, the statistics file and the SB3 class, after the checksums."""
+def _checked_algorithm(algorithm: str | None) -> str | None:
+    if algorithm is not None and algorithm not in SB3_CLASSES:
+        raise ValueError(f"algorithm must be one of {SB3_CLASSES} or None, got {algorithm!r}")
+    return algorithm
+
+
+def _read_plain(zip_path: Path, algorithm: str | None = None
+                ) -> tuple[dict[str, Any], dict[str, Any], Path | None, str | None]:
+    """``model.yaml``, ``model.zip``'s data JSON, the statistics file and the SB3 class (the folder's,
+    or the ``algorithm`` given, which must agree with it), after the checksums."""
     info = _info_of(zip_path)
     if zip_path.name == MODEL_FILE:
         verify_checksums(zip_path.parent, info, (MODEL_FILE, STATISTICS_FILE))
     data = read_zip_data(zip_path)
-    return info, data, _statistics_beside(zip_path), _sb3_class(zip_path, info, data)
+    found = _sb3_class(zip_path, info, data)
+    # The policy module in the zip cannot tell PPO from A2C, TD3 from DDPG: only model.yaml contradicts.
+    if algorithm is not None and info.get("sb3_class") not in (None, algorithm):
+        raise ValueError(f"{zip_path.parent / MODEL_INFO_FILE}: the folder holds a {found} model, not "
+                         f"{algorithm} as given")
+    return info, data, _statistics_beside(zip_path), algorithm or found
 
 
 @functools.lru_cache(maxsize=_CACHE_SIZE)
-def _load_cached(zip_path: Path, device: str, trust: bool, stamp: tuple[tuple[str, int, int], ...]
-                 ) -> TrainedPolicy:
-    info, data, stats_path, sb3_class = _read_plain(zip_path)
+def _load_cached(zip_path: Path, device: str, trust: bool, stamp: tuple[tuple[str, int, int], ...],
+                 algorithm: str | None = None) -> TrainedPolicy:
+    info, data, stats_path, sb3_class = _read_plain(zip_path, algorithm)
     with require("rl", "loading a trained agent"):
         import stable_baselines3  # noqa: F401  (and torch: what building the network needs)
     network = _network(zip_path, data, info, sb3_class, device, trust)
@@ -545,10 +565,10 @@ def _statistics(path: Path, trust: bool) -> Statistics:
 
 
 def _algorithm_class(sb3_class: str) -> Any:
-    if sb3_class == "RecurrentPPO":
+    if sb3_class in SB3_CONTRIB_CLASSES:
         import sb3_contrib  # the ImportError says: sb3-contrib is a package of its own
 
-        return sb3_contrib.RecurrentPPO
+        return getattr(sb3_contrib, sb3_class)
     import stable_baselines3
 
     return getattr(stable_baselines3, sb3_class)
@@ -575,7 +595,8 @@ def _load_sb3_model(cls: Any, zip_path: Path, device: str) -> Any:
 
 
 __all__ = [
-    "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "SB3_CLASSES", "SHIPPED_ALGORITHMS", "SHIPPED_ROOT",
+    "ALGORITHMS", "LAYOUT", "MODEL_FILE", "MODEL_INFO_FILE", "SB3_CLASSES", "SB3_CONTRIB_CLASSES",
+    "SHIPPED_ALGORITHMS", "SHIPPED_ROOT",
     "SOURCE_MARK", "STATISTICS_FILE", "TRUST_HELP", "USER_MODELS", "VECNORMALIZE_FILE", "Checkpoint",
     "CheckpointError", "Unused", "UntrustedCheckpointError", "algorithm_of", "check", "find", "folder_text", "load",
     "pretrained", "read_model_info", "resolve_label", "search_order", "seed_folder", "split_label", "unused",

@@ -444,8 +444,10 @@ def compare_scenarios(policies: Mapping[str, PolicyOrFactory], task: str, scenar
     :func:`run_batch`: scenario name -> label -> :class:`Rollouts`.
 
     Args:
-        policies: label -> policy or factory ``env -> policy`` (built on an env of the first
-            scenario, which carries the nominal parameters, dt and max force).
+        policies: label -> policy, factory ``env -> policy`` (built on an env of the first
+            scenario, which carries the nominal parameters, dt and max force) or policy spec
+            (:mod:`smc_gym.policy_spec`: ``"lqr"``, ``"ppo"`` (its training seed 0),
+            ``"runs/mysac"``, ``"mypkg.control:make_pd"``, ``"path/to/file.py:make_pd"``).
         task: a task name of :data:`smc_gym.tasks.TASKS`.
         scenarios: names of :data:`smc_gym.scenarios.SCENARIOS` or
             :class:`~smc_gym.scenarios.Scenario` (the user's settings under the user's name,
@@ -462,6 +464,9 @@ def compare_scenarios(policies: Mapping[str, PolicyOrFactory], task: str, scenar
             differ in a setting the envs of one vector env share, an unknown task or scenario.
         TypeError: ``scenarios`` is not a sequence.
     """
+    from .policy_spec import as_policy
+
+    policies = {label: as_policy(policy, task) for label, policy in policies.items()}
     seeds = episode_seeds(n_episodes, seed)
     chosen, configs = _scenario_configs(task, scenarios, env_kwargs)
     recorder = RecordRollouts(task=task, diagnostics=record_diagnostics)

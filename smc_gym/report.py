@@ -25,6 +25,7 @@ from .controllers import BASELINES
 from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
 from .paired import Runs, check_reference, default_reference, paired_rows, paired_section, write_paired_csv
+from .policy_spec import PolicySpec
 from .recorders import Fanout, RecordRollouts
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
@@ -165,10 +166,14 @@ def _missing(label: str, task: str, models_dir: str | os.PathLike[str] | None, s
     return f"{label} is the package's checkpoint, which --no-shipped leaves out{yours}"
 
 
-def policy_sources(labels: Iterable[str]) -> str:
+def policy_sources(labels: Iterable[str], specs: Mapping[str, PolicySpec] | None = None) -> str:
     """Where each policy of ``labels`` came from, as one Markdown sentence per kind: the
-    baselines, the checkpoints shipped in the package, each user's folder."""
+    baselines, the checkpoints shipped in the package, each user's folder, and each user's
+    policy spec of ``specs`` (label -> :class:`~smc_gym.policy_spec.PolicySpec`: a checkpoint
+    folder, a ``module:callable``, a labelled baseline)."""
     labels = list(dict.fromkeys(labels))
+    specs = {label: spec for label, spec in (specs or {}).items() if label in labels}
+    labels = [lab for lab in labels if lab not in specs]
     baselines = [lab for lab in labels if lab in BASELINES]
     shipped = [lab for lab in labels if lab in RL_ALGORITHMS]
     mine = [lab for lab in labels if checkpoints.split_label(lab)[1] is not None]
@@ -181,6 +186,7 @@ def policy_sources(labels: Iterable[str]) -> str:
     for label in mine:
         name, root = checkpoints.split_label(label)
         parts.append(f"`{label}`: your checkpoints `{Path(root) / name}/<task>/seed<k>/` (not shipped).")
+    parts += [spec.source() for spec in specs.values()]
     return " ".join(parts)
 
 
@@ -411,7 +417,8 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
     # The overlay figures read the kept episodes' states and forces, not the policies' diagnostics:
     # without them each sliding-mode law runs its compiled predict.
     kept = RecordRollouts(task=task, diagnostics=False, envs=kept_envs)
-    with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) for e in named.values())):
+    with _one_thread(torch_too=any(isinstance(e, TrainedSeeds) or getattr(e, "uses_torch", False)
+                                   for e in named.values())):
         batch = run_batch(runnable, [EnvConfig(**env_kwargs_of(task, s)) for s in scenarios], seeds,
                           recorder=Fanout(summaries, kept) if kept_envs else summaries)
     episodes = summaries.result()
@@ -562,10 +569,11 @@ def first_figures(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
     return chosen
 
 
-def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[str] = ()) -> str:
+def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[str] = (),
+                    specs: Mapping[str, PolicySpec] | None = None) -> str:
     """The Markdown text above the table of ``summary.md``; ``labels``: the policies of the
-    table, whose sources (:func:`policy_sources`) it names."""
-    sources = policy_sources(labels)
+    table, whose sources (:func:`policy_sources`, with the user's ``specs``) it names."""
+    sources = policy_sources(labels, specs)
     return (f"# Baseline evaluation\n\nRegenerate: `{command}`\n\n"
             + (f"Policies: {sources}\n\n" if sources else "") +
             f"Each row: one policy on one task and scenario, over {n_episodes} episodes "
@@ -594,14 +602,16 @@ def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[s
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
                  figures: bool = True, progress: Callable[[str], None] | None = None,
-                 jobs: int | None = 1, reference: str | None = None) -> list[Path]:
+                 jobs: int | None = 1, reference: str | None = None,
+                 specs: Mapping[str, PolicySpec] | None = None) -> list[Path]:
     """Write ``summary.csv``, ``paired.csv``, ``summary.md`` and (``figures``) the PNGs under
     ``out_dir/figures``, each atomically. Returns the written paths.
 
     ``jobs``: worker processes drawing the figures (1: here, one after the other;
     ``None``: the runner's default); the files do not depend on it. ``reference``: the policy the
     others are compared with, episode by episode (:mod:`smc_gym.paired`; ``None``:
-    :func:`smc_gym.paired.default_reference` of the table's policies).
+    :func:`smc_gym.paired.default_reference` of the table's policies). ``specs``: the user's policy
+    specs by label, for where ``summary.md`` says each policy came from (:func:`policy_sources`).
 
     Raises:
         ValueError: ``reference`` is not one of the table's policies (before any file is written).
@@ -613,7 +623,7 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
     paired = paired_rows(result.episodes, reference) if reference else []
     paths = [write_summary_csv(result.rows, out / "summary.csv"), write_paired_csv(paired, out / "paired.csv"),
              atomic_write_text(out / "summary.md",
-                               report_preamble(n_episodes, seed, command, labels)
+                               report_preamble(n_episodes, seed, command, labels, specs)
                                + "## Overview\n\n" + overview_markdown(result.rows)
                                + "\n" + paired_section(paired, reference)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]

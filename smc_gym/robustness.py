@@ -616,14 +616,26 @@ def cell_row(episodes: CellEpisodes) -> dict[str, Any]:
 
 # ----------------------------------------------------------------- policies
 
-def build_policy(name: str, task: str, checkpoint: str | None = None, trust: bool = False) -> Any:
+def build_policy(name: str, task: str, checkpoint: str | None = None, trust: bool = False,
+                 spec: str | None = None) -> Any:
     """The policy ``name`` for ``task``, from the nominal model: a baseline of
-    :data:`smc_gym.controllers.BASELINES`, or the RL checkpoint folder ``checkpoint``
+    :data:`smc_gym.controllers.BASELINES`, the RL checkpoint folder ``checkpoint``
     (:func:`smc_gym.checkpoints.load` with ``trust``: one load per worker process and checkpoint; a
-    policy is pure, its state travels in predict's state argument, so sharing it between cells is safe)."""
+    policy is pure, its state travels in predict's state argument, so sharing it between cells is safe),
+    or the policy spec ``spec`` (:func:`smc_gym.policy_spec.build`: a ``module:callable`` is imported
+    here, in the worker, from its text; a checkpoint folder; ``name`` is then its label only)."""
     from .controllers import BASELINES
     from .evaluation import make_env
 
+    if spec is not None:
+        from .policy_spec import build, parse_spec
+
+        parsed = parse_spec(spec)
+        if parsed.kind == "folder":
+            import torch
+
+            torch.set_num_threads(1)
+        return build(parsed, task, make_env(task), trust=trust)
     if checkpoint is not None:
         # One torch thread per worker: the workers are the parallelism, and a
         # batch of a few hundred observations gains nothing from more threads.
@@ -642,16 +654,16 @@ def build_policy(name: str, task: str, checkpoint: str | None = None, trust: boo
 
 
 def sweeps_job(task: str, policy: str, sweeps: Sequence[tuple[str, Sequence[float]]], seeds: tuple[int, ...],
-               checkpoint: str | None = None, trust: bool = False) -> list[dict[str, Any]]:
+               checkpoint: str | None = None, trust: bool = False, spec: str | None = None) -> list[dict[str, Any]]:
     """One row per level of several sweeps (``(sweep, levels)`` pairs) on one
     task and policy, in that order: labels, ``detail`` (the worst corner, for a
     corner sweep) and :func:`cell_row`. Every episode of every level (every
     corner of every level, for a corner sweep) runs in the batches of one
     :func:`run_cells` call, which runs a configuration that several sweeps
     share (the nominal plant) once. A pure function of its arguments (worker
-    processes run it); ``seeds`` as from :func:`smc_gym.evaluation.episode_seeds`; ``trust`` as
-    :func:`build_policy`'s."""
-    built = build_policy(policy, task, checkpoint, trust)
+    processes run it); ``seeds`` as from :func:`smc_gym.evaluation.episode_seeds`; ``trust`` and
+    ``spec`` as :func:`build_policy`'s."""
+    built = build_policy(policy, task, checkpoint, trust, spec)
     # Per sweep and level: the settings of its cells (a corner sweep: its corners').
     plan = []
     for sweep, levels in sweeps:
@@ -674,14 +686,15 @@ def sweeps_job(task: str, policy: str, sweeps: Sequence[tuple[str, Sequence[floa
 
 
 def roa_job(grid_name: str, policy: str, points: int, first_row: int, n_rows: int, seed: int,
-            checkpoint: str | None = None, trust: bool = False) -> np.ndarray:
+            checkpoint: str | None = None, trust: bool = False, spec: str | None = None) -> np.ndarray:
     """Rows ``first_row .. first_row + n_rows - 1`` of a region-of-attraction
     grid of ``points x points``: ``(n_rows, points)`` bool, True where the
     episode from that initial state succeeds inside the settling band.
-    Grid point ``k`` (flat, row-major) runs on reset seed ``seed + k``; ``trust`` as :func:`build_policy`'s."""
+    Grid point ``k`` (flat, row-major) runs on reset seed ``seed + k``; ``trust`` and ``spec`` as
+    :func:`build_policy`'s."""
     roa = ROA_GRIDS[grid_name]
     states = roa.initial_states(points)[first_row * points:(first_row + n_rows) * points]
-    built = build_policy(policy, roa.task, checkpoint, trust)
+    built = build_policy(policy, roa.task, checkpoint, trust, spec)
     first = seed + first_row * points
     (cell,) = run_cells(built, roa.task, [{"disturbance": "none"}], range(first, first + len(states)), states)
     return cell.in_band.reshape(n_rows, points)

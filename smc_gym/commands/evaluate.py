@@ -66,10 +66,12 @@ from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.extras import require
 from smc_gym.io import prepare_output_dir
 from smc_gym.paired import DEFAULT_REFERENCE, default_reference
+from smc_gym.policy_spec import FORMS, split_requested, taken_labels
+from smc_gym.policy_spec import check as check_spec
+from smc_gym.policy_spec import resolve as resolve_spec
 from smc_gym.report import (
     ALL_SCENARIOS,
     ALL_TASKS,
-    RL_ALGORITHMS,
     GridProgress,
     TrainedSeeds,
     factories,
@@ -103,10 +105,10 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
                         help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
     parser.add_argument("--policies", type=_list, default=None,
-                        help=f"comma-separated policies out of {','.join((*BASELINES, *RL_ALGORITHMS))} and the "
-                             "labels of your checkpoints (<name>@<models folder>, or the bare <name> where no "
-                             "other policy has it); a trained policy runs all its training seeds (default: every "
-                             "baseline, plus every trained policy on each task where it has checkpoints)")
+                        help=f"comma-separated policy specs: {FORMS} (e.g. mypd=mypkg.control:make_pd, "
+                             "mysac=sac:runs/mysac); a bare <name> of your models folder where no other policy "
+                             "has it; a trained label runs all its training seeds (default: every baseline, plus "
+                             "every trained policy on each task where it has checkpoints)")
     parser.add_argument("--scenarios", type=_list, default=list(ALL_SCENARIOS),
                         help=f"comma-separated scenarios (default: all: {','.join(ALL_SCENARIOS)})")
     parser.add_argument("--episodes", type=int, default=20, help="episodes (seeds) per run (default: 20)")
@@ -159,8 +161,12 @@ def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Na
             args.models = DEFAULT_MODELS
         elif not args.models.is_dir():
             raise ValueError(f"--models {args.models} is not a folder (it must hold <name>/<task>/seed<k>/model.zip)")
-        if args.policies is not None:
-            args.policies = resolve_policy_names(args.policies, args.tasks, _user_folder(args), not args.no_shipped)
+        args.specs = {}
+        if args.policies is not None:  # the user's specs (folders, module:callable) apart from the names
+            found = policy_names(args.tasks, _user_folder(args), not args.no_shipped)
+            names, args.specs = split_requested(args.policies, taken_labels(found))
+            args.policies = [*(resolve_policy_names(names, args.tasks, _user_folder(args), not args.no_shipped)
+                               if names else []), *args.specs]
     except ValueError as problem:
         parser.exit(2, f"{prog}: error: {problem}\n")
     return args
@@ -174,11 +180,16 @@ def _policies(args: argparse.Namespace, prog: str) -> dict[str, Any] | int:
     models = _user_folder(args)
     try:
         requested = args.policies is not None
-        names = args.policies if requested else policy_names(args.tasks, models, shipped)
+        names = [n for n in args.policies if n not in args.specs] if requested else \
+            policy_names(args.tasks, models, shipped)
         require = requested and any(name not in BASELINES for name in names)
         policies = {task: factories(names, task, models, require_trained=require, shipped=shipped)
                     for task in args.tasks}
         policies = {task: checked(named, args.trust_checkpoints) for task, named in policies.items()}
+        for task, named in policies.items():  # each user's spec loaded once at the door: one line if not
+            for label, spec in args.specs.items():
+                check_spec(spec, task, args.trust_checkpoints)
+                named[label] = resolve_spec(spec, args.trust_checkpoints)
         if args.reference is not None:  # one of the run's labels (a bare name of a user's folder too)
             args.reference = checkpoints.resolve_label(
                 args.reference, list(dict.fromkeys(lab for named in policies.values() for lab in named)), "--reference")
@@ -199,11 +210,11 @@ def _used_folders(policies: dict[str, Any]) -> list[str]:
             if isinstance(entry, TrainedSeeds) for _, folder in entry.folders]
 
 
-def run_header(policies: dict[str, Any]) -> str:
-    """What the run prints first: every policy and where it came from, and a user's
-    checkpoints' folders (those the run loads)."""
+def run_header(policies: dict[str, Any], specs: dict[str, Any] | None = None) -> str:
+    """What the run prints first: every policy and where it came from (the user's ``specs`` too),
+    and a user's checkpoints' folders (those the run loads)."""
     labels = list(dict.fromkeys(label for named in policies.values() for label in named))
-    lines = [f"Policies: {policy_sources(labels).replace('`', '')}"]
+    lines = [f"Policies: {policy_sources(labels, specs).replace('`', '')}"]
     mine = {}
     for named in policies.values():
         for label, entry in named.items():
@@ -292,7 +303,7 @@ def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | N
     with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as figures:
         paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
                              progress=lambda _: figures.update(), jobs=args.jobs if args.backend == "local" else 1,
-                             reference=args.reference)
+                             reference=args.reference, specs=args.specs)
     return result, paths, rolled_out - started, time.perf_counter() - rolled_out
 
 
@@ -311,7 +322,7 @@ def main(argv: list[str] | None, prog: str) -> int:
     policies = _policies(args, prog)
     if isinstance(policies, int):
         return policies
-    print(run_header(policies), flush=True)
+    print(run_header(policies, args.specs), flush=True)
     warn_unused(prog, _user_folder(args), _used_folders(policies), args.tasks)
     # One pool of local workers for the rollouts and the figures: the figures find the workers
     # started, with their modules imported.

@@ -61,6 +61,8 @@ from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import episode_seeds
 from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.policy_spec import PolicySpec, split_requested, taken_labels
+from smc_gym.policy_spec import check as check_spec
 from smc_gym.report import policy_sources, validate_names
 from smc_gym.robustness import (
     ALL_TASKS,
@@ -147,6 +149,12 @@ def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.
             raise ValueError(f"--models: {args.models} is not a folder (it must hold {checkpoints.LAYOUT})")
         if args.models is None and checkpoints.USER_MODELS.is_dir():
             args.models = checkpoints.USER_MODELS
+        args.specs = {}
+        if args.policies is not None:  # the user's specs (folders, module:callable) apart from the names
+            taken = [c.name for task in TASKS for c in checkpoints.search_order(
+                checkpoints.find(task, args.models, shipped=not args.no_shipped))]
+            args.policies, args.specs = split_requested(
+                args.policies, taken_labels([*taken, *map(checkpoints.algorithm_of, taken)]))
         existing = next(p for p in (args.out.absolute(), *args.out.absolute().parents) if p.exists())
         if existing == args.out.absolute() and not existing.is_dir():
             raise ValueError(f"--out: {args.out} exists and is not a folder")
@@ -239,7 +247,7 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
         for policy, checkpoint in policies[task].items():
             # Every sweep of a (task, policy) in one job: large batches, one policy call per step for
             # all of them, and the configurations they share (the nominal plant) run once.
-            jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, checkpoint), trusted(args, checkpoint),
+            jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, folder_of(checkpoint)), trusted(args, checkpoint),
                             label=f"task={task} policy={policy} sweeps={ranges} {seed_range}",
                             cost=TASKS[task].horizon * len(seeds) * cells))
     if ROA in args.sweeps:
@@ -253,7 +261,8 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
                 for first in range(0, points, rows):
                     n_rows = min(rows, points - first)
                     first_seed = args.seed + first * points
-                    jobs.append(Job(roa_job, (grid.name, policy, points, first, n_rows, args.seed, checkpoint),
+                    jobs.append(Job(roa_job, (grid.name, policy, points, first, n_rows, args.seed,
+                                              folder_of(checkpoint)),
                                     trusted(args, checkpoint),
                                     label=(f"sweep={grid.name} task={grid.task} policy={policy} rows={first}.."
                                            f"{first + n_rows - 1} of {points} "
@@ -262,10 +271,28 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
     return jobs
 
 
-def trusted(args: argparse.Namespace, checkpoint: str | None) -> dict[str, bool]:
-    """A checkpoint job's keyword arguments: ``trust=True`` with ``--trust-checkpoints``, else none
-    (so that a job's arguments do not change unless the flag is given)."""
-    return {"trust": True} if args.trust_checkpoints and checkpoint is not None else {}
+def trusted(args: argparse.Namespace, checkpoint: str | PolicySpec | None) -> dict[str, Any]:
+    """A job's keyword arguments: ``trust=True`` with ``--trust-checkpoints`` for a checkpoint, a user's
+    spec's portable text (``spec``, imported in the worker), else none (so that a job's arguments do
+    not change unless the flag or a spec is given)."""
+    spec = {"spec": checkpoint.body} if isinstance(checkpoint, PolicySpec) else {}
+    loads = checkpoint is not None and (not spec or checkpoint.kind == "folder")  # type: ignore[union-attr]
+    return {**({"trust": True} if args.trust_checkpoints and loads else {}), **spec}
+
+
+def folder_of(checkpoint: str | PolicySpec | None) -> str | None:
+    """A job's checkpoint argument: the folder of a found checkpoint (a spec travels as ``spec``)."""
+    return checkpoint if isinstance(checkpoint, str) else None
+
+
+def with_specs(policies: dict[str, dict[str, Any]], specs: Mapping[str, PolicySpec], trust: bool
+               ) -> dict[str, dict[str, Any]]:
+    """``policies`` with the user's specs on every task, each loaded once at the door (one line if not)."""
+    for task, named in policies.items():
+        for label, spec in specs.items():
+            check_spec(spec, task, trust)
+            named[label] = spec
+    return policies
 
 
 # -------------------------------------------------------------- assemble
@@ -387,7 +414,8 @@ def breaking_markdown(breaks: Sequence[Mapping[str, Any]], roa: Sequence[Mapping
 
 
 def preamble(args: argparse.Namespace, command: str, policies: Sequence[str] = ()) -> str:
-    sources = policy_sources(checkpoints.algorithm_of(p) for p in policies)
+    specs = getattr(args, "specs", {})
+    sources = policy_sources((p if p in specs else checkpoints.algorithm_of(p) for p in policies), specs)
     return (f"# Robustness: breaking points\n\nRegenerate: `{command}`\n\n"
             + (f"Policies: {sources} A checkpoint's name ends in its training seed "
                "(`ppo-seed1`, `ppo-seed1@models`).\n\n" if sources else "") +
@@ -525,14 +553,16 @@ def main(argv: list[str] | None, prog: str) -> int:
         warn(prog, message)
 
     try:
-        policies = resolve_policies(args.policies, args.tasks, args.models, say, shipped=not args.no_shipped)
-        for folder in dict.fromkeys(f for named in policies.values() for f in named.values() if f is not None):
+        policies = resolve_policies(args.policies, args.tasks, args.models, say, shipped=not args.no_shipped) \
+            if args.policies != [] else {task: {} for task in args.tasks}  # [] where --policies is specs only
+        policies = with_specs(policies, args.specs, args.trust_checkpoints)
+        for folder in dict.fromkeys(f for named in policies.values() for f in named.values() if isinstance(f, str)):
             checkpoints.check(folder, trust=args.trust_checkpoints)  # at the door, not in a worker
     except ValueError as problem:
         error(prog, str(problem))
         return 2
-    print(run_header(policies), flush=True)
-    used = [folder for named in policies.values() for folder in named.values() if folder is not None]
+    print(run_header(policies, args.specs), flush=True)
+    used = [folder for named in policies.values() for folder in named.values() if isinstance(folder, str)]
     warn_unused(prog, args.models, used, args.tasks, task_reason="not in --tasks (or not swept)")
     jobs = plan_jobs(args, policies, say)
     if not jobs:
@@ -545,14 +575,15 @@ def main(argv: list[str] | None, prog: str) -> int:
         return run_and_write(args, jobs, policies, start, argv, prog)
 
 
-def run_header(policies: Mapping[str, Mapping[str, str | None]]) -> str:
-    """What the run prints first: every policy and where it came from, and the folders of a
-    user's checkpoints."""
+def run_header(policies: Mapping[str, Mapping[str, Any]], specs: Mapping[str, PolicySpec] | None = None) -> str:
+    """What the run prints first: every policy and where it came from (the user's ``specs`` too),
+    and the folders of a user's checkpoints."""
     names = list(dict.fromkeys(name for named in policies.values() for name in named))
-    lines = [f"Policies: {policy_sources(checkpoints.algorithm_of(n) for n in names).replace('`', '')}"]
+    sources = policy_sources((n if n in (specs or {}) else checkpoints.algorithm_of(n) for n in names), specs)
+    lines = [f"Policies: {sources.replace('`', '')}"]
     for task, named in policies.items():
         lines += [f"  {name} on {task}: {folder}" for name, folder in named.items()
-                  if folder is not None and checkpoints.split_label(name)[1] is not None]
+                  if isinstance(folder, str) and checkpoints.split_label(name)[1] is not None]
     return "\n".join(lines)
 
 
