@@ -153,7 +153,8 @@ def _parse_body(text: str, body: str, label: str) -> PolicySpec:
             raise PolicySpecError(text, "module:callable must be two dotted Python names")
         return PolicySpec("callable", body, label or tail.rsplit(".", 1)[-1], text, labelled=bool(label))
     name, mark, _ = body.partition(SOURCE_MARK)
-    if "/" in body and not (mark and "/" not in name) or os.sep in name or body.endswith(".zip"):
+    if "/" in body and not (mark and "/" not in name) or os.sep in name or body.endswith(".zip") \
+            or body in (".", "..") or body.startswith("~"):
         return _folder(text, body, label, None)
     if label and body in BASELINES:
         return PolicySpec("baseline", body, label, text, labelled=True)

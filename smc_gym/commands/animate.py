@@ -10,9 +10,12 @@ the names of ``smc_gym.controllers.BASELINES``, a shipped algorithm (``ppo``,
 of the user's folder (``--models DIR``, default ``models/`` of the current
 folder if it exists) under their own labels, ``<name>@DIR`` (or the bare
 ``<name>`` where no shipped algorithm has it): its seed-0 checkpoint
-(``smc_gym.checkpoints.find``), as in ``baselines/evaluate.py``. Exit status 2
-on a bad argument, an output that cannot be written or a missing checkpoint,
-before any rollout; 130 on Ctrl-C.
+(``smc_gym.checkpoints.find``), as in ``baselines/evaluate.py``; and any other
+policy spec (``smc_gym.policy_spec``: a checkpoint folder ``[<algo>:]path``,
+``module:callable``, ``path/to/file.py:callable``, each as ``<label>=<spec>``
+to name its panel). Exit status 2 on a bad argument, a spec that cannot be
+loaded, an output that cannot be written or a missing checkpoint, before any
+rollout; 130 on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ from smc_gym.commands.common import entry_point
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import compare
 from smc_gym.extras import require
+from smc_gym.policy_spec import FORMS, split_requested, taken_labels
+from smc_gym.policy_spec import check as check_spec
+from smc_gym.policy_spec import resolve as resolve_spec
 from smc_gym.rendering import animation_frames, write_gif
 from smc_gym.tasks import TASKS
 
@@ -76,8 +82,8 @@ def parse_args(argv: list[str] | None, prog: str = "animate.py") -> argparse.Nam
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="square", help=f"one of {', '.join(TASKS)} (default: square)")
     parser.add_argument("--policies", type=_list, default=["asmc", "lqr", PPO],
-                        help=f"comma-separated, out of {','.join((*BASELINES, *checkpoints.ALGORITHMS))} and your "
-                             "checkpoints' labels <name>@<models> (default: asmc,lqr,ppo)")
+                        help=f"comma-separated policy specs: {FORMS}; a checkpoint label takes the task's "
+                             "seed-0 checkpoint (default: asmc,lqr,ppo)")
     parser.add_argument("--seed", type=int, default=1000, help="the episode's reset seed (default: 1000)")
     parser.add_argument("--out", type=Path, default=None, help="the GIF (default: docs/figures/<task>.gif)")
     parser.add_argument("--fps", type=float, default=10.0, help="GIF frames per second (default: 10)")
@@ -110,8 +116,8 @@ def _check(args: argparse.Namespace) -> None:
     known = [*BASELINES, *trained_labels(args.models)]
     if not args.policies:
         raise ValueError(f"--policies must name at least one of {','.join(known)}")
-    args.policies = list(dict.fromkeys(checkpoints.resolve_label(name, known)
-                                       for name in args.policies))
+    names, args.specs = split_requested(args.policies, taken_labels(known))
+    args.policies = [*dict.fromkeys(checkpoints.resolve_label(name, known) for name in names), *args.specs]
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     if not (math.isfinite(args.fps) and args.fps > 0):
@@ -128,7 +134,9 @@ def _check(args: argparse.Namespace) -> None:
     if args.out is None:
         args.out = Path("docs") / "figures" / f"{args.task}.gif"
     args.checkpoints = {name: find_checkpoint(args.task, args.models, name)
-                        for name in args.policies if name not in BASELINES}
+                        for name in args.policies if name not in BASELINES and name not in args.specs}
+    for spec in args.specs.values():
+        check_spec(spec, args.task, args.trust_checkpoints)
     for folder in args.checkpoints.values():
         checkpoints.check(folder, trust=args.trust_checkpoints)  # damaged or refused: exit 2, one line
     check_writable(args.out)  # last: it creates the output folder
@@ -140,7 +148,8 @@ def main(argv: list[str] | None, prog: str) -> int:
     with require("study", "smc-gym animate's progress bar"):
         from tqdm import tqdm
 
-    policies = {name: (BASELINES[name] if name in BASELINES
+    policies = {name: (resolve_spec(args.specs[name], args.trust_checkpoints) if name in args.specs
+                       else BASELINES[name] if name in BASELINES
                        else checkpoints.load(args.checkpoints[name], trust=args.trust_checkpoints))
                 for name in args.policies}
     rollouts = compare(policies, args.task, n_episodes=1, seed=args.seed)

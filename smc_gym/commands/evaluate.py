@@ -15,7 +15,11 @@ a task. A user's checkpoints appear beside the shipped ones under their own
 label, ``<name>@<folder>`` (``ppo@models``, ``myppo@models``:
 ``smc_gym.checkpoints``): never under a shipped name. ``--policies myppo``
 takes the user's ``myppo`` where no baseline or shipped algorithm has that
-name. By default every policy is included on each task where it has
+name. ``--policies`` also takes any other policy spec (``smc_gym.policy_spec``): a
+checkpoint folder of any SB3 or sb3-contrib algorithm, ``[<algo>:]path/to/folder``,
+a factory ``module:callable`` or ``path/to/file.py:callable``, each optionally
+labelled ``<label>=<spec>`` (``mypd=mypkg.control:make_pd``); they run after the
+named policies, under their labels. By default every policy is included on each task where it has
 checkpoints. A trained policy's row pools all its seeds, with 95 % intervals,
 and its per-seed rows follow (``smc_gym.tables``). The run prints where each
 policy came from first, and warns about what it found under the user's folder
@@ -36,7 +40,8 @@ Checkpoints load without running code from their folders
 (``smc_gym.checkpoints.load``); one that only unpickling reads (a
 ``vecnormalize.pkl``, a custom policy class) needs ``--trust-checkpoints``.
 
-Exit status 2, before any work, on a bad argument, a ``--models`` folder that
+Exit status 2, before any work, on a bad argument, a policy spec that cannot be
+loaded (one line: the spec, why, the forms), a ``--models`` folder that
 does not exist, an ``--out`` folder that cannot be written, a requested
 checkpoint that is missing, or a checkpoint that is damaged or refused without
 ``--trust-checkpoints`` (one line naming its file); 1 if a cell fails (the

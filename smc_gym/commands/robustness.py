@@ -18,8 +18,11 @@ named ``<algo>-seed<k>``, and beside them those of the user's folder
 ``<name>/<task>/seed<k>/model.zip`` named ``<name>-seed<k>@<folder>``
 (``ppo-seed0@models``): a user's checkpoint never takes a shipped name, as in
 ``baselines/evaluate.py``. ``--policies`` takes these names, an algorithm's
-label for all its seeds (``ppo``, ``ppo@models``), and a bare name only the
-user's folder has (``myppo``). The run prints where each policy came from
+label for all its seeds (``ppo``, ``ppo@models``), a bare name only the
+user's folder has (``myppo``), and any other policy spec (``smc_gym.policy_spec``:
+a checkpoint folder ``[<algo>:]path``, ``module:callable``,
+``path/to/file.py:callable``, each as ``<label>=<spec>`` to name its rows), which
+travels to the workers as its text and is imported there. The run prints where each policy came from
 first, and warns about what it found under the user's folder and does not use.
 
 Each (task, policy), with all its sweeps, and each block of region-of-attraction rows is a job
@@ -31,7 +34,8 @@ Checkpoints load without running code from their folders
 (``smc_gym.checkpoints.load``); one that only unpickling reads (a
 ``vecnormalize.pkl``, a custom policy class) needs ``--trust-checkpoints``.
 
-Exit status 2 on a bad argument, a missing path, or a checkpoint that is
+Exit status 2 on a bad argument, a missing path, a policy spec that cannot be
+loaded (one line: the spec, why, the forms), or a checkpoint that is
 damaged or refused without ``--trust-checkpoints`` (one line naming its file,
 before any work); 1 if a job fails (the message names its cell; no file is
 written, earlier results stay); 130 on Ctrl-C (one line; no file is
@@ -61,7 +65,7 @@ from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import episode_seeds
 from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
-from smc_gym.policy_spec import PolicySpec, split_requested, taken_labels
+from smc_gym.policy_spec import FORMS, PolicySpec, split_requested, taken_labels
 from smc_gym.policy_spec import check as check_spec
 from smc_gym.report import policy_sources, validate_names
 from smc_gym.robustness import (
@@ -109,9 +113,9 @@ def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.
     parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
                         help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
     parser.add_argument("--policies", type=_list, default=None,
-                        help=f"comma-separated policies out of {','.join(BASELINES)} and the checkpoints' names "
-                             "(ppo-seed1, ppo-seed0@models) or an algorithm's label for all its seeds (ppo, "
-                             "ppo@models, or the bare name of your folder's myppo) (default: all of them)")
+                        help=f"comma-separated policy specs: {FORMS}; also the checkpoints' names (ppo-seed1, "
+                             "ppo-seed0@models); an algorithm's label runs all its seeds (ppo, ppo@models, or the "
+                             "bare name of your folder's myppo) (default: every baseline and checkpoint)")
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"episodes (seeds) per cell (default: {DEFAULT_EPISODES}; {QUICK_EPISODES} with --quick)")
     parser.add_argument("--seed", type=int, default=SWEEP_SEED,
@@ -149,12 +153,7 @@ def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.
             raise ValueError(f"--models: {args.models} is not a folder (it must hold {checkpoints.LAYOUT})")
         if args.models is None and checkpoints.USER_MODELS.is_dir():
             args.models = checkpoints.USER_MODELS
-        args.specs = {}
-        if args.policies is not None:  # the user's specs (folders, module:callable) apart from the names
-            taken = [c.name for task in TASKS for c in checkpoints.search_order(
-                checkpoints.find(task, args.models, shipped=not args.no_shipped))]
-            args.policies, args.specs = split_requested(
-                args.policies, taken_labels([*taken, *map(checkpoints.algorithm_of, taken)]))
+        args.policies, args.specs = _split_specs(args)
         existing = next(p for p in (args.out.absolute(), *args.out.absolute().parents) if p.exists())
         if existing == args.out.absolute() and not existing.is_dir():
             raise ValueError(f"--out: {args.out} exists and is not a folder")
@@ -164,6 +163,16 @@ def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.
         parser.exit(2, f"{prog}: error: {problem}\n")
     args.episodes = args.episodes or (QUICK_EPISODES if args.quick else DEFAULT_EPISODES)
     return args
+
+
+def _split_specs(args: argparse.Namespace) -> tuple[list[str] | None, dict[str, PolicySpec]]:
+    """``--policies`` as the names to resolve and the user's specs (folders, ``module:callable``) by label,
+    whose labels must not be the names of the checkpoints found."""
+    if args.policies is None:
+        return None, {}
+    taken = [c.name for task in TASKS for c in checkpoints.search_order(
+        checkpoints.find(task, args.models, shipped=not args.no_shipped))]
+    return split_requested(args.policies, taken_labels([*taken, *map(checkpoints.algorithm_of, taken)]))
 
 
 def _refuse_unswept(tasks: Sequence[str]) -> None:
