@@ -561,7 +561,9 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     sweeps, say) run once: the same configuration and seeds give the same episodes.
 
     Args:
-        policy: a built policy (``predict``), already made from the nominal model.
+        policy: a built policy (``predict``), already made from the nominal model, or a policy
+            spec (:mod:`smc_gym.policy_spec`: ``"lqr"``, ``"mypkg.control:make_pd"``, a checkpoint
+            folder), built here (:func:`build_policy`).
         task: a task name.
         settings: one mapping of env keyword arguments per cell (a sweep level's, a corner's).
         seeds: consecutive reset seeds, one per episode.
@@ -575,6 +577,10 @@ def run_cells(policy: Any, task: str, settings: Sequence[Mapping[str, Any]], see
     """
     if record not in RECORDS:
         raise ValueError(f"record must be one of {RECORDS}, got {record!r}")
+    from .policy_spec import PolicySpec
+
+    if isinstance(policy, (str, PolicySpec)):
+        policy = build_policy("", task, spec=policy)
     seeds = [int(s) for s in seeds]
     if not seeds or seeds != list(range(seeds[0], seeds[0] + len(seeds))):
         raise ValueError(f"seeds must be non-empty and consecutive, got {seeds[:5]}...")

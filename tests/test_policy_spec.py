@@ -235,3 +235,17 @@ def test_a_users_module_and_folder_go_through_evaluate_robustness_and_animate(pd
                      "--seconds", "0.5", "--out", "a.gif", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "of lqr, mypd, agent on stabilise" in result.stdout and (tmp_path / "a.gif").stat().st_size > 0
+
+
+def test_the_robustness_functions_take_specs(pd_file):
+    from smc_gym.robustness import build_policy, roa_job, run_cells
+
+    module = policy_spec.import_callable(f"{pd_file}:make_pd")
+    by_spec = run_cells(f"{pd_file}:make_pd", "stabilise", [{"disturbance": "none"}], range(5000, 5003))
+    by_object = run_cells(module(__import__("smc_gym").CartPoleEnv(task="stabilise")), "stabilise",
+                          [{"disturbance": "none"}], range(5000, 5003))
+    for name, values in by_object[0].metrics.items():
+        np.testing.assert_array_equal(by_spec[0].metrics[name], values)
+    assert type(build_policy("mypd", "stabilise", spec=f"{pd_file}:make_pd")).__name__ == "PD"
+    grid = roa_job("roa-theta-x", "mypd", 5, 0, 5, 5000, spec=f"{pd_file}:make_pd")
+    assert grid.shape == (5, 5) and grid[2, 2]  # the centre, the upright pole at rest, is inside

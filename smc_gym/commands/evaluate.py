@@ -171,7 +171,7 @@ def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Na
             found = policy_names(args.tasks, _user_folder(args), not args.no_shipped)
             names, args.specs = split_requested(args.policies, taken_labels(found))
             args.policies = [*(resolve_policy_names(names, args.tasks, _user_folder(args), not args.no_shipped)
-                               if names else []), *args.specs]
+                               if names or not args.specs else []), *args.specs]
     except ValueError as problem:
         parser.exit(2, f"{prog}: error: {problem}\n")
     return args

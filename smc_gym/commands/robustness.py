@@ -563,7 +563,7 @@ def main(argv: list[str] | None, prog: str) -> int:
 
     try:
         policies = resolve_policies(args.policies, args.tasks, args.models, say, shipped=not args.no_shipped) \
-            if args.policies != [] else {task: {} for task in args.tasks}  # [] where --policies is specs only
+            if args.policies or not args.specs else {task: {} for task in args.tasks}  # specs only
         policies = with_specs(policies, args.specs, args.trust_checkpoints)
         for folder in dict.fromkeys(f for named in policies.values() for f in named.values() if isinstance(f, str)):
             checkpoints.check(folder, trust=args.trust_checkpoints)  # at the door, not in a worker
