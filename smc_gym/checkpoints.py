@@ -130,7 +130,11 @@ _POLICY_MODULES: dict[str, str] = {"stable_baselines3.common.policies": "PPO",
                                    "stable_baselines3.sac.policies": "SAC",
                                    "stable_baselines3.td3.policies": "TD3",
                                    "stable_baselines3.dqn.policies": "DQN",
-                                   "sb3_contrib.common.recurrent.policies": "RecurrentPPO"}
+                                   "sb3_contrib.common.recurrent.policies": "RecurrentPPO",
+                                   "sb3_contrib.tqc.policies": "TQC", "sb3_contrib.qrdqn.policies": "QRDQN",
+                                   "sb3_contrib.ars.policies": "ARS", "sb3_contrib.crossq.policies": "CrossQ",
+                                   "sb3_contrib.common.maskable.policies": "MaskablePPO"}
+# (TRPO records SB3's ActorCriticPolicy, as PPO and A2C do: a policy spec's trpo:<folder> names it.)
 # Room for every shipped checkpoint (27) and a user's.
 _CACHE_SIZE = 64
 

@@ -22,7 +22,8 @@ The forms (:data:`FORMS`), each optionally prefixed by a label, ``<label>=<spec>
   ``from_env`` (a :class:`~smc_gym.controllers.Controller`) is built by ``from_env``.
   Naming it imports the module, which runs its code: that is what the spec asks for.
 
-An unlabelled folder runs under its folder's name, a callable under its name
+An unlabelled folder runs under its folder's name (``<algo>-seed<k>`` for a folder
+``<algo>/<task>/seed<k>`` of the checkpoint layout), a callable under its name
 (``make_pd``). A label is letters, digits and ``_.+-``; it must not be a baseline's,
 a shipped algorithm's or another policy's label (:func:`check_labels`): a user's
 policy never takes a shipped name.
@@ -47,7 +48,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .checkpoints import ALGORITHMS, MODEL_FILE, SB3_CLASSES, SOURCE_MARK
+from .checkpoints import ALGORITHMS, MODEL_FILE, SB3_CLASSES, SOURCE_MARK, algorithm_of
 from .controllers import BASELINES
 
 GIVEN_ALGORITHMS: dict[str, str] = {name.lower(): name for name in SB3_CLASSES}
@@ -172,8 +173,11 @@ def _folder(text: str, path_text: str, label: str, algorithm: str | None) -> Pol
         raise PolicySpecError(text, f"{path_text} does not exist")
     if path.is_dir() and not (path / MODEL_FILE).is_file():
         raise PolicySpecError(text, f"the folder {path_text} holds no {MODEL_FILE}")
-    default = path.stem if path.is_file() else path.resolve().name
-    return PolicySpec("folder", str(path.resolve()), label or default, text, algorithm, bool(label))
+    path = path.resolve()
+    default = path.stem if path.is_file() else path.name
+    if default.startswith("seed") and default[4:].isdigit() and len(path.parents) > 2:
+        default = f"{path.parents[1].name}-{default}"  # <algo>/<task>/seed<k>: <algo>-seed<k>, as the study names it
+    return PolicySpec("folder", str(path), label or default, text, algorithm, bool(label))
 
 
 def check_label(spec: PolicySpec) -> None:
@@ -183,7 +187,7 @@ def check_label(spec: PolicySpec) -> None:
     if not _LABEL.fullmatch(spec.label):
         raise PolicySpecError(spec.text, f"its label {spec.label!r} must be letters, digits and _.+- "
                                          "(give one: <label>=...)")
-    if spec.label in BASELINES or spec.label in ALGORITHMS:
+    if spec.label in BASELINES or algorithm_of(spec.label) in ALGORITHMS:  # ppo, ppo-seed1
         kind = "a baseline's" if spec.label in BASELINES else "a shipped checkpoint's"
         raise PolicySpecError(spec.text, f"its label {spec.label!r} is {kind} name; give it another with "
                                          f"<label>=...")

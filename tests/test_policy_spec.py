@@ -79,12 +79,16 @@ def test_each_form_parses_to_its_kind_target_and_label(pd_file, agent, tmp_path,
     assert (given.kind, given.label, given.algorithm, given.body) == ("folder", "mysac", "SAC",
                                                                       f"sac:{agent.resolve()}")
     assert parse_spec("tqc:agent").algorithm == "TQC"  # an sb3-contrib algorithm
+    layout = tmp_path / "runs" / "mysac" / "stabilise" / "seed3"
+    shutil.copytree(agent, layout)
+    assert parse_spec("runs/mysac/stabilise/seed3").label == "mysac-seed3"  # the study's name for it
 
 
 @pytest.mark.parametrize("text, why", [
     ("", "it is empty"),
     ("lqr=mypd.py:make_pd", "its label 'lqr' is a baseline's name"),
     ("ppo=./agent", "its label 'ppo' is a shipped checkpoint's name"),
+    ("sac-seed0=./agent", "its label 'sac-seed0' is a shipped checkpoint's name"),
     ("./agent/../nothing", "does not exist"),
     (".", "holds no model.zip"),
     ("mine=ppo", "a checkpoint label (ppo) keeps its own label"),
