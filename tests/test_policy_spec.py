@@ -253,3 +253,25 @@ def test_the_robustness_functions_take_specs(pd_file):
     assert type(build_policy("mypd", "stabilise", spec=f"{pd_file}:make_pd")).__name__ == "PD"
     grid = roa_job("roa-theta-x", "mypd", 5, 0, 5, 5000, spec=f"{pd_file}:make_pd")
     assert grid.shape == (5, 5) and grid[2, 2]  # the centre, the upright pole at rest, is inside
+
+
+@pytest.mark.slow
+def test_a_freshly_trained_a2c_runs_by_its_folder_as_sb3_predicts_it(tmp_path):
+    """An algorithm no checkpoint ships (A2C), saved by SB3's own ``save`` (no model.yaml): the folder
+    spec, with the algorithm read from model.zip or given, acts as SB3's model does."""
+    from stable_baselines3 import A2C
+
+    from smc_gym import CartPoleEnv
+    from smc_gym.evaluation import compare
+
+    model = A2C("MlpPolicy", CartPoleEnv(task="stabilise"), n_steps=8, seed=3, device="cpu")
+    model.learn(32)
+    (tmp_path / "mya2c").mkdir()
+    model.save(tmp_path / "mya2c" / "model.zip")
+    obs = np.random.default_rng(0).normal(size=(16, 4)).astype(np.float32) * 0.3
+    expected = model.predict(obs, deterministic=True)[0]
+    for text in (str(tmp_path / "mya2c"), f"a2c:{tmp_path / 'mya2c'}"):
+        policy = policy_spec.build(text, "stabilise")
+        np.testing.assert_allclose(policy.predict(obs)[0], expected, rtol=1e-6, atol=1e-6)
+    runs = compare({"mya2c": f"a2c:{tmp_path / 'mya2c'}", "lqr": "lqr"}, "stabilise", n_episodes=2)
+    assert runs["mya2c"].policy == "mya2c" and runs["mya2c"].n_episodes == 2
