@@ -22,6 +22,7 @@ from .config import EnvConfig
 from .controllers import BASELINES
 from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
+from .jobstore import JobStore
 from .recorders import Fanout, RecordRollouts
 from .rollouts import Rollouts
 from .runner import Job, run_jobs
@@ -221,7 +222,8 @@ class GridProgress:
 def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequence[str], n_episodes: int = 20,
              seed: int = DEFAULT_SEED, keep_scenarios: Sequence[str] = ("nominal",), thesis_runs: bool = True,
              progress: Callable[[GridProgress], None] | None = None, jobs: int | None = 1, backend: str = "local",
-             address: str | None = None) -> GridResult:
+             address: str | None = None, store: JobStore | None = None,
+             on_plan: Callable[[Sequence[Job]], None] | None = None) -> GridResult:
     """Run every task's policies in every scenario on the seeds ``seed ..``.
 
     The cells are independent jobs (:mod:`smc_gym.runner`): on
@@ -252,6 +254,10 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         backend: ``"local"`` or ``"ray"``.
         address: ``ray`` only: the cluster to join (default ``RAY_ADDRESS``, else a Ray runtime
             started for the run).
+        store: keeps each job's result as it finishes and reuses those it kept
+            (:class:`smc_gym.jobstore.JobStore`, :func:`smc_gym.runner.run_jobs`): a run stopped
+            midway resumes with the same result.
+        on_plan: called with the grid's jobs before any runs (e.g. to say how many ``store`` keeps).
 
     Raises:
         smc_gym.runner.JobError: a cell failed (the message names it); nothing is returned.
@@ -269,13 +275,15 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     chapter2_run = len(thesis_work) > len(controllers)
 
     total_cost = sum(job.cost for job in work)
+    if on_plan is not None:
+        on_plan(work)
 
     def report(k: int, out: Any) -> None:
         rows = tuple(f"{row['task']}/{row['scenario']}/{row['policy']}" for row in out[0]) if k < len(cells) else ()
         progress(GridProgress(rows, work[k].cost / total_cost))  # type: ignore[misc]
 
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
-                    on_result=report if progress is not None else None)
+                    on_result=report if progress is not None else None, store=store)
     result = GridResult(controllers=controllers)
     for (task, _), (rows, kept) in zip(cells, outs):
         result.rows.extend(rows)
@@ -292,7 +300,9 @@ def _cell_job(task: str, group: Sequence[str], named: Mapping[str, PolicyEntry],
     return Job(_run_cell, (task, group, dict(named), n_episodes, seed, tuple(s for s in group if s in keep_scenarios)),
                label=(f"task={task} scenario{'s' * (len(group) > 1)}={','.join(group)} "
                       f"policies={','.join(named)} seeds={seed}..{seed + n_episodes - 1}"),
-               cost=_cell_cost(_max_steps(task), _n_rollouts(named), len(group) * n_episodes))
+               cost=_cell_cost(_max_steps(task), _n_rollouts(named), len(group) * n_episodes),
+               inputs=tuple(folder for entry in named.values() if isinstance(entry, TrainedSeeds)
+                            for _, folder in entry.folders))
 
 
 MAX_CELL_ENV_STEPS = 8_000_000

@@ -30,6 +30,14 @@ results over earlier ones. A worker process that dies mid-job (killed, out of
 memory, a crash in native code) is retried up to ``max_retries`` times by both
 backends before the run fails.
 
+Resuming: with ``store=`` (a :class:`smc_gym.jobstore.JobStore`),
+:func:`run_jobs` keeps each job's result as it finishes (here, in the calling
+process, as results arrive from either backend) under a key of the job's
+function, arguments, ``inputs`` and the package version, and runs only the
+jobs whose key is not kept. Because a job is a pure function of that key, the
+results are the same as a run that was never interrupted, whichever backend ran
+which part.
+
 Multi-seed training: :func:`training_jobs` builds one job per seed, each
 setting its own number of torch threads in the worker.
 """
@@ -45,9 +53,12 @@ import signal
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .extras import require
+
+if TYPE_CHECKING:
+    from .jobstore import JobStore
 
 BACKENDS = ("local", "ray")
 
@@ -68,6 +79,9 @@ class Job:
             and the local backend runs ``cores // cpus`` jobs at once when ``workers`` is not given.
         cost: a relative running time, only for scheduling: the costliest jobs start first so
             that the workers finish together. It never changes a result or the result order.
+        inputs: the files or folders the job reads whose content decides its result (a
+            checkpoint folder): a kept result (:mod:`smc_gym.jobstore`) is reused only while
+            they hold the same bytes.
     """
 
     fn: Callable[..., Any]
@@ -76,6 +90,7 @@ class Job:
     label: str = ""
     cpus: int = 1
     cost: float = 1.0
+    inputs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not callable(self.fn):
@@ -89,6 +104,8 @@ class Job:
         _check_count("cpus", self.cpus)
         if isinstance(self.cost, bool) or not isinstance(self.cost, (int, float)):
             raise TypeError(f"cost must be a number, got {type(self.cost).__name__}")
+        if not isinstance(self.inputs, tuple) or not all(isinstance(p, str) for p in self.inputs):
+            raise TypeError(f"inputs must be a tuple of path strings, got {self.inputs!r}")
 
     def run(self) -> Any:
         return self.fn(*self.args, **self.kwargs)
@@ -116,7 +133,7 @@ class JobError(RuntimeError):
 
 def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = None, address: str | None = None,
              progress: bool = False, desc: str = "jobs", max_retries: int = DEFAULT_MAX_RETRIES,
-             on_result: Callable[[int, Any], None] | None = None) -> list[Any]:
+             on_result: Callable[[int, Any], None] | None = None, store: JobStore | None = None) -> list[Any]:
     """Run ``jobs`` and return their results in job order.
 
     Args:
@@ -135,12 +152,15 @@ def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = 
         max_retries: how many times a job whose worker process died is run again.
             A job that raises is never retried: it would raise again.
         on_result: called here, in this process, with ``(job index, result)`` as each job
-            finishes, in completion order: for live progress messages only. The returned
-            list is what a caller keeps and writes.
+            finishes, in completion order (first, in job order, those ``store`` kept): for live
+            progress messages only. The returned list is what a caller keeps and writes.
+        store: where finished jobs' results are kept (:class:`smc_gym.jobstore.JobStore`): a job
+            whose result it keeps does not run (its kept result is returned), and every job that
+            runs is kept there as it finishes, so that a run stopped midway can resume.
 
     Raises:
         JobError: a job raised, or its worker process died more than ``max_retries`` times;
-            names the job's label. No results are returned.
+            names the job's label. No results are returned (``store`` keeps those that finished).
     """
     jobs = list(jobs)
     for k, job in enumerate(jobs):
@@ -161,17 +181,38 @@ def run_jobs(jobs: Iterable[Job], backend: str = "local", workers: int | None = 
     if not jobs:
         return []
     results: list[Any] = [None] * len(jobs)
-    with _progress_bar(len(jobs), progress, desc) as advance:
-        if backend == "local":
-            done = _run_local(jobs, workers, max_retries)
-        else:
-            done = _run_ray(jobs, workers, address, max_retries)
-        for k, result in done:
+    keys, todo = _reuse_kept(jobs, store, results, on_result)
+    if not todo:
+        return results
+    run = [jobs[k] for k in todo]
+    with _progress_bar(len(run), progress, desc) as advance:
+        done = _run_local(run, workers, max_retries) if backend == "local" else \
+            _run_ray(run, workers, address, max_retries)
+        for i, result in done:
+            k = todo[i]
             results[k] = result
+            if store is not None:
+                store.save(keys[k], jobs[k], result)
             advance()
             if on_result is not None:
                 on_result(k, result)
     return results
+
+
+def _reuse_kept(jobs: list[Job], store: JobStore | None, results: list[Any],
+                on_result: Callable[[int, Any], None] | None) -> tuple[list[str], list[int]]:
+    """Fill ``results`` with what ``store`` keeps; the jobs' keys and the indices of those left to run."""
+    if store is None:
+        return [], list(range(len(jobs)))
+    keys = [store.key(job) for job in jobs]
+    todo = []
+    for k, key in enumerate(keys):
+        found, results[k] = store.load(key)
+        if not found:
+            todo.append(k)
+        elif on_result is not None:
+            on_result(k, results[k])
+    return keys, todo
 
 
 def schedule_order(jobs: Sequence[Job]) -> list[int]:

@@ -92,7 +92,8 @@ def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, t
     cell = (f"task=stabilise policy=ppo-seed0@{models} sweeps=sine-amplitude[{levels[0]:g}..{levels[-1]:g}] "
             f"seeds={SWEEP_SEED}..{SWEEP_SEED + 1}")
     assert last.startswith(f"robustness.py: error: job [{cell}] failed: "), last
-    assert sorted(p.name for p in out.iterdir()) == ["robustness.csv"]
+    # No table; only the results of the jobs that finished, which --resume reuses once the checkpoint is fixed.
+    assert sorted(p.name for p in out.iterdir() if p.name != ".jobs") == ["robustness.csv"]
     assert (out / "robustness.csv").read_text() == "earlier,results\n"
 
 

@@ -140,7 +140,8 @@ def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
     assert load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"]) == 130
     assert calls["n"] == 2
     assert (out / "summary.csv").read_text() == "old,complete\n"
-    assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]
+    # Beside it, only the finished jobs' results that --resume reuses (tests/test_resume.py).
+    assert sorted(p.name for p in out.iterdir()) == [".jobs", "summary.csv"]
 
 
 def test_interrupted_png_write_leaves_no_file(tmp_path, monkeypatch):
@@ -316,7 +317,10 @@ def test_ctrl_c_ends_a_command_with_one_line_and_status_130_leaving_earlier_outp
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert err.strip().splitlines()[-1].startswith(f"smc-gym {command[0]}: interrupted (Ctrl-C)"), err
     assert err.count("interrupted (Ctrl-C)") == 1
-    assert earlier.read_text() == "earlier,results\n" and [p.name for p in out.iterdir()] == [earlier.name]
+    # Beside it, only the finished jobs' results (whole files) that --resume reuses (tests/test_resume.py).
+    assert earlier.read_text() == "earlier,results\n" and [p.name for p in out.iterdir() if p.name != ".jobs"] == [
+        earlier.name]
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
     with pytest.raises(ProcessLookupError):  # every worker of the run has ended
         for _ in range(40):
             os.killpg(proc.pid, 0)

@@ -30,6 +30,12 @@ nominal scenario, with the success rate where below 100 %), names the files
 that hold everything else, and the two figures to open first
 (``smc_gym.report.first_figures``).
 
+Each job's result is kept under ``<out>/.jobs/evaluate/`` as it finishes
+(``smc_gym.jobstore``): ``--resume`` continues a run that stopped midway (Ctrl-C,
+a killed process, a lost Ray head node), running only the jobs it had not
+finished, and writes the files a run that never stopped would have written.
+Without it a run starts afresh.
+
 Exit status 2, before any work, on a bad argument, a ``--models`` folder that
 does not exist, an ``--out`` folder that cannot be written, or a requested
 checkpoint that is missing; 1 if a cell fails (the message names it; no file
@@ -51,7 +57,19 @@ from typing import Any
 import numpy as np
 
 from smc_gym.checkpoints import SHIPPED_ROOT
-from smc_gym.commands.common import entry_point, error, invocation, warn_unused
+from smc_gym.commands.common import (
+    add_resume_flag,
+    close_store,
+    entry_point,
+    error,
+    invocation,
+    keeping,
+    kept_note,
+    open_store,
+    resume_line,
+    warn_unused,
+    without_resume,
+)
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.extras import require
@@ -73,7 +91,7 @@ from smc_gym.report import (
     validate_names,
     write_report,
 )
-from smc_gym.runner import BACKENDS, JobError, local_workers
+from smc_gym.runner import JobError, add_backend_flags, local_workers
 from smc_gym.tables import is_seed_row, overview_text
 
 # Relative to the current folder: the repository root, where the README's commands run.
@@ -112,13 +130,9 @@ def parse_args(argv: list[str] | None, prog: str = "evaluate.py") -> argparse.Na
     parser.add_argument("--jobs", type=int, default=None,
                         help="local: worker processes (default: min(2, CPUs)); ray: at most this many jobs at "
                              "once (default: all); results do not depend on it")
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="where the jobs run: local worker processes or a Ray cluster; results do not "
-                             "depend on it (default: local)")
-    parser.add_argument("--address", default=None,
-                        help="ray only: the cluster to join, e.g. auto or host:6379 (default: RAY_ADDRESS, else "
-                             "a Ray runtime started for the run)")
+    add_backend_flags(parser, "jobs")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    add_resume_flag(parser, "evaluate")
     args = parser.parse_args(argv)
     try:
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
@@ -230,29 +244,40 @@ def _grid_bar(total_rows: int) -> Any:
     return bar, step
 
 
-def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | None, prog: str
+def _run(args: argparse.Namespace, policies: dict[str, Any], argv: list[str] | None, prog: str, store: Any
          ) -> tuple[Any, list[Path], float, float] | int:
-    """The grid, then the files: ``(result, paths, rollouts' seconds, files' seconds)``, or the exit status."""
+    """The grid, then the files: ``(result, paths, rollouts' seconds, files' seconds)``, or the exit status.
+    ``store`` keeps the grid's jobs as they finish and, after ``--resume``, gives those it kept."""
     with require("study", "smc-gym evaluate's progress bar"):
         from tqdm import tqdm
 
     started = time.perf_counter()
     bar, step = _grid_bar(n_runs(policies, args.scenarios))
+    planned: list[Any] = []
+
+    def plan(work: Any) -> None:
+        planned.extend(work)
+        if args.resume:
+            tqdm.write(resume_line(store, work), file=sys.stdout)
+
     with bar:
         try:
             result = run_grid(policies, args.scenarios, args.episodes, args.seed, progress=step, jobs=args.jobs,
-                              backend=args.backend, address=args.address)
+                              backend=args.backend, address=args.address, store=store, on_plan=plan)
         except (JobError, FileNotFoundError) as problem:  # a cell failed or a checkpoint vanished: nothing written
             bar.close()
-            error(prog, str(problem))
+            note = kept_note(store)
+            error(prog, f"{problem}{f' ({note})' if note else ''}")
             missing = isinstance(problem, FileNotFoundError) or isinstance(problem.__cause__, FileNotFoundError)
             return 2 if missing else 1
     rolled_out = time.perf_counter()
-    command = invocation(prog, SCRIPT, _rerun_argv(args, sys.argv[1:] if argv is None else argv, policies))
+    given = without_resume(sys.argv[1:] if argv is None else argv)
+    command = invocation(prog, SCRIPT, _rerun_argv(args, given, policies))
     n_figures = 0 if args.no_figures else len(figure_jobs(result))
     with tqdm(total=n_figures, desc="figures", unit="fig", file=sys.stderr, disable=args.no_figures) as figures:
         paths = write_report(result, args.out, args.episodes, args.seed, command, figures=not args.no_figures,
                              progress=lambda _: figures.update(), jobs=args.jobs if args.backend == "local" else 1)
+    close_store(store, planned)
     return result, paths, rolled_out - started, time.perf_counter() - rolled_out
 
 
@@ -275,9 +300,10 @@ def main(argv: list[str] | None, prog: str) -> int:
     warn_unused(prog, _user_folder(args), _used_folders(policies), args.tasks)
     # One pool of local workers for the rollouts and the figures: the figures find the workers
     # started, with their modules imported.
+    store = open_store(args.out, "evaluate", args.resume, prog)
     workers = local_workers(args.jobs) if args.backend == "local" and args.jobs > 1 else contextlib.nullcontext()
-    with workers:
-        ran = _run(args, policies, argv, prog)
+    with keeping(store), workers:
+        ran = _run(args, policies, argv, prog, store)
     if isinstance(ran, int):
         return ran
     result, paths, rollouts, files = ran

@@ -27,6 +27,12 @@ Each (task, policy), with all its sweeps, and each block of region-of-attraction
 ``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
 not depend on where they ran.
 
+Each job's result is kept under ``<out>/.jobs/robustness/`` as it finishes
+(``smc_gym.jobstore``): ``--resume`` continues a run that stopped midway (Ctrl-C,
+a killed process, a lost Ray head node), running only the jobs it had not
+finished, and writes the files a run that never stopped would have written.
+Without it a run starts afresh.
+
 Exit status 2 on a bad argument or a missing path; 1 if a job fails (the
 message names its cell; no file is written, earlier results stay); 130 on
 Ctrl-C (one line; no file is half-written). Messages start with the command as
@@ -50,11 +56,25 @@ from typing import Any
 import numpy as np
 
 from smc_gym import checkpoints
-from smc_gym.commands.common import entry_point, error, invocation, warn, warn_unused
+from smc_gym.commands.common import (
+    add_resume_flag,
+    close_store,
+    entry_point,
+    error,
+    invocation,
+    keeping,
+    kept_note,
+    open_store,
+    resume_line,
+    warn,
+    warn_unused,
+    without_resume,
+)
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import episode_seeds
 from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.jobstore import JobStore, write_npz
 from smc_gym.report import policy_sources, validate_names
 from smc_gym.robustness import (
     ALL_TASKS,
@@ -123,6 +143,7 @@ def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.
     parser.add_argument("--quick", action="store_true",
                         help="a few levels per sweep, few episodes, a coarse region-of-attraction grid")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
+    add_resume_flag(parser, "robustness")
     args = parser.parse_args(argv)
     try:
         args.sweeps = validate_names("--sweeps", args.sweeps, SWEEP_NAMES)
@@ -234,7 +255,7 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
             # all of them, and the configurations they share (the nominal plant) run once.
             jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, checkpoint),
                             label=f"task={task} policy={policy} sweeps={ranges} {seed_range}",
-                            cost=TASKS[task].horizon * len(seeds) * cells))
+                            cost=TASKS[task].horizon * len(seeds) * cells, inputs=_inputs(checkpoint)))
     if ROA in args.sweeps:
         for grid in ROA_GRIDS.values():
             if grid.task not in args.tasks:
@@ -250,8 +271,13 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
                                     label=(f"sweep={grid.name} task={grid.task} policy={policy} rows={first}.."
                                            f"{first + n_rows - 1} of {points} "
                                            f"seeds={first_seed}..{first_seed + n_rows * points - 1}"),
-                                    cost=TASKS[grid.task].horizon * n_rows * points))
+                                    cost=TASKS[grid.task].horizon * n_rows * points, inputs=_inputs(checkpoint)))
     return jobs
+
+
+def _inputs(checkpoint: str | None) -> tuple[str, ...]:
+    """What a job reads besides its arguments: its checkpoint folder, if it has one."""
+    return () if checkpoint is None else (checkpoint,)
 
 
 # -------------------------------------------------------------- assemble
@@ -387,13 +413,14 @@ def preamble(args: argparse.Namespace, command: str, policies: Sequence[str] = (
 
 
 def write_roa_npz(path: Path, grids: Mapping[tuple[str, str], np.ndarray]) -> Path:
+    """The grids and their axes, compressed; the same grids give the same bytes (no time stamp inside)."""
     arrays: dict[str, np.ndarray] = {}
     for (name, policy), success in grids.items():
         first, second = ROA_GRIDS[name].values(success.shape[0])
         arrays[f"{name}/{ROA_GRIDS[name].axes[0]}"] = first
         arrays[f"{name}/{ROA_GRIDS[name].axes[1]}"] = second
         arrays[f"{name}/{policy}"] = success
-    return atomic_write(path, lambda f: np.savez_compressed(f, **arrays), binary=True)
+    return atomic_write(path, lambda f: write_npz(f, arrays), binary=True)
 
 
 # --------------------------------------------------------------- figures
@@ -523,10 +550,13 @@ def main(argv: list[str] | None, prog: str) -> int:
         warn(prog, "nothing to run (every requested sweep is skipped)")
         return 0
 
+    store = open_store(args.out, "robustness", args.resume, prog)
+    if args.resume:
+        print(resume_line(store, jobs), flush=True)
     # One pool of local workers for the sweeps and the figures (started once).
     local = args.backend == "local" and args.jobs > 1
-    with local_workers(args.jobs) if local else contextlib.nullcontext():
-        return run_and_write(args, jobs, policies, start, argv, prog)
+    with keeping(store), local_workers(args.jobs) if local else contextlib.nullcontext():
+        return run_and_write(args, jobs, policies, start, argv, prog, store)
 
 
 def run_header(policies: Mapping[str, Mapping[str, str | None]]) -> str:
@@ -549,8 +579,10 @@ def _rerun_argv(args: argparse.Namespace, given: list[str], policies: Mapping[st
 
 
 def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mapping[str, Mapping[str, str | None]],
-                  start: float, argv: list[str] | None, prog: str = "robustness.py") -> int:
-    """Run the jobs, then write the tables and figures; the exit status."""
+                  start: float, argv: list[str] | None, prog: str = "robustness.py", store: JobStore | None = None
+                  ) -> int:
+    """Run the jobs, then write the tables and figures; the exit status. ``store`` keeps the jobs'
+    results as they finish and gives those it kept (:func:`smc_gym.commands.common.open_store`)."""
     with require("study", "smc-gym robustness's progress bar"):
         from tqdm import tqdm
 
@@ -560,16 +592,19 @@ def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mappi
             bar.update()
 
         try:
-            results = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address, on_result=step)
+            results = run_jobs(jobs, backend=args.backend, workers=args.jobs, address=args.address, on_result=step,
+                               store=store)
         except JobError as problem:  # nothing is written: the files of an earlier run stay as they were
             bar.close()
-            error(prog, str(problem))
+            note = "" if store is None else kept_note(store)
+            error(prog, f"{problem}{f' ({note})' if note else ''}")
             return 1
     rows = output_order([row for job, r in zip(jobs, results) if job.fn is sweeps_job for row in r], args, policies)
     breaks = breaking_rows(rows)
     grids = roa_grids(jobs, results)
     areas = roa_rows(grids)
-    command = invocation(prog, SCRIPT, _rerun_argv(args, sys.argv[1:] if argv is None else argv, policies))
+    command = invocation(prog, SCRIPT, _rerun_argv(args, without_resume(sys.argv[1:] if argv is None else argv),
+                                                   policies))
     out = args.out
     ran = list(dict.fromkeys(r["policy"] for r in [*rows, *areas]))
     paths = [write_csv(out / "robustness.csv", ROW_COLUMNS, rows),
@@ -580,6 +615,8 @@ def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mappi
         paths += [write_csv(out / "roa_area.csv", ROA_COLUMNS, areas), write_roa_npz(out / "roa.npz", grids)]
     if not args.no_figures:
         paths += write_figures(out, rows, grids, workers=args.jobs if args.backend == "local" else 1)
+    if store is not None:
+        close_store(store, jobs)
     print(breaking_markdown(breaks, areas, ""), end="")
     print(f"wrote {len(paths)} files under {out}; {len(rows)} cells, elapsed {time.perf_counter() - start:.1f} s")
     return 0
