@@ -25,7 +25,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
         "controllers.trained", "checkpoints"),
     "Study: evaluation, statistics, robustness": (
         "evaluation", "rollouts", "scenarios", "metrics", "summaries", "summary_kernel", "stats", "tables",
-        "plotting", "robustness", "report", "chapter2", "runner", "worker_preload", "io"),
+        "plotting", "robustness", "report", "chapter2", "runner", "jobstore", "worker_preload", "io"),
     "Training": ("training", "training.train", "training.config", "training.envs", "training.callbacks",
                  "training.ship", "training.check_horizon", "training.learning_curve", "training.rlzoo"),
     "Commands": ("cli", "commands", "commands.evaluate", "commands.robustness", "commands.animate",
