@@ -305,14 +305,19 @@ class JobStore:
     Args:
         folder: where the results are kept (created at the first one), e.g. ``<out>/.jobs/evaluate``.
         version: the package version in the keys (default ``smc_gym.__version__``).
+        reuse: give back what is kept (:meth:`load`); ``False`` for a run that starts afresh: it
+            keeps its own results, replacing those under the same keys, and reuses none.
     """
 
-    def __init__(self, folder: str | os.PathLike[str], version: str | None = None) -> None:
+    def __init__(self, folder: str | os.PathLike[str], version: str | None = None, reuse: bool = True) -> None:
         if not isinstance(folder, (str, os.PathLike)):
             raise TypeError(f"folder must be a path, got {type(folder).__name__}")
         if version is not None and (not isinstance(version, str) or not version):
             raise ValueError(f"version must be a non-empty str or None, got {version!r}")
+        if not isinstance(reuse, bool):
+            raise TypeError(f"reuse must be a bool, got {type(reuse).__name__}")
         self.folder = Path(folder)
+        self.reuse = reuse
         self.context = package_context(version)
         self._inputs: dict[str, str] = {}  # path -> input_digest, once per run (the files do not change under it)
 
@@ -343,10 +348,10 @@ class JobStore:
         return [k for k, job in enumerate(jobs) if self.key(job) in have]
 
     def load(self, key: str) -> tuple[bool, Any]:
-        """``(True, result)`` of the job ``key``, or ``(False, None)`` if none is kept or its file is
-        unreadable (then the job runs again)."""
+        """``(True, result)`` of the job ``key``, or ``(False, None)`` if none is kept, its file is
+        unreadable (then the job runs again) or the store does not :attr:`reuse`."""
         path = self.path(key)
-        if not path.is_file():
+        if not self.reuse or not path.is_file():
             return False, None
         try:
             with np.load(path, allow_pickle=False) as data:

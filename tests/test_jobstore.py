@@ -196,6 +196,18 @@ def test_run_jobs_with_a_store_runs_only_the_jobs_it_does_not_keep(tmp_path):
     assert sorted(log.read_text().split()) == ["1", "2", "2", "3"]  # only the missing one ran
 
 
+def test_a_store_that_does_not_reuse_runs_every_job_and_keeps_what_it_had(tmp_path):
+    """A run that starts afresh: every job runs, the kept results stay (replaced by equal ones)."""
+    log = tmp_path / "runs.log"
+    jobs = [Job(record_call, (str(log), v)) for v in (1, 2)]
+    run_jobs(jobs[:1], store=JobStore(tmp_path / "store"), workers=1)
+    fresh = JobStore(tmp_path / "store", reuse=False)
+    assert fresh.kept(jobs) == [0] and fresh.load(fresh.key(jobs[0])) == (False, None)
+    run_jobs(jobs, store=fresh, workers=1)
+    assert log.read_text().split() == ["1", "1", "2"]
+    assert JobStore(tmp_path / "store").kept(jobs) == [0, 1]
+
+
 def test_a_damaged_entry_is_run_again_and_a_result_the_store_cannot_write_names_its_job(tmp_path):
     log = tmp_path / "runs.log"
     job = Job(record_call, (str(log), 2), label="value=2")
@@ -214,7 +226,7 @@ def test_clear_keeps_the_named_results_and_removes_the_rest(tmp_path):
     log = tmp_path / "runs.log"
     jobs = [Job(record_call, (str(log), v)) for v in (1, 2)]
     store = JobStore(tmp_path / "store")
-    run_jobs(jobs, store=store)
+    run_jobs(jobs, store=store, workers=1)
     (store.folder / ".abc.npz.x1.tmp.npz").write_bytes(b"a write that was killed")
     (store.folder / "notes.txt").write_text("not the store's")
     assert store.clear(keep={store.key(jobs[0])}) == 1

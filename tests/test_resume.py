@@ -106,7 +106,7 @@ def test_an_evaluation_killed_midway_resumes_to_the_same_files(tmp_path):
 
 def test_a_robustness_run_stopped_by_ctrl_c_resumes_to_the_same_files_and_other_flags_reuse_nothing(tmp_path):
     """Two local workers; the figures and roa.npz are compared byte for byte too. A run with another
-    --seed, or without --resume, reuses nothing."""
+    --seed reuses nothing; a run without --resume reuses nothing and writes the same files."""
     args = [*ROBUSTNESS, "--jobs", "2"]
     assert command(args, tmp_path / "full").returncode == 0
     status, err = stop_midway(args, tmp_path / "stopped", signal.SIGINT)
@@ -121,8 +121,7 @@ def test_a_robustness_run_stopped_by_ctrl_c_resumes_to_the_same_files_and_other_
     other = command([*args, "--seed", "6000", "--resume", "--no-figures"], tmp_path / "stopped")
     assert RESUMING.findall(other.stdout) == [(f"{OUT}/.jobs/robustness", "0", str(total), str(total))]
     fresh = command(args, tmp_path / "full")
-    assert f"starting afresh: discarded the {total} job results an earlier run kept in {OUT}/.jobs/robustness" \
-        in fresh.stdout
+    assert f"starting afresh: the {total} job results kept in {OUT}/.jobs/robustness are not reused" in fresh.stdout
     assert "Resuming" not in fresh.stdout and outputs(tmp_path / "full") == expected
 
 

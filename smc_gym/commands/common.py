@@ -121,19 +121,20 @@ def add_resume_flag(parser: argparse.ArgumentParser, command: str) -> None:
              f"never stopped. Every run keeps each finished job's result in <out>/{STORE_FOLDER}/{command}/ under "
              "a key of all that decides it (the job's arguments, its checkpoints' files, the package's version "
              "and source); a job whose key differs (other flags, a retrained checkpoint, another version) is "
-             f"never reused. Either backend resumes either's run. Without {RESUME}, a run starts afresh and "
-             "discards what an earlier run kept")
+             f"never reused. Either backend resumes either's run. Without {RESUME}, a run starts afresh: it "
+             "reuses nothing, and drops what an earlier run kept once it has written its files")
 
 
 def open_store(out: str | os.PathLike[str], command: str, resume: bool, prog: str) -> JobStore:
-    """The store of ``command``'s jobs under ``out`` (``<out>/.jobs/<command>``). Not ``resume``: a
-    fresh run, so what it kept is discarded first, saying so in one line when there was something."""
-    store = JobStore(Path(out) / STORE_FOLDER / command)
-    if not resume:
-        discarded = store.clear()
-        if discarded:
-            print(f"{prog}: starting afresh: discarded the {discarded} job results an earlier run kept in "
-                  f"{store.folder} ({RESUME} would have reused them)", flush=True)
+    """The store of ``command``'s jobs under ``out`` (``<out>/.jobs/<command>``). Not ``resume``: a run
+    that starts afresh, reusing nothing (one line says so when there was something to reuse); what is
+    kept stays until this run has written its files (:func:`close_store`), so that a fresh run started
+    by mistake and stopped at once loses nothing (a result it replaces is the same result)."""
+    store = JobStore(Path(out) / STORE_FOLDER / command, reuse=resume)
+    kept = len(store.keys())
+    if not resume and kept:
+        print(f"{prog}: starting afresh: the {kept} job results kept in {store.folder} are not reused ({RESUME} "
+              "reuses them); they are dropped once this run has written its files", flush=True)
     return store
 
 
