@@ -305,10 +305,12 @@ def test_ctrl_c_ends_a_command_with_one_line_and_status_130_leaving_earlier_outp
     with open(log, "w") as stderr:
         proc = subprocess.Popen([sys.executable, "-m", "smc_gym.cli", *command, "--out", str(out)], cwd=tmp_path,
                                 stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None and "%|" not in log.read_text():
-        time.sleep(0.5)  # until its progress bar shows: the workers are running jobs
-    time.sleep(2.0)
+    deadline = time.monotonic() + 300
+    kept = out / ".jobs" / command[0]
+    # Until a first job's result is kept: the workers have started (a worker still importing torch
+    # when the signal comes prints the import's traceback) and run jobs, and more jobs remain.
+    while time.monotonic() < deadline and proc.poll() is None and not list(kept.glob("*.npz")):
+        time.sleep(0.1)
     assert proc.poll() is None, "the run ended before it could be interrupted: " + log.read_text()
     os.killpg(proc.pid, signal.SIGINT)
     proc.wait(timeout=120)
