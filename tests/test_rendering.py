@@ -235,6 +235,17 @@ def test_bad_flags_exit_2_naming_the_flag_before_any_rollout(args, message, caps
     assert not (tmp_path / "a.gif").exists()
 
 
+def test_the_default_policies_are_asmc_lqr_and_ppo_where_the_package_ships_a_ppo_for_the_task(tmp_path):
+    # balance has no shipped PPO: the default leaves ppo out there rather than refusing the task
+    # (found by tests/test_fuzz_cli.py: --task=balance alone exited 2, "no PPO checkpoint").
+    animate = load_animate()
+    for task, expected in (("square", ["asmc", "lqr", "ppo"]), ("balance", ["asmc", "lqr"])):
+        args = animate.parse_args(["--task", task, "--out", str(tmp_path / f"{task}.gif")])
+        assert args.policies == expected and list(args.checkpoints) == expected[2:], task
+    with pytest.raises(SystemExit):  # asked for by name, it is still refused
+        animate.parse_args(["--task", "balance", "--policies", "ppo", "--out", str(tmp_path / "b.gif")])
+
+
 @pytest.mark.slow
 def test_missing_ppo_checkpoint_exits_2_in_a_subprocess(tmp_path):
     models = tmp_path / "models"

@@ -75,9 +75,10 @@ def check_writable(out: Path) -> None:
 def parse_args(argv: list[str] | None, prog: str = "animate.py") -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="square", help=f"one of {', '.join(TASKS)} (default: square)")
-    parser.add_argument("--policies", type=_list, default=["asmc", "lqr", PPO],
+    parser.add_argument("--policies", type=_list, default=None,
                         help=f"comma-separated, out of {','.join((*BASELINES, *checkpoints.ALGORITHMS))} and your "
-                             "checkpoints' labels <name>@<models> (default: asmc,lqr,ppo)")
+                             "checkpoints' labels <name>@<models> (default: asmc,lqr,ppo; asmc,lqr on a task "
+                             "without a shipped PPO checkpoint, such as balance)")
     parser.add_argument("--seed", type=int, default=1000, help="the episode's reset seed (default: 1000)")
     parser.add_argument("--out", type=Path, default=None, help="the GIF (default: docs/figures/<task>.gif)")
     parser.add_argument("--fps", type=float, default=10.0, help="GIF frames per second (default: 10)")
@@ -108,6 +109,8 @@ def _check(args: argparse.Namespace) -> None:
     if args.models is None and checkpoints.USER_MODELS.is_dir():
         args.models = checkpoints.USER_MODELS
     known = [*BASELINES, *trained_labels(args.models)]
+    if args.policies is None:
+        args.policies = ["asmc", "lqr", *([PPO] if PPO_SEED in checkpoints.find(args.task).get(PPO, {}) else [])]
     if not args.policies:
         raise ValueError(f"--policies must name at least one of {','.join(known)}")
     args.policies = list(dict.fromkeys(checkpoints.resolve_label(name, known)
