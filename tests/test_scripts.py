@@ -145,7 +145,8 @@ def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
     assert load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"]) == 130
     assert calls["n"] == 2
     assert (out / "summary.csv").read_text() == "old,complete\n"
-    assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]
+    # Beside it, only the finished jobs' results that --resume reuses (tests/test_resume.py).
+    assert sorted(p.name for p in out.iterdir()) == [".jobs", "summary.csv"]
 
 
 def test_interrupted_png_write_leaves_no_file(tmp_path, monkeypatch):
@@ -309,10 +310,12 @@ def test_ctrl_c_ends_a_command_with_one_line_and_status_130_leaving_earlier_outp
     with open(log, "w") as stderr:
         proc = subprocess.Popen([sys.executable, "-m", "smc_gym.cli", *command, "--out", str(out)], cwd=tmp_path,
                                 stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None and "%|" not in log.read_text():
-        time.sleep(0.5)  # until its progress bar shows: the workers are running jobs
-    time.sleep(2.0)
+    deadline = time.monotonic() + 300
+    kept = out / ".jobs" / command[0]
+    # Until a first job's result is kept: the workers have started (a worker still importing torch
+    # when the signal comes prints the import's traceback) and run jobs, and more jobs remain.
+    while time.monotonic() < deadline and proc.poll() is None and not list(kept.glob("*.npz")):
+        time.sleep(0.1)
     assert proc.poll() is None, "the run ended before it could be interrupted: " + log.read_text()
     os.killpg(proc.pid, signal.SIGINT)
     proc.wait(timeout=120)
@@ -321,7 +324,10 @@ def test_ctrl_c_ends_a_command_with_one_line_and_status_130_leaving_earlier_outp
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert err.strip().splitlines()[-1].startswith(f"smc-gym {command[0]}: interrupted (Ctrl-C)"), err
     assert err.count("interrupted (Ctrl-C)") == 1
-    assert earlier.read_text() == "earlier,results\n" and [p.name for p in out.iterdir()] == [earlier.name]
+    # Beside it, only the finished jobs' results (whole files) that --resume reuses (tests/test_resume.py).
+    assert earlier.read_text() == "earlier,results\n" and [p.name for p in out.iterdir() if p.name != ".jobs"] == [
+        earlier.name]
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
     with pytest.raises(ProcessLookupError):  # every worker of the run has ended
         for _ in range(40):
             os.killpg(proc.pid, 0)
