@@ -34,6 +34,8 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
                   "benchmarks/run.py"),
     "animate": ("smc_gym.commands.animate", "side-by-side GIF of controllers on one seeded episode",
                 "baselines/animate.py"),
+    "report": ("smc_gym.commands.report", "one self-contained HTML file: results, paired differences, breaking "
+               "points, sweeps, region of attraction, an animation", "baselines/report.py"),
     "check-horizon": ("smc_gym.training.check_horizon", "held-out horizon check of a checkpoint folder",
                       "train/check_horizon.py"),
     "learning-curve": ("smc_gym.training.learning_curve", "learning-curve figures with the baselines on the same "
