@@ -42,7 +42,7 @@ MIME = {".png": "image/png", ".gif": "image/gif"}
 STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 1em auto; padding: 0 1em; color: #222; }
 table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }
-th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
+th, td { border: 1px solid #ccc; padding: 2px 6px; text-align: right; white-space: nowrap; }
 th { background: #f0f0f0; } td.l, th.l { text-align: left; }
 td.sep { font-weight: bold; background: #eef6ee; }
 img { max-width: 100%; display: block; margin: 0.5em 0; }

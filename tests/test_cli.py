@@ -24,6 +24,7 @@ SCRIPTS = {
     "train": ("train/train.py", "--resume"),
     "benchmark": ("benchmarks/run.py", "--profile"),
     "animate": ("baselines/animate.py", "--panel-width"),
+    "report": ("baselines/report.py", "--from-evaluation"),
     "check-horizon": ("train/check_horizon.py", "--write"),
     "learning-curve": ("train/learning_curve.py", "--root"),
 }

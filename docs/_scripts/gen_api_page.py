@@ -25,12 +25,12 @@ LAYERS: dict[str, tuple[str, ...]] = {
         "controllers.trained", "checkpoints", "safe_checkpoint"),
     "Study: evaluation, statistics, robustness": (
         "evaluation", "rollouts", "scenarios", "metrics", "summaries", "summary_kernel", "stats", "tables", "paired",
-        "plotting", "robustness", "report", "chapter2", "runner", "worker_preload", "io"),
+        "plotting", "robustness", "report", "html_report", "chapter2", "runner", "worker_preload", "io"),
     "Training": ("training", "training.train", "training.config", "training.envs", "training.callbacks",
                  "training.ship", "training.check_horizon", "training.learning_curve", "training.rlzoo",
                  "training.convert_safe"),
     "Commands": ("cli", "commands", "commands.evaluate", "commands.robustness", "commands.animate",
-                 "commands.benchmark"),
+                 "commands.benchmark", "commands.report"),
 }
 # Packages whose docstring is their whole entry (their members are documented in their modules).
 PACKAGES_WITHOUT_MEMBERS = ("controllers", "training", "commands")
