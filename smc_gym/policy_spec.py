@@ -240,11 +240,7 @@ def import_callable(target: str) -> Any:
         PolicySpecError: the module cannot be imported (the message says what it raised) or has no ``attr``.
     """
     where, _, attr = target.rpartition(":")
-    try:
-        module = _import_file(Path(where)) if where.endswith(".py") else _import_module(where)
-    except Exception as problem:  # the user's code may raise anything; the user gets one line
-        first = str(problem).strip().splitlines()[0] if str(problem).strip() else ""
-        raise PolicySpecError(target, f"importing {where} raised {type(problem).__name__}: {first}") from None
+    module = _load_module(target, where)
     found: Any = module
     for part in attr.split("."):
         if not hasattr(found, part):
@@ -252,6 +248,15 @@ def import_callable(target: str) -> Any:
             raise PolicySpecError(target, f"{where} has no {attr!r} (its callables: {', '.join(names) or 'none'})")
         found = getattr(found, part)
     return found
+
+
+def _load_module(target: str, where: str) -> Any:
+    """The module of a ``callable`` spec's ``where`` (a file or a module name), imported once per process."""
+    try:
+        return _import_file(Path(where)) if where.endswith(".py") else _import_module(where)
+    except Exception as problem:  # the user's code may raise anything; the user gets one line
+        first = str(problem).strip().splitlines()[0] if str(problem).strip() else ""
+        raise PolicySpecError(target, f"importing {where} raised {type(problem).__name__}: {first}") from None
 
 
 def _import_module(name: str) -> Any:
@@ -279,12 +284,33 @@ def _import_file(path: Path) -> Any:
     return module
 
 
+def spec_inputs(spec: str | PolicySpec) -> tuple[str, ...]:
+    """The files a spec's policy is read from, whose bytes decide its results (a kept job's result,
+    :mod:`smc_gym.jobstore`, is reused only while they are unchanged): a folder; a callable's file or
+    module file (imported to find it); nothing for a name."""
+    spec = parse_spec(spec)
+    if spec.kind == "folder":
+        return (spec.target,)
+    if spec.kind != "callable":
+        return ()
+    where = spec.target.rpartition(":")[0]
+    if where.endswith(".py"):
+        return (where,)
+    path = getattr(_load_module(spec.target, where), "__file__", None)
+    return (path,) if path else ()
+
+
 @dataclass(frozen=True)
 class ImportedFactory:
     """A ``callable`` spec as a factory ``env -> policy``: it pickles as its target's text and
     imports the module where it is called (in the worker)."""
 
     target: str
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The file of its module (:func:`spec_inputs`)."""
+        return spec_inputs(self.target)
 
     def __call__(self, env: Any) -> Any:
         found = import_callable(self.target)
@@ -314,6 +340,11 @@ class CheckpointFolder:
     algorithm: str | None = None
     trust: bool = False
     uses_torch = True  # the study runs it with one torch thread, as a trained agent
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The folder (:func:`spec_inputs`)."""
+        return (self.folder,)
 
     def __call__(self, env: Any) -> Any:
         from .checkpoints import load
@@ -395,5 +426,5 @@ def as_policy(policy: Any, task: str) -> Any:
 __all__ = [
     "FORMS", "GIVEN_ALGORITHMS", "KINDS", "CheckpointFolder", "ImportedFactory", "PolicySpec", "PolicySpecError",
     "as_policy", "build", "check", "check_label", "check_labels", "import_callable", "parse_spec", "resolve",
-    "split_requested", "taken_labels",
+    "spec_inputs", "split_requested", "taken_labels",
 ]
