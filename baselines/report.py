@@ -1,4 +1,5 @@
-"""``python baselines/report.py``: one self-contained HTML report of the evaluation, the robustness study and an animation.
+"""``python baselines/report.py``: one self-contained HTML report of the evaluation, the robustness study
+and an animation.
 
 Runs :mod:`smc_gym.commands.report` (also ``smc-gym report``).
 """

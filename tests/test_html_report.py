@@ -108,7 +108,8 @@ def test_page_holds_every_part_embedded_and_escaped(folders, tmp_path):
     assert '<td>-0.25 [-0.5, -0.125] p=0.5</td>' in page
     assert "smc-gym evaluate --tasks stabilise" in page and "smc-gym robustness --quick" in page
     assert "reset seeds 5000..5002" in page and "3 episodes on reset seeds 1000..1002" in page
-    assert f'<td class="l">numpy</td><td class="l">{np.__version__}</td>' in page and package_versions()["numpy"] == np.__version__
+    assert f'<td class="l">numpy</td><td class="l">{np.__version__}</td>' in page
+    assert package_versions()["numpy"] == np.__version__
 
 
 def test_input_folder_without_its_files_is_refused(tmp_path, capsys):

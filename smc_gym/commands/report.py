@@ -44,7 +44,8 @@ ANIMATION_POLICIES = "asmc,lqr,ppo"
 def parse_args(argv: list[str] | None, prog: str = "report.py") -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     add = parser.add_argument
-    add("--out", type=Path, default=Path("results") / "report.html", help="the HTML file (default: results/report.html)")
+    add("--out", type=Path, default=Path("results") / "report.html",
+        help="the HTML file (default: results/report.html)")
     add("--runs", type=Path, default=None,
         help="where the runs this command makes write: <runs>/evaluation, <runs>/robustness, <runs>/animation.gif "
              "(default: the --out file's name without .html, plus -runs: results/report-runs)")
