@@ -153,8 +153,9 @@ def paired_section(folder: Path) -> str:
     references = list(dict.fromkeys(r["reference"] for r in rows))
     text = ["<h2 id=\"paired\">Paired differences against " + esc(", ".join(references) or "the reference") + "</h2>",
             "<p class=\"note\">Each cell: the mean over the shared episodes of (policy minus reference), with a "
-            "paired bootstrap 95 % interval stratified by training seed; for success and settled, McNemar's exact "
-            "p-value on the discordant episodes; p= is the p-value after Holm's correction across the table. "
+            "paired bootstrap 95 % interval (the episodes resampled, each with the pairs of every training seed "
+            "on it); for success and settled, McNemar's exact p-value on the discordant episodes; p= is the "
+            "p-value after Holm's correction across the table. "
             "<b>Bold</b>: separated (Holm-corrected, family-wise 5 %); the rest are not separated.</p>"]
     for task, scenario in dict.fromkeys((r["task"], r["scenario"]) for r in rows):
         group = [r for r in rows if r["task"] == task and r["scenario"] == scenario]
