@@ -140,6 +140,7 @@ class EnvConfig:
     obs_noise: float | Sequence[float] = 0.0
     action_delay: int = 0
     actuator_limit: float | None = None
+    observe: str = "state"
 
     def __post_init__(self) -> None:
         task = self.task if isinstance(self.task, Task) else lookup("task", self.task, TASKS, "a Task")
@@ -153,6 +154,7 @@ class EnvConfig:
         if any(lo > hi for lo, hi in zip(low, high)):
             raise ValueError(f"initial_state_low must be <= initial_state_high component-wise, got {low} and {high}")
         lookup("model", self.model, CENTRIFUGAL_SIGN)
+        lookup("observe", self.observe, OBSERVED_COLUMNS)
         if self.render_mode is not None:
             lookup("render_mode", self.render_mode, dict.fromkeys(RENDER_MODES), "None")
         values = {
@@ -169,6 +171,7 @@ class EnvConfig:
             "horizon": task.horizon if self.horizon is None
             else check_number("horizon", self.horizon, low=0.0, low_open=True),
             **sensor_and_actuator_values(self.obs_noise, self.action_delay, self.actuator_limit),
+            "observe": self.observe,
         }
         check_step_size(values["dt"], values["substeps"], params, values["param_noise"])
         for name, value in values.items():
@@ -217,9 +220,20 @@ class EnvConfig:
         return self.obs_noise  # type: ignore[return-value]
 
     @property
+    def observed_columns(self) -> tuple[int, ...]:
+        """The columns of the full observation that ``observe`` keeps."""
+        return OBSERVED_COLUMNS[self.observe]
+
+    @property
     def force_limit(self) -> float:
         """The saturation of the applied force, N (``inf`` without ``actuator_limit``)."""
         return math.inf if self.actuator_limit is None else self.actuator_limit
+
+
+OBSERVED_COLUMNS: dict[str, tuple[int, ...]] = {"state": (0, 1, 2, 3), "positions": (0, 2)}
+"""The values of ``observe``: the columns of the full observation
+``[theta, theta_dot, x - x_d, x_dot - x_dot_d]`` the env returns (``"positions"``:
+the measured outputs, the pole angle and the cart's error)."""
 
 
 OBS_NOISE_SCALE: Box = (0.01, 0.05, 0.01, 0.05)

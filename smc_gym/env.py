@@ -40,6 +40,20 @@ OBSERVATION_HIGH = np.array([math.pi, 100.0, 20.0, 100.0], dtype=np.float32)
 FREE_CART_ERROR_BOUND = 1.0e4
 
 
+def observation_space(config: EnvConfig) -> spaces.Box:
+    """The observation box of an env configured by ``config``: the columns
+    ``observe`` keeps of the full observation's box."""
+    high = observation_high(config.task)[list(config.observed_columns)]  # type: ignore[arg-type]
+    return spaces.Box(-high, high, high.shape, np.float32)
+
+
+def check_same_observe(new: EnvConfig, old: EnvConfig) -> None:
+    """A running env's ``observe`` is fixed (its observation space is): ``ValueError`` if ``new`` changes it."""
+    if new.observe != old.observe:
+        raise ValueError(f"config.observe must stay {old.observe!r} (it fixes the observation space; make a new "
+                         f"env to observe otherwise), got {new.observe!r}")
+
+
 def observation_high(task: Task) -> np.ndarray:
     """The observation box's upper bounds for ``task``: :data:`OBSERVATION_HIGH`,
     with the cart error's bound twice the task's failure distance (or
@@ -401,8 +415,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = self.config.render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        high = observation_high(self.task)
-        self.observation_space = spaces.Box(-high, high, (4,), np.float32)
+        self.observation_space = observation_space(self.config)
 
         self.params: CartPoleParams = self.nominal_params
         self._true_params: CartPoleParams = self.nominal_params  # set_params: the plant of the next episodes
@@ -505,8 +518,12 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             # One draw per observation, from the seed's fourth stream; the
             # float64 sum is rounded to float32 once, as in the kernel.
             n = self._obs_noise_std * self._streams[STREAM_OBS_NOISE].standard_normal(4)  # type: ignore[index]
+            if self._positions:  # all four draws, so the stream (and these two numbers) match observe="state"
+                return np.array((theta + n[0], (x - x_d) + n[2]), dtype=np.float32)
             return np.array((theta + n[0], theta_dot + n[1], (x - x_d) + n[2], (x_dot - x_dot_d) + n[3]),
                             dtype=np.float32)
+        if self._positions:
+            return np.array((theta, x - x_d), dtype=np.float32)
         return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
 
     # ------------------------------------------------- actuator and sensors
@@ -518,6 +535,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         initial-state box and parameter noise from the next reset."""
         if not isinstance(config, EnvConfig):
             raise TypeError(f"config must be an EnvConfig, got {type(config).__name__} {config!r}")
+        check_same_observe(config, self.config)
         self.config = config
         self._read_config()
 
@@ -527,6 +545,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         config = self.config
         self._obs_noise_std = np.array(config.obs_noise_std, dtype=np.float64)
         self._noisy = bool(np.any(self._obs_noise_std > 0))
+        self._positions = config.observe == "positions"
         self._delay = config.action_delay
         self._delay_line = np.zeros((1, max(1, self._delay)))
         self._force_limit = config.force_limit

@@ -34,7 +34,7 @@ from .batch_plants import PerEnvParams
 from .batch_settings import check_batch_configs
 from .config import EnvConfig, check_state, make_config
 from .dynamics import CartPoleParams
-from .env import CartPoleEnv, ConfiguredEnv, observation_high
+from .env import CartPoleEnv, ConfiguredEnv, check_same_observe, observation_space
 from .episode_draws import EpisodeDraws
 from .references import reference_batch
 from .validation import as_action_array, check_finite_actions, check_number, is_integer
@@ -217,8 +217,10 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
                              f"got {autoreset_mode!r}") from None
         first_config = make_config(config, kwargs, type(self).__name__)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        high = observation_high(first_config.task)  # type: ignore[arg-type]
-        self.single_observation_space = spaces.Box(-high, high, (4,), np.float32)
+        self.single_observation_space = observation_space(first_config)
+        # observe="positions": the kernel computes the full observation (same noise draws), the env hands out
+        # these columns of it, so their bits are the full observation's.
+        self._columns = None if first_config.observe == "state" else np.array(first_config.observed_columns)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.physics = BatchPhysics(n)
@@ -245,6 +247,8 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         ``config`` is then env 0's configuration, ``configs`` all of them."""
         configs = check_batch_configs(configs, self.num_envs)
         config = configs[0]
+        if getattr(self, "config", None) is not None:
+            check_same_observe(config, self.config)
         if config.render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, "
                              f"got {config.render_mode!r}")
@@ -323,7 +327,11 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
             kept[index] = obs
             obs = kept
         self._obs = obs
-        return obs, build_infos(values, index, self._everyone)
+        return self._observed(obs), build_infos(values, index, self._everyone)
+
+    def _observed(self, obs: np.ndarray) -> np.ndarray:
+        """The columns of the full observations ``obs`` that ``observe`` keeps (a new array)."""
+        return obs if self._columns is None else obs[:, self._columns]
 
     def _new_episodes(self, index: np.ndarray) -> np.ndarray:
         """Start new episodes in the envs ``index``: plant, disturbance, clock;
@@ -349,7 +357,7 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
             ended = self._ended.nobody
         self._ended.set_restart(ended)
         self._obs = obs
-        return obs, out.reward, out.terminated, out.truncated, infos
+        return self._observed(obs), out.reward, out.terminated, out.truncated, infos
 
     def hold(self, envs: Sequence[int] | np.ndarray) -> None:
         """Hold the envs ``envs`` (indices) where they are until :meth:`release`
@@ -403,8 +411,9 @@ class CartPoleVectorEnv(PerEnvParams, ConfiguredEnv, VectorEnv):
         them). ``obs`` and the values of ``infos`` are this step's fresh
         arrays: the reset envs' rows are written into them in place."""
         final_obs = np.empty(self.num_envs, dtype=object)
+        observed = self._observed(obs)
         for i in index.tolist():
-            final_obs[i] = obs[i].copy()
+            final_obs[i] = observed[i].copy()
         final_info = build_infos(tuple(infos[key][index] for key in INFO_KEYS), index, self._everyone)
         obs_rows, values = self.physics.write_states(index, self._new_episodes(index), self.draws)
         obs[index] = obs_rows

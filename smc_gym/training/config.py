@@ -16,6 +16,8 @@ A file is RL Zoo-like data, every value commented where it is set. Its keys:
 ``eval``             ``n_episodes`` per evaluation, ``freq`` in total steps
 ``checkpoint_freq``  total steps between periodic checkpoints
 ``keep``             ``last`` (final model) or ``best`` (best mean evaluation return)
+``frame_stack``      observations the policy sees at once (SB3's ``VecFrameStack``
+                     over the normalised observations; ``1``: the current one)
 ===================  ==========================================================
 """
 
@@ -57,6 +59,8 @@ ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
     Algorithm("ppo", "PPO", "PPO on the task's plant and disturbance"),
     Algorithm("sac", "SAC", "SAC on the task's plant and disturbance"),
     Algorithm("ppo-dr", "PPO", "PPO with domain randomisation (perturbed plants, random bounded disturbances)"),
+    Algorithm("ppo-pos", "PPO", "PPO on the measured positions only (observe='positions'), with a history of "
+                                "frames"),
 )}
 
 REQUIRED_KEYS = ("n_timesteps", "n_envs", "policy")
@@ -68,6 +72,7 @@ OPTIONAL_DEFAULTS: dict[str, Any] = {
     "eval": {"n_episodes": 10, "freq": 20000},
     "checkpoint_freq": 100000,
     "keep": "last",
+    "frame_stack": 1,
 }
 KEEP_CHOICES = ("last", "best")
 # Keyword arguments that may be RL Zoo's "lin_<value>" (a linear decay to 0 over the run).
@@ -114,6 +119,9 @@ def load_config(path: Path, algo: Algorithm) -> dict[str, Any]:
     cfg["eval"] = {**OPTIONAL_DEFAULTS["eval"], **(cfg["eval"] or {})}
     if cfg["keep"] not in KEEP_CHOICES:
         raise UsageError(f"config file {path}: keep must be one of {KEEP_CHOICES}, got {cfg['keep']!r}")
+    stack = cfg["frame_stack"]
+    if isinstance(stack, bool) or not isinstance(stack, int) or stack < 1:
+        raise UsageError(f"config file {path}: frame_stack must be an integer >= 1, got {stack!r}")
     return cfg
 
 

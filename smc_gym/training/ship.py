@@ -51,8 +51,8 @@ PACKAGE_PARENT = Path(__file__).resolve().parents[2]
 PRETRAINED = Path("smc_gym") / "pretrained"
 TASK_ORDER = ("stabilise", "track", "square")
 SEEDS = (0, 1, 2)
-# The uncertain algorithm first, domain randomisation last.
-ALGO_ORDER = ("sac", "ppo", "ppo-dr")
+# The uncertain algorithm first, domain randomisation and the positions-only policy last.
+ALGO_ORDER = ("sac", "ppo", "ppo-dr", "ppo-pos")
 
 
 @dataclass(frozen=True)

@@ -227,14 +227,29 @@ def build(run: Run) -> tuple[Any, Any, Any]:
         if run.cfg["normalize"] is not None:
             env = vec_normalize = restore_vec_normalize(source / STATISTICS_FILE, env)
             vec_normalize.training = True
+        env = stack_frames(env, run.cfg)
         model = cls.load(source / MODEL_FILE, env=env, device="cpu", tensorboard_log=tensorboard)
         return env, vec_normalize, model
     if run.cfg["normalize"] is not None:
         env = vec_normalize = VecNormalize(env, **run.cfg["normalize"])
+    env = stack_frames(env, run.cfg)
     model = cls(run.cfg["policy"], env, seed=run.seed, device="cpu", verbose=0,
                 policy_kwargs=dict(run.cfg["policy_kwargs"]), tensorboard_log=tensorboard,
                 **algorithm_kwargs(run.cfg, run.algo))
     return env, vec_normalize, model
+
+
+def stack_frames(env: Any, cfg: dict[str, Any]) -> Any:
+    """``env`` under ``VecFrameStack`` of the config's ``frame_stack`` (``env`` itself for 1).
+
+    The stack sits outside ``VecNormalize``: the statistics are those of single
+    observations, and the policy's history is of normalised observations, which
+    is what the loaded policy rebuilds (:class:`smc_gym.controllers.trained.TrainedPolicy`)."""
+    if int(cfg["frame_stack"]) == 1:
+        return env
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    return VecFrameStack(env, n_stack=int(cfg["frame_stack"]))
 
 
 def callbacks(run: Run) -> tuple[Any, Any, list[Any]]:
@@ -251,6 +266,7 @@ def callbacks(run: Run) -> tuple[Any, Any, list[Any]]:
         # Statistics are synced from the training env at every evaluation; rewards stay raw.
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False,
                                 **{k: v for k, v in run.cfg["normalize"].items() if k != "norm_reward"})
+    eval_env = stack_frames(eval_env, run.cfg)  # the training env's wrapper chain, as the statistics' sync needs
     previous = read_evaluations(run.out / "evaluations.npz") if run.resume else None
     evaluation = SeededEvaluation(eval_env, n_eval, int(run.cfg["eval"]["freq"]), run.out / "evaluations.npz",
                                   run.out / BEST_DIR, previous)
@@ -317,13 +333,26 @@ def write_model_info(run: Run, chosen: dict[str, Any], trained: int, start_steps
     segments = list(previous.get("segments", [])) + [
         {"from_steps": start_steps, "to_steps": trained, "wall_seconds": round(wall, 1)}]
     info = {"algo": run.algo.name, "sb3_class": run.algo.sb3_class, "task": run.task, "env_id": run.env_id,
-            "seed": run.seed, "normalized": run.cfg["normalize"] is not None, **chosen,
+            "seed": run.seed, "normalized": run.cfg["normalize"] is not None,
+            **observation_info(run.cfg), **chosen,
             "trained_timesteps": trained, "wall_seconds": round(sum(s["wall_seconds"] for s in segments), 1),
             "segments": segments, CHECKSUMS_KEY: checksums(run.out, (MODEL_FILE, STATISTICS_FILE))}
     atomic_write_text(run.out / MODEL_INFO_FILE, "# What this folder holds: the algorithm, and which model of the run "
                       "model.zip is (config key `keep`) and why;\n# wall time of each training segment "
                       "(set-up, learning, saving);\n# the sha256 of the files loading reads.\n"
                       + yaml.safe_dump(info, sort_keys=False))
+
+
+def observation_info(cfg: dict[str, Any]) -> dict[str, Any]:
+    """What the policy observes, for ``model.yaml`` (the loader rebuilds it): ``observe`` (the evaluation
+    envs' ``observe``) unless ``"state"``, ``frame_stack`` unless 1; nothing for a full-state policy."""
+    info: dict[str, Any] = {}
+    observe = cfg["eval_env_kwargs"].get("observe", "state")
+    if observe != "state":
+        info["observe"] = observe
+    if int(cfg["frame_stack"]) > 1:
+        info["frame_stack"] = int(cfg["frame_stack"])
+    return info
 
 
 def train_one(run: Run, threads: int | None = 1, extra_callbacks: list[Any] | None = None) -> int:
