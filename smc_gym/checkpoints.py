@@ -82,6 +82,7 @@ from typing import Any
 
 import numpy as np
 
+from .config import OBSERVED_COLUMNS
 from .controllers.trained import TrainedPolicy
 from .extras import require
 from .safe_checkpoint import (
@@ -105,7 +106,7 @@ VECNORMALIZE_FILE = "vecnormalize.pkl"
 """SB3's pickled ``VecNormalize``: read only by a trusted load (``trust=True``)."""
 MODEL_INFO_FILE = "model.yaml"
 
-SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO"}
+SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO", "ppo-pos": "PPO"}
 """The algorithms shipped in the package -> their Stable-Baselines3 class."""
 ALGORITHMS: tuple[str, ...] = tuple(SHIPPED_ALGORITHMS)
 """The trained algorithms of the evaluation, in its table order."""
@@ -485,6 +486,7 @@ def check(path: str | os.PathLike[str], *, trust: bool = False) -> None:
     """
     zip_path = _model_zip(path).resolve()
     info, data, stats_path, _ = _read_plain(zip_path)
+    observation_of(zip_path, info)
     try:
         policy_spec(zip_path, data, info.get("env_id"))
     except UntrustedCheckpointError:
@@ -512,10 +514,27 @@ def _load_cached(zip_path: Path, device: str, trust: bool, stamp: tuple[tuple[st
     network = _network(zip_path, data, info, sb3_class, device, trust)
     label = str(info["algo"]).upper() if info.get("algo") else (sb3_class or type(network).__name__)
     statistics = None if stats_path is None else _statistics(stats_path, trust)
+    observation = observation_of(zip_path, info)
     if statistics is None or not statistics.norm_obs:
-        return TrainedPolicy(network, name=label)
+        return TrainedPolicy(network, name=label, **observation)
     return TrainedPolicy(network, statistics.mean, statistics.var, clip_obs=statistics.clip_obs,
-                         epsilon=statistics.epsilon, name=label)
+                         epsilon=statistics.epsilon, name=label, **observation)
+
+
+def observation_of(zip_path: Path, info: Mapping[str, Any]) -> dict[str, Any]:
+    """What the model observes, from ``model.yaml`` (``observe``, default ``"state"``; ``frame_stack``,
+    default 1), as :class:`TrainedPolicy` keywords.
+
+    Raises:
+        CheckpointError: a value that is not one of those (one line naming the file).
+    """
+    observe, stack = info.get("observe", "state"), info.get("frame_stack", 1)
+    if not isinstance(observe, str) or observe not in OBSERVED_COLUMNS:
+        raise damaged(zip_path.parent / MODEL_INFO_FILE, f"observe must be one of {tuple(OBSERVED_COLUMNS)}, "
+                                                         f"got {observe!r}")
+    if isinstance(stack, bool) or not isinstance(stack, int) or stack < 1:
+        raise damaged(zip_path.parent / MODEL_INFO_FILE, f"frame_stack must be an integer >= 1, got {stack!r}")
+    return {"observe": observe, "frame_stack": stack}
 
 
 def _network(zip_path: Path, data: Mapping[str, Any], info: Mapping[str, Any], sb3_class: str | None,

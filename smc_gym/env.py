@@ -124,6 +124,11 @@ class ConfiguredEnv:
         return float(self.disturbance.bound)
 
     @property
+    def observe(self) -> str:
+        """What the observation holds: ``"state"`` (the four errors) or ``"positions"`` (``[theta, x - x_d]``)."""
+        return self.config.observe
+
+    @property
     def dt(self) -> float:
         """Control period, s."""
         return self.config.dt

@@ -134,6 +134,23 @@ def _get_attr(env: Any, name: str) -> Any:
                      f"or a vector env of them)")
 
 
+def check_full_state(env: Any, who: str) -> None:
+    """Refuse an env whose observation is not the full state (``observe="positions"``): a
+    full-state law reads the velocities, which that observation does not hold.
+
+    Raises:
+        ValueError: ``env.observe`` is not ``"state"`` (an env of another kind, without it, passes).
+    """
+    try:
+        observe = _get_attr(env, "observe")
+    except ValueError:
+        return
+    if observe != "state":
+        raise ValueError(f"{who}.from_env: the env observes {observe!r}, but {who} is a full-state law that reads "
+                         f"[theta, theta_dot, x - x_d, x_dot - x_dot_d]; make the env with observe='state' (the "
+                         f"default), or estimate the velocities with an observer first")
+
+
 def env_settings(env: Any) -> dict[str, Any]:
     """``dt`` (s), ``max_force`` (N) and the *nominal* ``params`` of ``env``.
 
@@ -221,6 +238,7 @@ class Controller:
             env: a CartPoleEnv, a wrapper of one, or a vector env of them.
             **overrides: any constructor argument (they win over the env's values).
         """
+        check_full_state(env, cls.__name__)
         kwargs = env_settings(env)
         kwargs.update(overrides)
         return cls(**kwargs)

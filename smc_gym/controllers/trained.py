@@ -8,7 +8,16 @@ does (``clip((obs - mean) / sqrt(var + eps), -clip_obs, clip_obs)``) and compute
 the network's deterministic action. An MLP policy is stateless: ``state``
 passes through unchanged. A recurrent one (sb3-contrib's RecurrentPPO) keeps its
 LSTM state in ``state``, reset where ``episode_start`` is true, as SB3's
-``predict`` does.
+``predict`` does. A policy trained on a history of observations (SB3's
+``VecFrameStack`` over ``VecNormalize``: ``frame_stack > 1``) keeps that history
+in ``state``, one row per env, filled as ``VecFrameStack`` fills it: zeros at an
+episode's start, then each normalised observation pushed in as the newest.
+A policy trained on ``observe="positions"`` (the pole angle and the cart error
+only) takes the env's observations of either kind: the positions themselves,
+``(n, 2)``, or the full ``(n, 4)`` observation, of which it reads columns 0 and 2
+(the same numbers: the env's positions are those columns, bit for bit), so it
+runs beside the full-state controllers in one vector env and never reads the
+velocities.
 
 This module knows nothing of files: :func:`smc_gym.checkpoints.load` reads a
 checkpoint folder and builds the policy, :func:`smc_gym.checkpoints.find` finds
@@ -23,6 +32,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from ..config import OBSERVED_COLUMNS
 from .base import clip
 
 # Action spaces whose actions are not clipped to [-1, 1] (a DQN's are indices).
@@ -42,19 +52,36 @@ class TrainedPolicy:
         clip_obs: ``VecNormalize.clip_obs``, the bound of normalised observations.
         epsilon: ``VecNormalize.epsilon``, added to the variance.
         name: the label in tables (``"PPO"``, ``"SAC"``, ``"PPO-DR"``).
+        observe: what the model observes, a value of the env's ``observe``
+            (``"state"``: the four-vector; ``"positions"``: ``[theta, x - x_d]``).
+        frame_stack: observations per network input (``VecFrameStack``'s
+            ``n_stack``; 1: the current one only).
     """
 
     def __init__(self, model: Any, obs_mean: np.ndarray | None = None, obs_var: np.ndarray | None = None,
-                 clip_obs: float = 10.0, epsilon: float = 1e-8, name: str = "PPO") -> None:
+                 clip_obs: float = 10.0, epsilon: float = 1e-8, name: str = "PPO", *, observe: str = "state",
+                 frame_stack: int = 1) -> None:
         if (obs_mean is None) != (obs_var is None):
             raise ValueError("obs_mean and obs_var must be given together (both None: no normalisation)")
+        if observe not in OBSERVED_COLUMNS:
+            raise ValueError(f"observe must be one of {tuple(OBSERVED_COLUMNS)}, got {observe!r}")
+        if isinstance(frame_stack, bool) or not isinstance(frame_stack, (int, np.integer)) or frame_stack < 1:
+            raise ValueError(f"frame_stack must be an integer >= 1, got {frame_stack!r}")
         self.model = model
         self.obs_mean = None if obs_mean is None else np.asarray(obs_mean, dtype=np.float64)
         self.obs_var = None if obs_var is None else np.asarray(obs_var, dtype=np.float64)
         self.clip_obs = float(clip_obs)
         self.epsilon = float(epsilon)
         self.name = str(name)
-        self.obs_dim = int(np.prod(model.observation_space.shape))
+        self.observe, self.frame_stack = observe, int(frame_stack)
+        self.columns = None if observe == "state" else np.array(OBSERVED_COLUMNS[observe])
+        network_inputs = int(np.prod(model.observation_space.shape))
+        if network_inputs % self.frame_stack:
+            raise ValueError(f"frame_stack {frame_stack} does not divide the network's {network_inputs} inputs")
+        # One observation's size: what the env with this policy's `observe` returns.
+        self.obs_dim = network_inputs // self.frame_stack
+        if self.frame_stack > 1 and hasattr(self.network, "lstm_actor"):
+            raise ValueError("frame_stack > 1 with a recurrent policy is not supported")
         # A recurrent policy's LSTM state travels in predict's state; an MLP's state passes through.
         self.recurrent = hasattr(self.network, "lstm_actor")
         self._clip = not isinstance(getattr(self.network, "action_space", None), _DISCRETE)
@@ -83,10 +110,14 @@ class TrainedPolicy:
         """The action for raw observations.
 
         Args:
-            observation: shape ``(4,)`` or ``(n_envs, 4)``, the env's raw observation(s).
+            observation: shape ``(d,)`` or ``(n_envs, d)``, the env's raw observation(s): ``d = 4``,
+                or for a positions policy ``d = 2`` (an ``observe="positions"`` env) or 4 (it reads
+                columns 0 and 2).
             state: passed through unchanged (an MLP policy has no memory); a recurrent
-                policy's LSTM state (``None``: a fresh one).
-            episode_start: a recurrent policy resets the state of the envs where it is true;
+                policy's LSTM state, a frame-stacked policy's history (``(n_envs, frame_stack * d')``,
+                ``d'`` the observed size; ``None``: a fresh one).
+            episode_start: a recurrent policy resets the state of the envs where it is true, a
+                frame-stacked one their history (``None``: no env starts, except with a fresh state);
                 ignored otherwise (accepted for the contract).
             deterministic: the policy's mean action (default) or a sample.
 
@@ -94,23 +125,61 @@ class TrainedPolicy:
             ``(action, state)``, action float32 of shape ``(1,)`` or ``(n_envs, 1)`` in ``[-1, 1]``
             (for a discrete action space: the network's actions as they are).
         """
-        obs = np.asarray(observation)
-        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
-            raise ValueError(f"observation must have shape ({self.obs_dim},) or (n_envs, {self.obs_dim}), "
-                             f"got shape {obs.shape}")
+        obs = self._observed(np.asarray(observation))
         if self.recurrent:
             action, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start,
                                                deterministic=deterministic)
-        elif deterministic and self._forward is not None:
-            action = self._forward(self.normalize(obs))
+            return self._clipped(action), state
+        inputs = self.normalize(obs)
+        if self.frame_stack > 1:
+            inputs = state = self.history(inputs, state, episode_start)
+        if deterministic and self._forward is not None:
+            action = self._forward(inputs)
         else:
-            action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+            action, _ = self.model.predict(inputs, deterministic=deterministic)
+        return self._clipped(action), state
+
+    def _observed(self, obs: np.ndarray) -> np.ndarray:
+        """The observation this policy reads: ``obs`` itself, or its observed columns of a full one."""
+        full = 4
+        if self.columns is not None and obs.ndim in (1, 2) and obs.shape[-1] == full != self.obs_dim:
+            return obs[..., self.columns]
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
+            sizes = f"{self.obs_dim} or {full}" if self.columns is not None else f"{self.obs_dim}"
+            raise ValueError(f"observation must have shape (d,) or (n_envs, d) with d = {sizes} (this policy "
+                             f"observes {self.observe!r}), got shape {obs.shape}")
+        return obs
+
+    def history(self, normalized: np.ndarray, state: Any, episode_start: np.ndarray | None) -> np.ndarray:
+        """The network input of a frame-stacked policy: ``state`` (the last ``frame_stack`` normalised
+        observations, oldest first, float32 as ``VecFrameStack`` holds them) shifted by one observation,
+        ``normalized`` the newest; the envs of ``episode_start`` (all of them with ``state=None``) start
+        from zeros. A new array: the caller's ``state`` is never written."""
+        d, width = self.obs_dim, self.obs_dim * self.frame_stack
+        shape = (*normalized.shape[:-1], width)
+        if state is None:
+            stacked = np.zeros(shape, dtype=np.float32)
+        else:
+            stacked = np.asarray(state, dtype=np.float32)
+            if stacked.shape != shape:
+                raise ValueError(f"state must be this policy's history of shape {shape} (or None), "
+                                 f"got shape {stacked.shape}")
+            stacked = np.concatenate((stacked[..., d:], np.zeros((*shape[:-1], d), dtype=np.float32)), axis=-1)
+            if episode_start is not None:
+                start = np.asarray(episode_start, dtype=bool).reshape(shape[:-1])
+                stacked[start] = 0.0
+        stacked[..., -d:] = normalized
+        return stacked
+
+    def _clipped(self, action: Any) -> np.ndarray:
         if not self._clip:
-            return np.asarray(action), state
-        return clip(np.asarray(action, dtype=np.float32), -1.0, 1.0), state
+            return np.asarray(action)
+        return clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
 
     def __repr__(self) -> str:
-        return f"TrainedPolicy(name={self.name!r}, normalised={self.obs_mean is not None})"
+        extra = "" if self.observe == "state" and self.frame_stack == 1 else \
+            f", observe={self.observe!r}, frame_stack={self.frame_stack}"
+        return f"TrainedPolicy(name={self.name!r}, normalised={self.obs_mean is not None}{extra})"
 
 
 def _direct_forward(model: Any) -> Any:
