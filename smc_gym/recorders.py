@@ -126,13 +126,17 @@ class RecordRollouts:
         self._diagnosed: dict[str, list[slice]] = {}  # diagnostic -> the record rows that have it
         self._stateful: list[slice] = []  # the record rows with a per-env policy state
         self._cleared = False
+        self._observed = self.r.observation  # where observations go (set again at reset)
 
     def _select(self, value: Any) -> np.ndarray:
         return value if self.envs is None else np.asarray(value)[self.envs]
 
     def reset(self, obs: np.ndarray, info: Mapping[str, Any], params: Sequence[Any]) -> None:
         r, n = self.r, self.n
-        r.observation[:, 0] = self._select(obs)
+        # An observe="positions" env's [theta, x - x_d] go to columns 0 and 2 (a view); the velocities it
+        # does not observe stay NaN.
+        self._observed = r.observation if np.shape(obs)[-1] == r.observation.shape[-1] else r.observation[..., 0:3:2]
+        self._observed[:, 0] = self._select(obs)
         r.state[:, 0] = self._select(info_rows(info["state"], n))
         r.reference[:, 0] = self._select(info_rows(info["reference"], n))
         chosen = params if self.envs is None else [params[i] for i in self.envs.tolist()]
@@ -200,7 +204,7 @@ class RecordRollouts:
             rows, pick = slice(None), self.envs
         else:
             pick = rows
-        r.observation[rows, k + 1] = obs[pick]
+        self._observed[rows, k + 1] = obs[pick]
         r.state[rows, k + 1] = info_rows(info["state"], n)[pick]
         r.reference[rows, k + 1] = info_rows(info["reference"], n)[pick]
         r.force[rows, k] = info_rows(info["force"], n)[pick]

@@ -41,7 +41,8 @@ class Rollouts:
         seeds: ``(n,)`` reset seeds.
         time: ``(T + 1,)`` sample times, s.
         state: ``(n, T + 1, 4)`` true state ``[theta, theta_dot, x, x_dot]`` (rad, rad/s, m, m/s).
-        observation: ``(n, T + 1, 4)`` observation ``[theta, theta_dot, x - x_d, x_dot - x_dot_d]``.
+        observation: ``(n, T + 1, 4)`` observation ``[theta, theta_dot, x - x_d, x_dot - x_dot_d]``
+            (of an ``observe="positions"`` env: columns 0 and 2, the velocities NaN).
         reference: ``(n, T + 1, 2)`` ``(x_d, x_dot_d)`` (m, m/s).
         action: ``(n, T)`` the action the policy returned (before the env's clipping to [-1, 1]).
         force: ``(n, T)`` force applied, N.
