@@ -329,7 +329,7 @@ def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu")
 
     Args:
         task: ``"stabilise"``, ``"track"`` or ``"square"``.
-        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``).
+        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``, ``"ppo-pos"``).
         seed: the training seed (0, 1 or 2).
         device: torch device for the network.
 

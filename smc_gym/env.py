@@ -265,6 +265,17 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     The true float64 state ``[theta, theta_dot, x, x_dot]`` is in ``info["state"]``.
 
+    ``observe="positions"``: only what a cart-pole's sensors measure, the pole
+    angle and the cart's error, ``Box(-high, high, (2,), float32)`` with the
+    rows 0 and 2 above: ``[theta, x - x_d]``. The velocities are not observed;
+    a policy estimates them (from a history of observations, or an observer).
+    These two numbers are bit for bit columns 0 and 2 of the ``"state"``
+    observation of the same seed, with or without ``obs_noise`` (the noise
+    draws are the same), in the single env, the vector env and the SB3
+    ``VecEnv`` alike. A running env's ``observe`` is fixed: ``set_config``
+    with another raises ``ValueError``. The full-state controllers
+    (``LQR.from_env``, the sliding-mode laws) refuse such an env.
+
     ``obs_noise`` adds Gaussian sensor noise to the observation (never to
     ``info["state"]``): ``obs + std * z``, ``z`` standard normal, computed in
     float64 and rounded to float32 once, drawn from the reset seed's fourth
@@ -356,6 +367,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     | ``obs_noise``        | ``0.0``        | Gaussian sensor noise: a scale ``>= 0`` of ``(0.01 rad, 0.05 rad/s, 0.01 m, 0.05 m/s)``, or four standard deviations |
     | ``action_delay``     | ``0``          | integer ``k >= 0``: control periods between command and applied force |
     | ``actuator_limit``   | ``None``       | N, ``> 0``: saturation of the applied force (``None``: ``max_force``) |
+    | ``observe``          | ``"state"``    | ``"state"`` (the four errors) or ``"positions"`` (``[theta, x - x_d]``, the measured outputs) |
 
     The keywords are the fields of :class:`smc_gym.config.EnvConfig`, which
     checks them (``TypeError`` for a wrong type, ``ValueError`` for a wrong
@@ -409,7 +421,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     ## Version History
 
     * v0: the initial version. At their defaults, ``obs_noise``,
-      ``action_delay``, ``actuator_limit`` and a disturbance given as data
+      ``action_delay``, ``actuator_limit``, ``observe`` and a disturbance given as data
       leave every episode of a seed bit for bit the same as without them.
     """
 

@@ -75,12 +75,18 @@ def _assert_refusal(error: pytest.ExceptionInfo, path: Path) -> None:
 # ------------------------------------------------------------------ the shipped checkpoints
 
 
+# The algorithms whose folders were trained with a pickled vecnormalize.pkl and converted (ppo-pos was saved as
+# data from the start).
+CONVERTED = ("ppo", "sac", "ppo-dr")
+
+
 @pytest.mark.slow  # 27 loads
 def test_every_converted_shipped_checkpoint_gives_the_actions_of_sb3s_own_load():
     with np.load(REFERENCE, allow_pickle=False) as reference:
         expected = {k: reference[k] for k in reference.files}
     obs = expected.pop("observations")
-    shipped = sorted(p.parent.relative_to(SHIPPED_ROOT).as_posix() for p in SHIPPED_ROOT.glob("*/*/seed*/model.zip"))
+    shipped = sorted(p.parent.relative_to(SHIPPED_ROOT).as_posix() for algo in CONVERTED
+                     for p in (SHIPPED_ROOT / algo).glob("*/seed*/model.zip"))
     assert sorted(expected) == shipped and len(shipped) == 27
     saturated = 0
     for name in shipped:
