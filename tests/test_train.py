@@ -96,6 +96,14 @@ def test_every_shipped_config_builds_its_model(algo, task):
         assert (cfg["env_kwargs"]["param_noise"], cfg["env_kwargs"]["disturbance"]) == (0.3, "noise")
         assert {k: v for k, v in cfg["env_kwargs"].items() if k not in ("param_noise", "disturbance")} \
             == ppo["env_kwargs"]
+    if algo == "ppo-pos":
+        # The PPO file on the positions only, with a history; both env sets observe the positions.
+        ppo = load_config(config_path("ppo", task), ALGORITHMS["ppo"])
+        assert cfg["ppo"] == ppo["ppo"] and cfg["normalize"] == ppo["normalize"] and cfg["frame_stack"] == 8
+        assert cfg["eval_env_kwargs"] == {"observe": "positions"} and env.observation_space.shape == (2,)
+        assert {k: v for k, v in cfg["env_kwargs"].items() if k != "observe"} == ppo["env_kwargs"]
+    else:
+        assert cfg["frame_stack"] == 1 and env.observation_space.shape == (4,)
     env.close()
 
 
