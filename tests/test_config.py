@@ -55,7 +55,7 @@ def test_the_keyword_list_exists_once() -> None:
     fields as keywords and nothing else of their own but config (and the
     vector env's num_envs, autoreset_mode, max_episode_steps)."""
     fields = {f.name for f in dataclasses.fields(EnvConfig)}
-    assert len(fields) == 16  # 13, then obs_noise, action_delay, actuator_limit
+    assert len(fields) == 17  # 13, then obs_noise, action_delay, actuator_limit, observe
     single = inspect.signature(smc_gym.CartPoleEnv).parameters
     assert set(single) == {"config", "kwargs"}
     from smc_gym.vector_env import CartPoleVectorEnv
