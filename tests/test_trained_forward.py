@@ -43,6 +43,9 @@ def _assert_same_as_sb3(policy, obs: np.ndarray, functional: bool = True) -> Non
     """``functional``: the direct pass must run the layers as functions (no module call)."""
     assert policy._forward is not None, f"{policy!r}: no direct forward pass"
     normalised = policy.normalize(obs)
+    if policy.frame_stack > 1:
+        _assert_stacked_same_as_sb3(policy, normalised, obs, functional)
+        return
     expected, _ = policy.model.predict(normalised, deterministic=True)
     direct, module_calls = _module_calls(policy, lambda: policy._forward(normalised))
     assert (module_calls == 0) == functional, f"{policy!r}: {module_calls} module calls"
@@ -57,6 +60,23 @@ def _assert_same_as_sb3(policy, obs: np.ndarray, functional: bool = True) -> Non
     assert state == "kept"
     assert action.dtype == np.float32
     assert np.array_equal(action, np.clip(expected.astype(np.float32), -1.0, 1.0))
+
+
+def _assert_stacked_same_as_sb3(policy, normalised: np.ndarray, obs: np.ndarray, functional: bool) -> None:
+    """A frame-stacked policy: its network inputs are histories (here: windows of consecutive normalised
+    observations, oldest first, as VecFrameStack holds them), and its predict builds them from a fresh state."""
+    k, d = policy.frame_stack, normalised.shape[-1]
+    windows = np.lib.stride_tricks.sliding_window_view(normalised, k, axis=0)  # (n - k + 1, d, k)
+    histories = np.ascontiguousarray(windows.transpose(0, 2, 1).reshape(-1, k * d), dtype=np.float32)
+    expected, _ = policy.model.predict(histories, deterministic=True)
+    direct, module_calls = _module_calls(policy, lambda: policy._forward(histories))
+    assert (module_calls == 0) == functional and np.array_equal(direct, expected)
+    action, state = policy.predict(obs, episode_start=np.ones(len(obs), dtype=bool))
+    fresh = np.zeros((len(obs), k * d), dtype=np.float32)
+    fresh[:, -d:] = normalised
+    assert np.array_equal(state, fresh)
+    expected, _ = policy.model.predict(fresh, deterministic=True)
+    assert action.dtype == np.float32 and np.array_equal(action, np.clip(expected.astype(np.float32), -1.0, 1.0))
 
 
 @pytest.mark.slow

@@ -35,6 +35,8 @@ from gymnasium import spaces
 from ..config import OBSERVED_COLUMNS
 from .base import clip
 
+# The size of the env's full observation [theta, theta_dot, x - x_d, x_dot - x_dot_d].
+FULL_SIZE = len(OBSERVED_COLUMNS["state"])
 # Action spaces whose actions are not clipped to [-1, 1] (a DQN's are indices).
 _DISCRETE = (spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)
 
@@ -99,8 +101,11 @@ class TrainedPolicy:
         return self._forward
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
-        """The observation as the model saw it in training (identity without normalisation)."""
+        """The observation as the model saw it in training (identity without normalisation); of a
+        full observation, a positions policy takes columns 0 and 2 first."""
         obs = np.asarray(observation)
+        if self.columns is not None and obs.ndim and obs.shape[-1] == FULL_SIZE != self.obs_dim:
+            obs = obs[..., self.columns]
         if self.obs_mean is None:
             return obs
         return clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs)
@@ -141,7 +146,7 @@ class TrainedPolicy:
 
     def _observed(self, obs: np.ndarray) -> np.ndarray:
         """The observation this policy reads: ``obs`` itself, or its observed columns of a full one."""
-        full = 4
+        full = FULL_SIZE
         if self.columns is not None and obs.ndim in (1, 2) and obs.shape[-1] == full != self.obs_dim:
             return obs[..., self.columns]
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
