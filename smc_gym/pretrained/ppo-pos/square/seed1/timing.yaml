@@ -1,0 +1,11 @@
+# Wall time of the training command, measured by train/ship.py.
+command: python train/train.py --algo ppo-pos --task square --seed 1 --out smc_gym/pretrained/ppo-pos/square/seed1
+  --no-progress --no-plot
+command_wall_seconds: 692.1
+runs_side_by_side: 2
+torch_threads: 1
+load_average_1_5_15_min:
+- 4.28
+- 4.83
+- 4.88
+finished: '2026-12-22 07:00:37'
