@@ -70,8 +70,15 @@ def test_every_shipped_checkpoint_loads_with_its_files_and_size():
         assert sum(p.stat().st_size for p in shipped) <= 1_000_000, folder
         policy = load(folder)
         assert policy.name == algo.upper()
-        actions, state = policy.predict(OBS, state="s")
-        assert actions.shape == (6, 1) and actions.dtype == np.float32 and state == "s"
+        if info.get("frame_stack", 1) > 1:  # a history policy: its state is each env's last observations
+            actions, state = policy.predict(OBS, episode_start=np.ones(6, dtype=bool))
+            assert state.shape == (6, info["frame_stack"] * policy.obs_dim)
+            with pytest.raises(ValueError, match="state must be this policy's history"):
+                policy.predict(OBS, state="s")
+        else:
+            actions, state = policy.predict(OBS, state="s")
+            assert state == "s"
+        assert actions.shape == (6, 1) and actions.dtype == np.float32
         assert np.all(np.abs(actions) <= 1)
 
 

@@ -165,7 +165,10 @@ class TrainedPolicy:
         if state is None:
             stacked = np.zeros(shape, dtype=np.float32)
         else:
-            stacked = np.asarray(state, dtype=np.float32)
+            try:
+                stacked = np.asarray(state, dtype=np.float32)
+            except (TypeError, ValueError):
+                stacked = np.empty(0)
             if stacked.shape != shape:
                 raise ValueError(f"state must be this policy's history of shape {shape} (or None), "
                                  f"got shape {stacked.shape}")
