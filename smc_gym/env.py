@@ -40,6 +40,20 @@ OBSERVATION_HIGH = np.array([math.pi, 100.0, 20.0, 100.0], dtype=np.float32)
 FREE_CART_ERROR_BOUND = 1.0e4
 
 
+def observation_space(config: EnvConfig) -> spaces.Box:
+    """The observation box of an env configured by ``config``: the columns
+    ``observe`` keeps of the full observation's box."""
+    high = observation_high(config.task)[list(config.observed_columns)]  # type: ignore[arg-type]
+    return spaces.Box(-high, high, high.shape, np.float32)
+
+
+def check_same_observe(new: EnvConfig, old: EnvConfig) -> None:
+    """A running env's ``observe`` is fixed (its observation space is): ``ValueError`` if ``new`` changes it."""
+    if new.observe != old.observe:
+        raise ValueError(f"config.observe must stay {old.observe!r} (it fixes the observation space; make a new "
+                         f"env to observe otherwise), got {new.observe!r}")
+
+
 def observation_high(task: Task) -> np.ndarray:
     """The observation box's upper bounds for ``task``: :data:`OBSERVATION_HIGH`,
     with the cart error's bound twice the task's failure distance (or
@@ -108,6 +122,11 @@ class ConfiguredEnv:
         may use, as it may use ``nominal_params`` (a sliding-mode gain is
         designed against it)."""
         return float(self.disturbance.bound)
+
+    @property
+    def observe(self) -> str:
+        """What the observation holds: ``"state"`` (the four errors) or ``"positions"`` (``[theta, x - x_d]``)."""
+        return self.config.observe
 
     @property
     def dt(self) -> float:
@@ -247,6 +266,17 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
 
     The true float64 state ``[theta, theta_dot, x, x_dot]`` is in ``info["state"]``.
 
+    ``observe="positions"``: only what a cart-pole's sensors measure, the pole
+    angle and the cart's error, ``Box(-high, high, (2,), float32)`` with the
+    rows 0 and 2 above: ``[theta, x - x_d]``. The velocities are not observed;
+    a policy estimates them (from a history of observations, or an observer).
+    These two numbers are bit for bit columns 0 and 2 of the ``"state"``
+    observation of the same seed, with or without ``obs_noise`` (the noise
+    draws are the same), in the single env, the vector env and the SB3
+    ``VecEnv`` alike. A running env's ``observe`` is fixed: ``set_config``
+    with another raises ``ValueError``. The full-state controllers
+    (``LQR.from_env``, the sliding-mode laws) refuse such an env.
+
     ``obs_noise`` adds Gaussian sensor noise to the observation (never to
     ``info["state"]``): ``obs + std * z``, ``z`` standard normal, computed in
     float64 and rounded to float32 once, drawn from the reset seed's fourth
@@ -339,6 +369,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     | ``obs_noise``        | ``0.0``        | Gaussian sensor noise: a scale in ``[0, 2e7]`` of ``(0.01 rad, 0.05 rad/s, 0.01 m, 0.05 m/s)``, or four standard deviations in ``[0, 1e6]`` |
     | ``action_delay``     | ``0``          | integer ``k`` in ``[0, 10000]``: control periods between command and applied force |
     | ``actuator_limit``   | ``None``       | N, ``> 0``: saturation of the applied force (``None``: ``max_force``) |
+    | ``observe``          | ``"state"``    | ``"state"`` (the four errors) or ``"positions"`` (``[theta, x - x_d]``, the measured outputs) |
 
     The keywords are the fields of :class:`smc_gym.config.EnvConfig`, which
     checks them (``TypeError`` for a wrong type, ``ValueError`` for a wrong
@@ -392,7 +423,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
     ## Version History
 
     * v0: the initial version. At their defaults, ``obs_noise``,
-      ``action_delay``, ``actuator_limit`` and a disturbance given as data
+      ``action_delay``, ``actuator_limit``, ``observe`` and a disturbance given as data
       leave every episode of a seed bit for bit the same as without them.
     """
 
@@ -403,8 +434,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = self.config.render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        high = observation_high(self.task)
-        self.observation_space = spaces.Box(-high, high, (4,), np.float32)
+        self.observation_space = observation_space(self.config)
 
         self.params: CartPoleParams = self.nominal_params
         self._true_params: CartPoleParams = self.nominal_params  # set_params: the plant of the next episodes
@@ -507,8 +537,12 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
             # One draw per observation, from the seed's fourth stream; the
             # float64 sum is rounded to float32 once, as in the kernel.
             n = self._obs_noise_std * self._streams[STREAM_OBS_NOISE].standard_normal(4)  # type: ignore[index]
+            if self._positions:  # all four draws, so the stream (and these two numbers) match observe="state"
+                return np.array((theta + n[0], (x - x_d) + n[2]), dtype=np.float32)
             return np.array((theta + n[0], theta_dot + n[1], (x - x_d) + n[2], (x_dot - x_dot_d) + n[3]),
                             dtype=np.float32)
+        if self._positions:
+            return np.array((theta, x - x_d), dtype=np.float32)
         return np.array((theta, theta_dot, x - x_d, x_dot - x_dot_d), dtype=np.float32)
 
     # ------------------------------------------------- actuator and sensors
@@ -520,6 +554,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         initial-state box and parameter noise from the next reset."""
         if not isinstance(config, EnvConfig):
             raise TypeError(f"config must be an EnvConfig, got {type(config).__name__} {config!r}")
+        check_same_observe(config, self.config)
         self.config = config
         self._read_config()
 
@@ -529,6 +564,7 @@ class CartPoleEnv(ConfiguredEnv, gym.Env[np.ndarray, np.ndarray]):
         config = self.config
         self._obs_noise_std = np.array(config.obs_noise_std, dtype=np.float64)
         self._noisy = bool(np.any(self._obs_noise_std > 0))
+        self._positions = config.observe == "positions"
         self._delay = config.action_delay
         self._delay_line = np.zeros((1, max(1, self._delay)))
         self._force_limit = config.force_limit
