@@ -165,6 +165,7 @@ VALID: dict[str, st.SearchStrategy[Any]] = {
     "obs_noise": obs_noise(),
     "action_delay": st.one_of(st.integers(0, 50), st.integers(0, MAX_ACTION_DELAY)),
     "actuator_limit": st.one_of(st.none(), positive()),
+    "observe": st.sampled_from(("state", "positions")),
 }
 # initial_state_low and initial_state_high are drawn together (low <= high), see valid_kwargs.
 
@@ -201,6 +202,8 @@ INVALID: dict[str, st.SearchStrategy[Any]] = {
     "action_delay": st.one_of(st.integers(-100, -1), st.integers(MAX_ACTION_DELAY + 1, 10**15), finite(0.5, 3.5),
                               not_a_number(), non_finite()),
     "actuator_limit": st.one_of(finite(-10, 0), non_finite(), st.text(max_size=3), st.booleans()),
+    "observe": st.one_of(st.text(max_size=9).filter(lambda s: s not in ("state", "positions")), st.integers(),
+                         st.none(), st.just(["positions"])),
 }
 
 assert set(VALID) | {"initial_state_low", "initial_state_high"} == set(KEYWORDS) == set(INVALID)

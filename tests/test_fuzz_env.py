@@ -63,7 +63,10 @@ def run_episodes(env: gym.Env, seed: int, steps: int = STEPS) -> list[int]:
     rng = np.random.default_rng(seed)
     obs, info = env.reset(seed=seed)
     max_steps = env.unwrapped.max_steps
-    assert obs.shape == (4,) and obs.dtype == np.float32 and np.all(np.isfinite(obs)), obs
+    # The measured outputs alone under observe="positions" (theta, x - x_d), else the full four.
+    shape = (2,) if env.unwrapped.config.observe == "positions" else (4,)
+    assert env.observation_space.shape == shape
+    assert obs.shape == shape and obs.dtype == np.float32 and np.all(np.isfinite(obs)), obs
     assert info["failure"] == 0 and info["time"] == 0.0
     failures, length = [], 0
     for _ in range(steps):
@@ -72,7 +75,7 @@ def run_episodes(env: gym.Env, seed: int, steps: int = STEPS) -> list[int]:
         code = int(info["failure"])
         assert code in (0, 1, 2, 3), code
         assert terminated == (code != 0), (terminated, code)
-        assert obs.shape == (4,) and obs.dtype == np.float32
+        assert obs.shape == shape and obs.dtype == np.float32
         if code != 3:  # only a diverged state (NaN, inf or beyond float32's range) is not observable
             assert np.all(np.isfinite(obs)) and np.all(np.isfinite(info["state"])), (obs, info["state"])
         assert math.isfinite(reward) and 0.0 <= reward <= 1.0, reward
