@@ -21,7 +21,7 @@ import numpy as np
 
 from . import chapter2, checkpoints
 from .config import EnvConfig
-from .controllers import BASELINES
+from .controllers import BASELINES, DEFAULT_BASELINES
 from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
 from .io import atomic_write_text
 from .jobstore import JobStore
@@ -100,13 +100,14 @@ def find_checkpoints(task: str, models_dir: str | os.PathLike[str] | None = None
 
 def policy_names(tasks: Iterable[str], models_dir: str | os.PathLike[str] | None = None,
                  shipped: bool = True) -> list[str]:
-    """The default policies: every baseline, then every shipped algorithm with checkpoints for
-    some task, then every user's label (``ppo@models``) with checkpoints for some task."""
+    """The default policies: every default baseline (``DEFAULT_BASELINES``), then every shipped
+    algorithm with checkpoints for some task, then every user's label (``ppo@models``) with
+    checkpoints for some task."""
     trained: dict[str, None] = {}
     for task in tasks:
         trained.update(dict.fromkeys(find_checkpoints(task, models_dir, shipped)))
     shipped_names = [a for a in RL_ALGORITHMS if a in trained]
-    return [*BASELINES, *shipped_names, *sorted(a for a in trained if a not in RL_ALGORITHMS)]
+    return [*DEFAULT_BASELINES, *shipped_names, *sorted(a for a in trained if a not in RL_ALGORITHMS)]
 
 
 def resolve_policy_names(requested: Sequence[str], tasks: Iterable[str],

@@ -21,6 +21,7 @@ from hypothesis.extra.numpy import arrays
 import smc_gym  # noqa: F401  (registers the envs)
 from smc_gym.controllers import (
     BASELINES,
+    DEFAULT_BASELINES,
     LQR,
     AdaptiveDecoupledSMC,
     Controller,
@@ -339,11 +340,13 @@ def _policies(env=None):
 
 
 def test_baselines_registry() -> None:
-    assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr"]
+    assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc"]
+    # the default studies' list: the new laws run when named (--policies sta,ntsmc)
+    assert DEFAULT_BASELINES == ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
     policies = _policies()
     names = {key: p.name for key, p in policies.items()}
     assert names == {"smc": "SMC", "smc-sign": "SMC-sign", "asmc": "ASMC", "asmc-thesis": "ASMC-thesis",
-                     "pendulum-smc": "PendulumSMC", "lqr": "LQR"}
+                     "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC"}
     assert policies["smc-sign"].switching == "sign" and policies["smc"].switching == "sat"
     assert policies["asmc"].adaptation == "bounded" and policies["asmc-thesis"].adaptation == "thesis"
     assert policies["smc"].K == 10.0 and (policies["smc"].c1, policies["smc"].c2) == (5.0, 0.5)
@@ -373,10 +376,10 @@ def test_batched_predict_equals_single_calls(name: str) -> None:
                 assert single_states[i].shape == (1,)
                 np.testing.assert_array_equal(single_states[i], batch_state[i:i + 1])
     if policy.stateful:
-        assert not np.allclose(batch_state, policy.K_hat0)  # the gains did adapt
+        assert not np.allclose(batch_state, policy.initial_state(n))  # the memory (K_hat, v) did move
 
 
-@pytest.mark.parametrize("name", [n for n in BASELINES if n != "lqr"])
+@pytest.mark.parametrize("name", [n for n in DEFAULT_BASELINES if n != "lqr"])  # sta, ntsmc: tests/test_hosm.py
 def test_diagnostics_match_predict(name: str) -> None:
     policy = _policies()[name]
     obs = np.array([[0.3, -0.2, 1.0, 0.5], [-0.1, 0.4, -2.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
@@ -497,7 +500,7 @@ def test_any_finite_observation_gives_valid_action(obs: np.ndarray, gain: float)
         action, new_state = policy.predict(obs, state)
         assert action.shape == (2, 1) and action.dtype == np.float32
         assert np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1.0), (name, obs)
-        if policy.stateful and policy.adaptation == "bounded":
+        if policy.stateful and getattr(policy, "adaptation", None) == "bounded":
             assert np.all((new_state >= policy.K_min) & (new_state <= policy.K_max))
 
 

@@ -11,7 +11,7 @@ import pytest
 from reference_backends import lockstep, sequential
 
 from smc_gym.config import EnvConfig
-from smc_gym.controllers import BASELINES
+from smc_gym.controllers import BASELINES, DEFAULT_BASELINES
 from smc_gym.disturbances import make_disturbance
 from smc_gym.dynamics import CartPoleParams
 from smc_gym.env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS, episode_streams
@@ -442,7 +442,9 @@ def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
 def _policies_with_trained(task: str) -> dict:
     from smc_gym.checkpoints import pretrained
 
-    return {**BASELINES, "ppo": pretrained(task, "ppo", 0), "sac": pretrained(task, "sac", 1)}
+    # the default baselines: the assertions on which episodes end early are about them
+    return {**{name: BASELINES[name] for name in DEFAULT_BASELINES}, "ppo": pretrained(task, "ppo", 0),
+            "sac": pretrained(task, "sac", 1)}
 
 
 @pytest.mark.slow

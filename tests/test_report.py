@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from smc_gym import checkpoints
-from smc_gym.controllers import BASELINES
+from smc_gym.controllers import BASELINES, DEFAULT_BASELINES
 from smc_gym.evaluation import compare
 from smc_gym.metrics import METRICS, episode_metrics
 from smc_gym.paired import read_paired_csv
@@ -43,11 +43,11 @@ def _checkpoint(folder):
 
 
 def test_trained_algorithms_are_offered_only_where_checkpoints_exist(tmp_path):
-    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == list(BASELINES)
+    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == list(DEFAULT_BASELINES)
     _checkpoint(tmp_path / "ppo" / "track" / "seed0")
     mine = f"ppo@{tmp_path}"
-    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == [*BASELINES, mine]
-    assert policy_names(["stabilise"], tmp_path, shipped=False) == list(BASELINES)
+    assert policy_names(["stabilise", "track"], tmp_path, shipped=False) == [*DEFAULT_BASELINES, mine]
+    assert policy_names(["stabilise"], tmp_path, shipped=False) == list(DEFAULT_BASELINES)
     assert list(factories(["smc", mine], "stabilise", tmp_path, shipped=False)) == ["smc"]  # skipped where missing
     assert list(factories(["smc", mine], "track", tmp_path, shipped=False)) == ["smc", mine]
     with pytest.raises(FileNotFoundError, match="ppo is the package.s checkpoint, which --no-shipped leaves out$"):
@@ -80,14 +80,15 @@ def test_the_shipped_checkpoints_and_a_users_beside_them(tmp_path):
     for algo, trained in found.items():
         for _, folder in trained.folders:
             assert (Path(folder) / "model.zip").is_file() and Path(folder).parts[-3] == algo
-    assert policy_names(["square"]) == [*BASELINES, *(a for a in RL_ALGORITHMS if a in found)]
+    assert policy_names(["square"]) == [*DEFAULT_BASELINES, *(a for a in RL_ALGORITHMS if a in found)]
     _checkpoint(tmp_path / "sac" / "square" / "seed7")
     _checkpoint(tmp_path / "myppo" / "square" / "seed0")
     mine = find_checkpoints("square", tmp_path)
     # The user's sac runs beside the shipped sac under its own label; every shipped one stays.
     assert mine[f"sac@{tmp_path}"].folders == ((7, str(tmp_path / "sac" / "square" / "seed7")),)
     assert {a: t for a, t in mine.items() if a in found} == found
-    assert policy_names(["square"], tmp_path) == [*BASELINES, *found, f"myppo@{tmp_path}", f"sac@{tmp_path}"]
+    assert policy_names(["square"], tmp_path) == [*DEFAULT_BASELINES, *found, f"myppo@{tmp_path}",
+                                                  f"sac@{tmp_path}"]
     assert resolve_policy_names(["smc", "myppo", "sac", f"sac@{tmp_path}"], ["square"], tmp_path) == \
         ["smc", f"myppo@{tmp_path}", "sac", f"sac@{tmp_path}"]
     with pytest.raises(ValueError, match=r"unknown --policies value 'mypo' \(did you mean 'myppo'\?\)"):

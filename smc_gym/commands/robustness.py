@@ -80,7 +80,7 @@ from smc_gym.commands.common import (
     warn_unused,
     without_resume,
 )
-from smc_gym.controllers import BASELINES
+from smc_gym.controllers import BASELINES, DEFAULT_BASELINES
 from smc_gym.evaluation import episode_seeds
 from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
@@ -226,7 +226,7 @@ def resolve_policies(requested: Sequence[str] | None, tasks: Sequence[str], mode
     algorithms = list(dict.fromkeys(checkpoints.algorithm_of(n) for n in names_found))
     known = list(dict.fromkeys([*BASELINES, *algorithms, *names_found]))
     if requested is None:
-        names = [*BASELINES, *names_found]
+        names = [*DEFAULT_BASELINES, *names_found]
     else:
         if not requested:
             raise ValueError("--policies must name at least one policy")

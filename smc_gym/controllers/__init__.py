@@ -7,12 +7,15 @@ method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 
 * :class:`DecoupledSMC`, :class:`AdaptiveDecoupledSMC`, :class:`PendulumSMC` (:mod:`.smc`,
   thesis chapters III and II), with ``predict_with_diagnostics``;
+* :class:`SuperTwistingSMC`, :class:`NonsingularTerminalSMC` (:mod:`.hosm`), on the same decoupled
+  surfaces, with ``predict_with_diagnostics``;
 * :class:`LQR` (:mod:`.lqr`);
 * :class:`~smc_gym.controllers.trained.TrainedPolicy`, a trained SB3 agent (:mod:`.trained`;
   :func:`smc_gym.checkpoints.load` loads one from its folder).
 
 ``BASELINES`` maps the names used on the command line and in tables to a
-factory ``env -> policy`` with the default settings, in table order.
+factory ``env -> policy`` with the default settings, in table order; ``DEFAULT_BASELINES``
+names those that the studies run by default.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from functools import partial
 from typing import Any
 
 from .base import Controller, ControlStep, DiagnosticController, Policy, env_settings
+from .hosm import NonsingularTerminalSMC, SuperTwistingSMC
 from .lqr import LQR, linearise
 from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
 
@@ -32,10 +36,18 @@ BASELINES: dict[str, Callable[[Any], Controller]] = {
     "asmc-thesis": partial(AdaptiveDecoupledSMC.from_env, adaptation="thesis"),
     "pendulum-smc": PendulumSMC.from_env,
     "lqr": LQR.from_env,
+    "sta": SuperTwistingSMC.from_env,
+    "ntsmc": NonsingularTerminalSMC.from_env,
 }
+
+DEFAULT_BASELINES: tuple[str, ...] = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
+"""The baselines that the studies run when no ``--policies`` is given (``baselines/evaluate.py``,
+``baselines/robustness.py``, the learning curves' reference lines), in table order; the others of
+``BASELINES`` (``sta``, ``ntsmc``) run when named."""
 
 
 __all__ = [
-    "BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC", "DiagnosticController",
-    "PendulumSMC", "Policy", "env_settings", "linearise",
+    "BASELINES", "DEFAULT_BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC",
+    "DiagnosticController", "NonsingularTerminalSMC", "PendulumSMC", "Policy", "SuperTwistingSMC", "env_settings",
+    "linearise",
 ]

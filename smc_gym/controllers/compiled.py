@@ -19,6 +19,10 @@ and NaN, and the action rounded to float32 once, as ``astype`` does.
 differ in the last bit for about a quarter of arguments, so those controllers
 keep the numpy law.
 
+:func:`super_twisting_step` and :func:`terminal_step` do the same for the laws of
+:mod:`smc_gym.controllers.hosm` (``np.sqrt`` is correctly rounded everywhere; ``**`` is libm's
+``pow``, as numpy's ``np.power``; ``tests/test_hosm.py`` compares the bits).
+
 This module imports numba; :mod:`smc_gym.controllers.smc` imports it at the
 first compiled ``predict``, never at ``import smc_gym``. Compiled code is
 cached on disk (``cache=True``, in ``__pycache__`` beside this file).
@@ -152,3 +156,81 @@ def sliding_mode_step(obs: np.ndarray, memory: np.ndarray | None, constants: tup
     new_memory = np.empty(n)
     _step(obs, memory, True, constants, action, new_memory, probe, probed)
     return action, new_memory
+
+
+# ------------------------------------------- super-twisting and terminal sliding modes (.hosm)
+
+
+@register_jitable(inline="never")
+def _lean(e3: float, e4: float, c2: float, z_U: float, phi_z: float) -> tuple[float, float]:
+    # S2 = c2 e3 + e4, z = z_U sat(S2 / phi_z): the decoupled design's cart surface and commanded lean
+    S2 = c2 * e3 + e4
+    return S2, z_U * _clip(S2 / phi_z, -1.0, 1.0)
+
+
+def _hosm_laws(source_digest: str) -> Any:
+    # Closures over the digest, as _law (numba keys its cache on closure variables).
+
+    def super_twisting(obs, memory, constants, action, new_memory):
+        _ = source_digest
+        (c1, k1, dt_k2, v_max, c2, z_U, phi_z, max_force, m_p, m_t, L, g, state_clip, g1_floor) = constants
+        for i in range(obs.shape[0]):
+            e1 = _clip(obs[i, 0], -state_clip, state_clip)
+            e2 = _clip(obs[i, 1], -state_clip, state_clip)
+            e3 = _clip(obs[i, 2], -state_clip, state_clip)
+            e4 = _clip(obs[i, 3], -state_clip, state_clip)
+            f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
+            g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
+            _, z = _lean(e3, e4, c2, z_U, phi_z)
+            S1 = c1 * (e1 - z) + e2
+            u_eq = (-c1 * e2 - f1) / g1_safe
+            sign = _sign(S1)
+            w = -k1 * np.sqrt(abs(S1)) * sign + memory[i]
+            force_unsat = u_eq + w / g1_safe
+            action[i, 0] = np.float32(_clip(force_unsat / max_force, -1.0, 1.0))
+            new_memory[i] = _clip(memory[i] - dt_k2 * sign, -v_max, v_max)
+
+    def terminal(obs, constants, action):
+        _ = source_digest
+        (r, beta, beta_over_r, two_minus_r, k, phi, c2, z_U, phi_z, max_force, m_p, m_t, L, g, state_clip,
+         g1_floor) = constants
+        for i in range(obs.shape[0]):
+            e1 = _clip(obs[i, 0], -state_clip, state_clip)
+            e2 = _clip(obs[i, 1], -state_clip, state_clip)
+            e3 = _clip(obs[i, 2], -state_clip, state_clip)
+            e4 = _clip(obs[i, 3], -state_clip, state_clip)
+            f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
+            g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
+            _, z = _lean(e3, e4, c2, z_U, phi_z)
+            eps = e1 - z
+            sign2 = _sign(e2)
+            abs2 = abs(e2)
+            s = eps + sign2 * abs2 ** r / beta
+            accel = -f1 + (-beta_over_r * (sign2 * abs2 ** two_minus_r) - k * _clip(s / phi, -1.0, 1.0))
+            force_unsat = accel / g1_safe
+            action[i, 0] = np.float32(_clip(force_unsat / max_force, -1.0, 1.0))
+
+    return super_twisting, terminal
+
+
+_super_twisting, _terminal = (numba.njit(cache=True, error_model="numpy")(law) for law in _hosm_laws(SOURCE_DIGEST))
+
+
+def super_twisting_step(obs: np.ndarray, memory: np.ndarray, constants: tuple[float, ...]
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The action and the next ``v`` of :class:`~smc_gym.controllers.hosm.SuperTwistingSMC` on a
+    checked batch: ``obs`` float64 ``(n, 4)``, ``memory`` each env's ``v``, float64 ``(n,)``,
+    ``constants`` as ``SuperTwistingSMC.law_constants`` builds them."""
+    n = obs.shape[0]
+    action = np.empty((n, 1), np.float32)
+    new_memory = np.empty(n)
+    _super_twisting(obs, memory, constants, action, new_memory)
+    return action, new_memory
+
+
+def terminal_step(obs: np.ndarray, constants: tuple[float, ...]) -> np.ndarray:
+    """The action of :class:`~smc_gym.controllers.hosm.NonsingularTerminalSMC` on a checked batch,
+    ``constants`` as ``NonsingularTerminalSMC.law_constants`` builds them."""
+    action = np.empty((obs.shape[0], 1), np.float32)
+    _terminal(obs, constants, action)
+    return action

@@ -8,7 +8,7 @@ Usage::
 
 The curve is the EvalCallback's mean return (with the min-max band over its
 episodes) against training steps, read from ``evaluations.npz``. Each baseline
-of ``smc_gym.controllers.BASELINES`` is a horizontal line at its mean return on
+of ``smc_gym.controllers.DEFAULT_BASELINES`` is a horizontal line at its mean return on
 *the same episodes*: the same eval envs (``make_eval_env``: one env per
 episode, env ``i`` seeded ``10_000 + i``, the config's ``eval_env_kwargs``),
 played by the same SB3 ``evaluate_policy`` call the EvalCallback makes, only
@@ -43,14 +43,15 @@ FIGURES = Path("train") / "figures"
 
 
 def baseline_returns(env_id: str, n_episodes: int, env_kwargs: dict[str, Any]) -> dict[str, np.ndarray]:
-    """Episode returns of every ``smc_gym.controllers.BASELINES`` entry on the evaluation episodes."""
+    """Episode returns of every default baseline (``smc_gym.controllers.DEFAULT_BASELINES``) on the
+    evaluation episodes."""
     import gymnasium as gym
 
-    from smc_gym.controllers import BASELINES
+    from smc_gym.controllers import BASELINES, DEFAULT_BASELINES
 
     out = {}
-    for name, factory in BASELINES.items():
-        policy = factory(gym.make(env_id, **env_kwargs))
+    for name in DEFAULT_BASELINES:
+        policy = BASELINES[name](gym.make(env_id, **env_kwargs))
         out[name] = evaluation_episode_returns(policy, env_id, n_episodes, env_kwargs)
     return out
 
