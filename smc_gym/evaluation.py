@@ -194,7 +194,10 @@ class _Block:
             action[np.setdiff1d(np.arange(n), running)] = 0.0
         self.state = new_state
         self.uncut = self.uncut or (not every and not _takes_rows(new_state, n))
-        recorder.act(k, self.envs, slice(None) if every else running, action, new_state, diag)
+        # The record's policy state is read as the adaptive gain (the tables' final_K_hat); a
+        # controller whose memory is something else (the super-twisting integral) says so.
+        recorded = new_state if getattr(self.policy, "state_is_gain", True) else None
+        recorder.act(k, self.envs, slice(None) if every else running, action, recorded, diag)
         return action
 
 

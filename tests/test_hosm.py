@@ -19,6 +19,7 @@ import smc_gym  # noqa: F401  (registers the envs)
 from smc_gym.controllers import BASELINES, DEFAULT_BASELINES, NonsingularTerminalSMC, SuperTwistingSMC
 from smc_gym.controllers.hosm import super_twisting, terminal_acceleration, terminal_surface
 from smc_gym.evaluation import rollout
+from smc_gym.metrics import episode_metrics
 
 DT = 1.0e-4  # the test's own integration step, 100 times below the env's control period
 
@@ -248,6 +249,9 @@ def test_default_tasks_succeed(name: str, task: str) -> None:
     assert r.failure.tolist() == [""] * 4
     horizon_steps = {"stabilise": 2000, "track": 3000}[task]  # 20 s and 30 s at dt = 0.01
     assert r.length.tolist() == [horizon_steps] * 4
+    # the super-twisting integral is no adaptive gain: the tables' final_K_hat stays NaN
+    assert r.policy_state is None
+    assert np.all(np.isnan(episode_metrics(r)["final_K_hat"]))
 
 
 def test_named_in_the_studies_not_in_their_defaults(tmp_path) -> None:

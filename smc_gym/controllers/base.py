@@ -215,6 +215,9 @@ class Controller:
 
     name: str = "policy"
     stateful: bool = False
+    # Whether the memory is an adaptive gain, which the evaluation records as ``final_K_hat``
+    # (False for a memory of another kind, e.g. the super-twisting law's integral state).
+    state_is_gain: bool = True
 
     def __init__(self, params: CartPoleParams | None = None, dt: float = 0.01, max_force: float = 50.0,
                  name: str | None = None) -> None:

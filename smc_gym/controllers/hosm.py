@@ -197,6 +197,7 @@ class SuperTwistingSMC(_DecoupledSurfaces):
 
     name = "STA"
     stateful = True
+    state_is_gain = False  # v is no gain: the evaluation's records leave it out of final_K_hat (v: a diagnostic)
 
     def __init__(self, c1: float = 5.0, c2: float = 0.5, z_U: float = 0.9425, phi_z: float = 5.0,
                  D: float = 0.4, omega_d: float = 5.0, L_cart: float = 5.0, k1: float | None = None,
