@@ -21,7 +21,8 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   against the native env's step at the same number of envs;
 * ``AdaptiveDecoupledSMC.predict`` (the compiled law) per env-step at 80 and
   1000 envs, against the numpy law it copies (``Controller.predict``, which
-  runs ``compute_action``) on the same observations;
+  runs ``compute_action``) on the same observations; the same at 1000 envs for
+  ``SuperTwistingSMC`` and ``NonsingularTerminalSMC`` (``sta``, ``ntsmc``);
 * the evaluation harness on 100 seeds, its vector env backend against the
   lockstep loop over single envs;
 * a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
@@ -314,12 +315,13 @@ def bench_compile(quick: bool) -> Row:
     return Row("kernel first run vs cached run", cached, first, "s to 1st step", first / cached)
 
 
-def _asmc_observations(n: int) -> tuple[Any, Any, list[np.ndarray]]:
-    """A native vector env of ``n`` envs, ASMC built from it, and 16 steps' observations under random forces."""
-    from smc_gym.controllers import AdaptiveDecoupledSMC
+def _asmc_observations(n: int, baseline: str = "asmc") -> tuple[Any, Any, list[np.ndarray]]:
+    """A native vector env of ``n`` envs, a baseline (ASMC) built from it, and 16 steps' observations
+    under random forces."""
+    from smc_gym.controllers import BASELINES
 
     env = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point")
-    policy = AdaptiveDecoupledSMC.from_env(env)
+    policy = BASELINES[baseline](env)
     obs, _ = env.reset(seed=0)
     observations = []
     for action in continuous_actions(n, 16):
@@ -348,12 +350,12 @@ def bench_predict(n: int, quick: bool, rounds: int) -> Row:
                t_env / t_predict)
 
 
-def bench_compiled_law(n: int, quick: bool, rounds: int) -> Row:
-    """ASMC's ``predict`` (the compiled law) against the numpy law through the same checks
-    (``Controller.predict``, which runs ``compute_action``), on the same observations."""
+def bench_compiled_law(n: int, quick: bool, rounds: int, baseline: str = "asmc") -> Row:
+    """A baseline's (ASMC's) ``predict`` (the compiled law) against the numpy law through the same
+    checks (``Controller.predict``, which runs ``compute_action``), on the same observations."""
     from smc_gym.controllers import Controller
 
-    env, policy, observations = _asmc_observations(n)
+    env, policy, observations = _asmc_observations(n, baseline)
     env.close()
     steps = _work(quick, n)
     episode_start = np.zeros(n, dtype=bool)
@@ -368,8 +370,8 @@ def bench_compiled_law(n: int, quick: bool, rounds: int) -> Row:
 
     policy.predict(observations[0])  # numba's load (or compile) is not timed
     t_compiled, t_numpy = best_of_passes([block(policy.predict), block(partial(Controller.predict, policy))], rounds)
-    return Row(f"ASMC compiled law {n} envs vs numpy law", t_compiled * 1e6, t_numpy * 1e6, "us/env-step",
-               t_numpy / t_compiled)
+    return Row(f"{policy.name} compiled law {n} envs vs numpy law", t_compiled * 1e6, t_numpy * 1e6,
+               "us/env-step", t_numpy / t_compiled)
 
 
 def bench_evaluation(quick: bool, rounds: int) -> Row:
@@ -703,6 +705,7 @@ def run(quick: bool, rounds: int) -> list[Row]:
         ("compile", lambda: bench_compile(quick)),
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         *[(f"compiled law {n}", lambda n=n: bench_compiled_law(n, quick, rounds)) for n in COMPILED_LAW_SIZES],
+        *[(f"{b} compiled law 1000", lambda b=b: bench_compiled_law(1000, quick, rounds, b)) for b in ("sta", "ntsmc")],
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),
