@@ -172,13 +172,13 @@ def test_registry_and_defaults() -> None:
     assert set(DEFAULT_BASELINES) <= set(BASELINES)
     sta, ntsmc = LAWS["sta"], LAWS["ntsmc"]
     assert (sta.name, ntsmc.name) == ("STA", "NTSMC")
-    # D from the env's declared bound: 0.4 sin t; L = omega_d D + L_cart = 5 * 0.4 + 5
-    assert sta.D == 0.4 and sta.L == pytest.approx(7.0)
-    assert (sta.k1, sta.k2) == (pytest.approx(1.5 * math.sqrt(7.0)), pytest.approx(7.7))
-    assert ntsmc.k == pytest.approx(15.4)
+    # D from the env's declared bound: 0.4 sin t; L = omega_d D + L_cart = 5 * 0.4 + 40
+    assert sta.D == 0.4 and sta.L == pytest.approx(42.0)
+    assert (sta.k1, sta.k2) == (pytest.approx(1.5 * math.sqrt(42.0)), pytest.approx(46.2))
+    assert ntsmc.k == pytest.approx(5.4)  # D + eta
     windy = SuperTwistingSMC.from_env(gym.make("SmcCartPole-stabilise-v0", disturbance={"kind": "sine",
                                                                                           "amplitude": 2.0}))
-    assert windy.D == 2.0 and windy.L == pytest.approx(15.0)
+    assert windy.D == 2.0 and windy.L == pytest.approx(50.0)
 
 
 @pytest.mark.parametrize("cls", [SuperTwistingSMC, NonsingularTerminalSMC])
@@ -249,8 +249,14 @@ def test_default_tasks_succeed(name: str, task: str) -> None:
     assert r.failure.tolist() == [""] * 4
     horizon_steps = {"stabilise": 2000, "track": 3000}[task]  # 20 s and 30 s at dt = 0.01
     assert r.length.tolist() == [horizon_steps] * 4
+    # settled to the sine's forced response over the last 5 s (measured: 0.077 m and 0.016 rad for
+    # sta, 0.054 m and 0.016 rad for ntsmc; a cart loop too slow for the pendulum's leaves metres)
+    last = r.time >= r.time[-1] - 5.0
+    assert np.max(np.abs(r.state[:, last, 2] - r.reference[:, last, 0])) < 0.1
+    assert np.max(np.abs(r.state[:, last, 0])) < 0.03
     # the super-twisting integral is no adaptive gain: the tables' final_K_hat stays NaN
-    assert r.policy_state is None
+    if name == "sta":
+        assert r.policy_state is None
     assert np.all(np.isnan(episode_metrics(r)["final_K_hat"]))
 
 

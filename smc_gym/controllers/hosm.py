@@ -173,17 +173,22 @@ class SuperTwistingSMC(_DecoupledSurfaces):
       and ``dS2/dt`` carries the cart's acceleration ``f2 + g2 u``, so its derivative carries
       ``du/dt``: no bound exists before the loop is closed. It is the slow loop (rate about
       ``g z_U / phi_z = 1.85`` /s against ``c1 = 5`` /s, ``DecoupledSMC``'s docstring), and the
-      thesis's own ``u_eq`` neglects ``dz/dt``; here it is covered by a design margin ``L_cart``
-      (default 5 rad/s^3), not by a proof.
+      thesis's own ``u_eq`` neglects ``dz/dt``; here it is covered by a design margin ``L_cart``,
+      chosen by measurement, not by a proof: on 4 seeded episodes of each task (reset seeds
+      1000-1003, ``d = 0.4 sin t``), over the last 5 s, ``L_cart = 5`` leaves the cart in a limit
+      cycle of metres (max ``|x - x_d|`` 4.8 m on stabilise), ``20`` still on track (1.9 m), ``30``
+      and ``40`` settle every task to the sine's forced response (0.077 m, 0.016 rad); the default
+      is 40 rad/s^3, the margin above 30. The force's total variation is then about 29 N/s (the
+      thesis's ASMC: about 1).
 
-    Hence ``L = omega_d D + L_cart`` (7 rad/s^3 at ``D = 0.4``: ``k1 = 3.97``, ``k2 = 7.7``).
+    Hence ``L = omega_d D + L_cart`` (42 rad/s^3 at ``D = 0.4``: ``k1 = 9.72``, ``k2 = 46.2``).
 
     **Sampled control.** ``v`` is per-env memory (``predict``'s ``state``, 0 at an episode's start),
     advanced by one explicit Euler step per control period, ``v <- v - dt k2 sign(S1)``, then clipped
     to ``+-v_max`` (anti-windup: ``v`` acts through the force, which saturates at ``max_force``, so
     ``v_max = g1(0) max_force``, the largest ``w`` the force can deliver upright). ``w`` is continuous
     in ``S1``; the switching sits in ``dv/dt``, so the force moves by at most ``dt k2 / g1`` per
-    period from ``v`` (0.05 N at the defaults) where a first-order law's jumps by ``2 K``.
+    period from ``v`` (0.32 N at the defaults) where a first-order law's jumps by ``2 K``.
 
     Args:
         c1, c2, z_U, phi_z: the decoupled surfaces, as :class:`~smc_gym.controllers.smc.DecoupledSMC`.
@@ -200,7 +205,7 @@ class SuperTwistingSMC(_DecoupledSurfaces):
     state_is_gain = False  # v is no gain: the evaluation's records leave it out of final_K_hat (v: a diagnostic)
 
     def __init__(self, c1: float = 5.0, c2: float = 0.5, z_U: float = 0.9425, phi_z: float = 5.0,
-                 D: float = 0.4, omega_d: float = 5.0, L_cart: float = 5.0, k1: float | None = None,
+                 D: float = 0.4, omega_d: float = 5.0, L_cart: float = 40.0, k1: float | None = None,
                  k2: float | None = None, *, params: CartPoleParams | None = None, dt: float = 0.01,
                  max_force: float = 50.0, name: str | None = None) -> None:
         super().__init__(c2, z_U, phi_z, D, params=params, dt=dt, max_force=max_force, name=name)
@@ -278,10 +283,13 @@ class NonsingularTerminalSMC(_DecoupledSurfaces):
     ``d e2/dt = -k sign(s) + d`` (Feng et al.). On ``s = 0``, ``e2 = -(beta eps)^(q/p)`` and ``eps``
     reaches 0 in ``t_s = p / (p - q) |eps(t_r)|^(1 - q/p) / beta^(q/p)``.
 
-    Defaults: ``p/q = 5/3``; ``beta = 3`` so that the surface's rate ``|e2 / eps| = beta^(3/5)
-    |eps|^(-2/5)`` is 2.5 /s at ``eps = 0.5`` rad and 12 /s at 0.01 rad, around the thesis's
-    ``c1 = 5`` /s; ``eta = 15`` rad/s^2, about the thesis's ``g1(0) K = 14.6`` at ``K = 10`` N;
-    ``phi = 0.05`` rad, the layer in which ``sat`` replaces ``sign`` for the 100 Hz loop.
+    Defaults: ``p/q = 5/3``; ``beta = 2`` so that the surface's rate ``|e2 / eps| = beta^(3/5)
+    |eps|^(-2/5)`` is 2.0 /s at ``eps = 0.5`` rad and 9.6 /s at 0.01 rad, around the thesis's
+    ``c1 = 5`` /s; ``phi = 0.05`` rad, the layer in which ``sat`` replaces ``sign`` for the 100 Hz
+    loop; ``eta = 5`` rad/s^2 (``k = 5.4`` at ``D = 0.4``). Measured on 4 seeded episodes of each
+    task (reset seeds 1000-1003), over the last 5 s: with ``eta = 5`` the pole stays within
+    0.016 rad and the force's total variation is about 3 N/s; ``eta = 15`` chatters (39 N/s, 0.031
+    rad), ``eta = 2`` loses a square-wave episode (cart lost).
 
     Args:
         p, q: odd positive integers with ``1 < p/q < 2``.
@@ -295,7 +303,7 @@ class NonsingularTerminalSMC(_DecoupledSurfaces):
 
     name = "NTSMC"
 
-    def __init__(self, p: int = 5, q: int = 3, beta: float = 3.0, eta: float = 15.0, phi: float = 0.05,
+    def __init__(self, p: int = 5, q: int = 3, beta: float = 2.0, eta: float = 5.0, phi: float = 0.05,
                  c2: float = 0.5, z_U: float = 0.9425, phi_z: float = 5.0, D: float = 0.4,
                  k: float | None = None, *, params: CartPoleParams | None = None, dt: float = 0.01,
                  max_force: float = 50.0, name: str | None = None) -> None:
