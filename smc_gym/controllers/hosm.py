@@ -148,7 +148,7 @@ class _DecoupledSurfaces(DiagnosticController):
 class SuperTwistingSMC(_DecoupledSurfaces):
     """Super-twisting control (Levant 1993) on the decoupled surface ``S1`` (module docstring).
 
-    **The loop in ``S1``.** ``S1 = c1 (e1 - z) + e2`` has relative degree 1: with
+    **The loop in S1.** ``S1 = c1 (e1 - z) + e2`` has relative degree 1: with
     ``theta_ddot = f1 + g1 u + d`` and ``u = u_eq + w / g1``::
 
         dS1/dt = c1 e2 - c1 dz/dt + f1 + g1 u + d = w + delta,   delta = d - c1 dz/dt
