@@ -82,7 +82,8 @@ def test_a_users_ppo_never_replaces_or_takes_the_shipped_label(tmp_path, monkeyp
     # The robustness study's names and order: the shipped first, then the user's, each by name, then seed.
     assert [c.name for c in search_order(found)] == [
         "ppo-seed0", "ppo-seed1", "ppo-seed2", "ppo-dr-seed0", "ppo-dr-seed1", "ppo-dr-seed2",
-        "ppo-pos-seed0", "ppo-pos-seed1", "ppo-pos-seed2", "sac-seed0", "sac-seed1", "sac-seed2", "myppo-seed3@models", "ppo-seed0@models"]
+        "ppo-pos-seed0", "ppo-pos-seed1", "ppo-pos-seed2", "sac-seed0", "sac-seed1", "sac-seed2",
+        "myppo-seed3@models", "ppo-seed0@models"]
     assert [algorithm_of(n) for n in ("ppo-dr-seed2", "sac-seed10", "lqr", "ppo-seed0@models", "x-seed1@/a-seed2")] \
         == ["ppo-dr", "sac", "lqr", "ppo@models", "x@/a-seed2"]
     assert checkpoints.folder_text("./models/") == "models" and split_label("ppo@/a/b") == ("ppo", "/a/b")
