@@ -690,7 +690,9 @@ def test_the_example_of_docs_controllers_runs_as_written() -> None:
 
     text = (Path(__file__).resolve().parent.parent / "docs" / "controllers.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    example, scenario = blocks[1], blocks[2]
+    # The custom-controller example (it subclasses Controller) and the scenario example after it.
+    example = next(b for b in blocks if "Controller)" in b)
+    scenario = next(b for b in blocks if "Scenario(" in b)
     namespace: dict = {}
     exec(example.replace("print(", "printed = ("), namespace)
     lines = namespace["printed"].splitlines()

@@ -210,11 +210,11 @@ def test_learning_curve_script_exits_2_on_a_folder_without_results(tmp_path):
 def test_learning_curve_baselines_play_the_evaluation_episodes(tiny_run):
     import gymnasium as gym
 
-    from smc_gym.controllers import BASELINES
+    from smc_gym.controllers import BASELINES, DEFAULT_BASELINES
 
     kwargs = {"horizon": 1.0}  # the tiny config's eval_env_kwargs
     baselines = learning_curve.baseline_returns("SmcCartPole-stabilise-v0", 2, kwargs)
-    assert list(baselines) == list(BASELINES)
+    assert list(baselines) == list(DEFAULT_BASELINES)
     for name in ("smc", "lqr"):
         policy = BASELINES[name](gym.make("SmcCartPole-stabilise-v0", **kwargs))
         replay = check_horizon.lockstep_rollouts(policy, "SmcCartPole-stabilise-v0", [10_000, 10_001], kwargs)[2]

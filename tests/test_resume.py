@@ -59,8 +59,11 @@ def stop_midway(args: list[str], cwd: Path, sig: int, env: dict | None = None) -
     cwd.mkdir(parents=True, exist_ok=True)
     log = cwd / "stderr.txt"
     with open(log, "w") as stderr:
+        # SIGINT's default action restored in the child: a shell's background job (`cmd &`) starts with
+        # SIGINT ignored, which the command would inherit and never see the signal.
         proc = subprocess.Popen([sys.executable, "-m", "smc_gym.cli", *args], cwd=cwd, env=env,
-                                stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
+                                stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     store = store_of(cwd, args[0])
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and proc.poll() is None and not entries(store):

@@ -98,7 +98,8 @@ def test_missing_checkpoint_exits_2_in_a_subprocess(tmp_path):
                           "--no-shipped", "--out", str(tmp_path / "out"))
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "no PPO checkpoint for task 'track'" in lines[0], result.stderr
+    assert len(lines) == 1 and "ppo is the package's checkpoint, which --no-shipped leaves out" in lines[0], \
+        result.stderr
     assert not (tmp_path / "out").exists()
 
 
@@ -308,8 +309,11 @@ def test_ctrl_c_ends_a_command_with_one_line_and_status_130_leaving_earlier_outp
     earlier.write_text("earlier,results\n")
     log = tmp_path / "stderr.txt"
     with open(log, "w") as stderr:
+        # SIGINT's default action restored in the child: a shell's background job (`cmd &`) starts with
+        # SIGINT ignored, which the command would inherit and never see the signal.
         proc = subprocess.Popen([sys.executable, "-m", "smc_gym.cli", *command, "--out", str(out)], cwd=tmp_path,
-                                stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True)
+                                stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     kept = out / ".jobs" / command[0]
     # Until a first job's result is kept: the workers have started (a worker still importing torch
