@@ -36,7 +36,7 @@ import numpy as np
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_number
 from .base import STATE_CLIP, ControlStep, DiagnosticController, clip, env_disturbance_bound, sat
-from .smc import G1_FLOOR
+from .smc import G1_FLOOR, check_cart_surface
 
 _COMPILED_MODULE: Any = None
 
@@ -85,12 +85,7 @@ class _DecoupledSurfaces(DiagnosticController):
     def __init__(self, c2: float, z_U: float, phi_z: float, D: float, *, params: CartPoleParams | None,
                  dt: float, max_force: float, name: str | None) -> None:
         super().__init__(params=params, dt=dt, max_force=max_force, name=name)
-        self.c2 = check_number("c2", c2, low=0, low_open=True)
-        z_U = check_number("z_U", z_U, low=0, low_open=True)
-        if not z_U < 1.0:
-            raise ValueError(f"z_U must be in (0, 1) (III.29), got {z_U!r}")
-        self.z_U = z_U
-        self.phi_z = check_number("phi_z", phi_z, low=0, low_open=True)
+        self.c2, self.z_U, self.phi_z = check_cart_surface(c2, z_U, phi_z)
         self.D = check_number("D", D, low=0)
 
     @classmethod

@@ -81,6 +81,16 @@ def _check_switching(switching: Any) -> str:
     return switching
 
 
+
+def check_cart_surface(c2: float, z_U: float, phi_z: float) -> tuple[float, float, float]:
+    """The cart surface's ``(c2, z_U, phi_z)`` of the decoupled design, checked: ``c2 > 0``,
+    ``z_U`` in ``(0, 1)`` (III.29), ``phi_z > 0``."""
+    c2 = check_number("c2", c2, low=0, low_open=True)
+    z_U = check_number("z_U", z_U, low=0, low_open=True)
+    if not z_U < 1.0:
+        raise ValueError(f"z_U must be in (0, 1) (III.29), got {z_U!r}")
+    return c2, z_U, check_number("phi_z", phi_z, low=0, low_open=True)
+
 class SlidingMode(DiagnosticController):
     """What the sliding-mode controllers share: ``u_eq``, the switching term,
     the (optionally adaptive) gain, saturation and diagnostics.
@@ -282,12 +292,7 @@ class DecoupledSMC(SlidingMode):
 
     def _init_surfaces(self, c1: float, c2: float, z_U: float, phi_z: float) -> None:
         self.c1 = check_number("c1", c1, low=0, low_open=True)
-        self.c2 = check_number("c2", c2, low=0, low_open=True)
-        z_U = check_number("z_U", z_U, low=0, low_open=True)
-        if not z_U < 1.0:
-            raise ValueError(f"z_U must be in (0, 1) (III.29), got {z_U!r}")
-        self.z_U = z_U
-        self.phi_z = check_number("phi_z", phi_z, low=0, low_open=True)
+        self.c2, self.z_U, self.phi_z = check_cart_surface(c2, z_U, phi_z)
         self._c = self.c1
 
     @staticmethod
