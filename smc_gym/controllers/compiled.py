@@ -168,6 +168,22 @@ def _lean(e3: float, e4: float, c2: float, z_U: float, phi_z: float) -> tuple[fl
     return S2, z_U * _clip(S2 / phi_z, -1.0, 1.0)
 
 
+@register_jitable(inline="never")
+def _decoupled_terms(obs: np.ndarray, i: int, c2: float, z_U: float, phi_z: float, m_p: float, m_t: float,
+                     L: float, g: float, state_clip: float, g1_floor: float
+                     ) -> tuple[float, float, float, float, float]:
+    # Row i's clipped pole errors e1, e2, the pendulum's f1 and its gain g1 kept off zero, and the
+    # commanded lean z: what both higher-order laws start from.
+    e1 = _clip(obs[i, 0], -state_clip, state_clip)
+    e2 = _clip(obs[i, 1], -state_clip, state_clip)
+    e3 = _clip(obs[i, 2], -state_clip, state_clip)
+    e4 = _clip(obs[i, 3], -state_clip, state_clip)
+    f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
+    g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
+    _, z = _lean(e3, e4, c2, z_U, phi_z)
+    return e1, e2, f1, g1_safe, z
+
+
 def _hosm_laws(source_digest: str) -> Any:
     # Closures over the digest, as _law (numba keys its cache on closure variables).
 
@@ -175,13 +191,7 @@ def _hosm_laws(source_digest: str) -> Any:
         _ = source_digest
         (c1, k1, dt_k2, v_max, c2, z_U, phi_z, max_force, m_p, m_t, L, g, state_clip, g1_floor) = constants
         for i in range(obs.shape[0]):
-            e1 = _clip(obs[i, 0], -state_clip, state_clip)
-            e2 = _clip(obs[i, 1], -state_clip, state_clip)
-            e3 = _clip(obs[i, 2], -state_clip, state_clip)
-            e4 = _clip(obs[i, 3], -state_clip, state_clip)
-            f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
-            g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
-            _, z = _lean(e3, e4, c2, z_U, phi_z)
+            e1, e2, f1, g1_safe, z = _decoupled_terms(obs, i, c2, z_U, phi_z, m_p, m_t, L, g, state_clip, g1_floor)
             S1 = c1 * (e1 - z) + e2
             u_eq = (-c1 * e2 - f1) / g1_safe
             sign = _sign(S1)
@@ -195,13 +205,7 @@ def _hosm_laws(source_digest: str) -> Any:
         (r, beta, beta_over_r, two_minus_r, k, phi, c2, z_U, phi_z, max_force, m_p, m_t, L, g, state_clip,
          g1_floor) = constants
         for i in range(obs.shape[0]):
-            e1 = _clip(obs[i, 0], -state_clip, state_clip)
-            e2 = _clip(obs[i, 1], -state_clip, state_clip)
-            e3 = _clip(obs[i, 2], -state_clip, state_clip)
-            e4 = _clip(obs[i, 3], -state_clip, state_clip)
-            f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
-            g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
-            _, z = _lean(e3, e4, c2, z_U, phi_z)
+            e1, e2, f1, g1_safe, z = _decoupled_terms(obs, i, c2, z_U, phi_z, m_p, m_t, L, g, state_clip, g1_floor)
             eps = e1 - z
             sign2 = _sign(e2)
             abs2 = abs(e2)
