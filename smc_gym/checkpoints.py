@@ -106,7 +106,8 @@ VECNORMALIZE_FILE = "vecnormalize.pkl"
 """SB3's pickled ``VecNormalize``: read only by a trusted load (``trust=True``)."""
 MODEL_INFO_FILE = "model.yaml"
 
-SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO", "ppo-pos": "PPO"}
+SHIPPED_ALGORITHMS: dict[str, str] = {"ppo": "PPO", "sac": "SAC", "ppo-dr": "PPO", "ppo-pos": "PPO",
+                                      "ppo-rarl": "PPO"}
 """The algorithms shipped in the package -> their Stable-Baselines3 class."""
 ALGORITHMS: tuple[str, ...] = tuple(SHIPPED_ALGORITHMS)
 """The trained algorithms of the evaluation, in its table order."""
@@ -336,7 +337,7 @@ def pretrained(task: str, algo: str = "ppo", seed: int = 0, device: str = "cpu")
 
     Args:
         task: ``"stabilise"``, ``"track"`` or ``"square"``.
-        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``, ``"ppo-pos"``).
+        algo: one of :data:`SHIPPED_ALGORITHMS` (``"ppo"``, ``"sac"``, ``"ppo-dr"``, ``"ppo-pos"``, ``"ppo-rarl"``).
         seed: the training seed (0, 1 or 2).
         device: torch device for the network.
 

@@ -18,6 +18,11 @@ A file is RL Zoo-like data, every value commented where it is set. Its keys:
 ``keep``             ``last`` (final model) or ``best`` (best mean evaluation return)
 ``frame_stack``      observations the policy sees at once (SB3's ``VecFrameStack``
                      over the normalised observations; ``1``: the current one)
+``adversary``        ``ppo-rarl`` only (required there): the disturbance adversary's
+                     ``bound`` (``null``: the task's), ``protagonist_steps`` and
+                     ``adversary_steps`` of each round, and its own ``ppo`` and
+                     ``policy_kwargs`` (default: the protagonist's); see
+                     :mod:`smc_gym.training.adversarial`
 ===================  ==========================================================
 """
 
@@ -44,11 +49,13 @@ class Algorithm:
         sb3_class: the Stable-Baselines3 class (``"PPO"``, ``"SAC"``); also, in
             lower case, the config section holding its keyword arguments.
         description: one line for ``--help`` and the folders' ``model.yaml``.
+        adversarial: trained against a disturbance adversary (the config's ``adversary`` section).
     """
 
     name: str
     sb3_class: str
     description: str
+    adversarial: bool = False
 
     @property
     def section(self) -> str:
@@ -61,6 +68,8 @@ ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
     Algorithm("ppo-dr", "PPO", "PPO with domain randomisation (perturbed plants, random bounded disturbances)"),
     Algorithm("ppo-pos", "PPO", "PPO on the measured positions only (observe='positions'), with a history of "
                                 "frames"),
+    Algorithm("ppo-rarl", "PPO", "PPO trained against a disturbance adversary of the task's bound (RARL)",
+              adversarial=True),
 )}
 
 REQUIRED_KEYS = ("n_timesteps", "n_envs", "policy")
@@ -73,7 +82,9 @@ OPTIONAL_DEFAULTS: dict[str, Any] = {
     "checkpoint_freq": 100000,
     "keep": "last",
     "frame_stack": 1,
+    "adversary": None,
 }
+ADVERSARY_KEYS = ("bound", "protagonist_steps", "adversary_steps", "ppo", "policy_kwargs")
 KEEP_CHOICES = ("last", "best")
 # Keyword arguments that may be RL Zoo's "lin_<value>" (a linear decay to 0 over the run).
 SCHEDULE_KEYS = ("learning_rate", "clip_range")
@@ -122,7 +133,35 @@ def load_config(path: Path, algo: Algorithm) -> dict[str, Any]:
     stack = cfg["frame_stack"]
     if isinstance(stack, bool) or not isinstance(stack, int) or stack < 1:
         raise UsageError(f"config file {path}: frame_stack must be an integer >= 1, got {stack!r}")
+    check_adversary(path, cfg, algo)
     return cfg
+
+
+def check_adversary(path: Path, cfg: dict[str, Any], algo: Algorithm) -> None:
+    """The ``adversary`` section: required by an adversarial algorithm, refused by the others;
+    fills ``bound`` (``None``), ``ppo`` and ``policy_kwargs`` (the protagonist's)."""
+    section = cfg["adversary"]
+    if not algo.adversarial:
+        if section is not None:
+            raise UsageError(f"config file {path}: an adversary section is for --algo ppo-rarl, not {algo.name}")
+        return
+    if not isinstance(section, dict):
+        raise UsageError(f"config file {path}: --algo {algo.name} needs an adversary section (a mapping with "
+                         f"{list(ADVERSARY_KEYS)}), got {section!r}")
+    unknown = sorted(set(section) - set(ADVERSARY_KEYS))
+    if unknown:
+        raise UsageError(f"config file {path}: adversary has unknown keys {unknown}; allowed: {list(ADVERSARY_KEYS)}")
+    for key in ("protagonist_steps", "adversary_steps"):
+        value = section.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise UsageError(f"config file {path}: adversary.{key} must be an integer >= 1, got {value!r}")
+    bound = section.setdefault("bound", None)
+    if bound is not None and (isinstance(bound, bool) or not isinstance(bound, (int, float)) or not bound >= 0
+                              or bound == float("inf")):
+        raise UsageError(f"config file {path}: adversary.bound must be a finite number >= 0 or null (the "
+                         f"task's bound), got {bound!r}")
+    section.setdefault("ppo", dict(cfg[algo.section] or {}))
+    section.setdefault("policy_kwargs", dict(cfg["policy_kwargs"] or {}))
 
 
 def parse_schedule(key: str, value: Any) -> Any:

@@ -46,13 +46,14 @@ with require("rl", "smc_gym.training.ship"):
 from smc_gym.checkpoints import MODEL_FILE, seed_folder
 from smc_gym.io import atomic_write_text
 
-# The folder holding this smc_gym package: the workers import the same code from there.
+# The folder holding this smc_gym package: the workers import the same code from there (on
+# PYTHONPATH, with python -P so that the current folder, --into, does not come first).
 PACKAGE_PARENT = Path(__file__).resolve().parents[2]
 PRETRAINED = Path("smc_gym") / "pretrained"
 TASK_ORDER = ("stabilise", "track", "square")
 SEEDS = (0, 1, 2)
-# The uncertain algorithm first, domain randomisation and the positions-only policy last.
-ALGO_ORDER = ("sac", "ppo", "ppo-dr", "ppo-pos")
+# The uncertain algorithm first; domain randomisation, the positions-only policy and the adversarial one last.
+ALGO_ORDER = ("sac", "ppo", "ppo-dr", "ppo-pos", "ppo-rarl")
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,7 @@ def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> s
         if not (folder / MODEL_FILE).is_file():
             log(f"start {job.name}: {shlex.join(job.train_command())}")
             start = time.perf_counter()
-            code = subprocess.run([sys.executable, "-m", "smc_gym.training.train", *job.train_command()[2:]],
+            code = subprocess.run([sys.executable, "-P", "-m", "smc_gym.training.train", *job.train_command()[2:]],
                                   cwd=into, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
             wall = time.perf_counter() - start
             if code != 0:
@@ -117,7 +118,7 @@ def run_job(job: Job, into: Path, log_dir: Path, log: Log, concurrent: int) -> s
                                    "load_average_1_5_15_min": [round(x, 2) for x in os.getloadavg()],
                                    "finished": time.strftime("%Y-%m-%d %H:%M:%S")}, sort_keys=False))
             log(f"trained {job.name} in {wall:.0f} s")
-        code = subprocess.run([sys.executable, "-m", "smc_gym.training.check_horizon", *job.check_command()[2:]],
+        code = subprocess.run([sys.executable, "-P", "-m", "smc_gym.training.check_horizon", *job.check_command()[2:]],
                               cwd=into, env=env, stdout=out, stderr=subprocess.STDOUT).returncode
     shutil.rmtree(folder / "checkpoints", ignore_errors=True)
     if code != 0:

@@ -191,6 +191,12 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
                     pickled = (source / "vecnormalize.pkl").is_file() and name == STATISTICS_FILE
                     hint = f" (convert its vecnormalize.pkl once: {CONVERT_COMMAND} {source})" if pickled else ""
                     raise UsageError(f"--resume needs {source / name}, which does not exist{hint}")
+        if algo.adversarial and args.resume:
+            raise UsageError(f"--resume is not available for --algo {algo.name} (its two players train in turn; "
+                             f"start the run again)")
+        if algo.adversarial and args.vec != DEFAULT_VEC:
+            raise UsageError(f"--vec {args.vec}: --algo {algo.name} trains on the native vector env only "
+                             f"(--vec {DEFAULT_VEC}); its disturbance is set by the adversary at each step")
         runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
                         not args.no_progress, not args.no_plot, shlex.join(["python", script, *argv])))
     for run in runs:
@@ -237,6 +243,19 @@ def build(run: Run) -> tuple[Any, Any, Any]:
                 policy_kwargs=dict(run.cfg["policy_kwargs"]), tensorboard_log=tensorboard,
                 **algorithm_kwargs(run.cfg, run.algo))
     return env, vec_normalize, model
+
+
+def build_adversarial(run: Run) -> Any:
+    """Both players of a ``ppo-rarl`` run (:func:`smc_gym.training.adversarial.build_players`)."""
+    with require("rl", "smc-gym train"):
+        import stable_baselines3
+
+    from smc_gym.training.adversarial import build_players
+
+    tensorboard = str(run.out / "tensorboard") if run.tensorboard else None
+    return build_players(run.env_id, run.seed, run.cfg, getattr(stable_baselines3, run.algo.sb3_class),
+                         algorithm_kwargs(run.cfg, run.algo),
+                         algorithm_kwargs({run.algo.section: run.cfg["adversary"]["ppo"]}, run.algo), tensorboard)
 
 
 def stack_frames(env: Any, cfg: dict[str, Any]) -> Any:
@@ -366,7 +385,11 @@ def train_one(run: Run, threads: int | None = 1, extra_callbacks: list[Any] | No
     if threads is not None:
         torch.set_num_threads(threads)
     start = time.perf_counter()
-    env, vec_normalize, model = build(run)
+    players = build_adversarial(run) if run.algo.adversarial else None
+    if players is not None:
+        env, vec_normalize, model = players.protagonist_env, players.protagonist_normalize, players.protagonist
+    else:
+        env, vec_normalize, model = build(run)
     write_metadata(run)
     eval_env, evaluation, cbs = callbacks(run)
     start_steps = int(model.num_timesteps)
@@ -376,6 +399,11 @@ def train_one(run: Run, threads: int | None = 1, extra_callbacks: list[Any] | No
         if remaining <= 0:
             print(f"{run.out}: the model already has {start_steps} >= {run.cfg['n_timesteps']} steps; "
                   f"nothing to train")
+        elif players is not None:
+            from smc_gym.training.adversarial import Schedule, learn_alternating
+
+            learn_alternating(model, players.adversary, Schedule.of(run.cfg["adversary"], remaining),
+                              cbs + list(extra_callbacks or []), run.progress)
         else:
             model.learn(total_timesteps=remaining, callback=cbs + list(extra_callbacks or []),
                         reset_num_timesteps=not run.resume, progress_bar=run.progress, tb_log_name=run.algo.name)
@@ -385,9 +413,17 @@ def train_one(run: Run, threads: int | None = 1, extra_callbacks: list[Any] | No
     finally:
         save_model(model, vec_normalize, run.out / LAST_DIR)
         chosen = select_model(run, model, vec_normalize, evaluation, completed=status == 0)
+        if players is not None:
+            from smc_gym.training.adversarial import ADVERSARY_DIR
+
+            save_model(players.adversary, players.adversary_normalize, run.out / ADVERSARY_DIR)
+            chosen["adversary"] = {"bound": players.bound, "trained_timesteps": int(players.adversary.num_timesteps),
+                                   "folder": ADVERSARY_DIR}
+            players.close()
+        else:
+            env.close()
         wall = time.perf_counter() - start
         write_model_info(run, chosen, int(model.num_timesteps), start_steps, wall)
-        env.close()
         eval_env.close()
     print(describe(run, chosen, int(model.num_timesteps), wall))
     if status == 0 and run.plot and (run.out / "evaluations.npz").is_file():
