@@ -104,6 +104,20 @@ def test_every_shipped_config_builds_its_model(algo, task):
         assert {k: v for k, v in cfg["env_kwargs"].items() if k != "observe"} == ppo["env_kwargs"]
     else:
         assert cfg["frame_stack"] == 1 and env.observation_space.shape == (4,)
+    if algo == "ppo-rarl":
+        # The PPO file with a constant learning rate (the players alternate learn() calls) and an adversary
+        # whose rounds are whole PPO rollouts of both players (8 or 16 envs x 512 steps).
+        ppo = load_config(config_path("ppo", task), ALGORITHMS["ppo"])
+        assert cfg["env_kwargs"] == ppo["env_kwargs"] and "disturbance" not in cfg["env_kwargs"]
+        assert {k: v for k, v in cfg["ppo"].items() if k != "learning_rate"} == \
+            {k: v for k, v in ppo["ppo"].items() if k != "learning_rate"}
+        assert cfg["ppo"]["learning_rate"] == 3.0e-4 and cfg["adversary"]["ppo"] == cfg["ppo"]
+        rollout = cfg["n_envs"] * cfg["ppo"]["n_steps"]
+        section = cfg["adversary"]
+        assert section["bound"] is None and section["protagonist_steps"] % rollout == 0
+        assert section["adversary_steps"] % rollout == 0 and cfg["n_timesteps"] % section["protagonist_steps"] == 0
+    else:
+        assert cfg["adversary"] is None
     env.close()
 
 
@@ -237,7 +251,8 @@ def test_rlzoo_files_are_the_ones_the_configs_generate():
     committed == regenerated."""
     from smc_gym.training import rlzoo
 
-    for algo in ALGORITHMS:
+    assert set(ALGORITHMS) - set(rlzoo.RLZOO_ALGORITHMS) == {"ppo-rarl"}  # two players: no RL Zoo file
+    for algo in rlzoo.RLZOO_ALGORITHMS:
         committed = yaml.safe_load((ROOT / "smc_gym" / "training" / "rlzoo" / f"{algo}.yml").read_text())
         assert (ROOT / "smc_gym" / "training" / "rlzoo" / f"{algo}.yml").read_text() == rlzoo.render(algo)
         for task in TASK_NAMES:

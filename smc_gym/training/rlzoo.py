@@ -23,7 +23,8 @@ ppo-pos's, ``{observe: positions}``: its file's header names
 ``--eval-env-kwargs horizon:None observe:"'positions'"``. ``frame_stack``
 (written where it is above 1) is RL Zoo's own key: it stacks over its
 ``VecNormalize``, as ``train/train.py`` does. ``ppo-dr.yml`` and
-``ppo-pos.yml`` are for ``--algo ppo``.
+``ppo-pos.yml`` are for ``--algo ppo``. ``ppo-rarl`` has no file: RL Zoo trains one
+agent, and its adversary is a second one (:data:`RLZOO_ALGORITHMS`).
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ RLZOO_DIR = Path(__file__).resolve().parent / "rlzoo"
 COMMON_KEYS = ("n_timesteps", "n_envs", "policy", "policy_kwargs", "normalize", "env_kwargs")
 # Config keys RL Zoo sets on its command line instead (see the module docstring).
 COMMAND_LINE_KEYS = ("eval", "eval_env_kwargs", "checkpoint_freq", "keep")
+# The algorithms RL Zoo can train as they are configured here: one agent each (not ppo-rarl's two players).
+RLZOO_ALGORITHMS: tuple[str, ...] = tuple(name for name, a in ALGORITHMS.items() if not a.adversarial)
 
 
 def rlzoo_entry(cfg: dict[str, Any], section: str) -> dict[str, Any]:
@@ -61,7 +64,9 @@ def rlzoo_entry(cfg: dict[str, Any], section: str) -> dict[str, Any]:
 
 
 def render(algo: str) -> str:
-    """The text of ``smc_gym/training/rlzoo/<algo>.yml``."""
+    """The text of ``smc_gym/training/rlzoo/<algo>.yml`` (``algo`` one of :data:`RLZOO_ALGORITHMS`)."""
+    if algo not in RLZOO_ALGORITHMS:
+        raise ValueError(f"algo must be one of {RLZOO_ALGORITHMS} (RL Zoo trains one agent), got {algo!r}")
     a = ALGORITHMS[algo]
     entries = {env_id(task): rlzoo_entry(load_config(config_path(algo, task), a), a.section)
                for task in TASKS if config_path(algo, task).is_file()}  # balance has no training config
@@ -82,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--check", action="store_true", help="compare instead of writing")
     args = p.parse_args(argv)
     stale = []
-    for algo in ALGORITHMS:
+    for algo in RLZOO_ALGORITHMS:
         path = RLZOO_DIR / f"{algo}.yml"
         text = render(algo)
         if args.check:

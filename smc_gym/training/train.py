@@ -173,6 +173,12 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
     """One :class:`Run` per seed; checks the config, the resume sources and the output folders."""
     algo = ALGORITHMS[args.algo]
     config_file = args.config if args.config is not None else config_path(algo.name, args.task)
+    if algo.adversarial and args.resume:
+        raise UsageError(f"--resume is not available for --algo {algo.name} (its two players train in turn; "
+                         f"start the run again)")
+    if algo.adversarial and args.vec != DEFAULT_VEC:
+        raise UsageError(f"--vec {args.vec}: --algo {algo.name} trains on the native vector env only "
+                         f"(--vec {DEFAULT_VEC}); its disturbance is set by the adversary at each step")
     runs = []
     for seed in args.seeds:
         cfg = load_config(config_file, algo)
@@ -191,12 +197,6 @@ def resolve_runs(args: argparse.Namespace, argv: list[str], script: str) -> list
                     pickled = (source / "vecnormalize.pkl").is_file() and name == STATISTICS_FILE
                     hint = f" (convert its vecnormalize.pkl once: {CONVERT_COMMAND} {source})" if pickled else ""
                     raise UsageError(f"--resume needs {source / name}, which does not exist{hint}")
-        if algo.adversarial and args.resume:
-            raise UsageError(f"--resume is not available for --algo {algo.name} (its two players train in turn; "
-                             f"start the run again)")
-        if algo.adversarial and args.vec != DEFAULT_VEC:
-            raise UsageError(f"--vec {args.vec}: --algo {algo.name} trains on the native vector env only "
-                             f"(--vec {DEFAULT_VEC}); its disturbance is set by the adversary at each step")
         runs.append(Run(algo, args.task, seed, out, cfg, config_file, args.vec, args.resume, args.tensorboard,
                         not args.no_progress, not args.no_plot, shlex.join(["python", script, *argv])))
     for run in runs:
