@@ -10,6 +10,9 @@ method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 * :class:`SuperTwistingSMC`, :class:`NonsingularTerminalSMC` (:mod:`.hosm`), on the same decoupled
   surfaces, with ``predict_with_diagnostics``;
 * :class:`LQR` (:mod:`.lqr`);
+* :class:`OutputFeedback` (:mod:`.output_feedback`): any of them behind an :class:`Observer`
+  (:mod:`.observers`: :class:`LevantDifferentiator`, :class:`HighGainObserver`,
+  :class:`KalmanFilter`), on the measured positions only;
 * :class:`~smc_gym.controllers.trained.TrainedPolicy`, a trained SB3 agent (:mod:`.trained`;
   :func:`smc_gym.checkpoints.load` loads one from its folder).
 
@@ -27,6 +30,8 @@ from typing import Any
 from .base import Controller, ControlStep, DiagnosticController, Policy, env_settings
 from .hosm import NonsingularTerminalSMC, SuperTwistingSMC
 from .lqr import LQR, linearise
+from .observers import HighGainObserver, KalmanFilter, LevantDifferentiator, Observer
+from .output_feedback import OutputFeedback
 from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
 
 BASELINES: dict[str, Callable[[Any], Controller]] = {
@@ -38,16 +43,22 @@ BASELINES: dict[str, Callable[[Any], Controller]] = {
     "lqr": LQR.from_env,
     "sta": SuperTwistingSMC.from_env,
     "ntsmc": NonsingularTerminalSMC.from_env,
+    "asmc-levant": partial(OutputFeedback.from_env, controller=AdaptiveDecoupledSMC, observer=LevantDifferentiator,
+                           name="ASMC-Levant"),
+    "asmc-hgo": partial(OutputFeedback.from_env, controller=AdaptiveDecoupledSMC, observer=HighGainObserver,
+                        name="ASMC-HGO"),
+    "lqg": partial(OutputFeedback.from_env, controller=LQR, observer=KalmanFilter, name="LQG"),
 }
 
 DEFAULT_BASELINES: tuple[str, ...] = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
 """The baselines that the studies run when no ``--policies`` is given (``baselines/evaluate.py``,
 ``baselines/robustness.py``, the learning curves' reference lines), in table order; the others of
-``BASELINES`` (``sta``, ``ntsmc``) run when named."""
+``BASELINES`` (``sta``, ``ntsmc``, and the output-feedback ``asmc-levant``, ``asmc-hgo``, ``lqg``)
+run when named."""
 
 
 __all__ = [
     "BASELINES", "DEFAULT_BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC",
-    "DiagnosticController", "NonsingularTerminalSMC", "PendulumSMC", "Policy", "SuperTwistingSMC", "env_settings",
-    "linearise",
+    "DiagnosticController", "HighGainObserver", "KalmanFilter", "LevantDifferentiator", "NonsingularTerminalSMC",
+    "Observer", "OutputFeedback", "PendulumSMC", "Policy", "SuperTwistingSMC", "env_settings", "linearise",
 ]

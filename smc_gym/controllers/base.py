@@ -175,6 +175,20 @@ def env_disturbance_bound(env: Any) -> float:
         return float("inf")
 
 
+def env_sensor_noise(env: Any) -> tuple[float, float, float, float]:
+    """The standard deviations of ``env``'s observation noise ``(rad, rad/s, m, m/s)`` (its
+    ``obs_noise``): sensor knowledge an observer's design may use, as a controller uses the nominal
+    plant. An env of another kind, which declares none, gives zeros."""
+    try:
+        config = _get_attr(env, "config")
+    except ValueError:
+        return (0.0, 0.0, 0.0, 0.0)
+    stds = getattr(config, "obs_noise_std", None)
+    if stds is None:
+        return (0.0, 0.0, 0.0, 0.0)
+    return tuple(float(s) for s in stds)  # type: ignore[return-value]
+
+
 @runtime_checkable
 class Policy(Protocol):
     """The Stable-Baselines3 ``predict`` contract (module docstring): what the
