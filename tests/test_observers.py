@@ -343,3 +343,72 @@ def test_the_baselines_build_from_either_env_and_say_what_they_observe():
         {"asmc-levant": "ASMC-Levant", "asmc-hgo": "ASMC-HGO", "lqg": "LQG"}
     kf = BASELINES["lqg"](gym.make("SmcCartPole-track-v0", obs_noise=2.0)).observer
     np.testing.assert_allclose(np.sqrt(np.diag(kf.R)), [0.02, 0.02])  # designed for the env's sensor
+
+
+def test_high_gain_observers_discrete_poles_are_the_double_pole_sampled():
+    """The error's transition matrix Phi of the exact discretisation has the continuous poles
+    -1/eps (double) sampled at dt: exp(-dt / eps) (twice per channel), so the error decays by
+    exp(-dt / eps) per period."""
+    for eps in (0.01, 0.05):
+        obs = _hgo(eps, dt=0.01)
+        got = np.sort(np.linalg.eigvals(obs.Phi).real)
+        # a double eigenvalue is computed to about sqrt(machine epsilon)
+        np.testing.assert_allclose(got, [math.exp(-0.01 / eps)] * 4, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["asmc-levant", "lqg"])
+def test_single_and_vector_env_from_positions_give_the_same_bits(name):
+    """The baseline on observe="positions" with sensor noise, in the single env (predict's memory
+    passed by hand, one row) and in the vector env (through rollout): the same float32 actions bit
+    for bit over the whole episode, and the pole kept up."""
+    kwargs = {"observe": "positions", "obs_noise": 1.0}
+    vector = CartPoleVectorEnv(1, task="stabilise", **kwargs)
+    r = rollout(BASELINES[name](vector), vector, [5], options={"state": np.array([THESIS_STATE])})
+    single = gym.make("SmcCartPole-stabilise-v0", **kwargs)
+    policy = BASELINES[name](single)
+    obs, _ = single.reset(seed=5, options={"state": THESIS_STATE})
+    assert obs.shape == (2,)
+    actions, state, start = [], None, True
+    for _ in range(r.length[0]):
+        action, state = policy.predict(obs, state, start)
+        start = False
+        actions.append(action)
+        obs, _, terminated, truncated, _ = single.step(action)
+        if terminated or truncated:
+            break
+    assert not terminated and truncated and len(actions) == r.length[0] == 2000
+    np.testing.assert_array_equal(np.array(actions, dtype=np.float32).reshape(-1),
+                                  np.asarray(r.action[0], dtype=np.float32).reshape(-1)[:len(actions)])
+
+
+def test_negative_or_zero_gains_are_refused_by_name():
+    A, B = linearise(CartPoleParams())
+    cases = [
+        (lambda: LevantDifferentiator([90.0, 50.0], 0.01, l1=-1.5), "l1 must be"),
+        (lambda: LevantDifferentiator([90.0, 50.0], 0.01, l2=0.0), "l2 must be"),
+        (lambda: LevantDifferentiator([90.0, np.inf], 0.01), "L must be two finite numbers"),
+        (lambda: LevantDifferentiator([90.0, 50.0], -0.01), "dt must be"),
+        (lambda: HighGainObserver(A, B, 0.01, epsilon=-0.05), "epsilon must be"),
+        (lambda: HighGainObserver(A, B, 0.01, a2=0.0), "a2 must be"),
+        (lambda: HighGainObserver(A, B, 0.01, velocity_bound=(12.0, -1.0)), "velocity_bound must be"),
+        (lambda: HighGainObserver(np.eye(3), B, 0.01), "A and B must be finite of shapes"),
+        (lambda: KalmanFilter(A, B, 0.01, D=-0.4), "D must be"),
+        (lambda: KalmanFilter(A, B, 0.01, model_std=-3.0), "model_std must be"),
+        (lambda: KalmanFilter(A, B, 0.01, D=0.0, model_std=0.0), "D and model_std are both 0"),
+        (lambda: KalmanFilter(A, B, 0.01, measurement_std=(0.01, -0.01)), "measurement_std must be"),
+        (lambda: OutputFeedback(LQR(), LevantDifferentiator([90.0, 50.0], 0.01), reference_step=-1.0),
+         "reference_step must be"),
+        (lambda: OutputFeedback(LQR(), LevantDifferentiator([90.0, 50.0], 0.01), name=""), "name must be"),
+    ]
+    for make, message in cases:
+        with pytest.raises(ValueError, match=message):
+            make()
+
+
+def test_a_full_state_controller_alone_still_refuses_a_positions_env():
+    """Only the observer-based baseline reads a positions env: the law it wraps, on its own, is
+    refused there (the observer is what makes it output feedback)."""
+    env = gym.make("SmcCartPole-stabilise-v0", observe="positions")
+    with pytest.raises(ValueError, match="observe"):
+        BASELINES["asmc"](env)
+    assert BASELINES["asmc-levant"](env).observe == "positions"
