@@ -412,3 +412,39 @@ def test_a_full_state_controller_alone_still_refuses_a_positions_env():
     with pytest.raises(ValueError, match="observe"):
         BASELINES["asmc"](env)
     assert BASELINES["asmc-levant"](env).observe == "positions"
+
+
+@pytest.mark.parametrize("name", OUTPUT_FEEDBACK)
+def test_the_compiled_observer_gives_the_readable_forms_bits(name):
+    """predict's compiled observer step against OutputFeedback.advance (the numpy form, the
+    observer's update): the same float64 bits, on states in and out of Levant's sliding phase, with
+    and without a reference step, over 200 periods of a closed loop on random measurements."""
+    policy = BASELINES[name](gym.make("SmcCartPole-square-v0"))
+    k = policy.observer.size
+    rng = np.random.default_rng(21)
+    n = 64
+    y = rng.uniform([-0.5, -2], [0.5, 2], size=(n, 2))
+    _, state = policy.predict(y)
+    on_measurement = 0  # entries where the estimate equals the measurement: Levant's sliding phase
+    for _ in range(200):
+        y = y + rng.normal(0, 0.002, size=(n, 2)) * (1 + 50 * (rng.random((n, 1)) < 0.05))
+        y[rng.random(n) < 0.02, 1] += 4.0  # reference steps
+        out = np.full((n, policy.width), np.nan)
+        assert policy.observer.compiled_advance(state, y, k, k + 1, policy.reference_step, out)
+        np.testing.assert_array_equal(out[:, :k].view(np.uint64), policy.advance(state, y).view(np.uint64))
+        on_measurement += int(np.sum(out[:, [0, 2]] == y))
+        _, state = policy.predict(y, state)
+    if name == "asmc-levant":  # both branches of the implicit step were compared
+        assert 0.2 * 200 * n * 2 < on_measurement < 0.95 * 200 * n * 2, on_measurement
+
+
+def test_a_subclass_that_changes_update_runs_its_own_update():
+    class Lagging(LevantDifferentiator):
+        def update(self, state, y, force):
+            return state  # never moves
+
+    base = BASELINES["asmc-levant"](gym.make("SmcCartPole-stabilise-v0")).observer
+    policy = OutputFeedback(AdaptiveDecoupledSMC(), Lagging(base.L, base.dt))
+    _, state = policy.predict(np.array([[0.1, 0.2]]))
+    _, state = policy.predict(np.array([[0.3, 0.4]]), state)
+    np.testing.assert_array_equal(state[0, :4], [0.1, 0.0, 0.2, 0.0])

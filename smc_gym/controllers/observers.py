@@ -169,6 +169,21 @@ class Observer:
         """The full-state estimate ``(n, 4)`` that the controller reads."""
         return state[:, :FULL]
 
+    def compiled_advance(self, memory: np.ndarray, y: np.ndarray, last: int, force: int,
+                         reference_step: float | None, out: np.ndarray) -> bool:
+        """Write into ``out[:, :size]`` what :class:`~smc_gym.controllers.output_feedback.OutputFeedback`
+        computes with :meth:`update` (the reference-step shift of ``memory``'s cart estimate, then
+        one period), in one compiled call with the same bits, and return True; or return False
+        where there is no compiled form (the base class, a subclass that changes :meth:`update`).
+
+        ``memory``: OutputFeedback's checked state, the observer's columns first, the last measured
+        cart error at column ``last`` and the last force at column ``force``."""
+        return False
+
+    def _own_update(self, cls: type) -> bool:
+        # The compiled kernel copies cls.update: a subclass with another update has none.
+        return type(self).update is cls.update
+
 
 class LevantDifferentiator(Observer):
     """Levant's robust exact differentiator (first order, Levant 1998), one per measured channel::
@@ -228,6 +243,14 @@ class LevantDifferentiator(Observer):
         out = np.empty_like(state)
         out[:, POSITIONS], out[:, VELOCITIES] = z0, z1
         return out
+
+    def compiled_advance(self, memory: np.ndarray, y: np.ndarray, last: int, force: int,
+                         reference_step: float | None, out: np.ndarray) -> bool:
+        if not self._own_update(LevantDifferentiator):
+            return False
+        _compiled().levant_advance(memory, y, last, reference_step is not None, reference_step or 0.0, self.L,
+                                   self.dt, self.l1, self.l2, out)
+        return True
 
     def __repr__(self) -> str:
         return f"LevantDifferentiator(L={self.L.tolist()}, l1={self.l1}, l2={self.l2}, dt={self.dt})"
@@ -304,6 +327,14 @@ class HighGainObserver(Observer):
         out = state.copy()
         out[:, VELOCITIES] = clip(out[:, VELOCITIES], -self.velocity_bound, self.velocity_bound)
         return out
+
+    def compiled_advance(self, memory: np.ndarray, y: np.ndarray, last: int, force: int,
+                         reference_step: float | None, out: np.ndarray) -> bool:
+        if not self._own_update(HighGainObserver):
+            return False
+        _compiled().high_gain_advance(memory, y, force, last, reference_step is not None, reference_step or 0.0,
+                                      self.Phi, self.Gamma_u[:, 0].copy(), self.Gamma_y, out)
+        return True
 
     def __repr__(self) -> str:
         return f"HighGainObserver(epsilon={self.epsilon}, a1={self.a1}, a2={self.a2}, dt={self.dt})"
@@ -392,9 +423,30 @@ class KalmanFilter(Observer):
         prior = times_transpose(state, self.Ad) + force[:, None] * self.Bd[:, 0]
         return prior + times_transpose(y - prior[:, POSITIONS], self.M)
 
+    def compiled_advance(self, memory: np.ndarray, y: np.ndarray, last: int, force: int,
+                         reference_step: float | None, out: np.ndarray) -> bool:
+        if not self._own_update(KalmanFilter):
+            return False
+        _compiled().kalman_advance(memory, y, force, last, reference_step is not None, reference_step or 0.0,
+                                   self.Ad, self.Bd[:, 0].copy(), self.M, out)
+        return True
+
     def __repr__(self) -> str:
         return (f"KalmanFilter(D={self.D}, model_std={self.model_std}, measurement_std="
                 f"{self.measurement_std.tolist()}, dt={self.dt})")
+
+
+_COMPILED_MODULE: Any = None
+
+
+def _compiled() -> Any:
+    """:mod:`smc_gym.controllers.compiled_observers`, imported (with numba) at the first compiled call."""
+    global _COMPILED_MODULE
+    if _COMPILED_MODULE is None:
+        from . import compiled_observers
+
+        _COMPILED_MODULE = compiled_observers
+    return _COMPILED_MODULE
 
 
 def _check_model(A: Any, B: Any) -> tuple[np.ndarray, np.ndarray]:

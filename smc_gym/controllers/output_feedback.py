@@ -166,7 +166,7 @@ class OutputFeedback:
                              f"observer's {self.observer.size} columns, the last cart error, the last force"
                              f"{', the controller memory' if self.controller.stateful else ''}), got shape "
                              f"{memory.shape}")
-        if not np.all(np.isfinite(memory)):
+        if not math.isfinite(memory.sum()) and not np.all(np.isfinite(memory)):
             raise ValueError(f"state must be finite, got {state!r}")
         return memory
 
@@ -194,24 +194,35 @@ class OutputFeedback:
         else:
             memory = self._checked_state(state, n)
         k = self.observer.size
-        z = memory[:, :k].copy()
-        if self.reference_step is not None:
-            step = y[:, CART] - memory[:, k]
-            jumped = np.abs(step) > self.reference_step
-            if jumped.any():
-                z[jumped, CART_COLUMN] += step[jumped]
-        z = self.observer.update(z, y, memory[:, k + 1])
+        new_state = np.empty((n, self.width))
+        if not self.observer.compiled_advance(memory, y, k, k + 1, self.reference_step, new_state):
+            new_state[:, :k] = self.advance(memory, y)
+        z = new_state[:, :k]
         any_start = starts is not None and bool(starts.any())
         if any_start:
             z[starts] = self.observer.initial(y[starts])
         inner = memory[:, k + 2] if self.controller.stateful else None
         action, inner = self.controller.predict(self.observer.estimate(z), inner, starts if any_start else None)
         action = np.asarray(action, dtype=np.float32).reshape(n, 1)
-        columns = [z, y[:, CART:CART + 1], self.max_force * action.astype(np.float64)]
+        new_state[:, k] = y[:, CART]
+        new_state[:, k + 1] = self.max_force * action[:, 0].astype(np.float64)
         if self.controller.stateful:
-            columns.append(np.asarray(inner, dtype=np.float64).reshape(n, 1))
-        new_state = np.hstack(columns)
+            new_state[:, k + 2] = np.asarray(inner, dtype=np.float64).reshape(n)
         return (action[0] if single else action), new_state
+
+    def advance(self, memory: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The observer's state after this period, the readable form (``predict`` runs the
+        observer's compiled copy, :meth:`Observer.compiled_advance`, which gives its bits): the
+        cart's estimate shifted by a reference step, then one :meth:`Observer.update` with the
+        measurement ``y`` and the force of the last period, both from the checked ``memory``."""
+        k = self.observer.size
+        z = memory[:, :k].copy()
+        if self.reference_step is not None:
+            step = y[:, CART] - memory[:, k]
+            jumped = np.abs(step) > self.reference_step
+            if jumped.any():
+                z[jumped, CART_COLUMN] += step[jumped]
+        return self.observer.update(z, y, memory[:, k + 1])
 
     def __repr__(self) -> str:
         return f"OutputFeedback(name={self.name!r}, controller={self.controller!r}, observer={self.observer!r})"
