@@ -30,6 +30,7 @@ ROWS = [
     "ASMC predict 1024 envs vs native env step",
     "ASMC compiled law 80 envs vs numpy law", "ASMC compiled law 1000 envs vs numpy law",
     "STA compiled law 1000 envs vs numpy law", "NTSMC compiled law 1000 envs vs numpy law",
+    "ASMC-Levant predict 1000 envs vs ASMC", "LQG predict 1000 envs vs LQR",
     "evaluation harness vector vs lockstep backend",
     "robustness sweep one batch vs one run per level",
     "robustness sweep summaries vs full record",

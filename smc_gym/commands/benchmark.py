@@ -23,6 +23,9 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   1000 envs, against the numpy law it copies (``Controller.predict``, which
   runs ``compute_action``) on the same observations; the same at 1000 envs for
   ``SuperTwistingSMC`` and ``NonsingularTerminalSMC`` (``sta``, ``ntsmc``);
+* the output-feedback baselines' ``predict`` per env-step at 1000 envs (``asmc-levant``,
+  ``lqg``: the observer, compiled, and the law behind it) against the full-state law alone
+  (``asmc``, ``lqr``) on the same observations;
 * the evaluation harness on 100 seeds, its vector env backend against the
   lockstep loop over single envs;
 * a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
@@ -83,6 +86,8 @@ VECTOR_SIZES = (1, 16, 64, 1024, 4096)
 SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
 THREADED_SIZES = (1024, 4096)
 COMPILED_LAW_SIZES = (80, 1000)  # the evaluation's and a robustness sweep's batches of a policy
+# Each observer-based baseline against the full-state law it wraps.
+OUTPUT_FEEDBACK_PEERS = (("asmc-levant", "asmc"), ("lqg", "lqr"))
 
 
 @dataclass
@@ -372,6 +377,31 @@ def bench_compiled_law(n: int, quick: bool, rounds: int, baseline: str = "asmc")
     t_compiled, t_numpy = best_of_passes([block(policy.predict), block(partial(Controller.predict, policy))], rounds)
     return Row(f"{policy.name} compiled law {n} envs vs numpy law", t_compiled * 1e6, t_numpy * 1e6,
                "us/env-step", t_numpy / t_compiled)
+
+
+def bench_output_feedback(n: int, quick: bool, rounds: int, baseline: str, peer: str) -> Row:
+    """An observer-based baseline's ``predict`` (``asmc-levant``: the compiled observer, then the
+    compiled law it wraps) against the full-state law alone (``asmc``), on the same observations
+    (the output-feedback policy reads their columns 0 and 2): what the observer and its wrapping cost."""
+    env, policy, observations = _asmc_observations(n, baseline)
+    env.close()
+    _, full_state, _ = _asmc_observations(n, peer)
+    steps = _work(quick, n)
+    episode_start = np.zeros(n, dtype=bool)
+
+    def block(predict: Callable[..., tuple[np.ndarray, Any]]) -> Callable[[], int]:
+        def run() -> int:
+            state = None
+            for k in range(steps):
+                _, state = predict(observations[k % len(observations)], state, episode_start, True)
+            return steps * n
+        return run
+
+    policy.predict(observations[0])  # numba's load (or compile) is not timed
+    full_state.predict(observations[0])
+    t_observer, t_full = best_of_passes([block(policy.predict), block(full_state.predict)], rounds)
+    return Row(f"{policy.name} predict {n} envs vs {full_state.name}", t_observer * 1e6, t_full * 1e6,
+               "us/env-step", t_full / t_observer)
 
 
 def bench_evaluation(quick: bool, rounds: int) -> Row:
@@ -706,6 +736,8 @@ def run(quick: bool, rounds: int) -> list[Row]:
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         *[(f"compiled law {n}", lambda n=n: bench_compiled_law(n, quick, rounds)) for n in COMPILED_LAW_SIZES],
         *[(f"{b} compiled law 1000", lambda b=b: bench_compiled_law(1000, quick, rounds, b)) for b in ("sta", "ntsmc")],
+        *[(f"{b} predict 1000", lambda b=b, p=p: bench_output_feedback(1000, quick, rounds, b, p))
+          for b, p in OUTPUT_FEEDBACK_PEERS],
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),
