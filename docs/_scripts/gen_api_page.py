@@ -22,6 +22,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
         "sb3_vec_env", "rendering", "validation", "extras"),
     "Policies: controllers and trained agents": (
         "controllers", "controllers.base", "controllers.smc", "controllers.lqr", "controllers.compiled",
+        "controllers.observers", "controllers.output_feedback", "controllers.compiled_observers",
         "controllers.trained", "checkpoints", "safe_checkpoint", "policy_spec"),
     "Study: evaluation, statistics, robustness": (
         "evaluation", "rollouts", "scenarios", "metrics", "summaries", "summary_kernel", "stats", "tables", "paired",

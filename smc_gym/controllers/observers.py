@@ -377,8 +377,10 @@ class KalmanFilter(Observer):
         noise_floor: the smallest measurement standard deviation the design takes.
 
     Attributes:
-        Ad, Bd, G, Q, R: the model; ``P``: the prior covariance; ``M``: the gain ``(4, 2)``;
-        ``P_post = (I - M C) P``: the covariance after the correction.
+        Ad, Bd, G, Q, R: the model.
+        P: the prior covariance.
+        M: the gain, ``(4, 2)``.
+        P_post: ``(I - M C) P``, the covariance after the correction.
     """
 
     name = "Kalman"
