@@ -28,6 +28,7 @@ from smc_gym.controllers import (
     ControlStep,
     DecoupledSMC,
     DiagnosticController,
+    OutputFeedback,
     PendulumSMC,
     Policy,
     linearise,
@@ -334,27 +335,38 @@ def test_adaptation_laws_one_step() -> None:
 # --------------------------------------------------------------- the contract
 
 
+# The output-feedback baselines read only the measured positions and keep an observer's state
+# (tests/test_observers.py checks their predict); the tests below that read the velocities or a
+# gain-shaped state run on the full-state laws.
+OUTPUT_FEEDBACK = ("asmc-levant", "asmc-hgo", "lqg")
+FULL_STATE = [name for name in BASELINES if name not in OUTPUT_FEEDBACK]
+
+
 def _policies(env=None):
     env = gym.make("SmcCartPole-track-v0") if env is None else env
     return {name: make(env) for name, make in BASELINES.items()}
 
 
 def test_baselines_registry() -> None:
-    assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc"]
+    assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc",
+                               *OUTPUT_FEEDBACK]
     # the default studies' list: the new laws run when named (--policies sta,ntsmc)
     assert DEFAULT_BASELINES == ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
     policies = _policies()
     names = {key: p.name for key, p in policies.items()}
     assert names == {"smc": "SMC", "smc-sign": "SMC-sign", "asmc": "ASMC", "asmc-thesis": "ASMC-thesis",
-                     "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC"}
+                     "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC",
+                     "asmc-levant": "ASMC-Levant", "asmc-hgo": "ASMC-HGO", "lqg": "LQG"}
+    assert all(isinstance(policies[name], OutputFeedback) for name in OUTPUT_FEEDBACK)
     assert policies["smc-sign"].switching == "sign" and policies["smc"].switching == "sat"
     assert policies["asmc"].adaptation == "bounded" and policies["asmc-thesis"].adaptation == "thesis"
     assert policies["smc"].K == 10.0 and (policies["smc"].c1, policies["smc"].c2) == (5.0, 0.5)
-    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items() if key != "lqr")
+    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items()
+               if key != "lqr" and key not in OUTPUT_FEEDBACK)
     assert not hasattr(policies["lqr"], "predict_with_diagnostics")
 
 
-@pytest.mark.parametrize("name", list(BASELINES))
+@pytest.mark.parametrize("name", FULL_STATE)
 def test_batched_predict_equals_single_calls(name: str) -> None:
     policy = _policies()[name]
     rng = np.random.default_rng(3)
@@ -434,7 +446,7 @@ def test_bad_observation_shape_raises(name: str, bad) -> None:
         _policies()[name].predict(bad)
 
 
-@pytest.mark.parametrize("name", list(BASELINES))
+@pytest.mark.parametrize("name", FULL_STATE)
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 def test_non_finite_observation_raises(name: str, value: float) -> None:
     policy = _policies()[name]
@@ -496,7 +508,8 @@ def test_finite_action_near_g1_zero(theta: float) -> None:
        gain=st.floats(0.0, 1e300))
 def test_any_finite_observation_gives_valid_action(obs: np.ndarray, gain: float) -> None:
     for name, policy in _POLICIES.items():
-        state = np.full(2, gain) if policy.stateful else None
+        # an output-feedback policy's state is its observer's, not a gain: it starts afresh
+        state = np.full(2, gain) if policy.stateful and name not in OUTPUT_FEEDBACK else None
         action, new_state = policy.predict(obs, state)
         assert action.shape == (2, 1) and action.dtype == np.float32
         assert np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1.0), (name, obs)
