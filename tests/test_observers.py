@@ -448,3 +448,22 @@ def test_a_subclass_that_changes_update_runs_its_own_update():
     _, state = policy.predict(np.array([[0.1, 0.2]]))
     _, state = policy.predict(np.array([[0.3, 0.4]]), state)
     np.testing.assert_array_equal(state[0, :4], [0.1, 0.0, 0.2, 0.0])
+
+
+@pytest.mark.parametrize("name", ["asmc-levant", "lqg"])
+def test_the_evaluations_batch_equals_one_episode_at_a_time(name):
+    """The evaluation's vector-env rollout, which cuts the batch's rows as episodes end, against the
+    plain loop of one single env per episode (tests/reference_backends.py), on the square wave with
+    sensor noise and episodes that fall: the same bits in every array, the observer's state included."""
+    from reference_backends import lockstep, sequential
+
+    from smc_gym.rollouts import Rollouts
+
+    kwargs = dict(n_episodes=4, seed=7, env_kwargs={"horizon": 4.0, "obs_noise": 24.0})
+    a = lockstep(BASELINES[name], "square", "mismatch", **kwargs)
+    b = sequential(BASELINES[name], "square", "mismatch", **kwargs)
+    assert a.terminated.any() and not a.terminated.all()  # the batch was cut while others went on
+    for array in Rollouts.ARRAYS:
+        x, y = getattr(a, array), getattr(b, array)
+        assert x.shape == y.shape, array
+        np.testing.assert_array_equal(x, y, err_msg=array)
