@@ -361,9 +361,9 @@ def test_baselines_registry() -> None:
     assert policies["smc-sign"].switching == "sign" and policies["smc"].switching == "sat"
     assert policies["asmc"].adaptation == "bounded" and policies["asmc-thesis"].adaptation == "thesis"
     assert policies["smc"].K == 10.0 and (policies["smc"].c1, policies["smc"].c2) == (5.0, 0.5)
-    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items()
-               if key != "lqr" and key not in OUTPUT_FEEDBACK)
-    assert not hasattr(policies["lqr"], "predict_with_diagnostics")
+    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items() if key not in ("lqr", "lqg"))
+    assert not hasattr(policies["lqr"], "predict_with_diagnostics") and not hasattr(policies["lqg"],
+                                                                                      "predict_with_diagnostics")
 
 
 @pytest.mark.parametrize("name", FULL_STATE)

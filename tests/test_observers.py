@@ -467,3 +467,29 @@ def test_the_evaluations_batch_equals_one_episode_at_a_time(name):
         x, y = getattr(a, array), getattr(b, array)
         assert x.shape == y.shape, array
         np.testing.assert_array_equal(x, y, err_msg=array)
+
+
+def test_diagnostics_are_the_laws_on_the_estimate_and_the_actions_predicts():
+    policy = BASELINES["asmc-levant"](gym.make("SmcCartPole-square-v0"))
+    assert not hasattr(BASELINES["lqg"](gym.make("SmcCartPole-square-v0")), "predict_with_diagnostics")  # as lqr
+    rng = np.random.default_rng(5)
+    y = rng.uniform([-0.3, -1], [0.3, 1], size=(5, 2))
+    state = None
+    for step in range(30):
+        y = y + rng.normal(0, 0.01, size=(5, 2))
+        starts = rng.random(5) < 0.2 if step else None
+        action, new_state = policy.predict(y, state, starts)
+        action_d, state_d, diag = policy.predict_with_diagnostics(y, state, starts)
+        np.testing.assert_array_equal(action, action_d)
+        np.testing.assert_array_equal(new_state, state_d)
+        estimate = policy.observer.estimate(new_state[:, :4])
+        np.testing.assert_array_equal(diag["theta_dot_hat"], estimate[:, 1])
+        np.testing.assert_array_equal(diag["e4_hat"], estimate[:, 3])
+        gain = None if state is None else state[:, -1]
+        restarted = np.ones(5, dtype=bool) if state is None else starts
+        _, _, law = policy.controller.predict_with_diagnostics(estimate, gain, restarted)
+        for key, value in law.items():
+            np.testing.assert_array_equal(diag[key], value, err_msg=key)
+        state = new_state
+    _, _, single = policy.predict_with_diagnostics(y[0], state[:1])
+    assert all(value.shape == (1,) for value in single.values()) and {"S1", "K", "theta_dot_hat"} <= set(single)

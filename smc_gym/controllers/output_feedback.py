@@ -185,6 +185,25 @@ class OutputFeedback:
             ``(action, state)``: float32 ``(1,)`` / ``(n_envs, 1)`` in ``[-1, 1]``, and the new state
             ``(n_envs, width)`` (a new array: the caller's is never written).
         """
+        action, new_state, _ = self._step(observation, state, episode_start, diagnostics=False)
+        return action, new_state
+
+    @property
+    def predict_with_diagnostics(self) -> Any:
+        """:meth:`predict` plus the law's diagnostics (``S1``, ``K``, ...) on the estimate and the
+        estimates ``theta_dot_hat``, ``e4_hat`` the law read: ``(action, state, diagnostics)``, the
+        action and state exactly :meth:`predict`'s. Only where the law has diagnostics (``asmc``
+        has, ``lqr`` has none: then there is no such attribute, as for ``lqr`` itself)."""
+        if not hasattr(self.controller, "predict_with_diagnostics"):
+            raise AttributeError(f"{self.name}: its controller {self.controller.name} has no predict_with_diagnostics")
+        return self._predict_with_diagnostics
+
+    def _predict_with_diagnostics(self, observation: Any, state: Any = None, episode_start: Any = None,
+                                  deterministic: bool = True) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        return self._step(observation, state, episode_start, diagnostics=True)
+
+    def _step(self, observation: Any, state: Any, episode_start: Any, diagnostics: bool
+              ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         y, single = as_positions(observation)
         n = y.shape[0]
         starts = as_episode_start(episode_start, n)
@@ -202,13 +221,20 @@ class OutputFeedback:
         if any_start:
             z[starts] = self.observer.initial(y[starts])
         inner = memory[:, k + 2] if self.controller.stateful else None
-        action, inner = self.controller.predict(self.observer.estimate(z), inner, starts if any_start else None)
+        estimate = self.observer.estimate(z)
+        starts_or_none = starts if any_start else None
+        diag: dict[str, np.ndarray] = {}
+        if diagnostics:
+            action, inner, law = self.controller.predict_with_diagnostics(estimate, inner, starts_or_none)  # type: ignore[attr-defined]
+            diag = {**law, "theta_dot_hat": estimate[:, 1].copy(), "e4_hat": estimate[:, 3].copy()}
+        else:
+            action, inner = self.controller.predict(estimate, inner, starts_or_none)
         action = np.asarray(action, dtype=np.float32).reshape(n, 1)
         new_state[:, k] = y[:, CART]
         new_state[:, k + 1] = self.max_force * action[:, 0].astype(np.float64)
         if self.controller.stateful:
             new_state[:, k + 2] = np.asarray(inner, dtype=np.float64).reshape(n)
-        return (action[0] if single else action), new_state
+        return (action[0] if single else action), new_state, diag
 
     def advance(self, memory: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The observer's state after this period, the readable form (``predict`` runs the
