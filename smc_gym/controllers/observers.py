@@ -268,9 +268,9 @@ class HighGainObserver(Observer):
     fastest decay without overshoot of the position estimate). ``eps = 0.05`` s puts it at
     20 rad/s, four times the pendulum loop's ``c1 = 5`` /s and five times the upright pole's
     unstable eigenvalue (4.0 /s): fast against the loop, and no faster, because the observer
-    amplifies the measurement noise by ``1 / eps``. Measured with ``asmc`` (8 episodes each, the
-    stabilise and square tasks): ``eps`` = 0.01, 0.02, 0.05 all succeed without sensor noise and at
-    ``obs_noise=4``; at ``obs_noise=16`` they keep 0 %, 38 % / 12 % and 100 % / 100 %.
+    amplifies the measurement noise by ``1 / eps``. Measured with ``asmc``, the sensor-noise
+    sweep of ``baselines/robustness.py`` (8 episodes a level, stabilise / square): ``eps`` = 0.01,
+    0.02, 0.05 break at 5.66 / 5.66, 11.3 / 11.3 and 22.6 / 16 times the default sensor noise.
 
     **Peaking.** An initial position error ``e0`` makes the velocity estimate peak at about
     ``e0 / (e eps)`` (``e0 a2 / eps`` times the largest ``t e^(-t/eps)``, ``eps / e``), which a
