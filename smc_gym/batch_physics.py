@@ -28,7 +28,7 @@ from .batch_plants import BatchPlants
 from .batch_settings import DisturbanceGroups
 from .batch_step import Restarts, Signals, StepResult
 from .config import EnvConfig
-from .disturbances import BoundedNoise, NoDisturbance, Sine
+from .disturbances import BoundedNoise, NoDisturbance, PiecewiseConstant, Sine, SumOfSines
 from .dynamics import stage_times
 from .env import STREAM_DISTURBANCE
 from .episode_draws import EpisodeDraws
@@ -44,7 +44,7 @@ TABLE_STEPS = 1 << 18
 
 # The built-in disturbances and references return finite numbers; a user's
 # may not, so theirs are checked (once in a table, else at every step).
-BUILT_IN_DISTURBANCES = (NoDisturbance, Sine, BoundedNoise)
+BUILT_IN_DISTURBANCES = (NoDisturbance, Sine, BoundedNoise, SumOfSines, PiecewiseConstant)
 BUILT_IN_REFERENCES = (Constant, Ramp, Square)
 
 

@@ -179,6 +179,103 @@ def _sum_of_sines(terms: Sequence[tuple[Any, Any, Any]], bound: float, sin: Call
     return partial(_sum_of_sines_value, terms, bound, sin, minimum, maximum)
 
 
+def _checked_terms(name: str, values: Any) -> tuple[float, ...]:
+    """``values`` as a non-empty tuple of finite floats (``TypeError``/``ValueError`` naming ``name``)."""
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__len__") or len(values) == 0:
+        raise TypeError(f"{name} must be a non-empty sequence of numbers, got {values!r}")
+    return tuple(check_number(f"{name}[{k}]", v) for k, v in enumerate(values))
+
+
+@dataclass(frozen=True)
+class SumOfSines(Disturbance):
+    """A given sum of sinusoids clipped to the bound:
+    ``d(t) = clip(sum_k a_k sin(w_k t + p_k), -bound, bound)``, so ``|d(t)| <= bound``
+    for any terms (the worst-case search moves the terms freely, and a large sum
+    clipped is a near-square wave). Deterministic: every episode sees the same
+    ``d(t)``, and a vector env tabulates it once per distinct disturbance.
+
+    Args:
+        amplitudes: ``a_k`` in m/s^2, one per term.
+        frequencies: ``w_k`` in rad/s, ``>= 0``, as many.
+        phases: ``p_k`` in rad, as many.
+        bound: the clip ``D`` in m/s^2, ``>= 0``.
+    """
+
+    amplitudes: tuple[float, ...]
+    frequencies: tuple[float, ...]
+    phases: tuple[float, ...]
+    bound: float = 0.4
+
+    def __post_init__(self) -> None:
+        terms = [_checked_terms(f"SumOfSines.{name}", getattr(self, name))
+                 for name in ("amplitudes", "frequencies", "phases")]
+        if len({len(t) for t in terms}) != 1:
+            raise ValueError(f"SumOfSines: amplitudes, frequencies and phases must have one length, got "
+                             f"{[len(t) for t in terms]}")
+        if any(w < 0 for w in terms[1]):
+            raise ValueError(f"SumOfSines.frequencies must be >= 0, got {terms[1]}")
+        for name, values in zip(("amplitudes", "frequencies", "phases"), terms):
+            object.__setattr__(self, name, values)
+        object.__setattr__(self, "bound", check_number("SumOfSines.bound", self.bound, low=0.0))
+
+    def terms(self) -> tuple[tuple[float, float, float], ...]:
+        """``(a_k, w_k, p_k)`` per term, in order (the order of the sum)."""
+        return tuple(zip(self.amplitudes, self.frequencies, self.phases))
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        return _sum_of_sines(self.terms(), self.bound, math.sin, min, max)
+
+    def batch(self, n: int) -> BatchRealisation:
+        return _DeterministicBatch(self, n, self.common_function())
+
+    def common_function(self) -> Callable[[np.ndarray], np.ndarray]:
+        # The single env's formula with array operations: the same sum in the same order.
+        return _sum_of_sines(self.terms(), self.bound, np.sin, np.minimum, np.maximum)
+
+
+@dataclass(frozen=True)
+class PiecewiseConstant(Disturbance):
+    """Values held on a fixed time grid, clipped to the bound: ``d(t) = clip(v_j, -bound, bound)``
+    for ``j = floor(t / interval)`` (the last value from the last interval on), so ``|d(t)| <= bound``.
+    Deterministic, like :class:`SumOfSines`.
+
+    Args:
+        values: ``v_j`` in m/s^2, one per interval.
+        interval: the grid's step in s, ``> 0``.
+        bound: the clip ``D`` in m/s^2, ``>= 0``.
+    """
+
+    values: tuple[float, ...]
+    interval: float = 1.0
+    bound: float = 0.4
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "values", _checked_terms("PiecewiseConstant.values", self.values))
+        object.__setattr__(self, "interval",
+                           check_number("PiecewiseConstant.interval", self.interval, low=0.0, low_open=True))
+        object.__setattr__(self, "bound", check_number("PiecewiseConstant.bound", self.bound, low=0.0))
+
+    def realise(self, rng: np.random.Generator) -> Realisation:
+        clipped = tuple(min(self.bound, max(-self.bound, v)) for v in self.values)
+        return partial(_held_value, clipped, self.interval)
+
+    def batch(self, n: int) -> BatchRealisation:
+        return _DeterministicBatch(self, n, self.common_function())
+
+    def common_function(self) -> Callable[[np.ndarray], np.ndarray]:
+        clipped = np.minimum(self.bound, np.maximum(-self.bound, np.array(self.values)))
+        return partial(_held_values, clipped, self.interval)
+
+
+def _held_value(values: tuple[float, ...], interval: float, t: float) -> float:
+    return values[max(0, min(len(values) - 1, math.floor(t / interval)))]
+
+
+def _held_values(values: np.ndarray, interval: float, t: np.ndarray) -> np.ndarray:
+    index = np.clip(np.floor(np.asarray(t, dtype=np.float64) / interval), 0, len(values) - 1).astype(np.int64)
+    return values[index]
+
+
 @dataclass(frozen=True)
 class FunctionDisturbance(Disturbance):
     """A user's deterministic function ``d(t)`` with a declared ``bound``:

@@ -9,8 +9,8 @@ extra       what it adds
 ==========  ==========================================================================
 ``rl``      torch, Stable-Baselines3, PyYAML (and tqdm, rich: SB3's progress bar): trained
             agents (``smc_gym.pretrained``, the checkpoints), ``SmcSB3VecEnv``, training
-``study``   matplotlib, tqdm and ``rl``: ``baselines/evaluate.py``,
-            ``baselines/robustness.py``, the figures and progress bars
+``study``   matplotlib, tqdm, pycma and ``rl``: ``baselines/evaluate.py``,
+            ``baselines/robustness.py`` (its worst-case search), the figures and progress bars
 ``ray``     Ray: the ``backend="ray"`` of :mod:`smc_gym.runner`
 ``render``  pygame, moviepy, Pillow: ``render_mode="human"``, ``RecordVideo``,
             the side-by-side GIFs

@@ -521,7 +521,7 @@ def _full_record_summary(r: Any) -> CellEpisodes:
     final = r.state[rows, r.length]
     error = final[:, 2] - r.reference[rows, r.length, 0]
     in_band = ~r.terminated & (np.abs(error) <= SETTLE_POSITION) & (np.abs(final[:, 0]) <= SETTLE_ANGLE)
-    return CellEpisodes(metrics=episode_metrics(r), in_band=in_band)
+    return CellEpisodes(metrics=episode_metrics(r), in_band=in_band, steps=np.asarray(r.length, dtype=np.int64))
 
 
 RECORDS = ("summaries", "rollouts")

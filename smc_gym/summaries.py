@@ -32,16 +32,18 @@ class CellEpisodes:
         metrics: the harness's per-episode metrics, name -> ``(n,)``.
         in_band: ``(n,)`` True where the episode succeeded and its final state
             is inside the settling band (the region-of-attraction criterion).
+        steps: ``(n,)`` int, the steps each episode ran (the env-steps it cost), or ``None``.
     """
 
     metrics: dict[str, np.ndarray]
     in_band: np.ndarray
+    steps: np.ndarray | None = None
 
     def block(self, start: int, stop: int) -> CellEpisodes:
         """The episodes ``start .. stop - 1`` (views)."""
         part = slice(start, stop)
         return CellEpisodes(metrics={name: values[part] for name, values in self.metrics.items()},
-                            in_band=self.in_band[part])
+                            in_band=self.in_band[part], steps=None if self.steps is None else self.steps[part])
 
 
 class EpisodeSummaries:
@@ -125,7 +127,7 @@ class EpisodeSummaries:
             out["final_K_hat"][:] = np.where(steps > 0, self.last_policy_state, math.nan)
         in_band = (~self.terminated & (np.abs(acc[:, k.LAST_E]) <= SETTLE_POSITION)
                    & (np.abs(acc[:, k.LAST_THETA]) <= SETTLE_ANGLE))
-        return CellEpisodes(metrics=out, in_band=in_band)
+        return CellEpisodes(metrics=out, in_band=in_band, steps=steps.astype(np.int64))
 
 
 _NO_VALUES = np.zeros(0)  # the force and reward of a reset (no step): never read
