@@ -107,3 +107,56 @@ def test_figure_styles_keep_fifteen_policies_apart() -> None:
     assert len({(s["color"], s["linestyle"]) for s in styles.values()}) == len(policies)
     assert len({styles[f"sac-seed{k}"]["color"] for k in range(3)}) == 1
     assert styles["ppo-seed0"]["color"] != styles["ppo-dr-seed0"]["color"]
+
+
+# The worst-case searches, quick: one task, one policy, the quick budget, two episodes.
+SEARCHES = ["--quick", "--sweeps", "worst-disturbance,worst-plant", "--tasks", "stabilise", "--policies", "smc",
+            "--episodes", "2", "--no-figures"]
+
+
+def test_the_searches_files_do_not_depend_on_the_backend_or_the_workers(tmp_path, ray_runtime, capsys):
+    script = load_script()
+    runs = {"local1": ["--jobs", "1"], "local2": ["--jobs", "2"], "ray": ["--backend", "ray"]}
+    (tmp_path / "no-models").mkdir()
+    for name, extra in runs.items():
+        assert script.main([*SEARCHES, *extra, "--models", str(tmp_path / "no-models"),
+                            "--out", str(tmp_path / name)]) == 0, name
+    capsys.readouterr()
+    first = tmp_path / "local1"
+    rows = (first / "worst_case.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 + 2  # two bounds per search
+    breaks = (first / "breaking_points.csv").read_text().splitlines()
+    assert {line.split(",")[0] for line in breaks[1:]} == {
+        "worst-disturbance", "worst-disturbance:sine", "worst-plant", "worst-plant:corners"}
+    for name in runs:
+        for table in ("worst_case.csv", "breaking_points.csv"):
+            assert (tmp_path / name / table).read_bytes() == (first / table).read_bytes(), (name, table)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--population", "1"], "--population must be >= 2, got 1"),
+    (["--generations", "-1"], "--generations must be >= 0, got -1"),
+    (["--fresh-episodes", "0"], "--fresh-episodes must be >= 1, got 0"),
+    (["--disturbance-bounds", "4,2"], "--disturbance-bounds must be increasing distinct numbers"),
+    (["--disturbance-bounds", "-1"], "--disturbance-bounds must be increasing distinct numbers in [0, inf)"),
+    (["--disturbance-bounds", "a,b"], "argument --disturbance-bounds: must be comma-separated numbers"),
+    (["--plant-boxes", "0.5,1.0"], "--plant-boxes must be increasing distinct numbers in [0, 1)"),
+    (["--family", "wavelets"], "--family must be one of sines, steps, got 'wavelets'"),
+    (["--search-seed", "-3"], "--search-seed must be >= 0, got -3"),
+    (["--sweeps", "worst-disturbanc"], "unknown --sweeps value 'worst-disturbanc'"),
+])
+def test_bad_search_flags_exit_2_in_one_line_naming_the_flag(args, message, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        load_script().parse_args(["--sweeps", "worst-disturbance", *args])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert message in err[-1] and "robustness.py: error:" in err[-1]
+
+
+def test_the_searches_take_their_documented_budgets():
+    args = load_script().parse_args(["--sweeps", "worst-plant"])
+    assert (args.population, args.generations, args.disturbance_bounds, args.plant_boxes) == (12, 5, (0.4, 4.0),
+                                                                                              (0.2, 0.4))
+    quick = load_script().parse_args(["--sweeps", "worst-plant", "--quick"])
+    assert (quick.population, quick.generations) == (4, 1)
+    assert "worst-plant" not in load_script().parse_args([]).sweeps  # the default run is the grids'

@@ -66,6 +66,7 @@ from typing import Any
 import numpy as np
 
 from smc_gym import checkpoints
+from smc_gym.commands import worstcase
 from smc_gym.commands.common import (
     add_resume_flag,
     close_store,
@@ -108,6 +109,7 @@ from smc_gym.robustness import (
 )
 from smc_gym.runner import Job, JobError, add_backend_flags, check_backend_flags, local_workers, run_jobs
 from smc_gym.tasks import TASKS
+from smc_gym.worstcase import WORST_SWEEPS, worst_case_job
 
 # Region-of-attraction episodes per job: whole grid rows, about this many episodes (a 41 x 41
 # grid in two jobs; measured: 0.29 ms of CPU per episode at 24 rows, 0.43 ms at 6).
@@ -124,12 +126,13 @@ def _list(text: str) -> list[str]:
 
 
 SCRIPT = "baselines/robustness.py"
+WORST = f"the worst-case searches run when named: {','.join(WORST_SWEEPS)}"
 
 
 def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("--sweeps", type=_list, default=list(SWEEP_NAMES),
-                        help=f"comma-separated sweeps (default: all: {','.join(SWEEP_NAMES)})")
+                        help=f"comma-separated sweeps (default: every grid: {','.join(SWEEP_NAMES)}); {WORST}")
     parser.add_argument("--tasks", type=_list, default=list(ALL_TASKS),
                         help=f"comma-separated tasks (default: all: {','.join(ALL_TASKS)})")
     parser.add_argument("--policies", type=_list, default=None,
@@ -157,9 +160,11 @@ def parse_args(argv: list[str] | None, prog: str = "robustness.py") -> argparse.
                         help="a few levels per sweep, few episodes, a coarse region-of-attraction grid")
     parser.add_argument("--no-figures", action="store_true", help="write the tables only")
     add_resume_flag(parser, "robustness")
+    worstcase.add_flags(parser)
     args = parser.parse_args(argv)
     try:
-        args.sweeps = validate_names("--sweeps", args.sweeps, SWEEP_NAMES)
+        args.sweeps = validate_names("--sweeps", args.sweeps, (*SWEEP_NAMES, *WORST_SWEEPS))
+        worstcase.check_flags(args)
         _refuse_unswept(args.tasks)
         args.tasks = validate_names("--tasks", args.tasks, ALL_TASKS)
         if args.episodes is not None and args.episodes < 1:
@@ -266,7 +271,7 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
     seeds = episode_seeds(args.episodes, args.seed)
     seed_range = f"seeds={seeds[0]}..{seeds[-1]}"
     jobs: list[Job] = []
-    swept = [name for name in args.sweeps if name != ROA]
+    swept = [name for name in args.sweeps if name != ROA and name not in WORST_SWEEPS]
     for task in args.tasks:
         names = [name for name in swept if task in SWEEPS[name].tasks]
         if not names:
@@ -280,6 +285,7 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
             jobs.append(Job(sweeps_job, (task, policy, sweeps, seeds, folder_of(checkpoint)), trusted(args, checkpoint),
                             label=f"task={task} policy={policy} sweeps={ranges} {seed_range}",
                             cost=TASKS[task].horizon * len(seeds) * cells, inputs=_inputs(checkpoint)))
+    jobs += search_jobs(args, policies, seeds)
     if ROA in args.sweeps:
         for grid in ROA_GRIDS.values():
             if grid.task not in args.tasks:
@@ -298,6 +304,26 @@ def plan_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str 
                                            f"{first + n_rows - 1} of {points} "
                                            f"seeds={first_seed}..{first_seed + n_rows * points - 1}"),
                                     cost=TASKS[grid.task].horizon * n_rows * points, inputs=_inputs(checkpoint)))
+    return jobs
+
+
+def search_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, str | None]],
+                seeds: tuple[int, ...]) -> list[Job]:
+    """One job per worst-case search, task, policy and bound (:func:`smc_gym.worstcase.worst_case_job`)."""
+    budget, fresh, search_seed = worstcase.job_arguments(args, seeds)
+    jobs = []
+    for space, levels in worstcase.searches(args):
+        for task in args.tasks:
+            for policy, checkpoint in policies[task].items():
+                for level in levels:
+                    label = (f"sweep={space} task={task} policy={policy} level={level:g} "
+                             f"population={budget.population} generations={budget.generations} "
+                             f"seeds={seeds[0]}..{seeds[-1]} fresh={fresh[0]}..{fresh[-1]} search-seed={search_seed}")
+                    jobs.append(Job(worst_case_job, (space, task, policy, float(level), budget, seeds, fresh,
+                                                     search_seed, folder_of(checkpoint)),
+                                    {**trusted(args, checkpoint), "family": args.family}, label=label,
+                                    cost=worstcase.cost(task, budget, len(seeds), len(fresh)),
+                                    inputs=_inputs(checkpoint)))
     return jobs
 
 
@@ -418,6 +444,12 @@ def _side(bp: Mapping[str, Any]) -> str:
     return text
 
 
+def _unit_and_harder(sweep: str) -> tuple[str, str]:
+    if sweep in SWEEPS:
+        return SWEEPS[sweep].unit, SWEEPS[sweep].harder
+    return worstcase.UNITS[sweep.split(":")[0]], "up"
+
+
 def breaking_markdown(breaks: Sequence[Mapping[str, Any]], roa: Sequence[Mapping[str, Any]], preamble: str) -> str:
     """Per task: a sweep x policy table of breaking points, then the region-of-attraction areas."""
     buf = io.StringIO()
@@ -434,8 +466,8 @@ def breaking_markdown(breaks: Sequence[Mapping[str, Any]], roa: Sequence[Mapping
                     sides = [b for b in rows if b["sweep"] == sweep and b["policy"] == policy]
                     texts = list(dict.fromkeys(_side(b) for b in sides))  # "fails at 1" once, not both ways
                     cells.append(" .. ".join(texts))
-                unit = f" [{SWEEPS[sweep].unit}]" if SWEEPS[sweep].unit else ""
-                buf.write(f"| {sweep}{unit} | {SWEEPS[sweep].harder} | " + " | ".join(cells) + " |\n")
+                unit, harder = _unit_and_harder(sweep)
+                buf.write(f"| {sweep}{f' [{unit}]' if unit else ''} | {harder} | " + " | ".join(cells) + " |\n")
             buf.write("\n")
         areas = [r for r in roa if r["task"] == task]
         if areas:
@@ -552,14 +584,18 @@ def roa_figure(name: str, grids: Mapping[str, np.ndarray]) -> Any:
 
 
 def figure_job(kind: str, name: str, data: Any, path: str) -> str:
-    """Draw and write one figure: ``kind`` ``"sweep"`` (``data``: the cell rows of sweep ``name``) or
-    ``"roa"`` (``data``: policy -> success grid of grid ``name``). A job of :mod:`smc_gym.runner`."""
+    """Draw and write one figure: ``kind`` ``"sweep"`` (``data``: the cell rows of sweep ``name``),
+    ``"roa"`` (``data``: policy -> success grid of grid ``name``) or a worst-case search's
+    (:func:`smc_gym.commands.worstcase.figure_jobs`). A job of :mod:`smc_gym.runner`."""
     with require("study", "smc-gym robustness's figures"):
         import matplotlib.pyplot as plt
 
     from smc_gym.plotting import save_figure
 
-    fig = sweep_figure(name, data) if kind == "sweep" else roa_figure(name, data)
+    if kind == "sweep":
+        fig = sweep_figure(name, data)
+    else:
+        fig = roa_figure(name, data) if kind == "roa" else worstcase.draw(kind, data)
     try:
         return str(save_figure(fig, path))
     finally:
@@ -567,15 +603,18 @@ def figure_job(kind: str, name: str, data: Any, path: str) -> str:
 
 
 def write_figures(out: Path, rows: Sequence[Mapping[str, Any]], grids: Mapping[tuple[str, str], np.ndarray],
-                  workers: int = 1) -> list[Path]:
-    """Every sweep's and region-of-attraction figure under ``out/figures``, on ``workers`` local processes
-    (always here, never on Ray's: the files belong on this machine)."""
+                  workers: int = 1, searched: Sequence[Mapping[str, Any]] = (),
+                  breaks: Sequence[Mapping[str, Any]] = ()) -> list[Path]:
+    """Every sweep's, region-of-attraction and worst-case search's figure under ``out/figures``, on
+    ``workers`` local processes (always here, never on Ray's: the files belong on this machine)."""
     jobs = [Job(figure_job, ("sweep", name, [r for r in rows if r["sweep"] == name],
                              str(out / "figures" / f"sweep_{name}.png")), label=f"figure sweep_{name}")
             for name in dict.fromkeys(r["sweep"] for r in rows)]
     jobs += [Job(figure_job, ("roa", name, {p: s for (g, p), s in grids.items() if g == name},
                               str(out / "figures" / f"{name}.png")), label=f"figure {name}")
              for name in dict.fromkeys(g for g, _ in grids)]
+    jobs += [Job(figure_job, (kind, kind, data, path), label=f"figure {Path(path).stem}")
+             for kind, data, path in worstcase.figure_jobs(out, searched, breaks)]
     return [Path(p) for p in run_jobs(jobs, backend="local", workers=min(workers, max(1, len(jobs))))]
 
 
@@ -658,7 +697,9 @@ def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mappi
             error(prog, f"{problem}{f' ({note})' if note else ''}")
             return 1
     rows = output_order([row for job, r in zip(jobs, results) if job.fn is sweeps_job for row in r], args, policies)
-    breaks = breaking_rows(rows)
+    searched = worstcase.order([row for job, r in zip(jobs, results) if job.fn is worst_case_job for row in (r,)],
+                               args.sweeps, args.tasks, policies)
+    breaks = breaking_rows(rows) + worstcase.breaking_rows(searched)
     grids = roa_grids(jobs, results)
     areas = roa_rows(grids)
     command = invocation(prog, SCRIPT, _rerun_argv(args, without_resume(sys.argv[1:] if argv is None else argv),
@@ -671,12 +712,17 @@ def run_and_write(args: argparse.Namespace, jobs: Sequence[Job], policies: Mappi
                                breaking_markdown(breaks, areas, preamble(args, command, ran)))]
     if grids:
         paths += [write_csv(out / "roa_area.csv", ROA_COLUMNS, areas), write_roa_npz(out / "roa.npz", grids)]
+    if searched:
+        paths.append(write_csv(out / "worst_case.csv", worstcase.WORST_COLUMNS,
+                               [worstcase.csv_row(r) for r in searched]))
     if not args.no_figures:
-        paths += write_figures(out, rows, grids, workers=args.jobs if args.backend == "local" else 1)
+        paths += write_figures(out, rows, grids, workers=args.jobs if args.backend == "local" else 1,
+                               searched=searched, breaks=breaks)
     if store is not None:
         close_store(store, jobs)
     print(breaking_markdown(breaks, areas, ""), end="")
-    print(f"wrote {len(paths)} files under {out}; {len(rows)} cells, elapsed {time.perf_counter() - start:.1f} s")
+    done = f"{len(rows)} cells" + (f", {len(searched)} searches" if searched else "")
+    print(f"wrote {len(paths)} files under {out}; {done}, elapsed {time.perf_counter() - start:.1f} s")
     return 0
 
 
