@@ -375,20 +375,54 @@ def search(space: Any, level: float, evaluate: Callable[[list[np.ndarray]], Sequ
 SPACES: dict[str, Callable[..., Any]] = {WORST_DISTURBANCE: DisturbanceSpace, WORST_PLANT: PlantSpace}
 
 
+def resolve_family(family: str | DisturbanceFamily) -> DisturbanceFamily:
+    """The family ``family`` names: a :class:`DisturbanceFamily` as it is, a name of :data:`FAMILIES`,
+    or a user's ``module:attr`` / ``path/to/file.py:attr`` naming a family, or a class or a
+    zero-argument factory of one (imported here, in the process that runs the search, as a policy
+    spec's callable is: :func:`smc_gym.policy_spec.import_callable`).
+
+    Raises:
+        ValueError: an unknown name, or a ``module:attr`` that cannot be imported.
+        TypeError: what it names is no :class:`DisturbanceFamily`.
+    """
+    if isinstance(family, str):
+        if family in FAMILIES:
+            return FAMILIES[family]
+        if ":" not in family:
+            raise ValueError(f"family must be one of {tuple(FAMILIES)}, module:attr or path/to/file.py:attr, "
+                             f"got {family!r}")
+        from .policy_spec import PolicySpecError, import_callable
+
+        try:
+            found = import_callable(family)
+        except PolicySpecError as problem:
+            raise ValueError(f"family {family!r}: {problem}") from None
+        if isinstance(found, type) or (callable(found) and not isinstance(found, DisturbanceFamily)):
+            found = found()  # a class or a factory: the family it makes with its defaults
+        if not isinstance(found, DisturbanceFamily):
+            raise TypeError(f"family {family!r} names {found!r}, which is no DisturbanceFamily (name, dimension, "
+                            "box(), disturbance(params, bound), anchors(bound))")
+        return found
+    if isinstance(family, type) or not isinstance(family, DisturbanceFamily):
+        raise TypeError(f"family must be a name of {tuple(FAMILIES)}, module:attr or a DisturbanceFamily, "
+                        f"got {family!r}")
+    return family
+
+
+def family_label(family: str | DisturbanceFamily) -> str:
+    """What a row's ``family`` column says: the text that names it (which :func:`resolve_family`
+    takes back), else the family's ``name``."""
+    return family if isinstance(family, str) else family.name
+
+
 def make_space(name: str, family: str | DisturbanceFamily = "sines") -> Any:
     """The search space ``name`` of :data:`WORST_SWEEPS`; a disturbance space with ``family``
-    (a name of :data:`FAMILIES` or a :class:`DisturbanceFamily`)."""
+    (:func:`resolve_family`)."""
     if name == WORST_PLANT:
         return PlantSpace()
     if name != WORST_DISTURBANCE:
         raise ValueError(f"space must be one of {WORST_SWEEPS}, got {name!r}")
-    if isinstance(family, str):
-        if family not in FAMILIES:
-            raise ValueError(f"family must be one of {tuple(FAMILIES)} or a DisturbanceFamily, got {family!r}")
-        family = FAMILIES[family]
-    if not isinstance(family, DisturbanceFamily):
-        raise TypeError(f"family must be a name of {tuple(FAMILIES)} or a DisturbanceFamily, got {family!r}")
-    return DisturbanceSpace(family)
+    return DisturbanceSpace(resolve_family(family))
 
 
 def _measured(cell: CellEpisodes, prefix: str) -> dict[str, Any]:
@@ -436,7 +470,7 @@ def worst_case_job(space: str, task: str, policy: str, level: float, budget: Bud
     found = result.scores[result.worst]
     row: dict[str, Any] = {
         "sweep": space, "task": task, "policy": policy, "level": float(level),
-        "family": searched.family.name if isinstance(searched, DisturbanceSpace) else "",
+        "family": family_label(family) if isinstance(searched, DisturbanceSpace) else "",
         "worst": searched.describe(worst_x, level), "params": tuple(float(v) for v in worst_x),
         "search_successes": found.successes, "search_success": found.successes / found.episodes,
         "search_return": found.mean_return, **_measured(fresh[0], ""),

@@ -7,6 +7,7 @@ called in this process, uses. A Ray worker killed mid-job is retried by the runn
 script shares (tests/test_runner.py).
 """
 
+import csv
 import importlib
 
 import numpy as np
@@ -141,7 +142,8 @@ def test_the_searches_files_do_not_depend_on_the_backend_or_the_workers(tmp_path
     (["--disturbance-bounds", "-1"], "--disturbance-bounds must be increasing distinct numbers in [0, inf)"),
     (["--disturbance-bounds", "a,b"], "argument --disturbance-bounds: must be comma-separated numbers"),
     (["--plant-boxes", "0.5,1.0"], "--plant-boxes must be increasing distinct numbers in [0, 1)"),
-    (["--family", "wavelets"], "--family must be one of sines, steps, got 'wavelets'"),
+    (["--family", "wavelets"], "--family must be one of sines, steps, module:attr or path/to/file.py:attr, "
+                               "got 'wavelets'"),
     (["--search-seed", "-3"], "--search-seed must be >= 0, got -3"),
     (["--sweeps", "worst-disturbanc"], "unknown --sweeps value 'worst-disturbanc'"),
 ])
@@ -160,3 +162,34 @@ def test_the_searches_take_their_documented_budgets():
     quick = load_script().parse_args(["--sweeps", "worst-plant", "--quick"])
     assert (quick.population, quick.generations) == (4, 1)
     assert "worst-plant" not in load_script().parse_args([]).sweeps  # the default run is the grids'
+
+
+def test_a_users_family_and_policy_run_through_the_command_with_the_figures(tmp_path, capsys):
+    """A chirp family and a PD law, each from a file of the user's, beside a shipped checkpoint."""
+    from test_policy_spec import PD_MODULE
+    from test_worstcase import CHIRP_MODULE
+
+    (tmp_path / "chirp.py").write_text(CHIRP_MODULE)
+    (tmp_path / "mypd.py").write_text(PD_MODULE)
+    out = tmp_path / "out"
+    assert load_script().main(["--quick", "--sweeps", "worst-disturbance", "--tasks", "stabilise", "--episodes", "2",
+                               "--policies", f"smc,ppo-seed0,mypd={tmp_path / 'mypd.py'}:make_pd",
+                               "--family", f"{tmp_path / 'chirp.py'}:Chirp", "--disturbance-bounds", "0.4",
+                               "--out", str(out)]) == 0
+    capsys.readouterr()
+    with open(out / "worst_case.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["policy"] for r in rows] == ["smc", "ppo-seed0", "mypd"]
+    assert {r["family"] for r in rows} == {f"{(tmp_path / 'chirp.py').resolve()}:Chirp"}
+    assert all(r["candidates"] == str(1 + 4) for r in rows)  # the chirp's one anchor, one quick generation of 4
+    for name in ("worst_disturbance_stabilise.png", "worst_breaking_points.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000, name
+
+
+def test_a_family_that_cannot_load_exits_2_before_any_job(tmp_path, capsys):
+    (tmp_path / "broken.py").write_text("raise RuntimeError('no such signal')\n")
+    with pytest.raises(SystemExit) as exit_info:
+        load_script().parse_args(["--sweeps", "worst-disturbance", "--family", f"{tmp_path / 'broken.py'}:Chirp"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--family: family" in err and "raised RuntimeError: no such signal" in err

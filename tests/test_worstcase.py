@@ -240,3 +240,89 @@ def test_bad_families_and_budgets_are_refused_naming_the_field():
     with pytest.raises(ValueError, match="SumOfSines: amplitudes, frequencies and phases"):
         SumOfSines((1.0, 2.0), (1.0,), (0.0,), 1.0)
     assert isinstance(DisturbanceSpace().family, SineSumFamily)
+
+
+# A user's family in a file of their own: a chirp of one amplitude, its frequency rising from w0 to w1
+# over the horizon; |d| <= bound because |sin| <= 1 and the amplitude is in [0, 1].
+CHIRP_MODULE = '''
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from smc_gym.disturbances import FunctionDisturbance
+
+
+def _chirp(amplitude, w0, w1, horizon, t):
+    return amplitude * math.sin(w0 * t + 0.5 * (w1 - w0) * t * t / horizon)
+
+
+@dataclass(frozen=True)
+class Chirp:
+    horizon: float = 20.0
+    name: str = "chirp"
+    dimension: int = 3
+
+    def box(self):
+        return np.zeros(3), np.array([1.0, 10.0, 10.0])
+
+    def disturbance(self, params, bound):
+        a, w0, w1 = (float(v) for v in params)
+        return FunctionDisturbance(_Call(bound * a, w0, w1, self.horizon), bound)
+
+    def anchors(self, bound):
+        return [np.array([1.0, 1.0, 1.0])]  # the grid's sine
+
+
+@dataclass(frozen=True)
+class _Call:
+    amplitude: float
+    w0: float
+    w1: float
+    horizon: float
+
+    def __call__(self, t):
+        return _chirp(self.amplitude, self.w0, self.w1, self.horizon, t)
+
+
+def make_slow_chirp():
+    return Chirp(horizon=200.0)
+
+
+NOT_A_FAMILY = 42
+'''
+
+
+@pytest.fixture
+def chirp_file(tmp_path):
+    path = tmp_path / "chirp.py"
+    path.write_text(CHIRP_MODULE)
+    return path
+
+
+def test_a_users_family_is_named_by_its_file_and_class_or_factory(chirp_file):
+    from smc_gym.worstcase import resolve_family, signal
+
+    family = resolve_family(f"{chirp_file}:Chirp")
+    assert (family.name, family.dimension, family.horizon) == ("chirp", 3, 20.0)
+    assert resolve_family(f"{chirp_file}:make_slow_chirp").horizon == 200.0
+    # Its anchor (a = 1, w0 = w1 = 1) is the grid's D sin t, hand-computed at a few times.
+    times = np.array([0.0, 0.5, 2.0, 7.0])
+    assert np.allclose(signal([1.0, 1.0, 1.0], 0.4, f"{chirp_file}:Chirp", times), 0.4 * np.sin(times))
+    # A chirp from 0 to 2 rad/s over 20 s: its phase at t = 10 s is 0.5 * 2 * 100 / 20 = 5 rad.
+    assert signal([0.5, 0.0, 2.0], 2.0, f"{chirp_file}:Chirp", np.array([10.0]))[0] == pytest.approx(math.sin(5.0))
+    with pytest.raises(TypeError, match="NOT_A_FAMILY' names 42, which is no DisturbanceFamily"):
+        resolve_family(f"{chirp_file}:NOT_A_FAMILY")
+    with pytest.raises(ValueError, match="has no 'Wavelet'"):
+        resolve_family(f"{chirp_file}:Wavelet")
+
+
+def test_a_users_family_searches_inside_its_box_and_keeps_its_bound(chirp_file):
+    text = f"{chirp_file}:Chirp"
+    row = worst_case_job("worst-disturbance", "stabilise", "lqr", 3.0, Budget(3, 1), SEEDS, FRESH, 0, family=text)
+    assert row["family"] == text and row["candidates"] == 1 + 3
+    params = np.array(row["params"])
+    assert np.all(params >= 0.0) and np.all(params <= [1.0, 10.0, 10.0])
+    d = make_space("worst-disturbance", text).settings(params, 3.0)["disturbance"]
+    values = np.array([d.realise(np.random.default_rng(0))(t) for t in np.linspace(0, 20, 2001)])
+    assert d.bound == 3.0 and np.max(np.abs(values)) <= 3.0

@@ -311,6 +311,7 @@ def search_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, st
                 seeds: tuple[int, ...]) -> list[Job]:
     """One job per worst-case search, task, policy and bound (:func:`smc_gym.worstcase.worst_case_job`)."""
     budget, fresh, search_seed = worstcase.job_arguments(args, seeds)
+    family_files = worstcase.family_inputs(args.family)
     jobs = []
     for space, levels in worstcase.searches(args):
         for task in args.tasks:
@@ -323,7 +324,7 @@ def search_jobs(args: argparse.Namespace, policies: Mapping[str, Mapping[str, st
                                                      search_seed, folder_of(checkpoint)),
                                     {**trusted(args, checkpoint), "family": args.family}, label=label,
                                     cost=worstcase.cost(task, budget, len(seeds), len(fresh)),
-                                    inputs=_inputs(checkpoint)))
+                                    inputs=_inputs(checkpoint) + family_files))
     return jobs
 
 

@@ -16,7 +16,9 @@ the backend of the other sweeps' jobs and kept for ``--resume`` like them. The o
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -33,6 +35,7 @@ from smc_gym.worstcase import (
     WORST_PLANT,
     WORST_SWEEPS,
     Budget,
+    resolve_family,
     signal,
 )
 
@@ -84,7 +87,9 @@ def add_flags(parser: argparse.ArgumentParser) -> None:
                        help="relative boxes r searched by worst-plant (default: "
                             f"{','.join(f'{v:g}' for v in DEFAULT_LEVELS[WORST_PLANT])})")
     group.add_argument("--family", default="sines",
-                       help=f"the disturbance family of worst-disturbance: {', '.join(FAMILIES)} (default: sines)")
+                       help=f"the disturbance family of worst-disturbance: {', '.join(FAMILIES)}, or a user's "
+                            "module:attr or path/to/file.py:attr naming a DisturbanceFamily, its class or a "
+                            "factory of one (docs/robustness.md) (default: sines)")
     group.add_argument("--search-seed", type=int, default=0, help="CMA-ES's seed (default: 0)")
     group.add_argument("--fresh-episodes", type=int, default=None,
                        help="episodes of the re-measurement on fresh seeds (seed + "
@@ -103,13 +108,37 @@ def check_flags(args: argparse.Namespace) -> None:
         if not levels or any(not (0.0 <= v < high) for v in levels) or list(levels) != sorted(set(levels)):
             raise ValueError(f"{flag} must be increasing distinct numbers in [0, {high:g}), got "
                              f"{','.join(f'{v:g}' for v in levels) or repr('')}")
-    if args.family not in FAMILIES:
-        raise ValueError(f"--family must be one of {', '.join(FAMILIES)}, got {args.family!r}")
+    if args.family not in FAMILIES and ":" not in args.family:
+        raise ValueError(f"--family must be one of {', '.join(FAMILIES)}, module:attr or path/to/file.py:attr, "
+                         f"got {args.family!r}")
+    if ":" in args.family:
+        args.family = family_text(args.family)
+        try:  # at the door: a family that cannot load stops the run before any job
+            resolve_family(args.family)
+        except (ValueError, TypeError) as problem:
+            raise ValueError(f"--family: {problem}") from None
     if args.search_seed < 0:
         raise ValueError(f"--search-seed must be >= 0, got {args.search_seed}")
     args.population = args.population or (QUICK_POPULATION if args.quick else DEFAULT_POPULATION)
     if args.generations is None:
         args.generations = QUICK_GENERATIONS if args.quick else DEFAULT_GENERATIONS
+
+
+def family_text(text: str) -> str:
+    """A ``path/to/file.py:attr`` with the file's absolute path (a worker may run in another folder)."""
+    where, _, attr = text.rpartition(":")
+    return f"{Path(where).resolve()}:{attr}" if where.endswith(".py") else text
+
+
+def family_inputs(text: str) -> tuple[str, ...]:
+    """The file a user's family is read from (a kept job is reused only while its bytes are unchanged)."""
+    if text in FAMILIES:
+        return ()
+    where = text.rpartition(":")[0]
+    if where.endswith(".py"):
+        return (where,)
+    path = getattr(sys.modules.get(where) or importlib.import_module(where), "__file__", None)
+    return (path,) if path else ()
 
 
 def searches(args: argparse.Namespace) -> list[tuple[str, tuple[float, ...]]]:
