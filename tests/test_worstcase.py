@@ -196,6 +196,26 @@ def test_a_disturbance_search_finds_a_signal_that_the_grids_sine_misses():
     assert d.bound == 2.0
 
 
+def test_each_generation_is_one_vector_env_of_its_whole_population(monkeypatch):
+    import smc_gym.robustness as robustness
+
+    batches = []
+    real = robustness.run_batch
+
+    def counted(policies, configs, seeds, **kwargs):
+        batches.append((len(configs), len(seeds), len({c.disturbance for c in configs})))
+        return real(policies, configs, seeds, **kwargs)
+
+    monkeypatch.setattr(robustness, "run_batch", counted)
+    row = worst_case_job("worst-disturbance", "stabilise", "smc", 4.0, Budget(5, 2), SEEDS, FRESH, 0)
+    # The 3 anchors, 2 generations of 5 distinct candidates, the grid's sine, then the worst, the
+    # sine and the worst anchor on the fresh seeds (one env set less if the worst is that anchor):
+    # one run_batch call each.
+    fresh = 2 if row["found_by"] == "anchor" else 3
+    assert batches == [(3, 2, 3), (5, 2, 5), (5, 2, 5), (1, 2, 1), (fresh, 2, fresh)]
+    assert row["candidates"] == 13 and row["search_episodes"] == 13 * 2
+
+
 def test_the_same_arguments_give_the_same_row():
     args = ("worst-disturbance", "stabilise", "smc", 4.0, Budget(3, 1), SEEDS, FRESH, 7)
     assert worst_case_job(*args) == worst_case_job(*args)
