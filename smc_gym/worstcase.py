@@ -339,16 +339,21 @@ def search(space: Any, level: float, evaluate: Callable[[list[np.ndarray]], Sequ
            seed: int) -> SearchResult:
     """The anchors of ``space`` at ``level``, then ``budget.generations`` generations of pycma's
     CMA-ES in the unit box (module docstring); ``evaluate`` scores a list of parameter vectors
-    (one batch). Reproducible: the same arguments give the same candidates and result."""
+    (one batch: the anchors and the first generation together, then each generation).
+    Reproducible: the same arguments give the same candidates and result."""
     with require("study", "the worst-case search (pycma)"):
         import cma
 
     low, high = (np.asarray(v, dtype=np.float64) for v in space.box())
     width = high - low
     anchors = [np.clip(np.asarray(a, dtype=np.float64), low, high) for a in space.anchors(level)]
+    if not anchors and not budget.generations:
+        raise ValueError(f"nothing to search: the space has no anchors at {level!r} and the budget no generations")
     candidates: list[np.ndarray] = list(anchors)
-    scores: list[Score] = list(evaluate(anchors)) if anchors else []
-    if budget.generations:
+    scores: list[Score] = []
+    if not budget.generations:
+        scores = list(evaluate(anchors))
+    else:
         rng = np.random.default_rng(np.random.SeedSequence(seed))
         # The normal draws come from the job's own generator (never numpy's global state).
         options = {"bounds": [0.0, 1.0], "popsize": budget.population, "randn": partial(_standard_normal, rng),
@@ -356,10 +361,15 @@ def search(space: Any, level: float, evaluate: Callable[[list[np.ndarray]], Sequ
                    "tolfun": 0.0, "tolx": 0.0, "tolflatfitness": budget.generations + 1,
                    "maxiter": budget.generations}
         es = cma.CMAEvolutionStrategy(np.full(len(low), 0.5), budget.sigma0, options)
-        for _ in range(budget.generations):
+        for generation in range(budget.generations):
             asked = [np.asarray(u, dtype=np.float64) for u in es.ask()]
             xs = [np.clip(low + u * width, low, high) for u in asked]  # the clip only guards rounding
-            got = list(evaluate(xs))
+            # The anchors ride in the first generation's batch (CMA-ES is never told their scores):
+            # one pass over the horizon fewer, whose per-step cost is mostly fixed.
+            first = anchors if generation == 0 else []
+            got = list(evaluate([*first, *xs]))
+            scores += got[:len(first)]
+            got = got[len(first):]
             es.tell(asked, [s.score for s in got])
             candidates += xs
             scores += got
@@ -456,12 +466,17 @@ def worst_case_job(space: str, task: str, policy: str, level: float, budget: Bud
     searched = make_space(space, family)
     max_steps = EnvConfig(**env_kwargs_of(task)).max_steps
 
+    grid: list[CellEpisodes] = []
+
     def evaluate(xs: list[np.ndarray]) -> list[Score]:
-        cells = run_cells(built, task, [searched.settings(x, level) for x in xs], seeds)
-        return [score(c, max_steps) for c in cells]
+        # The grid's case rides in the first batch (an env's episode does not depend on its batch).
+        first = [] if grid else [searched.grid_setting(level)]
+        cells = run_cells(built, task, [*first, *(searched.settings(x, level) for x in xs)], seeds)
+        grid.extend(cells[:len(first)])
+        return [score(c, max_steps) for c in cells[len(first):]]
 
     result = search(searched, level, evaluate, budget, seed)
-    grid_cell, = run_cells(built, task, [searched.grid_setting(level)], seeds)
+    grid_cell = grid[0] if grid else run_cells(built, task, [searched.grid_setting(level)], seeds)[0]
     worst_x = result.candidates[result.worst]
     fresh_settings = [searched.settings(worst_x, level), searched.grid_setting(level)]
     if result.worst_anchor is not None:

@@ -34,6 +34,7 @@ ROWS = [
     "robustness sweep one batch vs one run per level",
     "robustness sweep summaries vs full record",
     "PPO predict 700 obs direct vs SB3 predict",
+    "worst-case search vs bare vector env",
     "PPO 16 envs native vs DummyVecEnv",
     "PPO 16 envs native vs PPO on Pendulum-v1",
     "PPO 16 envs rollouts native vs DummyVecEnv",
@@ -66,6 +67,8 @@ def test_quick_run_prints_every_row_with_a_ratio(tmp_path: Path) -> None:
     assert targets == {"single env vs CartPole-v1": 1.0, "vector 1024 envs vs CartPoleVectorEnv": 1.0,
                        "vector 4096 envs vs CartPoleVectorEnv": 1.0, "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
                        "PPO 16 envs rollouts native vs DummyVecEnv": 1.5}
+    rates = {row["label"]: row["rate_target"] for row in payload["rows"] if row["rate_target"] is not None}
+    assert rates == {"worst-case search vs bare vector env": 1e6}
     assert payload["profile"] == profile
     assert not list(tmp_path.glob("*.tmp"))  # written atomically, no temp file left
 
@@ -77,3 +80,12 @@ def test_bad_arguments_exit_2_with_a_reason(tmp_path: Path) -> None:
     assert result.returncode == 2 and "does not exist" in result.stderr
     result = _run("--no-such-flag")
     assert result.returncode == 2
+
+
+def test_only_runs_the_benchmarks_it_names() -> None:
+    result = _run("--quick", "--only", "worst-case search")
+    assert result.returncode == 0, result.stderr
+    rows = [line for line in result.stdout.splitlines() if " env-steps/s " in line or " episodes/s " in line]
+    assert [line.split("  ")[0] for line in rows] == ["worst-case search vs bare vector env"]
+    refused = _run("--only", "worst-case search,nope")
+    assert refused.returncode == 2 and "--only must name benchmarks of" in refused.stderr and "'nope'" in refused.stderr

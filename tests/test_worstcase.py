@@ -125,6 +125,11 @@ class _Toy:
         return [np.array([0.0, 0.0]), np.array([1.0, 2.0])]
 
 
+class _NoAnchors(_Toy):
+    def anchors(self, level):
+        return []
+
+
 def _toy_scores(xs, asked):
     asked.append([x.copy() for x in xs])
     return [Score(float((x[0] - 0.7) ** 2 + (x[1] - 0.2) ** 2), 1, 1, 0.0, 1) for x in xs]
@@ -137,7 +142,7 @@ def test_cma_es_finds_the_known_minimum_inside_the_box_and_asks_only_inside_it()
     assert result.scores[result.worst].score < 1e-4 and result.n_anchors == 2
     everything = np.concatenate([np.array(batch) for batch in asked])
     assert np.all(everything >= 0.0) and np.all(everything <= [1.0, 2.0])
-    assert [len(b) for b in asked] == [2] + [8] * 30  # the anchors, then one batch per generation
+    assert [len(b) for b in asked] == [2 + 8] + [8] * 29  # one batch per generation, the anchors in the first
 
 
 def test_the_same_seed_gives_the_same_search_and_another_seed_another():
@@ -208,11 +213,11 @@ def test_each_generation_is_one_vector_env_of_its_whole_population(monkeypatch):
 
     monkeypatch.setattr(robustness, "run_batch", counted)
     row = worst_case_job("worst-disturbance", "stabilise", "smc", 4.0, Budget(5, 2), SEEDS, FRESH, 0)
-    # The 3 anchors, 2 generations of 5 distinct candidates, the grid's sine, then the worst, the
-    # sine and the worst anchor on the fresh seeds (one env set less if the worst is that anchor):
-    # one run_batch call each.
+    # The grid's sine, the 3 anchors and the first generation's 5 distinct candidates, the second
+    # generation, then the worst, the sine and the worst anchor on the fresh seeds (one env set
+    # less if the worst is that anchor): one run_batch call each.
     fresh = 2 if row["found_by"] == "anchor" else 3
-    assert batches == [(3, 2, 3), (5, 2, 5), (5, 2, 5), (1, 2, 1), (fresh, 2, fresh)]
+    assert batches == [(1 + 3 + 5, 2, 9), (5, 2, 5), (fresh, 2, fresh)]
     assert row["candidates"] == 13 and row["search_episodes"] == 13 * 2
 
 
@@ -257,6 +262,8 @@ def test_bad_families_and_budgets_are_refused_naming_the_field():
         StepsFamily(interval=0.0)
     with pytest.raises(ValueError, match="Budget.population"):
         Budget(population=1)
+    with pytest.raises(ValueError, match="nothing to search"):
+        search(_NoAnchors(), 1.0, lambda xs: [], Budget(2, 0), seed=0)
     with pytest.raises(ValueError, match="SumOfSines: amplitudes, frequencies and phases"):
         SumOfSines((1.0, 2.0), (1.0,), (0.0,), 1.0)
     assert isinstance(DisturbanceSpace().family, SineSumFamily)

@@ -27,6 +27,12 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   lockstep loop over single envs;
 * a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
   with different settings against one run per level;
+* the worst-case search (:mod:`smc_gym.worstcase`, ``robustness.py --sweeps
+  worst-disturbance``): SMC on the square task at D = 0.4, the default budget's
+  batch (12 candidates of the sines family x 50 seeds, 60 s episodes: the
+  anchors with one CMA-ES generation: 750 envs), against the bare vector env of
+  the task with as many envs (``gym.make_vec``, random actions); its target is a
+  rate, 10^6 env-steps/s of wall time;
 * PPO training steps/s with 16 envs: the native SB3 VecEnv against
   ``DummyVecEnv`` of our env, and against PPO on Gymnasium's ``Pendulum-v1``;
   and the rollout collection alone (PPO's part that steps the envs).
@@ -79,6 +85,8 @@ TARGETS: dict[str, float] = {
     "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
     "PPO 16 envs rollouts native vs DummyVecEnv": 1.5,
 }
+# Targets on our rate itself (units/s), by row label.
+RATE_TARGETS: dict[str, float] = {"worst-case search vs bare vector env": 1e6}
 VECTOR_SIZES = (1, 16, 64, 1024, 4096)
 SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
 THREADED_SIZES = (1024, 4096)
@@ -93,10 +101,13 @@ class Row:
     unit: str
     ratio: float  # ours relative to peer, > 1 = we are faster
     target: float | None = None
+    rate_target: float | None = None  # ours >= this (in unit), judged besides the ratio's target
 
     @property
     def met(self) -> bool | None:
-        return None if self.target is None else self.ratio >= self.target
+        checks = ([] if self.target is None else [self.ratio >= self.target]) + (
+            [] if self.rate_target is None else [self.ours >= self.rate_target])
+        return all(checks) if checks else None
 
 
 def best_interleaved(blocks: list[Callable[[], int]], rounds: int) -> list[float]:
@@ -457,6 +468,46 @@ def bench_sweep_record(quick: bool, rounds: int) -> Row:
                t_full / t_summary)
 
 
+def bench_worst_case_search(quick: bool, rounds: int) -> Row:
+    """The worst-case search's evaluations in env-steps/s of wall time (SMC, square task, D = 0.4,
+    the sines family; the anchors then one generation of the default budget's 12 candidates, 50
+    seeds, the task's 60 s episodes: policy, summaries, CMA-ES and scoring included) against the
+    bare vector env of the task with as many envs (the 750 of the batch with the anchors),
+    random actions."""
+    from smc_gym.commands.worstcase import DEFAULT_POPULATION
+    from smc_gym.config import EnvConfig
+    from smc_gym.evaluation import env_kwargs_of, episode_seeds
+    from smc_gym.robustness import SWEEP_SEED, build_policy, run_cells
+    from smc_gym.worstcase import Budget, make_space, score, search
+
+    task, level = "square", 0.4
+    population, episodes = (2, 2) if quick else (DEFAULT_POPULATION, 50)
+    horizon = 0.05 if quick else None  # None: the task's
+    extra = {} if horizon is None else {"horizon": horizon}
+    policy = build_policy("smc", task)
+    space = make_space("worst-disturbance", "sines")
+    seeds = episode_seeds(episodes, SWEEP_SEED)
+    max_steps = EnvConfig(**env_kwargs_of(task, **extra)).max_steps
+
+    def evaluate(xs: list[np.ndarray]) -> list[Any]:
+        cells = run_cells(policy, task, [{**space.settings(x, level), **extra} for x in xs], seeds)
+        return [score(c, max_steps) for c in cells]
+
+    def searched() -> int:
+        return search(space, level, evaluate, Budget(population, 1), seed=0).env_steps
+
+    # The peer: the native vector env of the task with as many envs (gym.make_vec, its default
+    # sine), random actions, as the "vector N envs" rows step it.
+    bare = gym.make_vec(f"SmcCartPole-{task}-v0", num_envs=(population + len(space.anchors(level))) * episodes,
+                        vectorization_mode="vector_entry_point", **extra)
+    bare_block = vector_env_block(bare, continuous_actions(bare.num_envs), 3 if quick else 600)
+    t_search, t_bare = best_of_passes([searched, bare_block], max(1, rounds))
+    bare.close()
+    label = "worst-case search vs bare vector env"
+    return Row(label, 1 / t_search, 1 / t_bare, "env-steps/s", t_bare / t_search, TARGETS.get(label),
+               RATE_TARGETS.get(label))
+
+
 def bench_trained_predict(quick: bool, rounds: int) -> Row:
     """The shipped PPO (square task) on a batch of 700 observations (a sweep's
     batch): TrainedPolicy's direct forward pass against SB3's ``model.predict``
@@ -687,7 +738,9 @@ def machine() -> str:
 
 def format_row(row: Row, quick: bool = False) -> str:
     verdict = "(quick run)" if quick else ("met" if row.met else "MISSED")
-    target = "" if row.target is None else f">= {row.target:g}x {verdict}"
+    wanted = ([] if row.target is None else [f">= {row.target:g}x"]) + (
+        [] if row.rate_target is None else [f">= {row.rate_target:g} {row.unit}"])
+    target = f"{' and '.join(wanted)} {verdict}" if wanted else ""
     return (f"{row.label:42s} {row.ours:>13.4g} {row.peer:>13.4g} {row.unit:12s} "
             f"{row.ratio:>8.3f}x  {target}")
 
@@ -695,10 +748,9 @@ def format_row(row: Row, quick: bool = False) -> str:
 HEADER = f"{'benchmark':42s} {'ours':>13s} {'peer':>13s} {'unit':12s} {'ratio':>9s}  target"
 
 
-def run(quick: bool, rounds: int) -> list[Row]:
-    from tqdm import tqdm
-
-    jobs: list[tuple[str, Callable[[], Row | list[Row]]]] = [
+def benchmarks(quick: bool, rounds: int) -> list[tuple[str, Callable[[], Row | list[Row]]]]:
+    """``(name, job)`` of every benchmark, in the table's order (``--only`` takes the names)."""
+    return [
         ("single env", lambda: bench_single(quick, rounds)),
         *[(f"vector {n}", lambda n=n: bench_vector(n, quick, rounds)) for n in VECTOR_SIZES],
         ("threads", lambda: bench_threads(quick, rounds)),
@@ -710,10 +762,18 @@ def run(quick: bool, rounds: int) -> list[Row]:
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),
         ("trained predict", lambda: bench_trained_predict(quick, max(1, rounds // 3))),
+        # A search block is seconds long (4.5 * 10^6 env-steps): few rounds.
+        ("worst-case search", lambda: bench_worst_case_search(quick, max(1, rounds // 5))),
         # As many rounds as the other rows: a PPO block is long, but its rollouts' times spread
         # the widest (74-135 ms for one side within one run), so its best needs the samples.
         ("PPO", lambda: bench_ppo(quick, rounds)),
     ]
+
+
+def run(quick: bool, rounds: int, only: list[str] | None = None) -> list[Row]:
+    from tqdm import tqdm
+
+    jobs = [(name, job) for name, job in benchmarks(quick, rounds) if only is None or name in only]
     rows: list[Row] = []
     print(HEADER, flush=True)
     with tqdm(jobs, desc="benchmarks", unit="row", file=sys.stderr, disable=quick) as bar:
@@ -736,7 +796,15 @@ def main(argv: list[str] | None, prog: str) -> int:
     parser.add_argument("--out", type=Path, default=None, help="also write the rows as JSON to this file")
     parser.add_argument("--profile", action="store_true",
                         help="also show where the time goes in the 1024- and 4096-env steps and in PPO's learn")
+    parser.add_argument("--only", type=lambda text: [v.strip() for v in text.split(",") if v.strip()], default=None,
+                        help="comma-separated benchmarks to run, by name (default: all: "
+                             f"{', '.join(name for name, _ in benchmarks(True, 1))})")
     args = parser.parse_args(argv)
+    names = [name for name, _ in benchmarks(True, 1)]
+    unknown = [name for name in args.only or [] if name not in names]
+    if unknown or args.only == []:
+        parser.exit(2, f"{parser.prog}: error: --only must name benchmarks of {', '.join(names)}, got "
+                       f"{', '.join(map(repr, unknown)) or repr('')}\n")
     rounds = args.rounds if args.rounds is not None else (1 if args.quick else 15)
     if rounds < 1:
         parser.exit(2, f"{parser.prog}: error: --rounds must be >= 1, got {rounds}\n")
@@ -744,7 +812,7 @@ def main(argv: list[str] | None, prog: str) -> int:
         parser.exit(2, f"{parser.prog}: error: --out directory {args.out.parent} does not exist\n")
     print(f"smc-gym {smc_gym.__version__} benchmarks ({'quick' if args.quick else 'full'}, "
           f"{rounds} rounds); {machine()}", flush=True)
-    rows = run(args.quick, rounds)
+    rows = run(args.quick, rounds, args.only)
     missed = [r.label for r in rows if r.met is False]
     if args.quick:
         print("targets: not judged (a quick run is a smoke test, not a measurement)")
