@@ -80,6 +80,8 @@ class DisturbanceFamily(Protocol):
     ``disturbance(params, bound)`` must give ``|d(t)| <= bound`` for every
     ``params`` inside ``box()`` (the search never asks outside it). A frozen
     dataclass pickles to the workers and names a job's result (:mod:`smc_gym.jobstore`).
+    An optional ``describe(params, bound) -> str`` writes ``worst_case.csv``'s ``worst``
+    column (else the disturbance's formula or ``repr``).
     """
 
     name: str
@@ -213,6 +215,10 @@ class DisturbanceSpace:
         return {"disturbance": Sine(amplitude=level)}
 
     def describe(self, x: np.ndarray, level: float) -> str:
+        """The ``worst`` column's text: the family's own ``describe(params, bound)`` if it has one."""
+        own = getattr(self.family, "describe", None)
+        if callable(own):
+            return str(own(x, level))
         d = self.family.disturbance(x, level)
         if isinstance(d, SumOfSines):
             return " + ".join(f"{a:.3g} sin({w:.3g} t + {p:.3g})" for a, w, p in d.terms()) + f" clipped at {level:g}"

@@ -300,6 +300,9 @@ class Chirp:
     def anchors(self, bound):
         return [np.array([1.0, 1.0, 1.0])]  # the grid's sine
 
+    def describe(self, params, bound):
+        return "chirp " + " ".join(f"{float(v):.3g}" for v in params)
+
 
 @dataclass(frozen=True)
 class _Call:
@@ -349,6 +352,7 @@ def test_a_users_family_searches_inside_its_box_and_keeps_its_bound(chirp_file):
     row = worst_case_job("worst-disturbance", "stabilise", "lqr", 3.0, Budget(3, 1), SEEDS, FRESH, 0, family=text)
     assert row["family"] == text and row["candidates"] == 1 + 3
     params = np.array(row["params"])
+    assert row["worst"] == "chirp " + " ".join(f"{v:.3g}" for v in params)  # the family's own describe
     assert np.all(params >= 0.0) and np.all(params <= [1.0, 10.0, 10.0])
     d = make_space("worst-disturbance", text).settings(params, 3.0)["disturbance"]
     values = np.array([d.realise(np.random.default_rng(0))(t) for t in np.linspace(0, 20, 2001)])
