@@ -5,12 +5,16 @@ on the same seeded rollouts.
     python baselines/robustness.py                         # everything, 50 episodes per cell
     python baselines/robustness.py --quick                 # a few levels and episodes (minutes)
     python baselines/robustness.py --sweeps sine-amplitude,roa --tasks square,stabilise --policies smc,lqr
+    python baselines/robustness.py --sweeps worst-disturbance,worst-plant --tasks square   # the searched worst cases
 
 Writes under ``--out`` (default ``results/robustness/``): ``robustness.csv``
 (one row per sweep, task, policy, level), ``breaking_points.csv`` and
 ``breaking_points.md`` (sweep x policy per task), ``roa.npz`` and
 ``roa_area.csv`` (the region-of-attraction grids per policy), and figures
-(success against level per sweep, region-of-attraction maps). Policies: the
+(success against level per sweep, region-of-attraction maps). The worst-case
+searches, run when ``--sweeps`` names them (``smc_gym.commands.worstcase``), add
+``worst_case.csv``, their rows of ``breaking_points.csv`` / ``.md`` and their
+figures. Policies: the
 baselines and the RL checkpoints (``smc_gym.checkpoints.find``): those shipped in
 the package (``--no-shipped``: none), each ``<algo>/<task>/seed<k>/model.zip``
 named ``<algo>-seed<k>``, and beside them those of the user's folder
@@ -25,7 +29,8 @@ a checkpoint folder ``[<algo>:]path``, ``module:callable``,
 travels to the workers as its text and is imported there. The run prints where each policy came from
 first, and warns about what it found under the user's folder and does not use.
 
-Each (task, policy), with all its sweeps, and each block of region-of-attraction rows is a job
+Each (task, policy), with all its sweeps, each block of region-of-attraction rows and each
+(search, task, policy, bound) is a job
 (``smc_gym.runner``), run on local worker processes (``--backend local``,
 ``--jobs`` of them) or on Ray (``--backend ray``, ``--address``); the files do
 not depend on where they ran.
