@@ -212,8 +212,9 @@ def signal_figure(task: str, rows: Sequence[Mapping[str, Any]]) -> Any:
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     levels = sorted({r["level"] for r in rows})
     times = np.linspace(0.0, TASKS[task].horizon, 1201)
-    fig, axes = plt.subplots(len(policies), len(levels), figsize=(4.2 * len(levels), 1.7 * len(policies) + 0.6),
-                             squeeze=False, sharex=True)
+    height = 1.7 * len(policies) + 0.6
+    fig, axes = plt.subplots(len(policies), len(levels), figsize=(4.2 * len(levels), height), squeeze=False,
+                             sharex=True)
     by = {(r["policy"], r["level"]): r for r in rows}
     for i, policy in enumerate(policies):
         for j, level in enumerate(levels):
@@ -235,7 +236,7 @@ def signal_figure(task: str, rows: Sequence[Mapping[str, Any]]) -> Any:
     axes[0][-1].legend(fontsize=7, loc="upper right")
     fig.suptitle(f"{task}: the worst disturbance found (success on fresh seeds) against the sine of the same bound",
                  fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.4 / height))  # room for the title above the first row
     return fig
 
 
@@ -276,7 +277,7 @@ def breaking_figure(breaks: Sequence[Mapping[str, Any]], first_levels: Mapping[t
             ax.set_xlabel(f"breaking point, {'D' if sweep == WORST_DISTURBANCE else 'box r'}{unit}", fontsize=8)
             ax.set_title(f"{sweep} on {task}", fontsize=9)
             ax.grid(axis="x", lw=0.4, alpha=0.5)
-            ax.legend(fontsize=7, loc="lower right")
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside: the points reach both ends
     fig.suptitle(f"Breaking points (success >= {SURVIVAL_RATE} on fresh seeds)\no: a bound, ^: beyond the bounds "
                  "searched, x: the first bound already fails", fontsize=9)
     fig.tight_layout()
