@@ -74,15 +74,16 @@ def test_a_users_ppo_never_replaces_or_takes_the_shipped_label(tmp_path, monkeyp
     _fake(Path("models") / "ppo" / "track" / "seed0")
     _fake(Path("models") / "myppo" / "track" / "seed3")
     found = find("track", checkpoints.USER_MODELS)
-    assert list(found) == ["ppo", "sac", "ppo-dr", "ppo-pos", "myppo@models", "ppo@models"]
-    for algo in ("ppo", "sac", "ppo-dr", "ppo-pos"):  # every shipped seed kept, from the package
+    assert list(found) == ["ppo", "sac", "ppo-dr", "ppo-pos", "ppo-rarl", "myppo@models", "ppo@models"]
+    for algo in ("ppo", "sac", "ppo-dr", "ppo-pos", "ppo-rarl"):  # every shipped seed kept, from the package
         assert _seeds(found)[algo] == {k: (str(SHIPPED_ROOT / algo / "track" / f"seed{k}"), True)
                                        for k in SHIPPED_SEEDS}
     assert _seeds(found)["ppo@models"] == {0: (str(Path("models") / "ppo" / "track" / "seed0"), False)}
     # The robustness study's names and order: the shipped first, then the user's, each by name, then seed.
     assert [c.name for c in search_order(found)] == [
         "ppo-seed0", "ppo-seed1", "ppo-seed2", "ppo-dr-seed0", "ppo-dr-seed1", "ppo-dr-seed2",
-        "ppo-pos-seed0", "ppo-pos-seed1", "ppo-pos-seed2", "sac-seed0", "sac-seed1", "sac-seed2",
+        "ppo-pos-seed0", "ppo-pos-seed1", "ppo-pos-seed2", "ppo-rarl-seed0", "ppo-rarl-seed1", "ppo-rarl-seed2",
+        "sac-seed0", "sac-seed1", "sac-seed2",
         "myppo-seed3@models", "ppo-seed0@models"]
     assert [algorithm_of(n) for n in ("ppo-dr-seed2", "sac-seed10", "lqr", "ppo-seed0@models", "x-seed1@/a-seed2")] \
         == ["ppo-dr", "sac", "lqr", "ppo@models", "x@/a-seed2"]

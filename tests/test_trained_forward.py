@@ -143,7 +143,7 @@ def test_a_policy_without_a_direct_path_falls_back_to_sb3_predict():
     assert np.array_equal(policy.predict(obs)[0], np.clip(expected.astype(np.float32), -1.0, 1.0))
 
 
-@pytest.mark.parametrize("algo", ["ppo", "ppo-dr", "sac", "ppo-pos"])
+@pytest.mark.parametrize("algo", ["ppo", "ppo-dr", "sac", "ppo-pos", "ppo-rarl"])
 def test_a_loaded_network_is_the_one_sb3_loads(algo):
     """The safe loader rebuilds the policy from model.zip's plain fields, without PPO's orthogonal
     initialisation (the loaded weights overwrite it): its class, saved constructor parameters and
