@@ -52,8 +52,9 @@ Example::
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -161,6 +162,7 @@ class _Block:
         self.not_start = np.zeros(self.n, dtype=bool)
         self.uncut = False
         self.idle = np.zeros((self.n, 1), dtype=np.float32)  # the action once every episode has ended
+        self.compute_ns: list[float] = []  # each call's wall time in ns per env it acted for
 
     def act(self, k: int, obs: np.ndarray, recorder: Recorder) -> np.ndarray:
         """The block's ``(n, 1)`` action at step ``k`` from the block's observations, handed to the recorder."""
@@ -175,12 +177,14 @@ class _Block:
             obs, episode_start = obs[running], episode_start[running]
             given = None if self.state is None else self.state[running]
         diag = None
+        started = time.perf_counter_ns()
         if self.with_diagnostics:
             action, new_state, diag = self.policy.predict_with_diagnostics(  # type: ignore[attr-defined]
                 obs, given, episode_start, deterministic=True)
         else:
             action, new_state = self.policy.predict(obs, state=given, episode_start=episode_start,
                                                     deterministic=True)
+        self.compute_ns.append((time.perf_counter_ns() - started) / obs.shape[0])
         action = np.asarray(action).reshape(obs.shape[0], 1)
         if cut:
             action = _put_rows(action, running, n, 0.0)
@@ -202,10 +206,14 @@ class _Block:
 
 
 def _loop(policies: Sequence[Policy], venv: gym.vector.VectorEnv, seeds: Sequence[int], recorder: Recorder,
-          options: dict[str, Any] | None, diagnostics: bool = True) -> None:
+          options: dict[str, Any] | None, diagnostics: bool = True) -> list[np.ndarray]:
     """The loop of :func:`rollout` and :func:`run_batch`: policy ``g`` drives the ``g``-th of
     ``len(policies)`` equal blocks of envs; the recorder gets every env. ``diagnostics``: call
-    ``predict_with_diagnostics`` where a policy has it and the recorder wants them."""
+    ``predict_with_diagnostics`` where a policy has it and the recorder wants them.
+
+    Returns each policy's compute: per call, the wall time of its ``predict`` in microseconds per
+    env it acted for (:mod:`smc_gym.compute`). A time is not reproducible, so it never enters the
+    recorder, whose result is a pure function of the seeds."""
     n_all = venv.num_envs
     n = n_all // len(policies)
     steps, dt = int(_shared(venv, "max_steps")), float(_shared(venv, "dt"))
@@ -243,6 +251,7 @@ def _loop(policies: Sequence[Policy], venv: gym.vector.VectorEnv, seeds: Sequenc
             obs[done] = 0.0  # what a policy that cannot be cut sees of its ended envs
     if release is not None:
         release(np.flatnonzero(done))
+    return [np.asarray(b.compute_ns, dtype=np.float64) / 1e3 for b in blocks]
 
 
 def rollout(policy: Policy, env: Any, seeds: Sequence[int], *, recorder: Recorder | None = None,
@@ -362,6 +371,9 @@ class Batch:
         policies: label -> the policy that ran (a factory's build).
         n_configs, n_seeds: the layout's sizes.
         result: the recorder's result over every env.
+        compute_us: label -> the policy's compute per call, in microseconds per env-step (its
+            ``predict``'s wall time over the envs it acted for; :mod:`smc_gym.compute`). Measured,
+            so not reproducible, unlike ``result``.
     """
 
     labels: tuple[str, ...]
@@ -369,6 +381,7 @@ class Batch:
     n_configs: int
     n_seeds: int
     result: Any
+    compute_us: dict[str, np.ndarray] = field(default_factory=dict)
 
     def envs(self, label: str, config: int) -> slice:
         """The envs of one policy (by label) on one configuration (by index)."""
@@ -415,11 +428,11 @@ def run_batch(policies: Mapping[str, PolicyOrFactory], configs: Sequence[EnvConf
     seeds = [int(s) for s in seeds]
     venv = CartPoleVectorEnv.from_configs([c for _ in built for c in configs for _ in seeds])
     try:
-        _loop(list(built.values()), venv, seeds * (len(configs) * len(built)), recorder, options)
+        compute = _loop(list(built.values()), venv, seeds * (len(configs) * len(built)), recorder, options)
     finally:
         venv.close()
     return Batch(labels=tuple(built), policies=built, n_configs=len(configs), n_seeds=len(seeds),
-                 result=recorder.result())
+                 result=recorder.result(), compute_us=dict(zip(built, compute)))
 
 
 # ------------------------------------------------------------ comparisons

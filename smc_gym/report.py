@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import chapter2, checkpoints
+from .compute import compute_rows, write_compute_csv
 from .config import EnvConfig
 from .controllers import BASELINES, DEFAULT_BASELINES
 from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
@@ -209,6 +210,9 @@ class GridResult:
         episodes: ``(task, scenario) -> label -> runs``: each pooled row's per-episode metrics (with
             ``settling_time_settled``), one mapping per run (training seed, in order; one for a
             controller), for the paired comparisons (:mod:`smc_gym.paired`).
+        compute: ``(task, label) -> samples``: each policy's per-call compute in microseconds per
+            env-step, one array per job (a trained algorithm's row pools its seeds', and each seed
+            has its own), for ``compute.csv`` (:mod:`smc_gym.compute`; measured, not reproducible).
     """
 
     rows: list[dict[str, Any]] = field(default_factory=list)
@@ -216,6 +220,7 @@ class GridResult:
     thesis: dict[tuple[str, str], Rollouts] = field(default_factory=dict)
     controllers: dict[tuple[str, str], Any] = field(default_factory=dict)
     episodes: dict[tuple[str, str], dict[str, Runs]] = field(default_factory=dict)
+    compute: dict[tuple[str, str], list[np.ndarray]] = field(default_factory=dict)
 
 
 # Which controller the single-rollout thesis figures show, in order of preference,
@@ -306,8 +311,10 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None, store=store)
     result = GridResult(controllers=controllers)
-    for (task, _), (rows, kept, episodes) in zip(cells, outs):
+    for (task, _), (rows, kept, episodes, compute) in zip(cells, outs):
         result.rows.extend(rows)
+        for label, samples in compute.items():
+            result.compute.setdefault((task, label), []).extend(samples)
         result.kept.update({(task, scenario): runs for scenario, runs in kept.items()})
         result.episodes.update({(task, scenario): runs for scenario, runs in episodes.items()})
     result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
@@ -401,11 +408,12 @@ def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:
 
 
 def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEntry], n_episodes: int, seed: int,
-              keep: Sequence[str]
-              ) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]], dict[str, dict[str, Runs]]]:
+              keep: Sequence[str]) -> tuple[list[dict[str, Any]], dict[str, dict[str, Rollouts]],
+                                            dict[str, dict[str, Runs]], dict[str, list[np.ndarray]]]:
     """One task in some scenarios: the summary row(s) of each scenario and policy, for the
     scenarios in ``keep`` each policy's first episode (label -> record, without the policies' diagnostics),
-    and each scenario's per-episode metrics (scenario -> label -> runs, :attr:`GridResult.episodes`).
+    each scenario's per-episode metrics (scenario -> label -> runs, :attr:`GridResult.episodes`), and
+    each table label's and training seed's compute samples (:attr:`GridResult.compute`).
 
     Every policy, training seed and scenario runs in one :func:`~smc_gym.evaluation.run_batch`,
     which keeps the episodes' metrics (:class:`~smc_gym.summaries.EpisodeSummaries`) and the
@@ -445,7 +453,22 @@ def _run_cell(task: str, scenarios: Sequence[str], named: Mapping[str, PolicyEnt
 
     kept_runs = {scenarios[c]: {label: _first_run(first_episode(_first_label(label, entry), c), label, scenarios[c])
                                 for label, entry in named.items()} for c in kept_scenarios}
-    return _cell_rows(task, scenarios, named, seeds[0], metrics), kept_runs, _cell_episodes(scenarios, named, metrics)
+    return (_cell_rows(task, scenarios, named, seeds[0], metrics), kept_runs, _cell_episodes(scenarios, named, metrics),
+            _cell_compute(named, batch.compute_us))
+
+
+def _cell_compute(named: Mapping[str, PolicyEntry], compute_us: Mapping[str, np.ndarray]
+                  ) -> dict[str, list[np.ndarray]]:
+    """label -> the cell's compute samples: a baseline's, a trained algorithm's (every seed's), then
+    each training seed's under its own label (``ppo/seed1``)."""
+    out: dict[str, list[np.ndarray]] = {}
+    for label, entry in named.items():
+        runs = [seed_label(label, k) for k in entry.seeds] if isinstance(entry, TrainedSeeds) else [label]
+        out[label] = [compute_us[run] for run in runs]
+    for label, entry in named.items():
+        if isinstance(entry, TrainedSeeds):
+            out.update({seed_label(label, k): [compute_us[seed_label(label, k)]] for k in entry.seeds})
+    return out
 
 
 def _cell_episodes(scenarios: Sequence[str], named: Mapping[str, PolicyEntry],
@@ -609,15 +632,19 @@ def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[s
             "`settling*`: the mean settling time of those episodes (`summary.csv`'s `settling_time_mean` is "
             "`inf` as soon as one episode never settles). Energy: integral of u^2 dt. Chattering: total variation "
             "of the force per second. `-`: does not apply. All metrics: `summary.csv` (columns: "
-            "`smc_gym/tables.py`); formulas: `smc_gym/metrics.py`.\n\n")
+            "`smc_gym/tables.py`); formulas: `smc_gym/metrics.py`. Each policy's compute per control step "
+            "(microseconds of `predict` per env-step, median and 99th percentile over its calls, batched as the "
+            "evaluation runs it): `compute.csv` (`smc_gym/compute.py`), a measurement of this machine that this "
+            "file leaves out so that its bytes depend only on the seeds.\n\n")
 
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
                  figures: bool = True, progress: Callable[[str], None] | None = None,
                  jobs: int | None = 1, reference: str | None = None,
                  specs: Mapping[str, PolicySpec] | None = None) -> list[Path]:
-    """Write ``summary.csv``, ``paired.csv``, ``summary.md`` and (``figures``) the PNGs under
-    ``out_dir/figures``, each atomically. Returns the written paths.
+    """Write ``summary.csv``, ``paired.csv``, ``summary.md``, ``compute.csv`` (where ``result`` has
+    compute samples: each policy's per-step compute, :mod:`smc_gym.compute`) and (``figures``) the
+    PNGs under ``out_dir/figures``, each atomically. Returns the written paths.
 
     ``jobs``: worker processes drawing the figures (1: here, one after the other;
     ``None``: the runner's default); the files do not depend on it. ``reference``: the policy the
@@ -639,6 +666,8 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
                                + "## Overview\n\n" + overview_markdown(result.rows)
                                + "\n" + paired_section(paired, reference)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
+    if result.compute:
+        paths.append(write_compute_csv(compute_rows(result.compute), out / "compute.csv"))
     if not figures:
         return paths
     drawings = figure_jobs(result)

@@ -265,7 +265,8 @@ def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:
              overview_text(rows, scenario).rstrip("\n"), "",
              f"Every metric, scenario and training seed, with 95 % intervals: {args.out / 'summary.csv'}, "
              f"{args.out / 'summary.md'}; paired differences against {_reference(args, rows)}: "
-             f"{args.out / 'paired.csv'}"]
+             f"{args.out / 'paired.csv'}; each policy's compute per control step (us per env-step, median and "
+             f"99th percentile, measured on this machine): {args.out / 'compute.csv'}"]
     figures = [p for p in paths if p.suffix == ".png"]
     first = first_figures(figures)
     if first:

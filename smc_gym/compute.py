@@ -1,0 +1,87 @@
+"""The compute each control step costs: the wall time of a policy's ``predict`` per env-step.
+
+The rollout loop (:func:`smc_gym.evaluation.run_batch`) times every call of each policy's
+``predict`` (``time.perf_counter_ns`` around the call, the checks and the law included, the env's
+step not) and divides it by the number of envs the call acted for: a sample in microseconds per
+env-step. A policy called once per step for all its envs is timed as it runs in the study, batched;
+a controller that needs milliseconds per step is a different engineering proposition from one that
+needs microseconds, whatever its success rate.
+
+A time is a measurement, not a function of the seeds: it depends on the machine, its load and the
+batch size. It is therefore kept apart from everything reproducible. The evaluation writes it to
+``compute.csv`` (:func:`write_compute_csv`), beside ``summary.csv``, whose bytes do not depend on
+the machine, the backend or a resumed run; ``compute.csv`` is outside that contract (a resumed run
+keeps the kept jobs' times, measured when they ran, and times the rest anew).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .io import atomic_write
+
+COMPUTE_COLUMNS: tuple[str, ...] = ("task", "policy", "calls", "compute_us_median", "compute_us_p99")
+"""The columns of ``compute.csv``: a policy's ``predict`` calls on a task, and the median and 99th
+percentile over those calls of the microseconds per env-step."""
+
+
+def compute_row(samples: Sequence[np.ndarray], *, task: str, policy: str) -> dict[str, Any]:
+    """One row of :data:`COMPUTE_COLUMNS` from the per-call samples (us per env-step) of one
+    policy on one task, pooled over ``samples`` (the task's jobs, a trained algorithm's seeds)."""
+    values = np.concatenate([np.asarray(s, dtype=np.float64).ravel() for s in samples]) if samples else np.zeros(0)
+    if values.size == 0:
+        median = p99 = float("nan")
+    else:
+        median, p99 = (float(v) for v in np.percentile(values, [50.0, 99.0]))
+    return {"task": task, "policy": policy, "calls": int(values.size), "compute_us_median": median,
+            "compute_us_p99": p99}
+
+
+def compute_rows(samples: Mapping[tuple[str, str], Sequence[np.ndarray]]) -> list[dict[str, Any]]:
+    """:func:`compute_row` of each ``(task, policy) -> samples``, in the mapping's order."""
+    return [compute_row(s, task=task, policy=policy) for (task, policy), s in samples.items()]
+
+
+def compute_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    """A Markdown table of the rows: task, policy, median and 99th percentile in us per env-step."""
+    lines = ["| task | policy | calls | median (us/env-step) | p99 (us/env-step) |", "|---|---|---:|---:|---:|"]
+    lines += [f"| {r['task']} | {r['policy']} | {r['calls']} | {r['compute_us_median']:.3g} | "
+              f"{r['compute_us_p99']:.3g} |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_compute_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
+    """Write the rows to a CSV file atomically (columns :data:`COMPUTE_COLUMNS`, floats with 4
+    significant digits: a timing is not more precise than that)."""
+    def write(f: Any) -> None:
+        w = csv.DictWriter(f, fieldnames=COMPUTE_COLUMNS, lineterminator="\n")
+        w.writeheader()
+        for row in rows:
+            w.writerow({c: (f"{row[c]:.4g}" if isinstance(row[c], float) else row[c]) for c in COMPUTE_COLUMNS})
+
+    return atomic_write(path, write)
+
+
+def read_compute_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Read a file of :func:`write_compute_csv` back (``calls`` as int, the times as floats)."""
+    with open(path, encoding="utf-8", newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple(reader.fieldnames or ()) != COMPUTE_COLUMNS:
+            raise ValueError(f"{path} is not a compute.csv: its columns are {reader.fieldnames}, expected "
+                             f"{list(COMPUTE_COLUMNS)}")
+        rows: list[dict[str, Any]] = list(reader)
+    for row in rows:
+        row["calls"] = int(row["calls"])
+        for key in ("compute_us_median", "compute_us_p99"):
+            row[key] = float(row[key])
+    return rows
+
+
+__all__ = ["COMPUTE_COLUMNS", "compute_markdown", "compute_row", "compute_rows", "read_compute_csv",
+           "write_compute_csv"]
