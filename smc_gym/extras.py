@@ -14,9 +14,10 @@ extra       what it adds
 ``ray``     Ray: the ``backend="ray"`` of :mod:`smc_gym.runner`
 ``render``  pygame, moviepy, Pillow: ``render_mode="human"``, ``RecordVideo``,
             the side-by-side GIFs
+``mpc``     proxsuite, CasADi: the model predictive controllers (``lmpc``, ``nmpc``)
 ``docs``    Sphinx, myst-parser, furo: the documentation site
 ``test``    the test suite's tools and every other extra
-``all``     ``rl``, ``study``, ``ray``, ``render`` and ``docs``
+``all``     ``rl``, ``study``, ``ray``, ``render``, ``mpc`` and ``docs``
 ==========  ==========================================================================
 
 A feature imports its optional dependencies inside :func:`require`; when one
@@ -40,7 +41,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 # The extras of pyproject.toml's [project.optional-dependencies] (tests/test_extras.py checks they agree).
-EXTRAS: tuple[str, ...] = ("rl", "study", "ray", "render", "docs", "test", "all")
+EXTRAS: tuple[str, ...] = ("rl", "study", "ray", "render", "mpc", "docs", "test", "all")
 
 
 class MissingExtraError(ImportError):

@@ -340,17 +340,19 @@ def _policies(env=None):
 
 
 def test_baselines_registry() -> None:
-    assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc"]
+    assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc",
+                               "lmpc"]
     # the default studies' list: the new laws run when named (--policies sta,ntsmc)
     assert DEFAULT_BASELINES == ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
     policies = _policies()
     names = {key: p.name for key, p in policies.items()}
     assert names == {"smc": "SMC", "smc-sign": "SMC-sign", "asmc": "ASMC", "asmc-thesis": "ASMC-thesis",
-                     "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC"}
+                     "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC",
+                     "lmpc": "LMPC"}
     assert policies["smc-sign"].switching == "sign" and policies["smc"].switching == "sat"
     assert policies["asmc"].adaptation == "bounded" and policies["asmc-thesis"].adaptation == "thesis"
     assert policies["smc"].K == 10.0 and (policies["smc"].c1, policies["smc"].c2) == (5.0, 0.5)
-    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items() if key != "lqr")
+    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items() if key not in ("lqr", "lmpc"))
     assert not hasattr(policies["lqr"], "predict_with_diagnostics")
 
 

@@ -10,6 +10,7 @@ method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 * :class:`SuperTwistingSMC`, :class:`NonsingularTerminalSMC` (:mod:`.hosm`), on the same decoupled
   surfaces, with ``predict_with_diagnostics``;
 * :class:`LQR` (:mod:`.lqr`);
+* :class:`LinearMPC` (:mod:`.mpc`), the force bound as a constraint (the ``mpc`` extra: proxsuite);
 * :class:`~smc_gym.controllers.trained.TrainedPolicy`, a trained SB3 agent (:mod:`.trained`;
   :func:`smc_gym.checkpoints.load` loads one from its folder).
 
@@ -27,6 +28,7 @@ from typing import Any
 from .base import Controller, ControlStep, DiagnosticController, Policy, env_settings
 from .hosm import NonsingularTerminalSMC, SuperTwistingSMC
 from .lqr import LQR, linearise
+from .mpc import LinearMPC
 from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
 
 BASELINES: dict[str, Callable[[Any], Controller]] = {
@@ -38,16 +40,17 @@ BASELINES: dict[str, Callable[[Any], Controller]] = {
     "lqr": LQR.from_env,
     "sta": SuperTwistingSMC.from_env,
     "ntsmc": NonsingularTerminalSMC.from_env,
+    "lmpc": LinearMPC.from_env,
 }
 
 DEFAULT_BASELINES: tuple[str, ...] = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
 """The baselines that the studies run when no ``--policies`` is given (``baselines/evaluate.py``,
 ``baselines/robustness.py``, the learning curves' reference lines), in table order; the others of
-``BASELINES`` (``sta``, ``ntsmc``) run when named."""
+``BASELINES`` (``sta``, ``ntsmc``, ``lmpc``) run when named."""
 
 
 __all__ = [
     "BASELINES", "DEFAULT_BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC",
-    "DiagnosticController", "NonsingularTerminalSMC", "PendulumSMC", "Policy", "SuperTwistingSMC", "env_settings",
-    "linearise",
+    "DiagnosticController", "LinearMPC", "NonsingularTerminalSMC", "PendulumSMC", "Policy", "SuperTwistingSMC",
+    "env_settings", "linearise",
 ]

@@ -52,6 +52,22 @@ def linearise(params: CartPoleParams) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
+def check_weight(Q: Any) -> np.ndarray:
+    """``Q`` as a float64 (4, 4) state weight: a finite symmetric positive semi-definite matrix, or 4
+    diagonal entries; ``ValueError`` (naming ``Q``) otherwise."""
+    try:
+        Q = np.asarray(Q, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"Q must be a (4, 4) matrix or 4 diagonal entries, got {Q!r}") from None
+    if Q.shape == (4,):
+        Q = np.diag(Q)
+    if Q.shape != (4, 4) or not np.all(np.isfinite(Q)) or not np.allclose(Q, Q.T) \
+            or np.linalg.eigvalsh(Q).min() < -1e-12:
+        raise ValueError(f"Q must be a finite symmetric positive semi-definite (4, 4) matrix or 4 "
+                         f"non-negative diagonal entries, got {Q!r}")
+    return Q
+
+
 class LQR(Controller):
     """LQR state feedback ``u = -K e`` on the nominal linearisation (module docstring).
 
@@ -75,14 +91,7 @@ class LQR(Controller):
     def __init__(self, Q: Any = None, R: float = DEFAULT_R, *, params: CartPoleParams | None = None,
                  dt: float = 0.01, max_force: float = 50.0, name: str | None = None) -> None:
         super().__init__(params=params, dt=dt, max_force=max_force, name=name)
-        Q = DEFAULT_Q if Q is None else np.asarray(Q, dtype=np.float64)
-        if Q.shape == (4,):
-            Q = np.diag(Q)
-        if Q.shape != (4, 4) or not np.all(np.isfinite(Q)) or not np.allclose(Q, Q.T) \
-                or np.linalg.eigvalsh(Q).min() < -1e-12:
-            raise ValueError(f"Q must be a finite symmetric positive semi-definite (4, 4) matrix or 4 "
-                             f"non-negative diagonal entries, got {Q!r}")
-        self.Q = Q
+        self.Q = check_weight(DEFAULT_Q if Q is None else Q)
         self.R = check_number("R", R, low=0, low_open=True)
         self.A, self.B = linearise(self.params)
         self.P = scipy.linalg.solve_continuous_are(self.A, self.B, self.Q, np.array([[self.R]]))

@@ -1,0 +1,181 @@
+"""Linear model predictive control: a condensed QP on the nominal linearisation, solved by proxsuite.
+
+The plant is the LQR's linearisation about upright (:func:`smc_gym.controllers.lqr.linearise`), in
+the error coordinates ``e = [theta, theta_dot, x - x_d, x_dot - x_dot_d]`` the env observes,
+discretised with a zero-order hold over the control period (the env holds the force constant over
+``dt``)::
+
+    e_{k+1} = Ad e_k + Bd a_k,   [Ad Bd; 0 I] = expm([A B max_force; 0 0] dt)
+
+with the decision variable the action ``a = force / max_force`` itself, so the force bound is the
+box ``-1 <= a_k <= 1``. Over a horizon of ``N`` steps the cost is::
+
+    J = sum_{k=0}^{N-1} (e_k' Q e_k + r a_k^2) + e_N' P e_N,   r = R max_force^2
+
+with ``P`` the discrete Riccati (DARE) solution of ``(Ad, Bd, Q, r)``. Substituting the predictions
+``E = Sx e_0 + Su a`` ("condensing") leaves a QP in the ``N`` actions only::
+
+    min_a  1/2 a' H a + (F e_0)' a   s.t.  -1 <= a <= 1,
+    H = 2 (Su' Qbar Su + r I),   F = 2 Su' Qbar Sx
+
+``H`` is the same for every env and step; only the linear term ``F e_0`` moves with the state.
+The first action ``a_0`` is applied and the QP is solved again at the next step (receding horizon).
+
+Two facts make it cheap and exact:
+
+* the QP is convex, so where the unconstrained minimiser ``-H^-1 F e_0`` (one matrix product for
+  the whole batch) lies inside the box, it *is* the QP's solution: no solver call;
+* elsewhere (a bound active somewhere on the horizon) proxsuite's dense solver solves the QP with
+  the box as its box constraints, to ``eps_abs = 1e-9``; one solver object holds ``H`` for every env.
+
+With the DARE terminal cost the unconstrained MPC is the discrete LQR for every horizon (the
+terminal cost is the exact cost-to-go of the unconstrained problem), so the MPC differs from the
+discrete LQR only where the force bound binds: it plans around the saturation instead of clipping
+(tests/test_mpc.py checks both facts).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ..dynamics import CartPoleParams
+from ..extras import require
+from ..validation import check_number
+from .base import STATE_CLIP, Controller, ControlStep, clip
+from .lqr import DEFAULT_Q, DEFAULT_R, check_weight, linearise
+
+# 0.5 s: the pendulum's fall time is about 0.5-1 s (SPEC section 6), and a bound that binds is
+# planned for over that long; beyond it the DARE terminal cost stands for the rest.
+DEFAULT_HORIZON = 50
+
+# The solver's absolute tolerance on the KKT residuals (proxsuite's eps_abs): far below the float32
+# resolution of the action the env receives, so the action does not depend on the solver's stopping.
+SOLVER_EPS = 1e-9
+
+
+def zero_order_hold(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Ad, Bd)`` of ``de/dt = A e + B u`` with ``u`` held constant over ``dt`` (the matrix exponential)."""
+    n, m = B.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = A, B
+    M = scipy.linalg.expm(block * dt)
+    return M[:n, :n], M[:n, n:]
+
+
+def condense(Ad: np.ndarray, Bd: np.ndarray, Q: np.ndarray, r: float, P: np.ndarray, horizon: int
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """``(H, F)`` of the condensed QP ``min 1/2 a' H a + (F e0)' a`` (module docstring) for one input."""
+    nx = Ad.shape[0]
+    Sx = np.zeros((horizon * nx, nx))
+    Su = np.zeros((horizon * nx, horizon))
+    powers = [np.eye(nx)]
+    for _ in range(horizon):
+        powers.append(Ad @ powers[-1])
+    for k in range(horizon):  # row block k: e_{k+1} = Ad^{k+1} e0 + sum_j Ad^{k-j} Bd a_j
+        Sx[k * nx:(k + 1) * nx] = powers[k + 1]
+        for j in range(k + 1):
+            Su[k * nx:(k + 1) * nx, j] = (powers[k - j] @ Bd).ravel()
+    Qbar = scipy.linalg.block_diag(*([Q] * (horizon - 1) + [P]))
+    H = 2.0 * (Su.T @ Qbar @ Su + r * np.eye(horizon))
+    F = 2.0 * Su.T @ Qbar @ Sx
+    return 0.5 * (H + H.T), F
+
+
+def _rows_times(e: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``e @ M.T`` for an ``(n, 4)`` batch, summed column by column: each row's bits are the same in a
+    batch of any size (a BLAS product may round a row differently for another ``n``), as the
+    evaluation's episodes need (:mod:`smc_gym.evaluation`)."""
+    out = e[:, :1] * M[:, 0]
+    for j in range(1, e.shape[1]):
+        out = out + e[:, j:j + 1] * M[:, j]
+    return out
+
+
+class LinearMPC(Controller):
+    """Linear MPC with the force bound as a constraint, on the nominal linearisation (module docstring).
+
+    Stateless: the QP depends on the current observation only (no warm start is kept: from
+    proxsuite's default initial guess it converges in about 5 iterations). No diagnostics.
+
+    Args:
+        Q: state weight, (4, 4) symmetric positive semi-definite or 4 diagonal entries (default:
+            the LQR's ``diag(10, 1, 10, 1)``, so that the two differ only by the constraint).
+        R: force weight in 1/N^2 (default the LQR's 0.01).
+        horizon: prediction horizon in control periods (default 50: 0.5 s at ``dt = 0.01``).
+        params: nominal plant parameters (``from_env`` takes the env's nominal ones).
+        dt: control period in s (the discretisation's hold time).
+        max_force: N, the force at action 1 (the bound).
+        name: default ``"LMPC"``.
+
+    Attributes:
+        Ad, Bd: the discrete linearisation (``Bd`` per unit action); ``P``: the DARE solution;
+        H, F: the condensed QP; ``K``: the discrete LQR gain per unit action, (4,) (``a = -K e``
+        where no bound binds).
+    """
+
+    name = "LMPC"
+
+    def __init__(self, Q: Any = None, R: float = DEFAULT_R, horizon: int = DEFAULT_HORIZON, *,
+                 params: CartPoleParams | None = None, dt: float = 0.01, max_force: float = 50.0,
+                 name: str | None = None) -> None:
+        super().__init__(params=params, dt=dt, max_force=max_force, name=name)
+        self.Q = check_weight(DEFAULT_Q if Q is None else Q)
+        self.R = check_number("R", R, low=0, low_open=True)
+        self.horizon = check_number("horizon", horizon, low=1, integer=True)
+        A, B = linearise(self.params)
+        self.Ad, self.Bd = zero_order_hold(A, B * self.max_force, self.dt)
+        r = self.R * self.max_force ** 2
+        self.P = scipy.linalg.solve_discrete_are(self.Ad, self.Bd, self.Q, np.array([[r]]))
+        self.K = np.linalg.solve(r + self.Bd.T @ self.P @ self.Bd, self.Bd.T @ self.P @ self.Ad).ravel()
+        self.H, self.F = condense(self.Ad, self.Bd, self.Q, r, self.P, self.horizon)
+        # Row k: the unconstrained minimiser's a_k per unit of e0.
+        self.plan_gain = -np.linalg.solve(self.H, self.F)
+        self._solver: Any = None
+        self._check_solver_installed()
+
+    def _check_solver_installed(self) -> None:
+        with require("mpc", "LinearMPC"):
+            import proxsuite  # noqa: F401
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The solver object is rebuilt where it is needed: it neither pickles nor has a stable digest.
+        return {**self.__dict__, "_solver": None}
+
+    def solver(self) -> Any:
+        """The proxsuite dense QP holding ``H`` and the box ``[-1, 1]^N``, made at the first call."""
+        if self._solver is None:
+            with require("mpc", "LinearMPC"):
+                import proxsuite
+            n = self.horizon
+            qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+            qp.settings.eps_abs, qp.settings.eps_rel = SOLVER_EPS, 0.0
+            qp.settings.verbose = False
+            qp.init(self.H, np.zeros(n), None, None, None, None, None, -np.ones(n), np.ones(n))
+            self._solver = qp
+        return self._solver
+
+    def plan(self, obs: np.ndarray) -> np.ndarray:
+        """The QP's solution, the ``(n, N)`` planned actions, for a checked ``(n, 4)`` batch of errors."""
+        e = clip(obs, -STATE_CLIP, STATE_CLIP)
+        plans = _rows_times(e, self.plan_gain)
+        bound = np.flatnonzero(np.abs(plans).max(axis=1) > 1.0)
+        if bound.size:
+            qp = self.solver()
+            for row, g in zip(bound.tolist(), _rows_times(e[bound], self.F)):
+                qp.update(g=g)
+                qp.solve()
+                plans[row] = qp.results.x
+        return plans
+
+    def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
+        """The first planned action, on the box (the solver's ``1e-9`` tolerance clipped away)."""
+        return ControlStep(clip(self.plan(obs)[:, 0], -1.0, 1.0))
+
+    def __repr__(self) -> str:
+        return f"LinearMPC(name={self.name!r}, horizon={self.horizon}, R={self.R}, dt={self.dt})"
+
+
+__all__ = ["DEFAULT_HORIZON", "LinearMPC", "condense", "zero_order_hold"]
