@@ -125,3 +125,33 @@ def test_bad_arguments_name_themselves() -> None:
         LinearMPC(Q=[1.0, -1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match="^R must"):
         LinearMPC(R=0.0)
+
+
+def test_the_qp_solution_is_osqps_on_the_full_horizon() -> None:
+    """A second, independent QP solver (OSQP, ADMM rather than proxsuite's proximal augmented
+    Lagrangian) on the same condensed QP, at the default horizon, where the bound binds."""
+    osqp = pytest.importorskip("osqp")
+    import scipy.sparse
+
+    mpc = LinearMPC()
+    n = mpc.horizon
+    for e in (np.array(THESIS_INITIAL_STATE), np.array([0.6, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 3.0, 0.0])):
+        solver = osqp.OSQP()
+        solver.setup(P=scipy.sparse.csc_matrix(np.triu(mpc.H)), q=mpc.F @ e, A=scipy.sparse.identity(n, format="csc"),
+                     l=-np.ones(n), u=np.ones(n), eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, polish=True,
+                     verbose=False)
+        reference = solver.solve().x
+        plan = mpc.plan(e[None, :])[0]
+        assert np.sum(np.abs(reference) > 1.0 - 1e-6) >= 1  # a bound is active: a real constrained case
+        np.testing.assert_allclose(plan, reference, atol=1e-7)
+
+
+@pytest.mark.parametrize("scale", [1.0, 10.0, 100.0])
+def test_a_large_state_plans_every_force_within_the_bound(scale: float) -> None:
+    rng = np.random.default_rng(11)
+    e = rng.normal(size=(32, 4)) * [0.5, 1.0, 1.0, 1.0] * scale
+    mpc = LinearMPC()
+    plans = mpc.plan(e)
+    assert np.abs(plans).max() <= 1.0 + 1e-7  # every planned force, not only the applied one, is feasible
+    action, _ = mpc.predict(e)
+    assert np.abs(action).max() <= 1.0 and np.mean(np.abs(action) == 1.0) > 0.5  # mostly saturated at this size
