@@ -341,18 +341,19 @@ def _policies(env=None):
 
 def test_baselines_registry() -> None:
     assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc",
-                               "lmpc"]
+                               "lmpc", "nmpc"]
     # the default studies' list: the new laws run when named (--policies sta,ntsmc)
     assert DEFAULT_BASELINES == ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
     policies = _policies()
     names = {key: p.name for key, p in policies.items()}
     assert names == {"smc": "SMC", "smc-sign": "SMC-sign", "asmc": "ASMC", "asmc-thesis": "ASMC-thesis",
                      "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC",
-                     "lmpc": "LMPC"}
+                     "lmpc": "LMPC", "nmpc": "NMPC"}
     assert policies["smc-sign"].switching == "sign" and policies["smc"].switching == "sat"
     assert policies["asmc"].adaptation == "bounded" and policies["asmc-thesis"].adaptation == "thesis"
     assert policies["smc"].K == 10.0 and (policies["smc"].c1, policies["smc"].c2) == (5.0, 0.5)
-    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items() if key not in ("lqr", "lmpc"))
+    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items()
+               if key not in ("lqr", "lmpc", "nmpc"))
     assert not hasattr(policies["lqr"], "predict_with_diagnostics")
 
 
@@ -375,7 +376,7 @@ def test_batched_predict_equals_single_calls(name: str) -> None:
             if batch_state is None:
                 assert single_states[i] is None
             else:
-                assert single_states[i].shape == (1,)
+                assert single_states[i].shape == (1, *batch_state.shape[1:])  # one row per env
                 np.testing.assert_array_equal(single_states[i], batch_state[i:i + 1])
     if policy.stateful:
         assert not np.allclose(batch_state, policy.initial_state(n))  # the memory (K_hat, v) did move
@@ -498,6 +499,8 @@ def test_finite_action_near_g1_zero(theta: float) -> None:
        gain=st.floats(0.0, 1e300))
 def test_any_finite_observation_gives_valid_action(obs: np.ndarray, gain: float) -> None:
     for name, policy in _POLICIES.items():
+        if name == "nmpc":  # its memory is the previous solution, not a gain: tests/test_nmpc.py
+            continue
         state = np.full(2, gain) if policy.stateful else None
         action, new_state = policy.predict(obs, state)
         assert action.shape == (2, 1) and action.dtype == np.float32

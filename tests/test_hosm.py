@@ -167,7 +167,7 @@ LAWS = {"sta": SuperTwistingSMC.from_env(_ENV), "ntsmc": NonsingularTerminalSMC.
 
 
 def test_registry_and_defaults() -> None:
-    assert list(BASELINES)[-2:] == ["sta", "ntsmc"]
+    assert list(BASELINES)[6:8] == ["sta", "ntsmc"]  # after the thesis family and LQR
     assert "sta" not in DEFAULT_BASELINES and "ntsmc" not in DEFAULT_BASELINES
     assert set(DEFAULT_BASELINES) <= set(BASELINES)
     sta, ntsmc = LAWS["sta"], LAWS["ntsmc"]

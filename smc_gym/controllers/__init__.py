@@ -10,7 +10,8 @@ method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 * :class:`SuperTwistingSMC`, :class:`NonsingularTerminalSMC` (:mod:`.hosm`), on the same decoupled
   surfaces, with ``predict_with_diagnostics``;
 * :class:`LQR` (:mod:`.lqr`);
-* :class:`LinearMPC` (:mod:`.mpc`), the force bound as a constraint (the ``mpc`` extra: proxsuite);
+* :class:`LinearMPC` (:mod:`.mpc`) and :class:`NonlinearMPC` (:mod:`.nmpc`), the force bound as a
+  constraint (the ``mpc`` extra: proxsuite, CasADi);
 * :class:`~smc_gym.controllers.trained.TrainedPolicy`, a trained SB3 agent (:mod:`.trained`;
   :func:`smc_gym.checkpoints.load` loads one from its folder).
 
@@ -29,6 +30,7 @@ from .base import Controller, ControlStep, DiagnosticController, Policy, env_set
 from .hosm import NonsingularTerminalSMC, SuperTwistingSMC
 from .lqr import LQR, linearise
 from .mpc import LinearMPC
+from .nmpc import NonlinearMPC
 from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
 
 BASELINES: dict[str, Callable[[Any], Controller]] = {
@@ -41,16 +43,17 @@ BASELINES: dict[str, Callable[[Any], Controller]] = {
     "sta": SuperTwistingSMC.from_env,
     "ntsmc": NonsingularTerminalSMC.from_env,
     "lmpc": LinearMPC.from_env,
+    "nmpc": NonlinearMPC.from_env,
 }
 
 DEFAULT_BASELINES: tuple[str, ...] = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
 """The baselines that the studies run when no ``--policies`` is given (``baselines/evaluate.py``,
 ``baselines/robustness.py``, the learning curves' reference lines), in table order; the others of
-``BASELINES`` (``sta``, ``ntsmc``, ``lmpc``) run when named."""
+``BASELINES`` (``sta``, ``ntsmc``, ``lmpc``, ``nmpc``) run when named."""
 
 
 __all__ = [
     "BASELINES", "DEFAULT_BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC",
-    "DiagnosticController", "LinearMPC", "NonsingularTerminalSMC", "PendulumSMC", "Policy", "SuperTwistingSMC",
-    "env_settings", "linearise",
+    "DiagnosticController", "LinearMPC", "NonlinearMPC", "NonsingularTerminalSMC", "PendulumSMC", "Policy",
+    "SuperTwistingSMC", "env_settings", "linearise",
 ]
