@@ -9,8 +9,9 @@ needs microseconds, whatever its success rate.
 
 A time is a measurement, not a function of the seeds: it depends on the machine, its load and the
 batch size. It is therefore kept apart from everything reproducible. The evaluation writes it to
-``compute.csv`` (:func:`write_compute_csv`), beside ``summary.csv``, whose bytes do not depend on
-the machine, the backend or a resumed run; ``compute.csv`` is outside that contract (a resumed run
+``compute.csv`` (:func:`write_compute_csv`) and ``compute.md`` (:func:`write_compute_markdown`;
+``smc-gym evaluate`` also prints the table), beside ``summary.csv``, whose bytes do not depend on
+the machine, the backend or a resumed run; the compute files are outside that contract (a resumed run
 keeps the kept jobs' times, measured when they ran, and times the rest anew).
 """
 
@@ -56,6 +57,37 @@ def compute_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def compute_text(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The rows as plain aligned text, one line per policy and one column per task, each cell
+    ``median / p99`` in us per env-step (``-``: not run there); per-seed rows left out (their
+    algorithm's row pools them). ``""`` without rows."""
+    from .tables import is_seed_row
+
+    chosen = [r for r in rows if not is_seed_row(r)]
+    if not chosen:
+        return ""
+    tasks = list(dict.fromkeys(r["task"] for r in chosen))
+    policies = list(dict.fromkeys(r["policy"] for r in chosen))
+    table = {(r["task"], r["policy"]): r for r in chosen}
+    lines = [["policy", *tasks]]
+    lines += [[policy, *(f"{table[(t, policy)]['compute_us_median']:.3g} / {table[(t, policy)]['compute_us_p99']:.3g}"
+                         if (t, policy) in table else "-" for t in tasks)] for policy in policies]
+    widths = [max(len(line[j]) for line in lines) for j in range(len(lines[0]))]
+    return "\n".join("  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(line, widths)))
+                     for line in lines) + "\n"
+
+
+def write_compute_markdown(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
+    """Write ``compute.md``: a heading, how the numbers are measured, and :func:`compute_markdown`."""
+    text = ("# Compute per control step\n\n"
+            "Microseconds of each policy's `predict` per env-step: the wall time of each call over the "
+            "number of envs it acted for, batched as the evaluation runs it (every episode of a task's "
+            "scenarios in one call), median and 99th percentile over the calls (`smc_gym/compute.py`). "
+            "A measurement of this machine under its load at the time, not a function of the seeds.\n\n"
+            + compute_markdown(rows))
+    return atomic_write(path, lambda f: f.write(text))
+
+
 def write_compute_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
     """Write the rows to a CSV file atomically (columns :data:`COMPUTE_COLUMNS`, floats with 4
     significant digits: a timing is not more precise than that)."""
@@ -83,5 +115,5 @@ def read_compute_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return rows
 
 
-__all__ = ["COMPUTE_COLUMNS", "compute_markdown", "compute_row", "compute_rows", "read_compute_csv",
-           "write_compute_csv"]
+__all__ = ["COMPUTE_COLUMNS", "compute_markdown", "compute_row", "compute_rows", "compute_text", "read_compute_csv",
+           "write_compute_csv", "write_compute_markdown"]

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import chapter2, checkpoints
-from .compute import compute_rows, write_compute_csv
+from .compute import compute_rows, write_compute_csv, write_compute_markdown
 from .config import EnvConfig
 from .controllers import BASELINES, DEFAULT_BASELINES
 from .evaluation import DEFAULT_SEED, check_not_a_class, compare, env_kwargs_of, episode_seeds, make_env, run_batch
@@ -634,15 +634,15 @@ def report_preamble(n_episodes: int, seed: int, command: str, labels: Iterable[s
             "of the force per second. `-`: does not apply. All metrics: `summary.csv` (columns: "
             "`smc_gym/tables.py`); formulas: `smc_gym/metrics.py`. Each policy's compute per control step "
             "(microseconds of `predict` per env-step, median and 99th percentile over its calls, batched as the "
-            "evaluation runs it): `compute.csv` (`smc_gym/compute.py`), a measurement of this machine that this "
-            "file leaves out so that its bytes depend only on the seeds.\n\n")
+            "evaluation runs it): `compute.md` and `compute.csv` (`smc_gym/compute.py`), a measurement of this "
+            "machine that this file leaves out so that its bytes depend only on the seeds.\n\n")
 
 
 def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes: int, seed: int, command: str,
                  figures: bool = True, progress: Callable[[str], None] | None = None,
                  jobs: int | None = 1, reference: str | None = None,
                  specs: Mapping[str, PolicySpec] | None = None) -> list[Path]:
-    """Write ``summary.csv``, ``paired.csv``, ``summary.md``, ``compute.csv`` (where ``result`` has
+    """Write ``summary.csv``, ``paired.csv``, ``summary.md``, ``compute.csv`` and ``compute.md`` (where ``result`` has
     compute samples: each policy's per-step compute, :mod:`smc_gym.compute`) and (``figures``) the
     PNGs under ``out_dir/figures``, each atomically. Returns the written paths.
 
@@ -667,7 +667,8 @@ def write_report(result: GridResult, out_dir: str | os.PathLike[str], n_episodes
                                + "\n" + paired_section(paired, reference)
                                + "\n## All runs\n\n" + summary_markdown(result.rows, keys=SEED_LABEL_KEYS))]
     if result.compute:
-        paths.append(write_compute_csv(compute_rows(result.compute), out / "compute.csv"))
+        compute = compute_rows(result.compute)
+        paths += [write_compute_csv(compute, out / "compute.csv"), write_compute_markdown(compute, out / "compute.md")]
     if not figures:
         return paths
     drawings = figure_jobs(result)

@@ -30,6 +30,8 @@ ROWS = [
     "ASMC predict 1024 envs vs native env step",
     "ASMC compiled law 80 envs vs numpy law", "ASMC compiled law 1000 envs vs numpy law",
     "STA compiled law 1000 envs vs numpy law", "NTSMC compiled law 1000 envs vs numpy law",
+    "LMPC predict 1000 envs vs LQR predict", "LMPC predict 1000 envs vs 100 us budget",
+    "NMPC predict 4 envs vs LMPC predict",
     "evaluation harness vector vs lockstep backend",
     "robustness sweep one batch vs one run per level",
     "robustness sweep summaries vs full record",
@@ -53,7 +55,7 @@ def test_quick_run_prints_every_row_with_a_ratio(tmp_path: Path) -> None:
     for label in ROWS:
         matching = [line for line in lines if line.startswith(label + " ")]
         assert len(matching) == 1, label
-        ratio = re.search(r"\s(\d+\.\d+)x", matching[0])
+        ratio = re.search(r"\s(\d+\.\d+(?:e[-+]\d+)?)x", matching[0])
         assert ratio is not None and float(ratio.group(1)) > 0, matching[0]
     assert "Model name" not in result.stdout and "cores" in lines[0]  # the machine line
     assert "not judged" in result.stdout and "MISSED" not in result.stdout  # quick runs judge no target

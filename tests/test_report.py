@@ -152,7 +152,7 @@ def test_report_files(grids, tmp_path):
     assert "thesis_square_fixed_vs_adaptive.png" in names and "thesis_stabilise_phase.png" in names
     assert "metrics_square.png" in names and "overlay_stabilise_nominal.png" in names
     paths = write_report(one, tmp_path, 2, 3, "python baselines/evaluate.py --seed 3", figures=False)
-    assert [p.name for p in paths] == ["summary.csv", "paired.csv", "summary.md", "compute.csv"]
+    assert [p.name for p in paths] == ["summary.csv", "paired.csv", "summary.md", "compute.csv", "compute.md"]
     rows = read_summary_csv(tmp_path / "summary.csv")
     assert len(rows) == 12 and rows[0]["rmse_x_mean"] == pytest.approx(one.rows[0]["rmse_x_mean"], rel=1e-5)
     md = (tmp_path / "summary.md").read_text()

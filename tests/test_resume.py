@@ -79,13 +79,15 @@ def stop_midway(args: list[str], cwd: Path, sig: int, env: dict | None = None) -
 def outputs(cwd: Path) -> dict[str, bytes]:
     """Every file the run wrote under --out (the job store aside): relative path -> bytes. compute.csv
     (the policies' measured compute per step, smc_gym/compute.py) is outside the byte-identical
-    contract: a timing is not a function of the seeds; it is checked to exist, with its rows."""
+    contract (and compute.md, its table): a timing is not a function of the seeds; it is checked to exist,
+    with its rows."""
     root = cwd / OUT
     files = {p.relative_to(root).as_posix(): p for p in sorted(root.rglob("*"))
              if p.is_file() and ".jobs" not in p.relative_to(root).parts}
     if "compute.csv" in files:
         rows = read_compute_csv(files.pop("compute.csv"))
         assert rows and all(row["calls"] > 0 and row["compute_us_median"] > 0 for row in rows), rows
+        assert "| policy |" in files.pop("compute.md").read_text()
     return {name: p.read_bytes() for name, p in files.items()}
 
 

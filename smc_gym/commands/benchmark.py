@@ -23,6 +23,8 @@ Rows (``ratio`` = our rate / the peer's rate, higher is better for us):
   1000 envs, against the numpy law it copies (``Controller.predict``, which
   runs ``compute_action``) on the same observations; the same at 1000 envs for
   ``SuperTwistingSMC`` and ``NonsingularTerminalSMC`` (``sta``, ``ntsmc``);
+* the linear MPC's ``predict`` per env-step at 1000 envs against LQR's and against its 100 us
+  budget, and the nonlinear MPC's at 4 envs against the linear MPC's (:func:`bench_mpc`);
 * the evaluation harness on 100 seeds, its vector env backend against the
   lockstep loop over single envs;
 * a robustness sweep's cells (8 levels x 20 seeds) run as one batch of envs
@@ -78,6 +80,7 @@ TARGETS: dict[str, float] = {
     "vector 4096 envs vs CartPoleVectorEnv": 1.0,
     "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
     "PPO 16 envs rollouts native vs DummyVecEnv": 1.5,
+    "LMPC predict 1000 envs vs 100 us budget": 1.0,
 }
 VECTOR_SIZES = (1, 16, 64, 1024, 4096)
 SYNC_SIZES = (1, 64, 1024)  # SyncVectorEnv of 4096 single envs would take minutes per row
@@ -457,6 +460,50 @@ def bench_sweep_record(quick: bool, rounds: int) -> Row:
                t_full / t_summary)
 
 
+# The linear MPC's per-step budget (issue 25): us per env-step, batched at MPC_ENVS envs.
+LMPC_BUDGET_US = 100.0
+MPC_ENVS = 1000
+NMPC_ENVS = 4  # one CasADi solve per env: a few envs are enough to time it
+
+
+def bench_mpc(quick: bool, rounds: int) -> list[Row]:
+    """The model predictive controllers' ``predict`` per env-step on the observations of
+    :func:`_asmc_observations` (the stabilise task's first 16 steps under random forces, where the
+    force bound binds on a third to a half of the linear MPC's plans: its expensive case): ``lmpc`` at
+    1000 envs against ``lqr`` at 1000 envs (the same weights; LQR is one matrix product), the same
+    ``lmpc`` time against its budget of :data:`LMPC_BUDGET_US` (a fixed number, not a peer), and
+    ``nmpc`` (one SQP per env, warm-started by shifting) against ``lmpc`` at :data:`NMPC_ENVS` envs."""
+    from smc_gym.controllers import BASELINES
+
+    env, lmpc, observations = _asmc_observations(MPC_ENVS, "lmpc")
+    lqr, nmpc = BASELINES["lqr"](env), BASELINES["nmpc"](env)
+    env.close()
+    steps = 1 if quick else 4
+    episode_start = np.zeros(MPC_ENVS, dtype=bool)
+
+    def block(policy: Any, n: int) -> Callable[[], int]:
+        def run() -> int:
+            state = None
+            for k in range(steps):
+                obs = observations[k % len(observations)][:n]
+                _, state = policy.predict(obs, state, episode_start[:n], True)
+            return steps * n
+        return run
+
+    lmpc.predict(observations[0][:1])  # the solver object is made at the first call, not timed
+    nmpc.predict(observations[0][:1])
+    t_lmpc, t_lqr = best_of_passes([block(lmpc, MPC_ENVS), block(lqr, MPC_ENVS)], rounds)
+    t_nmpc, t_lmpc_few = best_of_passes([block(nmpc, NMPC_ENVS), block(lmpc, NMPC_ENVS)], max(1, rounds // 5))
+    us = 1e6
+    budget = f"LMPC predict {MPC_ENVS} envs vs {LMPC_BUDGET_US:g} us budget"
+    return [Row(f"LMPC predict {MPC_ENVS} envs vs LQR predict", t_lmpc * us, t_lqr * us, "us/env-step",
+                t_lqr / t_lmpc),
+            Row(budget, t_lmpc * us, LMPC_BUDGET_US, "us/env-step", LMPC_BUDGET_US / (t_lmpc * us),
+                TARGETS.get(budget)),
+            Row(f"NMPC predict {NMPC_ENVS} envs vs LMPC predict", t_nmpc * us, t_lmpc_few * us, "us/env-step",
+                t_lmpc_few / t_nmpc)]
+
+
 def bench_trained_predict(quick: bool, rounds: int) -> Row:
     """The shipped PPO (square task) on a batch of 700 observations (a sweep's
     batch): TrainedPolicy's direct forward pass against SB3's ``model.predict``
@@ -688,8 +735,10 @@ def machine() -> str:
 def format_row(row: Row, quick: bool = False) -> str:
     verdict = "(quick run)" if quick else ("met" if row.met else "MISSED")
     target = "" if row.target is None else f">= {row.target:g}x {verdict}"
+    # A ratio far below 1 (the MPCs against LQR) keeps its digits in scientific notation.
+    ratio = f"{row.ratio:>8.3f}" if row.ratio >= 0.01 else f"{row.ratio:>8.2e}"
     return (f"{row.label:42s} {row.ours:>13.4g} {row.peer:>13.4g} {row.unit:12s} "
-            f"{row.ratio:>8.3f}x  {target}")
+            f"{ratio}x  {target}")
 
 
 HEADER = f"{'benchmark':42s} {'ours':>13s} {'peer':>13s} {'unit':12s} {'ratio':>9s}  target"
@@ -706,6 +755,7 @@ def run(quick: bool, rounds: int) -> list[Row]:
         *[(f"predict {n}", lambda n=n: bench_predict(n, quick, rounds)) for n in (1, 1024)],
         *[(f"compiled law {n}", lambda n=n: bench_compiled_law(n, quick, rounds)) for n in COMPILED_LAW_SIZES],
         *[(f"{b} compiled law 1000", lambda b=b: bench_compiled_law(1000, quick, rounds, b)) for b in ("sta", "ntsmc")],
+        ("MPC", lambda: bench_mpc(quick, max(1, rounds // 3))),
         ("evaluation", lambda: bench_evaluation(quick, max(1, rounds // 3))),
         ("sweep batch", lambda: bench_sweep_batch(quick, max(1, rounds // 3))),
         ("sweep record", lambda: bench_sweep_record(quick, max(1, rounds // 3))),

@@ -84,6 +84,7 @@ from smc_gym.commands.common import (
     warn_unused,
     without_resume,
 )
+from smc_gym.compute import compute_rows, compute_text
 from smc_gym.controllers import BASELINES
 from smc_gym.evaluation import DEFAULT_SEED
 from smc_gym.extras import require
@@ -265,8 +266,12 @@ def _overview(args: argparse.Namespace, result: Any, paths: list[Path]) -> str:
              overview_text(rows, scenario).rstrip("\n"), "",
              f"Every metric, scenario and training seed, with 95 % intervals: {args.out / 'summary.csv'}, "
              f"{args.out / 'summary.md'}; paired differences against {_reference(args, rows)}: "
-             f"{args.out / 'paired.csv'}; each policy's compute per control step (us per env-step, median and "
-             f"99th percentile, measured on this machine): {args.out / 'compute.csv'}"]
+             f"{args.out / 'paired.csv'}"]
+    if result.compute:
+        lines += ["", "Compute per control step [us per env-step], median / 99th percentile over the calls of predict "
+                  "(batched as run here; measured on this machine, not reproducible):", "",
+                  compute_text(compute_rows(result.compute)).rstrip("\n"), "",
+                  f"The same in {args.out / 'compute.md'}, {args.out / 'compute.csv'}"]
     figures = [p for p in paths if p.suffix == ".png"]
     first = first_figures(figures)
     if first:
