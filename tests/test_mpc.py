@@ -155,3 +155,18 @@ def test_a_large_state_plans_every_force_within_the_bound(scale: float) -> None:
     assert np.abs(plans).max() <= 1.0 + 1e-7  # every planned force, not only the applied one, is feasible
     action, _ = mpc.predict(e)
     assert np.abs(action).max() <= 1.0 and np.mean(np.abs(action) == 1.0) > 0.5  # mostly saturated at this size
+
+
+def test_the_proxsuite_fallback_gives_the_active_set_methods_solution(monkeypatch) -> None:
+    """With no active-set iteration allowed every bound env goes to proxsuite: the two methods
+    (an exact active-set fixed point, an interior proximal method) agree."""
+    import smc_gym.controllers.mpc as mpc_module
+
+    rng = np.random.default_rng(5)
+    e = rng.normal(size=(24, 4)) * [0.5, 1.0, 1.0, 1.0]
+    mpc = LinearMPC()
+    active_set = mpc.plan(e)
+    monkeypatch.setattr(mpc_module, "ACTIVE_SET_ITERATIONS", 0)
+    fallback = mpc.plan(e)
+    assert np.sum(np.abs(active_set).max(axis=1) >= 1.0 - 1e-9) >= 8  # many envs are bound
+    np.testing.assert_allclose(fallback, active_set, atol=1e-7)

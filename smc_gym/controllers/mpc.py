@@ -25,8 +25,19 @@ Two facts make it cheap and exact:
 
 * the QP is convex, so where the unconstrained minimiser ``-H^-1 F e_0`` (one matrix product for
   the whole batch) lies inside the box, it *is* the QP's solution: no solver call;
-* elsewhere (a bound active somewhere on the horizon) proxsuite's dense solver solves the QP with
-  the box as its box constraints, to ``eps_abs = 1e-9``; one solver object holds ``H`` for every env.
+* elsewhere (a bound active somewhere on the horizon) a primal-dual active-set method
+  (:func:`box_qp_active_set`) solves every such env's QP at once, from the unconstrained plan,
+  with one small linear system of the active set's size per env and iteration (2-5 iterations):
+  its fixed point satisfies the KKT conditions exactly, so it is the QP's solution, not an
+  approximation. An env whose active sets have not settled in :data:`ACTIVE_SET_ITERATIONS` goes to
+  proxsuite's dense solver (the box as its box constraints, ``eps_abs = 1e-9``; one solver object
+  holds ``H`` for every env).
+
+Why not proxsuite for every env: one proxsuite solve per env costs a millisecond on this loaded
+2-core machine (1.1 ms at load average 10, five iterations), which at 1000 envs with a third of
+them bound is 405 us per env-step; the batched active-set method costs 32 us per env-step on the
+same observations in the same run (``benchmarks/run.py``'s LMPC rows). proxsuite's own batch
+(``solve_in_parallel``) needs one QP object per env, whose set-up alone cost 7.5 ms each there.
 
 With the DARE terminal cost the unconstrained MPC is the discrete LQR for every horizon (the
 terminal cost is the exact cost-to-go of the unconstrained problem), so the MPC differs from the
@@ -94,11 +105,67 @@ def _rows_times(e: np.ndarray, M: np.ndarray) -> np.ndarray:
     return out
 
 
+# The primal-dual active-set iterations before a row is handed to proxsuite: it stops in a few
+# (2-5 on the evaluation's states) where it converges.
+ACTIVE_SET_ITERATIONS = 25
+
+
+def box_qp_active_set(H_inv: np.ndarray, plans: np.ndarray,
+                      iterations: int = ACTIVE_SET_ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+    """``min 1/2 a' H a + g' a`` on ``[-1, 1]^N`` for each row, by the primal-dual active-set method
+    (Hintermueller, Ito, Kunisch, SIAM J. Optim. 13, 2003), all rows at once, from each row's
+    unconstrained minimiser ``u = -H^-1 g`` (``plans``) and ``H_inv = H^-1``.
+
+    With the actions of an active set ``A`` fixed on their bounds ``s_A``, the minimiser is
+    ``a = u - H_inv[:, A] nu`` with ``H_inv[A, A] nu = u_A - s_A``, and ``nu`` are the bounds'
+    multipliers (``lam = -(H a + g)`` is ``nu`` on ``A``, zero elsewhere): one small system of the
+    active set's size per row, not one of the horizon's. The next active sets are ``a + lam > 1``
+    and ``a + lam < -1``. A row whose sets repeat satisfies the KKT conditions of the convex QP
+    (free actions inside the box, each multiplier of its bound's sign), so its ``a`` is the QP's
+    unique solution.
+
+    Returns ``(a, converged)``; rows not ``converged`` within ``iterations`` hold their last iterate.
+    Every row's bits are the same in a batch of any size (sums written out per column, one LAPACK
+    solve per row).
+    """
+    m, n = plans.shape
+    upper, lower = plans > 1.0, plans < -1.0
+    a = np.clip(plans, -1.0, 1.0)
+    converged = np.zeros(m, dtype=bool)
+    todo = np.arange(m)
+    for _ in range(iterations):
+        if todo.size == 0:
+            break
+        up, lo, u = upper[todo], lower[todo], plans[todo]
+        active = up | lo
+        k = int(active.sum(axis=1).max())
+        # Each row's active indices first (stable order), padded with inactive ones masked out.
+        order = np.argsort(~active, axis=1, kind="stable")[:, :k]
+        valid = np.take_along_axis(active, order, axis=1)
+        bound = np.where(np.take_along_axis(up, order, axis=1), 1.0, -1.0)
+        S = H_inv[order[:, :, None], order[:, None, :]]
+        S = np.where(valid[:, :, None] & valid[:, None, :], S, 0.0) + np.eye(k) * ~valid[:, :, None]
+        rhs = np.where(valid, np.take_along_axis(u, order, axis=1) - bound, 0.0)
+        nu = np.linalg.solve(S, rhs[:, :, None])[:, :, 0] if k else np.zeros((todo.size, 0))
+        x = u.copy()
+        for j in range(k):
+            x -= nu[:, j:j + 1] * H_inv[order[:, j]]
+        lam = np.zeros_like(x)
+        np.put_along_axis(lam, order, np.where(valid, nu, 0.0), axis=1)
+        new_up, new_lo = x + lam > 1.0, x + lam < -1.0
+        done = np.all(new_up == up, axis=1) & np.all(new_lo == lo, axis=1)
+        a[todo] = x
+        converged[todo[done]] = True
+        upper[todo], lower[todo] = new_up, new_lo
+        todo = todo[~done]
+    return a, converged
+
 class LinearMPC(Controller):
     """Linear MPC with the force bound as a constraint, on the nominal linearisation (module docstring).
 
-    Stateless: the QP depends on the current observation only (no warm start is kept: from
-    proxsuite's default initial guess it converges in about 5 iterations). No diagnostics.
+    Stateless: the QP depends on the current observation only (no warm start is kept: the
+    active-set method starts from the unconstrained plan, which is the exact solution's shape in
+    most steps). No diagnostics.
 
     Args:
         Q: state weight, (4, 4) symmetric positive semi-definite or 4 diagonal entries (default:
@@ -133,6 +200,7 @@ class LinearMPC(Controller):
         self.H, self.F = condense(self.Ad, self.Bd, self.Q, r, self.P, self.horizon)
         # Row k: the unconstrained minimiser's a_k per unit of e0.
         self.plan_gain = -np.linalg.solve(self.H, self.F)
+        self.H_inv = np.linalg.inv(self.H)
         self._solver: Any = None
         self._check_solver_installed()
 
@@ -163,11 +231,15 @@ class LinearMPC(Controller):
         plans = _rows_times(e, self.plan_gain)
         bound = np.flatnonzero(np.abs(plans).max(axis=1) > 1.0)
         if bound.size:
-            qp = self.solver()
-            for row, g in zip(bound.tolist(), _rows_times(e[bound], self.F)):
-                qp.update(g=g)
-                qp.solve()
-                plans[row] = qp.results.x
+            solved, converged = box_qp_active_set(self.H_inv, plans[bound], ACTIVE_SET_ITERATIONS)
+            plans[bound] = solved
+            if not converged.all():
+                qp = self.solver()
+                g = _rows_times(e[bound[~converged]], self.F)
+                for row, g_row in zip(bound[~converged].tolist(), g):
+                    qp.update(g=g_row)
+                    qp.solve()
+                    plans[row] = qp.results.x
         return plans
 
     def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
@@ -178,4 +250,4 @@ class LinearMPC(Controller):
         return f"LinearMPC(name={self.name!r}, horizon={self.horizon}, R={self.R}, dt={self.dt})"
 
 
-__all__ = ["DEFAULT_HORIZON", "LinearMPC", "condense", "zero_order_hold"]
+__all__ = ["ACTIVE_SET_ITERATIONS", "DEFAULT_HORIZON", "LinearMPC", "box_qp_active_set", "condense", "zero_order_hold"]
