@@ -357,7 +357,8 @@ def test_baselines_registry() -> None:
     assert not hasattr(policies["lqr"], "predict_with_diagnostics")
 
 
-@pytest.mark.parametrize("name", list(BASELINES))
+# nmpc: one SQP per env and step at these wide states; tests/test_nmpc.py checks the same on fewer steps.
+@pytest.mark.parametrize("name", [n for n in BASELINES if n != "nmpc"])
 def test_batched_predict_equals_single_calls(name: str) -> None:
     policy = _policies()[name]
     rng = np.random.default_rng(3)
@@ -545,7 +546,8 @@ def test_from_env_reads_nominal_parameters() -> None:
 # -------------------------------------------------------------- evaluate_policy
 
 
-@pytest.mark.parametrize("name", list(BASELINES))
+# nmpc: about 36 s (one SQP per env and step), so with the slow tests.
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "nmpc" else n for n in BASELINES])
 def test_evaluate_policy(name: str) -> None:
     """SB3's evaluate_policy on one env and on a DummyVecEnv of three; the
     episodes' returns equal those of this module's own rollout on the same seeds."""

@@ -75,6 +75,22 @@ def test_warm_start_memory_is_per_env_and_reset_by_an_episode_start() -> None:
         nmpc.predict(e, np.zeros(2))
 
 
+def test_batched_predict_equals_single_calls_bit_for_bit() -> None:
+    """The contract of tests/test_controllers.py's test of the same name, on 3 steps of 3 envs: the
+    warm start is per env, so a batch's rows are the single envs' calls, memory included."""
+    nmpc = NonlinearMPC()
+    rng = np.random.default_rng(3)
+    batch_state, single_states = None, [None] * 3
+    for step in range(3):
+        obs = rng.uniform([-0.6, -1, -2, -1], [0.6, 1, 2, 1], size=(3, 4)).astype(np.float32)
+        starts = np.array([step == 0, step == 2, False])
+        action, batch_state = nmpc.predict(obs, batch_state, starts)
+        for i in range(3):
+            a_i, single_states[i] = nmpc.predict(obs[i], single_states[i], starts[i])
+            np.testing.assert_array_equal(a_i, action[i])
+            np.testing.assert_array_equal(single_states[i], batch_state[i:i + 1])
+
+
 @pytest.mark.slow
 def test_nmpc_stabilises_a_large_angle_where_the_linear_laws_fail() -> None:
     """From 0.9 rad at rest, LQR and the linear MPC (both saturated at once, both planning on the

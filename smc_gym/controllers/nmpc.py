@@ -52,6 +52,11 @@ from .mpc import DEFAULT_HORIZON, LinearMPC
 # action the env receives.
 SOLVER_TOL = 1e-8
 
+# The SQP iterations per solve at most: warm-started in closed loop it converges in 2-5, a fresh
+# episode from the linear MPC's plan in about 5; the cap bounds the time of a state it cannot
+# bring back (the iterate's first move is still applied, and counted in ``failures``).
+SQP_ITERATIONS = 20
+
 
 class NonlinearMPC(Controller):
     """Nonlinear MPC with the force bound as a constraint, on the nominal model (module docstring).
@@ -169,7 +174,9 @@ class NonlinearMPC(Controller):
         return ca.nlpsol("nmpc", "sqpmethod", program, {
             "qpsol": "qrqp", "qpsol_options": quiet, "print_time": False, "print_header": False,
             "print_iteration": False, "print_status": False, "tol_pr": SOLVER_TOL, "tol_du": SOLVER_TOL,
-            "error_on_fail": False})
+            "max_iter": SQP_ITERATIONS, "error_on_fail": False,
+            # An iterate that overflows is a failed solve, counted in failures; not a message per step.
+            "show_eval_warnings": False})
 
     def _cold_guess(self, e: np.ndarray) -> np.ndarray:
         """A fresh episode's initial guess: the linear MPC's plan and its states on the linearisation."""
@@ -222,4 +229,4 @@ class NonlinearMPC(Controller):
                 f"dt={self.dt})")
 
 
-__all__ = ["NonlinearMPC", "SOLVER_TOL"]
+__all__ = ["SOLVER_TOL", "SQP_ITERATIONS", "NonlinearMPC"]
