@@ -67,7 +67,8 @@ def test_quick_run_prints_every_row_with_a_ratio(tmp_path: Path) -> None:
     targets = {row["label"]: row["target"] for row in payload["rows"] if row["target"] is not None}
     assert targets == {"single env vs CartPole-v1": 1.0, "vector 1024 envs vs CartPoleVectorEnv": 1.0,
                        "vector 4096 envs vs CartPoleVectorEnv": 1.0, "vector 1024 envs vs SyncVectorEnv(ours)": 20.0,
-                       "PPO 16 envs rollouts native vs DummyVecEnv": 1.5}
+                       "PPO 16 envs rollouts native vs DummyVecEnv": 1.5,
+                       "LMPC predict 1000 envs vs 100 us budget": 1.0}
     assert payload["profile"] == profile
     assert not list(tmp_path.glob("*.tmp"))  # written atomically, no temp file left
 
