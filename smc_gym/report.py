@@ -354,8 +354,11 @@ def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios:
                     n_episodes: int) -> list[tuple[str, ...]]:
     """A task's scenarios as the jobs of :func:`run_grid`, consecutive ones together: as many as
     fit into :data:`MAX_CELL_ENV_STEPS` env-steps per job. All of a task's scenarios in one job
-    call each policy once per step for all of them, rather than once per scenario."""
-    per_scenario = _n_rollouts(named) * n_episodes * max_steps
+    call each policy once per step for all of them, rather than once per scenario. A policy whose
+    class declares ``step_cost`` (env-steps' worth of work per env-step of its own: the nonlinear
+    MPC's solve per env) counts that many times, so that its scenarios run as separate jobs that
+    workers or a Ray cluster share."""
+    per_scenario = _n_rollouts(named, weighted=True) * n_episodes * max_steps
     size = max(1, min(len(scenarios), MAX_CELL_ENV_STEPS // max(1, per_scenario)))
     n_jobs = -(-len(scenarios) // size)
     size = -(-len(scenarios) // n_jobs)  # as even as the count allows: 4 scenarios in 2 jobs, not 3 + 1
@@ -395,8 +398,18 @@ def _thesis_run(policy: Any, task: str, label: str, seed: int) -> Rollouts:
     return compare({label: policy}, task, "nominal", 1, seed, initial_state=THESIS_INITIAL_STATE)[label]
 
 
-def _n_rollouts(named: Mapping[str, PolicyEntry]) -> int:
-    return sum(len(e.folders) if isinstance(e, TrainedSeeds) else 1 for e in named.values())
+def _n_rollouts(named: Mapping[str, PolicyEntry], weighted: bool = False) -> int:
+    """The rollouts of ``named`` (a trained algorithm's seeds each); ``weighted``: each counted
+    :func:`_step_cost` times."""
+    return sum(len(e.folders) if isinstance(e, TrainedSeeds) else _step_cost(e) if weighted else 1
+               for e in named.values())
+
+
+def _step_cost(entry: Any) -> int:
+    """The ``step_cost`` that a policy (or the class of a factory ``Class.from_env``) declares, else 1."""
+    owner = getattr(entry, "__self__", entry)
+    cost = getattr(owner, "step_cost", 1)
+    return int(cost) if isinstance(cost, (int, float)) and cost >= 1 else 1
 
 
 def _check_grid(scenarios: Sequence[str], jobs: Any) -> None:

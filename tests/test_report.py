@@ -310,6 +310,9 @@ def test_a_tasks_scenarios_share_a_job_as_far_as_its_record_fits():
     assert [len(g) for g in report.scenario_groups(thirty, 6000, [*scenarios, "none2"], 20)] == [2, 2, 1]
     # A scenario larger than a job alone still runs, as one job.
     assert report.scenario_groups(thirty, 6000, scenarios, 100) == [(s,) for s in scenarios]
+    # The nonlinear MPC declares a step cost of 1000: each scenario a job, even at 2 episodes.
+    assert report.scenario_groups({"nmpc": BASELINES["nmpc"], "lqr": BASELINES["lqr"]}, 6000, scenarios, 2) \
+        == [(s,) for s in scenarios]
     trained = TrainedSeeds("ppo", ((0, "a"), (1, "b"), (2, "c")))  # a trained algorithm runs each seed
     assert report.scenario_groups({"ppo": trained}, 1_000_000, scenarios, 1) == [("nominal", "none"),
                                                                                ("noise", "mismatch")]

@@ -57,6 +57,11 @@ SOLVER_TOL = 1e-8
 # bring back (the iterate's first move is still applied, and counted in ``failures``).
 SQP_ITERATIONS = 20
 
+# The SQP's statuses besides success that mean its iterate is the solution: a step too small to
+# move it (at the optimum, the KKT residual's last digits are rounding: a third of the square
+# wave's solves, with a flat stretch of the plan, end so).
+CONVERGED_STATUSES = frozenset({"Search_Direction_Becomes_Too_Small"})
+
 
 class NonlinearMPC(Controller):
     """Nonlinear MPC with the force bound as a constraint, on the nominal model (module docstring).
@@ -77,13 +82,17 @@ class NonlinearMPC(Controller):
     Attributes:
         linear: the :class:`~smc_gym.controllers.mpc.LinearMPC` of the same weights and horizon (its
             ``P`` is the terminal cost; its plan starts a fresh episode's warm start).
-        failures: how many solves did not report success (their action is still the bounded
-            iterate's first move); a count for the user, not part of any result.
+        failures: how many solves did not report success from either start (their action is
+            still the bounded iterate's first move); a count for the user, not part of any result.
     """
 
     name = "NMPC"
     stateful = True
     state_is_gain = False
+    # About a thousand env-steps' worth of work per env-step (a 10-25 ms solve against a step's few
+    # microseconds): the evaluation then gives each of its scenarios a job of its own
+    # (smc_gym.report.scenario_groups), which parallel workers or a Ray cluster share.
+    step_cost = 1000
 
     def __init__(self, Q: Any = None, R: float = DEFAULT_R, horizon: int = DEFAULT_HORIZON, *,
                  model: str = "lagrangian", params: CartPoleParams | None = None, dt: float = 0.01,
@@ -197,19 +206,30 @@ class NonlinearMPC(Controller):
 
     def solve(self, e: np.ndarray, previous: np.ndarray) -> np.ndarray:
         """One env's solution (the flat ``[e_0..e_N, a_0..a_{N-1}]``) for its error ``e`` and its
-        previous solution (NaN: none)."""
-        solver, N = self.solver(), self.horizon
-        guess = self._cold_guess(e) if np.isnan(previous).any() else self._shifted(previous, e)
-        n_states = 4 * (N + 1)
-        lower = np.concatenate([np.full(n_states, -np.inf), -np.ones(N)])
-        upper = np.concatenate([np.full(n_states, np.inf), np.ones(N)])
-        out = solver(x0=guess, p=e, lbx=lower, ubx=upper, lbg=0.0, ubg=0.0)
-        solution = np.asarray(out["x"], dtype=np.float64).ravel()
-        if not solver.stats()["success"]:
+        previous solution (NaN: none).
+
+        The shifted previous solution is the first guess; where the SQP fails from it (a square
+        wave's jump moves ``x - x_d`` by metres between two steps, so the shifted plan starts far
+        from the measurement), a second solve starts from the linear MPC's plan."""
+        fresh = np.isnan(previous).any()
+        solution, success = self._solve_from(self._cold_guess(e) if fresh else self._shifted(previous, e), e)
+        if not success and not fresh:
+            solution, success = self._solve_from(self._cold_guess(e), e)
+        if not success:
             self.failures += 1
         if not np.all(np.isfinite(solution)):  # no usable iterate: the linear MPC's plan instead
             solution = self._cold_guess(e)
         return solution
+
+    def _solve_from(self, guess: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, bool]:
+        solver, N = self.solver(), self.horizon
+        n_states = 4 * (N + 1)
+        lower = np.concatenate([np.full(n_states, -np.inf), -np.ones(N)])
+        upper = np.concatenate([np.full(n_states, np.inf), np.ones(N)])
+        out = solver(x0=guess, p=e, lbx=lower, ubx=upper, lbg=0.0, ubg=0.0)
+        stats = solver.stats()
+        return np.asarray(out["x"], dtype=np.float64).ravel(), bool(stats["success"]) or \
+            stats["return_status"] in CONVERGED_STATUSES
 
     def compute_action(self, obs: np.ndarray, memory: np.ndarray | None) -> ControlStep:
         """Each env's first planned move (one solve per env), on the box, and its solution as memory."""
@@ -229,4 +249,4 @@ class NonlinearMPC(Controller):
                 f"dt={self.dt})")
 
 
-__all__ = ["SOLVER_TOL", "SQP_ITERATIONS", "NonlinearMPC"]
+__all__ = ["CONVERGED_STATUSES", "SOLVER_TOL", "SQP_ITERATIONS", "NonlinearMPC"]
