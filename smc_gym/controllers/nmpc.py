@@ -105,6 +105,7 @@ class NonlinearMPC(Controller):
         self.memory_size = 5 * self.horizon + 4
         self.failures = 0
         self._solver: Any = None
+        self._step: Any = None  # the RK4 step as a CasADi function, made with the solver
         with require("mpc", "NonlinearMPC"):
             import casadi  # noqa: F401
 
@@ -119,7 +120,9 @@ class NonlinearMPC(Controller):
 
     def __getstate__(self) -> dict[str, Any]:
         # The CasADi solver is rebuilt where it is needed: it neither pickles nor has a stable digest.
-        return {**self.__dict__, "_solver": None}
+        state = {**self.__dict__, "_solver": None}
+        state["_step"] = None  # made with the solver
+        return state
 
     # -------------------------------------------------------------- state
 
