@@ -9,14 +9,15 @@ extra       what it adds
 ==========  ==========================================================================
 ``rl``      torch, Stable-Baselines3, PyYAML (and tqdm, rich: SB3's progress bar): trained
             agents (``smc_gym.pretrained``, the checkpoints), ``SmcSB3VecEnv``, training
-``study``   matplotlib, tqdm, pycma and ``rl``: ``baselines/evaluate.py``,
-            ``baselines/robustness.py`` (its worst-case search), the figures and progress bars
+``study``   matplotlib, tqdm, pycma, proxsuite and ``rl``: ``baselines/evaluate.py`` (its
+            linear MPC), ``baselines/robustness.py`` (its worst-case search), the figures and progress bars
 ``ray``     Ray: the ``backend="ray"`` of :mod:`smc_gym.runner`
 ``render``  pygame, moviepy, Pillow: ``render_mode="human"``, ``RecordVideo``,
             the side-by-side GIFs
+``mpc``     proxsuite, CasADi: the model predictive controllers (``lmpc``, ``nmpc``)
 ``docs``    Sphinx, myst-parser, furo: the documentation site
 ``test``    the test suite's tools and every other extra
-``all``     ``rl``, ``study``, ``ray``, ``render`` and ``docs``
+``all``     ``rl``, ``study``, ``ray``, ``render``, ``mpc`` and ``docs``
 ==========  ==========================================================================
 
 A feature imports its optional dependencies inside :func:`require`; when one
@@ -40,7 +41,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 # The extras of pyproject.toml's [project.optional-dependencies] (tests/test_extras.py checks they agree).
-EXTRAS: tuple[str, ...] = ("rl", "study", "ray", "render", "docs", "test", "all")
+EXTRAS: tuple[str, ...] = ("rl", "study", "ray", "render", "mpc", "docs", "test", "all")
 
 
 class MissingExtraError(ImportError):

@@ -23,6 +23,7 @@ from smc_gym.controllers import (
     BASELINES,
     DEFAULT_BASELINES,
     LQR,
+    SWEPT_BASELINES,
     AdaptiveDecoupledSMC,
     Controller,
     ControlStep,
@@ -349,24 +350,27 @@ def _policies(env=None):
 
 def test_baselines_registry() -> None:
     assert list(BASELINES) == ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc",
-                               *OUTPUT_FEEDBACK]
-    # the default studies' list: the new laws run when named (--policies sta,ntsmc)
-    assert DEFAULT_BASELINES == ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
+                               *OUTPUT_FEEDBACK, "lmpc", "nmpc"]
+    # the evaluation's default list, and the robustness study's: the same without the linear MPC
+    assert DEFAULT_BASELINES == ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc",
+                                 "asmc-levant", "lqg", "lmpc")
+    assert SWEPT_BASELINES == DEFAULT_BASELINES[:-1]
     policies = _policies()
     names = {key: p.name for key, p in policies.items()}
     assert names == {"smc": "SMC", "smc-sign": "SMC-sign", "asmc": "ASMC", "asmc-thesis": "ASMC-thesis",
                      "pendulum-smc": "PendulumSMC", "lqr": "LQR", "sta": "STA", "ntsmc": "NTSMC",
-                     "asmc-levant": "ASMC-Levant", "asmc-hgo": "ASMC-HGO", "lqg": "LQG"}
+                     "asmc-levant": "ASMC-Levant", "asmc-hgo": "ASMC-HGO", "lqg": "LQG", "lmpc": "LMPC", "nmpc": "NMPC"}
     assert all(isinstance(policies[name], OutputFeedback) for name in OUTPUT_FEEDBACK)
     assert policies["smc-sign"].switching == "sign" and policies["smc"].switching == "sat"
     assert policies["asmc"].adaptation == "bounded" and policies["asmc-thesis"].adaptation == "thesis"
     assert policies["smc"].K == 10.0 and (policies["smc"].c1, policies["smc"].c2) == (5.0, 0.5)
-    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items() if key not in ("lqr", "lqg"))
-    assert not hasattr(policies["lqr"], "predict_with_diagnostics") and not hasattr(policies["lqg"],
-                                                                                      "predict_with_diagnostics")
+    assert all(hasattr(p, "predict_with_diagnostics") for key, p in policies.items()
+               if key not in ("lqr", "lqg", "lmpc", "nmpc"))
+    assert not any(hasattr(policies[key], "predict_with_diagnostics") for key in ("lqr", "lqg"))
 
 
-@pytest.mark.parametrize("name", FULL_STATE)
+# nmpc: one SQP per env and step at these wide states; tests/test_nmpc.py checks the same on fewer steps.
+@pytest.mark.parametrize("name", [n for n in FULL_STATE if n != "nmpc"])
 def test_batched_predict_equals_single_calls(name: str) -> None:
     policy = _policies()[name]
     rng = np.random.default_rng(3)
@@ -385,13 +389,13 @@ def test_batched_predict_equals_single_calls(name: str) -> None:
             if batch_state is None:
                 assert single_states[i] is None
             else:
-                assert single_states[i].shape == (1,)
+                assert single_states[i].shape == (1, *batch_state.shape[1:])  # one row per env
                 np.testing.assert_array_equal(single_states[i], batch_state[i:i + 1])
     if policy.stateful:
         assert not np.allclose(batch_state, policy.initial_state(n))  # the memory (K_hat, v) did move
 
 
-@pytest.mark.parametrize("name", [n for n in DEFAULT_BASELINES if n != "lqr"])  # sta, ntsmc: tests/test_hosm.py
+@pytest.mark.parametrize("name", ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc"])  # sta, ntsmc: test_hosm.py
 def test_diagnostics_match_predict(name: str) -> None:
     policy = _policies()[name]
     obs = np.array([[0.3, -0.2, 1.0, 0.5], [-0.1, 0.4, -2.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
@@ -508,6 +512,8 @@ def test_finite_action_near_g1_zero(theta: float) -> None:
        gain=st.floats(0.0, 1e300))
 def test_any_finite_observation_gives_valid_action(obs: np.ndarray, gain: float) -> None:
     for name, policy in _POLICIES.items():
+        if name == "nmpc":  # its memory is the previous solution, not a gain: tests/test_nmpc.py
+            continue
         # an output-feedback policy's state is its observer's, not a gain: it starts afresh
         state = np.full(2, gain) if policy.stateful and name not in OUTPUT_FEEDBACK else None
         action, new_state = policy.predict(obs, state)
@@ -553,7 +559,8 @@ def test_from_env_reads_nominal_parameters() -> None:
 # -------------------------------------------------------------- evaluate_policy
 
 
-@pytest.mark.parametrize("name", list(BASELINES))
+# nmpc: about 36 s (one SQP per env and step), so with the slow tests.
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "nmpc" else n for n in BASELINES])
 def test_evaluate_policy(name: str) -> None:
     """SB3's evaluate_policy on one env and on a DummyVecEnv of three; the
     episodes' returns equal those of this module's own rollout on the same seeds."""

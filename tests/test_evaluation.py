@@ -11,7 +11,7 @@ import pytest
 from reference_backends import lockstep, sequential
 
 from smc_gym.config import EnvConfig
-from smc_gym.controllers import BASELINES, DEFAULT_BASELINES
+from smc_gym.controllers import BASELINES
 from smc_gym.disturbances import make_disturbance
 from smc_gym.dynamics import CartPoleParams
 from smc_gym.env import STREAM_DISTURBANCE, STREAM_INITIAL_STATE, STREAM_PARAMS, episode_streams
@@ -439,11 +439,14 @@ def test_a_custom_scenario_labels_the_runs_and_the_tables() -> None:
         run_one(STABILISING, "stabilise", {"disturbance": "noise"}, 1)
 
 
+THESIS_AND_LQR = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
+
+
 def _policies_with_trained(task: str) -> dict:
     from smc_gym.checkpoints import pretrained
 
-    # the default baselines: the assertions on which episodes end early are about them
-    return {**{name: BASELINES[name] for name in DEFAULT_BASELINES}, "ppo": pretrained(task, "ppo", 0),
+    # the thesis family and LQR: the assertions on which episodes end early are about them
+    return {**{name: BASELINES[name] for name in THESIS_AND_LQR}, "ppo": pretrained(task, "ppo", 0),
             "sac": pretrained(task, "sac", 1)}
 
 

@@ -167,8 +167,8 @@ LAWS = {"sta": SuperTwistingSMC.from_env(_ENV), "ntsmc": NonsingularTerminalSMC.
 
 
 def test_registry_and_defaults() -> None:
-    assert list(BASELINES)[6:8] == ["sta", "ntsmc"]
-    assert "sta" not in DEFAULT_BASELINES and "ntsmc" not in DEFAULT_BASELINES
+    assert list(BASELINES)[6:8] == ["sta", "ntsmc"]  # after the thesis family and LQR
+    assert "sta" in DEFAULT_BASELINES and "ntsmc" in DEFAULT_BASELINES
     assert set(DEFAULT_BASELINES) <= set(BASELINES)
     sta, ntsmc = LAWS["sta"], LAWS["ntsmc"]
     assert (sta.name, ntsmc.name) == ("STA", "NTSMC")
@@ -260,18 +260,18 @@ def test_default_tasks_succeed(name: str, task: str) -> None:
     assert np.all(np.isnan(episode_metrics(r)["final_K_hat"]))
 
 
-def test_named_in_the_studies_not_in_their_defaults(tmp_path) -> None:
-    """``--policies sta,ntsmc`` resolves in the evaluation and the robustness study; neither runs by
-    default (the default outputs stay the same)."""
+def test_in_the_studies_by_default_and_by_name(tmp_path) -> None:
+    """Both laws run in the evaluation and the robustness study by default, and alone when named."""
     from smc_gym.commands.robustness import resolve_policies
+    from smc_gym.controllers import SWEPT_BASELINES
     from smc_gym.report import factories, policy_names, resolve_policy_names
 
-    assert not {"sta", "ntsmc"} & set(policy_names(["stabilise"], tmp_path, shipped=False))
+    assert {"sta", "ntsmc"} <= set(policy_names(["stabilise"], tmp_path, shipped=False))
     assert resolve_policy_names(["sta", "ntsmc"], ["stabilise"], tmp_path, shipped=False) == ["sta", "ntsmc"]
     assert factories(["sta", "ntsmc"], "stabilise", tmp_path, shipped=False) == \
         {"sta": BASELINES["sta"], "ntsmc": BASELINES["ntsmc"]}
     said: list[str] = []
     default = resolve_policies(None, ["stabilise"], tmp_path, said.append, shipped=False)["stabilise"]
-    assert list(default) == list(DEFAULT_BASELINES)
+    assert list(default) == list(SWEPT_BASELINES) and {"sta", "ntsmc"} <= set(default)
     chosen = resolve_policies(["sta", "ntsmc"], ["stabilise"], tmp_path, said.append, shipped=False)["stabilise"]
     assert chosen == {"sta": None, "ntsmc": None} and said == []

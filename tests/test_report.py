@@ -152,7 +152,7 @@ def test_report_files(grids, tmp_path):
     assert "thesis_square_fixed_vs_adaptive.png" in names and "thesis_stabilise_phase.png" in names
     assert "metrics_square.png" in names and "overlay_stabilise_nominal.png" in names
     paths = write_report(one, tmp_path, 2, 3, "python baselines/evaluate.py --seed 3", figures=False)
-    assert [p.name for p in paths] == ["summary.csv", "paired.csv", "summary.md"]
+    assert [p.name for p in paths] == ["summary.csv", "paired.csv", "summary.md", "compute.csv", "compute.md"]
     rows = read_summary_csv(tmp_path / "summary.csv")
     assert len(rows) == 12 and rows[0]["rmse_x_mean"] == pytest.approx(one.rows[0]["rmse_x_mean"], rel=1e-5)
     md = (tmp_path / "summary.md").read_text()
@@ -310,6 +310,9 @@ def test_a_tasks_scenarios_share_a_job_as_far_as_its_record_fits():
     assert [len(g) for g in report.scenario_groups(thirty, 6000, [*scenarios, "none2"], 20)] == [2, 2, 1]
     # A scenario larger than a job alone still runs, as one job.
     assert report.scenario_groups(thirty, 6000, scenarios, 100) == [(s,) for s in scenarios]
+    # The nonlinear MPC declares a step cost of 1000: each scenario a job, even at 2 episodes.
+    assert report.scenario_groups({"nmpc": BASELINES["nmpc"], "lqr": BASELINES["lqr"]}, 6000, scenarios, 2) \
+        == [(s,) for s in scenarios]
     trained = TrainedSeeds("ppo", ((0, "a"), (1, "b"), (2, "c")))  # a trained algorithm runs each seed
     assert report.scenario_groups({"ppo": trained}, 1_000_000, scenarios, 1) == [("nominal", "none"),
                                                                                ("noise", "mismatch")]

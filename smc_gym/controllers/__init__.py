@@ -13,6 +13,8 @@ method ``compute_action(obs, memory)`` (``docs/controllers.md`` has an example).
 * :class:`OutputFeedback` (:mod:`.output_feedback`): any of them behind an :class:`Observer`
   (:mod:`.observers`: :class:`LevantDifferentiator`, :class:`HighGainObserver`,
   :class:`KalmanFilter`), on the measured positions only;
+* :class:`LinearMPC` (:mod:`.mpc`) and :class:`NonlinearMPC` (:mod:`.nmpc`), the force bound as a
+  constraint (the ``mpc`` extra: proxsuite, CasADi);
 * :class:`~smc_gym.controllers.trained.TrainedPolicy`, a trained SB3 agent (:mod:`.trained`;
   :func:`smc_gym.checkpoints.load` loads one from its folder).
 
@@ -30,6 +32,8 @@ from typing import Any
 from .base import Controller, ControlStep, DiagnosticController, Policy, env_settings
 from .hosm import NonsingularTerminalSMC, SuperTwistingSMC
 from .lqr import LQR, linearise
+from .mpc import LinearMPC
+from .nmpc import NonlinearMPC
 from .observers import HighGainObserver, KalmanFilter, LevantDifferentiator, Observer
 from .output_feedback import OutputFeedback
 from .smc import AdaptiveDecoupledSMC, DecoupledSMC, PendulumSMC
@@ -48,17 +52,26 @@ BASELINES: dict[str, Callable[[Any], Controller]] = {
     "asmc-hgo": partial(OutputFeedback.from_env, controller=AdaptiveDecoupledSMC, observer=HighGainObserver,
                         name="ASMC-HGO"),
     "lqg": partial(OutputFeedback.from_env, controller=LQR, observer=KalmanFilter, name="LQG"),
+    "lmpc": LinearMPC.from_env,
+    "nmpc": NonlinearMPC.from_env,
 }
 
-DEFAULT_BASELINES: tuple[str, ...] = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr")
-"""The baselines that the studies run when no ``--policies`` is given (``baselines/evaluate.py``,
-``baselines/robustness.py``, the learning curves' reference lines), in table order; the others of
-``BASELINES`` (``sta``, ``ntsmc``, and the output-feedback ``asmc-levant``, ``asmc-hgo``, ``lqg``)
-run when named."""
+DEFAULT_BASELINES: tuple[str, ...] = ("smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr", "sta", "ntsmc",
+                                      "asmc-levant", "lqg", "lmpc")
+"""The baselines that the evaluation runs when no ``--policies`` is given (``baselines/evaluate.py``,
+``smc-gym report``, the learning curves' reference lines), in table order; ``asmc-hgo`` and ``nmpc``
+run when named (``nmpc`` needs seconds per episode: docs/evaluation.md, the MPCs' run time)."""
+
+SWEPT_BASELINES: tuple[str, ...] = tuple(name for name in DEFAULT_BASELINES if name != "lmpc")
+"""The baselines that ``baselines/robustness.py`` runs when no ``--policies`` is given: the
+evaluation's without the linear MPC, whose constrained steps (a batched active-set QP where the
+force bound binds, as it does on most of a sweep's hard levels) cost tens of times a sliding-mode
+law's; ``--policies lmpc`` runs it."""
 
 
 __all__ = [
-    "BASELINES", "DEFAULT_BASELINES", "LQR", "AdaptiveDecoupledSMC", "ControlStep", "Controller", "DecoupledSMC",
-    "DiagnosticController", "HighGainObserver", "KalmanFilter", "LevantDifferentiator", "NonsingularTerminalSMC",
-    "Observer", "OutputFeedback", "PendulumSMC", "Policy", "SuperTwistingSMC", "env_settings", "linearise",
+    "BASELINES", "DEFAULT_BASELINES", "LQR", "SWEPT_BASELINES", "AdaptiveDecoupledSMC", "ControlStep", "Controller",
+    "DecoupledSMC", "DiagnosticController", "HighGainObserver", "KalmanFilter", "LevantDifferentiator", "LinearMPC",
+    "NonlinearMPC", "NonsingularTerminalSMC", "Observer", "OutputFeedback", "PendulumSMC", "Policy",
+    "SuperTwistingSMC", "env_settings", "linearise",
 ]
