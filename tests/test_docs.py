@@ -75,7 +75,8 @@ def test_python_blocks_run(page, tmp_path, monkeypatch):
     namespace: dict = {"__name__": "__doc_example__"}
     for k, code in enumerate(blocks):
         try:
-            exec(compile(code, f"{page.relative_to(ROOT)} block {k + 1}", "exec"), namespace)
+            # dont_inherit: the block runs as a user's script would, without this file's future import
+            exec(compile(code, f"{page.relative_to(ROOT)} block {k + 1}", "exec", dont_inherit=True), namespace)
         except Exception as exc:
             raise AssertionError(f"{page.relative_to(ROOT)}: python block {k + 1} raised "
                                  f"{type(exc).__name__}: {exc}\n{code}") from exc
