@@ -98,16 +98,19 @@ def test_a_job_that_raises_exits_1_naming_its_cell_and_writes_nothing(backend, t
     assert (out / "robustness.csv").read_text() == "earlier,results\n"
 
 
-def test_figure_styles_keep_fifteen_policies_apart() -> None:
-    # One colour per controller or algorithm, a line style per seed: no two policies look alike.
+def test_figure_styles_keep_the_default_runs_policies_apart() -> None:
+    # One colour per controller or algorithm, a line style per seed: no two policies look alike, and no
+    # two families share a colour (the default run: 10 baselines, 5 algorithms of 3 seeds).
     from smc_gym.commands.robustness import policy_styles
+    from smc_gym.controllers import SWEPT_BASELINES
 
-    policies = ["smc", "smc-sign", "asmc", "asmc-thesis", "pendulum-smc", "lqr",
-                *(f"{algo}-seed{k}" for algo in ("ppo", "ppo-dr", "sac") for k in range(3))]
+    algorithms = ("ppo", "ppo-dr", "ppo-pos", "ppo-rarl", "sac")
+    policies = [*SWEPT_BASELINES, *(f"{algo}-seed{k}" for algo in algorithms for k in range(3))]
     styles = policy_styles(policies)
-    assert len({(s["color"], s["linestyle"]) for s in styles.values()}) == len(policies)
+    assert len({(s["color"], s["linestyle"]) for s in styles.values()}) == len(policies) == 25
     assert len({styles[f"sac-seed{k}"]["color"] for k in range(3)}) == 1
-    assert styles["ppo-seed0"]["color"] != styles["ppo-dr-seed0"]["color"]
+    family_colours = [styles[p]["color"] for p in [*SWEPT_BASELINES, *(f"{a}-seed0" for a in algorithms)]]
+    assert len(set(family_colours)) == len(family_colours) == 15
 
 
 # The worst-case searches, quick: one task, one policy, the quick budget, two episodes.

@@ -517,16 +517,24 @@ def write_roa_npz(path: Path, grids: Mapping[tuple[str, str], np.ndarray]) -> Pa
 # --------------------------------------------------------------- figures
 
 
+# matplotlib's tab10, then tab20's lighter shades: the first ten families keep the default cycle's
+# colours, and up to twenty controllers and RL algorithms stay apart.
+FAMILY_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                  "#bcbd22", "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94",
+                  "#f7b6d2", "#c7c7c7", "#dbdb8d", "#9edae5")
+
+
 def policy_styles(policies: Sequence[str]) -> dict[str, dict[str, str]]:
     """One colour per controller or RL algorithm, one line style per training
-    seed: fifteen policies stay apart on ten colours."""
+    seed: the default run's 25 policies (15 families) stay apart."""
     families = list(dict.fromkeys(checkpoints.algorithm_of(p) for p in policies))
     seen: dict[str, int] = {}
     styles = {}
     for policy in policies:
         family = checkpoints.algorithm_of(policy)
         k = seen[family] = seen.get(family, -1) + 1
-        styles[policy] = {"color": f"C{families.index(family) % 10}", "linestyle": ("-", "--", ":", "-.")[k % 4]}
+        styles[policy] = {"color": FAMILY_COLOURS[families.index(family) % len(FAMILY_COLOURS)],
+                          "linestyle": ("-", "--", ":", "-.")[k % 4]}
     return styles
 
 
@@ -539,7 +547,10 @@ def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
     sweep = SWEEPS[name]
     tasks = list(dict.fromkeys(r["task"] for r in rows))
     styles = policy_styles(list(dict.fromkeys(r["policy"] for r in rows)))
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks) + 1.5, 3.8), squeeze=False, sharey=True)
+    n_policies = len(styles)
+    legend_columns = 1 + (n_policies - 1) // 18  # a column holds 18 entries beside a 3.8-inch panel
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks) + 1.5 * legend_columns, 3.8), squeeze=False,
+                             sharey=True)
     for ax, task in zip(axes[0], tasks):
         for policy in dict.fromkeys(r["policy"] for r in rows if r["task"] == task):
             cells = sorted((r for r in rows if r["task"] == task and r["policy"] == policy), key=lambda r: r["level"])
@@ -556,7 +567,7 @@ def sweep_figure(name: str, rows: Sequence[Mapping[str, Any]]) -> Any:
         ax.set_ylim(-0.03, 1.03)
     axes[0][0].set_ylabel("success rate (Wilson 95 %)")
     # Beside the panels, not over the curves.
-    axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5), ncol=legend_columns)
     fig.suptitle(f"{name}: {sweep.description}", fontsize=10)
     fig.tight_layout()
     return fig
