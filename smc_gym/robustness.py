@@ -414,6 +414,20 @@ class BreakingPoint:
         """The policy failed somewhere in the range."""
         return self.first_failure is not None
 
+    def row(self, sweep: str, task: str, policy: str) -> dict[str, Any]:
+        """Its row of ``breaking_points.csv`` for that sweep (or search), task and policy."""
+        return {"sweep": sweep, "task": task, "policy": policy, "direction": self.direction,
+                "breaking_point": self.level, "success": self.success, "success_lo": self.success_lo,
+                "success_hi": self.success_hi, "first_failure": self.first_failure, "in_range": self.in_range}
+
+
+def curves(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str, str], list[Mapping[str, Any]]]:
+    """Cell rows by (sweep, task, policy), in first-seen order, each curve's cells by level."""
+    groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["sweep"], row["task"], row["policy"]), []).append(row)
+    return {key: sorted(cells, key=lambda r: r["level"]) for key, cells in groups.items()}
+
 
 def _walk(direction: str, order: Sequence[int], levels: Sequence[float], successes: Sequence[int],
           episodes: Sequence[int], threshold: float) -> BreakingPoint:

@@ -334,6 +334,21 @@ def bench_compile(quick: bool) -> Row:
     return Row("kernel first run vs cached run", cached, first, "s to 1st step", first / cached)
 
 
+def _predict_block(predict: Callable[..., tuple[np.ndarray, Any]], observations: list[np.ndarray],
+                   steps: int) -> Callable[[], int]:
+    """A timed block: ``steps`` calls of ``predict`` on the observations in turn, its state carried
+    from call to call as an episode's; returns the env-steps it acted for."""
+    n = len(observations[0])
+    episode_start = np.zeros(n, dtype=bool)
+
+    def run() -> int:
+        state = None
+        for k in range(steps):
+            _, state = predict(observations[k % len(observations)], state, episode_start, True)
+        return steps * n
+    return run
+
+
 def _asmc_observations(n: int, baseline: str = "asmc") -> tuple[Any, Any, list[np.ndarray]]:
     """A native vector env of ``n`` envs, a baseline (ASMC) built from it, and 16 steps' observations
     under random forces."""
@@ -376,16 +391,7 @@ def bench_compiled_law(n: int, quick: bool, rounds: int, baseline: str = "asmc")
 
     env, policy, observations = _asmc_observations(n, baseline)
     env.close()
-    steps = _work(quick, n)
-    episode_start = np.zeros(n, dtype=bool)
-
-    def block(predict: Callable[..., tuple[np.ndarray, Any]]) -> Callable[[], int]:
-        def run() -> int:
-            state = None
-            for k in range(steps):
-                _, state = predict(observations[k % len(observations)], state, episode_start, True)
-            return steps * n
-        return run
+    block = partial(_predict_block, observations=observations, steps=_work(quick, n))
 
     policy.predict(observations[0])  # numba's load (or compile) is not timed
     t_compiled, t_numpy = best_of_passes([block(policy.predict), block(partial(Controller.predict, policy))], rounds)
@@ -400,16 +406,7 @@ def bench_output_feedback(n: int, quick: bool, rounds: int, baseline: str, peer:
     env, policy, observations = _asmc_observations(n, baseline)
     env.close()
     _, full_state, _ = _asmc_observations(n, peer)
-    steps = _work(quick, n)
-    episode_start = np.zeros(n, dtype=bool)
-
-    def block(predict: Callable[..., tuple[np.ndarray, Any]]) -> Callable[[], int]:
-        def run() -> int:
-            state = None
-            for k in range(steps):
-                _, state = predict(observations[k % len(observations)], state, episode_start, True)
-            return steps * n
-        return run
+    block = partial(_predict_block, observations=observations, steps=_work(quick, n))
 
     policy.predict(observations[0])  # numba's load (or compile) is not timed
     full_state.predict(observations[0])

@@ -108,6 +108,7 @@ from smc_gym.robustness import (
     SWEEPS,
     UNSWEPT_TASKS,
     breaking_point,
+    curves,
     roa_area,
     roa_job,
     sweeps_job,
@@ -379,19 +380,13 @@ def output_order(rows: Sequence[Mapping[str, Any]], args: argparse.Namespace,
 
 def breaking_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """One row per (sweep, task, policy, direction) from the cell rows."""
-    groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["sweep"], row["task"], row["policy"]), []).append(row)
     out = []
-    for (sweep, task, policy), cells in groups.items():
-        cells = sorted(cells, key=lambda r: r["level"])
+    for (sweep, task, policy), cells in curves(rows).items():
         levels = [c["level"] for c in cells]
         # Every run's levels (full or quick) include the nominal one.
         for bp in breaking_point(levels, [c["successes"] for c in cells], [c["episodes"] for c in cells],
                                  SWEEPS[sweep].harder, SWEEPS[sweep].nominal):
-            out.append({"sweep": sweep, "task": task, "policy": policy, "direction": bp.direction,
-                        "breaking_point": bp.level, "success": bp.success, "success_lo": bp.success_lo,
-                        "success_hi": bp.success_hi, "first_failure": bp.first_failure, "in_range": bp.in_range})
+            out.append(bp.row(sweep, task, policy))
     return out
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from smc_gym.extras import require
-from smc_gym.robustness import SURVIVAL_RATE, breaking_point
+from smc_gym.robustness import SURVIVAL_RATE, breaking_point, curves
 from smc_gym.tasks import TASKS
 from smc_gym.worstcase import (
     FAMILIES,
@@ -166,12 +166,8 @@ def cost(task: str, budget: Budget, episodes: int, fresh: int) -> float:
 def breaking_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per (search, task, policy): the adversarial breaking point (the fresh rates of the worst cases
     found, walked up the bounds) and the grid's on the same fresh episodes (:data:`REFERENCE`)."""
-    groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["sweep"], row["task"], row["policy"]), []).append(row)
     out = []
-    for (sweep, task, policy), cells in groups.items():
-        cells = sorted(cells, key=lambda r: r["level"])
+    for (sweep, task, policy), cells in curves(rows).items():
         reference, prefix = REFERENCE[sweep]
         for name, pre in ((sweep, ""), (reference, prefix)):
             measured = [c for c in cells if c[f"{pre}episodes"] > 0]
@@ -179,9 +175,7 @@ def breaking_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 continue
             (bp,) = breaking_point([c["level"] for c in measured], [c[f"{pre}successes"] for c in measured],
                                    [c[f"{pre}episodes"] for c in measured], "up")
-            out.append({"sweep": name, "task": task, "policy": policy, "direction": bp.direction,
-                        "breaking_point": bp.level, "success": bp.success, "success_lo": bp.success_lo,
-                        "success_hi": bp.success_hi, "first_failure": bp.first_failure, "in_range": bp.in_range})
+            out.append(bp.row(name, task, policy))
     return out
 
 
