@@ -66,16 +66,24 @@ def levant_advance(memory, y, last, shift_on, reference_step, L, dt, l1, l2, out
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _shifted_estimate(memory, y, i, last, shift_on, reference_step, z):
+    """``z``: row ``i``'s estimate, its cart error moved by the reference's step where the measured
+    cart error jumped by more than ``reference_step`` since the last period (the model-based
+    observers' shift, before :meth:`Observer.update` in OutputFeedback)."""
+    for j in range(4):
+        z[j] = memory[i, j]
+    if shift_on:
+        step = y[i, 1] - memory[i, last]
+        if abs(step) > reference_step:
+            z[_CART] = z[_CART] + step
+
+
+@numba.njit(cache=True, error_model="numpy")
 def high_gain_advance(memory, y, force, last, shift_on, reference_step, Phi, Gamma_u, Gamma_y, out):
     """``out[:, :4]``: ``Phi z + Gamma_u u + Gamma_y y`` (HighGainObserver.update) row by row."""
     z = np.empty(4)
     for i in range(memory.shape[0]):
-        for j in range(4):
-            z[j] = memory[i, j]
-        if shift_on:
-            step = y[i, 1] - memory[i, last]
-            if abs(step) > reference_step:
-                z[_CART] = z[_CART] + step
+        _shifted_estimate(memory, y, i, last, shift_on, reference_step, z)
         u = memory[i, force]
         for r in range(4):
             acc = z[0] * Phi[r, 0]
@@ -91,12 +99,7 @@ def kalman_advance(memory, y, force, last, shift_on, reference_step, Ad, Bd, M, 
     z = np.empty(4)
     prior = np.empty(4)
     for i in range(memory.shape[0]):
-        for j in range(4):
-            z[j] = memory[i, j]
-        if shift_on:
-            step = y[i, 1] - memory[i, last]
-            if abs(step) > reference_step:
-                z[_CART] = z[_CART] + step
+        _shifted_estimate(memory, y, i, last, shift_on, reference_step, z)
         u = memory[i, force]
         for r in range(4):
             acc = z[0] * Ad[r, 0]
