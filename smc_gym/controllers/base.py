@@ -115,7 +115,7 @@ SWITCHING = {"sat": sat, "sign": np.sign, "tanh": np.tanh}
 """Switching functions ``sw`` applied to ``S g / phi`` (``sign`` ignores ``phi``)."""
 
 
-def _get_attr(env: Any, name: str) -> Any:
+def env_attribute(env: Any, name: str) -> Any:
     """Attribute ``name`` of the (possibly wrapped, possibly vectorised) env."""
     unwrapped = getattr(env, "unwrapped", None)
     if unwrapped is not None and hasattr(unwrapped, name):
@@ -142,7 +142,7 @@ def check_full_state(env: Any, who: str) -> None:
         ValueError: ``env.observe`` is not ``"state"`` (an env of another kind, without it, passes).
     """
     try:
-        observe = _get_attr(env, "observe")
+        observe = env_attribute(env, "observe")
     except ValueError:
         return
     if observe != "state":
@@ -159,10 +159,11 @@ def env_settings(env: Any) -> dict[str, Any]:
     must agree). Never reads ``env.unwrapped.params`` (the true, possibly
     randomised plant): a controller knows only the nominal model.
     """
-    params = _get_attr(env, "nominal_params")
+    params = env_attribute(env, "nominal_params")
     if not isinstance(params, CartPoleParams):
         raise ValueError(f"env's nominal_params must be a CartPoleParams, got {params!r}")
-    return {"dt": float(_get_attr(env, "dt")), "max_force": float(_get_attr(env, "max_force")), "params": params}
+    return {"dt": float(env_attribute(env, "dt")), "max_force": float(env_attribute(env, "max_force")),
+            "params": params}
 
 
 def env_disturbance_bound(env: Any) -> float:
@@ -170,7 +171,7 @@ def env_disturbance_bound(env: Any) -> float:
     (``inf`` for a plain callable ``d(t)``): design knowledge a controller may use, as it
     uses the nominal plant. An env of another kind, which declares nothing, gives ``inf``."""
     try:
-        return float(_get_attr(env, "disturbance_bound"))
+        return float(env_attribute(env, "disturbance_bound"))
     except ValueError:
         return float("inf")
 
@@ -180,7 +181,7 @@ def env_sensor_noise(env: Any) -> tuple[float, float, float, float]:
     ``obs_noise``): sensor knowledge an observer's design may use, as a controller uses the nominal
     plant. An env of another kind, which declares none, gives zeros."""
     try:
-        config = _get_attr(env, "config")
+        config = env_attribute(env, "config")
     except ValueError:
         return (0.0, 0.0, 0.0, 0.0)
     stds = getattr(config, "obs_noise_std", None)

@@ -53,25 +53,25 @@ ADAPTATION_NONE, ADAPTATION_THESIS, ADAPTATION_BOUNDED = 0.0, 1.0, 2.0
 
 
 @register_jitable(inline="never")
-def _maximum(a: float, b: float) -> float:
+def np_maximum(a: float, b: float) -> float:
     # np.maximum(a, b) for a float b that is not NaN: NaN a propagates, and of
     # two equal values (0.0 and -0.0) numpy returns the second.
     return a if a > b or a != a else b
 
 
 @register_jitable(inline="never")
-def _minimum(a: float, b: float) -> float:
+def np_minimum(a: float, b: float) -> float:
     return a if a < b or a != a else b
 
 
 @register_jitable(inline="never")
-def _clip(x: float, low: float, high: float) -> float:
+def np_clip(x: float, low: float, high: float) -> float:
     # smc_gym.controllers.base.clip: np.minimum(np.maximum(x, low), high)
-    return _minimum(_maximum(x, low), high)
+    return np_minimum(np_maximum(x, low), high)
 
 
 @register_jitable(inline="never")
-def _sign(x: float) -> float:
+def np_sign(x: float) -> float:
     # np.sign: +-1, 0.0 for either zero (never -0.0), NaN for NaN
     if x > 0.0:
         return 1.0
@@ -88,28 +88,28 @@ def _law(source_digest: str) -> Any:
         (surface, c, c1, c2, z_U, phi_z, K_fixed, phi_1, switching, max_force, m_p, m_t, L, g, adaptation,
          dt_eta, dt_sigma, K_min, K_max, state_clip, g1_floor) = constants
         for i in range(obs.shape[0]):
-            e1 = _clip(obs[i, 0], -state_clip, state_clip)
-            e2 = _clip(obs[i, 1], -state_clip, state_clip)
-            e3 = _clip(obs[i, 2], -state_clip, state_clip)
-            e4 = _clip(obs[i, 3], -state_clip, state_clip)
+            e1 = np_clip(obs[i, 0], -state_clip, state_clip)
+            e2 = np_clip(obs[i, 1], -state_clip, state_clip)
+            e3 = np_clip(obs[i, 2], -state_clip, state_clip)
+            e4 = np_clip(obs[i, 3], -state_clip, state_clip)
             f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
             if surface == SURFACE_DECOUPLED:
                 S2 = c2 * e3 + e4
-                z = z_U * _clip(S2 / phi_z, -1.0, 1.0)
+                z = z_U * np_clip(S2 / phi_z, -1.0, 1.0)
                 S1 = c1 * (e1 - z) + e2
             else:
                 S1 = c * e1 + e2
-            g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
+            g1_safe = np_maximum(g1, g1_floor) if g1 >= 0.0 else np_minimum(g1, -g1_floor)
             u_eq = (-c * e2 - f1) / g1_safe
             s = S1 * g1
             K = memory[i] if stateful else K_fixed
             ratio = s / phi_1
-            sw = _clip(ratio, -1.0, 1.0) if switching == SWITCHING_SAT else _sign(ratio)
+            sw = np_clip(ratio, -1.0, 1.0) if switching == SWITCHING_SAT else np_sign(ratio)
             u_switch = -K * sw
             force_unsat = u_eq + u_switch
             if probed:
                 probe[i] = force_unsat
-            action[i, 0] = np.float32(_clip(force_unsat / max_force, -1.0, 1.0))
+            action[i, 0] = np.float32(np_clip(force_unsat / max_force, -1.0, 1.0))
             if stateful:
                 s_abs = abs(s)
                 grow = K + dt_eta * s_abs
@@ -117,7 +117,7 @@ def _law(source_digest: str) -> Any:
                     new_memory[i] = grow
                 else:
                     leak = K - dt_sigma * (K - K_min)
-                    new_memory[i] = _clip(grow if s_abs > phi_1 else leak, K_min, K_max)
+                    new_memory[i] = np_clip(grow if s_abs > phi_1 else leak, K_min, K_max)
 
     return sliding_mode_step
 
@@ -165,7 +165,7 @@ def sliding_mode_step(obs: np.ndarray, memory: np.ndarray | None, constants: tup
 def _lean(e3: float, e4: float, c2: float, z_U: float, phi_z: float) -> tuple[float, float]:
     # S2 = c2 e3 + e4, z = z_U sat(S2 / phi_z): the decoupled design's cart surface and commanded lean
     S2 = c2 * e3 + e4
-    return S2, z_U * _clip(S2 / phi_z, -1.0, 1.0)
+    return S2, z_U * np_clip(S2 / phi_z, -1.0, 1.0)
 
 
 @register_jitable(inline="never")
@@ -174,12 +174,12 @@ def _decoupled_terms(obs: np.ndarray, i: int, c2: float, z_U: float, phi_z: floa
                      ) -> tuple[float, float, float, float, float]:
     # Row i's clipped pole errors e1, e2, the pendulum's f1 and its gain g1 kept off zero, and the
     # commanded lean z: what both higher-order laws start from.
-    e1 = _clip(obs[i, 0], -state_clip, state_clip)
-    e2 = _clip(obs[i, 1], -state_clip, state_clip)
-    e3 = _clip(obs[i, 2], -state_clip, state_clip)
-    e4 = _clip(obs[i, 3], -state_clip, state_clip)
+    e1 = np_clip(obs[i, 0], -state_clip, state_clip)
+    e2 = np_clip(obs[i, 1], -state_clip, state_clip)
+    e3 = np_clip(obs[i, 2], -state_clip, state_clip)
+    e4 = np_clip(obs[i, 3], -state_clip, state_clip)
     f1, g1 = pendulum_terms(e1, e2, m_p, m_t, L, g)
-    g1_safe = _maximum(g1, g1_floor) if g1 >= 0.0 else _minimum(g1, -g1_floor)
+    g1_safe = np_maximum(g1, g1_floor) if g1 >= 0.0 else np_minimum(g1, -g1_floor)
     _, z = _lean(e3, e4, c2, z_U, phi_z)
     return e1, e2, f1, g1_safe, z
 
@@ -194,11 +194,11 @@ def _hosm_laws(source_digest: str) -> Any:
             e1, e2, f1, g1_safe, z = _decoupled_terms(obs, i, c2, z_U, phi_z, m_p, m_t, L, g, state_clip, g1_floor)
             S1 = c1 * (e1 - z) + e2
             u_eq = (-c1 * e2 - f1) / g1_safe
-            sign = _sign(S1)
+            sign = np_sign(S1)
             w = -k1 * np.sqrt(abs(S1)) * sign + memory[i]
             force_unsat = u_eq + w / g1_safe
-            action[i, 0] = np.float32(_clip(force_unsat / max_force, -1.0, 1.0))
-            new_memory[i] = _clip(memory[i] - dt_k2 * sign, -v_max, v_max)
+            action[i, 0] = np.float32(np_clip(force_unsat / max_force, -1.0, 1.0))
+            new_memory[i] = np_clip(memory[i] - dt_k2 * sign, -v_max, v_max)
 
     def terminal(obs, constants, action):
         _ = source_digest
@@ -207,12 +207,12 @@ def _hosm_laws(source_digest: str) -> Any:
         for i in range(obs.shape[0]):
             e1, e2, f1, g1_safe, z = _decoupled_terms(obs, i, c2, z_U, phi_z, m_p, m_t, L, g, state_clip, g1_floor)
             eps = e1 - z
-            sign2 = _sign(e2)
+            sign2 = np_sign(e2)
             abs2 = abs(e2)
             s = eps + sign2 * abs2 ** r / beta
-            accel = -f1 + (-beta_over_r * (sign2 * abs2 ** two_minus_r) - k * _clip(s / phi, -1.0, 1.0))
+            accel = -f1 + (-beta_over_r * (sign2 * abs2 ** two_minus_r) - k * np_clip(s / phi, -1.0, 1.0))
             force_unsat = accel / g1_safe
-            action[i, 0] = np.float32(_clip(force_unsat / max_force, -1.0, 1.0))
+            action[i, 0] = np.float32(np_clip(force_unsat / max_force, -1.0, 1.0))
 
     return super_twisting, terminal
 

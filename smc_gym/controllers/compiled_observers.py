@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .compiled import _maximum, _sign
+from .compiled import np_maximum, np_sign
 
 # The memory's columns (OutputFeedback's layout): the observer's estimate [theta, theta_dot, e3, e4]
 # first, its cart position at column 2; the last measured cart error at column ``last``, the last
@@ -53,8 +53,8 @@ def levant_advance(memory, y, last, shift_on, reference_step, L, dt, l1, l2, out
                 if abs(step) > reference_step:
                     z0 = z0 + step
             a = z0 + dt * z1 - yc
-            excess = _maximum(abs(a) - band[c], 0.0)
-            sa = _sign(a)
+            excess = np_maximum(abs(a) - band[c], 0.0)
+            sa = np_sign(a)
             if excess > 0.0:
                 r = 2.0 * excess / (b[c] + np.sqrt(b2[c] + 4.0 * excess))
                 sign = sa

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, centrifugal_sign
 from ..extras import require
-from .base import STATE_CLIP, Controller, ControlStep, _get_attr, clip
+from .base import STATE_CLIP, Controller, ControlStep, clip, env_attribute
 from .lqr import DEFAULT_R
 from .mpc import DEFAULT_HORIZON, LinearMPC
 
@@ -113,7 +113,7 @@ class NonlinearMPC(Controller):
     def from_env(cls, env: Any, **overrides: Any) -> Controller:
         """A controller for ``env``: its ``dt``, ``max_force``, nominal parameters and model."""
         try:
-            model = _get_attr(env, "model")
+            model = env_attribute(env, "model")
         except ValueError:  # an env of another kind: the default model
             model = "lagrangian"
         return super().from_env(env, **{"model": model, **overrides})
