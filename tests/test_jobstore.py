@@ -149,7 +149,7 @@ def test_a_real_cell_s_result_reads_back_equal_with_its_types(tmp_path):
             assert all(name.endswith(".npy") for name in archive.namelist())
         found, again = store.load(store.key(job))
         assert found and same(again, result), job.label
-    rows, kept, _ = results[0]  # and the per-episode metrics of the paired comparison
+    rows, kept, *_ = results[0]  # and the per-episode metrics of the paired comparison
     assert isinstance(kept["nominal"]["sac"], Rollouts) and math.isnan(rows[0]["final_K_hat_mean"])
 
 

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from smc_gym.controllers import DEFAULT_BASELINES
+
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parent.parent
@@ -63,7 +65,9 @@ def test_evaluate_end_to_end(tmp_path):
     for png in pngs:
         image = imread(png)
         assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100 and image.std() > 0.01, png
-    assert "elapsed" in result.stdout and len(result.stdout.splitlines()) < 20  # one overview, not every table
+    # two overviews, a row per policy each (cart error, compute per step), not every table
+    assert "elapsed" in result.stdout and "Compute per control step" in result.stdout
+    assert len(result.stdout.splitlines()) < 30
     figures = out / "figures"
     assert f"Open first: {figures / 'overlay_square_nominal.png'} and {figures / 'metrics_square.png'}" in result.stdout
     assert not [p for p in out.rglob("*") if ".tmp" in p.name]
@@ -190,7 +194,7 @@ def test_evaluate_loads_a_ppo_checkpoint(tmp_path, capsys):
     keys = [(r["task"], r["policy"]) for r in rows]
     mine = f"ppo@{models}"
     assert ("track", mine) in keys and ("stabilise", mine) not in keys and ("track", "ppo") not in keys
-    assert len(keys) == 2 * 6 + 2  # the baselines, and the pooled row plus its one seed's row
+    assert len(keys) == 2 * len(DEFAULT_BASELINES) + 2  # the baselines, and the pooled row plus its one seed's row
     assert [r["policy"] for r in rows if r["policy"].startswith("ppo")] == [mine, f"ppo/seed0@{models}"]
     assert [r["training_seeds"] for r in rows if r["policy"].startswith("ppo")] == ["0", "0"]
 
