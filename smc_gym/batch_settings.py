@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .config import EnvConfig
-from .disturbances import BatchRealisation, Disturbance
+from .disturbances import BatchRealisation, Disturbance, batch_of, same_batch
 from .dynamics import stage_times
 
 PER_ENV_FIELDS: tuple[str, ...] = ("params", "disturbance", "param_noise", "obs_noise", "action_delay",
@@ -58,10 +58,11 @@ def check_batch_configs(configs: Any, n: int) -> tuple[EnvConfig, ...]:
 
 
 class DisturbanceGroups:
-    """The disturbances of ``n`` envs, grouped by equal specification.
+    """The disturbances of ``n`` envs, grouped by equal specification (the
+    :class:`~smc_gym.disturbances.BoundedNoise` of one ``n_components`` together, whatever their bounds).
 
     Each group is one :class:`~smc_gym.disturbances.BatchRealisation` of its
-    envs, so a group's numbers are those of the single env. Deterministic
+    envs (:func:`~smc_gym.disturbances.batch_of`), so a group's numbers are those of the single env. Deterministic
     groups (``common_function``) are tabulated on the step grid; when every
     group is, the tables sit side by side in one table and env ``i`` reads
     column ``offset[i] + step`` (the kernel's ``disturbance_offset``).
@@ -75,18 +76,20 @@ class DisturbanceGroups:
     def __init__(self, disturbances: Sequence[Disturbance], max_steps: int, dt: float, substeps: int,
                  tabulate: bool) -> None:
         self.n, self.dt, self.substeps = len(disturbances), dt, substeps
-        specs: list[Disturbance] = []  # by equality, not hash: a user's disturbance may be unhashable
+        # By equality, not hash (a user's disturbance may be unhashable); random noises of one shape
+        # share a group whatever their bounds (one evaluation per step for all, disturbances.batch_of).
+        specs: list[Disturbance] = []
         indices: list[list[int]] = []
         for i, d in enumerate(disturbances):
             for g, spec in enumerate(specs):
-                if spec is d or spec == d:
+                if spec is d or spec == d or same_batch((spec, d)):
                     indices[g].append(i)
                     break
             else:
                 specs.append(d)
                 indices.append([i])
         self.members = [np.array(index, dtype=np.int64) for index in indices]
-        self.batches: list[BatchRealisation] = [d.batch(len(index)) for d, index in zip(specs, indices)]
+        self.batches: list[BatchRealisation] = [batch_of([disturbances[i] for i in index]) for index in indices]
         self.single = len(self.members) == 1
         self.group_of = np.empty(self.n, dtype=np.int64)  # env -> group
         self.local = np.empty(self.n, dtype=np.int64)  # env -> its index within the group
@@ -105,6 +108,14 @@ class DisturbanceGroups:
         if all(t is not None for t in self.tables):
             self.table = self.tables[0] if self.single else np.concatenate(self.tables, axis=1)  # type: ignore
             self.offset = self.group_of * (max_steps + 1)
+        # Beside groups that are evaluated (a random noise), the tabulated ones are read in one gather
+        # from their tables side by side, not group by group (a sweep has a hundred sine groups).
+        tabulated = [g for g, t in enumerate(self.tables) if t is not None]
+        self._tabulated_envs = np.concatenate([self.members[g] for g in tabulated]) if tabulated else None
+        self._tabulated_table = np.concatenate([self.tables[g] for g in tabulated], axis=1) if tabulated else None
+        self._tabulated_offset = np.concatenate([np.full(len(self.members[g]), k * (max_steps + 1))
+                                                 for k, g in enumerate(tabulated)]) if tabulated else None
+        self._evaluated = [(self.members[g], self.batches[g]) for g, t in enumerate(self.tables) if t is None]
 
     def redraw(self, i: int, rng: np.random.Generator) -> None:
         """New realisation of env ``i``'s disturbance from its stream (as the single env's reset draws it)."""
@@ -118,11 +129,11 @@ class DisturbanceGroups:
         if self.single and self.tables[0] is None:
             return self.batches[0].at_times(times)
         values = np.empty((len(times), self.n))
-        for index, batch, table in zip(self.members, self.batches, self.tables):
-            if table is not None:
-                values[:, index] = table[:, steps[index]]
-            else:
-                values[:, index] = batch.at_times(times[:, index])
+        if self._tabulated_envs is not None:
+            envs = self._tabulated_envs
+            values[:, envs] = self._tabulated_table[:, self._tabulated_offset + steps[envs]]  # type: ignore[index]
+        for index, batch in self._evaluated:
+            values[:, index] = batch.at_times(times[:, index])
         return values
 
     def start_values(self, steps: np.ndarray) -> np.ndarray:

@@ -362,44 +362,98 @@ class _DeterministicBatch(BatchRealisation):
 class _NoiseBatch(BatchRealisation):
     """:class:`BoundedNoise` for ``n`` envs: component arrays of shape ``(n_components, n)``.
 
-    A call evaluates all components in one array operation each (sine of a
-    ``(n_components, n)`` array), then sums them with ``np.add.accumulate``
-    over a leading row of zeros: ``((0 + term_0) + term_1) + ...``, the single
-    env's sum in the single env's order (an accumulation is sequential by
+    The envs may hold different :class:`BoundedNoise` specifications of one
+    ``n_components`` (``specs``, one per env: a sweep's noise bounds side by side), each
+    clipped to its own bound. A call evaluates all components in one array
+    operation each (sine of a ``(n_components, n)`` array), then sums them with
+    ``np.add.accumulate`` over a leading row of zeros: ``((0 + term_0) + term_1) + ...``,
+    the single env's sum in the single env's order (an accumulation is sequential by
     definition, unlike ``np.sum``'s pairwise summation), so the same bits as
     :func:`_sum_of_sines_value` component by component, at a third of the calls.
+
+    Envs with the same realisation at the same time (the same seed under several
+    policies of one evaluation batch) are evaluated once: every column's arithmetic
+    is its own, so computing a column once and copying it gives the same bits.
     """
 
-    def __init__(self, disturbance: BoundedNoise, n: int) -> None:
+    def __init__(self, disturbance: BoundedNoise, n: int, specs: Sequence[BoundedNoise] | None = None) -> None:
         super().__init__(disturbance, n)
+        self._specs = list(specs) if specs is not None else [disturbance] * n
+        if len(self._specs) != n or any(s.n_components != disturbance.n_components for s in self._specs):
+            raise ValueError(f"specs must be {n} BoundedNoise of {disturbance.n_components} components")
         k = disturbance.n_components
         self._amplitudes = np.zeros((k, n))
         self._frequencies = np.zeros((k, n))
         self._phases = np.zeros((k, n))
-        self._bound = float(disturbance.bound)
+        self._bound = np.array([s.bound for s in self._specs])
+        self._source: np.ndarray | None = None  # env -> the first env of its realisation; None: to find
 
     def redraw(self, index: int, rng: np.random.Generator) -> None:
-        amplitudes, frequencies, phases = self.disturbance.sample_components(rng)  # type: ignore[attr-defined]
+        amplitudes, frequencies, phases = self._specs[index].sample_components(rng)
         self._amplitudes[:, index] = amplitudes
         self._frequencies[:, index] = frequencies
         self._phases[:, index] = phases
+        self._source = None
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         return self.at_times(np.asarray(t, dtype=np.float64)[None])[0]
 
+    def _sources(self) -> np.ndarray:
+        """Per env, the first env whose realisation (components and bound) has the same bytes."""
+        if self._source is None:
+            rows = np.ascontiguousarray(np.vstack((self._amplitudes, self._frequencies, self._phases,
+                                                   self._bound[None])).T)
+            keys = rows.view(np.dtype((np.void, rows.itemsize * rows.shape[1]))).ravel()
+            _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+            self._source = first[inverse.ravel()]
+        return self._source
+
     def at_times(self, times: np.ndarray) -> np.ndarray:
-        # All m times in one pass of each operation over a (components, m, n) array: the noise
+        # The envs whose realisation another env holds at the same time copy its values.
+        source = self._sources()
+        if source.size > 1:
+            source = np.where(np.all(times == times[:, source], axis=0), source, np.arange(self.n))
+            computed = np.flatnonzero(source == np.arange(self.n))
+            if computed.size < self.n:
+                position = np.empty(self.n, dtype=np.int64)
+                position[computed] = np.arange(computed.size)
+                return self._evaluate(times[:, computed], computed)[:, position[source]]
+        return self._evaluate(times, slice(None))
+
+    def _evaluate(self, times: np.ndarray, envs: Any) -> np.ndarray:
+        # All m times in one pass of each operation over a (components, m, envs) array: the noise
         # is evaluated at a step's three stage times, and three passes cost three times the calls.
-        k, m = self._amplitudes.shape[0], times.shape[0]
-        terms = np.empty((k + 1, m, self.n))
+        amplitudes, frequencies, phases = self._amplitudes[:, envs], self._frequencies[:, envs], self._phases[:, envs]
+        bound = self._bound[envs]
+        k, (m, n) = amplitudes.shape[0], times.shape
+        terms = np.empty((k + 1, m, n))
         terms[0] = 0.0
         components = terms[1:]
-        np.multiply(self._frequencies[:, None, :], times[None], out=components)
-        components += self._phases[:, None, :]
+        np.multiply(frequencies[:, None, :], times[None], out=components)
+        components += phases[:, None, :]
         np.sin(components, out=components)
-        components *= self._amplitudes[:, None, :]
+        components *= amplitudes[:, None, :]
         total = np.add.accumulate(terms, axis=0)[-1]
-        return np.minimum(self._bound, np.maximum(-self._bound, total))
+        return np.minimum(bound, np.maximum(-bound, total))
+
+
+def batch_of(disturbances: Sequence[Disturbance]) -> BatchRealisation:
+    """One :class:`BatchRealisation` of ``len(disturbances)`` envs, env ``i`` drawing
+    ``disturbances[i]``: all equal, or :class:`BoundedNoise` of one ``n_components``
+    (their bounds and bandwidths may differ: evaluated together)."""
+    first = disturbances[0]
+    if all(d is first or d == first for d in disturbances):
+        return first.batch(len(disturbances))
+    if not same_batch(disturbances):
+        raise ValueError("disturbances must be equal, or BoundedNoise of one n_components, to share a batch")
+    return _NoiseBatch(first, len(disturbances), disturbances)  # type: ignore[arg-type]
+
+
+def same_batch(disturbances: Sequence[Disturbance]) -> bool:
+    """Whether :func:`batch_of` evaluates these in one batch although they differ."""
+    first = disturbances[0]
+    return all(type(d) is BoundedNoise and d.n_components == first.n_components  # type: ignore[attr-defined]
+               for d in disturbances)
 
 
 # The disturbance=... names of the env, each a factory of its specification.

@@ -293,9 +293,10 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
         for label, entry in named.items():
             if not isinstance(entry, TrainedSeeds):
                 check_not_a_class(entry, f"policies[{task!r}][{label!r}]")
-    cells = [(task, group) for task in policies
-             for group in scenario_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
-    work = [_cell_job(task, group, policies[task], n_episodes, seed, keep_scenarios) for task, group in cells]
+    cells = [(task, group, labels) for task in policies
+             for group, labels in cell_groups(policies[task], _max_steps(task), scenarios, n_episodes)]
+    work = [_cell_job(task, group, {label: policies[task][label] for label in labels}, n_episodes, seed,
+                      keep_scenarios) for task, group, labels in cells]
     controllers, thesis_work = _thesis_jobs(policies, seed) if thesis_runs else ({}, [])
     work += thesis_work
     chapter2_run = len(thesis_work) > len(controllers)
@@ -311,12 +312,19 @@ def run_grid(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Seque
     outs = run_jobs(work, backend=backend, workers=jobs, address=address,
                     on_result=report if progress is not None else None, store=store)
     result = GridResult(controllers=controllers)
-    for (task, _), (rows, kept, episodes, compute) in zip(cells, outs):
+    for (task, _, _), (rows, kept, episodes, compute) in zip(cells, outs):
         result.rows.extend(rows)
         for label, samples in compute.items():
             result.compute.setdefault((task, label), []).extend(samples)
-        result.kept.update({(task, scenario): runs for scenario, runs in kept.items()})
-        result.episodes.update({(task, scenario): runs for scenario, runs in episodes.items()})
+        for scenario, runs in kept.items():
+            result.kept.setdefault((task, scenario), {}).update(runs)
+        for scenario, runs in episodes.items():
+            result.episodes.setdefault((task, scenario), {}).update(runs)
+    # A task's policies may be split over jobs, each with every scenario (consecutive policies per
+    # job, jobs in order): a stable sort by task and scenario restores the tables' nesting order.
+    order = {(task, scenario): k for k, (task, scenario) in enumerate(
+        (task, scenario) for task in policies for scenario in scenarios)}
+    result.rows.sort(key=lambda row: order[(row["task"], row["scenario"])])
     result.thesis.update(zip(controllers, outs[len(cells):len(cells) + len(controllers)]))
     if chapter2_run:
         result.thesis.update({(chapter2.TASK, label): r for label, r in outs[-1].items()})
@@ -337,11 +345,11 @@ def _cell_job(task: str, group: Sequence[str], named: Mapping[str, PolicyEntry],
 
 MAX_CELL_ENV_STEPS = 8_000_000
 """At most this many env-steps (envs x steps per episode) in one job of :func:`run_grid`
-(:func:`scenario_groups`): a larger grid (more policies, scenarios or episodes) splits into
+(:func:`cell_groups`): a larger grid (more policies, scenarios or episodes) splits into
 jobs the workers share, instead of one that the others wait for. (Memory does not bound it:
 the metrics are accumulated per env while the episodes run,
-:class:`~smc_gym.summaries.EpisodeSummaries`.) The default evaluation's largest task,
-square (15 policies x 4 scenarios x 20 episodes x 6000 steps = 7.2 million), is one job."""
+:class:`~smc_gym.summaries.EpisodeSummaries`.) The default evaluation's square task
+(31 runs x 4 scenarios x 20 episodes x 6000 steps = 14.9 million) runs as two jobs."""
 
 POLICY_CALL_ENV_STEPS = 150
 """How many env-steps cost about as much as one policy call: the weight of a job's policy calls
@@ -350,14 +358,40 @@ x 80 envs). It orders the jobs and weighs the progress bar's steps (:class:`Grid
 number of the results depends on it."""
 
 
+def cell_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
+                n_episodes: int) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
+    """A task's jobs for :func:`run_grid`: ``(scenarios, policy labels)`` each, at most
+    :data:`MAX_CELL_ENV_STEPS` env-steps per job where a split allows it.
+
+    A large task splits its policies first, consecutive ones together and as even in work as
+    the labels allow, each group in every scenario: a policy then runs in one job and is called
+    once per step for all its scenarios' episodes (a call's fixed cost, paid once per step, is
+    most of a small batch's). Only a group that is still too large, a single policy whose class
+    declares a ``step_cost`` (the nonlinear MPC's solve per env) say, splits its scenarios too
+    (:func:`scenario_groups`), so that workers or a Ray cluster share them."""
+    labels = list(named)
+    work = [_n_rollouts({label: named[label]}, weighted=True) * n_episodes * max_steps * len(scenarios)
+            for label in labels]
+    n_groups = min(len(labels), max(1, -(-sum(work) // MAX_CELL_ENV_STEPS)))
+    groups: list[list[str]] = [[] for _ in range(n_groups)]
+    done, total = 0, sum(work)
+    for label, w in zip(labels, work):
+        # The group whose share of the work the label's middle falls in: consecutive, even groups.
+        g = min(n_groups - 1, int((done + w / 2) * n_groups // max(1, total)))
+        groups[g].append(label)
+        done += w
+    return [(tuple(part), tuple(group)) for group in groups if group
+            for part in scenario_groups({label: named[label] for label in group}, max_steps, scenarios,
+                                        n_episodes)]
+
+
 def scenario_groups(named: Mapping[str, PolicyEntry], max_steps: int, scenarios: Sequence[str],
                     n_episodes: int) -> list[tuple[str, ...]]:
-    """A task's scenarios as the jobs of :func:`run_grid`, consecutive ones together: as many as
-    fit into :data:`MAX_CELL_ENV_STEPS` env-steps per job. All of a task's scenarios in one job
-    call each policy once per step for all of them, rather than once per scenario. A policy whose
-    class declares ``step_cost`` (env-steps' worth of work per env-step of its own: the nonlinear
-    MPC's solve per env) counts that many times, so that its scenarios run as separate jobs that
-    workers or a Ray cluster share."""
+    """Scenarios of one job's policies as jobs, consecutive ones together: as many as fit into
+    :data:`MAX_CELL_ENV_STEPS` env-steps per job. All of a task's scenarios in one job call each
+    policy once per step for all of them, rather than once per scenario. A policy whose class
+    declares ``step_cost`` (env-steps' worth of work per env-step of its own: the nonlinear MPC's
+    solve per env) counts that many times, so that its scenarios run as separate jobs."""
     per_scenario = _n_rollouts(named, weighted=True) * n_episodes * max_steps
     size = max(1, min(len(scenarios), MAX_CELL_ENV_STEPS // max(1, per_scenario)))
     n_jobs = -(-len(scenarios) // size)
@@ -735,7 +769,7 @@ def n_runs(policies: Mapping[str, Mapping[str, PolicyEntry]], scenarios: Sequenc
 __all__ = [
     "ADAPTIVE_GAIN", "ALL_SCENARIOS", "ALL_TASKS", "CHART_METRICS", "FIXED_GAIN", "MAX_CELL_ENV_STEPS", "PPO",
     "RL_ALGORITHMS", "THESIS_CONTROLLERS", "THESIS_INITIAL_STATE", "Factory", "GridProgress", "GridResult",
-    "PolicyEntry", "TrainedSeeds", "factories", "figure_jobs", "find_checkpoints", "first_figures", "n_runs",
-    "policy_names", "policy_sources", "report_preamble", "resolve_policy_names", "run_grid", "scenario_groups",
-    "thesis_labels", "validate_names", "write_report",
+    "PolicyEntry", "TrainedSeeds", "cell_groups", "factories", "figure_jobs", "find_checkpoints", "first_figures",
+    "n_runs", "policy_names", "policy_sources", "report_preamble", "resolve_policy_names", "run_grid",
+    "scenario_groups", "thesis_labels", "validate_names", "write_report",
 ]

@@ -126,3 +126,32 @@ def test_noise_batch_equals_each_envs_scalar_realisation_bit_for_bit_and_pickles
     copy.redraw(0, np.random.default_rng(99))  # the copy owns its components
     t = np.full(n, 3.0)
     assert batch(t)[0] == scalar[0](3.0) != copy(t)[0]
+
+
+def test_noise_batch_of_several_bounds_with_shared_realisations_equals_each_envs_scalar_realisation():
+    # A sweep's noise bounds side by side, each seed under three policies (the evaluation's layout):
+    # envs 0-2 share one realisation, 3-5 another; 6-8 have other bounds. Some envs run behind the
+    # others (an ended episode holds its clock), so a shared realisation is evaluated at two times.
+    from smc_gym.batch_settings import DisturbanceGroups
+    from smc_gym.disturbances import batch_of
+
+    specs = [BoundedNoise(0.4)] * 6 + [BoundedNoise(8.0), BoundedNoise(16.0, bandwidth=2.0), BoundedNoise(64.0)]
+    seeds = [1, 1, 1, 2, 2, 2, 1, 1, 3]
+    batch = batch_of(specs)
+    scalar = [d.realise(np.random.default_rng(s)) for d, s in zip(specs, seeds)]
+    for i, s in enumerate(seeds):
+        batch.redraw(i, np.random.default_rng(s))
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        t0 = rng.uniform(0.0, 60.0, 2)
+        times = np.array([t0[int(behind)] for behind in rng.random(len(specs)) < 0.3])
+        stage = np.stack((times, times + 0.005, times + 0.01))
+        values = batch.at_times(stage)
+        expected = [[f(t) for f, t in zip(scalar, row.tolist())] for row in stage]
+        assert np.array_equal(values, expected)
+    assert np.all(np.abs(batch.at_times(stage)) <= np.array([d.bound for d in specs]))
+    assert batch(np.full(9, 2.5))[6] != batch(np.full(9, 2.5))[0]  # a bound of its own, not env 0's copy
+    groups = DisturbanceGroups(specs + [BoundedNoise(0.4, n_components=3)], 10, 0.01, 1, tabulate=True)
+    assert [m.tolist() for m in groups.members] == [list(range(9)), [9]]
+    with pytest.raises(ValueError, match="BoundedNoise of one n_components"):
+        batch_of([BoundedNoise(), Sine()])

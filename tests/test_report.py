@@ -318,18 +318,40 @@ def test_a_tasks_scenarios_share_a_job_as_far_as_its_record_fits():
                                                                                ("noise", "mismatch")]
 
 
-def test_rows_and_kept_episodes_do_not_depend_on_how_the_scenarios_are_grouped(grids, monkeypatch):
-    """One job per task (the default here) or one per scenario: the same rows, the same kept records,
-    and both the rows of one record per cell (tables.summary_row of compare's run)."""
+def test_a_large_task_splits_its_policies_first_each_group_in_every_scenario():
+    from smc_gym import report
+
+    scenarios = ("nominal", "none", "noise", "mismatch")
+    trained = TrainedSeeds("ppo", ((0, "a"), (1, "b"), (2, "c")))
+    named = {**{f"b{k}": BASELINES["lqr"] for k in range(16)}, **{f"t{k}": trained for k in range(5)}}
+    # The default evaluation's layout: 16 controllers and 5 algorithms of 3 seeds, 31 runs x 80 envs.
+    # Track, 7.4 million env-steps, is one job; square, 14.9 million, two of about 15 runs each,
+    # consecutive, each in every scenario.
+    assert report.cell_groups(named, 3000, scenarios, 20) == [(scenarios, tuple(named))]
+    assert report.cell_groups(named, 6000, scenarios, 20) == [(scenarios, tuple(f"b{k}" for k in range(15))),
+                                                              (scenarios, ("b15", "t0", "t1", "t2", "t3", "t4"))]
+    # A policy too large for a job alone (the nonlinear MPC's step cost) splits its scenarios; the
+    # others keep theirs together.
+    mpc = {"nmpc": BASELINES["nmpc"], "lqr": BASELINES["lqr"]}
+    assert report.cell_groups(mpc, 6000, scenarios, 2) == [*(((s,), ("nmpc",)) for s in scenarios),
+                                                           (scenarios, ("lqr",))]
+
+
+def test_rows_and_kept_episodes_do_not_depend_on_how_the_policies_and_scenarios_are_grouped(grids, monkeypatch):
+    """One job per task (the default here) or one per policy and scenario: the same rows in the same
+    order, the same kept records and episodes, and both the rows of one record per cell
+    (tables.summary_row of compare's run)."""
     from smc_gym import report
     from smc_gym.tables import summary_row
 
     one, _ = grids
     policies = {task: factories(["smc", "asmc", "lqr"], task, shipped=False) for task in ("stabilise", "square")}
     monkeypatch.setattr(report, "MAX_CELL_ENV_STEPS", 1)
+    assert len(report.cell_groups(policies["square"], 6000, ["none", "nominal"], 2)) == 6
     apart = run_grid(policies, ["none", "nominal"], n_episodes=2, seed=3, jobs=1, thesis_runs=False)
     _same_rows(one.rows, apart.rows)
     assert list(apart.kept) == list(one.kept)
+    assert {c: list(runs) for c, runs in apart.episodes.items()} == {c: list(runs) for c, runs in one.episodes.items()}
     for cell in one.kept:
         assert list(apart.kept[cell]) == list(one.kept[cell])
         for label in one.kept[cell]:
