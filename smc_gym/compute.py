@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .io import atomic_write
+from .io import atomic_write, significant, write_csv
 
 COMPUTE_COLUMNS: tuple[str, ...] = ("task", "policy", "calls", "compute_us_median", "compute_us_p99")
 """The columns of ``compute.csv``: a policy's ``predict`` calls on a task, and the median and 99th
@@ -91,13 +91,7 @@ def write_compute_markdown(rows: Sequence[Mapping[str, Any]], path: str | os.Pat
 def write_compute_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
     """Write the rows to a CSV file atomically (columns :data:`COMPUTE_COLUMNS`, floats with 4
     significant digits: a timing is not more precise than that)."""
-    def write(f: Any) -> None:
-        w = csv.DictWriter(f, fieldnames=COMPUTE_COLUMNS, lineterminator="\n")
-        w.writeheader()
-        for row in rows:
-            w.writerow({c: (f"{row[c]:.4g}" if isinstance(row[c], float) else row[c]) for c in COMPUTE_COLUMNS})
-
-    return atomic_write(path, write)
+    return write_csv(path, COMPUTE_COLUMNS, rows, significant(4))
 
 
 def read_compute_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

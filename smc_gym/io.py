@@ -8,9 +8,10 @@ is removed and the final name is untouched.
 
 from __future__ import annotations
 
+import csv
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -56,6 +57,25 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[Any]], None],
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     return atomic_write(path, lambda f: f.write(text))
+
+
+def write_csv(path: str | os.PathLike[str], columns: Sequence[str], rows: Iterable[Mapping[str, Any]],
+              cell: Callable[[Any], Any]) -> Path:
+    """Write ``rows`` as a CSV file atomically: a header of ``columns``, then each row's values of
+    those columns as ``cell`` spells them (the csv module writes the rest with ``str``, ``None`` as
+    an empty field)."""
+    def write(f: IO[Any]) -> None:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(columns)
+        for row in rows:
+            w.writerow([cell(row[c]) for c in columns])
+
+    return atomic_write(path, write)
+
+
+def significant(digits: int) -> Callable[[Any], Any]:
+    """A ``cell`` for :func:`write_csv`: floats with ``digits`` significant digits, the rest as they are."""
+    return lambda value: f"{value:.{digits}g}" if isinstance(value, float) else value
 
 
 def prepare_output_dir(path: str | os.PathLike[str], argument: str = "--out") -> Path:

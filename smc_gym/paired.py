@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from .io import atomic_write
+from .io import write_csv
 from .metrics import DERIVED, METRICS
 from .stats import PairedEstimate, holm, mcnemar_exact, paired_bootstraps
 from .tables import BOOTSTRAP_SEED, TABLE_METRICS
@@ -179,13 +179,7 @@ def write_paired_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[
             return "true" if value else "false"
         return f"{value:.6g}" if isinstance(value, float) else value
 
-    def write(f: Any) -> None:
-        w = csv.DictWriter(f, fieldnames=PAIRED_COLUMNS, lineterminator="\n")
-        w.writeheader()
-        for row in rows:
-            w.writerow({c: cell(row[c]) for c in PAIRED_COLUMNS})
-
-    return atomic_write(path, write)
+    return write_csv(path, PAIRED_COLUMNS, rows, cell)
 
 
 def read_paired_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

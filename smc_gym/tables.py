@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from .checkpoints import SOURCE_MARK, split_label
-from .io import atomic_write, atomic_write_text
+from .io import atomic_write_text, significant, write_csv
 from .metrics import DERIVED, METRICS, aggregate, episode_metrics
 from .rollouts import Rollouts
 from .stats import stratified_bootstraps, wilson_interval
@@ -192,15 +192,7 @@ def summary_columns() -> list[str]:
 def write_summary_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
     """Write the rows to a CSV file atomically (columns :func:`summary_columns`;
     floats with 6 significant digits, ``inf``/``nan`` spelled so)."""
-    columns = summary_columns()
-
-    def write(f: Any) -> None:
-        w = csv.DictWriter(f, fieldnames=columns, lineterminator="\n")
-        w.writeheader()
-        for row in rows:
-            w.writerow({c: (f"{row[c]:.6g}" if isinstance(row[c], float) else row[c]) for c in columns})
-
-    return atomic_write(path, write)
+    return write_csv(path, summary_columns(), rows, significant(6))
 
 
 def read_summary_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

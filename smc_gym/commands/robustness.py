@@ -58,7 +58,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import io
 import math
 import os
@@ -90,6 +89,7 @@ from smc_gym.controllers import BASELINES, SWEPT_BASELINES
 from smc_gym.evaluation import episode_seeds
 from smc_gym.extras import require
 from smc_gym.io import atomic_write, atomic_write_text
+from smc_gym.io import write_csv as io_write_csv
 from smc_gym.jobstore import JobStore, write_npz
 from smc_gym.policy_spec import FORMS, PolicySpec, spec_inputs, split_requested, taken_labels
 from smc_gym.policy_spec import check as check_spec
@@ -424,13 +424,8 @@ def _text(value: Any) -> str:
 
 
 def write_csv(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> Path:
-    def write(f: Any) -> None:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(columns)
-        for row in rows:
-            w.writerow([_text(row[c]) for c in columns])
-
-    return atomic_write(path, write)
+    """A robustness table as CSV (:func:`smc_gym.io.write_csv`; floats with 6 significant digits)."""
+    return io_write_csv(path, columns, rows, _text)
 
 
 def _side(bp: Mapping[str, Any]) -> str:

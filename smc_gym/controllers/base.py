@@ -28,6 +28,7 @@ randomised ``env.unwrapped.params``).
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple, Protocol, runtime_checkable
@@ -113,6 +114,22 @@ def sat(x: np.ndarray) -> np.ndarray:
 
 SWITCHING = {"sat": sat, "sign": np.sign, "tanh": np.tanh}
 """Switching functions ``sw`` applied to ``S g / phi`` (``sign`` ignores ``phi``)."""
+
+
+def times_transpose(X: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``X @ M.T`` for a batch ``X`` of rows, one column of ``X`` at a time: each row's result is a
+    fixed sequence of products and sums, the same bits whatever the batch's size (a BLAS product's
+    blocking, and so its last bit, depends on it; the evaluation cuts a batch's rows as episodes end)."""
+    out = X[:, :1] * M[:, 0]
+    for j in range(1, M.shape[1]):
+        out += X[:, j:j + 1] * M[:, j]
+    return out
+
+
+def compiled_module(name: str) -> Any:
+    """The compiled module ``smc_gym.controllers.<name>`` (``compiled``, ``compiled_observers``),
+    imported at its first use: it imports numba, which a controller's numpy form does not need."""
+    return importlib.import_module(f"{__package__}.{name}")
 
 
 def env_attribute(env: Any, name: str) -> Any:
@@ -373,5 +390,5 @@ class DiagnosticController(Controller):
 
 __all__ = [
     "OBS_DIM", "STATE_CLIP", "SWITCHING", "ControlStep", "Controller", "DiagnosticController", "Policy",
-    "as_episode_start", "as_observation_batch", "clip", "env_settings", "sat",
+    "as_episode_start", "as_observation_batch", "clip", "compiled_module", "env_settings", "sat", "times_transpose",
 ]

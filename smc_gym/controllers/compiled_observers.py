@@ -79,6 +79,16 @@ def _shifted_estimate(memory, y, i, last, shift_on, reference_step, z):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _row_times(A, r, z):
+    """``(A z)[r]``, summed left to right as :func:`~smc_gym.controllers.base.times_transpose` sums it
+    (the numpy observers' bits)."""
+    acc = z[0] * A[r, 0]
+    for j in range(1, 4):
+        acc = acc + z[j] * A[r, j]
+    return acc
+
+
+@numba.njit(cache=True, error_model="numpy")
 def high_gain_advance(memory, y, force, last, shift_on, reference_step, Phi, Gamma_u, Gamma_y, out):
     """``out[:, :4]``: ``Phi z + Gamma_u u + Gamma_y y`` (HighGainObserver.update) row by row."""
     z = np.empty(4)
@@ -86,11 +96,8 @@ def high_gain_advance(memory, y, force, last, shift_on, reference_step, Phi, Gam
         _shifted_estimate(memory, y, i, last, shift_on, reference_step, z)
         u = memory[i, force]
         for r in range(4):
-            acc = z[0] * Phi[r, 0]
-            for j in range(1, 4):
-                acc = acc + z[j] * Phi[r, j]
             measured = y[i, 0] * Gamma_y[r, 0] + y[i, 1] * Gamma_y[r, 1]
-            out[i, r] = acc + u * Gamma_u[r] + measured
+            out[i, r] = _row_times(Phi, r, z) + u * Gamma_u[r] + measured
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -102,10 +109,7 @@ def kalman_advance(memory, y, force, last, shift_on, reference_step, Ad, Bd, M, 
         _shifted_estimate(memory, y, i, last, shift_on, reference_step, z)
         u = memory[i, force]
         for r in range(4):
-            acc = z[0] * Ad[r, 0]
-            for j in range(1, 4):
-                acc = acc + z[j] * Ad[r, j]
-            prior[r] = acc + u * Bd[r]
+            prior[r] = _row_times(Ad, r, z) + u * Bd[r]
         innovation0 = y[i, 0] - prior[0]
         innovation1 = y[i, 1] - prior[_CART]
         for r in range(4):

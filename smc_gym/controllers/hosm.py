@@ -35,20 +35,8 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_number
-from .base import STATE_CLIP, ControlStep, DiagnosticController, clip, env_disturbance_bound, sat
+from .base import STATE_CLIP, ControlStep, DiagnosticController, clip, compiled_module, env_disturbance_bound, sat
 from .smc import G1_FLOOR, check_cart_surface
-
-_COMPILED_MODULE: Any = None
-
-
-def _compiled() -> Any:
-    """:mod:`smc_gym.controllers.compiled`, imported (with numba) at the first compiled call."""
-    global _COMPILED_MODULE
-    if _COMPILED_MODULE is None:
-        from . import compiled
-
-        _COMPILED_MODULE = compiled
-    return _COMPILED_MODULE
 
 
 def super_twisting(S: np.ndarray, v: np.ndarray, k1: float, dt_k2: float, v_max: float
@@ -244,7 +232,7 @@ class SuperTwistingSMC(_DecoupledSurfaces):
 
     def _compiled_step(self) -> Any:
         constants = self.law_constants()
-        codes = _compiled()
+        codes = compiled_module("compiled")
         return lambda obs, memory: codes.super_twisting_step(obs, memory, constants)
 
     def __repr__(self) -> str:
@@ -335,7 +323,7 @@ class NonsingularTerminalSMC(_DecoupledSurfaces):
 
     def _compiled_step(self) -> Any:
         constants = self.law_constants()
-        codes = _compiled()
+        codes = compiled_module("compiled")
         return lambda obs, memory: (codes.terminal_step(obs, constants), None)
 
     def __repr__(self) -> str:

@@ -55,7 +55,7 @@ import scipy.linalg
 from ..dynamics import CartPoleParams
 from ..extras import require
 from ..validation import check_number
-from .base import STATE_CLIP, Controller, ControlStep, clip
+from .base import STATE_CLIP, Controller, ControlStep, clip, times_transpose
 from .lqr import DEFAULT_Q, DEFAULT_R, check_weight, linearise
 
 # 0.5 s: the pendulum's fall time is about 0.5-1 s (SPEC section 6), and a bound that binds is
@@ -93,16 +93,6 @@ def condense(Ad: np.ndarray, Bd: np.ndarray, Q: np.ndarray, r: float, P: np.ndar
     H = 2.0 * (Su.T @ Qbar @ Su + r * np.eye(horizon))
     F = 2.0 * Su.T @ Qbar @ Sx
     return 0.5 * (H + H.T), F
-
-
-def _rows_times(e: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """``e @ M.T`` for an ``(n, 4)`` batch, summed column by column: each row's bits are the same in a
-    batch of any size (a BLAS product may round a row differently for another ``n``), as the
-    evaluation's episodes need (:mod:`smc_gym.evaluation`)."""
-    out = e[:, :1] * M[:, 0]
-    for j in range(1, e.shape[1]):
-        out = out + e[:, j:j + 1] * M[:, j]
-    return out
 
 
 # The primal-dual active-set iterations before a row is handed to proxsuite: it stops in a few
@@ -228,14 +218,14 @@ class LinearMPC(Controller):
     def plan(self, obs: np.ndarray) -> np.ndarray:
         """The QP's solution, the ``(n, N)`` planned actions, for a checked ``(n, 4)`` batch of errors."""
         e = clip(obs, -STATE_CLIP, STATE_CLIP)
-        plans = _rows_times(e, self.plan_gain)
+        plans = times_transpose(e, self.plan_gain)
         bound = np.flatnonzero(np.abs(plans).max(axis=1) > 1.0)
         if bound.size:
             solved, converged = box_qp_active_set(self.H_inv, plans[bound], ACTIVE_SET_ITERATIONS)
             plans[bound] = solved
             if not converged.all():
                 qp = self.solver()
-                g = _rows_times(e[bound[~converged]], self.F)
+                g = times_transpose(e[bound[~converged]], self.F)
                 for row, g_row in zip(bound[~converged].tolist(), g):
                     qp.update(g=g_row)
                     qp.solve()

@@ -32,7 +32,7 @@ import scipy.linalg
 
 from ..dynamics import CartPoleParams
 from ..validation import check_number
-from .base import clip, env_disturbance_bound, env_sensor_noise, env_settings
+from .base import clip, compiled_module, env_disturbance_bound, env_sensor_noise, env_settings, times_transpose
 from .lqr import linearise
 
 # The measured columns of the full observation [theta, theta_dot, x - x_d, x_dot - x_dot_d].
@@ -116,16 +116,6 @@ def levant_explicit_step(z0: np.ndarray, z1: np.ndarray, y: np.ndarray, L: Any, 
     e = z0 - y
     sign = np.sign(e)
     return z0 + dt * (-l1 * np.sqrt(L) * np.sqrt(np.abs(e)) * sign + z1), z1 - dt * l2 * L * sign
-
-
-def times_transpose(X: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """``X @ M.T`` for a batch ``X`` of rows, one column of ``X`` at a time: each row's result is a
-    fixed sequence of products and sums, the same bits whatever the batch's size (a BLAS product's
-    blocking, and so its last bit, depends on it; the evaluation cuts a batch's rows as episodes end)."""
-    out = X[:, :1] * M[:, 0]
-    for j in range(1, M.shape[1]):
-        out += X[:, j:j + 1] * M[:, j]
-    return out
 
 
 def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -248,8 +238,8 @@ class LevantDifferentiator(Observer):
                          reference_step: float | None, out: np.ndarray) -> bool:
         if not self._own_update(LevantDifferentiator):
             return False
-        _compiled().levant_advance(memory, y, last, reference_step is not None, reference_step or 0.0, self.L,
-                                   self.dt, self.l1, self.l2, out)
+        compiled_module("compiled_observers").levant_advance(
+            memory, y, last, reference_step is not None, reference_step or 0.0, self.L, self.dt, self.l1, self.l2, out)
         return True
 
     def __repr__(self) -> str:
@@ -332,8 +322,9 @@ class HighGainObserver(Observer):
                          reference_step: float | None, out: np.ndarray) -> bool:
         if not self._own_update(HighGainObserver):
             return False
-        _compiled().high_gain_advance(memory, y, force, last, reference_step is not None, reference_step or 0.0,
-                                      self.Phi, self.Gamma_u[:, 0].copy(), self.Gamma_y, out)
+        compiled_module("compiled_observers").high_gain_advance(
+            memory, y, force, last, reference_step is not None, reference_step or 0.0, self.Phi,
+            self.Gamma_u[:, 0].copy(), self.Gamma_y, out)
         return True
 
     def __repr__(self) -> str:
@@ -429,26 +420,14 @@ class KalmanFilter(Observer):
                          reference_step: float | None, out: np.ndarray) -> bool:
         if not self._own_update(KalmanFilter):
             return False
-        _compiled().kalman_advance(memory, y, force, last, reference_step is not None, reference_step or 0.0,
-                                   self.Ad, self.Bd[:, 0].copy(), self.M, out)
+        compiled_module("compiled_observers").kalman_advance(
+            memory, y, force, last, reference_step is not None, reference_step or 0.0, self.Ad,
+            self.Bd[:, 0].copy(), self.M, out)
         return True
 
     def __repr__(self) -> str:
         return (f"KalmanFilter(D={self.D}, model_std={self.model_std}, measurement_std="
                 f"{self.measurement_std.tolist()}, dt={self.dt})")
-
-
-_COMPILED_MODULE: Any = None
-
-
-def _compiled() -> Any:
-    """:mod:`smc_gym.controllers.compiled_observers`, imported (with numba) at the first compiled call."""
-    global _COMPILED_MODULE
-    if _COMPILED_MODULE is None:
-        from . import compiled_observers
-
-        _COMPILED_MODULE = compiled_observers
-    return _COMPILED_MODULE
 
 
 def _check_model(A: Any, B: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -65,7 +65,16 @@ import numpy as np
 
 from ..dynamics import CartPoleParams, pendulum_terms
 from ..validation import check_number
-from .base import STATE_CLIP, SWITCHING, ControlStep, DiagnosticController, clip, env_disturbance_bound, sat
+from .base import (
+    STATE_CLIP,
+    SWITCHING,
+    ControlStep,
+    DiagnosticController,
+    clip,
+    compiled_module,
+    env_disturbance_bound,
+    sat,
+)
 
 ADAPTATIONS: tuple[str, ...] = ("thesis", "bounded")
 
@@ -203,9 +212,9 @@ class SlidingMode(DiagnosticController):
         constants = self.law_constants()
         if constants is None:
             return super().predict(observation, state, episode_start, deterministic)
+        law = compiled_module("compiled").sliding_mode_step
         action, state, _ = self._run(observation, state, episode_start,
-                                     lambda obs, memory: ControlStep(*_compiled().sliding_mode_step(obs, memory,
-                                                                                                    constants)))
+                                     lambda obs, memory: ControlStep(*law(obs, memory, constants)))
         return action, state
 
     def law_constants(self) -> tuple[float, ...] | None:
@@ -217,7 +226,7 @@ class SlidingMode(DiagnosticController):
         switching = _COMPILED_SWITCHINGS.get(self._sw)  # the function compute_action calls
         if surface is None or switching is None:
             return None
-        codes = _compiled()
+        codes = compiled_module("compiled")
         decoupled = surface == "decoupled"
         c1, c2, z_U, phi_z = (self.c1, self.c2, self.z_U, self.phi_z) if decoupled else (self._c, 1.0, 1.0, 1.0)
         p = self.params
@@ -417,7 +426,6 @@ class PendulumSMC(SlidingMode):
 _COMPILED_SWITCHINGS: dict[Any, str] = {sat: "sat", np.sign: "sign"}
 # Which surface a class's law is the library's, by class (None: the class changes the law).
 _COMPILED_SURFACE: dict[type, str | None] = {}
-_COMPILED_MODULE: Any = None
 
 
 def _compiled_surface(cls: type) -> str | None:
@@ -432,11 +440,3 @@ def _compiled_surface(cls: type) -> str | None:
     return surface
 
 
-def _compiled() -> Any:
-    """:mod:`smc_gym.controllers.compiled`, imported (with numba) at the first compiled call."""
-    global _COMPILED_MODULE
-    if _COMPILED_MODULE is None:
-        from . import compiled
-
-        _COMPILED_MODULE = compiled
-    return _COMPILED_MODULE
