@@ -373,7 +373,10 @@ class _NoiseBatch(BatchRealisation):
 
     Envs with the same realisation at the same time (the same seed under several
     policies of one evaluation batch) are evaluated once: every column's arithmetic
-    is its own, so computing a column once and copying it gives the same bits.
+    is its own, so computing a column once and copying it gives the same bits. Which
+    envs share is looked up again after a redraw only while the last look found some
+    (the evaluation's batches, which redraw at their reset only): a training batch of
+    distinct seeds, whose envs restart at every step, does not pay for the look.
     """
 
     def __init__(self, disturbance: BoundedNoise, n: int, specs: Sequence[BoundedNoise] | None = None) -> None:
@@ -387,13 +390,15 @@ class _NoiseBatch(BatchRealisation):
         self._phases = np.zeros((k, n))
         self._bound = np.array([s.bound for s in self._specs])
         self._source: np.ndarray | None = None  # env -> the first env of its realisation; None: to find
+        self._shares = True  # the last look found envs that share a realisation (before the first: unknown)
 
     def redraw(self, index: int, rng: np.random.Generator) -> None:
         amplitudes, frequencies, phases = self._specs[index].sample_components(rng)
         self._amplitudes[:, index] = amplitudes
         self._frequencies[:, index] = frequencies
         self._phases[:, index] = phases
-        self._source = None
+        if self._shares:
+            self._source = None
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
         return self.at_times(np.asarray(t, dtype=np.float64)[None])[0]
@@ -406,12 +411,13 @@ class _NoiseBatch(BatchRealisation):
             keys = rows.view(np.dtype((np.void, rows.itemsize * rows.shape[1]))).ravel()
             _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
             self._source = first[inverse.ravel()]
+            self._shares = bool(np.any(self._source != np.arange(self.n)))
         return self._source
 
     def at_times(self, times: np.ndarray) -> np.ndarray:
         # The envs whose realisation another env holds at the same time copy its values.
         source = self._sources()
-        if source.size > 1:
+        if self._shares:
             source = np.where(np.all(times == times[:, source], axis=0), source, np.arange(self.n))
             computed = np.flatnonzero(source == np.arange(self.n))
             if computed.size < self.n:

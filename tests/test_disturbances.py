@@ -155,3 +155,17 @@ def test_noise_batch_of_several_bounds_with_shared_realisations_equals_each_envs
     assert [m.tolist() for m in groups.members] == [list(range(9)), [9]]
     with pytest.raises(ValueError, match="BoundedNoise of one n_components"):
         batch_of([BoundedNoise(), Sine()])
+
+
+def test_a_noise_batch_of_distinct_realisations_stays_right_after_an_env_takes_anothers():
+    # No env shares at the first look, so later redraws are not looked at again: a restarted env
+    # that happens to draw another's realisation is still evaluated as its own.
+    noise = BoundedNoise()
+    batch = noise.batch(3)
+    for i in range(3):
+        batch.redraw(i, np.random.default_rng(10 + i))
+    t = np.array([1.0, 2.0, 3.0])
+    before = batch(t)
+    batch.redraw(0, np.random.default_rng(11))  # env 1's realisation
+    expected = [noise.realise(np.random.default_rng(s))(ti) for s, ti in zip((11, 11, 12), t.tolist())]
+    assert np.array_equal(batch(t), expected) and batch(t)[1] == before[1]
