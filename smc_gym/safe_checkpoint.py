@@ -285,8 +285,18 @@ def _task_env(env_id: str) -> Any:
 
 
 def _no_schedule(_: float) -> float:
-    """The learning rate the policy's optimiser is built with (never stepped: the policy only predicts)."""
+    """The learning rate the policy's constructor is given (no optimiser is built: the policy only predicts)."""
     return 0.0
+
+
+class _NoOptimizer:
+    """What the policy's constructor builds in place of its optimiser: a loaded policy only
+    predicts, and building any of torch's optimisers imports ``torch._dynamo`` (about a second,
+    in every process that loads a checkpoint). The rebuilt policy keeps the optimiser's class and
+    arguments as the checkpoint states them; its ``optimizer`` is ``None``."""
+
+    def __init__(self, params: Any, **kwargs: Any) -> None:
+        pass
 
 
 def build_policy(zip_path: Path, spec: PolicySpec, device: str = "cpu") -> Any:
@@ -298,6 +308,7 @@ def build_policy(zip_path: Path, spec: PolicySpec, device: str = "cpu") -> Any:
     import importlib
 
     import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
 
     module, _, qualname = spec.class_name.rpartition(".")
     try:
@@ -309,6 +320,8 @@ def build_policy(zip_path: Path, spec: PolicySpec, device: str = "cpu") -> Any:
     ortho = kwargs.pop("ortho_init", True) if "ortho_init" in _init_parameters(cls) else None
     if ortho is not None:
         kwargs["ortho_init"] = False
+    optimizer_class = kwargs.get("optimizer_class", torch.optim.Adam)  # BasePolicy's default
+    kwargs["optimizer_class"] = _NoOptimizer
     try:
         policy = cls(spec.observation_space, spec.action_space, _no_schedule, **kwargs)
     except (TypeError, ValueError, KeyError, AssertionError) as error:
@@ -316,6 +329,14 @@ def build_policy(zip_path: Path, spec: PolicySpec, device: str = "cpu") -> Any:
                       zip_path.parent) from None
     if ortho is not None:
         policy.ortho_init = ortho
+    for module in (policy, *(getattr(policy, part, None) for part in ("actor", "critic"))):
+        if getattr(module, "optimizer_class", None) is _NoOptimizer:
+            module.optimizer_class = optimizer_class  # type: ignore[union-attr]
+        if hasattr(module, "optimizer"):
+            module.optimizer = None  # type: ignore[union-attr]
+    if optimizer_class is torch.optim.Adam and spec.kwargs.get("optimizer_kwargs") is None \
+            and isinstance(policy, ActorCriticPolicy):
+        policy.optimizer_kwargs = {"eps": 1e-5}  # what ActorCriticPolicy records for Adam where none are given
     raw = read_zip_member(zip_path, "policy.pth")
     try:
         state = torch.load(io.BytesIO(raw), map_location=device, weights_only=True)

@@ -3,10 +3,11 @@
 On Linux the runner forks its worker processes from one *forkserver* process
 (:func:`smc_gym.runner.worker_context`), which imports this module once, when
 the first pool starts; each worker then starts with all of it in memory
-instead of importing it anew. Measured on the 2-core benchmark machine, a
-worker of the default evaluation spent about 3 s of CPU on this before its
-first job: torch with ``torch._dynamo`` 2 s, the evaluation's and the
-plotting's modules 0.8 s, loading the env kernel from numba's cache 0.3 s.
+instead of importing it anew: torch, Stable-Baselines3's policies, the
+evaluation's and the plotting's modules, and the env kernel loaded from
+numba's cache, seconds of CPU a worker would otherwise spend before its first
+job. (``torch._dynamo``, which building one of torch's optimisers imports, is
+not among them: the safe loader builds no optimiser.)
 Nothing here changes what a job computes: it only does earlier, once, what a
 job would do the first time.
 
@@ -27,10 +28,6 @@ import numpy as np
 import stable_baselines3.common.policies  # noqa: F401
 import stable_baselines3.sac.policies  # noqa: F401
 import torch  # noqa: F401
-
-# SB3 builds an Adam optimiser for every checkpoint it loads, and torch.optim's torch.compile guard
-# imports torch._dynamo on the first one: 1.1 s and 800 modules.
-import torch._dynamo  # noqa: F401
 
 import smc_gym.chapter2  # noqa: F401
 import smc_gym.evaluation  # noqa: F401

@@ -84,7 +84,7 @@ def kernel_threads_with_a_large_batch(_):
 def what_the_worker_started_with(_):
     """What this worker process had loaded before its job imported anything, its parent process,
     then torch sized to one thread by the job (as the evaluation's jobs do) and used."""
-    loaded = {name: name in sys.modules for name in ("torch", "torch._dynamo", "stable_baselines3", "smc_gym.report",
+    loaded = {name: name in sys.modules for name in ("torch", "stable_baselines3", "smc_gym.report",
                                                       "smc_gym.kernel", "matplotlib.figure")}
     import torch
 

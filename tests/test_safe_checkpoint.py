@@ -425,3 +425,25 @@ def test_the_conversion_turns_a_pickled_folder_into_one_that_loads_without_the_o
     np.testing.assert_array_equal(load(folder).predict(OBS)[0], trusted)
     np.testing.assert_array_equal(trusted, np.clip(model.predict(env.normalize_obs(OBS), deterministic=True)[0],
                                                    -1, 1))
+
+
+def test_loading_builds_no_optimiser_and_imports_no_torch_dynamo():
+    # Building one of torch's optimisers imports torch._dynamo (about a second in every worker);
+    # a loaded policy only predicts, and keeps the optimiser's class as the checkpoint states it.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, torch\n"
+        "from smc_gym.checkpoints import SHIPPED_ROOT, load\n"
+        "for algo in ('ppo', 'sac'):\n"
+        "    policy = load(SHIPPED_ROOT / algo / 'square' / 'seed0')\n"
+        "    policy.predict(np.zeros((3, 4)))\n"
+        "    net = policy.network\n"
+        "    parts = [net] if algo == 'ppo' else [net.actor, net.critic]  # where SB3 builds its optimisers\n"
+        "    assert all(p.optimizer is None and p.optimizer_class is torch.optim.Adam for p in parts), algo\n"
+        "print('torch._dynamo' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
