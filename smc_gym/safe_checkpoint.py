@@ -78,7 +78,7 @@ _OPTIMIZERS = ("adam.Adam", "adamw.AdamW", "rmsprop.RMSprop", "sgd.SGD")
 KNOWN_CLASSES: dict[str, frozenset[str]] = {
     "activation_fn": frozenset(f"torch.nn.modules.activation.{a}" for a in _ACTIVATIONS),
     "features_extractor_class": frozenset({"stable_baselines3.common.torch_layers.FlattenExtractor"}),
-    # The optimiser is built and never stepped: a loaded policy only predicts.
+    # The optimiser is recorded, never built (_NoOptimizer): a loaded policy only predicts.
     "optimizer_class": frozenset({*(f"torch.optim.{o}" for o in _OPTIMIZERS),
                                   "stable_baselines3.common.sb2_compat.rmsprop_tf_like.RMSpropTFLike"}),
 }
