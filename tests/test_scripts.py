@@ -131,21 +131,31 @@ TINY = ["--tasks", "stabilise", "--policies", "smc", "--scenarios", "none", "--e
 
 
 def test_interrupted_csv_write_leaves_the_old_file(tmp_path, monkeypatch):
-    import smc_gym.tables as tables
+    import smc_gym.io
+    from smc_gym.tables import summary_columns
 
     out = tmp_path / "res"
     out.mkdir()
     (out / "summary.csv").write_text("old,complete\n")
     calls = {"n": 0}
-    original = tables.csv.DictWriter.writerow
+    real_writer = smc_gym.io.csv.writer
 
-    def failing_writerow(self, row):
-        calls["n"] += 1
-        if calls["n"] == 2:  # after the header and first row are in the temporary file
-            raise KeyboardInterrupt("interrupted midway")
-        return original(self, row)
+    class FailingWriter:
+        """summary.csv's writer, interrupted at its first row, its header already in the temporary file."""
 
-    monkeypatch.setattr(tables.csv.DictWriter, "writerow", failing_writerow)
+        def __init__(self, f, **kwargs):
+            self.writer, self.summary = real_writer(f, **kwargs), None
+
+        def writerow(self, row):
+            if self.summary is None:  # the header tells the file
+                self.summary = list(row) == list(summary_columns())
+            if self.summary:
+                calls["n"] += 1
+                if calls["n"] == 2:
+                    raise KeyboardInterrupt("interrupted midway")
+            return self.writer.writerow(row)
+
+    monkeypatch.setattr(smc_gym.io.csv, "writer", FailingWriter)
     # Ctrl-C midway through the write: the command's one line and status 130, the old file whole.
     assert load_evaluate().main([*TINY, "--out", str(out), "--models", str(tmp_path), "--no-figures"]) == 130
     assert calls["n"] == 2
