@@ -60,6 +60,7 @@ from .extras import require
 from .robustness import box_corners, build_policy, corner_label, run_cells
 from .stats import wilson_interval
 from .summaries import CellEpisodes
+from .validation import check_number
 
 WORST_DISTURBANCE = "worst-disturbance"
 WORST_PLANT = "worst-plant"
@@ -117,11 +118,10 @@ class SineSumFamily:
     name: str = "sines"
 
     def __post_init__(self) -> None:
-        if isinstance(self.terms, bool) or not isinstance(self.terms, int) or self.terms < 1:
-            raise ValueError(f"SineSumFamily.terms must be an integer >= 1, got {self.terms!r}")
+        object.__setattr__(self, "terms", check_number("SineSumFamily.terms", self.terms, low=1, integer=True))
         for key in ("max_amplitude", "max_frequency"):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"SineSumFamily.{key} must be > 0, got {getattr(self, key)!r}")
+            object.__setattr__(self, key, check_number(f"SineSumFamily.{key}", getattr(self, key), low=0,
+                                                       low_open=True))
 
     @property
     def dimension(self) -> int:
@@ -160,10 +160,9 @@ class StepsFamily:
     name: str = "steps"
 
     def __post_init__(self) -> None:
-        if isinstance(self.pieces, bool) or not isinstance(self.pieces, int) or self.pieces < 1:
-            raise ValueError(f"StepsFamily.pieces must be an integer >= 1, got {self.pieces!r}")
-        if not self.interval > 0:
-            raise ValueError(f"StepsFamily.interval must be > 0, got {self.interval!r}")
+        object.__setattr__(self, "pieces", check_number("StepsFamily.pieces", self.pieces, low=1, integer=True))
+        object.__setattr__(self, "interval", check_number("StepsFamily.interval", self.interval, low=0,
+                                                          low_open=True))
 
     @property
     def dimension(self) -> int:
@@ -303,11 +302,8 @@ class Budget:
 
     def __post_init__(self) -> None:
         for key, low in (("population", 2), ("generations", 0)):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(f"Budget.{key} must be an integer >= {low}, got {value!r}")
-        if not 0 < self.sigma0 <= 1:
-            raise ValueError(f"Budget.sigma0 must be in (0, 1], got {self.sigma0!r}")
+            object.__setattr__(self, key, check_number(f"Budget.{key}", getattr(self, key), low=low, integer=True))
+        object.__setattr__(self, "sigma0", check_number("Budget.sigma0", self.sigma0, low=0, high=1, low_open=True))
 
 
 @dataclass(frozen=True)

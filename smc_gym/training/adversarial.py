@@ -25,7 +25,6 @@ protagonist's).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -40,6 +39,7 @@ with require("rl", "smc_gym.training.adversarial"):
     from stable_baselines3.common.vec_env import VecMonitor
 
 from smc_gym.sb3_vec_env import SmcSB3VecEnv
+from smc_gym.validation import check_number
 
 # The adversary's envs are seeded from training seed + this offset (env i: + i), so that
 # its episodes are not the protagonist's (seeds 0..7 of seed 0).
@@ -68,10 +68,8 @@ class AdversaryDisturbance(Disturbance):
     values: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.bound, (int, float)) and math.isfinite(self.bound) and self.bound >= 0):
-            raise ValueError(f"AdversaryDisturbance.bound must be a finite number >= 0, got {self.bound!r}")
-        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
-            raise ValueError(f"AdversaryDisturbance.n must be an int >= 1, got {self.n!r}")
+        object.__setattr__(self, "bound", check_number("AdversaryDisturbance.bound", self.bound, low=0))
+        object.__setattr__(self, "n", check_number("AdversaryDisturbance.n", self.n, low=1, integer=True))
         object.__setattr__(self, "values", np.zeros(self.n))
 
     def set(self, values: np.ndarray) -> None:
