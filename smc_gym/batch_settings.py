@@ -108,13 +108,19 @@ class DisturbanceGroups:
         if all(t is not None for t in self.tables):
             self.table = self.tables[0] if self.single else np.concatenate(self.tables, axis=1)  # type: ignore
             self.offset = self.group_of * (max_steps + 1)
-        # Beside groups that are evaluated (a random noise), the tabulated ones are read in one gather
-        # from their tables side by side, not group by group (a sweep has a hundred sine groups).
+        # The tabulated groups are read in one gather from their tables side by side, not group by group
+        # (a sweep has a hundred sine groups): self.table itself where every group is tabulated, else
+        # the tabulated groups' tables beside the groups that are evaluated (a random noise).
         tabulated = [g for g, t in enumerate(self.tables) if t is not None]
-        self._tabulated_envs = np.concatenate([self.members[g] for g in tabulated]) if tabulated else None
-        self._tabulated_table = np.concatenate([self.tables[g] for g in tabulated], axis=1) if tabulated else None
-        self._tabulated_offset = np.concatenate([np.full(len(self.members[g]), k * (max_steps + 1))
-                                                 for k, g in enumerate(tabulated)]) if tabulated else None
+        self._tabulated_envs: np.ndarray | None = None
+        if self.table is not None:
+            self._tabulated_envs, self._tabulated_table, self._tabulated_offset = \
+                np.arange(self.n), self.table, self.offset
+        elif tabulated:
+            self._tabulated_envs = np.concatenate([self.members[g] for g in tabulated])
+            self._tabulated_table = np.concatenate([self.tables[g] for g in tabulated], axis=1)
+            self._tabulated_offset = np.concatenate([np.full(len(self.members[g]), k * (max_steps + 1))
+                                                     for k, g in enumerate(tabulated)])
         self._evaluated = [(self.members[g], self.batches[g]) for g, t in enumerate(self.tables) if t is None]
 
     def redraw(self, i: int, rng: np.random.Generator) -> None:
@@ -131,7 +137,7 @@ class DisturbanceGroups:
         values = np.empty((len(times), self.n))
         if self._tabulated_envs is not None:
             envs = self._tabulated_envs
-            values[:, envs] = self._tabulated_table[:, self._tabulated_offset + steps[envs]]  # type: ignore[index]
+            values[:, envs] = self._tabulated_table[:, self._tabulated_offset + steps[envs]]
         for index, batch in self._evaluated:
             values[:, index] = batch.at_times(times[:, index])
         return values
