@@ -64,13 +64,21 @@ def as_observation_batch(observation: Any) -> tuple[np.ndarray, bool]:
     if obs.ndim != 2 or obs.shape[1] != OBS_DIM or obs.shape[0] == 0:
         raise ValueError(f"observation must have shape (4,) or (n_envs, 4) with n_envs >= 1, "
                          f"got shape {np.shape(observation)}")
-    # One sum is cheaper than an elementwise test and is finite whenever every entry is (an overflow to
-    # inf of finite entries only sends the check to the elementwise test, which then passes).
-    if not math.isfinite(obs.sum()) and not np.all(np.isfinite(obs)):
-        bad = np.argwhere(~np.isfinite(obs))[0]
-        raise ValueError(f"observation must be finite (no NaN or inf), got {obs[tuple(bad)]!r} at index "
-                         f"{tuple(int(i) for i in bad)}{' of a (4,) observation' if single else ''}")
+    bad = first_non_finite(obs)
+    if bad is not None:
+        raise ValueError(f"observation must be finite (no NaN or inf), got {obs[bad]!r} at index "
+                         f"{bad}{' of a (4,) observation' if single else ''}")
     return obs, single
+
+
+def first_non_finite(values: np.ndarray) -> tuple[int, ...] | None:
+    """The index of the first NaN or infinite entry of ``values``, ``None`` where every entry is finite.
+
+    One sum is cheaper than an elementwise test and is finite whenever every entry is (an overflow to
+    inf of finite entries only sends the check to the elementwise test, which then passes)."""
+    if math.isfinite(values.sum()) or np.all(np.isfinite(values)):
+        return None
+    return tuple(int(i) for i in np.argwhere(~np.isfinite(values))[0])
 
 
 def as_episode_start(episode_start: Any, n: int) -> np.ndarray | None:
@@ -390,5 +398,6 @@ class DiagnosticController(Controller):
 
 __all__ = [
     "OBS_DIM", "STATE_CLIP", "SWITCHING", "ControlStep", "Controller", "DiagnosticController", "Policy",
-    "as_episode_start", "as_observation_batch", "clip", "compiled_module", "env_settings", "sat", "times_transpose",
+    "as_episode_start", "as_observation_batch", "clip", "compiled_module", "env_settings", "first_non_finite",
+    "sat", "times_transpose",
 ]

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..validation import check_number
-from .base import STATE_CLIP, Controller, as_episode_start, clip, env_settings
+from .base import STATE_CLIP, Controller, as_episode_start, clip, env_settings, first_non_finite
 from .observers import FULL, POSITIONS, Observer
 
 # Where the cart's error is in the measurement y = [theta, x - x_d], and in the observer's state.
@@ -49,10 +49,10 @@ def as_positions(observation: Any) -> tuple[np.ndarray, bool]:
                          f"(4,) or (n_envs, 4) (a full observation, of which columns 0 and 2 are read), with "
                          f"n_envs >= 1; got shape {np.shape(observation)}")
     y = obs[:, list(POSITIONS)] if obs.shape[1] == FULL else obs
-    if not math.isfinite(y.sum()) and not np.all(np.isfinite(y)):
-        bad = np.argwhere(~np.isfinite(y))[0]
+    bad = first_non_finite(y)
+    if bad is not None:
         raise ValueError(f"observation's measured positions must be finite (no NaN or inf), got "
-                         f"{y[tuple(bad)]!r} at (env, position) {tuple(int(i) for i in bad)}")
+                         f"{y[bad]!r} at (env, position) {bad}")
     return clip(y, -STATE_CLIP, STATE_CLIP), single
 
 
